@@ -1,0 +1,63 @@
+//! Writes forward-kinematics positions of every bone and frame as CSV.
+//!
+//! `cargo run --release --example fk_csv -- SKELETON.asf MOTION.amc [--scale S]`
+
+use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
+use std::io::{BufWriter, Write};
+use std::process::ExitCode;
+
+fn run() -> Result<(), String> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let mut files = Vec::new();
+    let mut options = LoadOptions::default();
+    let mut it = args.iter();
+    while let Some(a) = it.next() {
+        if a == "--scale" {
+            let v = it.next().ok_or("--scale needs a value")?;
+            options.scale = v.parse().map_err(|_| format!("bad --scale `{v}`"))?;
+        } else {
+            files.push(a.clone());
+        }
+    }
+    let [asf_path, amc_path] = files.as_slice() else {
+        return Err("usage: fk_csv SKELETON.asf MOTION.amc [--scale S]".into());
+    };
+    let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
+    let asf = parse_asf(&read(asf_path)?).map_err(|e| format!("{asf_path}: {e}"))?;
+    let amc = parse_amc(&read(amc_path)?, &asf).map_err(|e| format!("{amc_path}: {e}"))?;
+    let skeleton = Skeleton::from_asf(&asf, &options);
+    let motion = Motion::from_amc(&amc, &skeleton, &options);
+
+    let mut out = BufWriter::new(std::io::stdout().lock());
+    let io = |e: std::io::Error| e.to_string();
+    writeln!(
+        out,
+        "frame,bone_index,bone_name,start_x,start_y,start_z,end_x,end_y,end_z"
+    )
+    .map_err(io)?;
+    let mut world: Vec<BoneWorld> = Vec::new();
+    for f in 0..motion.frame_count() {
+        forward_kinematics(&skeleton, motion.frame(f), &mut world);
+        for (i, (bone, w)) in skeleton.bones.iter().zip(&world).enumerate() {
+            let (s, e) = (w.start, w.end);
+            writeln!(
+                out,
+                "{f},{i},{},{},{},{},{},{},{}",
+                bone.name, s.x, s.y, s.z, e.x, e.y, e.z
+            )
+            .map_err(io)?;
+        }
+    }
+    out.flush().map_err(io)
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("fk_csv: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,11 @@
+//! Skeleton model, poses and forward kinematics: plain data, no ECS.
+
+mod forward;
+mod pose;
+mod rotation;
+mod skeleton;
+
+pub use forward::{BoneWorld, forward_kinematics};
+pub use pose::{Motion, Pose};
+pub use rotation::{axis_rotation, euler, euler_angles, unit_axis};
+pub use skeleton::{Bone, Limit, LoadOptions, Skeleton};

@@ -1,0 +1,224 @@
+//! Forward kinematics against independent reference outputs.
+
+use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
+
+const CASES: &[(&str, &str, &str)] = &[
+    (
+        "assets/acclaim/cmu/02/02.asf",
+        "assets/acclaim/cmu/02/02_01.amc",
+        "cmu_02_01",
+    ),
+    (
+        "assets/acclaim/cmu/07/07-walk.asf",
+        "assets/acclaim/cmu/07/07_05-walk.amc",
+        "cmu_07_05",
+    ),
+    (
+        "assets/acclaim/cmu/09/09-run.asf",
+        "assets/acclaim/cmu/09/09_06-run.amc",
+        "cmu_09_06",
+    ),
+    (
+        "assets/acclaim/cmu/13/13.asf",
+        "assets/acclaim/cmu/13/13_39.amc",
+        "cmu_13_39",
+    ),
+    (
+        "assets/acclaim/cmu/35/35.asf",
+        "assets/acclaim/cmu/35/35_01.amc",
+        "cmu_35_01",
+    ),
+    (
+        "assets/acclaim/cmu/misc/backflip.asf",
+        "assets/acclaim/cmu/misc/backflip.amc",
+        "cmu_backflip",
+    ),
+    (
+        "tests/data/acclaim/synthetic/09-run.rad.asf",
+        "tests/data/acclaim/synthetic/09_06-run.rad.amc",
+        "synthetic_09_06_rad",
+    ),
+    (
+        "tests/data/acclaim/generated/s101.asf",
+        "tests/data/acclaim/generated/s101.amc",
+        "generated_s101",
+    ),
+    (
+        "tests/data/acclaim/generated/s102.asf",
+        "tests/data/acclaim/generated/s102.amc",
+        "generated_s102",
+    ),
+    (
+        "tests/data/acclaim/generated/s103.asf",
+        "tests/data/acclaim/generated/s103.amc",
+        "generated_s103",
+    ),
+];
+
+fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
+    let asf = parse_asf(&std::fs::read(asf).unwrap()).unwrap();
+    let amc_doc = parse_amc(&std::fs::read(amc).unwrap(), &asf).unwrap();
+    let options = LoadOptions::default();
+    let skeleton = Skeleton::from_asf(&asf, &options);
+    let motion = Motion::from_amc(&amc_doc, &skeleton, &options);
+    (skeleton, motion)
+}
+
+#[test]
+fn fk_matches_every_reference() {
+    for (asf, amc, name) in CASES {
+        let (skeleton, motion) = load(asf, amc);
+        let csv = std::fs::read_to_string(format!("tests/data/reference/fk/{name}.csv")).unwrap();
+        let mut world: Vec<BoneWorld> = Vec::new();
+        let mut current = usize::MAX;
+        let (mut rows, mut worst) = (0, 0.0f64);
+        for line in csv.lines().skip(1) {
+            let cols: Vec<&str> = line.split(',').collect();
+            let frame: usize = cols[0].parse().unwrap();
+            let bone: usize = cols[1].parse().unwrap();
+            if frame != current {
+                forward_kinematics(&skeleton, motion.frame(frame), &mut world);
+                current = frame;
+            }
+            assert_eq!(skeleton.bones[bone].name, cols[2], "{name}: bone order");
+            let got = [world[bone].start.to_array(), world[bone].end.to_array()].concat();
+            for (g, want) in got.iter().zip(&cols[3..9]) {
+                let want: f64 = want.parse().unwrap();
+                let rel = (g - want).abs() / want.abs().max(1.0);
+                worst = worst.max(rel);
+                assert!(
+                    rel <= 1e-9,
+                    "{name} frame {frame} bone {}: {g} vs {want}",
+                    cols[2]
+                );
+            }
+            rows += 1;
+        }
+        assert!(
+            rows >= skeleton.bones.len() * 2,
+            "{name}: reference too small"
+        );
+        println!("{name}: {rows} rows, worst relative error {worst:e}");
+    }
+}
+
+#[test]
+fn radians_and_degrees_files_agree() {
+    let (sd, md) = load(
+        "assets/acclaim/cmu/09/09-run.asf",
+        "assets/acclaim/cmu/09/09_06-run.amc",
+    );
+    let (sr, mr) = load(
+        "tests/data/acclaim/synthetic/09-run.rad.asf",
+        "tests/data/acclaim/synthetic/09_06-run.rad.amc",
+    );
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for f in (0..md.frame_count()).step_by(37) {
+        forward_kinematics(&sd, md.frame(f), &mut a);
+        forward_kinematics(&sr, mr.frame(f), &mut b);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x.end - y.end).length() < 1e-9, "frame {f}");
+        }
+    }
+}
+
+#[test]
+fn scale_multiplies_lengths_and_translations() {
+    let asf = parse_asf(&std::fs::read("assets/acclaim/cmu/02/02.asf").unwrap()).unwrap();
+    let amc = parse_amc(
+        &std::fs::read("assets/acclaim/cmu/02/02_01.amc").unwrap(),
+        &asf,
+    )
+    .unwrap();
+    let one = LoadOptions::default();
+    let fifth = LoadOptions { scale: 0.2, ..one };
+    let (s1, s2) = (
+        Skeleton::from_asf(&asf, &one),
+        Skeleton::from_asf(&asf, &fifth),
+    );
+    let (m1, m2) = (
+        Motion::from_amc(&amc, &s1, &one),
+        Motion::from_amc(&amc, &s2, &fifth),
+    );
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    forward_kinematics(&s1, m1.frame(3), &mut a);
+    forward_kinematics(&s2, m2.frame(3), &mut b);
+    for (x, y) in a.iter().zip(&b) {
+        assert!((x.end * 0.2 - y.end).length() < 1e-12);
+    }
+}
+
+#[test]
+fn odd_exporters_load() {
+    // Tabs, un-normalised directions, child-first hierarchy, root line not first.
+    let (s, m) = load(
+        "tests/data/acclaim/variants/pyasfamc/test.asf",
+        "tests/data/acclaim/variants/pyasfamc/test.amc",
+    );
+    assert!(m.frame_count() > 0);
+    let mut w = Vec::new();
+    forward_kinematics(&s, m.frame(0), &mut w);
+    // A child starts where its parent ends, whatever the file order.
+    for (i, b) in s.bones.iter().enumerate().skip(1) {
+        let p = b.parent.unwrap();
+        assert!((w[i].start - w[p].end).length() < 1e-9, "{}", b.name);
+    }
+    for b in &s.bones {
+        let n = b.direction.length();
+        assert!(n == 0.0 || (n - 1.0).abs() < 1e-12);
+    }
+    // Bone lines in no ASF order, against a CMU skeleton; CRLF files.
+    let (_, z) = load(
+        "assets/acclaim/cmu/02/02.asf",
+        "tests/data/acclaim/dm_control/zeros.amc",
+    );
+    assert_eq!(z.frame_count(), 7);
+    assert!(z.values.iter().all(|v| *v == 0.0));
+    let (_, crlf) = load(
+        "assets/acclaim/cmu/35/35.asf",
+        "assets/acclaim/cmu/35/35_01.amc",
+    );
+    assert!(crlf.frame_count() > 100);
+    let (_, nfs) = load(
+        "assets/acclaim/cmu/09/09-run.asf",
+        "tests/data/acclaim/synthetic/09_06-run.no_fully_specified.amc",
+    );
+    let (_, full) = load(
+        "assets/acclaim/cmu/09/09-run.asf",
+        "assets/acclaim/cmu/09/09_06-run.amc",
+    );
+    assert_eq!(nfs.values, full.values);
+    for skel in [
+        "assets/acclaim/cmu/11/11.asf",
+        "assets/acclaim/cmu/12/12.asf",
+        "assets/acclaim/cmu/131/131-dance.asf",
+        "assets/acclaim/cmu/135/135-martialArts.asf",
+    ] {
+        let asf = parse_asf(&std::fs::read(skel).unwrap()).unwrap();
+        assert_eq!(asf.bone_count(), 31, "{skel}");
+    }
+}
+
+#[test]
+fn spec_features() {
+    let asf = parse_asf(&std::fs::read("tests/data/acclaim/synthetic/spec_features.asf").unwrap())
+        .unwrap();
+    let waist = &asf.bones[0];
+    assert_eq!(waist.dofs.len(), 7);
+    assert_eq!(waist.limits[0], (f64::NEG_INFINITY, f64::INFINITY));
+    assert_eq!(waist.bodymass, Some(10.0));
+    let (s, m) = load(
+        "tests/data/acclaim/synthetic/spec_features.asf",
+        "tests/data/acclaim/synthetic/spec_features.amc",
+    );
+    assert_eq!(m.frame_count(), 2);
+    let mut w = Vec::new();
+    forward_kinematics(&s, m.frame(0), &mut w);
+    // Frame 1: translation (0.1, 0.2, 0.3) in the waist's axis frame, length 3 + 0.5.
+    let waist = &w[1];
+    assert!(((waist.end - waist.start).length() - 3.5).abs() < 1e-12);
+    let offset = waist.start - w[0].end;
+    assert!((offset.length() - (0.01f64 + 0.04 + 0.09).sqrt()).abs() < 1e-12);
+    assert!(w.iter().all(|b| b.end.is_finite() && b.start.is_finite()));
+}
