@@ -1,0 +1,278 @@
+//! Each parse error is triggered by a small file and names the right line.
+
+use bevy_acclaim_ik::acclaim::{Asf, ParseError, ParseErrorKind as K, parse_amc, parse_asf};
+
+const ASF: &str = "\
+:version 1.10
+:name tiny
+:units
+  mass 1.0
+  length 1.0
+  angle deg
+:root
+  order TX TY TZ RX RY RZ
+  axis XYZ
+  position 0 0 0
+  orientation 0 0 0
+:bonedata
+  begin
+    id 1
+    name hip
+    direction 0 1 0
+    length 2
+    axis 0 0 0 XYZ
+    dof rx rz
+    limits (-90 90)
+           (-45 45)
+  end
+  begin
+    id 2
+    name knee
+    direction 0 0 0
+    length 0
+    axis 0 0 0 XYZ
+  end
+:hierarchy
+  begin
+    root hip
+    hip knee
+  end
+";
+
+fn asf() -> Asf {
+    parse_asf(ASF.as_bytes()).unwrap()
+}
+
+/// Replaces line `n` (1-based) of the tiny ASF.
+fn asf_with(n: usize, text: &str) -> Result<Asf, ParseError> {
+    let mut lines: Vec<&str> = ASF.lines().collect();
+    lines[n - 1] = text;
+    parse_asf(lines.join("\n").as_bytes())
+}
+
+fn err_asf(n: usize, text: &str) -> ParseError {
+    asf_with(n, text).expect_err(text)
+}
+
+fn err_amc(text: &str) -> ParseError {
+    parse_amc(text.as_bytes(), &asf()).expect_err(text)
+}
+
+#[test]
+fn tiny_files_parse() {
+    let a = asf();
+    assert_eq!(a.bone_count(), 3);
+    let m = parse_amc(
+        b":FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0 0 0 0 0\nhip 1 2\n2\nhip 3 4\nroot 1 1 1 1 1 1\n",
+        &a,
+    )
+    .unwrap();
+    assert_eq!(m.frame_count(), 2);
+    assert_eq!(m.frame(1), &[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 3.0, 4.0]);
+}
+
+#[test]
+fn bad_number() {
+    let e = err_asf(17, "    length 2.x");
+    assert_eq!((e.line, e.token.as_deref()), (17, Some("2.x")));
+    assert!(matches!(e.kind, K::BadNumber { .. }));
+    let e = err_amc("1\nroot 0 0 0 0 0 0\nhip 1 zz\n");
+    assert_eq!((e.line, e.token.as_deref()), (3, Some("zz")));
+    assert!(matches!(e.kind, K::BadNumber { .. }));
+    assert!(e.to_string().starts_with("line 3:"), "{e}");
+}
+
+#[test]
+fn missing_section() {
+    let text = ASF
+        .replace(":root", ":skin")
+        .replace("  order TX TY TZ RX RY RZ\n", "");
+    let e = parse_asf(text.as_bytes()).unwrap_err();
+    assert_eq!(e.kind, K::MissingSection("root"));
+    let e = parse_asf(ASF.split(":hierarchy").next().unwrap().as_bytes()).unwrap_err();
+    assert_eq!(e.kind, K::MissingSection("hierarchy"));
+    assert_eq!(e.line, 29);
+}
+
+#[test]
+fn undefined_bone_in_hierarchy() {
+    let e = err_asf(33, "    hip ankle");
+    assert_eq!((e.line, e.kind), (33, K::UndefinedBone("ankle".into())));
+}
+
+#[test]
+fn cycle() {
+    // knee is its own grandparent: hip -> knee -> hip.
+    let text = ASF.replace("    root hip\n", "    knee hip\n");
+    let e = parse_asf(text.as_bytes()).unwrap_err();
+    assert!(matches!(e.kind, K::HierarchyCycle(_)), "{e}");
+    assert!(e.line == 32 || e.line == 33, "{e}");
+    let e = err_asf(32, "    root root");
+    assert_eq!((e.line, e.kind), (32, K::HierarchyCycle("root".into())));
+}
+
+#[test]
+fn unreachable_bone() {
+    let e = err_asf(33, "");
+    assert_eq!((e.line, e.kind), (23, K::Unreachable("knee".into())));
+}
+
+#[test]
+fn duplicate_bone_name() {
+    let e = err_asf(25, "    name hip");
+    assert_eq!((e.line, e.kind), (29, K::DuplicateBone("hip".into())));
+}
+
+#[test]
+fn duplicate_parent() {
+    let e = err_asf(32, "    root hip knee");
+    assert_eq!((e.line, e.kind), (33, K::DuplicateParent("knee".into())));
+}
+
+#[test]
+fn limits_count() {
+    let e = err_asf(21, "");
+    assert_eq!(e.line, 22);
+    assert_eq!(
+        e.kind,
+        K::LimitsCount {
+            bone: "hip".into(),
+            dofs: 2,
+            limits: 1
+        }
+    );
+    let e = err_asf(20, "    limits (-90 90");
+    assert_eq!(e.line, 21);
+}
+
+#[test]
+fn bad_keywords_and_orders() {
+    let e = err_asf(18, "    axis 0 0 0 XXY");
+    assert_eq!((e.line, e.token.as_deref()), (18, Some("XXY")));
+    let e = err_asf(19, "    dof rx rw");
+    assert_eq!((e.line, e.token.as_deref()), (19, Some("rw")));
+    let e = err_asf(8, "  order TX TY TZ RX RY RX");
+    assert_eq!(e.line, 8);
+    let e = err_asf(16, "    direction 0 1");
+    assert_eq!(
+        (e.line, e.kind),
+        (
+            16,
+            K::MissingValue {
+                expected: "three direction values"
+            }
+        )
+    );
+    // An unknown keyword is a warning.
+    let a = asf_with(14, "    colour red").unwrap();
+    assert_eq!(a.warnings.len(), 1);
+    assert_eq!(a.warnings[0].line, 14);
+    let e = err_asf(22, "  begin");
+    assert_eq!(e.line, 22);
+}
+
+#[test]
+fn unterminated_block() {
+    let e = err_asf(29, "");
+    assert_eq!(
+        e.kind,
+        K::UnexpectedEof {
+            expected: "`end` of the bone block"
+        }
+    );
+    assert_eq!(e.line, 30);
+}
+
+#[test]
+fn unknown_bone_in_amc() {
+    let e = err_amc("1\nroot 0 0 0 0 0 0\nhip 1 2\nelbow 4\n");
+    assert_eq!((e.line, e.kind), (4, K::UnknownBone("elbow".into())));
+}
+
+#[test]
+fn wrong_value_count() {
+    let e = err_amc(":DEGREES\n1\nroot 0 0 0 0 0 0\nhip 1 2 3\n");
+    assert_eq!(e.line, 4);
+    assert_eq!(
+        e.kind,
+        K::WrongValueCount {
+            bone: "hip".into(),
+            expected: 2,
+            found: 3
+        }
+    );
+    let e = err_amc("1\r\nroot 0 0 0 0 0\r\nhip 1 2\r\n");
+    assert_eq!(
+        (e.line, e.kind),
+        (
+            2,
+            K::WrongValueCount {
+                bone: "root".into(),
+                expected: 6,
+                found: 5
+            }
+        )
+    );
+}
+
+#[test]
+fn truncated_frame() {
+    let e = err_amc("1\nroot 0 0 0 0 0 0\nhip 1 2\n2\nroot 0 0 0 0 0 0\n");
+    assert_eq!(
+        (e.line, e.kind),
+        (
+            5,
+            K::TruncatedFrame {
+                frame: 2,
+                missing: "hip".into()
+            }
+        )
+    );
+    let e = err_amc("1\nroot 0 0 0 0 0 0\n2\nroot 0 0 0 0 0 0\nhip 1 2\n");
+    assert_eq!(
+        (e.line, e.kind),
+        (
+            3,
+            K::TruncatedFrame {
+                frame: 1,
+                missing: "hip".into()
+            }
+        )
+    );
+}
+
+#[test]
+fn other_amc_errors() {
+    let e = err_amc("root 0 0 0 0 0 0\n");
+    assert_eq!(e.line, 1);
+    let e = err_amc("1\nroot 0 0 0 0 0 0\nhip 1 2\nhip 1 2\n");
+    assert_eq!(
+        (e.line, e.kind),
+        (
+            4,
+            K::DuplicateBoneInFrame {
+                bone: "hip".into(),
+                frame: 1
+            }
+        )
+    );
+    let e = err_amc("1\nroot 0 0 0 0 0 inf\nhip 1 2\n");
+    assert_eq!(e.line, 2);
+    let e = parse_amc(b"1\nroot 0 0 0 0 0 0\nhip 1 \xff\n", &asf()).unwrap_err();
+    assert_eq!((e.line, e.kind), (3, K::InvalidUtf8));
+}
+
+#[test]
+fn real_truncated_files() {
+    let asf = parse_asf(&std::fs::read("assets/acclaim/cmu/09/09-run.asf").unwrap()).unwrap();
+    let mid_line =
+        std::fs::read("tests/data/acclaim/synthetic/09_06-run.truncated_midline.amc").unwrap();
+    let e = parse_amc(&mid_line, &asf).unwrap_err();
+    assert_eq!(e.line, 4209);
+    assert!(matches!(e.kind, K::WrongValueCount { found: 1, .. }));
+    let mid_frame =
+        std::fs::read("tests/data/acclaim/synthetic/09_06-run.truncated_midframe.amc").unwrap();
+    let e = parse_amc(&mid_frame, &asf).unwrap_err();
+    assert_eq!(e.line, 4214);
+    assert!(matches!(e.kind, K::TruncatedFrame { frame: 141, .. }));
+}
