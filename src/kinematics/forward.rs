@@ -55,32 +55,46 @@ pub(crate) fn local_motion(bone: &Bone, values: &[f64]) -> (DMat3, DVec3, f64) {
 /// `start + W·direction·(length + l)`. `out` is resized to the bone count.
 pub fn forward_kinematics(skeleton: &Skeleton, pose: &[f64], out: &mut Vec<BoneWorld>) {
     out.resize(skeleton.bones.len(), BoneWorld::default());
-    for &i in &skeleton.order {
-        let bone = &skeleton.bones[i];
-        let values = &pose[bone.dof_offset..bone.dof_offset + bone.dofs.len()];
-        let (m, t, dl) = local_motion(bone, values);
-        let world = match bone.parent {
-            None => {
-                let start = skeleton.root_position + t;
-                BoneWorld {
-                    start,
-                    end: start,
-                    rotation: bone.axis * m,
-                }
+    forward_kinematics_of(skeleton, pose, &skeleton.order, out);
+}
+
+/// Recomputes only `bones` (parent-first); other entries of `out` must be current.
+pub fn forward_kinematics_of(
+    skeleton: &Skeleton,
+    pose: &[f64],
+    bones: &[usize],
+    out: &mut [BoneWorld],
+) {
+    for &i in bones {
+        out[i] = bone_world(skeleton, pose, i, out);
+    }
+}
+
+#[inline]
+fn bone_world(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[BoneWorld]) -> BoneWorld {
+    let bone = &skeleton.bones[i];
+    let values = &pose[bone.dof_offset..bone.dof_offset + bone.dofs.len()];
+    let (m, t, dl) = local_motion(bone, values);
+    match bone.parent {
+        None => {
+            let start = skeleton.root_position + t;
+            BoneWorld {
+                start,
+                end: start,
+                rotation: bone.axis * m,
             }
-            Some(p) => {
-                let parent = out[p];
-                let frame = parent.rotation * bone.axis;
-                let rotation = frame * m * bone.axis.transpose();
-                let start = parent.end + frame * t;
-                let end = start + rotation * (bone.direction * (bone.length + dl));
-                BoneWorld {
-                    start,
-                    end,
-                    rotation,
-                }
+        }
+        Some(p) => {
+            let parent = out[p];
+            let frame = parent.rotation * bone.axis;
+            let rotation = frame * m * bone.axis.transpose();
+            let start = parent.end + frame * t;
+            let end = start + rotation * (bone.direction * (bone.length + dl));
+            BoneWorld {
+                start,
+                end,
+                rotation,
             }
-        };
-        out[i] = world;
+        }
     }
 }

@@ -1,11 +1,12 @@
 //! Skeleton model, poses and forward kinematics: plain data, no ECS.
 
 mod forward;
+pub mod ik;
 mod pose;
 mod rotation;
 mod skeleton;
 
-pub use forward::{BoneWorld, forward_kinematics};
+pub use forward::{BoneWorld, forward_kinematics, forward_kinematics_of};
 pub use pose::{Motion, Pose};
 pub use rotation::{axis_rotation, euler, euler_angles, unit_axis};
 pub use skeleton::{Bone, Limit, LoadOptions, Skeleton};

@@ -91,6 +91,8 @@ pub struct Skeleton {
     pub scale: f64,
     /// Dofs in a pose.
     pub dof_count: usize,
+    /// Depth-first entry and exit numbers, for O(1) ancestor tests.
+    span: Vec<(u32, u32)>,
 }
 
 impl Skeleton {
@@ -167,7 +169,21 @@ impl Skeleton {
             order.extend_from_slice(&bones[b].children);
             k += 1;
         }
+        let mut span = vec![(0u32, 0u32); count];
+        let mut clock = 0u32;
+        let mut stack = vec![(0usize, false)];
+        while let Some((b, done)) = stack.pop() {
+            if done {
+                span[b].1 = clock;
+            } else {
+                span[b].0 = clock;
+                clock += 1;
+                stack.push((b, true));
+                stack.extend(bones[b].children.iter().rev().map(|&c| (c, false)));
+            }
+        }
         Self {
+            span,
             name: asf.name.clone(),
             bones,
             order,
@@ -184,16 +200,10 @@ impl Skeleton {
     }
 
     /// Whether `ancestor` is `bone` or one of its ancestors.
-    pub fn is_ancestor_or_self(&self, ancestor: usize, mut bone: usize) -> bool {
-        loop {
-            if bone == ancestor {
-                return true;
-            }
-            match self.bones[bone].parent {
-                Some(p) => bone = p,
-                None => return false,
-            }
-        }
+    #[inline]
+    pub fn is_ancestor_or_self(&self, ancestor: usize, bone: usize) -> bool {
+        let (a, q) = (self.span[ancestor], self.span[bone]);
+        a.0 <= q.0 && q.1 <= a.1
     }
 
     /// Limit of every dof, in pose order.

@@ -1,0 +1,219 @@
+//! Solves a set of IK targets and prints one CSV row per target.
+//!
+//! ```text
+//! cargo run --release --example ik_bench -- --asf F.asf --amc F.amc --frame 0 --scale 0.2 \
+//!   --start lowerback --end rfingers --targets T.csv [--solver pinv|dls|sdls|transpose] \
+//!   [--tolerance 1e-3] [--max-iterations N] [--box cx cy cz hx hy hz]... [--sphere cx cy cz r]...
+//!   [--no-limits] [--no-clamping-loop]
+//! ```
+
+use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::kinematics::ik::{Chain, IkMethod, IkSettings, IkSolver, Obstacle, Target};
+use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
+use glam::DVec3;
+use std::process::ExitCode;
+use std::time::Instant;
+
+struct Args {
+    asf: String,
+    amc: String,
+    frame: usize,
+    options: LoadOptions,
+    start: String,
+    end: String,
+    targets: String,
+    settings: IkSettings,
+    obstacles: Vec<Obstacle>,
+    repeats: usize,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let raw: Vec<String> = std::env::args().skip(1).collect();
+    let mut a = Args {
+        asf: String::new(),
+        amc: String::new(),
+        frame: 0,
+        options: LoadOptions::default(),
+        start: "lowerback".into(),
+        end: "rfingers".into(),
+        targets: String::new(),
+        settings: IkSettings::default(),
+        obstacles: Vec::new(),
+        repeats: 5,
+    };
+    let mut i = 0;
+    let take = |i: &mut usize, n: usize| -> Result<Vec<String>, String> {
+        let flag = raw[*i].clone();
+        let vals = raw
+            .get(*i + 1..*i + 1 + n)
+            .ok_or(format!("{flag} needs {n} value(s)"))?
+            .to_vec();
+        *i += 1 + n;
+        Ok(vals)
+    };
+    let num = |s: &str| s.parse::<f64>().map_err(|_| format!("bad number `{s}`"));
+    while i < raw.len() {
+        match raw[i].as_str() {
+            "--asf" => a.asf = take(&mut i, 1)?.remove(0),
+            "--amc" => a.amc = take(&mut i, 1)?.remove(0),
+            "--frame" => a.frame = take(&mut i, 1)?[0].parse().map_err(|_| "bad --frame")?,
+            "--scale" => a.options.scale = num(&take(&mut i, 1)?[0])?,
+            "--start" => a.start = take(&mut i, 1)?.remove(0),
+            "--end" => a.end = take(&mut i, 1)?.remove(0),
+            "--targets" => a.targets = take(&mut i, 1)?.remove(0),
+            "--solver" => {
+                let s = take(&mut i, 1)?.remove(0);
+                a.settings.method =
+                    IkMethod::from_name(&s).ok_or(format!("unknown solver `{s}`"))?;
+            }
+            "--tolerance" => a.settings.tolerance = num(&take(&mut i, 1)?[0])?,
+            "--max-iterations" => {
+                a.settings.max_iterations = take(&mut i, 1)?[0]
+                    .parse()
+                    .map_err(|_| "bad --max-iterations")?
+            }
+            "--repeats" => a.repeats = take(&mut i, 1)?[0].parse().map_err(|_| "bad --repeats")?,
+            "--no-limits" => {
+                a.settings.respect_limits = false;
+                i += 1;
+            }
+            "--no-clamping-loop" => {
+                a.settings.clamping_loop = false;
+                i += 1;
+            }
+            "--box" => {
+                let v: Vec<f64> = take(&mut i, 6)?
+                    .iter()
+                    .map(|s| num(s))
+                    .collect::<Result<_, _>>()?;
+                a.obstacles.push(Obstacle::cuboid(
+                    DVec3::new(v[0], v[1], v[2]),
+                    DVec3::new(v[3], v[4], v[5]),
+                ));
+            }
+            "--sphere" => {
+                let v: Vec<f64> = take(&mut i, 4)?
+                    .iter()
+                    .map(|s| num(s))
+                    .collect::<Result<_, _>>()?;
+                a.obstacles
+                    .push(Obstacle::sphere(DVec3::new(v[0], v[1], v[2]), v[3]));
+            }
+            other => return Err(format!("unknown argument `{other}`")),
+        }
+    }
+    if a.asf.is_empty() || a.amc.is_empty() || a.targets.is_empty() {
+        return Err("--asf, --amc and --targets are required".into());
+    }
+    if a.repeats < 5 {
+        return Err("--repeats must be at least 5".into());
+    }
+    if a.obstacles.iter().any(|o| !o.is_valid()) {
+        return Err("obstacle sizes must be finite and not negative".into());
+    }
+    Ok(a)
+}
+
+fn read_targets(path: &str) -> Result<Vec<DVec3>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
+    let mut out = Vec::new();
+    for (n, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let cols: Vec<&str> = line.split(',').map(str::trim).collect();
+        let parsed: Option<Vec<f64>> = cols.iter().take(3).map(|c| c.parse().ok()).collect();
+        match parsed {
+            Some(v) if v.len() == 3 => out.push(DVec3::new(v[0], v[1], v[2])),
+            _ if n == 0 => continue, // header
+            _ => return Err(format!("{path}: line {}: expected x,y,z", n + 1)),
+        }
+    }
+    Ok(out)
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+fn run() -> Result<(), String> {
+    let a = parse_args()?;
+    let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
+    let asf = parse_asf(&read(&a.asf)?).map_err(|e| format!("{}: {e}", a.asf))?;
+    let amc = parse_amc(&read(&a.amc)?, &asf).map_err(|e| format!("{}: {e}", a.amc))?;
+    let skeleton = Skeleton::from_asf(&asf, &a.options);
+    let motion = Motion::from_amc(&amc, &skeleton, &a.options);
+    if a.frame >= motion.frame_count() {
+        return Err(format!(
+            "--frame {} but the motion has {} frames",
+            a.frame,
+            motion.frame_count()
+        ));
+    }
+    let chain = Chain::from_names(&skeleton, &a.start, &a.end).map_err(|e| e.to_string())?;
+    let targets = read_targets(&a.targets)?;
+    let start_pose = motion.pose(a.frame);
+    let mut solver = IkSolver::new();
+    let mut pose = start_pose.values.clone();
+    println!("id,converged,iterations,final_error,micros,min_clearance");
+    let (mut converged, mut iters, mut micros) = (0, Vec::new(), Vec::new());
+    for (id, p) in targets.iter().enumerate() {
+        let target = Target::at(*p);
+        let mut times = Vec::with_capacity(a.repeats);
+        let mut status = None;
+        for _ in 0..a.repeats {
+            pose.copy_from_slice(&start_pose.values);
+            let t0 = Instant::now();
+            let s = solver
+                .solve(
+                    &skeleton,
+                    &chain,
+                    &target,
+                    &mut pose,
+                    &a.obstacles,
+                    &a.settings,
+                )
+                .map_err(|e| format!("target {id}: {e}"))?;
+            times.push(t0.elapsed().as_secs_f64() * 1e6);
+            status = Some(s);
+        }
+        let s = status.expect("repeats >= 5");
+        let us = median(&mut times);
+        let clearance = if a.obstacles.is_empty() {
+            String::new()
+        } else {
+            format!("{:.6e}", s.min_clearance)
+        };
+        println!(
+            "{id},{},{},{:.6e},{us:.2},{clearance}",
+            s.converged as u8, s.iterations, s.error
+        );
+        converged += s.converged as usize;
+        iters.push(s.iterations as f64);
+        micros.push(us);
+    }
+    eprintln!(
+        "{} targets, {converged} converged; iterations median {}; solve median {:.2} us; solver {}",
+        targets.len(),
+        median(&mut iters),
+        median(&mut micros),
+        a.settings.method.name()
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("ik_bench: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

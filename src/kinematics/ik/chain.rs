@@ -1,0 +1,123 @@
+//! Chains of bones between a start and an end bone.
+
+use super::IkError;
+use crate::kinematics::Skeleton;
+
+/// One rotational dof of a chain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ChainDof {
+    /// Index in the pose.
+    pub index: usize,
+    /// Bone that owns it.
+    pub bone: usize,
+    /// Whether it lies on the start side of a chain through a common ancestor
+    /// (its motion is seen from the fixed start bone, so it acts reversed).
+    pub reversed: bool,
+}
+
+/// The bones and dofs between `start` and `end`.
+///
+/// If `start` is an ancestor of `end`, the chain is `end → … → start`. Otherwise it
+/// runs from `end` up to the common ancestor and down to `start`, and `start` is held
+/// fixed in the world: moving a start-side joint moves the rest of the body around it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Chain {
+    /// The last bone allowed to move.
+    pub start: usize,
+    /// The effector bone (its end point is what reaches).
+    pub end: usize,
+    /// Lowest common ancestor of `start` and `end`.
+    pub common_ancestor: usize,
+    /// Bones that may move, from `end` towards `start`.
+    pub bones: Vec<usize>,
+    /// Rotational dofs of those bones.
+    pub dofs: Vec<ChainDof>,
+    /// Whether `start` is held fixed (the chain runs through a common ancestor).
+    pub anchored: bool,
+    /// Sum of bone lengths along the chain.
+    pub reach: f64,
+}
+
+impl Chain {
+    /// The chain between bones named `start` and `end`.
+    pub fn from_names(skeleton: &Skeleton, start: &str, end: &str) -> Result<Self, IkError> {
+        let find = |n: &str| {
+            skeleton
+                .bone_index(n)
+                .ok_or_else(|| IkError::UnknownBone(n.to_string()))
+        };
+        Self::new(skeleton, find(start)?, find(end)?)
+    }
+
+    /// The chain between bone indices `start` and `end`.
+    pub fn new(skeleton: &Skeleton, start: usize, end: usize) -> Result<Self, IkError> {
+        let count = skeleton.bones.len();
+        if start >= count || end >= count {
+            return Err(IkError::UnknownBone(format!("index {}", start.max(end))));
+        }
+        let up = |mut b: usize, stop: usize, out: &mut Vec<usize>| {
+            while b != stop {
+                out.push(b);
+                b = skeleton.bones[b].parent.expect("stop is an ancestor");
+            }
+        };
+        let mut bones = Vec::new();
+        let (common_ancestor, anchored, end_side);
+        if skeleton.is_ancestor_or_self(start, end) {
+            up(end, start, &mut bones);
+            bones.push(start);
+            common_ancestor = start;
+            anchored = false;
+            end_side = bones.len();
+        } else {
+            let mut ca = start;
+            while !skeleton.is_ancestor_or_self(ca, end) {
+                ca = skeleton.bones[ca]
+                    .parent
+                    .expect("root is everyone's ancestor");
+            }
+            up(end, ca, &mut bones);
+            end_side = bones.len();
+            let mut start_side = Vec::new();
+            up(start, ca, &mut start_side);
+            bones.extend(start_side.into_iter().rev());
+            common_ancestor = ca;
+            anchored = true;
+        }
+        let mut dofs = Vec::new();
+        for (i, &b) in bones.iter().enumerate() {
+            let bone = &skeleton.bones[b];
+            for (k, c) in bone.dofs.iter().enumerate() {
+                if c.rotation_axis().is_some() {
+                    dofs.push(ChainDof {
+                        index: bone.dof_offset + k,
+                        bone: b,
+                        reversed: i >= end_side,
+                    });
+                }
+            }
+        }
+        if dofs.is_empty() {
+            return Err(IkError::NoDofs);
+        }
+        if anchored && skeleton.bones[0].dofs.len() != 6 {
+            return Err(IkError::FixedRoot);
+        }
+        let reach = bones.iter().map(|&b| skeleton.bones[b].length).sum::<f64>();
+        Ok(Self {
+            start,
+            end,
+            common_ancestor,
+            bones,
+            dofs,
+            anchored,
+            reach,
+        })
+    }
+
+    /// Whether chain dof `dof` moves bone `bone` (as seen with `start` fixed).
+    #[inline]
+    pub fn moves(skeleton: &Skeleton, dof: &ChainDof, bone: usize) -> bool {
+        skeleton.is_ancestor_or_self(dof.bone, bone) != dof.reversed
+    }
+}

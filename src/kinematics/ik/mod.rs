@@ -1,0 +1,38 @@
+//! Jacobian inverse kinematics over plain data: chains, solvers, limits, obstacles.
+//!
+//! An [`IkSolver`] owns reusable buffers; a solve copies nothing from the ECS and
+//! allocates nothing per iteration once its buffers have grown.
+
+mod chain;
+mod obstacle;
+mod solver;
+
+pub use chain::{Chain, ChainDof};
+pub use obstacle::{Contact, Obstacle, Shape};
+pub use solver::{IkMethod, IkSettings, IkSolver, IkStatus, StopReason, Target};
+
+/// Why a chain or a solve was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IkError {
+    /// No bone has this name (or index).
+    #[error("unknown bone `{0}`")]
+    UnknownBone(String),
+    /// The chain has no rotational dofs.
+    #[error("the chain has no rotational dofs")]
+    NoDofs,
+    /// A chain through a common ancestor needs a root with all six channels.
+    #[error("a chain through a common ancestor needs a root with six channels")]
+    FixedRoot,
+    /// A target is NaN or infinite.
+    #[error("target is not finite")]
+    NonFiniteTarget,
+    /// The pose has a NaN or infinite value.
+    #[error("pose is not finite")]
+    NonFinitePose,
+    /// An obstacle has a non-finite or negative parameter.
+    #[error("obstacle {0} is not valid")]
+    InvalidObstacle(usize),
+    /// Targets and chains do not pair up, or anchored chains were stacked.
+    #[error("{0}")]
+    BadProblem(&'static str),
+}
