@@ -71,7 +71,12 @@ pub fn forward_kinematics_of(
 }
 
 #[inline]
-fn bone_world(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[BoneWorld]) -> BoneWorld {
+pub(crate) fn bone_world(
+    skeleton: &Skeleton,
+    pose: &[f64],
+    i: usize,
+    out: &[BoneWorld],
+) -> BoneWorld {
     let bone = &skeleton.bones[i];
     let values = &pose[bone.dof_offset..bone.dof_offset + bone.dofs.len()];
     let (m, t, dl) = local_motion(bone, values);

@@ -4,8 +4,9 @@ use super::IkError;
 use super::chain::{Chain, ChainDof};
 use super::obstacle::{Contact, Obstacle};
 use crate::acclaim::AxisOrder;
-use crate::kinematics::forward::{BoneWorld, forward_kinematics_of};
-use crate::kinematics::rotation::{axis_rotation, euler_angles, unit_axis};
+use crate::acclaim::Channel;
+use crate::kinematics::forward::{BoneWorld, bone_world};
+use crate::kinematics::rotation::{euler_angles, unit_axis};
 use crate::kinematics::{Limit, Skeleton};
 use glam::{DMat3, DQuat, DVec3};
 use nalgebra::{DMatrix, Matrix3};
@@ -18,10 +19,10 @@ pub enum IkMethod {
         /// Singular-value cut-off.
         threshold: f64,
     },
-    /// Damped least squares with damping `damping`. With `adaptive`, the damping
-    /// fades to zero as the smallest singular value grows past `2·damping`.
+    /// Damped least squares with damping λ = `damping`·reach. With `adaptive`, the
+    /// damping fades to zero as the smallest singular value grows past `2λ`.
     DampedLeastSquares {
-        /// Damping λ.
+        /// Damping as a fraction of the chain's reach.
         damping: f64,
         /// Adapt λ from the smallest singular value.
         adaptive: bool,
@@ -51,8 +52,8 @@ impl IkMethod {
         Some(match name {
             "pinv" => Self::PseudoInverse { threshold: 1e-4 },
             "dls" => Self::DampedLeastSquares {
-                damping: 0.05,
-                adaptive: true,
+                damping: 0.01,
+                adaptive: false,
             },
             "sdls" => Self::SelectivelyDamped {
                 max_angle: std::f64::consts::FRAC_PI_4,
@@ -87,11 +88,17 @@ pub struct IkSettings {
 }
 
 impl Default for IkSettings {
-    /// Pseudo-inverse with a full step and a backtracking line search: on the
-    /// benchmark set it converges in the fewest iterations of the four methods.
+    /// Damped least squares (λ = 0.01·reach) with a full step and a backtracking
+    /// line search. On the 301-target benchmark it converges as often and in as
+    /// few iterations as the pseudo-inverse and SDLS, but each iteration needs only
+    /// a 3×3 Cholesky solve instead of an eigen-decomposition, so it is the fastest;
+    /// the damping also keeps steps bounded next to singular, stretched poses.
     fn default() -> Self {
         Self {
-            method: IkMethod::PseudoInverse { threshold: 1e-4 },
+            method: IkMethod::DampedLeastSquares {
+                damping: 0.01,
+                adaptive: false,
+            },
             tolerance: 1e-3,
             max_iterations: 100,
             max_angle_step: 0.5,
@@ -195,6 +202,10 @@ pub struct IkSolver {
     limits: Vec<Limit>,
     effectors: Vec<Effector>,
     fk_bones: Vec<usize>,
+    init_bones: Vec<usize>,
+    group_of: Vec<u32>,
+    mark: Vec<bool>,
+    w: Vec<f64>,
     moved: Vec<usize>,
     axes: Vec<DVec3>,
     joints: Vec<DVec3>,
@@ -213,6 +224,7 @@ pub struct IkSolver {
     rows: Vec<f64>,
     rhs: Vec<f64>,
     anchor: Option<Anchor>,
+    reach: f64,
     root_order: Option<AxisOrder>,
 }
 
@@ -266,20 +278,31 @@ impl IkSolver {
             .map(|c| c.reach)
             .fold(0.0, f64::max)
             .max(1e-12);
+        self.reach = reach;
         let margin = settings.obstacle_margin * reach;
         let clamp_len = settings.target_clamp * reach;
 
-        crate::kinematics::forward_kinematics(skeleton, pose, &mut self.world);
+        self.world
+            .resize(skeleton.bones.len(), BoneWorld::default());
+        for &i in &self.init_bones {
+            self.world[i] = bone_world(skeleton, pose, i, &self.world);
+        }
+        self.fk(skeleton, pose);
         self.anchor = chains.first().filter(|c| c.anchored).map(|c| Anchor {
             bone: c.start,
             rotation: self.world[c.start].rotation,
             position: self.world[c.start].start,
         });
         if settings.respect_limits {
+            let mut changed = false;
             for (d, l) in self.dofs.iter().zip(&self.limits) {
-                pose[d.index] = l.clamp(pose[d.index]);
+                let v = l.clamp(pose[d.index]);
+                changed |= v != pose[d.index];
+                pose[d.index] = v;
             }
-            self.update_world(skeleton, pose, true);
+            if changed {
+                self.update_world(skeleton, pose);
+            }
         }
         let (mut error, mut merit) = self.evaluate();
         let mut clearance = self.clearance(obstacles, margin, false);
@@ -300,7 +323,7 @@ impl IkSolver {
                 break;
             }
             iteration += 1;
-            self.build_jacobian(skeleton, pose);
+            self.build_jacobian(skeleton);
             self.clamped_error(clamp_len);
             self.step_with_limits(pose, settings);
             if !obstacles.is_empty() {
@@ -333,7 +356,7 @@ impl IkSolver {
                 if self.anchor.is_some() {
                     pose[root.clone()].copy_from_slice(&saved_root[..root.len()]);
                 }
-                self.update_world(skeleton, pose, false);
+                self.update_world(skeleton, pose);
                 let (e, m) = self.evaluate();
                 let c = self.clearance(obstacles, margin, false);
                 if m < merit && m.is_finite() && c >= clearance.min(0.0) {
@@ -354,7 +377,7 @@ impl IkSolver {
                     pose[d.index] = self.saved[k];
                 }
                 pose[root.clone()].copy_from_slice(&saved_root[..root.len()]);
-                self.update_world(skeleton, pose, false);
+                self.update_world(skeleton, pose);
             }
             if !accepted || stalls >= settings.stall_iterations {
                 status.reason = StopReason::Stalled;
@@ -424,7 +447,7 @@ impl IkSolver {
         self.effectors.clear();
         for (c, t) in chains.iter().zip(targets) {
             for d in &c.dofs {
-                if !self.dofs.iter().any(|x| x.index == d.index) {
+                if chains.len() == 1 || !self.dofs.iter().any(|x| x.index == d.index) {
                     self.dofs.push(*d);
                 }
             }
@@ -435,8 +458,10 @@ impl IkSolver {
             });
         }
         // Group dofs by bone, each bone's in channel order (the Jacobian walks them so).
-        self.dofs
-            .sort_by_key(|d| (skeleton.bones[d.bone].dof_offset, d.index));
+        if chains.len() > 1 {
+            self.dofs
+                .sort_by_key(|d| (skeleton.bones[d.bone].dof_offset, d.index));
+        }
         self.limits.clear();
         self.limits.extend(self.dofs.iter().map(|d| {
             let bone = &skeleton.bones[d.bone];
@@ -452,18 +477,36 @@ impl IkSolver {
                 .collect();
             self.root_order = Some(AxisOrder([rot[0], rot[1], rot[2]]));
         }
-        let moved = |q: usize| self.dofs.iter().any(|d| Chain::moves(skeleton, d, q));
         self.fk_bones.clear();
         self.moved.clear();
+        self.init_bones.clear();
+        self.mark.clear();
+        self.mark.resize(skeleton.bones.len(), false);
+        for c in chains {
+            for &b in &c.bones {
+                self.mark[b] = true;
+            }
+        }
         for &q in &skeleton.order {
-            let on_chain = chains.iter().any(|c| c.bones.contains(&q));
-            let m = moved(q);
-            if anchored || on_chain || (with_obstacles && m) {
+            let m = (anchored || with_obstacles)
+                && self.dofs.iter().any(|d| Chain::moves(skeleton, d, q));
+            if anchored || self.mark[q] || (with_obstacles && m) {
                 self.fk_bones.push(q);
+            } else if chains
+                .iter()
+                .any(|c| skeleton.is_ancestor_or_self(q, c.bones[c.bones.len() - 1]))
+            {
+                // Ancestors of the chain: computed once per solve.
+                self.init_bones.push(q);
             }
             if with_obstacles && m && skeleton.bones[q].length > 0.0 {
                 self.moved.push(q);
             }
+        }
+        self.group_of.clear();
+        self.group_of.resize(skeleton.bones.len(), u32::MAX);
+        for (k, d) in self.dofs.iter().enumerate().rev() {
+            self.group_of[d.bone] = k as u32;
         }
         let n = self.dofs.len();
         let blocks = self
@@ -483,13 +526,14 @@ impl IkSolver {
         self.col_norms.resize(n, 0.0);
         let m = 3 * blocks;
         self.eig_values.resize(m, 0.0);
+        self.w.resize(m, 0.0);
         self.eig_vectors.resize(m * m, 0.0);
         self.jtu.resize(n, 0.0);
     }
 
     /// Recomputes the bones the chain moves; re-anchors the start bone if needed.
-    fn update_world(&mut self, skeleton: &Skeleton, pose: &mut [f64], _first: bool) {
-        forward_kinematics_of(skeleton, pose, &self.fk_bones, &mut self.world);
+    fn update_world(&mut self, skeleton: &Skeleton, pose: &mut [f64]) {
+        self.fk(skeleton, pose);
         let (Some(a), Some(order)) = (self.anchor, self.root_order) else {
             return;
         };
@@ -515,6 +559,74 @@ impl IkSolver {
             w.rotation = r * w.rotation;
             w.start = map(w.start);
             w.end = map(w.end);
+        }
+        for (a, j) in self.axes.iter_mut().zip(self.joints.iter_mut()) {
+            *a = r * *a;
+            *j = map(*j);
+        }
+    }
+
+    /// FK of the moving bones; chain bones also get their dof axes and joints.
+    fn fk(&mut self, skeleton: &Skeleton, pose: &[f64]) {
+        for idx in 0..self.fk_bones.len() {
+            let i = self.fk_bones[idx];
+            let k0 = self.group_of[i];
+            if k0 == u32::MAX {
+                self.world[i] = bone_world(skeleton, pose, i, &self.world);
+                continue;
+            }
+            let k0 = k0 as usize;
+            let bone = &skeleton.bones[i];
+            let values = &pose[bone.dof_offset..bone.dof_offset + bone.dofs.len()];
+            let mut sincos = [(0.0, 1.0); 3];
+            let mut axes = [0usize; 3];
+            let mut r = 0;
+            let mut t = DVec3::ZERO;
+            let mut dl = 0.0;
+            for (c, &v) in bone.dofs.iter().zip(values) {
+                if let Some(axis) = c.rotation_axis() {
+                    sincos[r] = v.sin_cos();
+                    axes[r] = axis;
+                    r += 1;
+                } else if let Some(axis) = c.translation_axis() {
+                    t[axis] += v;
+                } else if *c == Channel::L {
+                    dl += v;
+                }
+            }
+            let (frame, base) = match bone.parent {
+                None => (bone.axis, skeleton.root_position),
+                Some(p) => (self.world[p].rotation * bone.axis, self.world[p].end),
+            };
+            let start = base + frame * t;
+            // M = R_r⋯R_1; the axis of angle j is frame·(R_r⋯R_{j+1})·e_j.
+            let mut after = frame;
+            for j in (0..r).rev() {
+                let sign = if self.dofs[k0 + j].reversed {
+                    -1.0
+                } else {
+                    1.0
+                };
+                self.axes[k0 + j] = after * unit_axis(axes[j]) * sign;
+                self.joints[k0 + j] = start;
+                after = mul_axis_rotation(after, axes[j], sincos[j]);
+            }
+            // `after` is now frame·M.
+            self.world[i] = match bone.parent {
+                None => BoneWorld {
+                    start,
+                    end: start,
+                    rotation: after,
+                },
+                Some(_) => {
+                    let rotation = after * bone.axis.transpose();
+                    BoneWorld {
+                        start,
+                        end: start + rotation * (bone.direction * (bone.length + dl)),
+                        rotation,
+                    }
+                }
+            };
         }
     }
 
@@ -548,33 +660,8 @@ impl IkSolver {
         (worst, merit.sqrt())
     }
 
-    fn build_jacobian(&mut self, skeleton: &Skeleton, pose: &[f64]) {
+    fn build_jacobian(&mut self, skeleton: &Skeleton) {
         let n = self.dofs.len();
-        let mut k = 0;
-        while k < n {
-            let b = self.dofs[k].bone;
-            let bone = &skeleton.bones[b];
-            let frame = match bone.parent {
-                None => bone.axis,
-                Some(p) => self.world[p].rotation * bone.axis,
-            };
-            let joint = self.world[b].start;
-            let group = self.dofs[k..].iter().take_while(|d| d.bone == b).count();
-            // M = R_r⋯R_1: the axis of angle j is frame·(R_r⋯R_{j+1})·e_j.
-            let mut after = DMat3::IDENTITY;
-            let mut j = group;
-            for (slot, c) in bone.dofs.iter().enumerate().rev() {
-                let Some(axis) = c.rotation_axis() else {
-                    continue;
-                };
-                j -= 1;
-                let sign = if self.dofs[k + j].reversed { -1.0 } else { 1.0 };
-                self.axes[k + j] = frame * (after * unit_axis(axis)) * sign;
-                self.joints[k + j] = joint;
-                after = after * axis_rotation(axis, pose[bone.dof_offset + slot]);
-            }
-            k += group;
-        }
         let mut block = 0;
         for e in &self.effectors {
             let w = e.target.weight;
@@ -760,6 +847,32 @@ impl IkSolver {
             self.delta.iter_mut().for_each(|d| *d *= alpha);
             return;
         }
+        if let IkMethod::DampedLeastSquares {
+            damping,
+            adaptive: false,
+        } = *method
+        {
+            if blocks == 1 {
+                // w = (JJᵀ + λ²I)⁻¹ e by Cholesky: no eigen needed.
+                let l = damping * self.reach;
+                let mut a = Matrix3::identity() * (l * l);
+                for j in &self.jac[..n] {
+                    let v = nalgebra::Vector3::new(j.x, j.y, j.z);
+                    a += v * v.transpose();
+                }
+                let e = self.residual[0];
+                let w = a
+                    .cholesky()
+                    .map(|c| c.solve(&nalgebra::Vector3::new(e.x, e.y, e.z)));
+                if let Some(w) = w {
+                    let w = DVec3::new(w.x, w.y, w.z);
+                    for k in 0..n {
+                        self.delta[k] = self.jac[k].dot(w);
+                    }
+                }
+                return;
+            }
+        }
         self.decompose();
         let largest = self.eig_values[..m]
             .iter()
@@ -775,67 +888,86 @@ impl IkSolver {
                 self.col_norms[k] = (0..blocks).map(|b| self.jac[b * n + k].length()).sum();
             }
         }
-        for i in 0..m {
-            let s2 = self.eig_values[i];
-            let sigma = s2.sqrt();
-            if sigma <= 1e-12 * largest.max(1e-300) {
-                continue;
-            }
-            match *method {
-                IkMethod::PseudoInverse { threshold } => {
-                    if sigma <= threshold {
-                        continue;
-                    }
-                    let ue = self.project(i);
-                    let f = ue / s2;
-                    for k in 0..n {
-                        self.delta[k] += f * self.jtu[k];
-                    }
+        if let IkMethod::SelectivelyDamped { max_angle } = *method {
+            for i in 0..m {
+                let s2 = self.eig_values[i];
+                let sigma = s2.sqrt();
+                if sigma <= 1e-12 * largest.max(1e-300) {
+                    continue;
                 }
-                IkMethod::DampedLeastSquares { damping, adaptive } => {
-                    let eps = 2.0 * damping;
-                    let l2 = if !adaptive {
-                        damping * damping
-                    } else if smallest < eps {
-                        (1.0 - (smallest / eps).powi(2)) * damping * damping
-                    } else {
-                        0.0
-                    };
-                    let ue = self.project(i);
-                    let f = ue / (s2 + l2);
-                    for k in 0..n {
-                        self.delta[k] += f * self.jtu[k];
-                    }
-                }
-                IkMethod::SelectivelyDamped { max_angle } => {
-                    let ue = self.project(i);
-                    // v_i = Jᵀu_i / σ_i.
-                    let u = &self.eig_vectors[i * m..(i + 1) * m];
-                    let big_n: f64 = (0..blocks)
-                        .map(|b| DVec3::new(u[3 * b], u[3 * b + 1], u[3 * b + 2]).length())
-                        .sum();
-                    let big_m: f64 = (0..n)
-                        .map(|k| (self.jtu[k] / sigma).abs() * self.col_norms[k])
-                        .sum::<f64>()
-                        / sigma;
-                    let gamma = max_angle
-                        * if big_m > 0.0 {
-                            (big_n / big_m).min(1.0)
-                        } else {
-                            1.0
-                        };
-                    let f = ue / s2;
-                    let largest_phi = (0..n).fold(0.0f64, |a, k| a.max((f * self.jtu[k]).abs()));
-                    let scale = if largest_phi > gamma {
-                        gamma / largest_phi
+                let ue = self.project(i);
+                // v_i = Jᵀu_i / σ_i.
+                let u = &self.eig_vectors[i * m..(i + 1) * m];
+                let big_n: f64 = (0..blocks)
+                    .map(|b| DVec3::new(u[3 * b], u[3 * b + 1], u[3 * b + 2]).length())
+                    .sum();
+                let big_m: f64 = (0..n)
+                    .map(|k| (self.jtu[k] / sigma).abs() * self.col_norms[k])
+                    .sum::<f64>()
+                    / sigma;
+                let gamma = max_angle
+                    * if big_m > 0.0 {
+                        (big_n / big_m).min(1.0)
                     } else {
                         1.0
                     };
-                    for k in 0..n {
-                        self.delta[k] += f * scale * self.jtu[k];
+                let f = ue / s2;
+                let largest_phi = (0..n).fold(0.0f64, |a, k| a.max((f * self.jtu[k]).abs()));
+                let scale = if largest_phi > gamma {
+                    gamma / largest_phi
+                } else {
+                    1.0
+                };
+                for k in 0..n {
+                    self.delta[k] += f * scale * self.jtu[k];
+                }
+            }
+        } else {
+            // Δθ = Jᵀ·w with w = Σ u_i (u_iᵀe) / f(σ_i²): one pass over J.
+            let l2 = match *method {
+                IkMethod::DampedLeastSquares { damping, adaptive } => {
+                    let l = damping * self.reach;
+                    let eps = 2.0 * l;
+                    if !adaptive {
+                        l * l
+                    } else if smallest < eps {
+                        (1.0 - (smallest / eps).powi(2)) * l * l
+                    } else {
+                        0.0
                     }
                 }
-                IkMethod::Transpose => unreachable!("handled above"),
+                _ => 0.0,
+            };
+            let threshold = match *method {
+                IkMethod::PseudoInverse { threshold } => threshold,
+                _ => 0.0,
+            };
+            self.w[..m].iter_mut().for_each(|x| *x = 0.0);
+            for i in 0..m {
+                let s2 = self.eig_values[i];
+                let sigma = s2.sqrt();
+                if sigma <= threshold || sigma <= 1e-12 * largest.max(1e-300) {
+                    continue;
+                }
+                let u = &self.eig_vectors[i * m..(i + 1) * m];
+                let ue: f64 = (0..blocks)
+                    .map(|b| DVec3::new(u[3 * b], u[3 * b + 1], u[3 * b + 2]).dot(self.residual[b]))
+                    .sum();
+                let f = ue / (s2 + l2);
+                for r in 0..m {
+                    self.w[r] += f * u[r];
+                }
+            }
+            for k in 0..n {
+                let mut s = 0.0;
+                for b in 0..blocks {
+                    s += self.jac[b * n + k].dot(DVec3::new(
+                        self.w[3 * b],
+                        self.w[3 * b + 1],
+                        self.w[3 * b + 2],
+                    ));
+                }
+                self.delta[k] = s;
             }
         }
         if let IkMethod::SelectivelyDamped { max_angle } = method {
@@ -925,11 +1057,204 @@ impl IkSolver {
     }
 }
 
+/// `m · R_axis(θ)` from (sin θ, cos θ): only two columns change.
+#[inline]
+fn mul_axis_rotation(m: DMat3, axis: usize, (s, c): (f64, f64)) -> DMat3 {
+    let (x, y, z) = (m.x_axis, m.y_axis, m.z_axis);
+    match axis {
+        0 => DMat3::from_cols(x, y * c + z * s, z * c - y * s),
+        1 => DMat3::from_cols(x * c - z * s, y, x * s + z * c),
+        _ => DMat3::from_cols(x * c + y * s, y * c - x * s, z),
+    }
+}
+
 /// Scales `delta` so no entry exceeds `max` in size.
 fn limit_step(delta: &mut [f64], max: f64) {
     let largest = delta.iter().fold(0.0f64, |m, d| m.max(d.abs()));
     if largest > max {
         let s = max / largest;
         delta.iter_mut().for_each(|d| *d *= s);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::acclaim::{parse_amc, parse_asf};
+    use crate::kinematics::{LoadOptions, Motion, forward_kinematics};
+
+    fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
+        let root = env!("CARGO_MANIFEST_DIR");
+        let a = parse_asf(&std::fs::read(format!("{root}/{asf}")).unwrap()).unwrap();
+        let m = parse_amc(&std::fs::read(format!("{root}/{amc}")).unwrap(), &a).unwrap();
+        let o = LoadOptions::default();
+        let s = Skeleton::from_asf(&a, &o);
+        let motion = Motion::from_amc(&m, &s, &o);
+        (s, motion)
+    }
+
+    /// A tiny deterministic generator (no dev-dependency needed in unit tests).
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    fn random_pose(s: &Skeleton, base: &[f64], rng: &mut Lcg) -> Vec<f64> {
+        let mut p = base.to_vec();
+        for b in &s.bones {
+            for (k, c) in b.dofs.iter().enumerate() {
+                if c.rotation_axis().is_some() {
+                    p[b.dof_offset + k] = (rng.next() - 0.5) * 3.0;
+                }
+            }
+        }
+        p
+    }
+
+    /// Effector position as the solver sees it (anchored for two-branch chains).
+    fn tip(solver: &mut IkSolver, s: &Skeleton, pose: &[f64], end: usize) -> DVec3 {
+        let mut p = pose.to_vec();
+        solver.update_world(s, &mut p);
+        solver.world[end].end
+    }
+
+    #[test]
+    fn jacobian_matches_central_differences() {
+        let cases = [
+            (
+                "assets/acclaim/cmu/02/02.asf",
+                "assets/acclaim/cmu/02/02_01.amc",
+                vec![
+                    ("lowerback", "rfingers"),
+                    ("lfingers", "rfingers"),
+                    ("root", "head"),
+                    ("lhipjoint", "ltoes"),
+                    ("rtoes", "lthumb"),
+                ],
+            ),
+            (
+                "tests/data/acclaim/generated/s101.asf",
+                "tests/data/acclaim/generated/s101.amc",
+                vec![],
+            ),
+            (
+                "tests/data/acclaim/generated/s102.asf",
+                "tests/data/acclaim/generated/s102.amc",
+                vec![],
+            ),
+            (
+                "tests/data/acclaim/generated/s103.asf",
+                "tests/data/acclaim/generated/s103.amc",
+                vec![],
+            ),
+        ];
+        let mut rng = Lcg(7);
+        let mut checked = 0;
+        for (asf, amc, named) in cases {
+            let (s, m) = load(asf, amc);
+            let mut pairs: Vec<(usize, usize)> = named
+                .iter()
+                .map(|(a, b)| (s.bone_index(a).unwrap(), s.bone_index(b).unwrap()))
+                .collect();
+            if pairs.is_empty() {
+                // Random bone pairs, both ancestor chains and chains through a common ancestor.
+                let n = s.bones.len();
+                for _ in 0..6 {
+                    pairs.push((
+                        (rng.next() * n as f64) as usize,
+                        (rng.next() * n as f64) as usize,
+                    ));
+                }
+            }
+            for (start, end) in pairs {
+                let Ok(chain) = Chain::new(&s, start, end) else {
+                    continue;
+                };
+                for _ in 0..3 {
+                    let pose = random_pose(&s, m.frame(0), &mut rng);
+                    let mut solver = IkSolver::new();
+                    let target = Target::at(DVec3::ZERO);
+                    solver.prepare(
+                        &s,
+                        std::slice::from_ref(&chain),
+                        std::slice::from_ref(&target),
+                        false,
+                    );
+                    solver.world.resize(s.bones.len(), BoneWorld::default());
+                    forward_kinematics(&s, &pose, &mut solver.world);
+                    solver.anchor = chain.anchored.then(|| Anchor {
+                        bone: chain.start,
+                        rotation: solver.world[chain.start].rotation,
+                        position: solver.world[chain.start].start,
+                    });
+                    let mut p = pose.clone();
+                    solver.update_world(&s, &mut p);
+                    solver.build_jacobian(&s);
+                    let n = solver.dofs.len();
+                    let scale = chain.reach.max(1.0);
+                    for k in 0..n {
+                        let h = 1e-6;
+                        let idx = solver.dofs[k].index;
+                        let (mut a, mut b) = (pose.clone(), pose.clone());
+                        a[idx] += h;
+                        b[idx] -= h;
+                        let mut probe = solver.clone();
+                        let fd = (tip(&mut probe, &s, &a, end) - tip(&mut probe, &s, &b, end))
+                            / (2.0 * h);
+                        let col = solver.jac[k];
+                        let err = (fd - col).length() / scale;
+                        assert!(
+                            err <= 1e-6,
+                            "{asf} chain {start}->{end} dof {k}: {col} vs {fd}"
+                        );
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 200, "only {checked} columns checked");
+    }
+
+    #[test]
+    fn solver_fk_matches_forward_kinematics() {
+        let (s, m) = load(
+            "assets/acclaim/cmu/07/07-walk.asf",
+            "assets/acclaim/cmu/07/07_05-walk.amc",
+        );
+        let chain = Chain::from_names(&s, "root", "lfingers").unwrap();
+        let mut solver = IkSolver::new();
+        let mut pose = m.frame(40).to_vec();
+        let settings = IkSettings {
+            max_iterations: 0,
+            ..IkSettings::default()
+        };
+        solver
+            .solve(
+                &s,
+                &chain,
+                &Target::at(DVec3::ZERO),
+                &mut pose,
+                &[],
+                &settings,
+            )
+            .unwrap();
+        let mut world = Vec::new();
+        forward_kinematics(&s, &pose, &mut world);
+        for &b in &chain.bones {
+            assert!((world[b].end - solver.world()[b].end).length() < 1e-12);
+            assert!(
+                (world[b].rotation - solver.world()[b].rotation)
+                    .abs()
+                    .to_cols_array()
+                    .iter()
+                    .all(|d| *d < 1e-12)
+            );
+        }
     }
 }
