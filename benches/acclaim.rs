@@ -10,13 +10,9 @@ fn parse(c: &mut Criterion) {
     let asf = parse_asf(&asf_bytes).unwrap();
     let mut g = c.benchmark_group("parse");
     g.throughput(Throughput::Bytes(amc_bytes.len() as u64));
-    g.bench_function("amc_07_05_walk", |b| {
-        b.iter(|| parse_amc(black_box(&amc_bytes), &asf).unwrap())
-    });
+    g.bench_function("amc_07_05_walk", |b| b.iter(|| parse_amc(black_box(&amc_bytes), &asf).unwrap()));
     g.throughput(Throughput::Bytes(asf_bytes.len() as u64));
-    g.bench_function("asf_07_walk", |b| {
-        b.iter(|| parse_asf(black_box(&asf_bytes)).unwrap())
-    });
+    g.bench_function("asf_07_walk", |b| b.iter(|| parse_asf(black_box(&asf_bytes)).unwrap()));
     g.finish();
 }
 

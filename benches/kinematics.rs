@@ -7,11 +7,7 @@ use std::hint::black_box;
 
 fn fk(c: &mut Criterion) {
     let asf = parse_asf(&std::fs::read("assets/acclaim/cmu/07/07-walk.asf").unwrap()).unwrap();
-    let amc = parse_amc(
-        &std::fs::read("assets/acclaim/cmu/07/07_05-walk.amc").unwrap(),
-        &asf,
-    )
-    .unwrap();
+    let amc = parse_amc(&std::fs::read("assets/acclaim/cmu/07/07_05-walk.amc").unwrap(), &asf).unwrap();
     let options = LoadOptions::default();
     let skeleton = Skeleton::from_asf(&asf, &options);
     let motion = Motion::from_amc(&amc, &skeleton, &options);

@@ -31,22 +31,13 @@ fn run() -> Result<(), String> {
 
     let mut out = BufWriter::new(std::io::stdout().lock());
     let io = |e: std::io::Error| e.to_string();
-    writeln!(
-        out,
-        "frame,bone_index,bone_name,start_x,start_y,start_z,end_x,end_y,end_z"
-    )
-    .map_err(io)?;
+    writeln!(out, "frame,bone_index,bone_name,start_x,start_y,start_z,end_x,end_y,end_z").map_err(io)?;
     let mut world: Vec<BoneWorld> = Vec::new();
     for f in 0..motion.frame_count() {
         forward_kinematics(&skeleton, motion.frame(f), &mut world);
         for (i, (bone, w)) in skeleton.bones.iter().zip(&world).enumerate() {
             let (s, e) = (w.start, w.end);
-            writeln!(
-                out,
-                "{f},{i},{},{},{},{},{},{},{}",
-                bone.name, s.x, s.y, s.z, e.x, e.y, e.z
-            )
-            .map_err(io)?;
+            writeln!(out, "{f},{i},{},{},{},{},{},{},{}", bone.name, s.x, s.y, s.z, e.x, e.y, e.z).map_err(io)?;
         }
     }
     out.flush().map_err(io)

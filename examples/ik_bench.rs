@@ -44,10 +44,7 @@ fn parse_args() -> Result<Args, String> {
     let mut i = 0;
     let take = |i: &mut usize, n: usize| -> Result<Vec<String>, String> {
         let flag = raw[*i].clone();
-        let vals = raw
-            .get(*i + 1..*i + 1 + n)
-            .ok_or(format!("{flag} needs {n} value(s)"))?
-            .to_vec();
+        let vals = raw.get(*i + 1..*i + 1 + n).ok_or(format!("{flag} needs {n} value(s)"))?.to_vec();
         *i += 1 + n;
         Ok(vals)
     };
@@ -63,14 +60,11 @@ fn parse_args() -> Result<Args, String> {
             "--targets" => a.targets = take(&mut i, 1)?.remove(0),
             "--solver" => {
                 let s = take(&mut i, 1)?.remove(0);
-                a.settings.method =
-                    IkMethod::from_name(&s).ok_or(format!("unknown solver `{s}`"))?;
+                a.settings.method = IkMethod::from_name(&s).ok_or(format!("unknown solver `{s}`"))?;
             }
             "--tolerance" => a.settings.tolerance = num(&take(&mut i, 1)?[0])?,
             "--max-iterations" => {
-                a.settings.max_iterations = take(&mut i, 1)?[0]
-                    .parse()
-                    .map_err(|_| "bad --max-iterations")?
+                a.settings.max_iterations = take(&mut i, 1)?[0].parse().map_err(|_| "bad --max-iterations")?
             }
             "--repeats" => a.repeats = take(&mut i, 1)?[0].parse().map_err(|_| "bad --repeats")?,
             "--no-limits" => {
@@ -82,22 +76,12 @@ fn parse_args() -> Result<Args, String> {
                 i += 1;
             }
             "--box" => {
-                let v: Vec<f64> = take(&mut i, 6)?
-                    .iter()
-                    .map(|s| num(s))
-                    .collect::<Result<_, _>>()?;
-                a.obstacles.push(Obstacle::cuboid(
-                    DVec3::new(v[0], v[1], v[2]),
-                    DVec3::new(v[3], v[4], v[5]),
-                ));
+                let v: Vec<f64> = take(&mut i, 6)?.iter().map(|s| num(s)).collect::<Result<_, _>>()?;
+                a.obstacles.push(Obstacle::cuboid(DVec3::new(v[0], v[1], v[2]), DVec3::new(v[3], v[4], v[5])));
             }
             "--sphere" => {
-                let v: Vec<f64> = take(&mut i, 4)?
-                    .iter()
-                    .map(|s| num(s))
-                    .collect::<Result<_, _>>()?;
-                a.obstacles
-                    .push(Obstacle::sphere(DVec3::new(v[0], v[1], v[2]), v[3]));
+                let v: Vec<f64> = take(&mut i, 4)?.iter().map(|s| num(s)).collect::<Result<_, _>>()?;
+                a.obstacles.push(Obstacle::sphere(DVec3::new(v[0], v[1], v[2]), v[3]));
             }
             other => return Err(format!("unknown argument `{other}`")),
         }
@@ -135,11 +119,7 @@ fn read_targets(path: &str) -> Result<Vec<DVec3>, String> {
 
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        f64::NAN
-    } else {
-        v[v.len() / 2]
-    }
+    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
 }
 
 fn run() -> Result<(), String> {
@@ -150,11 +130,7 @@ fn run() -> Result<(), String> {
     let skeleton = Skeleton::from_asf(&asf, &a.options);
     let motion = Motion::from_amc(&amc, &skeleton, &a.options);
     if a.frame >= motion.frame_count() {
-        return Err(format!(
-            "--frame {} but the motion has {} frames",
-            a.frame,
-            motion.frame_count()
-        ));
+        return Err(format!("--frame {} but the motion has {} frames", a.frame, motion.frame_count()));
     }
     let chain = Chain::from_names(&skeleton, &a.start, &a.end).map_err(|e| e.to_string())?;
     let targets = read_targets(&a.targets)?;
@@ -171,29 +147,15 @@ fn run() -> Result<(), String> {
             pose.copy_from_slice(&start_pose.values);
             let t0 = Instant::now();
             let s = solver
-                .solve(
-                    &skeleton,
-                    &chain,
-                    &target,
-                    &mut pose,
-                    &a.obstacles,
-                    &a.settings,
-                )
+                .solve(&skeleton, &chain, &target, &mut pose, &a.obstacles, &a.settings)
                 .map_err(|e| format!("target {id}: {e}"))?;
             times.push(t0.elapsed().as_secs_f64() * 1e6);
             status = Some(s);
         }
         let s = status.expect("repeats >= 5");
         let us = median(&mut times);
-        let clearance = if a.obstacles.is_empty() {
-            String::new()
-        } else {
-            format!("{:.6e}", s.min_clearance)
-        };
-        println!(
-            "{id},{},{},{:.6e},{us:.2},{clearance}",
-            s.converged as u8, s.iterations, s.error
-        );
+        let clearance = if a.obstacles.is_empty() { String::new() } else { format!("{:.6e}", s.min_clearance) };
+        println!("{id},{},{},{:.6e},{us:.2},{clearance}", s.converged as u8, s.iterations, s.error);
         converged += s.converged as usize;
         iters.push(s.iterations as f64);
         micros.push(us);

@@ -4,56 +4,20 @@ use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
 
 const CASES: &[(&str, &str, &str)] = &[
-    (
-        "assets/acclaim/cmu/02/02.asf",
-        "assets/acclaim/cmu/02/02_01.amc",
-        "cmu_02_01",
-    ),
-    (
-        "assets/acclaim/cmu/07/07-walk.asf",
-        "assets/acclaim/cmu/07/07_05-walk.amc",
-        "cmu_07_05",
-    ),
-    (
-        "assets/acclaim/cmu/09/09-run.asf",
-        "assets/acclaim/cmu/09/09_06-run.amc",
-        "cmu_09_06",
-    ),
-    (
-        "assets/acclaim/cmu/13/13.asf",
-        "assets/acclaim/cmu/13/13_39.amc",
-        "cmu_13_39",
-    ),
-    (
-        "assets/acclaim/cmu/35/35.asf",
-        "assets/acclaim/cmu/35/35_01.amc",
-        "cmu_35_01",
-    ),
-    (
-        "assets/acclaim/cmu/misc/backflip.asf",
-        "assets/acclaim/cmu/misc/backflip.amc",
-        "cmu_backflip",
-    ),
+    ("assets/acclaim/cmu/02/02.asf", "assets/acclaim/cmu/02/02_01.amc", "cmu_02_01"),
+    ("assets/acclaim/cmu/07/07-walk.asf", "assets/acclaim/cmu/07/07_05-walk.amc", "cmu_07_05"),
+    ("assets/acclaim/cmu/09/09-run.asf", "assets/acclaim/cmu/09/09_06-run.amc", "cmu_09_06"),
+    ("assets/acclaim/cmu/13/13.asf", "assets/acclaim/cmu/13/13_39.amc", "cmu_13_39"),
+    ("assets/acclaim/cmu/35/35.asf", "assets/acclaim/cmu/35/35_01.amc", "cmu_35_01"),
+    ("assets/acclaim/cmu/misc/backflip.asf", "assets/acclaim/cmu/misc/backflip.amc", "cmu_backflip"),
     (
         "tests/data/acclaim/synthetic/09-run.rad.asf",
         "tests/data/acclaim/synthetic/09_06-run.rad.amc",
         "synthetic_09_06_rad",
     ),
-    (
-        "tests/data/acclaim/generated/s101.asf",
-        "tests/data/acclaim/generated/s101.amc",
-        "generated_s101",
-    ),
-    (
-        "tests/data/acclaim/generated/s102.asf",
-        "tests/data/acclaim/generated/s102.amc",
-        "generated_s102",
-    ),
-    (
-        "tests/data/acclaim/generated/s103.asf",
-        "tests/data/acclaim/generated/s103.amc",
-        "generated_s103",
-    ),
+    ("tests/data/acclaim/generated/s101.asf", "tests/data/acclaim/generated/s101.amc", "generated_s101"),
+    ("tests/data/acclaim/generated/s102.asf", "tests/data/acclaim/generated/s102.amc", "generated_s102"),
+    ("tests/data/acclaim/generated/s103.asf", "tests/data/acclaim/generated/s103.amc", "generated_s103"),
 ];
 
 fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
@@ -87,32 +51,20 @@ fn fk_matches_every_reference() {
                 let want: f64 = want.parse().unwrap();
                 let rel = (g - want).abs() / want.abs().max(1.0);
                 worst = worst.max(rel);
-                assert!(
-                    rel <= 1e-9,
-                    "{name} frame {frame} bone {}: {g} vs {want}",
-                    cols[2]
-                );
+                assert!(rel <= 1e-9, "{name} frame {frame} bone {}: {g} vs {want}", cols[2]);
             }
             rows += 1;
         }
-        assert!(
-            rows >= skeleton.bones.len() * 2,
-            "{name}: reference too small"
-        );
+        assert!(rows >= skeleton.bones.len() * 2, "{name}: reference too small");
         println!("{name}: {rows} rows, worst relative error {worst:e}");
     }
 }
 
 #[test]
 fn radians_and_degrees_files_agree() {
-    let (sd, md) = load(
-        "assets/acclaim/cmu/09/09-run.asf",
-        "assets/acclaim/cmu/09/09_06-run.amc",
-    );
-    let (sr, mr) = load(
-        "tests/data/acclaim/synthetic/09-run.rad.asf",
-        "tests/data/acclaim/synthetic/09_06-run.rad.amc",
-    );
+    let (sd, md) = load("assets/acclaim/cmu/09/09-run.asf", "assets/acclaim/cmu/09/09_06-run.amc");
+    let (sr, mr) =
+        load("tests/data/acclaim/synthetic/09-run.rad.asf", "tests/data/acclaim/synthetic/09_06-run.rad.amc");
     let (mut a, mut b) = (Vec::new(), Vec::new());
     for f in (0..md.frame_count()).step_by(37) {
         forward_kinematics(&sd, md.frame(f), &mut a);
@@ -126,21 +78,11 @@ fn radians_and_degrees_files_agree() {
 #[test]
 fn scale_multiplies_lengths_and_translations() {
     let asf = parse_asf(&std::fs::read("assets/acclaim/cmu/02/02.asf").unwrap()).unwrap();
-    let amc = parse_amc(
-        &std::fs::read("assets/acclaim/cmu/02/02_01.amc").unwrap(),
-        &asf,
-    )
-    .unwrap();
+    let amc = parse_amc(&std::fs::read("assets/acclaim/cmu/02/02_01.amc").unwrap(), &asf).unwrap();
     let one = LoadOptions::default();
     let fifth = LoadOptions { scale: 0.2, ..one };
-    let (s1, s2) = (
-        Skeleton::from_asf(&asf, &one),
-        Skeleton::from_asf(&asf, &fifth),
-    );
-    let (m1, m2) = (
-        Motion::from_amc(&amc, &s1, &one),
-        Motion::from_amc(&amc, &s2, &fifth),
-    );
+    let (s1, s2) = (Skeleton::from_asf(&asf, &one), Skeleton::from_asf(&asf, &fifth));
+    let (m1, m2) = (Motion::from_amc(&amc, &s1, &one), Motion::from_amc(&amc, &s2, &fifth));
     let (mut a, mut b) = (Vec::new(), Vec::new());
     forward_kinematics(&s1, m1.frame(3), &mut a);
     forward_kinematics(&s2, m2.frame(3), &mut b);
@@ -152,10 +94,7 @@ fn scale_multiplies_lengths_and_translations() {
 #[test]
 fn odd_exporters_load() {
     // Tabs, un-normalised directions, child-first hierarchy, root line not first.
-    let (s, m) = load(
-        "tests/data/acclaim/variants/pyasfamc/test.asf",
-        "tests/data/acclaim/variants/pyasfamc/test.amc",
-    );
+    let (s, m) = load("tests/data/acclaim/variants/pyasfamc/test.asf", "tests/data/acclaim/variants/pyasfamc/test.amc");
     assert!(m.frame_count() > 0);
     let mut w = Vec::new();
     forward_kinematics(&s, m.frame(0), &mut w);
@@ -169,25 +108,14 @@ fn odd_exporters_load() {
         assert!(n == 0.0 || (n - 1.0).abs() < 1e-12);
     }
     // Bone lines in no ASF order, against a CMU skeleton; CRLF files.
-    let (_, z) = load(
-        "assets/acclaim/cmu/02/02.asf",
-        "tests/data/acclaim/dm_control/zeros.amc",
-    );
+    let (_, z) = load("assets/acclaim/cmu/02/02.asf", "tests/data/acclaim/dm_control/zeros.amc");
     assert_eq!(z.frame_count(), 7);
     assert!(z.values.iter().all(|v| *v == 0.0));
-    let (_, crlf) = load(
-        "assets/acclaim/cmu/35/35.asf",
-        "assets/acclaim/cmu/35/35_01.amc",
-    );
+    let (_, crlf) = load("assets/acclaim/cmu/35/35.asf", "assets/acclaim/cmu/35/35_01.amc");
     assert!(crlf.frame_count() > 100);
-    let (_, nfs) = load(
-        "assets/acclaim/cmu/09/09-run.asf",
-        "tests/data/acclaim/synthetic/09_06-run.no_fully_specified.amc",
-    );
-    let (_, full) = load(
-        "assets/acclaim/cmu/09/09-run.asf",
-        "assets/acclaim/cmu/09/09_06-run.amc",
-    );
+    let (_, nfs) =
+        load("assets/acclaim/cmu/09/09-run.asf", "tests/data/acclaim/synthetic/09_06-run.no_fully_specified.amc");
+    let (_, full) = load("assets/acclaim/cmu/09/09-run.asf", "assets/acclaim/cmu/09/09_06-run.amc");
     assert_eq!(nfs.values, full.values);
     for skel in [
         "assets/acclaim/cmu/11/11.asf",
@@ -202,16 +130,13 @@ fn odd_exporters_load() {
 
 #[test]
 fn spec_features() {
-    let asf = parse_asf(&std::fs::read("tests/data/acclaim/synthetic/spec_features.asf").unwrap())
-        .unwrap();
+    let asf = parse_asf(&std::fs::read("tests/data/acclaim/synthetic/spec_features.asf").unwrap()).unwrap();
     let waist = &asf.bones[0];
     assert_eq!(waist.dofs.len(), 7);
     assert_eq!(waist.limits[0], (f64::NEG_INFINITY, f64::INFINITY));
     assert_eq!(waist.bodymass, Some(10.0));
-    let (s, m) = load(
-        "tests/data/acclaim/synthetic/spec_features.asf",
-        "tests/data/acclaim/synthetic/spec_features.amc",
-    );
+    let (s, m) =
+        load("tests/data/acclaim/synthetic/spec_features.asf", "tests/data/acclaim/synthetic/spec_features.amc");
     assert_eq!(m.frame_count(), 2);
     let mut w = Vec::new();
     forward_kinematics(&s, m.frame(0), &mut w);

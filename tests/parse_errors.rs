@@ -62,11 +62,8 @@ fn err_amc(text: &str) -> ParseError {
 fn tiny_files_parse() {
     let a = asf();
     assert_eq!(a.bone_count(), 3);
-    let m = parse_amc(
-        b":FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0 0 0 0 0\nhip 1 2\n2\nhip 3 4\nroot 1 1 1 1 1 1\n",
-        &a,
-    )
-    .unwrap();
+    let m = parse_amc(b":FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0 0 0 0 0\nhip 1 2\n2\nhip 3 4\nroot 1 1 1 1 1 1\n", &a)
+        .unwrap();
     assert_eq!(m.frame_count(), 2);
     assert_eq!(m.frame(1), &[1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 3.0, 4.0]);
 }
@@ -84,9 +81,7 @@ fn bad_number() {
 
 #[test]
 fn missing_section() {
-    let text = ASF
-        .replace(":root", ":skin")
-        .replace("  order TX TY TZ RX RY RZ\n", "");
+    let text = ASF.replace(":root", ":skin").replace("  order TX TY TZ RX RY RZ\n", "");
     let e = parse_asf(text.as_bytes()).unwrap_err();
     assert_eq!(e.kind, K::MissingSection("root"));
     let e = parse_asf(ASF.split(":hierarchy").next().unwrap().as_bytes()).unwrap_err();
@@ -133,14 +128,7 @@ fn duplicate_parent() {
 fn limits_count() {
     let e = err_asf(21, "");
     assert_eq!(e.line, 22);
-    assert_eq!(
-        e.kind,
-        K::LimitsCount {
-            bone: "hip".into(),
-            dofs: 2,
-            limits: 1
-        }
-    );
+    assert_eq!(e.kind, K::LimitsCount { bone: "hip".into(), dofs: 2, limits: 1 });
     let e = err_asf(20, "    limits (-90 90");
     assert_eq!(e.line, 21);
 }
@@ -154,15 +142,7 @@ fn bad_keywords_and_orders() {
     let e = err_asf(8, "  order TX TY TZ RX RY RX");
     assert_eq!(e.line, 8);
     let e = err_asf(16, "    direction 0 1");
-    assert_eq!(
-        (e.line, e.kind),
-        (
-            16,
-            K::MissingValue {
-                expected: "three direction values"
-            }
-        )
-    );
+    assert_eq!((e.line, e.kind), (16, K::MissingValue { expected: "three direction values" }));
     // An unknown keyword is a warning.
     let a = asf_with(14, "    colour red").unwrap();
     assert_eq!(a.warnings.len(), 1);
@@ -174,12 +154,7 @@ fn bad_keywords_and_orders() {
 #[test]
 fn unterminated_block() {
     let e = err_asf(29, "");
-    assert_eq!(
-        e.kind,
-        K::UnexpectedEof {
-            expected: "`end` of the bone block"
-        }
-    );
+    assert_eq!(e.kind, K::UnexpectedEof { expected: "`end` of the bone block" });
     assert_eq!(e.line, 30);
 }
 
@@ -193,52 +168,17 @@ fn unknown_bone_in_amc() {
 fn wrong_value_count() {
     let e = err_amc(":DEGREES\n1\nroot 0 0 0 0 0 0\nhip 1 2 3\n");
     assert_eq!(e.line, 4);
-    assert_eq!(
-        e.kind,
-        K::WrongValueCount {
-            bone: "hip".into(),
-            expected: 2,
-            found: 3
-        }
-    );
+    assert_eq!(e.kind, K::WrongValueCount { bone: "hip".into(), expected: 2, found: 3 });
     let e = err_amc("1\r\nroot 0 0 0 0 0\r\nhip 1 2\r\n");
-    assert_eq!(
-        (e.line, e.kind),
-        (
-            2,
-            K::WrongValueCount {
-                bone: "root".into(),
-                expected: 6,
-                found: 5
-            }
-        )
-    );
+    assert_eq!((e.line, e.kind), (2, K::WrongValueCount { bone: "root".into(), expected: 6, found: 5 }));
 }
 
 #[test]
 fn truncated_frame() {
     let e = err_amc("1\nroot 0 0 0 0 0 0\nhip 1 2\n2\nroot 0 0 0 0 0 0\n");
-    assert_eq!(
-        (e.line, e.kind),
-        (
-            5,
-            K::TruncatedFrame {
-                frame: 2,
-                missing: "hip".into()
-            }
-        )
-    );
+    assert_eq!((e.line, e.kind), (5, K::TruncatedFrame { frame: 2, missing: "hip".into() }));
     let e = err_amc("1\nroot 0 0 0 0 0 0\n2\nroot 0 0 0 0 0 0\nhip 1 2\n");
-    assert_eq!(
-        (e.line, e.kind),
-        (
-            3,
-            K::TruncatedFrame {
-                frame: 1,
-                missing: "hip".into()
-            }
-        )
-    );
+    assert_eq!((e.line, e.kind), (3, K::TruncatedFrame { frame: 1, missing: "hip".into() }));
 }
 
 #[test]
@@ -246,16 +186,7 @@ fn other_amc_errors() {
     let e = err_amc("root 0 0 0 0 0 0\n");
     assert_eq!(e.line, 1);
     let e = err_amc("1\nroot 0 0 0 0 0 0\nhip 1 2\nhip 1 2\n");
-    assert_eq!(
-        (e.line, e.kind),
-        (
-            4,
-            K::DuplicateBoneInFrame {
-                bone: "hip".into(),
-                frame: 1
-            }
-        )
-    );
+    assert_eq!((e.line, e.kind), (4, K::DuplicateBoneInFrame { bone: "hip".into(), frame: 1 }));
     let e = err_amc("1\nroot 0 0 0 0 0 inf\nhip 1 2\n");
     assert_eq!(e.line, 2);
     let e = parse_amc(b"1\nroot 0 0 0 0 0 0\nhip 1 \xff\n", &asf()).unwrap_err();
@@ -265,13 +196,11 @@ fn other_amc_errors() {
 #[test]
 fn real_truncated_files() {
     let asf = parse_asf(&std::fs::read("assets/acclaim/cmu/09/09-run.asf").unwrap()).unwrap();
-    let mid_line =
-        std::fs::read("tests/data/acclaim/synthetic/09_06-run.truncated_midline.amc").unwrap();
+    let mid_line = std::fs::read("tests/data/acclaim/synthetic/09_06-run.truncated_midline.amc").unwrap();
     let e = parse_amc(&mid_line, &asf).unwrap_err();
     assert_eq!(e.line, 4209);
     assert!(matches!(e.kind, K::WrongValueCount { found: 1, .. }));
-    let mid_frame =
-        std::fs::read("tests/data/acclaim/synthetic/09_06-run.truncated_midframe.amc").unwrap();
+    let mid_frame = std::fs::read("tests/data/acclaim/synthetic/09_06-run.truncated_midframe.amc").unwrap();
     let e = parse_amc(&mid_frame, &asf).unwrap_err();
     assert_eq!(e.line, 4214);
     assert!(matches!(e.kind, K::TruncatedFrame { frame: 141, .. }));

@@ -106,14 +106,8 @@ fn apply(src: &[u8], muts: &[Mutation]) -> Vec<u8> {
             }
             Mutation::DuplicateLine(i) => {
                 let (s, _) = pick(*i);
-                let ls = b[..s]
-                    .iter()
-                    .rposition(|&c| c == b'\n')
-                    .map_or(0, |p| p + 1);
-                let le = b[s..]
-                    .iter()
-                    .position(|&c| c == b'\n')
-                    .map_or(b.len(), |p| s + p + 1);
+                let ls = b[..s].iter().rposition(|&c| c == b'\n').map_or(0, |p| p + 1);
+                let le = b[s..].iter().position(|&c| c == b'\n').map_or(b.len(), |p| s + p + 1);
                 let line = b[ls..le].to_vec();
                 b.splice(ls..ls, line);
             }
@@ -132,11 +126,7 @@ fn apply(src: &[u8], muts: &[Mutation]) -> Vec<u8> {
 
 fn check_error(e: &ParseError, src: &[u8]) {
     let lines = src.iter().filter(|&&c| c == b'\n' || c == b'\r').count() + 1;
-    assert!(
-        e.line >= 1 && e.line <= lines,
-        "error line {} outside 1..={lines}: {e}",
-        e.line
-    );
+    assert!(e.line >= 1 && e.line <= lines, "error line {} outside 1..={lines}: {e}", e.line);
     assert!(e.to_string().starts_with(&format!("line {}:", e.line)));
 }
 

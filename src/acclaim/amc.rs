@@ -82,19 +82,14 @@ pub fn parse_amc(bytes: &[u8], asf: &Asf) -> Result<Amc, ParseError> {
                 return Err(ParseError::at(
                     n,
                     first,
-                    K::Unexpected {
-                        expected: "a bone line or frame number, not a header after frames",
-                    },
+                    K::Unexpected { expected: "a bone line or frame number, not a header after frames" },
                 ));
             }
             match header.to_ascii_uppercase().as_str() {
                 "FULLY-SPECIFIED" => amc.fully_specified = true,
                 "DEGREES" => amc.angle = AngleUnit::Degrees,
                 "RADIANS" => amc.angle = AngleUnit::Radians,
-                _ => amc.warnings.push(Warning {
-                    line: n,
-                    message: format!("unknown header `{first}` ignored"),
-                }),
+                _ => amc.warnings.push(Warning { line: n, message: format!("unknown header `{first}` ignored") }),
             }
             continue;
         }
@@ -105,9 +100,7 @@ pub fn parse_amc(bytes: &[u8], asf: &Asf) -> Result<Amc, ParseError> {
                     return Err(ParseError::at(
                         n,
                         extra,
-                        K::Unexpected {
-                            expected: "only a frame number on this line",
-                        },
+                        K::Unexpected { expected: "only a frame number on this line" },
                     ));
                 }
                 if let Some(f) = frame.take() {
@@ -120,33 +113,18 @@ pub fn parse_amc(bytes: &[u8], asf: &Asf) -> Result<Amc, ParseError> {
             }
         }
         let Some(f) = frame.as_mut() else {
-            return Err(ParseError::at(
-                n,
-                first,
-                K::Unexpected {
-                    expected: "a frame number before bone lines",
-                },
-            ));
+            return Err(ParseError::at(n, first, K::Unexpected { expected: "a frame number before bone lines" }));
         };
         // Bones usually come in the same order each frame: try the next one first.
         let bone = if guess < bones && asf.bone_name(guess) == first {
             guess
         } else {
-            *index
-                .get(first)
-                .ok_or_else(|| ParseError::at(n, first, K::UnknownBone(first.to_string())))?
+            *index.get(first).ok_or_else(|| ParseError::at(n, first, K::UnknownBone(first.to_string())))?
         };
         guess = bone + 1;
         let frame_index = amc.frame_numbers.len() - 1;
         if stamp[bone] == frame_index {
-            return Err(ParseError::at(
-                n,
-                first,
-                K::DuplicateBoneInFrame {
-                    bone: first.to_string(),
-                    frame: f.number,
-                },
-            ));
+            return Err(ParseError::at(n, first, K::DuplicateBoneInFrame { bone: first.to_string(), frame: f.number }));
         }
         stamp[bone] = frame_index;
         let expected = asf.channels(bone).len();
@@ -159,27 +137,13 @@ pub fn parse_amc(bytes: &[u8], asf: &Asf) -> Result<Amc, ParseError> {
             if found < expected {
                 amc.values[base + found] = parse_f64(t, n, "a channel value")?;
                 if !amc.values[base + found].is_finite() {
-                    return Err(ParseError::at(
-                        n,
-                        t,
-                        K::BadNumber {
-                            expected: "a finite channel value",
-                        },
-                    ));
+                    return Err(ParseError::at(n, t, K::BadNumber { expected: "a finite channel value" }));
                 }
             }
             found += 1;
         }
         if found != expected {
-            return Err(ParseError::at(
-                n,
-                first,
-                K::WrongValueCount {
-                    bone: first.to_string(),
-                    expected,
-                    found,
-                },
-            ));
+            return Err(ParseError::at(n, first, K::WrongValueCount { bone: first.to_string(), expected, found }));
         }
     }
     if let Some(f) = frame.take() {
@@ -204,11 +168,5 @@ fn close_frame(
         .find(|&i| !asf.channels(i).is_empty() && stamp[i] != frame_index)
         .map(|i| asf.bone_name(i).to_string())
         .unwrap_or_default();
-    Err(ParseError::new(
-        line,
-        K::TruncatedFrame {
-            frame: f.number,
-            missing,
-        },
-    ))
+    Err(ParseError::new(line, K::TruncatedFrame { frame: f.number, missing }))
 }

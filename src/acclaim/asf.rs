@@ -166,12 +166,7 @@ pub struct AsfRoot {
 impl Default for AsfRoot {
     fn default() -> Self {
         use Channel::*;
-        Self {
-            order: vec![Tx, Ty, Tz, Rx, Ry, Rz],
-            axis: AxisOrder::XYZ,
-            position: [0.0; 3],
-            orientation: [0.0; 3],
-        }
+        Self { order: vec![Tx, Ty, Tz, Rx, Ry, Rz], axis: AxisOrder::XYZ, position: [0.0; 3], orientation: [0.0; 3] }
     }
 }
 
@@ -240,20 +235,12 @@ impl Asf {
 
     /// Name of bone index `i` (0 is `root`).
     pub fn bone_name(&self, i: usize) -> &str {
-        if i == 0 {
-            "root"
-        } else {
-            &self.bones[i - 1].name
-        }
+        if i == 0 { "root" } else { &self.bones[i - 1].name }
     }
 
     /// Channels of bone index `i`.
     pub fn channels(&self, i: usize) -> &[Channel] {
-        if i == 0 {
-            &self.root.order
-        } else {
-            &self.bones[i - 1].dofs
-        }
+        if i == 0 { &self.root.order } else { &self.bones[i - 1].dofs }
     }
 }
 
@@ -331,9 +318,7 @@ impl AsfParser {
             return Ok(());
         };
         if let Some(keyword) = first.strip_prefix(':') {
-            let known = SECTIONS
-                .iter()
-                .find(|(k, _)| k.eq_ignore_ascii_case(keyword));
+            let known = SECTIONS.iter().find(|(k, _)| k.eq_ignore_ascii_case(keyword));
             if self.section == Section::Documentation && known.is_none() {
                 self.doc_line(line.text);
                 return Ok(());
@@ -342,13 +327,9 @@ impl AsfParser {
             return self.start_section(n, first, known.copied(), tokens);
         }
         match self.section {
-            Section::None | Section::Header => Err(ParseError::at(
-                n,
-                first,
-                K::Unexpected {
-                    expected: "a `:section` keyword",
-                },
-            )),
+            Section::None | Section::Header => {
+                Err(ParseError::at(n, first, K::Unexpected { expected: "a `:section` keyword" }))
+            }
             Section::Skip => Ok(()),
             Section::Documentation => {
                 self.doc_line(line.text);
@@ -408,20 +389,10 @@ impl AsfParser {
     fn close_section(&mut self, n: usize) -> Result<(), ParseError> {
         self.finish_limits(n)?;
         if self.bone.is_some() {
-            return Err(ParseError::new(
-                n,
-                K::UnexpectedEof {
-                    expected: "`end` of the bone block",
-                },
-            ));
+            return Err(ParseError::new(n, K::UnexpectedEof { expected: "`end` of the bone block" }));
         }
         if self.hierarchy_open {
-            return Err(ParseError::new(
-                n,
-                K::UnexpectedEof {
-                    expected: "`end` of the hierarchy",
-                },
-            ));
+            return Err(ParseError::new(n, K::UnexpectedEof { expected: "`end` of the hierarchy" }));
         }
         Ok(())
     }
@@ -441,13 +412,7 @@ impl AsfParser {
                     "deg" | "degree" | "degrees" => AngleUnit::Degrees,
                     "rad" | "radian" | "radians" => AngleUnit::Radians,
                     _ => {
-                        return Err(ParseError::at(
-                            n,
-                            value,
-                            K::Unexpected {
-                                expected: "`deg` or `rad`",
-                            },
-                        ));
+                        return Err(ParseError::at(n, value, K::Unexpected { expected: "`deg` or `rad`" }));
                     }
                 }
             }
@@ -462,39 +427,24 @@ impl AsfParser {
             "order" => {
                 let mut order = Vec::new();
                 for t in tokens {
-                    let c = Channel::parse(t)
-                        .filter(|c| *c != Channel::L && !order.contains(c))
-                        .ok_or_else(|| {
-                            ParseError::at(
-                                n,
-                                t,
-                                K::Unexpected {
-                                    expected: "a root channel (TX TY TZ RX RY RZ, each once)",
-                                },
-                            )
-                        })?;
+                    let c = Channel::parse(t).filter(|c| *c != Channel::L && !order.contains(c)).ok_or_else(|| {
+                        ParseError::at(
+                            n,
+                            t,
+                            K::Unexpected { expected: "a root channel (TX TY TZ RX RY RZ, each once)" },
+                        )
+                    })?;
                     order.push(c);
                 }
                 self.root.order = order;
             }
             "axis" => {
                 let t = expect(&mut tokens, n, "an axis order such as XYZ")?;
-                self.root.axis = AxisOrder::parse(t).ok_or_else(|| {
-                    ParseError::at(
-                        n,
-                        t,
-                        K::Unexpected {
-                            expected: "an axis order such as XYZ",
-                        },
-                    )
-                })?;
+                self.root.axis = AxisOrder::parse(t)
+                    .ok_or_else(|| ParseError::at(n, t, K::Unexpected { expected: "an axis order such as XYZ" }))?;
             }
-            "position" => {
-                self.root.position = expect_vec3(&mut tokens, n, "three position values")?
-            }
-            "orientation" => {
-                self.root.orientation = expect_vec3(&mut tokens, n, "three orientation angles")?
-            }
+            "position" => self.root.position = expect_vec3(&mut tokens, n, "three position values")?,
+            "orientation" => self.root.orientation = expect_vec3(&mut tokens, n, "three orientation angles")?,
             _ => self.warn(n, format!("unknown root keyword `{key}` ignored")),
         }
         Ok(())
@@ -530,26 +480,13 @@ impl AsfParser {
                 ));
                 return Ok(());
             }
-            return Err(ParseError::at(
-                n,
-                key,
-                K::Unexpected {
-                    expected: "`begin`",
-                },
-            ));
+            return Err(ParseError::at(n, key, K::Unexpected { expected: "`begin`" }));
         };
         match lower.as_str() {
             "id" => {
                 let t = expect(&mut tokens, n, "a bone id")?;
-                bone.id = Some(t.parse().map_err(|_| {
-                    ParseError::at(
-                        n,
-                        t,
-                        K::BadNumber {
-                            expected: "an integer id",
-                        },
-                    )
-                })?);
+                bone.id =
+                    Some(t.parse().map_err(|_| ParseError::at(n, t, K::BadNumber { expected: "an integer id" }))?);
             }
             "name" => {
                 let t = expect(&mut tokens, n, "a bone name")?;
@@ -563,66 +500,34 @@ impl AsfParser {
             "length" => {
                 bone.length = expect_f64(&mut tokens, n, "a length")?;
                 if !bone.length.is_finite() {
-                    return Err(ParseError::new(
-                        n,
-                        K::BadNumber {
-                            expected: "a finite length",
-                        },
-                    ));
+                    return Err(ParseError::new(n, K::BadNumber { expected: "a finite length" }));
                 }
                 has[2] = true;
             }
             "axis" => {
                 bone.axis = expect_vec3(&mut tokens, n, "three axis angles")?;
                 let t = expect(&mut tokens, n, "an axis order such as XYZ")?;
-                bone.axis_order = AxisOrder::parse(t).ok_or_else(|| {
-                    ParseError::at(
-                        n,
-                        t,
-                        K::Unexpected {
-                            expected: "an axis order such as XYZ",
-                        },
-                    )
-                })?;
+                bone.axis_order = AxisOrder::parse(t)
+                    .ok_or_else(|| ParseError::at(n, t, K::Unexpected { expected: "an axis order such as XYZ" }))?;
             }
             "dof" => {
                 bone.dofs.clear();
                 for t in tokens {
-                    let c = Channel::parse(t)
-                        .filter(|c| !bone.dofs.contains(c))
-                        .ok_or_else(|| {
-                            ParseError::at(
-                                n,
-                                t,
-                                K::Unexpected {
-                                    expected: "a dof (rx ry rz tx ty tz l, each once)",
-                                },
-                            )
-                        })?;
+                    let c = Channel::parse(t).filter(|c| !bone.dofs.contains(c)).ok_or_else(|| {
+                        ParseError::at(n, t, K::Unexpected { expected: "a dof (rx ry rz tx ty tz l, each once)" })
+                    })?;
                     bone.dofs.push(c);
                 }
             }
             "limits" => {
                 bone.limits.clear();
-                self.limits = Some(LimitsState {
-                    open: false,
-                    values: [0.0; 2],
-                    count: 0,
-                });
+                self.limits = Some(LimitsState { open: false, values: [0.0; 2], count: 0 });
                 return self.limit_tokens(n, tokens);
             }
             "bodymass" => bone.bodymass = Some(expect_f64(&mut tokens, n, "a body mass")?),
-            "cofmass" => {
-                bone.cofmass = Some(expect_f64(&mut tokens, n, "a centre-of-mass position")?)
-            }
+            "cofmass" => bone.cofmass = Some(expect_f64(&mut tokens, n, "a centre-of-mass position")?),
             "begin" => {
-                return Err(ParseError::at(
-                    n,
-                    key,
-                    K::Unexpected {
-                        expected: "`end` before the next `begin`",
-                    },
-                ));
+                return Err(ParseError::at(n, key, K::Unexpected { expected: "`end` before the next `begin`" }));
             }
             "end" => return self.end_bone(n),
             _ => {
@@ -652,13 +557,7 @@ impl AsfParser {
                     state.count += 1;
                 }
                 _ => {
-                    return Err(ParseError::at(
-                        n,
-                        t,
-                        K::Unexpected {
-                            expected: "limits as `(min max)` pairs",
-                        },
-                    ));
+                    return Err(ParseError::at(n, t, K::Unexpected { expected: "limits as `(min max)` pairs" }));
                 }
             }
         }
@@ -668,12 +567,7 @@ impl AsfParser {
     fn finish_limits(&mut self, n: usize) -> Result<(), ParseError> {
         if let Some(state) = self.limits.take() {
             if state.open {
-                return Err(ParseError::new(
-                    n,
-                    K::Unexpected {
-                        expected: "`)` closing the limit pair",
-                    },
-                ));
+                return Err(ParseError::new(n, K::Unexpected { expected: "`)` closing the limit pair" }));
             }
         }
         Ok(())
@@ -685,34 +579,19 @@ impl AsfParser {
             return Err(ParseError::new(bone.line, K::MissingField("name")));
         }
         if !has[1] {
-            self.warn(
-                bone.line,
-                format!("bone `{}` has no direction; using 0 0 0", bone.name),
-            );
+            self.warn(bone.line, format!("bone `{}` has no direction; using 0 0 0", bone.name));
         }
         if !has[2] {
-            self.warn(
-                bone.line,
-                format!("bone `{}` has no length; using 0", bone.name),
-            );
+            self.warn(bone.line, format!("bone `{}` has no length; using 0", bone.name));
         }
         if !bone.limits.is_empty() && bone.limits.len() != bone.dofs.len() {
             return Err(ParseError::new(
                 n,
-                K::LimitsCount {
-                    bone: bone.name.clone(),
-                    dofs: bone.dofs.len(),
-                    limits: bone.limits.len(),
-                },
+                K::LimitsCount { bone: bone.name.clone(), dofs: bone.dofs.len(), limits: bone.limits.len() },
             ));
         }
-        if bone.name.eq_ignore_ascii_case("root") || self.bones.iter().any(|b| b.name == bone.name)
-        {
-            return Err(ParseError::at(
-                n,
-                &bone.name,
-                K::DuplicateBone(bone.name.clone()),
-            ));
+        if bone.name.eq_ignore_ascii_case("root") || self.bones.iter().any(|b| b.name == bone.name) {
+            return Err(ParseError::at(n, &bone.name, K::DuplicateBone(bone.name.clone())));
         }
         self.bones.push(bone);
         Ok(())
@@ -722,13 +601,7 @@ impl AsfParser {
         let first = expect(&mut tokens, n, "a hierarchy line")?;
         if !self.hierarchy_open {
             if self.hierarchy_done || !first.eq_ignore_ascii_case("begin") {
-                return Err(ParseError::at(
-                    n,
-                    first,
-                    K::Unexpected {
-                        expected: "`begin` of the hierarchy",
-                    },
-                ));
+                return Err(ParseError::at(n, first, K::Unexpected { expected: "`begin` of the hierarchy" }));
             }
             self.hierarchy_open = true;
             return Ok(());
@@ -810,20 +683,12 @@ impl AsfParser {
                 steps += 1;
                 if steps > count {
                     let name = self.bones[start - 1].name.clone();
-                    return Err(ParseError::at(
-                        parent_line[start],
-                        &name,
-                        K::HierarchyCycle(name.clone()),
-                    ));
+                    return Err(ParseError::at(parent_line[start], &name, K::HierarchyCycle(name.clone())));
                 }
             }
             if b != 0 {
                 let name = self.bones[start - 1].name.clone();
-                let line = if parent_line[start] > 0 {
-                    parent_line[start]
-                } else {
-                    self.bones[start - 1].line
-                };
+                let line = if parent_line[start] > 0 { parent_line[start] } else { self.bones[start - 1].line };
                 return Err(ParseError::at(line, &name, K::Unreachable(name.clone())));
             }
         }

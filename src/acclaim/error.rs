@@ -22,22 +22,14 @@ fn at_token(token: &Option<String>) -> String {
 impl ParseError {
     /// An error at `line` with no token.
     pub fn new(line: usize, kind: ParseErrorKind) -> Self {
-        Self {
-            line,
-            token: None,
-            kind,
-        }
+        Self { line, token: None, kind }
     }
 
     /// An error at `line` on `token`.
     pub fn at(line: usize, token: &str, kind: ParseErrorKind) -> Self {
         // Keep huge garbage tokens readable.
         let token: String = token.chars().take(64).collect();
-        Self {
-            line,
-            token: Some(token),
-            kind,
-        }
+        Self { line, token: Some(token), kind }
     }
 }
 

@@ -18,11 +18,7 @@ pub(crate) struct Line<'a> {
 impl<'a> Line<'a> {
     /// Tokens of the line.
     pub fn tokens(&self) -> Tokens<'a> {
-        Tokens {
-            rest: self.text.as_bytes(),
-            text: self.text,
-            pos: 0,
-        }
+        Tokens { rest: self.text.as_bytes(), text: self.text, pos: 0 }
     }
 }
 
@@ -38,11 +34,7 @@ impl<'a> Lines<'a> {
     pub fn new(bytes: &'a [u8]) -> Self {
         // A UTF-8 byte-order mark is not content.
         let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-        Self {
-            bytes,
-            pos: 0,
-            number: 0,
-        }
+        Self { bytes, pos: 0, number: 0 }
     }
 
     /// Number of the last line returned (0 before the first).
@@ -59,18 +51,11 @@ impl<'a> Iterator for Lines<'a> {
             return None;
         }
         let rest = &self.bytes[self.pos..];
-        let end = rest
-            .iter()
-            .position(|&b| b == b'\n' || b == b'\r')
-            .unwrap_or(rest.len());
+        let end = rest.iter().position(|&b| b == b'\n' || b == b'\r').unwrap_or(rest.len());
         let raw = &rest[..end];
         let mut next = self.pos + end;
         if next < self.bytes.len() {
-            next += if self.bytes[next] == b'\r' && self.bytes.get(next + 1) == Some(&b'\n') {
-                2
-            } else {
-                1
-            };
+            next += if self.bytes[next] == b'\r' && self.bytes.get(next + 1) == Some(&b'\n') { 2 } else { 1 };
         }
         self.pos = next;
         self.number += 1;
@@ -79,10 +64,7 @@ impl<'a> Iterator for Lines<'a> {
             None => raw,
         };
         Some(match std::str::from_utf8(content) {
-            Ok(text) => Ok(Line {
-                number: self.number,
-                text,
-            }),
+            Ok(text) => Ok(Line { number: self.number, text }),
             Err(_) => Err(ParseError::new(self.number, ParseErrorKind::InvalidUtf8)),
         })
     }
@@ -114,11 +96,7 @@ impl<'a> Iterator for Tokens<'a> {
         if bytes[i] == b'(' || bytes[i] == b')' {
             i += 1;
         } else {
-            while i < bytes.len()
-                && !bytes[i].is_ascii_whitespace()
-                && bytes[i] != b'('
-                && bytes[i] != b')'
-            {
+            while i < bytes.len() && !bytes[i].is_ascii_whitespace() && bytes[i] != b'(' && bytes[i] != b')' {
                 i += 1;
             }
         }
@@ -130,41 +108,23 @@ impl<'a> Iterator for Tokens<'a> {
 
 /// Parses a float token, accepting `inf`/`-inf` and three-digit exponents.
 #[inline]
-pub(crate) fn parse_f64(
-    token: &str,
-    line: usize,
-    expected: &'static str,
-) -> Result<f64, ParseError> {
+pub(crate) fn parse_f64(token: &str, line: usize, expected: &'static str) -> Result<f64, ParseError> {
     match token.parse::<f64>() {
         // Rust accepts "nan"/"infinity" spellings; only inf is meaningful here.
         Ok(v) if !v.is_nan() => Ok(v),
-        _ => Err(ParseError::at(
-            line,
-            token,
-            ParseErrorKind::BadNumber { expected },
-        )),
+        _ => Err(ParseError::at(line, token, ParseErrorKind::BadNumber { expected })),
     }
 }
 
 /// Takes the next token or reports what was expected.
 #[inline]
-pub(crate) fn expect<'a>(
-    tokens: &mut Tokens<'a>,
-    line: usize,
-    expected: &'static str,
-) -> Result<&'a str, ParseError> {
-    tokens
-        .next()
-        .ok_or_else(|| ParseError::new(line, ParseErrorKind::MissingValue { expected }))
+pub(crate) fn expect<'a>(tokens: &mut Tokens<'a>, line: usize, expected: &'static str) -> Result<&'a str, ParseError> {
+    tokens.next().ok_or_else(|| ParseError::new(line, ParseErrorKind::MissingValue { expected }))
 }
 
 /// Takes the next token as a float.
 #[inline]
-pub(crate) fn expect_f64(
-    tokens: &mut Tokens<'_>,
-    line: usize,
-    expected: &'static str,
-) -> Result<f64, ParseError> {
+pub(crate) fn expect_f64(tokens: &mut Tokens<'_>, line: usize, expected: &'static str) -> Result<f64, ParseError> {
     let t = expect(tokens, line, expected)?;
     parse_f64(t, line, expected)
 }
@@ -175,11 +135,7 @@ pub(crate) fn expect_vec3(
     line: usize,
     expected: &'static str,
 ) -> Result<[f64; 3], ParseError> {
-    Ok([
-        expect_f64(tokens, line, expected)?,
-        expect_f64(tokens, line, expected)?,
-        expect_f64(tokens, line, expected)?,
-    ])
+    Ok([expect_f64(tokens, line, expected)?, expect_f64(tokens, line, expected)?, expect_f64(tokens, line, expected)?])
 }
 
 #[cfg(test)]
@@ -193,10 +149,7 @@ mod tests {
         assert_eq!(lines.len(), 4);
         assert_eq!(lines[1].tokens().collect::<Vec<_>>(), ["c", "d"]);
         assert_eq!(lines[2].number, 3);
-        assert_eq!(
-            lines[2].tokens().collect::<Vec<_>>(),
-            ["limits", "(", "-1", "2", ")"]
-        );
+        assert_eq!(lines[2].tokens().collect::<Vec<_>>(), ["limits", "(", "-1", "2", ")"]);
         assert_eq!(lines[3].tokens().count(), 0);
     }
 

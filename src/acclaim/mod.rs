@@ -9,7 +9,5 @@ mod error;
 mod lexer;
 
 pub use amc::{Amc, channel_offsets, parse_amc};
-pub use asf::{
-    AngleUnit, Asf, AsfBone, AsfRoot, AxisOrder, Channel, UnitValue, Units, Warning, parse_asf,
-};
+pub use asf::{AngleUnit, Asf, AsfBone, AsfRoot, AxisOrder, Channel, UnitValue, Units, Warning, parse_asf};
 pub use error::{ParseError, ParseErrorKind};

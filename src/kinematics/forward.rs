@@ -18,11 +18,7 @@ pub struct BoneWorld {
 
 impl Default for BoneWorld {
     fn default() -> Self {
-        Self {
-            start: DVec3::ZERO,
-            end: DVec3::ZERO,
-            rotation: DMat3::IDENTITY,
-        }
+        Self { start: DVec3::ZERO, end: DVec3::ZERO, rotation: DMat3::IDENTITY }
     }
 }
 
@@ -59,35 +55,21 @@ pub fn forward_kinematics(skeleton: &Skeleton, pose: &[f64], out: &mut Vec<BoneW
 }
 
 /// Recomputes only `bones` (parent-first); other entries of `out` must be current.
-pub fn forward_kinematics_of(
-    skeleton: &Skeleton,
-    pose: &[f64],
-    bones: &[usize],
-    out: &mut [BoneWorld],
-) {
+pub fn forward_kinematics_of(skeleton: &Skeleton, pose: &[f64], bones: &[usize], out: &mut [BoneWorld]) {
     for &i in bones {
         out[i] = bone_world(skeleton, pose, i, out);
     }
 }
 
 #[inline]
-pub(crate) fn bone_world(
-    skeleton: &Skeleton,
-    pose: &[f64],
-    i: usize,
-    out: &[BoneWorld],
-) -> BoneWorld {
+pub(crate) fn bone_world(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[BoneWorld]) -> BoneWorld {
     let bone = &skeleton.bones[i];
     let values = &pose[bone.dof_offset..bone.dof_offset + bone.dofs.len()];
     let (m, t, dl) = local_motion(bone, values);
     match bone.parent {
         None => {
             let start = skeleton.root_position + t;
-            BoneWorld {
-                start,
-                end: start,
-                rotation: bone.axis * m,
-            }
+            BoneWorld { start, end: start, rotation: bone.axis * m }
         }
         Some(p) => {
             let parent = out[p];
@@ -95,11 +77,7 @@ pub(crate) fn bone_world(
             let rotation = frame * m * bone.axis.transpose();
             let start = parent.end + frame * t;
             let end = start + rotation * (bone.direction * (bone.length + dl));
-            BoneWorld {
-                start,
-                end,
-                rotation,
-            }
+            BoneWorld { start, end, rotation }
         }
     }
 }

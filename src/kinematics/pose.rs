@@ -13,9 +13,7 @@ pub struct Pose {
 impl Pose {
     /// The all-zero pose of `skeleton`.
     pub fn rest(skeleton: &Skeleton) -> Self {
-        Self {
-            values: vec![0.0; skeleton.dof_count],
-        }
+        Self { values: vec![0.0; skeleton.dof_count] }
     }
 
     /// Clamps every value into its limit.
@@ -27,10 +25,7 @@ impl Pose {
 
     /// Whether every value is inside its limit, with slack `eps`.
     pub fn within_limits(&self, skeleton: &Skeleton, eps: f64) -> bool {
-        self.values
-            .iter()
-            .zip(skeleton.limits())
-            .all(|(v, l)| *v >= l.min - eps && *v <= l.max + eps)
+        self.values.iter().zip(skeleton.limits()).all(|(v, l)| *v >= l.min - eps && *v <= l.max + eps)
     }
 }
 
@@ -57,30 +52,16 @@ impl Motion {
             .bones
             .iter()
             .flat_map(|b| b.dofs.iter())
-            .map(|c| {
-                if c.rotation_axis().is_some() {
-                    angle
-                } else {
-                    options.scale
-                }
-            })
+            .map(|c| if c.rotation_axis().is_some() { angle } else { options.scale })
             .collect();
         debug_assert_eq!(factors.len(), amc.channels_per_frame);
         let per = factors.len();
         let values = if per == 0 {
             Vec::new()
         } else {
-            amc.values
-                .chunks_exact(per)
-                .flat_map(|f| f.iter().zip(&factors).map(|(v, k)| v * k))
-                .collect()
+            amc.values.chunks_exact(per).flat_map(|f| f.iter().zip(&factors).map(|(v, k)| v * k)).collect()
         };
-        Self {
-            values,
-            dofs_per_frame: per,
-            frame_numbers: amc.frame_numbers.clone(),
-            frame_rate: options.frame_rate,
-        }
+        Self { values, dofs_per_frame: per, frame_numbers: amc.frame_numbers.clone(), frame_rate: options.frame_rate }
     }
 
     /// Number of frames.
@@ -95,9 +76,7 @@ impl Motion {
 
     /// Frame index `f` as a pose.
     pub fn pose(&self, f: usize) -> Pose {
-        Pose {
-            values: self.frame(f).to_vec(),
-        }
+        Pose { values: self.frame(f).to_vec() }
     }
 
     /// Duration in seconds (the time of the last frame).

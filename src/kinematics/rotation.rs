@@ -59,10 +59,7 @@ mod tests {
             for angles in [[0.3, -0.7, 1.2], [-2.5, 1.1, 0.4], [0.0, 0.2, -3.0]] {
                 let m = euler(o, angles);
                 let back = euler(o, euler_angles(o, m));
-                assert!(
-                    (m - back).abs().to_cols_array().iter().all(|d| *d < 1e-12),
-                    "{order} {angles:?}"
-                );
+                assert!((m - back).abs().to_cols_array().iter().all(|d| *d < 1e-12), "{order} {angles:?}");
             }
             // Gimbal lock: the middle angle at ±90°.
             for sign in [1.0, -1.0] {
@@ -70,10 +67,7 @@ mod tests {
                 angles[1] = sign * std::f64::consts::FRAC_PI_2;
                 let m = euler(o, angles);
                 let back = euler(o, euler_angles(o, m));
-                assert!(
-                    (m - back).abs().to_cols_array().iter().all(|d| *d < 1e-9),
-                    "{order} lock"
-                );
+                assert!((m - back).abs().to_cols_array().iter().all(|d| *d < 1e-9), "{order} lock");
             }
         }
     }
@@ -83,12 +77,6 @@ mod tests {
         let o = AxisOrder::XYZ;
         let m = euler(o, [0.1, 0.2, 0.3]);
         let expect = axis_rotation(2, 0.3) * axis_rotation(1, 0.2) * axis_rotation(0, 0.1);
-        assert!(
-            (m - expect)
-                .abs()
-                .to_cols_array()
-                .iter()
-                .all(|d| *d < 1e-15)
-        );
+        assert!((m - expect).abs().to_cols_array().iter().all(|d| *d < 1e-15));
     }
 }

@@ -15,10 +15,7 @@ pub struct LoadOptions {
 
 impl Default for LoadOptions {
     fn default() -> Self {
-        Self {
-            scale: 1.0,
-            frame_rate: 120.0,
-        }
+        Self { scale: 1.0, frame_rate: 120.0 }
     }
 }
 
@@ -33,10 +30,7 @@ pub struct Limit {
 
 impl Limit {
     /// No bound.
-    pub const FREE: Self = Self {
-        min: f64::NEG_INFINITY,
-        max: f64::INFINITY,
-    };
+    pub const FREE: Self = Self { min: f64::NEG_INFINITY, max: f64::INFINITY };
 
     /// Clamps `v` into the range.
     #[inline]
@@ -112,33 +106,17 @@ impl Skeleton {
                 let b = &asf.bones[i - 1];
                 let d = DVec3::from_array(b.direction);
                 let len = d.length();
-                let dir = if len > 0.0 && len.is_finite() {
-                    d / len
-                } else {
-                    DVec3::ZERO
-                };
-                (
-                    dir,
-                    b.length * scale,
-                    euler(b.axis_order, b.axis.map(|a| a * angle)),
-                    &b.limits[..],
-                )
+                let dir = if len > 0.0 && len.is_finite() { d / len } else { DVec3::ZERO };
+                (dir, b.length * scale, euler(b.axis_order, b.axis.map(|a| a * angle)), &b.limits[..])
             };
             let limits = (0..dofs.len())
                 .map(|k| match raw_limits.get(k) {
                     None => Limit::FREE,
                     Some(&(lo, hi)) => {
-                        let f = if dofs[k].rotation_axis().is_some() {
-                            angle
-                        } else {
-                            scale
-                        };
+                        let f = if dofs[k].rotation_axis().is_some() { angle } else { scale };
                         let (lo, hi) = (lo * f, hi * f);
                         // A reversed pair is read as the same range.
-                        Limit {
-                            min: lo.min(hi),
-                            max: lo.max(hi),
-                        }
+                        Limit { min: lo.min(hi), max: lo.max(hi) }
                     }
                 })
                 .collect();
@@ -213,8 +191,6 @@ impl Skeleton {
 
     /// The bone owning pose dof `dof`.
     pub fn dof_bone(&self, dof: usize) -> Option<usize> {
-        self.bones
-            .iter()
-            .position(|b| dof >= b.dof_offset && dof < b.dof_offset + b.dofs.len())
+        self.bones.iter().position(|b| dof >= b.dof_offset && dof < b.dof_offset + b.dofs.len())
     }
 }

@@ -41,11 +41,7 @@ pub struct Chain {
 impl Chain {
     /// The chain between bones named `start` and `end`.
     pub fn from_names(skeleton: &Skeleton, start: &str, end: &str) -> Result<Self, IkError> {
-        let find = |n: &str| {
-            skeleton
-                .bone_index(n)
-                .ok_or_else(|| IkError::UnknownBone(n.to_string()))
-        };
+        let find = |n: &str| skeleton.bone_index(n).ok_or_else(|| IkError::UnknownBone(n.to_string()));
         Self::new(skeleton, find(start)?, find(end)?)
     }
 
@@ -72,9 +68,7 @@ impl Chain {
         } else {
             let mut ca = start;
             while !skeleton.is_ancestor_or_self(ca, end) {
-                ca = skeleton.bones[ca]
-                    .parent
-                    .expect("root is everyone's ancestor");
+                ca = skeleton.bones[ca].parent.expect("root is everyone's ancestor");
             }
             up(end, ca, &mut bones);
             end_side = bones.len();
@@ -89,11 +83,7 @@ impl Chain {
             let bone = &skeleton.bones[b];
             for (k, c) in bone.dofs.iter().enumerate() {
                 if c.rotation_axis().is_some() {
-                    dofs.push(ChainDof {
-                        index: bone.dof_offset + k,
-                        bone: b,
-                        reversed: i >= end_side,
-                    });
+                    dofs.push(ChainDof { index: bone.dof_offset + k, bone: b, reversed: i >= end_side });
                 }
             }
         }
@@ -104,15 +94,7 @@ impl Chain {
             return Err(IkError::FixedRoot);
         }
         let reach = bones.iter().map(|&b| skeleton.bones[b].length).sum::<f64>();
-        Ok(Self {
-            start,
-            end,
-            common_ancestor,
-            bones,
-            dofs,
-            anchored,
-            reach,
-        })
+        Ok(Self { start, end, common_ancestor, bones, dofs, anchored, reach })
     }
 
     /// Whether chain dof `dof` moves bone `bone` (as seen with `start` fixed).

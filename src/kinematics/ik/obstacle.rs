@@ -51,32 +51,17 @@ pub struct Contact {
 impl Obstacle {
     /// A sphere.
     pub fn sphere(center: DVec3, radius: f64) -> Self {
-        Self {
-            shape: Shape::Sphere { radius },
-            center,
-            rotation: DQuat::IDENTITY,
-        }
+        Self { shape: Shape::Sphere { radius }, center, rotation: DQuat::IDENTITY }
     }
 
     /// An axis-aligned box.
     pub fn cuboid(center: DVec3, half_extents: DVec3) -> Self {
-        Self {
-            shape: Shape::Cuboid { half_extents },
-            center,
-            rotation: DQuat::IDENTITY,
-        }
+        Self { shape: Shape::Cuboid { half_extents }, center, rotation: DQuat::IDENTITY }
     }
 
     /// A capsule along the rotated y axis.
     pub fn capsule(center: DVec3, rotation: DQuat, half_length: f64, radius: f64) -> Self {
-        Self {
-            shape: Shape::Capsule {
-                half_length,
-                radius,
-            },
-            center,
-            rotation,
-        }
+        Self { shape: Shape::Capsule { half_length, radius }, center, rotation }
     }
 
     /// Radius of a sphere around `center` that holds the shape.
@@ -84,10 +69,7 @@ impl Obstacle {
         match self.shape {
             Shape::Sphere { radius } => radius,
             Shape::Cuboid { half_extents } => half_extents.length(),
-            Shape::Capsule {
-                half_length,
-                radius,
-            } => half_length + radius,
+            Shape::Capsule { half_length, radius } => half_length + radius,
         }
     }
 
@@ -95,13 +77,8 @@ impl Obstacle {
     pub fn is_valid(&self) -> bool {
         let sizes = match self.shape {
             Shape::Sphere { radius } => radius.is_finite() && radius >= 0.0,
-            Shape::Cuboid { half_extents } => {
-                half_extents.is_finite() && half_extents.min_element() >= 0.0
-            }
-            Shape::Capsule {
-                half_length,
-                radius,
-            } => {
+            Shape::Cuboid { half_extents } => half_extents.is_finite() && half_extents.min_element() >= 0.0,
+            Shape::Capsule { half_length, radius } => {
                 half_length.is_finite() && radius.is_finite() && half_length >= 0.0 && radius >= 0.0
             }
         };
@@ -114,10 +91,7 @@ impl Obstacle {
         match self.shape {
             Shape::Sphere { radius } => local.length() - radius,
             Shape::Cuboid { half_extents } => box_sdf(local, half_extents),
-            Shape::Capsule {
-                half_length,
-                radius,
-            } => {
+            Shape::Capsule { half_length, radius } => {
                 let y = local.y.clamp(-half_length, half_length);
                 (local - DVec3::new(0.0, y, 0.0)).length() - radius
             }
@@ -134,16 +108,9 @@ impl Obstacle {
                 let p = la.lerp(lb, t);
                 (t, p.length() - radius, unit_or(p, lb - la))
             }
-            Shape::Capsule {
-                half_length,
-                radius,
-            } => {
-                let (t, s) = segment_segment(
-                    la,
-                    lb,
-                    DVec3::new(0.0, -half_length, 0.0),
-                    DVec3::new(0.0, half_length, 0.0),
-                );
+            Shape::Capsule { half_length, radius } => {
+                let (t, s) =
+                    segment_segment(la, lb, DVec3::new(0.0, -half_length, 0.0), DVec3::new(0.0, half_length, 0.0));
                 let p = la.lerp(lb, t);
                 let q = DVec3::new(0.0, -half_length + 2.0 * half_length * s, 0.0);
                 (t, (p - q).length() - radius, unit_or(p - q, lb - la))
@@ -154,18 +121,12 @@ impl Obstacle {
                 (t, box_sdf(p, half_extents), box_normal(p, half_extents))
             }
         };
-        Contact {
-            distance,
-            point: a.lerp(b, t),
-            t,
-            normal: self.rotation * normal,
-        }
+        Contact { distance, point: a.lerp(b, t), t, normal: self.rotation * normal }
     }
 }
 
 fn unit_or(v: DVec3, along: DVec3) -> DVec3 {
-    v.try_normalize()
-        .unwrap_or_else(|| along.any_orthonormal_vector())
+    v.try_normalize().unwrap_or_else(|| along.any_orthonormal_vector())
 }
 
 /// Signed distance to an axis-aligned box at the origin.
@@ -233,11 +194,7 @@ fn minimise_convex(f: impl Fn(f64) -> f64) -> f64 {
 fn closest_on_segment(a: DVec3, b: DVec3, p: DVec3) -> f64 {
     let d = b - a;
     let len2 = d.length_squared();
-    if len2 <= f64::MIN_POSITIVE {
-        0.0
-    } else {
-        ((p - a).dot(d) / len2).clamp(0.0, 1.0)
-    }
+    if len2 <= f64::MIN_POSITIVE { 0.0 } else { ((p - a).dot(d) / len2).clamp(0.0, 1.0) }
 }
 
 /// Parameters (s on `p1`–`q1`, t on `p2`–`q2`) of the closest points of two segments.
@@ -257,11 +214,7 @@ fn segment_segment(p1: DVec3, q1: DVec3, p2: DVec3, q2: DVec3) -> (f64, f64) {
     }
     let b = d1.dot(d2);
     let denom = a * e - b * b;
-    let mut s = if denom > 1e-14 * a * e {
-        ((b * f - c * e) / denom).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
+    let mut s = if denom > 1e-14 * a * e { ((b * f - c * e) / denom).clamp(0.0, 1.0) } else { 0.0 };
     let mut t = (b * s + f) / e;
     if t < 0.0 {
         t = 0.0;
@@ -279,9 +232,7 @@ mod tests {
 
     /// Brute-force minimum of the signed distance along the segment.
     fn brute(o: &Obstacle, a: DVec3, b: DVec3) -> f64 {
-        (0..=20000)
-            .map(|i| o.point_distance(a.lerp(b, i as f64 / 20000.0)))
-            .fold(f64::INFINITY, f64::min)
+        (0..=20000).map(|i| o.point_distance(a.lerp(b, i as f64 / 20000.0))).fold(f64::INFINITY, f64::min)
     }
 
     #[test]
@@ -290,9 +241,7 @@ mod tests {
         let shapes = [
             Obstacle::sphere(DVec3::new(0.1, 0.2, 0.0), 0.5),
             Obstacle {
-                shape: Shape::Cuboid {
-                    half_extents: DVec3::new(0.3, 0.2, 0.5),
-                },
+                shape: Shape::Cuboid { half_extents: DVec3::new(0.3, 0.2, 0.5) },
                 center: DVec3::new(0.0, 0.1, 0.2),
                 rotation: rot,
             },
@@ -308,8 +257,9 @@ mod tests {
             for (a, b) in segs {
                 let c = o.segment_contact(a, b);
                 let want = brute(o, a, b);
+                // Never above the sampled minimum, and within the sampling step of it.
                 assert!(
-                    (c.distance - want).abs() < 1e-6,
+                    c.distance <= want + 1e-9 && want - c.distance < 1e-4,
                     "{o:?} {a} {b}: {} vs {want}",
                     c.distance
                 );

@@ -51,13 +51,8 @@ impl IkMethod {
     pub fn from_name(name: &str) -> Option<Self> {
         Some(match name {
             "pinv" => Self::PseudoInverse { threshold: 1e-4 },
-            "dls" => Self::DampedLeastSquares {
-                damping: 0.01,
-                adaptive: false,
-            },
-            "sdls" => Self::SelectivelyDamped {
-                max_angle: std::f64::consts::FRAC_PI_4,
-            },
+            "dls" => Self::DampedLeastSquares { damping: 0.01, adaptive: false },
+            "sdls" => Self::SelectivelyDamped { max_angle: std::f64::consts::FRAC_PI_4 },
             "transpose" => Self::Transpose,
             _ => return None,
         })
@@ -95,10 +90,7 @@ impl Default for IkSettings {
     /// the damping also keeps steps bounded next to singular, stretched poses.
     fn default() -> Self {
         Self {
-            method: IkMethod::DampedLeastSquares {
-                damping: 0.01,
-                adaptive: false,
-            },
+            method: IkMethod::DampedLeastSquares { damping: 0.01, adaptive: false },
             tolerance: 1e-3,
             max_iterations: 100,
             max_angle_step: 0.5,
@@ -125,11 +117,7 @@ pub struct Target {
 impl Target {
     /// A position goal of weight 1.
     pub fn at(position: DVec3) -> Self {
-        Self {
-            position,
-            orientation: None,
-            weight: 1.0,
-        }
+        Self { position, orientation: None, weight: 1.0 }
     }
 }
 
@@ -273,17 +261,12 @@ impl IkSolver {
     ) -> Result<IkStatus, IkError> {
         self.validate(skeleton, chains, targets, pose, obstacles)?;
         self.prepare(skeleton, chains, targets, !obstacles.is_empty());
-        let reach = chains
-            .iter()
-            .map(|c| c.reach)
-            .fold(0.0, f64::max)
-            .max(1e-12);
+        let reach = chains.iter().map(|c| c.reach).fold(0.0, f64::max).max(1e-12);
         self.reach = reach;
         let margin = settings.obstacle_margin * reach;
         let clamp_len = settings.target_clamp * reach;
 
-        self.world
-            .resize(skeleton.bones.len(), BoneWorld::default());
+        self.world.resize(skeleton.bones.len(), BoneWorld::default());
         for &i in &self.init_bones {
             self.world[i] = bone_world(skeleton, pose, i, &self.world);
         }
@@ -306,10 +289,7 @@ impl IkSolver {
         }
         let (mut error, mut merit) = self.evaluate();
         let mut clearance = self.clearance(obstacles, margin, false);
-        let mut status = IkStatus {
-            min_clearance: clearance,
-            ..IkStatus::default()
-        };
+        let mut status = IkStatus { min_clearance: clearance, ..IkStatus::default() };
         let mut stalls = 0;
         let mut iteration = 0;
         loop {
@@ -334,15 +314,8 @@ impl IkSolver {
             for (v, d) in self.saved.iter_mut().zip(&self.dofs) {
                 *v = pose[d.index];
             }
-            let root = skeleton.bones[0].dof_offset
-                ..skeleton.bones[0].dof_offset + skeleton.bones[0].dofs.len();
-            let saved_root: [f64; 6] = std::array::from_fn(|i| {
-                if i < root.len() {
-                    pose[root.start + i]
-                } else {
-                    0.0
-                }
-            });
+            let root = skeleton.bones[0].dof_offset..skeleton.bones[0].dof_offset + skeleton.bones[0].dofs.len();
+            let saved_root: [f64; 6] = std::array::from_fn(|i| if i < root.len() { pose[root.start + i] } else { 0.0 });
             let mut accepted = false;
             let mut scale = 1.0;
             for _ in 0..8 {
@@ -360,11 +333,7 @@ impl IkSolver {
                 let (e, m) = self.evaluate();
                 let c = self.clearance(obstacles, margin, false);
                 if m < merit && m.is_finite() && c >= clearance.min(0.0) {
-                    stalls = if merit - m < 1e-7 * merit {
-                        stalls + 1
-                    } else {
-                        0
-                    };
+                    stalls = if merit - m < 1e-7 * merit { stalls + 1 } else { 0 };
                     (error, merit, clearance) = (e, m, c);
                     status.min_clearance = status.min_clearance.min(c);
                     accepted = true;
@@ -401,28 +370,19 @@ impl IkSolver {
             return Err(IkError::BadProblem("need one target per chain"));
         }
         if chains.len() > 1 && chains.iter().any(|c| c.anchored) {
-            return Err(IkError::BadProblem(
-                "chains through a common ancestor cannot be stacked",
-            ));
+            return Err(IkError::BadProblem("chains through a common ancestor cannot be stacked"));
         }
         if chains.iter().any(|c| c.dofs.is_empty()) {
             return Err(IkError::NoDofs);
         }
-        if chains
-            .iter()
-            .any(|c| c.end >= skeleton.bones.len() || c.dofs.iter().any(|d| d.index >= pose.len()))
-        {
-            return Err(IkError::BadProblem(
-                "chain does not belong to this skeleton",
-            ));
+        if chains.iter().any(|c| c.end >= skeleton.bones.len() || c.dofs.iter().any(|d| d.index >= pose.len())) {
+            return Err(IkError::BadProblem("chain does not belong to this skeleton"));
         }
         if pose.len() != skeleton.dof_count {
             return Err(IkError::BadProblem("pose does not belong to this skeleton"));
         }
         for t in targets {
-            let q_ok = t
-                .orientation
-                .is_none_or(|q| q.is_finite() && q.length_squared() > 1e-12);
+            let q_ok = t.orientation.is_none_or(|q| q.is_finite() && q.length_squared() > 1e-12);
             if !t.position.is_finite() || !q_ok || !t.weight.is_finite() || t.weight < 0.0 {
                 return Err(IkError::NonFiniteTarget);
             }
@@ -436,13 +396,7 @@ impl IkSolver {
         Ok(())
     }
 
-    fn prepare(
-        &mut self,
-        skeleton: &Skeleton,
-        chains: &[Chain],
-        targets: &[Target],
-        with_obstacles: bool,
-    ) {
+    fn prepare(&mut self, skeleton: &Skeleton, chains: &[Chain], targets: &[Target], with_obstacles: bool) {
         self.dofs.clear();
         self.effectors.clear();
         for (c, t) in chains.iter().zip(targets) {
@@ -452,15 +406,11 @@ impl IkSolver {
                 }
             }
             let orientation = t.orientation.map(|q| q.normalize());
-            self.effectors.push(Effector {
-                bone: c.end,
-                target: Target { orientation, ..*t },
-            });
+            self.effectors.push(Effector { bone: c.end, target: Target { orientation, ..*t } });
         }
         // Group dofs by bone, each bone's in channel order (the Jacobian walks them so).
         if chains.len() > 1 {
-            self.dofs
-                .sort_by_key(|d| (skeleton.bones[d.bone].dof_offset, d.index));
+            self.dofs.sort_by_key(|d| (skeleton.bones[d.bone].dof_offset, d.index));
         }
         self.limits.clear();
         self.limits.extend(self.dofs.iter().map(|d| {
@@ -470,11 +420,7 @@ impl IkSolver {
         let anchored = chains[0].anchored;
         self.root_order = None;
         if anchored {
-            let rot: Vec<usize> = skeleton.bones[0]
-                .dofs
-                .iter()
-                .filter_map(|c| c.rotation_axis())
-                .collect();
+            let rot: Vec<usize> = skeleton.bones[0].dofs.iter().filter_map(|c| c.rotation_axis()).collect();
             self.root_order = Some(AxisOrder([rot[0], rot[1], rot[2]]));
         }
         self.fk_bones.clear();
@@ -488,14 +434,10 @@ impl IkSolver {
             }
         }
         for &q in &skeleton.order {
-            let m = (anchored || with_obstacles)
-                && self.dofs.iter().any(|d| Chain::moves(skeleton, d, q));
+            let m = (anchored || with_obstacles) && self.dofs.iter().any(|d| Chain::moves(skeleton, d, q));
             if anchored || self.mark[q] || (with_obstacles && m) {
                 self.fk_bones.push(q);
-            } else if chains
-                .iter()
-                .any(|c| skeleton.is_ancestor_or_self(q, c.bones[c.bones.len() - 1]))
-            {
+            } else if chains.iter().any(|c| skeleton.is_ancestor_or_self(q, c.bones[c.bones.len() - 1])) {
                 // Ancestors of the chain: computed once per solve.
                 self.init_bones.push(q);
             }
@@ -509,11 +451,7 @@ impl IkSolver {
             self.group_of[d.bone] = k as u32;
         }
         let n = self.dofs.len();
-        let blocks = self
-            .effectors
-            .iter()
-            .map(|e| 1 + e.target.orientation.is_some() as usize)
-            .sum::<usize>();
+        let blocks = self.effectors.iter().map(|e| 1 + e.target.orientation.is_some() as usize).sum::<usize>();
         self.axes.resize(n, DVec3::ZERO);
         self.joints.resize(n, DVec3::ZERO);
         self.jac.resize(blocks * n, DVec3::ZERO);
@@ -602,29 +540,17 @@ impl IkSolver {
             // M = R_r⋯R_1; the axis of angle j is frame·(R_r⋯R_{j+1})·e_j.
             let mut after = frame;
             for j in (0..r).rev() {
-                let sign = if self.dofs[k0 + j].reversed {
-                    -1.0
-                } else {
-                    1.0
-                };
+                let sign = if self.dofs[k0 + j].reversed { -1.0 } else { 1.0 };
                 self.axes[k0 + j] = after * unit_axis(axes[j]) * sign;
                 self.joints[k0 + j] = start;
                 after = mul_axis_rotation(after, axes[j], sincos[j]);
             }
             // `after` is now frame·M.
             self.world[i] = match bone.parent {
-                None => BoneWorld {
-                    start,
-                    end: start,
-                    rotation: after,
-                },
+                None => BoneWorld { start, end: start, rotation: after },
                 Some(_) => {
                     let rotation = after * bone.axis.transpose();
-                    BoneWorld {
-                        start,
-                        end: start + rotation * (bone.direction * (bone.length + dl)),
-                        rotation,
-                    }
+                    BoneWorld { start, end: start + rotation * (bone.direction * (bone.length + dl)), rotation }
                 }
             };
         }
@@ -646,11 +572,8 @@ impl IkSolver {
                 let current = DQuat::from_mat3(&w.rotation);
                 let rv = (q * current.inverse()).to_scaled_axis();
                 // Shortest way round.
-                let rv = if rv.length() > std::f64::consts::PI {
-                    (-(q * current.inverse())).to_scaled_axis()
-                } else {
-                    rv
-                };
+                let rv =
+                    if rv.length() > std::f64::consts::PI { (-(q * current.inverse())).to_scaled_axis() } else { rv };
                 self.err[b] = rv * e.target.weight;
                 worst = worst.max(rv.length());
                 merit += self.err[b].length_squared();
@@ -668,11 +591,8 @@ impl IkSolver {
             let tip = self.world[e.bone].end;
             for k in 0..n {
                 let moves = Chain::moves(skeleton, &self.dofs[k], e.bone);
-                self.jac[block * n + k] = if moves {
-                    self.axes[k].cross(tip - self.joints[k]) * w
-                } else {
-                    DVec3::ZERO
-                };
+                self.jac[block * n + k] =
+                    if moves { self.axes[k].cross(tip - self.joints[k]) * w } else { DVec3::ZERO };
             }
             block += 1;
             if e.target.orientation.is_some() {
@@ -693,11 +613,7 @@ impl IkSolver {
         for e in &self.effectors {
             let d = self.err[b];
             let max = clamp_len * e.target.weight;
-            self.residual[b] = if d.length() > max {
-                d * (max / d.length())
-            } else {
-                d
-            };
+            self.residual[b] = if d.length() > max { d * (max / d.length()) } else { d };
             b += 1;
             if e.target.orientation.is_some() {
                 self.residual[b] = self.err[b];
@@ -712,11 +628,7 @@ impl IkSolver {
         let n = self.dofs.len();
         self.pinned.iter_mut().for_each(|p| *p = false);
         self.pinned_delta.iter_mut().for_each(|p| *p = 0.0);
-        let passes = if settings.respect_limits && settings.clamping_loop {
-            4
-        } else {
-            1
-        };
+        let passes = if settings.respect_limits && settings.clamping_loop { 4 } else { 1 };
         for _ in 0..passes {
             self.compute_step(&settings.method);
             if !(settings.respect_limits && settings.clamping_loop) {
@@ -833,9 +745,7 @@ impl IkSolver {
         if let IkMethod::Transpose = method {
             // g = Jᵀe, then α = ⟨e, Jg⟩ / ⟨Jg, Jg⟩.
             for k in 0..n {
-                self.delta[k] = (0..blocks)
-                    .map(|b| self.jac[b * n + k].dot(self.residual[b]))
-                    .sum();
+                self.delta[k] = (0..blocks).map(|b| self.jac[b * n + k].dot(self.residual[b])).sum();
             }
             let (mut num, mut den) = (0.0, 0.0);
             for b in 0..blocks {
@@ -847,11 +757,7 @@ impl IkSolver {
             self.delta.iter_mut().for_each(|d| *d *= alpha);
             return;
         }
-        if let IkMethod::DampedLeastSquares {
-            damping,
-            adaptive: false,
-        } = *method
-        {
+        if let IkMethod::DampedLeastSquares { damping, adaptive: false } = *method {
             if blocks == 1 {
                 // w = (JJᵀ + λ²I)⁻¹ e by Cholesky: no eigen needed.
                 let l = damping * self.reach;
@@ -861,9 +767,7 @@ impl IkSolver {
                     a += v * v.transpose();
                 }
                 let e = self.residual[0];
-                let w = a
-                    .cholesky()
-                    .map(|c| c.solve(&nalgebra::Vector3::new(e.x, e.y, e.z)));
+                let w = a.cholesky().map(|c| c.solve(&nalgebra::Vector3::new(e.x, e.y, e.z)));
                 if let Some(w) = w {
                     let w = DVec3::new(w.x, w.y, w.z);
                     for k in 0..n {
@@ -874,14 +778,8 @@ impl IkSolver {
             }
         }
         self.decompose();
-        let largest = self.eig_values[..m]
-            .iter()
-            .fold(0.0f64, |a, b| a.max(*b))
-            .sqrt();
-        let smallest = self.eig_values[..m]
-            .iter()
-            .fold(f64::INFINITY, |a, b| a.min(*b))
-            .sqrt();
+        let largest = self.eig_values[..m].iter().fold(0.0f64, |a, b| a.max(*b)).sqrt();
+        let smallest = self.eig_values[..m].iter().fold(f64::INFINITY, |a, b| a.min(*b)).sqrt();
         // Column norms per goal block, for SDLS.
         if let IkMethod::SelectivelyDamped { .. } = method {
             for k in 0..n {
@@ -898,26 +796,12 @@ impl IkSolver {
                 let ue = self.project(i);
                 // v_i = Jᵀu_i / σ_i.
                 let u = &self.eig_vectors[i * m..(i + 1) * m];
-                let big_n: f64 = (0..blocks)
-                    .map(|b| DVec3::new(u[3 * b], u[3 * b + 1], u[3 * b + 2]).length())
-                    .sum();
-                let big_m: f64 = (0..n)
-                    .map(|k| (self.jtu[k] / sigma).abs() * self.col_norms[k])
-                    .sum::<f64>()
-                    / sigma;
-                let gamma = max_angle
-                    * if big_m > 0.0 {
-                        (big_n / big_m).min(1.0)
-                    } else {
-                        1.0
-                    };
+                let big_n: f64 = (0..blocks).map(|b| DVec3::new(u[3 * b], u[3 * b + 1], u[3 * b + 2]).length()).sum();
+                let big_m: f64 = (0..n).map(|k| (self.jtu[k] / sigma).abs() * self.col_norms[k]).sum::<f64>() / sigma;
+                let gamma = max_angle * if big_m > 0.0 { (big_n / big_m).min(1.0) } else { 1.0 };
                 let f = ue / s2;
                 let largest_phi = (0..n).fold(0.0f64, |a, k| a.max((f * self.jtu[k]).abs()));
-                let scale = if largest_phi > gamma {
-                    gamma / largest_phi
-                } else {
-                    1.0
-                };
+                let scale = if largest_phi > gamma { gamma / largest_phi } else { 1.0 };
                 for k in 0..n {
                     self.delta[k] += f * scale * self.jtu[k];
                 }
@@ -950,9 +834,8 @@ impl IkSolver {
                     continue;
                 }
                 let u = &self.eig_vectors[i * m..(i + 1) * m];
-                let ue: f64 = (0..blocks)
-                    .map(|b| DVec3::new(u[3 * b], u[3 * b + 1], u[3 * b + 2]).dot(self.residual[b]))
-                    .sum();
+                let ue: f64 =
+                    (0..blocks).map(|b| DVec3::new(u[3 * b], u[3 * b + 1], u[3 * b + 2]).dot(self.residual[b])).sum();
                 let f = ue / (s2 + l2);
                 for r in 0..m {
                     self.w[r] += f * u[r];
@@ -961,11 +844,7 @@ impl IkSolver {
             for k in 0..n {
                 let mut s = 0.0;
                 for b in 0..blocks {
-                    s += self.jac[b * n + k].dot(DVec3::new(
-                        self.w[3 * b],
-                        self.w[3 * b + 1],
-                        self.w[3 * b + 2],
-                    ));
+                    s += self.jac[b * n + k].dot(DVec3::new(self.w[3 * b], self.w[3 * b + 1], self.w[3 * b + 2]));
                 }
                 self.delta[k] = s;
             }
@@ -1020,9 +899,7 @@ impl IkSolver {
             for k in 0..n {
                 let moves = Chain::moves(skeleton, &self.dofs[k], c.bone);
                 let v = if moves {
-                    c.contact
-                        .normal
-                        .dot(self.axes[k].cross(c.contact.point - self.joints[k]))
+                    c.contact.normal.dot(self.axes[k].cross(c.contact.point - self.joints[k]))
                 } else {
                     0.0
                 };
@@ -1038,10 +915,7 @@ impl IkSolver {
                 if dot < *rhs && norm2 > 1e-300 {
                     worst = worst.max(rhs - dot);
                     let f = (rhs - dot) / norm2;
-                    self.delta
-                        .iter_mut()
-                        .zip(row)
-                        .for_each(|(d, a)| *d += f * a);
+                    self.delta.iter_mut().zip(row).for_each(|(d, a)| *d += f * a);
                 }
             }
             if settings.respect_limits {
@@ -1097,10 +971,7 @@ mod tests {
     struct Lcg(u64);
     impl Lcg {
         fn next(&mut self) -> f64 {
-            self.0 = self
-                .0
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
+            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
             (self.0 >> 11) as f64 / (1u64 << 53) as f64
         }
     }
@@ -1138,38 +1009,21 @@ mod tests {
                     ("rtoes", "lthumb"),
                 ],
             ),
-            (
-                "tests/data/acclaim/generated/s101.asf",
-                "tests/data/acclaim/generated/s101.amc",
-                vec![],
-            ),
-            (
-                "tests/data/acclaim/generated/s102.asf",
-                "tests/data/acclaim/generated/s102.amc",
-                vec![],
-            ),
-            (
-                "tests/data/acclaim/generated/s103.asf",
-                "tests/data/acclaim/generated/s103.amc",
-                vec![],
-            ),
+            ("tests/data/acclaim/generated/s101.asf", "tests/data/acclaim/generated/s101.amc", vec![]),
+            ("tests/data/acclaim/generated/s102.asf", "tests/data/acclaim/generated/s102.amc", vec![]),
+            ("tests/data/acclaim/generated/s103.asf", "tests/data/acclaim/generated/s103.amc", vec![]),
         ];
         let mut rng = Lcg(7);
         let mut checked = 0;
         for (asf, amc, named) in cases {
             let (s, m) = load(asf, amc);
-            let mut pairs: Vec<(usize, usize)> = named
-                .iter()
-                .map(|(a, b)| (s.bone_index(a).unwrap(), s.bone_index(b).unwrap()))
-                .collect();
+            let mut pairs: Vec<(usize, usize)> =
+                named.iter().map(|(a, b)| (s.bone_index(a).unwrap(), s.bone_index(b).unwrap())).collect();
             if pairs.is_empty() {
                 // Random bone pairs, both ancestor chains and chains through a common ancestor.
                 let n = s.bones.len();
                 for _ in 0..6 {
-                    pairs.push((
-                        (rng.next() * n as f64) as usize,
-                        (rng.next() * n as f64) as usize,
-                    ));
+                    pairs.push(((rng.next() * n as f64) as usize, (rng.next() * n as f64) as usize));
                 }
             }
             for (start, end) in pairs {
@@ -1180,12 +1034,7 @@ mod tests {
                     let pose = random_pose(&s, m.frame(0), &mut rng);
                     let mut solver = IkSolver::new();
                     let target = Target::at(DVec3::ZERO);
-                    solver.prepare(
-                        &s,
-                        std::slice::from_ref(&chain),
-                        std::slice::from_ref(&target),
-                        false,
-                    );
+                    solver.prepare(&s, std::slice::from_ref(&chain), std::slice::from_ref(&target), false);
                     solver.world.resize(s.bones.len(), BoneWorld::default());
                     forward_kinematics(&s, &pose, &mut solver.world);
                     solver.anchor = chain.anchored.then(|| Anchor {
@@ -1205,14 +1054,10 @@ mod tests {
                         a[idx] += h;
                         b[idx] -= h;
                         let mut probe = solver.clone();
-                        let fd = (tip(&mut probe, &s, &a, end) - tip(&mut probe, &s, &b, end))
-                            / (2.0 * h);
+                        let fd = (tip(&mut probe, &s, &a, end) - tip(&mut probe, &s, &b, end)) / (2.0 * h);
                         let col = solver.jac[k];
                         let err = (fd - col).length() / scale;
-                        assert!(
-                            err <= 1e-6,
-                            "{asf} chain {start}->{end} dof {k}: {col} vs {fd}"
-                        );
+                        assert!(err <= 1e-6, "{asf} chain {start}->{end} dof {k}: {col} vs {fd}");
                         checked += 1;
                     }
                 }
@@ -1223,38 +1068,17 @@ mod tests {
 
     #[test]
     fn solver_fk_matches_forward_kinematics() {
-        let (s, m) = load(
-            "assets/acclaim/cmu/07/07-walk.asf",
-            "assets/acclaim/cmu/07/07_05-walk.amc",
-        );
+        let (s, m) = load("assets/acclaim/cmu/07/07-walk.asf", "assets/acclaim/cmu/07/07_05-walk.amc");
         let chain = Chain::from_names(&s, "root", "lfingers").unwrap();
         let mut solver = IkSolver::new();
         let mut pose = m.frame(40).to_vec();
-        let settings = IkSettings {
-            max_iterations: 0,
-            ..IkSettings::default()
-        };
-        solver
-            .solve(
-                &s,
-                &chain,
-                &Target::at(DVec3::ZERO),
-                &mut pose,
-                &[],
-                &settings,
-            )
-            .unwrap();
+        let settings = IkSettings { max_iterations: 0, ..IkSettings::default() };
+        solver.solve(&s, &chain, &Target::at(DVec3::ZERO), &mut pose, &[], &settings).unwrap();
         let mut world = Vec::new();
         forward_kinematics(&s, &pose, &mut world);
         for &b in &chain.bones {
             assert!((world[b].end - solver.world()[b].end).length() < 1e-12);
-            assert!(
-                (world[b].rotation - solver.world()[b].rotation)
-                    .abs()
-                    .to_cols_array()
-                    .iter()
-                    .all(|d| *d < 1e-12)
-            );
+            assert!((world[b].rotation - solver.world()[b].rotation).abs().to_cols_array().iter().all(|d| *d < 1e-12));
         }
     }
 }
