@@ -23,8 +23,8 @@ pub enum IkError {
     /// A chain through a common ancestor needs a root with all six channels.
     #[error("a chain through a common ancestor needs a root with six channels")]
     FixedRoot,
-    /// A target is NaN or infinite.
-    #[error("target is not finite")]
+    /// A target is NaN, infinite, or beyond 1e100.
+    #[error("target is not finite (or is beyond 1e100)")]
     NonFiniteTarget,
     /// The pose has a NaN or infinite value.
     #[error("pose is not finite")]

@@ -148,6 +148,10 @@ pub struct IkStatus {
     pub error: f64,
     /// Smallest signed clearance to any obstacle over all iterates (`inf` with none).
     pub min_clearance: f64,
+    /// Clearance of the pose the iterations start from: the input clamped into the
+    /// limits (and, for an anchored chain, re-anchored). From a clear start, every
+    /// iterate stays clear.
+    pub start_clearance: f64,
 }
 
 impl IkStatus {
@@ -159,6 +163,7 @@ impl IkStatus {
             iterations: 0,
             error: f64::NAN,
             min_clearance: f64::INFINITY,
+            start_clearance: f64::INFINITY,
         }
     }
 }
@@ -289,7 +294,7 @@ impl IkSolver {
         }
         let (mut error, mut merit) = self.evaluate();
         let mut clearance = self.clearance(obstacles, margin, false);
-        let mut status = IkStatus { min_clearance: clearance, ..IkStatus::default() };
+        let mut status = IkStatus { min_clearance: clearance, start_clearance: clearance, ..IkStatus::default() };
         let mut stalls = 0;
         let mut iteration = 0;
         loop {
@@ -303,50 +308,57 @@ impl IkSolver {
                 break;
             }
             iteration += 1;
-            self.build_jacobian(skeleton);
-            self.clamped_error(clamp_len);
-            self.step_with_limits(pose, settings);
-            if !obstacles.is_empty() {
-                self.clearance(obstacles, margin, true);
-                self.avoid(skeleton, pose, settings);
-            }
-            limit_step(&mut self.delta, settings.max_angle_step);
             for (v, d) in self.saved.iter_mut().zip(&self.dofs) {
                 *v = pose[d.index];
             }
             let root = skeleton.bones[0].dof_offset..skeleton.bones[0].dof_offset + skeleton.bones[0].dofs.len();
             let saved_root: [f64; 6] = std::array::from_fn(|i| if i < root.len() { pose[root.start + i] } else { 0.0 });
             let mut accepted = false;
-            let mut scale = 1.0;
-            for _ in 0..8 {
-                for (k, d) in self.dofs.iter().enumerate() {
-                    let mut v = self.saved[k] + scale * self.delta[k];
-                    if settings.respect_limits {
-                        v = self.limits[k].clamp(v);
+            // First the method's step; if no fraction of it helps, a projected gradient step.
+            for method in [settings.method, IkMethod::Transpose] {
+                self.build_jacobian(skeleton);
+                self.clamped_error(clamp_len);
+                self.step_with_limits(pose, &IkSettings { method, ..*settings });
+                if !obstacles.is_empty() {
+                    self.clearance(obstacles, margin, true);
+                    self.avoid(skeleton, pose, settings);
+                }
+                limit_step(&mut self.delta, settings.max_angle_step);
+                let mut scale = 1.0;
+                for _ in 0..8 {
+                    for (k, d) in self.dofs.iter().enumerate() {
+                        let mut v = self.saved[k] + scale * self.delta[k];
+                        if settings.respect_limits {
+                            v = self.limits[k].clamp(v);
+                        }
+                        pose[d.index] = v;
                     }
-                    pose[d.index] = v;
+                    if self.anchor.is_some() {
+                        pose[root.clone()].copy_from_slice(&saved_root[..root.len()]);
+                    }
+                    self.update_world(skeleton, pose);
+                    let (e, m) = self.evaluate();
+                    let c = self.clearance(obstacles, margin, false);
+                    if m < merit && m.is_finite() && c >= clearance.min(0.0) {
+                        // Fallback steps make slow progress: they count towards a stall.
+                        let slow = merit - m < 1e-7 * merit || method != settings.method;
+                        stalls = if slow { stalls + 1 } else { 0 };
+                        (error, merit, clearance) = (e, m, c);
+                        status.min_clearance = status.min_clearance.min(c);
+                        accepted = true;
+                        break;
+                    }
+                    scale *= 0.5;
                 }
-                if self.anchor.is_some() {
-                    pose[root.clone()].copy_from_slice(&saved_root[..root.len()]);
-                }
-                self.update_world(skeleton, pose);
-                let (e, m) = self.evaluate();
-                let c = self.clearance(obstacles, margin, false);
-                if m < merit && m.is_finite() && c >= clearance.min(0.0) {
-                    stalls = if merit - m < 1e-7 * merit { stalls + 1 } else { 0 };
-                    (error, merit, clearance) = (e, m, c);
-                    status.min_clearance = status.min_clearance.min(c);
-                    accepted = true;
+                if accepted {
                     break;
                 }
-                scale *= 0.5;
-            }
-            if !accepted {
                 for (k, d) in self.dofs.iter().enumerate() {
                     pose[d.index] = self.saved[k];
                 }
                 pose[root.clone()].copy_from_slice(&saved_root[..root.len()]);
                 self.update_world(skeleton, pose);
+                self.evaluate();
             }
             if !accepted || stalls >= settings.stall_iterations {
                 status.reason = StopReason::Stalled;
@@ -383,7 +395,12 @@ impl IkSolver {
         }
         for t in targets {
             let q_ok = t.orientation.is_none_or(|q| q.is_finite() && q.length_squared() > 1e-12);
-            if !t.position.is_finite() || !q_ok || !t.weight.is_finite() || t.weight < 0.0 {
+            if !t.position.is_finite()
+                || t.position.abs().max_element() > 1e100
+                || !q_ok
+                || !t.weight.is_finite()
+                || t.weight < 0.0
+            {
                 return Err(IkError::NonFiniteTarget);
             }
         }

@@ -1,0 +1,344 @@
+//! Inverse kinematics through the public API, on a shipped CMU skeleton.
+
+use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::kinematics::ik::{Chain, IkError, IkSettings, IkSolver, Obstacle, StopReason, Target};
+use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
+use glam::{DQuat, DVec3};
+use proptest::prelude::*;
+
+fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
+    let a = parse_asf(&std::fs::read(asf).unwrap()).unwrap();
+    let m = parse_amc(&std::fs::read(amc).unwrap(), &a).unwrap();
+    let o = LoadOptions::default();
+    let s = Skeleton::from_asf(&a, &o);
+    let motion = Motion::from_amc(&m, &s, &o);
+    (s, motion)
+}
+
+fn cmu() -> (Skeleton, Vec<f64>) {
+    let (s, m) = load("assets/acclaim/cmu/02/02.asf", "assets/acclaim/cmu/02/02_01.amc");
+    let p = m.frame(0).to_vec();
+    (s, p)
+}
+
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A pose with the chain's dofs drawn inside their limits (±90° where unlimited).
+fn random_chain_pose(s: &Skeleton, chain: &Chain, base: &[f64], rng: &mut Lcg) -> Vec<f64> {
+    let mut p = base.to_vec();
+    for d in &chain.dofs {
+        let b = &s.bones[d.bone];
+        let l = b.limits[d.index - b.dof_offset];
+        let (lo, hi) = (l.min.max(-1.5), l.max.min(1.5));
+        p[d.index] = lo + (hi - lo) * rng.next();
+    }
+    p
+}
+
+fn world(s: &Skeleton, pose: &[f64]) -> Vec<BoneWorld> {
+    let mut w = Vec::new();
+    forward_kinematics(s, pose, &mut w);
+    w
+}
+
+fn assert_in_limits(s: &Skeleton, chain: &Chain, pose: &[f64]) {
+    for d in &chain.dofs {
+        let b = &s.bones[d.bone];
+        let l = b.limits[d.index - b.dof_offset];
+        assert!(pose[d.index] >= l.min - 1e-12 && pose[d.index] <= l.max + 1e-12, "{} outside limits", b.name);
+    }
+    assert!(pose.iter().all(|v| v.is_finite()));
+}
+
+fn clearance(s: &Skeleton, pose: &[f64], obstacles: &[Obstacle]) -> f64 {
+    let w = world(s, pose);
+    let mut min = f64::INFINITY;
+    for o in obstacles {
+        for (b, bw) in s.bones.iter().zip(&w) {
+            if b.length > 0.0 {
+                min = min.min(o.segment_contact(bw.start, bw.end).distance);
+            }
+        }
+    }
+    min
+}
+
+#[test]
+fn reachable_targets_converge_on_every_chain_kind() {
+    let (s, base) = cmu();
+    let settings = IkSettings::default();
+    let mut solver = IkSolver::new();
+    let mut rng = Lcg(11);
+    for (start, end) in [
+        ("lowerback", "rfingers"),
+        ("lowerback", "lfingers"),
+        ("lfingers", "rfingers"),
+        ("lhipjoint", "ltoes"),
+        ("root", "head"),
+    ] {
+        let chain = Chain::from_names(&s, start, end).unwrap();
+        let mut converged = 0;
+        let trials = 60;
+        for _ in 0..trials {
+            let goal_pose = random_chain_pose(&s, &chain, &base, &mut rng);
+            let mut goal_world = world(&s, &goal_pose);
+            if chain.anchored {
+                // With the start bone held, the goal is where the end lands relative to it.
+                let (w0, wg) = (world(&s, &base), goal_world.clone());
+                let r = w0[chain.start].rotation * wg[chain.start].rotation.transpose();
+                let map = |p: DVec3| r * (p - wg[chain.start].start) + w0[chain.start].start;
+                goal_world[chain.end].end = map(wg[chain.end].end);
+            }
+            let target = Target::at(goal_world[chain.end].end);
+            let mut pose = base.clone();
+            let before = world(&s, &base);
+            let status = solver.solve(&s, &chain, &target, &mut pose, &[], &settings).unwrap();
+            assert_in_limits(&s, &chain, &pose);
+            let after = world(&s, &pose);
+            assert!((after[chain.end].end - target.position).length() - status.error < 1e-9);
+            if !status.converged {
+                println!("  miss: {status:?}");
+            }
+            if status.converged {
+                converged += 1;
+                assert_eq!(status.reason, StopReason::Converged);
+                assert!(status.error <= settings.tolerance);
+            }
+            if chain.anchored {
+                let (a, b) = (before[chain.start], after[chain.start]);
+                assert!((a.start - b.start).length() < 1e-9, "{start}->{end}: start bone moved");
+                assert!((a.rotation - b.rotation).abs().to_cols_array().iter().all(|d| *d < 1e-9));
+            }
+        }
+        println!("{start} -> {end}: {converged}/{trials} converged");
+        // Misses are local minima against joint limits (the goals come from other poses).
+        assert!(converged * 100 >= trials * 85, "{start} -> {end}: {converged}/{trials}");
+    }
+}
+
+#[test]
+fn every_method_reaches() {
+    use bevy_acclaim_ik::kinematics::ik::IkMethod;
+    let (s, base) = cmu();
+    let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
+    let mut rng = Lcg(3);
+    let goals: Vec<DVec3> =
+        (0..30).map(|_| world(&s, &random_chain_pose(&s, &chain, &base, &mut rng))[chain.end].end).collect();
+    for name in ["pinv", "dls", "sdls", "transpose"] {
+        let method = IkMethod::from_name(name).unwrap();
+        let settings = IkSettings { method, max_iterations: 1000, ..IkSettings::default() };
+        let mut solver = IkSolver::new();
+        let ok = goals
+            .iter()
+            .filter(|g| {
+                let mut pose = base.clone();
+                solver.solve(&s, &chain, &Target::at(**g), &mut pose, &[], &settings).unwrap().converged
+            })
+            .count();
+        println!("{name}: {ok}/30");
+        assert!(ok >= if name == "transpose" { 20 } else { 29 }, "{name}: {ok}/30");
+    }
+}
+
+#[test]
+fn invalid_input_is_refused_and_pose_unchanged() {
+    let (s, base) = cmu();
+    let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
+    let mut solver = IkSolver::new();
+    let settings = IkSettings::default();
+    for bad in [DVec3::new(f64::NAN, 0.0, 0.0), DVec3::new(0.0, f64::INFINITY, 0.0)] {
+        let mut pose = base.clone();
+        let e = solver.solve(&s, &chain, &Target::at(bad), &mut pose, &[], &settings).unwrap_err();
+        assert_eq!(e, IkError::NonFiniteTarget);
+        assert_eq!(pose, base);
+    }
+    let bad_box = Obstacle::cuboid(DVec3::ZERO, DVec3::splat(f64::NAN));
+    let mut pose = base.clone();
+    assert!(solver.solve(&s, &chain, &Target::at(DVec3::ONE), &mut pose, &[bad_box], &settings).is_err());
+    assert_eq!(pose, base);
+    // lhipjoint has no dofs.
+    assert_eq!(Chain::from_names(&s, "lhipjoint", "lhipjoint").unwrap_err(), IkError::NoDofs);
+    assert!(matches!(Chain::from_names(&s, "lowerback", "tail").unwrap_err(), IkError::UnknownBone(_)));
+}
+
+#[test]
+fn unreachable_target_gets_as_close_as_the_chain_allows() {
+    let (s, base) = cmu();
+    let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
+    let w0 = world(&s, &base);
+    let shoulder = w0[s.bone_index("rhumerus").unwrap()].start;
+    let target = shoulder + DVec3::new(-1.0, 0.3, 0.2).normalize() * chain.reach * 3.0;
+    let mut pose = base.clone();
+    let status =
+        IkSolver::new().solve(&s, &chain, &Target::at(target), &mut pose, &[], &IkSettings::default()).unwrap();
+    assert!(!status.converged);
+    assert!(matches!(status.reason, StopReason::Stalled | StopReason::IterationCap));
+    assert_in_limits(&s, &chain, &pose);
+    // No random pose within the limits gets closer.
+    let mut rng = Lcg(5);
+    let best = (0..3000)
+        .map(|_| (world(&s, &random_chain_pose(&s, &chain, &base, &mut rng))[chain.end].end - target).length())
+        .fold(f64::INFINITY, f64::min);
+    assert!(status.error <= best + 1e-6, "solver {} vs sampled {best}", status.error);
+}
+
+#[test]
+fn obstacle_in_the_way_is_never_entered() {
+    let (s, base) = cmu();
+    let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
+    let w0 = world(&s, &base);
+    let hand = w0[chain.end].end;
+    let mut rng = Lcg(9);
+    let mut solver = IkSolver::new();
+    let (mut runs, mut reached) = (0, 0);
+    for i in 0..40 {
+        let goal = world(&s, &random_chain_pose(&s, &chain, &base, &mut rng))[chain.end].end;
+        let mid = hand.lerp(goal, 0.5);
+        let size = chain.reach * 0.06;
+        let obstacles = if i % 2 == 0 {
+            vec![Obstacle::cuboid(mid, DVec3::splat(size))]
+        } else {
+            vec![Obstacle::sphere(mid, size)]
+        };
+        if clearance(&s, &base, &obstacles) <= 0.0 {
+            continue;
+        }
+        runs += 1;
+        let mut pose = base.clone();
+        let status =
+            solver.solve(&s, &chain, &Target::at(goal), &mut pose, &obstacles, &IkSettings::default()).unwrap();
+        assert!(status.min_clearance >= -1e-4, "run {i}: {}", status.min_clearance);
+        assert!(clearance(&s, &pose, &obstacles) >= -1e-4);
+        assert_in_limits(&s, &chain, &pose);
+        reached += status.converged as usize;
+    }
+    println!("{reached}/{runs} reached around the obstacle");
+    assert!(runs >= 20);
+    // A target inside the obstacle: the chain stops short.
+    let blocked = Obstacle::sphere(w0[chain.end].end + DVec3::new(-3.0, 2.0, 1.0), 1.0);
+    let mut pose = base.clone();
+    let status =
+        solver.solve(&s, &chain, &Target::at(blocked.center), &mut pose, &[blocked], &IkSettings::default()).unwrap();
+    assert!(!status.converged);
+    assert!(clearance(&s, &pose, &[blocked]) >= -1e-4);
+}
+
+#[test]
+fn stacked_hands_and_orientation() {
+    let (s, base) = cmu();
+    let right = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
+    let left = Chain::from_names(&s, "lowerback", "lfingers").unwrap();
+    let mut rng = Lcg(21);
+    let mut solver = IkSolver::new();
+    let mut ok = 0;
+    for _ in 0..20 {
+        // A pose moving both arms (and the shared spine) gives reachable pairs.
+        let mut goal = random_chain_pose(&s, &right, &base, &mut rng);
+        goal = random_chain_pose(&s, &left, &goal, &mut rng);
+        let w = world(&s, &goal);
+        let targets = [Target::at(w[right.end].end), Target { weight: 0.5, ..Target::at(w[left.end].end) }];
+        let mut pose = base.clone();
+        let st = solver
+            .solve_stacked(&s, &[right.clone(), left.clone()], &targets, &mut pose, &[], &IkSettings::default())
+            .unwrap();
+        let after = world(&s, &pose);
+        if st.converged {
+            ok += 1;
+            assert!((after[right.end].end - targets[0].position).length() <= 1e-3);
+            assert!((after[left.end].end - targets[1].position).length() <= 1e-3);
+        }
+    }
+    assert!(ok >= 18, "{ok}/20 stacked");
+    // Position and orientation of the right hand.
+    let mut ok = 0;
+    for _ in 0..20 {
+        let goal = random_chain_pose(&s, &right, &base, &mut rng);
+        let w = world(&s, &goal);
+        let hand = s.bone_index("rfingers").unwrap();
+        let t = Target { orientation: Some(DQuat::from_mat3(&w[hand].rotation)), ..Target::at(w[hand].end) };
+        let mut pose = base.clone();
+        let st = solver.solve(&s, &right, &t, &mut pose, &[], &IkSettings::default()).unwrap();
+        if st.converged {
+            ok += 1;
+            let r = world(&s, &pose)[hand].rotation;
+            let q = DQuat::from_mat3(&r);
+            assert!(q.angle_between(t.orientation.unwrap()) <= 1.1e-3);
+        }
+    }
+    assert!(ok >= 17, "{ok}/20 with orientation");
+}
+
+fn weird_target() -> impl Strategy<Value = DVec3> {
+    let coord = prop_oneof![
+        -60.0..60.0f64,
+        Just(f64::NAN),
+        Just(f64::INFINITY),
+        Just(-f64::INFINITY),
+        Just(1e300),
+        Just(-1e12),
+        Just(0.0),
+    ];
+    (coord.clone(), coord.clone(), coord).prop_map(|(x, y, z)| DVec3::new(x, y, z))
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+
+    #[test]
+    fn any_target_keeps_the_pose_sane(
+        target in weird_target(),
+        on_joint in 0usize..40,
+        skeleton in 0usize..4,
+        chain_pick in 0usize..5,
+        with_obstacle in any::<bool>(),
+    ) {
+        let (s, m) = match skeleton {
+            0 => load("assets/acclaim/cmu/02/02.asf", "assets/acclaim/cmu/02/02_01.amc"),
+            1 => load("tests/data/acclaim/generated/s101.asf", "tests/data/acclaim/generated/s101.amc"),
+            2 => load("tests/data/acclaim/generated/s102.asf", "tests/data/acclaim/generated/s102.amc"),
+            _ => load("tests/data/acclaim/generated/s103.asf", "tests/data/acclaim/generated/s103.amc"),
+        };
+        let base = m.frame(0).to_vec();
+        let n = s.bones.len();
+        let (a, b) = ((chain_pick * 7 + 3) % n, (chain_pick * 13 + on_joint) % n);
+        let Ok(chain) = Chain::new(&s, a, b) else { return Ok(()) };
+        let w0 = world(&s, &base);
+        // Some targets sit exactly on a joint of the chain.
+        let target = if on_joint < 8 { w0[chain.bones[on_joint % chain.bones.len()]].start } else { target };
+        let obstacles = if with_obstacle {
+            vec![Obstacle::sphere(w0[chain.end].end.lerp(w0[chain.start].start, 0.5) + DVec3::X * 2.0, 0.5)]
+        } else {
+            vec![]
+        };
+        // The solve starts by clamping the chain into its limits: that is the start pose.
+        let mut clamped = base.clone();
+        for d in &chain.dofs {
+            let b = &s.bones[d.bone];
+            clamped[d.index] = b.limits[d.index - b.dof_offset].clamp(clamped[d.index]);
+        }
+        let start_clear = clearance(&s, &clamped, &obstacles) > 0.0;
+        let mut pose = base.clone();
+        match IkSolver::new().solve(&s, &chain, &Target::at(target), &mut pose, &obstacles, &IkSettings::default()) {
+            Ok(status) => {
+                prop_assert!(status.error.is_finite());
+                assert_in_limits(&s, &chain, &pose);
+                prop_assert!(world(&s, &pose).iter().all(|w| w.end.is_finite()));
+                if start_clear && status.start_clearance > 0.0 {
+                    prop_assert!(status.min_clearance >= -1e-4);
+                    prop_assert!(clearance(&s, &pose, &obstacles) >= -1e-4);
+                }
+                prop_assert!(status.min_clearance >= status.start_clearance.min(0.0) - 1e-4);
+            }
+            Err(e) => {
+                prop_assert!(!target.is_finite() || target.abs().max_element() > 1e100 || matches!(e, IkError::FixedRoot | IkError::NoDofs));
+                prop_assert_eq!(&pose, &base);
+            }
+        }
+    }
+}
