@@ -1,7 +1,7 @@
 //! Forward kinematics, root to leaves.
 
-use super::rotation::axis_rotation;
-use super::skeleton::{Bone, Skeleton};
+use super::rotation::mul_axis_rotation;
+use super::skeleton::Skeleton;
 use crate::acclaim::Channel;
 use glam::{DMat3, DVec3};
 
@@ -20,27 +20,6 @@ impl Default for BoneWorld {
     fn default() -> Self {
         Self { start: DVec3::ZERO, end: DVec3::ZERO, rotation: DMat3::IDENTITY }
     }
-}
-
-/// A bone's local motion from its dof values: rotation `M`, translation and length change.
-#[inline]
-pub(crate) fn local_motion(bone: &Bone, values: &[f64]) -> (DMat3, DVec3, f64) {
-    let mut m = DMat3::IDENTITY;
-    let mut first = true;
-    let mut t = DVec3::ZERO;
-    let mut dl = 0.0;
-    for (c, &v) in bone.dofs.iter().zip(values) {
-        match c {
-            Channel::Rx | Channel::Ry | Channel::Rz => {
-                let r = axis_rotation(*c as usize - Channel::Rx as usize, v);
-                m = if first { r } else { r * m };
-                first = false;
-            }
-            Channel::Tx | Channel::Ty | Channel::Tz => t[*c as usize] += v,
-            Channel::L => dl += v,
-        }
-    }
-    (m, t, dl)
 }
 
 /// Computes every bone's start, end and world rotation for `pose`.
@@ -65,19 +44,30 @@ pub fn forward_kinematics_of(skeleton: &Skeleton, pose: &[f64], bones: &[usize],
 pub(crate) fn bone_world(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[BoneWorld]) -> BoneWorld {
     let bone = &skeleton.bones[i];
     let values = &pose[bone.dof_offset..bone.dof_offset + bone.dofs.len()];
-    let (m, t, dl) = local_motion(bone, values);
-    match bone.parent {
-        None => {
-            let start = skeleton.root_position + t;
-            BoneWorld { start, end: start, rotation: bone.axis * m }
+    let (frame, base) = match bone.parent {
+        None => (bone.axis, skeleton.root_position),
+        Some(p) => (out[p].rotation * bone.axis, out[p].end),
+    };
+    // frame·M with M = R_r⋯R_1: multiply the rotations on in reverse channel order.
+    let mut rotation = frame;
+    let mut t = DVec3::ZERO;
+    let mut dl = 0.0;
+    for (c, &v) in bone.dofs.iter().zip(values).rev() {
+        match c {
+            Channel::Rx | Channel::Ry | Channel::Rz => {
+                rotation = mul_axis_rotation(rotation, *c as usize - Channel::Rx as usize, v.sin_cos());
+            }
+            Channel::Tx | Channel::Ty | Channel::Tz => t[*c as usize] += v,
+            Channel::L => dl += v,
         }
-        Some(p) => {
-            let parent = out[p];
-            let frame = parent.rotation * bone.axis;
-            let rotation = frame * m * bone.axis.transpose();
-            let start = parent.end + frame * t;
-            let end = start + rotation * (bone.direction * (bone.length + dl));
-            BoneWorld { start, end, rotation }
+    }
+    // The root translates in the world; other bones in their parent's axis frame.
+    let start = if bone.parent.is_none() { base + t } else { base + frame * t };
+    match bone.parent {
+        None => BoneWorld { start, end: start, rotation },
+        Some(_) => {
+            let rotation = rotation * bone.axis.transpose();
+            BoneWorld { start, end: start + rotation * (bone.direction * (bone.length + dl)), rotation }
         }
     }
 }

@@ -14,6 +14,17 @@ pub fn axis_rotation(axis: usize, angle: f64) -> DMat3 {
     }
 }
 
+/// `m · R_axis(θ)` from (sin θ, cos θ): only two columns change.
+#[inline]
+pub(crate) fn mul_axis_rotation(m: DMat3, axis: usize, (s, c): (f64, f64)) -> DMat3 {
+    let (x, y, z) = (m.x_axis, m.y_axis, m.z_axis);
+    match axis {
+        0 => DMat3::from_cols(x, y * c + z * s, z * c - y * s),
+        1 => DMat3::from_cols(x * c - z * s, y, x * s + z * c),
+        _ => DMat3::from_cols(x * c + y * s, y * c - x * s, z),
+    }
+}
+
 /// Unit vector of axis `axis`.
 #[inline]
 pub fn unit_axis(axis: usize) -> DVec3 {

@@ -6,7 +6,7 @@ use super::obstacle::{Contact, Obstacle};
 use crate::acclaim::AxisOrder;
 use crate::acclaim::Channel;
 use crate::kinematics::forward::{BoneWorld, bone_world};
-use crate::kinematics::rotation::{euler_angles, unit_axis};
+use crate::kinematics::rotation::{euler_angles, mul_axis_rotation, unit_axis};
 use crate::kinematics::{Limit, Skeleton};
 use glam::{DMat3, DQuat, DVec3};
 use nalgebra::{DMatrix, Matrix3};
@@ -553,7 +553,8 @@ impl IkSolver {
                 None => (bone.axis, skeleton.root_position),
                 Some(p) => (self.world[p].rotation * bone.axis, self.world[p].end),
             };
-            let start = base + frame * t;
+            // The root translates in the world; other bones in their parent's axis frame.
+            let start = if bone.parent.is_none() { base + t } else { base + frame * t };
             // M = R_r⋯R_1; the axis of angle j is frame·(R_r⋯R_{j+1})·e_j.
             let mut after = frame;
             for j in (0..r).rev() {
@@ -945,17 +946,6 @@ impl IkSolver {
                 break;
             }
         }
-    }
-}
-
-/// `m · R_axis(θ)` from (sin θ, cos θ): only two columns change.
-#[inline]
-fn mul_axis_rotation(m: DMat3, axis: usize, (s, c): (f64, f64)) -> DMat3 {
-    let (x, y, z) = (m.x_axis, m.y_axis, m.z_axis);
-    match axis {
-        0 => DMat3::from_cols(x, y * c + z * s, z * c - y * s),
-        1 => DMat3::from_cols(x * c - z * s, y, x * s + z * c),
-        _ => DMat3::from_cols(x * c + y * s, y * c - x * s, z),
     }
 }
 
