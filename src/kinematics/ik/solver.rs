@@ -341,7 +341,7 @@ impl IkSolver {
                     let c = self.clearance(obstacles, margin, false);
                     if m < merit && m.is_finite() && c >= clearance.min(0.0) {
                         // Fallback steps make slow progress: they count towards a stall.
-                        let slow = merit - m < 1e-7 * merit || method != settings.method;
+                        let slow = merit - m < 0.1 * settings.tolerance || method != settings.method;
                         stalls = if slow { stalls + 1 } else { 0 };
                         (error, merit, clearance) = (e, m, c);
                         status.min_clearance = status.min_clearance.min(c);
@@ -646,7 +646,7 @@ impl IkSolver {
         let n = self.dofs.len();
         self.pinned.iter_mut().for_each(|p| *p = false);
         self.pinned_delta.iter_mut().for_each(|p| *p = 0.0);
-        let passes = if settings.respect_limits && settings.clamping_loop { 4 } else { 1 };
+        let passes = if settings.respect_limits && settings.clamping_loop { n + 1 } else { 1 };
         for _ in 0..passes {
             self.compute_step(&settings.method);
             if !(settings.respect_limits && settings.clamping_loop) {
