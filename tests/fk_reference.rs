@@ -147,3 +147,37 @@ fn spec_features() {
     assert!((offset.length() - (0.01f64 + 0.04 + 0.09).sqrt()).abs() < 1e-12);
     assert!(w.iter().all(|b| b.end.is_finite() && b.start.is_finite()));
 }
+
+#[test]
+fn sampling_hits_frames_and_slerps_between() {
+    use bevy_acclaim_ik::kinematics::euler;
+    let (s, m) = load("assets/acclaim/cmu/02/02.asf", "assets/acclaim/cmu/02/02_01.amc");
+    let mut out = vec![0.0; m.dofs_per_frame];
+    // On a frame: exactly that frame.
+    m.sample(&s, 10.0, &mut out);
+    assert_eq!(out, m.frame(10));
+    // Halfway: each 3-dof bone's rotation is the slerp midpoint of its neighbours.
+    m.sample(&s, 10.5, &mut out);
+    for bone in s.bones.iter().filter(|b| b.dofs.iter().filter(|c| c.rotation_axis().is_some()).count() == 3) {
+        let axes: Vec<usize> = bone.dofs.iter().filter_map(|c| c.rotation_axis()).collect();
+        let order = bevy_acclaim_ik::acclaim::AxisOrder([axes[0], axes[1], axes[2]]);
+        let rot_slots: Vec<usize> = (0..bone.dofs.len())
+            .filter(|&k| bone.dofs[k].rotation_axis().is_some())
+            .map(|k| bone.dof_offset + k)
+            .collect();
+        let q = |v: &[f64]| glam::DQuat::from_mat3(&euler(order, [v[rot_slots[0]], v[rot_slots[1]], v[rot_slots[2]]]));
+        let (qa, qb, qm) = (q(m.frame(10)), q(m.frame(11)), q(&out));
+        let want = qa.slerp(if qa.dot(qb) < 0.0 { -qb } else { qb }, 0.5);
+        let diff = glam::DMat3::from_quat(qm) - glam::DMat3::from_quat(want);
+        assert!(diff.abs().to_cols_array().iter().all(|d| *d < 1e-12), "{}", bone.name);
+        // And the angles stay near the frames' own (no 2π jumps).
+        for &i in &rot_slots {
+            assert!((out[i] - 0.5 * (m.frame(10)[i] + m.frame(11)[i])).abs() < 0.1, "{}", bone.name);
+        }
+    }
+    // Time maps to frames at the frame rate; looping wraps.
+    assert_eq!(m.frame_at(1.0, false), 120.0);
+    let last = (m.frame_count() - 1) as f64;
+    assert_eq!(m.frame_at(1e9, false), last);
+    assert!((m.frame_at(last / 120.0 + 0.5, true) - 60.0).abs() < 1e-6);
+}
