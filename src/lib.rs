@@ -24,4 +24,7 @@
 #![warn(missing_docs)]
 
 pub mod acclaim;
+pub mod ecs;
 pub mod kinematics;
+
+pub use ecs::{AcclaimIkPlugin, AcclaimIkSet};

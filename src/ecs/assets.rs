@@ -1,0 +1,180 @@
+//! Bevy assets and loaders for `.asf` skeletons and `.amc` motions.
+
+use crate::acclaim::{Asf, ParseError, Warning, parse_amc, parse_asf};
+use crate::kinematics::{LoadOptions, Motion, Skeleton};
+use bevy::asset::io::Reader;
+use bevy::asset::{AssetLoader, LoadContext, LoadDirectError};
+use bevy::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::Arc;
+
+/// A skeleton loaded from an `.asf` file.
+#[derive(Asset, TypePath, Debug, Clone)]
+pub struct SkeletonAsset {
+    /// The file as parsed (motions are read against it).
+    pub asf: Arc<Asf>,
+    /// The model (shared, so characters clone it cheaply).
+    pub skeleton: Arc<Skeleton>,
+    /// The parser's warnings (unknown keywords and such).
+    pub warnings: Vec<Warning>,
+}
+
+/// A motion loaded from an `.amc` file.
+#[derive(Asset, TypePath, Debug, Clone)]
+pub struct MotionAsset {
+    /// Frames in model units.
+    pub motion: Arc<Motion>,
+}
+
+/// Settings of the `.asf` loader (also settable in `.meta` files).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct AsfSettings {
+    /// Multiplies raw lengths and translations.
+    pub scale: f64,
+}
+
+impl Default for AsfSettings {
+    fn default() -> Self {
+        Self { scale: 1.0 }
+    }
+}
+
+/// Settings of the `.amc` loader (also settable in `.meta` files).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct AmcSettings {
+    /// The `.asf` to read the motion against, relative to the `.amc`'s folder.
+    /// Empty means the CMU naming: `02_01.amc` → `02.asf`, `07_05-walk.amc` → `07-walk.asf`.
+    pub skeleton: String,
+    /// Multiplies raw translations; must match the skeleton's scale.
+    pub scale: f64,
+    /// Frames per second (not stored in AMC files).
+    pub frame_rate: f64,
+}
+
+impl Default for AmcSettings {
+    fn default() -> Self {
+        Self { skeleton: String::new(), scale: 1.0, frame_rate: 120.0 }
+    }
+}
+
+/// Why an Acclaim asset failed to load.
+#[derive(Debug, thiserror::Error)]
+pub enum AcclaimAssetError {
+    /// Reading the bytes failed.
+    #[error("could not read the file: {0}")]
+    Io(#[from] std::io::Error),
+    /// The file does not parse; the message names the line.
+    #[error("{path}: {error}")]
+    Parse {
+        /// Asset path.
+        path: String,
+        /// The parse error.
+        error: ParseError,
+    },
+    /// The skeleton of a motion could not be loaded.
+    #[error("skeleton for {path}: {error}")]
+    Skeleton {
+        /// Asset path of the motion.
+        path: String,
+        /// Nested load error.
+        error: Box<LoadDirectError>,
+    },
+}
+
+/// Loads `.asf` files into [`SkeletonAsset`]s.
+#[derive(Default, TypePath)]
+pub struct AsfLoader;
+
+impl AssetLoader for AsfLoader {
+    type Asset = SkeletonAsset;
+    type Settings = AsfSettings;
+    type Error = AcclaimAssetError;
+
+    async fn load(
+        &self,
+        reader: &mut dyn Reader,
+        settings: &AsfSettings,
+        load_context: &mut LoadContext<'_>,
+    ) -> Result<SkeletonAsset, AcclaimAssetError> {
+        let mut bytes = Vec::new();
+        reader.read_to_end(&mut bytes).await?;
+        let asf = parse_asf(&bytes)
+            .map_err(|error| AcclaimAssetError::Parse { path: load_context.path().to_string(), error })?;
+        let options = LoadOptions { scale: settings.scale, ..LoadOptions::default() };
+        let skeleton = Arc::new(Skeleton::from_asf(&asf, &options));
+        Ok(SkeletonAsset { warnings: asf.warnings.clone(), asf: Arc::new(asf), skeleton })
+    }
+
+    fn extensions(&self) -> &[&str] {
+        &["asf", "ASF"]
+    }
+}
+
+/// Loads `.amc` files into [`MotionAsset`]s, reading their `.asf` as a dependency.
+#[derive(Default, TypePath)]
+pub struct AmcLoader;
+
+/// The CMU naming: `02_01.amc` → `02.asf`, `07_05-walk.amc` → `07-walk.asf`.
+fn default_skeleton_name(amc: &str) -> String {
+    let file = amc.rsplit(['/', '\\']).next().unwrap_or(amc);
+    let stem = file.rsplit_once('.').map_or(file, |(s, _)| s);
+    match stem.split_once('_') {
+        Some((subject, rest)) => match rest.split_once('-') {
+            Some((_, kind)) => format!("{subject}-{kind}.asf"),
+            None => format!("{subject}.asf"),
+        },
+        None => format!("{stem}.asf"),
+    }
+}
+
+impl AssetLoader for AmcLoader {
+    type Asset = MotionAsset;
+    type Settings = AmcSettings;
+    type Error = AcclaimAssetError;
+
+    async fn load(
+        &self,
+        reader: &mut dyn Reader,
+        settings: &AmcSettings,
+        load_context: &mut LoadContext<'_>,
+    ) -> Result<MotionAsset, AcclaimAssetError> {
+        let mut bytes = Vec::new();
+        reader.read_to_end(&mut bytes).await?;
+        let path = load_context.path().to_string();
+        let name = if settings.skeleton.is_empty() {
+            default_skeleton_name(&load_context.path().path().to_string_lossy())
+        } else {
+            settings.skeleton.clone()
+        };
+        let skeleton_path = load_context
+            .path()
+            .resolve_embed_str(&name)
+            .map_err(|e| AcclaimAssetError::Io(std::io::Error::new(std::io::ErrorKind::InvalidInput, e.to_string())))?;
+        let scale = settings.scale;
+        let loaded = load_context
+            .load_builder()
+            .with_settings(move |s: &mut AsfSettings| s.scale = scale)
+            .load_value::<SkeletonAsset>(skeleton_path)
+            .await
+            .map_err(|error| AcclaimAssetError::Skeleton { path: path.clone(), error: Box::new(error) })?;
+        let SkeletonAsset { asf, skeleton, .. } = loaded.get();
+        let (asf, skeleton): (&Asf, &Skeleton) = (asf, skeleton);
+        let amc = parse_amc(&bytes, asf).map_err(|error| AcclaimAssetError::Parse { path, error })?;
+        let options = LoadOptions { scale, frame_rate: settings.frame_rate };
+        Ok(MotionAsset { motion: Arc::new(Motion::from_amc(&amc, skeleton, &options)) })
+    }
+
+    fn extensions(&self) -> &[&str] {
+        &["amc", "AMC"]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn cmu_skeleton_names() {
+        assert_eq!(super::default_skeleton_name("acclaim/cmu/02/02_01.amc"), "02.asf");
+        assert_eq!(super::default_skeleton_name("backflip.amc"), "backflip.asf");
+        assert_eq!(super::default_skeleton_name("cmu/07/07_05-walk.amc"), "07-walk.asf");
+    }
+}

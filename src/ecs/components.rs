@@ -1,0 +1,324 @@
+//! ECS components: characters, bones, chains, targets, obstacles, playback.
+
+use super::assets::{MotionAsset, SkeletonAsset};
+use crate::kinematics::Skeleton;
+use crate::kinematics::ik::{Chain, IkMethod, IkSettings, StopReason};
+use bevy::math::{DQuat, DVec3};
+use bevy::prelude::*;
+use std::sync::Arc;
+
+/// A character: spawns its bones once its skeleton asset is loaded.
+#[derive(Component, Reflect, Debug, Clone)]
+#[reflect(Component)]
+#[require(Transform, CharacterPose, CharacterWorld, IkChains)]
+pub struct AcclaimCharacter {
+    /// The `.asf` asset.
+    pub skeleton: Handle<SkeletonAsset>,
+    /// Spawn one entity per bone (turn off for large crowds drawn another way).
+    pub spawn_bones: bool,
+}
+
+impl AcclaimCharacter {
+    /// A character with bone entities.
+    pub fn new(skeleton: Handle<SkeletonAsset>) -> Self {
+        Self { skeleton, spawn_bones: true }
+    }
+}
+
+/// The character's dof values (radians, model units), in skeleton order.
+#[derive(Component, Reflect, Debug, Clone, Default)]
+#[reflect(Component, Default)]
+pub struct CharacterPose {
+    /// The base pose: playback output, or edits.
+    pub animated: Vec<f64>,
+    /// The final pose: `animated` with the IK chains blended on top.
+    pub values: Vec<f64>,
+}
+
+/// World placement of every bone, in the character's own space.
+#[derive(Component, Reflect, Debug, Clone, Default)]
+#[reflect(Component, Default)]
+pub struct CharacterWorld {
+    /// Bone starts (joints).
+    pub starts: Vec<DVec3>,
+    /// Bone ends (tips).
+    pub ends: Vec<DVec3>,
+    /// Bone world rotations `W`.
+    pub rotations: Vec<DQuat>,
+}
+
+/// The loaded skeleton a character was built from, and its bone entities.
+#[derive(Component, Debug, Clone)]
+pub struct SpawnedSkeleton {
+    /// The model.
+    pub skeleton: Arc<Skeleton>,
+    /// Bone entities by bone index (empty without `spawn_bones`).
+    pub bones: Vec<Entity>,
+    pub(crate) asset: AssetId<SkeletonAsset>,
+}
+
+/// One bone of a character.
+#[derive(Component, Reflect, Debug, Clone, Default)]
+#[reflect(Component, Default)]
+#[require(Transform, BoneDofs, BonePlacement)]
+pub struct Bone {
+    /// The character entity.
+    pub character: Option<Entity>,
+    /// Index in the skeleton (0 is the root).
+    pub index: usize,
+    /// Name in the ASF.
+    pub name: String,
+    /// Dof channel names, in order.
+    pub dofs: Vec<String>,
+    /// One `(min, max)` per dof (radians or model units).
+    pub limits: Vec<(f64, f64)>,
+}
+
+/// A bone's dof values; editing them in the inspector moves the bone.
+#[derive(Component, Reflect, Debug, Clone, Default)]
+#[reflect(Component, Default)]
+pub struct BoneDofs {
+    /// Values in the bone's dof order.
+    pub values: Vec<f64>,
+}
+
+/// A bone's placement in the character's space.
+#[derive(Component, Reflect, Debug, Clone, Copy, Default)]
+#[reflect(Component, Default)]
+pub struct BonePlacement {
+    /// Joint position.
+    pub start: DVec3,
+    /// Tip position.
+    pub end: DVec3,
+    /// World rotation `W`.
+    pub rotation: DQuat,
+}
+
+/// Which Jacobian method a chain uses.
+#[derive(Reflect, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SolverKind {
+    /// SVD pseudo-inverse with a singular-value threshold.
+    PseudoInverse,
+    /// Damped least squares.
+    #[default]
+    DampedLeastSquares,
+    /// Selectively damped least squares.
+    SelectivelyDamped,
+    /// Jacobian transpose.
+    Transpose,
+}
+
+/// Why the last solve of a chain stopped.
+#[derive(Reflect, Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ChainStop {
+    /// Not solved yet (or disabled).
+    #[default]
+    Idle,
+    /// Within tolerance.
+    Converged,
+    /// The error stopped falling.
+    Stalled,
+    /// Iteration cap.
+    IterationCap,
+    /// Bad input (unknown bone, NaN target, missing target): the pose was left alone.
+    Invalid,
+}
+
+impl From<StopReason> for ChainStop {
+    fn from(r: StopReason) -> Self {
+        match r {
+            StopReason::Converged => Self::Converged,
+            StopReason::Stalled => Self::Stalled,
+            StopReason::IterationCap => Self::IterationCap,
+            StopReason::InvalidInput => Self::Invalid,
+        }
+    }
+}
+
+/// The outcome of a chain's last solve.
+#[derive(Reflect, Debug, Clone, Copy, PartialEq, Default)]
+pub struct IkStatus {
+    /// Within tolerance.
+    pub converged: bool,
+    /// Remaining error.
+    pub error: f64,
+    /// Iterations used.
+    pub iterations: u32,
+    /// Why it stopped.
+    pub reason: ChainStop,
+    /// Smallest obstacle clearance over the iterations (`inf` with none).
+    pub min_clearance: f64,
+}
+
+/// An IK chain of a character, reaching for a target entity.
+#[derive(Reflect, Debug, Clone)]
+pub struct IkChain {
+    /// The last bone allowed to move.
+    pub start: String,
+    /// The effector bone.
+    pub end: String,
+    /// The entity whose `GlobalTransform` is the goal.
+    pub target: Option<Entity>,
+    /// Also match the target's rotation.
+    pub match_rotation: bool,
+    /// Step method.
+    pub solver: SolverKind,
+    /// DLS damping (fraction of reach), pseudo-inverse threshold, or SDLS γ_max.
+    pub damping: f64,
+    /// Position tolerance.
+    pub tolerance: f64,
+    /// Iteration cap per frame.
+    pub max_iterations: u32,
+    /// Largest dof change per iteration (radians).
+    pub max_angle_step: f64,
+    /// Keep the ASF joint limits.
+    pub respect_limits: bool,
+    /// Steer around `Obstacle` entities.
+    pub avoid_obstacles: bool,
+    /// Solve this chain.
+    pub enabled: bool,
+    /// Blend over the animation: 0 is pure animation, 1 pure IK.
+    pub weight: f64,
+    /// The last solve's outcome.
+    pub status: IkStatus,
+}
+
+impl IkChain {
+    /// A chain from `start` to `end` reaching for `target`, with default settings.
+    pub fn new(start: impl Into<String>, end: impl Into<String>, target: Entity) -> Self {
+        Self {
+            start: start.into(),
+            end: end.into(),
+            target: Some(target),
+            match_rotation: false,
+            solver: SolverKind::default(),
+            damping: 0.01,
+            tolerance: 1e-3,
+            max_iterations: 100,
+            max_angle_step: 0.5,
+            respect_limits: true,
+            avoid_obstacles: true,
+            enabled: true,
+            weight: 1.0,
+            status: IkStatus::default(),
+        }
+    }
+
+    /// The core settings these fields describe.
+    pub fn settings(&self) -> IkSettings {
+        let method = match self.solver {
+            SolverKind::PseudoInverse => IkMethod::PseudoInverse { threshold: self.damping },
+            SolverKind::DampedLeastSquares => IkMethod::DampedLeastSquares { damping: self.damping, adaptive: false },
+            SolverKind::SelectivelyDamped => IkMethod::SelectivelyDamped { max_angle: self.damping },
+            SolverKind::Transpose => IkMethod::Transpose,
+        };
+        IkSettings {
+            method,
+            tolerance: self.tolerance,
+            max_iterations: self.max_iterations,
+            max_angle_step: self.max_angle_step,
+            respect_limits: self.respect_limits,
+            ..IkSettings::default()
+        }
+    }
+}
+
+/// The IK chains of a character, solved in order each frame.
+#[derive(Component, Reflect, Debug, Clone, Default)]
+#[reflect(Component, Default)]
+#[require(ChainCache)]
+pub struct IkChains(pub Vec<IkChain>);
+
+/// Resolved chains and warm starts (internal).
+#[derive(Component, Debug, Clone, Default)]
+pub struct ChainCache {
+    pub(crate) entries: Vec<CachedChain>,
+}
+
+#[derive(Debug, Clone, Default)]
+pub(crate) struct CachedChain {
+    pub names: (String, String),
+    pub chain: Option<Chain>,
+    pub warm: Vec<f64>,
+    pub was_stable: bool,
+}
+
+/// Marks an entity whose `Transform` is an IK goal.
+#[derive(Component, Reflect, Debug, Clone, Copy, Default)]
+#[reflect(Component, Default)]
+#[require(Transform)]
+pub struct IkTarget;
+
+/// An obstacle's shape; placed by its entity's `Transform` (scale multiplies sizes).
+#[derive(Reflect, Debug, Clone, Copy, PartialEq)]
+pub enum ObstacleShape {
+    /// A ball.
+    Sphere {
+        /// Radius.
+        radius: f64,
+    },
+    /// A box.
+    Cuboid {
+        /// Half size along local x, y, z.
+        half_extents: DVec3,
+    },
+    /// A capsule along local y.
+    Capsule {
+        /// Half the core length.
+        half_length: f64,
+        /// Radius.
+        radius: f64,
+    },
+}
+
+/// Something the chains must not pass through.
+#[derive(Component, Reflect, Debug, Clone, Copy)]
+#[reflect(Component)]
+#[require(Transform)]
+pub struct Obstacle {
+    /// Shape in the entity's local frame.
+    pub shape: ObstacleShape,
+    /// Whether chains avoid it.
+    pub enabled: bool,
+}
+
+impl Obstacle {
+    /// An enabled obstacle of `shape`.
+    pub fn new(shape: ObstacleShape) -> Self {
+        Self { shape, enabled: true }
+    }
+}
+
+/// Plays a motion on a character.
+#[derive(Component, Reflect, Debug, Clone)]
+#[reflect(Component)]
+pub struct MotionPlayer {
+    /// The `.amc` asset.
+    pub motion: Handle<MotionAsset>,
+    /// Seconds into the motion.
+    pub time: f64,
+    /// Playback rate (1 is real time).
+    pub speed: f64,
+    /// Wrap at the end.
+    pub looping: bool,
+    /// Advance time.
+    pub playing: bool,
+}
+
+impl MotionPlayer {
+    /// Plays `motion` in a loop at normal speed.
+    pub fn new(motion: Handle<MotionAsset>) -> Self {
+        Self { motion, time: 0.0, speed: 1.0, looping: true, playing: true }
+    }
+}
+
+/// Fired on the character when one of its chains turns stable or unstable.
+#[derive(EntityEvent, Debug, Clone, Copy, PartialEq)]
+pub struct ChainStabilityChanged {
+    /// The character.
+    pub entity: Entity,
+    /// Index of the chain in its [`IkChains`].
+    pub chain: usize,
+    /// Whether it is now converged.
+    pub stable: bool,
+}

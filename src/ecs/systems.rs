@@ -1,0 +1,321 @@
+//! Systems: spawn, playback, solve, forward kinematics, transform sync.
+//!
+//! Each moves data between components and the `kinematics` core; the maths lives there.
+
+use super::assets::{MotionAsset, SkeletonAsset};
+use super::components::*;
+use crate::kinematics::ik::{Chain, IkSolver, Obstacle as CoreObstacle, Shape, Target};
+use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics};
+use bevy::math::{DQuat, DVec3};
+use bevy::prelude::*;
+use bevy::utils::Parallel;
+
+/// Builds (or rebuilds after a reload) each character once its skeleton is loaded.
+pub(crate) fn spawn_characters(
+    mut commands: Commands,
+    skeletons: Res<Assets<SkeletonAsset>>,
+    mut events: MessageReader<AssetEvent<SkeletonAsset>>,
+    mut characters: Query<(Entity, &AcclaimCharacter, &mut CharacterPose, Option<&SpawnedSkeleton>)>,
+) {
+    let modified: Vec<AssetId<SkeletonAsset>> = events
+        .read()
+        .filter_map(|e| match e {
+            AssetEvent::Modified { id } => Some(*id),
+            _ => None,
+        })
+        .collect();
+    for (entity, character, mut pose, spawned) in &mut characters {
+        let id = character.skeleton.id();
+        let up_to_date = spawned.is_some_and(|s| s.asset == id && !modified.contains(&id));
+        if up_to_date {
+            continue;
+        }
+        let Some(asset) = skeletons.get(id) else { continue };
+        if let Some(old) = spawned {
+            for &b in &old.bones {
+                commands.entity(b).try_despawn();
+            }
+        }
+        let skeleton = asset.skeleton.clone();
+        let rest = vec![0.0; skeleton.dof_count];
+        if pose.animated.len() != rest.len() {
+            pose.animated = rest.clone();
+        }
+        pose.values = pose.animated.clone();
+        let mut bones = Vec::new();
+        if character.spawn_bones {
+            bones = skeleton.bones.iter().map(|_| commands.spawn_empty().id()).collect();
+            for (i, b) in skeleton.bones.iter().enumerate() {
+                let parent = b.parent.map_or(entity, |p| bones[p]);
+                commands.entity(bones[i]).insert((
+                    Name::new(b.name.clone()),
+                    Bone {
+                        character: Some(entity),
+                        index: i,
+                        name: b.name.clone(),
+                        dofs: b.dofs.iter().map(|c| c.name().to_string()).collect(),
+                        limits: b.limits.iter().map(|l| (l.min, l.max)).collect(),
+                    },
+                    BoneDofs { values: pose.values[b.dof_offset..b.dof_offset + b.dofs.len()].to_vec() },
+                    ChildOf(parent),
+                ));
+            }
+        }
+        commands.entity(entity).insert(SpawnedSkeleton { skeleton, bones, asset: id });
+    }
+}
+
+/// Copies inspector edits of [`BoneDofs`] into the character's pose.
+pub(crate) fn apply_bone_edits(
+    bones: Query<(&Bone, &BoneDofs), Changed<BoneDofs>>,
+    mut characters: Query<(&mut CharacterPose, &SpawnedSkeleton)>,
+) {
+    for (bone, dofs) in &bones {
+        let Some(Ok((mut pose, spawned))) = bone.character.map(|c| characters.get_mut(c)) else { continue };
+        let Some(b) = spawned.skeleton.bones.get(bone.index) else { continue };
+        let range = b.dof_offset..b.dof_offset + b.dofs.len();
+        if dofs.values.len() != range.len() || pose.values.len() < range.end {
+            continue;
+        }
+        if pose.values[range.clone()] != dofs.values[..] && dofs.values.iter().all(|v| v.is_finite()) {
+            pose.animated[range.clone()].copy_from_slice(&dofs.values);
+            pose.values[range].copy_from_slice(&dofs.values);
+        }
+    }
+}
+
+/// Advances motion players and samples their frames into the animated pose.
+pub(crate) fn play_motions(
+    time: Res<Time>,
+    motions: Res<Assets<MotionAsset>>,
+    mut players: Query<(&mut MotionPlayer, &mut CharacterPose, &SpawnedSkeleton)>,
+) {
+    let dt = time.delta_secs_f64();
+    players.par_iter_mut().for_each(|(mut player, mut pose, spawned)| {
+        let Some(asset) = motions.get(&player.motion) else { return };
+        let motion = &asset.motion;
+        if motion.dofs_per_frame != spawned.skeleton.dof_count || motion.frame_count() == 0 {
+            return;
+        }
+        if player.playing {
+            let speed = player.speed;
+            player.time += dt * speed;
+            if !player.looping {
+                player.time = player.time.clamp(0.0, motion.duration());
+            }
+        }
+        let frame = motion.frame_at(player.time, player.looping);
+        let pose = &mut *pose;
+        motion.sample(&spawned.skeleton, frame, &mut pose.animated);
+    });
+}
+
+/// Starts each frame's final pose from the animated one.
+pub(crate) fn reset_to_animation(mut poses: Query<&mut CharacterPose, With<SpawnedSkeleton>>) {
+    for mut pose in &mut poses {
+        let pose = &mut *pose;
+        if pose.values.len() == pose.animated.len() {
+            pose.values.copy_from_slice(&pose.animated);
+        } else {
+            pose.values.clone_from(&pose.animated);
+        }
+    }
+}
+
+/// Per-thread solve buffers.
+#[derive(Default)]
+pub(crate) struct SolveScratch {
+    solver: IkSolver,
+    pose: Vec<f64>,
+    obstacles: Vec<CoreObstacle>,
+}
+
+fn to_core(shape: &ObstacleShape, gt: &GlobalTransform) -> CoreObstacle {
+    let (scale, rotation, center) = gt.to_scale_rotation_translation();
+    let s = scale.abs().max_element() as f64;
+    let shape = match *shape {
+        ObstacleShape::Sphere { radius } => Shape::Sphere { radius: radius * s },
+        ObstacleShape::Cuboid { half_extents } => Shape::Cuboid { half_extents: half_extents * scale.abs().as_dvec3() },
+        ObstacleShape::Capsule { half_length, radius } => {
+            Shape::Capsule { half_length: half_length * scale.y.abs() as f64, radius: radius * s }
+        }
+    };
+    CoreObstacle { shape, center: center.as_dvec3(), rotation: rotation.as_dquat() }
+}
+
+/// Solves every enabled chain of every character, characters in parallel.
+pub(crate) fn solve_chains(
+    mut characters: Query<(&GlobalTransform, &mut CharacterPose, &mut IkChains, &mut ChainCache, &SpawnedSkeleton)>,
+    goals: Query<&GlobalTransform>,
+    obstacles: Query<(&Obstacle, &GlobalTransform)>,
+    mut world_obstacles: Local<Vec<CoreObstacle>>,
+    scratch: Local<Parallel<SolveScratch>>,
+) {
+    world_obstacles.clear();
+    world_obstacles.extend(obstacles.iter().filter(|(o, _)| o.enabled).map(|(o, gt)| to_core(&o.shape, gt)));
+    let world_obstacles = &*world_obstacles;
+    characters.par_iter_mut().for_each(|(gt, mut pose, mut chains, mut cache, spawned)| {
+        scratch.scope(|s| {
+            let to_local = gt.affine().inverse();
+            let (_, char_rot, _) = gt.to_scale_rotation_translation();
+            let inv_rot = char_rot.inverse().as_dquat();
+            s.obstacles.clear();
+            for o in world_obstacles {
+                let c = to_local.transform_point3(o.center.as_vec3()).as_dvec3();
+                s.obstacles.push(CoreObstacle { center: c, rotation: inv_rot * o.rotation, ..*o });
+            }
+            let skeleton = &spawned.skeleton;
+            let cache = &mut *cache;
+            cache.entries.resize_with(chains.0.len(), CachedChain::default);
+            for (spec, entry) in chains.0.iter_mut().zip(cache.entries.iter_mut()) {
+                if !spec.enabled {
+                    spec.status = IkStatus { reason: ChainStop::Idle, ..spec.status };
+                    continue;
+                }
+                let goal = spec.target.and_then(|t| goals.get(t).ok()).map(|t| {
+                    let (_, r, p) = t.to_scale_rotation_translation();
+                    (to_local.transform_point3(p).as_dvec3(), inv_rot * r.as_dquat())
+                });
+                spec.status = solve_one(skeleton, spec, entry, goal, &mut pose, s);
+            }
+        });
+    });
+}
+
+fn invalid() -> IkStatus {
+    IkStatus {
+        converged: false,
+        error: f64::NAN,
+        iterations: 0,
+        reason: ChainStop::Invalid,
+        min_clearance: f64::INFINITY,
+    }
+}
+
+fn solve_one(
+    skeleton: &Skeleton,
+    spec: &IkChain,
+    entry: &mut CachedChain,
+    goal: Option<(DVec3, DQuat)>,
+    pose: &mut CharacterPose,
+    s: &mut SolveScratch,
+) -> IkStatus {
+    if entry.names.0 != spec.start || entry.names.1 != spec.end || entry.chain.is_none() {
+        entry.names = (spec.start.clone(), spec.end.clone());
+        entry.chain = Chain::from_names(skeleton, &spec.start, &spec.end).ok();
+        entry.warm.clear();
+    }
+    let (Some(chain), Some((position, rotation))) = (entry.chain.as_ref(), goal) else { return invalid() };
+    if pose.values.len() != skeleton.dof_count {
+        return invalid();
+    }
+    s.pose.clear();
+    s.pose.extend_from_slice(&pose.values);
+    // Warm start from last frame's solution (an anchored chain restarts from the animation,
+    // which is where its fixed start bone is).
+    if entry.warm.len() == chain.dofs.len() && !chain.anchored {
+        for (d, v) in chain.dofs.iter().zip(&entry.warm) {
+            s.pose[d.index] = *v;
+        }
+    }
+    let target = Target { position, orientation: spec.match_rotation.then_some(rotation), weight: 1.0 };
+    let obstacles: &[CoreObstacle] = if spec.avoid_obstacles { &s.obstacles } else { &[] };
+    let status = match s.solver.solve(skeleton, chain, &target, &mut s.pose, obstacles, &spec.settings()) {
+        Ok(st) => st,
+        Err(_) => return invalid(),
+    };
+    entry.warm.clear();
+    entry.warm.extend(chain.dofs.iter().map(|d| s.pose[d.index]));
+    let w = spec.weight.clamp(0.0, 1.0);
+    let blend = |a: f64, b: f64| a + (b - a) * w;
+    for d in &chain.dofs {
+        pose.values[d.index] = blend(pose.values[d.index], s.pose[d.index]);
+    }
+    if chain.anchored {
+        let root = &skeleton.bones[0];
+        for i in root.dof_offset..root.dof_offset + root.dofs.len() {
+            pose.values[i] = blend(pose.values[i], s.pose[i]);
+        }
+    }
+    IkStatus {
+        converged: status.converged,
+        error: status.error,
+        iterations: status.iterations,
+        reason: status.reason.into(),
+        min_clearance: status.min_clearance,
+    }
+}
+
+/// Fires [`ChainStabilityChanged`] when a chain turns stable or unstable.
+pub(crate) fn report_stability(mut commands: Commands, mut characters: Query<(Entity, &IkChains, &mut ChainCache)>) {
+    for (entity, chains, mut cache) in &mut characters {
+        for (i, (spec, entry)) in chains.0.iter().zip(cache.entries.iter_mut()).enumerate() {
+            let stable = spec.status.converged;
+            if stable != entry.was_stable {
+                entry.was_stable = stable;
+                commands.trigger(ChainStabilityChanged { entity, chain: i, stable });
+            }
+        }
+    }
+}
+
+/// Forward kinematics of every character's final pose, in parallel.
+pub(crate) fn forward_characters(
+    mut characters: Query<(&CharacterPose, &mut CharacterWorld, &SpawnedSkeleton)>,
+    scratch: Local<Parallel<Vec<BoneWorld>>>,
+) {
+    characters.par_iter_mut().for_each(|(pose, mut world, spawned)| {
+        let skeleton = &spawned.skeleton;
+        if pose.values.len() != skeleton.dof_count || pose.values.iter().any(|v| !v.is_finite()) {
+            return;
+        }
+        scratch.scope(|fk| {
+            forward_kinematics(skeleton, &pose.values, fk);
+            let world = &mut *world;
+            world.starts.resize(fk.len(), DVec3::ZERO);
+            world.ends.resize(fk.len(), DVec3::ZERO);
+            world.rotations.resize(fk.len(), DQuat::IDENTITY);
+            for (i, b) in fk.iter().enumerate() {
+                world.starts[i] = b.start;
+                world.ends[i] = b.end;
+                world.rotations[i] = DQuat::from_mat3(&b.rotation);
+            }
+        });
+    });
+}
+
+/// Writes each bone's `Transform` (relative to its parent bone), dofs and placement.
+pub(crate) fn sync_bones(
+    mut bones: Query<(&Bone, &mut Transform, &mut BoneDofs, &mut BonePlacement)>,
+    characters: Query<(&CharacterPose, &CharacterWorld, &SpawnedSkeleton)>,
+) {
+    bones.par_iter_mut().for_each(|(bone, mut transform, mut dofs, mut placement)| {
+        let Some(Ok((pose, world, spawned))) = bone.character.map(|c| characters.get(c)) else { return };
+        let i = bone.index;
+        let Some(b) = spawned.skeleton.bones.get(i) else { return };
+        if world.starts.len() <= i {
+            return;
+        }
+        let (start, rotation) = (world.starts[i], world.rotations[i]);
+        let (local_t, local_r) = match b.parent {
+            None => (start, rotation),
+            Some(p) => {
+                let inv = world.rotations[p].inverse();
+                (inv * (start - world.starts[p]), inv * rotation)
+            }
+        };
+        let t = Transform::from_translation(local_t.as_vec3()).with_rotation(local_r.as_quat().normalize());
+        if t.translation.is_finite() && t.rotation.is_finite() && *transform != t {
+            *transform = t;
+        }
+        let p = BonePlacement { start, end: world.ends[i], rotation };
+        if placement.start != p.start || placement.end != p.end || placement.rotation != p.rotation {
+            *placement = p;
+        }
+        let values = &pose.values[b.dof_offset..b.dof_offset + b.dofs.len()];
+        if dofs.values != values {
+            dofs.values.clear();
+            dofs.values.extend_from_slice(values);
+        }
+    });
+}

@@ -1,0 +1,293 @@
+//! The Bevy plugin, headless: MinimalPlugins + AssetPlugin + TransformPlugin, no renderer.
+
+use bevy::asset::LoadState;
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy_acclaim_ik::AcclaimIkPlugin;
+use bevy_acclaim_ik::ecs::*;
+use bevy_acclaim_ik::kinematics::{BoneWorld, Skeleton, forward_kinematics};
+use std::time::Duration;
+
+fn app_with_root(root: &str) -> App {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        AssetPlugin { file_path: root.to_string(), ..default() },
+        TransformPlugin,
+        AcclaimIkPlugin,
+    ));
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 240.0)));
+    app
+}
+
+fn app() -> App {
+    app_with_root(concat!(env!("CARGO_MANIFEST_DIR"), "/assets"))
+}
+
+/// Updates until `done` holds (assets load on other threads).
+fn run_until(app: &mut App, mut done: impl FnMut(&mut App) -> bool) {
+    for _ in 0..2000 {
+        app.update();
+        if done(app) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    panic!("condition not reached");
+}
+
+fn spawned(app: &mut App, character: Entity) -> bool {
+    app.world().get::<SpawnedSkeleton>(character).is_some()
+}
+
+fn skeleton_of(app: &App, character: Entity) -> std::sync::Arc<Skeleton> {
+    app.world().get::<SpawnedSkeleton>(character).unwrap().skeleton.clone()
+}
+
+fn load_character(app: &mut App, path: &str) -> Entity {
+    let handle = app.world().resource::<AssetServer>().load::<SkeletonAsset>(path.to_string());
+    let character = app.world_mut().spawn(AcclaimCharacter::new(handle)).id();
+    run_until(app, |a| spawned(a, character));
+    character
+}
+
+/// Where the right hand is in a reachable pose (lower-back and arm dofs changed).
+fn reachable_point(skeleton: &Skeleton, base: &[f64]) -> Vec3 {
+    let mut pose = base.to_vec();
+    for name in ["rhumerus", "rradius", "upperback"] {
+        let b = &skeleton.bones[skeleton.bone_index(name).unwrap()];
+        for k in 0..b.dofs.len() {
+            let l = b.limits[k];
+            pose[b.dof_offset + k] = l.min.max(-1.0) * 0.3 + l.max.min(1.0) * 0.7;
+        }
+    }
+    let mut w: Vec<BoneWorld> = Vec::new();
+    forward_kinematics(skeleton, &pose, &mut w);
+    w[skeleton.bone_index("rfingers").unwrap()].end.as_vec3()
+}
+
+fn chain_status(app: &App, character: Entity) -> IkStatus {
+    app.world().get::<IkChains>(character).unwrap().0[0].status
+}
+
+fn all_bone_transforms_finite(app: &mut App) -> bool {
+    let world = app.world_mut();
+    let mut q = world.query_filtered::<(&Transform, &GlobalTransform), With<Bone>>();
+    q.iter(world).all(|(t, g)| t.translation.is_finite() && t.rotation.is_finite() && g.translation().is_finite())
+}
+
+#[test]
+fn character_reaches_its_target() {
+    let mut app = app();
+    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
+    let skeleton = skeleton_of(&app, character);
+    let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
+    let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
+    app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
+    let stable = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let seen = stable.clone();
+    app.add_observer(move |ev: On<ChainStabilityChanged>| seen.lock().unwrap().push(ev.stable));
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    app.update();
+    let status = chain_status(&app, character);
+    assert_eq!(status.reason, ChainStop::Converged);
+    assert!(status.error <= 1e-3);
+    // The hand bone entity's tip, through Bevy's transform propagation.
+    let hand = app.world().get::<SpawnedSkeleton>(character).unwrap().bones[skeleton.bone_index("rfingers").unwrap()];
+    let placement = *app.world().get::<BonePlacement>(hand).unwrap();
+    assert!((placement.end.as_vec3() - goal).length() <= 2e-3);
+    let gt = app.world().get::<GlobalTransform>(hand).unwrap();
+    assert!((gt.translation() - placement.start.as_vec3()).length() < 1e-3);
+    // Dofs inside the limits.
+    let pose = app.world().get::<CharacterPose>(character).unwrap();
+    assert!(pose.values.iter().zip(skeleton.limits()).all(|(v, l)| *v >= l.min - 1e-9 && *v <= l.max + 1e-9));
+    assert_eq!(stable.lock().unwrap().first(), Some(&true));
+    // Move the target away: it follows, warm-started.
+    let goal2 = goal + Vec3::new(0.5, -0.5, 0.3);
+    app.world_mut().get_mut::<Transform>(target).unwrap().translation = goal2;
+    app.update();
+    app.update();
+    let status = chain_status(&app, character);
+    assert!(status.converged, "{status:?}");
+    assert!(status.iterations <= 10, "warm start took {} iterations", status.iterations);
+}
+
+#[test]
+fn obstacle_entity_is_not_entered() {
+    let mut app = app();
+    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
+    let skeleton = skeleton_of(&app, character);
+    let mut w = Vec::new();
+    forward_kinematics(&skeleton, &vec![0.0; skeleton.dof_count], &mut w);
+    let hand = w[skeleton.bone_index("rfingers").unwrap()].end.as_vec3();
+    let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
+    let mid = hand.lerp(goal, 0.5);
+    let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
+    let obstacle = app
+        .world_mut()
+        .spawn((Obstacle::new(ObstacleShape::Sphere { radius: 1.0 }), Transform::from_translation(mid)))
+        .id();
+    app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
+    for _ in 0..5 {
+        app.update();
+    }
+    let status = chain_status(&app, character);
+    assert!(status.min_clearance >= -1e-4, "{status:?}");
+    // Independent check on every bone.
+    let world = app.world().get::<CharacterWorld>(character).unwrap();
+    let c = mid.as_dvec3();
+    for (s, e) in world.starts.iter().zip(&world.ends) {
+        let d = *e - *s;
+        let t = if d.length_squared() > 0.0 { ((c - *s).dot(d) / d.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
+        assert!((*s + d * t - c).length() - 1.0 >= -1e-4);
+    }
+    app.world_mut().despawn(obstacle);
+    app.update();
+}
+
+#[test]
+fn playback_advances_and_interpolates() {
+    let mut app = app();
+    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
+    let motion = app.world().resource::<AssetServer>().load::<MotionAsset>("acclaim/cmu/02/02_01.amc");
+    app.world_mut().entity_mut(character).insert(MotionPlayer::new(motion.clone()));
+    run_until(&mut app, |a| a.world().resource::<Assets<MotionAsset>>().get(&motion).is_some());
+    let m = app.world().resource::<Assets<MotionAsset>>().get(&motion).unwrap().motion.clone();
+    let skeleton = skeleton_of(&app, character);
+    let t0 = app.world().get::<MotionPlayer>(character).unwrap().time;
+    for _ in 0..11 {
+        app.update();
+    }
+    let player = app.world().get::<MotionPlayer>(character).unwrap();
+    // Durations are whole nanoseconds.
+    assert!((player.time - t0 - 11.0 / 240.0).abs() < 1e-7, "{} {t0}", player.time);
+    // At 240 Hz against 120 fps data every other frame lies halfway between two frames.
+    let frame = m.frame_at(player.time, true);
+    let mut want = vec![0.0; m.dofs_per_frame];
+    m.sample(&skeleton, frame, &mut want);
+    let pose = app.world().get::<CharacterPose>(character).unwrap();
+    assert_eq!(pose.animated, want);
+    assert_eq!(pose.values, want);
+    assert!(frame.fract() > 0.0 && frame > 1.0, "frame {frame}");
+    let (a, b) = (m.frame(frame as usize), m.frame(frame as usize + 1));
+    let root_x = pose.values[0];
+    assert!(root_x >= a[0].min(b[0]) - 1e-12 && root_x <= a[0].max(b[0]) + 1e-12);
+    // The bones follow the motion: the root bone's Transform is the root position.
+    let root_bone = app.world().get::<SpawnedSkeleton>(character).unwrap().bones[0];
+    let t = app.world().get::<Transform>(root_bone).unwrap().translation;
+    assert!((t.x as f64 - pose.values[0]).abs() < 1e-4);
+}
+
+#[test]
+fn weight_zero_leaves_the_animation_alone() {
+    let mut app = app();
+    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
+    let motion = app.world().resource::<AssetServer>().load::<MotionAsset>("acclaim/cmu/02/02_01.amc");
+    run_until(&mut app, |a| a.world().resource::<Assets<MotionAsset>>().get(&motion).is_some());
+    let target = app.world_mut().spawn((IkTarget, Transform::from_xyz(0.0, 20.0, -20.0))).id();
+    let mut chain = IkChain::new("lowerback", "rfingers", target);
+    chain.weight = 0.0;
+    app.world_mut().entity_mut(character).insert((MotionPlayer::new(motion), IkChains(vec![chain])));
+    for _ in 0..4 {
+        app.update();
+    }
+    let pose = app.world().get::<CharacterPose>(character).unwrap();
+    assert_eq!(pose.values, pose.animated);
+    assert_ne!(chain_status(&app, character).reason, ChainStop::Idle);
+    // Weight 1 moves the chain.
+    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].weight = 1.0;
+    app.update();
+    let pose = app.world().get::<CharacterPose>(character).unwrap();
+    assert_ne!(pose.values, pose.animated);
+}
+
+#[test]
+fn nan_target_is_invalid_and_never_reaches_a_transform() {
+    let mut app = app();
+    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
+    let target = app.world_mut().spawn((IkTarget, Transform::from_xyz(f32::NAN, 1.0, 2.0))).id();
+    app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
+    for _ in 0..3 {
+        app.update();
+    }
+    assert_eq!(chain_status(&app, character).reason, ChainStop::Invalid);
+    assert!(all_bone_transforms_finite(&mut app));
+    let pose = app.world().get::<CharacterPose>(character).unwrap();
+    assert!(pose.values.iter().all(|v| v.is_finite()));
+    // Unknown bone names are invalid too, not a panic.
+    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].end = "tail".into();
+    app.update();
+    assert_eq!(chain_status(&app, character).reason, ChainStop::Invalid);
+}
+
+#[test]
+fn despawning_targets_and_characters_mid_run() {
+    let mut app = app();
+    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
+    let target = app.world_mut().spawn((IkTarget, Transform::from_xyz(-5.0, 18.0, -25.0))).id();
+    app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
+    app.update();
+    app.world_mut().despawn(target);
+    app.update();
+    assert_eq!(chain_status(&app, character).reason, ChainStop::Invalid);
+    app.world_mut().despawn(character);
+    app.update();
+    app.update();
+    let world = app.world_mut();
+    assert_eq!(world.query::<&Bone>().iter(world).count(), 0, "bones go with their character");
+}
+
+#[test]
+fn broken_reload_keeps_the_last_good_skeleton() {
+    let dir = std::env::temp_dir().join(format!("acclaim_reload_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let good = std::fs::read_to_string("assets/acclaim/cmu/02/02.asf").unwrap();
+    std::fs::write(dir.join("s.asf"), &good).unwrap();
+    let mut app = app_with_root(dir.to_str().unwrap());
+    let character = load_character(&mut app, "s.asf");
+    let bones_before = app.world().get::<SpawnedSkeleton>(character).unwrap().bones.clone();
+    let handle = app.world().get::<AcclaimCharacter>(character).unwrap().skeleton.clone();
+
+    // A broken edit: the load fails with a message naming the line; the old asset stays.
+    std::fs::write(dir.join("s.asf"), good.replace("length 7.59371", "length 7.5x")).unwrap();
+    app.world().resource::<AssetServer>().reload("s.asf");
+    run_until(&mut app, |a| matches!(a.world().resource::<AssetServer>().load_state(&handle), LoadState::Failed(_)));
+    let LoadState::Failed(err) = app.world().resource::<AssetServer>().load_state(&handle) else { unreachable!() };
+    assert!(err.to_string().contains("line 29"), "{err}");
+    for _ in 0..3 {
+        app.update();
+    }
+    assert!(app.world().resource::<Assets<SkeletonAsset>>().get(&handle).is_some());
+    assert_eq!(app.world().get::<SpawnedSkeleton>(character).unwrap().bones, bones_before);
+
+    // A fixed edit is picked up: the character is rebuilt with the new lengths.
+    std::fs::write(dir.join("s.asf"), good.replace("length 7.59371", "length 9.0")).unwrap();
+    app.world().resource::<AssetServer>().reload("s.asf");
+    run_until(&mut app, |a| {
+        let s = skeleton_of(a, character);
+        (s.bones[s.bone_index("lfemur").unwrap()].length - 9.0).abs() < 1e-12
+    });
+    assert_ne!(app.world().get::<SpawnedSkeleton>(character).unwrap().bones, bones_before);
+
+    // A missing asset fails without a panic; its character never spawns.
+    let missing = app.world().resource::<AssetServer>().load::<SkeletonAsset>("nope.asf");
+    let ghost = app.world_mut().spawn(AcclaimCharacter::new(missing.clone())).id();
+    run_until(&mut app, |a| matches!(a.world().resource::<AssetServer>().load_state(&missing), LoadState::Failed(_)));
+    app.update();
+    assert!(app.world().get::<SpawnedSkeleton>(ghost).is_none());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn motion_errors_name_the_line() {
+    let dir = std::env::temp_dir().join(format!("acclaim_amc_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy("assets/acclaim/cmu/02/02.asf", dir.join("02.asf")).unwrap();
+    std::fs::write(dir.join("02_99.amc"), ":FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0 0 0 0 0\nlowerback 1 2\n").unwrap();
+    let mut app = app_with_root(dir.to_str().unwrap());
+    let handle = app.world().resource::<AssetServer>().load::<MotionAsset>("02_99.amc");
+    run_until(&mut app, |a| matches!(a.world().resource::<AssetServer>().load_state(&handle), LoadState::Failed(_)));
+    let LoadState::Failed(err) = app.world().resource::<AssetServer>().load_state(&handle) else { unreachable!() };
+    assert!(err.to_string().contains("line 5"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}
