@@ -1,8 +1,36 @@
 //! Acclaim ASF/AMC motion-capture skeletons and Jacobian inverse kinematics for Bevy.
 //!
+//! Add [`AcclaimIkPlugin`], spawn an [`AcclaimCharacter`](ecs::AcclaimCharacter) from an
+//! `.asf` asset, give it [`IkChains`](ecs::IkChains) aimed at an [`IkTarget`](ecs::IkTarget),
+//! and it reaches. This runs headless (no renderer):
+//!
+//! ```
+//! use bevy::prelude::*;
+//! use bevy_acclaim_ik::prelude::*;
+//!
+//! let mut app = App::new();
+//! app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin, AcclaimIkPlugin));
+//! let skeleton = app.world().resource::<AssetServer>().load("acclaim/cmu/02/02.asf");
+//! let ball = app.world_mut().spawn((IkTarget, Transform::from_xyz(-11.0, 9.0, 3.0))).id();
+//! let chains = IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]);
+//! let character = app.world_mut().spawn((AcclaimCharacter::new(skeleton), chains)).id();
+//! // The skeleton loads in the background; from then on the chain solves every frame.
+//! let status = |app: &App| app.world().get::<IkChains>(character).unwrap().0[0].status;
+//! for _ in 0..10_000 {
+//!     if status(&app).reason != ChainStop::Idle { break; }
+//!     app.update();
+//!     std::thread::sleep(std::time::Duration::from_millis(1));
+//! }
+//! assert!(status(&app).converged, "{:?}", status(&app));
+//! ```
+//!
 //! Layers, lowest first; nothing imports upward:
 //! - [`acclaim`]: the file format (lexer, ASF and AMC readers, typed errors with lines);
-//! - [`kinematics`]: skeleton model, poses, forward kinematics, and [`kinematics::ik`].
+//! - [`kinematics`]: skeleton model, poses, forward kinematics, and [`kinematics::ik`]
+//!   (chains, solvers, limits, obstacles) over plain data;
+//! - [`ecs`]: Bevy assets, components and systems that copy data in and out of the core.
+//!
+//! The core works without Bevy's ECS too:
 //!
 //! ```no_run
 //! use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
@@ -28,3 +56,12 @@ pub mod ecs;
 pub mod kinematics;
 
 pub use ecs::{AcclaimIkPlugin, AcclaimIkSet};
+
+/// The plugin and its components, for `use bevy_acclaim_ik::prelude::*`.
+pub mod prelude {
+    pub use crate::ecs::{
+        AcclaimCharacter, AcclaimIkPlugin, AcclaimIkSet, Bone, BoneDofs, BonePlacement, ChainStabilityChanged,
+        ChainStop, CharacterPose, CharacterWorld, IkChain, IkChains, IkStatus, IkTarget, MotionAsset, MotionPlayer,
+        Obstacle, ObstacleShape, SkeletonAsset, SolverKind,
+    };
+}
