@@ -52,16 +52,20 @@
 #![warn(missing_docs)]
 
 pub mod acclaim;
+#[cfg(feature = "render")]
+pub mod debug;
 pub mod ecs;
 pub mod kinematics;
+#[cfg(feature = "render")]
+pub mod ui;
 
 pub use ecs::{AcclaimIkPlugin, AcclaimIkSet};
 
 /// The plugin and its components, for `use bevy_acclaim_ik::prelude::*`.
 pub mod prelude {
     pub use crate::ecs::{
-        AcclaimCharacter, AcclaimIkPlugin, AcclaimIkSet, Bone, BoneDofs, BonePlacement, ChainStabilityChanged,
-        ChainStop, CharacterPose, CharacterWorld, IkChain, IkChains, IkStatus, IkTarget, MotionAsset, MotionPlayer,
-        Obstacle, ObstacleShape, SkeletonAsset, SolverKind,
+        AcclaimCharacter, AcclaimIkPlugin, AcclaimIkSet, AmcSettings, AsfSettings, Bone, BoneDofs, BonePlacement,
+        ChainStabilityChanged, ChainStop, CharacterPose, CharacterWorld, IkChain, IkChains, IkStatus, IkTarget,
+        MotionAsset, MotionPlayer, Obstacle, ObstacleShape, SkeletonAsset, SolverKind, SpawnedSkeleton,
     };
 }

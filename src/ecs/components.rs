@@ -287,6 +287,23 @@ impl Obstacle {
     pub fn new(shape: ObstacleShape) -> Self {
         Self { shape, enabled: true }
     }
+
+    /// The core obstacle placed by `gt` (its scale multiplies the sizes).
+    pub fn to_world(&self, gt: &GlobalTransform) -> crate::kinematics::ik::Obstacle {
+        use crate::kinematics::ik::Shape;
+        let (scale, rotation, center) = gt.to_scale_rotation_translation();
+        let s = scale.abs().max_element() as f64;
+        let shape = match self.shape {
+            ObstacleShape::Sphere { radius } => Shape::Sphere { radius: radius * s },
+            ObstacleShape::Cuboid { half_extents } => {
+                Shape::Cuboid { half_extents: half_extents * scale.abs().as_dvec3() }
+            }
+            ObstacleShape::Capsule { half_length, radius } => {
+                Shape::Capsule { half_length: half_length * scale.y.abs() as f64, radius: radius * s }
+            }
+        };
+        crate::kinematics::ik::Obstacle { shape, center: center.as_dvec3(), rotation: rotation.as_dquat() }
+    }
 }
 
 /// Plays a motion on a character.
@@ -303,12 +320,14 @@ pub struct MotionPlayer {
     pub looping: bool,
     /// Advance time.
     pub playing: bool,
+    /// Keep the root's ground position (x, z) at the first frame's: walk on the spot.
+    pub in_place: bool,
 }
 
 impl MotionPlayer {
     /// Plays `motion` in a loop at normal speed.
     pub fn new(motion: Handle<MotionAsset>) -> Self {
-        Self { motion, time: 0.0, speed: 1.0, looping: true, playing: true }
+        Self { motion, time: 0.0, speed: 1.0, looping: true, playing: true, in_place: false }
     }
 }
 

@@ -107,6 +107,14 @@ pub(crate) fn play_motions(
         let frame = motion.frame_at(player.time, player.looping);
         let pose = &mut *pose;
         motion.sample(&spawned.skeleton, frame, &mut pose.animated);
+        if player.in_place {
+            let root = &spawned.skeleton.bones[0];
+            for (k, c) in root.dofs.iter().enumerate() {
+                if matches!(c.translation_axis(), Some(0 | 2)) {
+                    pose.animated[root.dof_offset + k] -= motion.frame(0)[root.dof_offset + k];
+                }
+            }
+        }
     });
 }
 
@@ -130,19 +138,6 @@ pub(crate) struct SolveScratch {
     obstacles: Vec<CoreObstacle>,
 }
 
-fn to_core(shape: &ObstacleShape, gt: &GlobalTransform) -> CoreObstacle {
-    let (scale, rotation, center) = gt.to_scale_rotation_translation();
-    let s = scale.abs().max_element() as f64;
-    let shape = match *shape {
-        ObstacleShape::Sphere { radius } => Shape::Sphere { radius: radius * s },
-        ObstacleShape::Cuboid { half_extents } => Shape::Cuboid { half_extents: half_extents * scale.abs().as_dvec3() },
-        ObstacleShape::Capsule { half_length, radius } => {
-            Shape::Capsule { half_length: half_length * scale.y.abs() as f64, radius: radius * s }
-        }
-    };
-    CoreObstacle { shape, center: center.as_dvec3(), rotation: rotation.as_dquat() }
-}
-
 /// Solves every enabled chain of every character, characters in parallel.
 pub(crate) fn solve_chains(
     mut characters: Query<(&GlobalTransform, &mut CharacterPose, &mut IkChains, &mut ChainCache, &SpawnedSkeleton)>,
@@ -152,17 +147,26 @@ pub(crate) fn solve_chains(
     scratch: Local<Parallel<SolveScratch>>,
 ) {
     world_obstacles.clear();
-    world_obstacles.extend(obstacles.iter().filter(|(o, _)| o.enabled).map(|(o, gt)| to_core(&o.shape, gt)));
+    world_obstacles.extend(obstacles.iter().filter(|(o, _)| o.enabled).map(|(o, gt)| o.to_world(gt)));
     let world_obstacles = &*world_obstacles;
     characters.par_iter_mut().for_each(|(gt, mut pose, mut chains, mut cache, spawned)| {
         scratch.scope(|s| {
             let to_local = gt.affine().inverse();
-            let (_, char_rot, _) = gt.to_scale_rotation_translation();
+            let (char_scale, char_rot, _) = gt.to_scale_rotation_translation();
             let inv_rot = char_rot.inverse().as_dquat();
+            // Obstacle sizes in the character's units (uniform character scale assumed).
+            let k = 1.0 / (char_scale.abs().max_element() as f64).max(1e-12);
             s.obstacles.clear();
             for o in world_obstacles {
                 let c = to_local.transform_point3(o.center.as_vec3()).as_dvec3();
-                s.obstacles.push(CoreObstacle { center: c, rotation: inv_rot * o.rotation, ..*o });
+                let shape = match o.shape {
+                    Shape::Sphere { radius } => Shape::Sphere { radius: radius * k },
+                    Shape::Cuboid { half_extents } => Shape::Cuboid { half_extents: half_extents * k },
+                    Shape::Capsule { half_length, radius } => {
+                        Shape::Capsule { half_length: half_length * k, radius: radius * k }
+                    }
+                };
+                s.obstacles.push(CoreObstacle { shape, center: c, rotation: inv_rot * o.rotation });
             }
             let skeleton = &spawned.skeleton;
             let cache = &mut *cache;

@@ -1,0 +1,316 @@
+//! Shared scene pieces of the window examples: arguments, screenshot mode, the ground,
+//! lights, an orbit camera, and a ball that can be dragged with the mouse.
+
+#![allow(dead_code)]
+
+use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
+use bevy::prelude::*;
+use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
+use bevy_acclaim_ik::prelude::*;
+use std::path::PathBuf;
+
+/// Skeleton units to metres for the CMU files (a person is about 1.8 m tall).
+pub const SCALE: f64 = 0.056;
+
+/// `--screenshot PATH` and `--frames N`.
+#[derive(Resource, Debug, Clone, Default)]
+pub struct ExampleArgs {
+    pub screenshot: Option<PathBuf>,
+    pub frames: u32,
+}
+
+impl ExampleArgs {
+    pub fn parse() -> Self {
+        let mut a = ExampleArgs { screenshot: None, frames: 120 };
+        let args: Vec<String> = std::env::args().skip(1).collect();
+        let mut i = 0;
+        while i < args.len() {
+            match args[i].as_str() {
+                "--screenshot" if i + 1 < args.len() => {
+                    a.screenshot = Some(PathBuf::from(&args[i + 1]));
+                    i += 1;
+                }
+                "--frames" if i + 1 < args.len() => {
+                    a.frames = args[i + 1].parse().unwrap_or(120);
+                    i += 1;
+                }
+                other => eprintln!("ignoring argument `{other}`"),
+            }
+            i += 1;
+        }
+        a
+    }
+}
+
+/// After `frames` frames, saves a screenshot that is not one flat colour, then exits.
+#[derive(Resource, Debug, Default)]
+struct ScreenshotState {
+    frame: u32,
+    due: u32,
+    pending: bool,
+    attempts: u32,
+}
+
+pub struct ExamplePlugin;
+
+impl Plugin for ExamplePlugin {
+    fn build(&self, app: &mut App) {
+        let args = ExampleArgs::parse();
+        app.insert_resource(ScreenshotState { due: args.frames, ..default() })
+            .insert_resource(args)
+            .insert_resource(GlobalAmbientLight { brightness: 250.0, ..default() })
+            .add_plugins(MeshPickingPlugin)
+            .add_systems(Startup, spawn_stage)
+            .add_systems(Update, (orbit_camera, screenshot_when_due, nudge_ball));
+    }
+}
+
+/// The camera orbits `focus`.
+#[derive(Component, Debug, Clone)]
+pub struct OrbitCamera {
+    pub focus: Vec3,
+    pub radius: f32,
+    pub yaw: f32,
+    pub pitch: f32,
+}
+
+/// The ball the character reaches for.
+#[derive(Component, Debug, Clone, Copy)]
+pub struct Ball;
+
+fn spawn_stage(
+    mut commands: Commands,
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut materials: ResMut<Assets<StandardMaterial>>,
+) {
+    commands.spawn((
+        Mesh3d(meshes.add(Plane3d::default().mesh().size(12.0, 12.0))),
+        MeshMaterial3d(materials.add(StandardMaterial {
+            base_color: Color::srgb(0.32, 0.36, 0.4),
+            perceptual_roughness: 0.9,
+            ..default()
+        })),
+        Pickable::IGNORE,
+    ));
+    commands.spawn((
+        DirectionalLight { illuminance: 9000.0, shadow_maps_enabled: true, ..default() },
+        Transform::from_xyz(3.0, 6.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
+    ));
+    let orbit = OrbitCamera { focus: Vec3::new(0.0, 1.1, 0.0), radius: 4.2, yaw: 0.5, pitch: 0.25 };
+    commands.spawn((Camera3d::default(), orbit_transform(&orbit), orbit));
+}
+
+fn orbit_transform(o: &OrbitCamera) -> Transform {
+    let rot = Quat::from_euler(EulerRot::YXZ, o.yaw, -o.pitch, 0.0);
+    Transform::from_translation(o.focus + rot * Vec3::new(0.0, 0.0, o.radius)).looking_at(o.focus, Vec3::Y)
+}
+
+/// Right or middle drag orbits, the wheel zooms (the left button drags the ball).
+fn orbit_camera(
+    buttons: Res<ButtonInput<MouseButton>>,
+    motion: Res<AccumulatedMouseMotion>,
+    scroll: Res<AccumulatedMouseScroll>,
+    mut cams: Query<(&mut OrbitCamera, &mut Transform)>,
+) {
+    for (mut o, mut t) in &mut cams {
+        if buttons.pressed(MouseButton::Right) || buttons.pressed(MouseButton::Middle) {
+            o.yaw -= motion.delta.x * 0.005;
+            o.pitch = (o.pitch + motion.delta.y * 0.005).clamp(-1.4, 1.4);
+        }
+        if scroll.delta.y != 0.0 {
+            o.radius = (o.radius * (1.0 - scroll.delta.y * 0.1)).clamp(0.5, 50.0);
+        }
+        *t = orbit_transform(&o);
+    }
+}
+
+/// Spawns the ball at `at`, draggable on a plane facing the camera.
+pub fn spawn_ball(
+    commands: &mut Commands,
+    meshes: &mut Assets<Mesh>,
+    materials: &mut Assets<StandardMaterial>,
+    at: Vec3,
+) -> Entity {
+    commands
+        .spawn((
+            Ball,
+            IkTarget,
+            Mesh3d(meshes.add(Sphere::new(0.06).mesh().uv(32, 16))),
+            MeshMaterial3d(materials.add(StandardMaterial { base_color: Color::srgb(0.95, 0.25, 0.2), ..default() })),
+            Transform::from_translation(at),
+        ))
+        .observe(drag_ball)
+        .id()
+}
+
+fn drag_ball(
+    drag: On<Pointer<Drag>>,
+    mut balls: Query<&mut Transform, With<Ball>>,
+    cams: Query<(&Camera, &GlobalTransform)>,
+) {
+    if drag.button != PointerButton::Primary {
+        return;
+    }
+    let Ok(mut t) = balls.get_mut(drag.entity) else { return };
+    let Some((camera, cam_gt)) = cams.iter().next() else { return };
+    let Ok(ray) = camera.viewport_to_world(cam_gt, drag.pointer_location.position) else { return };
+    let plane = InfinitePlane3d::new(cam_gt.forward());
+    if let Some(d) = ray.intersect_plane(t.translation, plane) {
+        t.translation = ray.get_point(d);
+    }
+}
+
+/// Arrow keys, PageUp and PageDown nudge the ball.
+fn nudge_ball(keys: Res<ButtonInput<KeyCode>>, time: Res<Time>, mut balls: Query<&mut Transform, With<Ball>>) {
+    let mut d = Vec3::ZERO;
+    for (k, v) in [
+        (KeyCode::ArrowLeft, Vec3::NEG_X),
+        (KeyCode::ArrowRight, Vec3::X),
+        (KeyCode::ArrowUp, Vec3::NEG_Z),
+        (KeyCode::ArrowDown, Vec3::Z),
+        (KeyCode::PageUp, Vec3::Y),
+        (KeyCode::PageDown, Vec3::NEG_Y),
+    ] {
+        if keys.pressed(k) {
+            d += v;
+        }
+    }
+    for mut t in &mut balls {
+        t.translation += d * time.delta_secs() * 0.5;
+    }
+}
+
+fn screenshot_when_due(mut commands: Commands, args: Res<ExampleArgs>, mut state: ResMut<ScreenshotState>) {
+    let Some(path) = args.screenshot.clone() else { return };
+    state.frame += 1;
+    if state.pending || state.frame < state.due {
+        return;
+    }
+    state.pending = true;
+    commands.spawn(Screenshot::primary_window()).observe(
+        move |shot: On<ScreenshotCaptured>, mut state: ResMut<ScreenshotState>, mut exit: MessageWriter<AppExit>| {
+            let Ok(img) = shot.image.clone().try_into_dynamic() else {
+                error!("screenshot: unsupported image format");
+                exit.write(AppExit::error());
+                return;
+            };
+            let rgb = img.to_rgb8();
+            let first = rgb.pixels().next().copied();
+            let flat = rgb.pixels().all(|p| Some(*p) == first);
+            if flat && state.attempts < 30 {
+                // Pipelines are still compiling (lavapipe): try again a bit later.
+                state.attempts += 1;
+                state.pending = false;
+                state.due = state.frame + 20;
+                return;
+            }
+            match rgb.save(&path) {
+                Ok(()) => info!("screenshot saved to {}", path.display()),
+                Err(e) => error!("screenshot: {e}"),
+            }
+            exit.write(if flat { AppExit::error() } else { AppExit::Success });
+        },
+    );
+}
+
+/// Keeps an obstacle's mesh matching its shape, and hides it when disabled.
+pub fn sync_obstacle_mesh(
+    mut meshes: ResMut<Assets<Mesh>>,
+    mut obstacles: Query<(&Obstacle, &mut Mesh3d, &mut Visibility), Changed<Obstacle>>,
+) {
+    for (o, mut mesh, mut vis) in &mut obstacles {
+        *mesh = Mesh3d(meshes.add(obstacle_mesh(&o.shape)));
+        *vis = if o.enabled { Visibility::Inherited } else { Visibility::Hidden };
+    }
+}
+
+pub fn obstacle_mesh(shape: &ObstacleShape) -> Mesh {
+    match *shape {
+        ObstacleShape::Sphere { radius } => Sphere::new(radius as f32).mesh().uv(32, 16),
+        ObstacleShape::Cuboid { half_extents } => Cuboid::from_size(half_extents.as_vec3() * 2.0).mesh().build(),
+        ObstacleShape::Capsule { half_length, radius } => {
+            Capsule3d::new(radius as f32, 2.0 * half_length as f32).mesh().build()
+        }
+    }
+}
+
+/// Spawns an obstacle entity with a see-through mesh.
+pub fn spawn_obstacle(
+    commands: &mut Commands,
+    meshes: &mut Assets<Mesh>,
+    materials: &mut Assets<StandardMaterial>,
+    shape: ObstacleShape,
+    at: Vec3,
+    enabled: bool,
+) -> Entity {
+    commands
+        .spawn((
+            Obstacle { shape, enabled },
+            Mesh3d(meshes.add(obstacle_mesh(&shape))),
+            MeshMaterial3d(materials.add(StandardMaterial {
+                base_color: Color::srgba(0.2, 0.6, 1.0, 0.45),
+                alpha_mode: AlphaMode::Blend,
+                ..default()
+            })),
+            Transform::from_translation(at),
+            Pickable::IGNORE,
+        ))
+        .id()
+}
+
+/// A CMU character standing at the origin, posed from frame 0 of its motion.
+#[derive(Resource, Debug, Clone)]
+pub struct Character {
+    pub entity: Entity,
+    pub motion: Handle<MotionAsset>,
+    pub posed: bool,
+}
+
+/// Loads CMU subject 02 at [`SCALE`] and spawns it with capsule bones and one chain.
+pub fn spawn_character(
+    commands: &mut Commands,
+    assets: &AssetServer,
+    materials: &mut Assets<StandardMaterial>,
+    ball: Entity,
+) -> Character {
+    let skeleton =
+        assets.load_builder().with_settings(|s: &mut AsfSettings| s.scale = SCALE).load("acclaim/cmu/02/02.asf");
+    let motion =
+        assets.load_builder().with_settings(|s: &mut AmcSettings| s.scale = SCALE).load("acclaim/cmu/02/02_01.amc");
+    let material = materials.add(StandardMaterial {
+        base_color: Color::srgb(0.85, 0.75, 0.6),
+        perceptual_roughness: 0.6,
+        ..default()
+    });
+    let entity = commands
+        .spawn((
+            AcclaimCharacter::new(skeleton),
+            bevy_acclaim_ik::debug::BoneMeshes { radius: 0.03, material },
+            IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]),
+            Transform::default(),
+            Visibility::default(),
+        ))
+        .id();
+    Character { entity, motion, posed: false }
+}
+
+/// Once the motion is in: frame 0 as the base pose, moved over the origin.
+pub fn pose_from_first_frame(
+    mut character: ResMut<Character>,
+    motions: Res<Assets<MotionAsset>>,
+    mut poses: Query<&mut CharacterPose, With<SpawnedSkeleton>>,
+    mut panel: ResMut<bevy_acclaim_ik::ui::ControlPanel>,
+) {
+    if character.posed {
+        return;
+    }
+    let (Some(m), Ok(mut pose)) = (motions.get(&character.motion), poses.get_mut(character.entity)) else { return };
+    let mut frame = m.motion.frame(0).to_vec();
+    // Root channels are TX TY TZ RX RY RZ: stand over the origin, keep the height.
+    frame[0] = 0.0;
+    frame[2] = 0.0;
+    pose.animated.clone_from(&frame);
+    pose.values.clone_from(&frame);
+    panel.reset_pose = frame;
+    character.posed = true;
+}

@@ -1,0 +1,207 @@
+//! A crowd of characters, each reaching for its own moving ball.
+//!
+//! ```text
+//! cargo run --release --example crowd -- --characters 10000 --headless --frames 300 [--threads T] [--bones]
+//! cargo run --release --features render --example crowd -- --characters 400
+//! ```
+//!
+//! Headless, it times the plugin's system sets (Playback + Solve + Forward + Sync) each
+//! frame and ends with `frame_ms median=X p95=Y characters=N converged=M`.
+
+use bevy::prelude::*;
+use bevy_acclaim_ik::prelude::*;
+use std::time::{Duration, Instant};
+
+#[derive(Resource, Default)]
+struct FrameTimes {
+    start: Option<Instant>,
+    ms: Vec<f64>,
+}
+
+#[derive(Component)]
+struct Ball {
+    center: Vec3,
+    phase: f32,
+}
+
+struct Args {
+    characters: usize,
+    headless: bool,
+    frames: usize,
+    threads: Option<usize>,
+    bones: bool,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut a = Args { characters: 1000, headless: false, frames: 300, threads: None, bones: false };
+    let raw: Vec<String> = std::env::args().skip(1).collect();
+    let mut it = raw.iter();
+    while let Some(flag) = it.next() {
+        let mut value = |name: &str| -> Result<usize, String> {
+            it.next().and_then(|v| v.parse().ok()).ok_or(format!("{name} needs a number"))
+        };
+        match flag.as_str() {
+            "--characters" => a.characters = value("--characters")?,
+            "--frames" => a.frames = value("--frames")?,
+            "--threads" => a.threads = Some(value("--threads")?),
+            "--headless" => a.headless = true,
+            "--bones" => a.bones = true,
+            // Accepted by every window example (see reach_ball); the crowd ignores them headless.
+            "--screenshot" => {
+                it.next();
+            }
+            other => return Err(format!("unknown argument `{other}`")),
+        }
+    }
+    Ok(a)
+}
+
+/// Grid placement: characters 40 units apart.
+fn grid(i: usize, n: usize) -> Vec3 {
+    let side = (n as f32).sqrt().ceil() as usize;
+    Vec3::new((i % side) as f32 * 40.0, 0.0, (i / side) as f32 * 40.0)
+}
+
+fn setup(mut commands: Commands, assets: Res<AssetServer>, args: Res<CrowdArgs>) {
+    let skeleton: Handle<SkeletonAsset> = assets.load("acclaim/cmu/02/02.asf");
+    for i in 0..args.characters {
+        let origin = grid(i, args.characters);
+        // In front of the right shoulder of the rest pose.
+        let center = origin + Vec3::new(-10.0, 8.0, 4.0);
+        let ball = commands
+            .spawn((IkTarget, Ball { center, phase: i as f32 * 0.37 }, Transform::from_translation(center)))
+            .id();
+        let mut character = AcclaimCharacter::new(skeleton.clone());
+        character.spawn_bones = args.bones;
+        commands.spawn((
+            character,
+            Transform::from_translation(origin),
+            IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]),
+        ));
+    }
+}
+
+#[derive(Resource)]
+struct CrowdArgs {
+    characters: usize,
+    bones: bool,
+}
+
+/// Every ball moves every frame along a smooth loop.
+fn move_balls(time: Res<Time>, mut balls: Query<(&Ball, &mut Transform)>) {
+    let t = time.elapsed_secs();
+    balls.par_iter_mut().for_each(|(ball, mut tr)| {
+        let a = t * 1.5 + ball.phase;
+        tr.translation = ball.center + Vec3::new(2.5 * a.cos(), 2.0 * (0.7 * a).sin(), 2.5 * a.sin());
+    });
+}
+
+fn start_clock(mut times: ResMut<FrameTimes>) {
+    times.start = Some(Instant::now());
+}
+
+fn stop_clock(mut times: ResMut<FrameTimes>) {
+    if let Some(s) = times.start.take() {
+        times.ms.push(s.elapsed().as_secs_f64() * 1e3);
+    }
+}
+
+fn percentile(v: &mut [f64], q: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+#[cfg(feature = "render")]
+fn draw(
+    mut gizmos: Gizmos,
+    characters: Query<(&GlobalTransform, &CharacterWorld)>,
+    balls: Query<&Transform, With<Ball>>,
+) {
+    for (gt, world) in &characters {
+        for (s, e) in world.starts.iter().zip(&world.ends) {
+            gizmos.line(gt.transform_point(s.as_vec3()), gt.transform_point(e.as_vec3()), Color::srgb(0.9, 0.8, 0.6));
+        }
+    }
+    for t in &balls {
+        gizmos.sphere(Isometry3d::from_translation(t.translation), 0.6, Color::srgb(1.0, 0.3, 0.2));
+    }
+}
+
+#[cfg(feature = "render")]
+fn windowed(app: &mut App, n: usize) {
+    app.add_plugins(DefaultPlugins).add_systems(Update, draw);
+    let side = (n as f32).sqrt().ceil() * 40.0;
+    app.world_mut().spawn((
+        Camera3d::default(),
+        Transform::from_xyz(side * 0.5, side * 0.6, side * 1.3)
+            .looking_at(Vec3::new(side * 0.5, 0.0, side * 0.4), Vec3::Y),
+    ));
+}
+
+fn main() {
+    let args = match parse_args() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("crowd: {e}");
+            std::process::exit(1);
+        }
+    };
+    let mut app = App::new();
+    if args.headless {
+        let mut task_pool = TaskPoolPlugin::default();
+        if let Some(t) = args.threads {
+            task_pool.task_pool_options = TaskPoolOptions::with_num_threads(t);
+        }
+        app.add_plugins((MinimalPlugins.set(task_pool), AssetPlugin::default(), TransformPlugin));
+        app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)));
+    } else {
+        #[cfg(feature = "render")]
+        windowed(&mut app, args.characters);
+        #[cfg(not(feature = "render"))]
+        {
+            eprintln!("crowd: a window needs `--features render`; use --headless");
+            std::process::exit(1);
+        }
+    }
+    app.add_plugins(AcclaimIkPlugin)
+        .insert_resource(CrowdArgs { characters: args.characters, bones: args.bones })
+        .init_resource::<FrameTimes>()
+        .add_systems(Startup, setup)
+        .add_systems(Update, move_balls)
+        .add_systems(PostUpdate, (start_clock.before(AcclaimIkSet::Playback), stop_clock.after(AcclaimIkSet::Sync)));
+    if !args.headless {
+        app.run();
+        return;
+    }
+    app.finish();
+    app.cleanup();
+    // Wait for the skeleton, then let every character spawn and settle on its ball.
+    let t0 = Instant::now();
+    loop {
+        app.update();
+        let world = app.world_mut();
+        let ready = world.query::<&SpawnedSkeleton>().iter(world).count();
+        if ready == args.characters {
+            break;
+        }
+        if t0.elapsed() > Duration::from_secs(120) {
+            eprintln!("crowd: characters did not spawn");
+            std::process::exit(1);
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    for _ in 0..10 {
+        app.update();
+    }
+    app.world_mut().resource_mut::<FrameTimes>().ms.clear();
+    for _ in 0..args.frames {
+        app.update();
+    }
+    let world = app.world_mut();
+    let converged =
+        world.query::<&IkChains>().iter(world).filter(|c| c.0.first().is_some_and(|c| c.status.converged)).count();
+    let mut ms = std::mem::take(&mut world.resource_mut::<FrameTimes>().ms);
+    let median = percentile(&mut ms, 0.5);
+    let p95 = percentile(&mut ms, 0.95);
+    println!("frame_ms median={median:.3} p95={p95:.3} characters={} converged={converged}", args.characters);
+}

@@ -1,0 +1,237 @@
+//! The egui control panel and the world inspector (features `render`, `inspector`).
+
+use crate::ecs::{
+    AcclaimIkSet, ChainCache, CharacterPose, IkChains, MotionPlayer, Obstacle, ObstacleShape, SolverKind,
+    SpawnedSkeleton,
+};
+use bevy::math::DVec3;
+use bevy::prelude::*;
+use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
+
+/// Which character, chain and obstacle the panel edits.
+#[derive(Resource, Debug, Clone, Default)]
+pub struct ControlPanel {
+    /// The character.
+    pub character: Option<Entity>,
+    /// Index of the chain in its `IkChains`.
+    pub chain: usize,
+    /// The obstacle entity the panel edits.
+    pub obstacle: Option<Entity>,
+    /// Show the blend-weight slider.
+    pub show_weight: bool,
+    /// Show the smallest obstacle clearance.
+    pub show_clearance: bool,
+    /// The pose "Reset skeleton" restores (taken when the character spawns).
+    pub reset_pose: Vec<f64>,
+}
+
+/// Whether the world inspector is open (F1 toggles it).
+#[derive(Resource, Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct InspectorOpen(pub bool);
+
+/// Adds the control panel (and, with `inspector`, the world inspector on F1).
+pub struct AcclaimUiPlugin;
+
+impl Plugin for AcclaimUiPlugin {
+    fn build(&self, app: &mut App) {
+        if !app.is_plugin_added::<EguiPlugin>() {
+            app.add_plugins(EguiPlugin::default());
+        }
+        app.init_resource::<ControlPanel>()
+            .init_resource::<InspectorOpen>()
+            .add_systems(Update, toggle_inspector)
+            .add_systems(PostUpdate, remember_reset_pose.after(AcclaimIkSet::Playback))
+            .add_systems(EguiPrimaryContextPass, control_panel);
+        #[cfg(feature = "inspector")]
+        app.add_plugins(
+            bevy_inspector_egui::quick::WorldInspectorPlugin::new().run_if(resource_equals(InspectorOpen(true))),
+        );
+    }
+}
+
+fn toggle_inspector(keys: Res<ButtonInput<KeyCode>>, mut open: ResMut<InspectorOpen>) {
+    if keys.just_pressed(KeyCode::F1) {
+        open.0 = !open.0;
+    }
+}
+
+fn remember_reset_pose(mut panel: ResMut<ControlPanel>, poses: Query<&CharacterPose, With<SpawnedSkeleton>>) {
+    if panel.reset_pose.is_empty() {
+        if let Some(pose) = panel.character.and_then(|c| poses.get(c).ok()) {
+            if !pose.animated.is_empty() {
+                panel.reset_pose = pose.animated.clone();
+            }
+        }
+    }
+}
+
+fn vec3_editor(ui: &mut egui::Ui, label: &str, v: &mut Vec3, speed: f32) -> bool {
+    let mut changed = false;
+    ui.horizontal(|ui| {
+        ui.label(label);
+        for (axis, value) in ["x", "y", "z"].iter().zip([&mut v.x, &mut v.y, &mut v.z]) {
+            changed |= ui.add(egui::DragValue::new(value).speed(speed).prefix(format!("{axis} "))).changed();
+        }
+    });
+    changed
+}
+
+#[allow(clippy::too_many_arguments)]
+fn control_panel(
+    mut contexts: EguiContexts,
+    time: Res<Time>,
+    mut fps: Local<f32>,
+    mut panel: ResMut<ControlPanel>,
+    mut characters: Query<(
+        &mut IkChains,
+        &mut CharacterPose,
+        &mut ChainCache,
+        &SpawnedSkeleton,
+        Option<&mut MotionPlayer>,
+    )>,
+    mut transforms: Query<&mut Transform>,
+    mut obstacles: Query<&mut Obstacle>,
+    open: Res<InspectorOpen>,
+) -> Result {
+    let dt = time.delta_secs();
+    if dt > 0.0 {
+        *fps = if *fps == 0.0 { 1.0 / dt } else { *fps * 0.95 + 0.05 / dt };
+    }
+    let ctx = contexts.ctx_mut()?;
+    let panel = &mut *panel;
+    egui::Window::new("bevy_acclaim_ik").default_pos([10.0, 10.0]).default_width(300.0).show(ctx, |ui| {
+        ui.label(format!("FPS {:.0}   F1: world inspector ({})", *fps, if open.0 { "open" } else { "closed" }));
+        let Some(Ok((mut chains, mut pose, mut cache, spawned, player))) =
+            panel.character.map(|c| characters.get_mut(c))
+        else {
+            ui.label("loading skeleton…");
+            return;
+        };
+        let names: Vec<String> = spawned.skeleton.bones.iter().map(|b| b.name.clone()).collect();
+        let Some(chain) = chains.0.get_mut(panel.chain) else {
+            ui.label("no chain");
+            return;
+        };
+        let st = chain.status;
+        let (text, color) = if st.converged {
+            ("STABLE", egui::Color32::from_rgb(60, 200, 90))
+        } else {
+            ("UNSTABLE", egui::Color32::from_rgb(230, 70, 60))
+        };
+        ui.horizontal(|ui| {
+            ui.colored_label(color, egui::RichText::new(text).strong());
+            ui.label(format!("error {:.2e}  iterations {}  {:?}", st.error, st.iterations, st.reason));
+        });
+        if panel.show_clearance {
+            let c = if st.min_clearance.is_finite() { format!("{:.4}", st.min_clearance) } else { "-".into() };
+            ui.label(format!("min clearance {c}"));
+        }
+        ui.separator();
+        if let Some(mut t) = chain.target.and_then(|t| transforms.get_mut(t).ok()) {
+            let mut p = t.translation;
+            if vec3_editor(ui, "target", &mut p, 0.01) {
+                t.translation = p;
+            }
+        }
+        for (label, value) in [("start", &mut chain.start), ("end", &mut chain.end)] {
+            egui::ComboBox::from_label(label).selected_text(value.as_str()).show_ui(ui, |ui| {
+                for n in &names {
+                    ui.selectable_value(value, n.clone(), n);
+                }
+            });
+        }
+        egui::ComboBox::from_label("solver").selected_text(format!("{:?}", chain.solver)).show_ui(ui, |ui| {
+            for (kind, default) in [
+                (SolverKind::DampedLeastSquares, 0.01),
+                (SolverKind::PseudoInverse, 1e-4),
+                (SolverKind::SelectivelyDamped, std::f64::consts::FRAC_PI_4),
+                (SolverKind::Transpose, 0.0),
+            ] {
+                if ui.selectable_value(&mut chain.solver, kind, format!("{kind:?}")).changed() {
+                    chain.damping = default;
+                }
+            }
+        });
+        let knob = match chain.solver {
+            SolverKind::DampedLeastSquares => Some("damping (× reach)"),
+            SolverKind::PseudoInverse => Some("σ threshold"),
+            SolverKind::SelectivelyDamped => Some("γ max (rad)"),
+            SolverKind::Transpose => None,
+        };
+        if let Some(knob) = knob {
+            ui.add(egui::Slider::new(&mut chain.damping, 0.0..=1.0).logarithmic(true).text(knob));
+        }
+        ui.add(egui::Slider::new(&mut chain.tolerance, 1e-5..=1e-1).logarithmic(true).text("tolerance"));
+        ui.add(egui::Slider::new(&mut chain.max_iterations, 1..=1000).logarithmic(true).text("max iterations"));
+        ui.add(egui::Slider::new(&mut chain.max_angle_step, 0.01..=3.0).logarithmic(true).text("angle clamp (rad)"));
+        ui.checkbox(&mut chain.respect_limits, "joint limits");
+        ui.checkbox(&mut chain.avoid_obstacles, "avoid obstacles");
+        ui.checkbox(&mut chain.enabled, "IK enabled");
+        if panel.show_weight {
+            ui.add(egui::Slider::new(&mut chain.weight, 0.0..=1.0).text("IK weight (0 = animation)"));
+        }
+        if let Some(mut player) = player {
+            ui.horizontal(|ui| {
+                ui.checkbox(&mut player.playing, "play");
+                ui.add(egui::Slider::new(&mut player.speed, 0.0..=2.0).text("speed"));
+            });
+        }
+        if ui.button("Reset skeleton").clicked() && panel.reset_pose.len() == pose.animated.len() {
+            pose.animated.clone_from(&panel.reset_pose);
+            pose.values.clone_from(&panel.reset_pose);
+            cache.entries.iter_mut().for_each(|e| e.warm.clear());
+        }
+        if let Some(entity) = panel.obstacle {
+            ui.separator();
+            if let Ok(mut o) = obstacles.get_mut(entity) {
+                ui.checkbox(&mut o.enabled, "obstacle");
+                let current = o.shape;
+                egui::ComboBox::from_label("shape").selected_text(shape_name(&current)).show_ui(ui, |ui| {
+                    let size = shape_size(&current);
+                    for s in [
+                        ObstacleShape::Sphere { radius: size },
+                        ObstacleShape::Cuboid { half_extents: DVec3::splat(size) },
+                        ObstacleShape::Capsule { half_length: size, radius: size * 0.5 },
+                    ] {
+                        if ui.selectable_label(shape_name(&current) == shape_name(&s), shape_name(&s)).clicked() {
+                            o.shape = s;
+                        }
+                    }
+                });
+                let mut size = shape_size(&o.shape);
+                if ui.add(egui::Slider::new(&mut size, 0.01..=2.0).text("size")).changed() {
+                    o.shape = match o.shape {
+                        ObstacleShape::Sphere { .. } => ObstacleShape::Sphere { radius: size },
+                        ObstacleShape::Cuboid { .. } => ObstacleShape::Cuboid { half_extents: DVec3::splat(size) },
+                        ObstacleShape::Capsule { .. } => {
+                            ObstacleShape::Capsule { half_length: size, radius: size * 0.5 }
+                        }
+                    };
+                }
+            }
+            if let Ok(mut t) = transforms.get_mut(entity) {
+                let mut p = t.translation;
+                if vec3_editor(ui, "position", &mut p, 0.01) {
+                    t.translation = p;
+                }
+            }
+        }
+    });
+    Ok(())
+}
+
+fn shape_name(s: &ObstacleShape) -> &'static str {
+    match s {
+        ObstacleShape::Sphere { .. } => "sphere",
+        ObstacleShape::Cuboid { .. } => "box",
+        ObstacleShape::Capsule { .. } => "capsule",
+    }
+}
+
+fn shape_size(s: &ObstacleShape) -> f64 {
+    match *s {
+        ObstacleShape::Sphere { radius } => radius,
+        ObstacleShape::Cuboid { half_extents } => half_extents.max_element(),
+        ObstacleShape::Capsule { half_length, .. } => half_length,
+    }
+}

@@ -1,0 +1,122 @@
+//! Heap allocations: none per solve in steady state, and an ECS frame's count does not
+//! grow with the number of characters.
+
+use bevy::prelude::*;
+use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Obstacle, Target};
+use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
+use bevy_acclaim_ik::prelude::*;
+use glam::DVec3;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::time::Duration;
+
+struct Counting;
+static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn count() -> usize {
+    ALLOCATIONS.load(Ordering::Relaxed)
+}
+
+fn solver_allocations() -> usize {
+    let asf = parse_asf(&std::fs::read("assets/acclaim/cmu/02/02.asf").unwrap()).unwrap();
+    let amc = parse_amc(&std::fs::read("assets/acclaim/cmu/02/02_01.amc").unwrap(), &asf).unwrap();
+    let o = LoadOptions::default();
+    let s = Skeleton::from_asf(&asf, &o);
+    let m = Motion::from_amc(&amc, &s, &o);
+    let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
+    let mut w = Vec::new();
+    let targets: Vec<Target> = (0..100)
+        .map(|f| {
+            forward_kinematics(&s, m.frame(f * 3), &mut w);
+            Target::at(w[chain.end].end + DVec3::new(1.0, -2.0, 0.5))
+        })
+        .collect();
+    let obstacles = [Obstacle::sphere(w[chain.end].end + DVec3::new(3.0, 0.0, 0.0), 1.0)];
+    let mut solver = IkSolver::new();
+    let mut pose = m.frame(0).to_vec();
+    let settings = IkSettings::default();
+    let mut run = |pose: &mut Vec<f64>| {
+        let mut iterations = 0;
+        for (i, t) in targets.iter().enumerate() {
+            pose.copy_from_slice(m.frame(0));
+            let obs: &[Obstacle] = if i % 2 == 0 { &obstacles } else { &[] };
+            iterations += solver.solve(&s, &chain, t, pose, obs, &settings).unwrap().iterations;
+        }
+        iterations
+    };
+    run(&mut pose); // grows the buffers
+    let before = count();
+    let iterations = run(&mut pose);
+    let after = count();
+    assert!(iterations > 200, "only {iterations} iterations measured");
+    after - before
+}
+
+fn frame_allocations(characters: usize) -> usize {
+    let mut app = App::new();
+    app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin, AcclaimIkPlugin));
+    app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_millis(16)));
+    let skeleton: Handle<SkeletonAsset> = app.world().resource::<AssetServer>().load("acclaim/cmu/02/02.asf");
+    let mut balls = Vec::new();
+    for i in 0..characters {
+        let ball = app.world_mut().spawn((IkTarget, Transform::from_xyz(-10.0, 8.0, 4.0 + i as f32 * 0.001))).id();
+        let mut c = AcclaimCharacter::new(skeleton.clone());
+        c.spawn_bones = false;
+        app.world_mut().spawn((c, IkChains(vec![IkChain::new("lowerback", "rfingers", ball)])));
+        balls.push(ball);
+    }
+    for _ in 0..5000 {
+        app.update();
+        let world = app.world_mut();
+        if world.query::<&SpawnedSkeleton>().iter(world).count() == characters {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    let mut step = |app: &mut App, k: usize| {
+        // Every ball moves a little every frame.
+        for (i, b) in balls.iter().enumerate() {
+            let a = k as f32 * 0.05 + i as f32;
+            app.world_mut().get_mut::<Transform>(*b).unwrap().translation =
+                Vec3::new(-10.0 + a.cos(), 8.0 + 0.5 * a.sin(), 4.0 + a.sin());
+        }
+        app.update();
+    };
+    for k in 0..20 {
+        step(&mut app, k);
+    }
+    let before = count();
+    for k in 20..40 {
+        step(&mut app, k);
+    }
+    (count() - before) / 20
+}
+
+#[test]
+fn allocations() {
+    let solver = solver_allocations();
+    assert_eq!(solver, 0, "solver allocated {solver} times in steady state");
+    let small = frame_allocations(8);
+    let large = frame_allocations(256);
+    println!("allocations per frame: {small} with 8 characters, {large} with 256");
+    // What Bevy's scheduler and task pool allocate per frame is fixed; ours adds nothing per character.
+    assert!(large <= small + 8, "{large} allocations per frame with 256 characters vs {small} with 8");
+}
