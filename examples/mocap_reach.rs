@@ -45,7 +45,7 @@ fn setup(
     player.in_place = true;
     let mut chains = IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]);
     chains.0[0].weight = 0.8;
-    commands.entity(character.entity).insert((player, chains, Transform::from_xyz(-0.58, 0.0, 1.69)));
+    commands.entity(character.entity).insert((player, chains));
     panel.character = Some(character.entity);
     panel.show_weight = true;
 }
