@@ -8,6 +8,7 @@
 //! Headless, it times the plugin's system sets (Playback + Solve + Forward + Sync) each
 //! frame and ends with `frame_ms median=X p95=Y characters=N converged=M`.
 
+use bevy::app::TaskPoolThreadAssignmentPolicy;
 use bevy::prelude::*;
 use bevy_acclaim_ik::prelude::*;
 use std::time::{Duration, Instant};
@@ -16,6 +17,13 @@ use std::time::{Duration, Instant};
 struct FrameTimes {
     start: Option<Instant>,
     ms: Vec<f64>,
+    /// Per-set marks of the current frame, and per-set times of all frames.
+    marks: Vec<Instant>,
+    sets: [Vec<f64>; 4],
+}
+
+fn mark(mut times: ResMut<FrameTimes>) {
+    times.marks.push(Instant::now());
 }
 
 #[derive(Component)]
@@ -97,12 +105,22 @@ fn move_balls(time: Res<Time>, mut balls: Query<(&Ball, &mut Transform)>) {
 }
 
 fn start_clock(mut times: ResMut<FrameTimes>) {
-    times.start = Some(Instant::now());
+    let now = Instant::now();
+    times.start = Some(now);
+    times.marks.clear();
+    times.marks.push(now);
 }
 
 fn stop_clock(mut times: ResMut<FrameTimes>) {
-    if let Some(s) = times.start.take() {
-        times.ms.push(s.elapsed().as_secs_f64() * 1e3);
+    let Some(s) = times.start.take() else { return };
+    let now = Instant::now();
+    times.ms.push((now - s).as_secs_f64() * 1e3);
+    times.marks.push(now);
+    if times.marks.len() == 5 {
+        for i in 0..4 {
+            let d = (times.marks[i + 1] - times.marks[i]).as_secs_f64() * 1e3;
+            times.sets[i].push(d);
+        }
     }
 }
 
@@ -138,6 +156,32 @@ fn windowed(app: &mut App, n: usize) {
     ));
 }
 
+/// Every core for the compute pool (where `par_iter` runs). Bevy's default gives IO and
+/// async a quarter each, which on two cores leaves compute a single thread.
+fn compute_heavy(threads: Option<usize>) -> TaskPoolOptions {
+    let n = threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let few = |max| TaskPoolThreadAssignmentPolicy {
+        min_threads: 1,
+        max_threads: max,
+        percent: 0.0,
+        on_thread_spawn: None,
+        on_thread_destroy: None,
+    };
+    TaskPoolOptions {
+        min_total_threads: n,
+        max_total_threads: n + 2,
+        io: few(1),
+        async_compute: few(1),
+        compute: TaskPoolThreadAssignmentPolicy {
+            min_threads: n,
+            max_threads: n,
+            percent: 1.0,
+            on_thread_spawn: None,
+            on_thread_destroy: None,
+        },
+    }
+}
+
 fn main() {
     let args = match parse_args() {
         Ok(a) => a,
@@ -148,10 +192,7 @@ fn main() {
     };
     let mut app = App::new();
     if args.headless {
-        let mut task_pool = TaskPoolPlugin::default();
-        if let Some(t) = args.threads {
-            task_pool.task_pool_options = TaskPoolOptions::with_num_threads(t);
-        }
+        let task_pool = TaskPoolPlugin { task_pool_options: compute_heavy(args.threads) };
         app.add_plugins((MinimalPlugins.set(task_pool), AssetPlugin::default(), TransformPlugin));
         app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)));
     } else {
@@ -168,7 +209,17 @@ fn main() {
         .init_resource::<FrameTimes>()
         .add_systems(Startup, setup)
         .add_systems(Update, move_balls)
-        .add_systems(PostUpdate, (start_clock.before(AcclaimIkSet::Playback), stop_clock.after(AcclaimIkSet::Sync)));
+        .add_systems(
+            PostUpdate,
+            (
+                start_clock.before(AcclaimIkSet::Playback),
+                mark.after(AcclaimIkSet::Playback).before(AcclaimIkSet::Solve),
+                mark.after(AcclaimIkSet::Solve).before(AcclaimIkSet::Forward),
+                mark.after(AcclaimIkSet::Forward).before(AcclaimIkSet::Sync),
+                stop_clock.after(AcclaimIkSet::Sync),
+            )
+                .chain(),
+        );
     if !args.headless {
         app.run();
         return;
@@ -184,8 +235,13 @@ fn main() {
         if ready == args.characters {
             break;
         }
-        if t0.elapsed() > Duration::from_secs(120) {
-            eprintln!("crowd: characters did not spawn");
+        let failed = world
+            .query::<&AcclaimCharacter>()
+            .iter(world)
+            .next()
+            .is_some_and(|c| world.resource::<AssetServer>().load_state(&c.skeleton).is_failed());
+        if failed || t0.elapsed() > Duration::from_secs(120) {
+            eprintln!("crowd: the skeleton did not load (run with `cargo run`, or set BEVY_ASSET_ROOT to the repo)");
             std::process::exit(1);
         }
         std::thread::sleep(Duration::from_millis(1));
@@ -200,7 +256,18 @@ fn main() {
     let world = app.world_mut();
     let converged =
         world.query::<&IkChains>().iter(world).filter(|c| c.0.first().is_some_and(|c| c.status.converged)).count();
-    let mut ms = std::mem::take(&mut world.resource_mut::<FrameTimes>().ms);
+    let iterations: f64 =
+        world.query::<&IkChains>().iter(world).filter_map(|c| c.0.first()).map(|c| c.status.iterations as f64).sum();
+    eprintln!("mean iterations per solve in the last frame: {:.2}", iterations / args.characters.max(1) as f64);
+    let mut times = std::mem::take(&mut *world.resource_mut::<FrameTimes>());
+    let mut sets = String::new();
+    for (name, v) in ["playback", "solve", "forward", "sync"].iter().zip(times.sets.iter_mut()) {
+        if !v.is_empty() {
+            sets.push_str(&format!(" {name}={:.3}", percentile(v, 0.5)));
+        }
+    }
+    eprintln!("set medians (ms):{sets}");
+    let mut ms = times.ms;
     let median = percentile(&mut ms, 0.5);
     let p95 = percentile(&mut ms, 0.95);
     println!("frame_ms median={median:.3} p95={p95:.3} characters={} converged={converged}", args.characters);

@@ -291,3 +291,32 @@ fn motion_errors_name_the_line() {
     assert!(err.to_string().contains("line 5"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn unchanged_goal_is_not_solved_again() {
+    let mut app = app();
+    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
+    let skeleton = skeleton_of(&app, character);
+    let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
+    let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
+    app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    let before = app.world().get::<CharacterPose>(character).unwrap().values.clone();
+    app.update();
+    app.update();
+    // Same answer, bit for bit, and still reported converged.
+    assert_eq!(app.world().get::<CharacterPose>(character).unwrap().values, before);
+    assert!(chain_status(&app, character).converged);
+    assert_eq!(chain_status(&app, character).min_clearance, f64::INFINITY);
+    // An obstacle appearing next to the arm triggers a new solve (which now sees it).
+    let w = app.world().get::<CharacterWorld>(character).unwrap();
+    let elbow = w.ends[skeleton.bone_index("rhumerus").unwrap()].as_vec3();
+    app.world_mut().spawn((
+        Obstacle::new(ObstacleShape::Sphere { radius: 0.5 }),
+        Transform::from_translation(elbow + Vec3::Y * 0.6),
+    ));
+    app.update();
+    app.update();
+    let status = chain_status(&app, character);
+    assert!(status.min_clearance.is_finite() && status.min_clearance >= -1e-4, "{status:?}");
+}

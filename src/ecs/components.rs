@@ -241,6 +241,11 @@ pub(crate) struct CachedChain {
     pub chain: Option<Chain>,
     pub warm: Vec<f64>,
     pub was_stable: bool,
+    /// What the last solve started from: the goal, the incoming pose and the settings.
+    pub last_goal: Option<(DVec3, DQuat)>,
+    pub last_input: Vec<f64>,
+    pub last_settings: Option<IkSettings>,
+    pub last_status: IkStatus,
 }
 
 /// Marks an entity whose `Transform` is an IK goal.

@@ -143,12 +143,15 @@ pub(crate) fn solve_chains(
     mut characters: Query<(&GlobalTransform, &mut CharacterPose, &mut IkChains, &mut ChainCache, &SpawnedSkeleton)>,
     goals: Query<&GlobalTransform>,
     obstacles: Query<(&Obstacle, &GlobalTransform)>,
-    mut world_obstacles: Local<Vec<CoreObstacle>>,
+    mut world_obstacles: Local<(Vec<CoreObstacle>, Vec<CoreObstacle>)>,
     scratch: Local<Parallel<SolveScratch>>,
 ) {
-    world_obstacles.clear();
-    world_obstacles.extend(obstacles.iter().filter(|(o, _)| o.enabled).map(|(o, gt)| o.to_world(gt)));
-    let world_obstacles = &*world_obstacles;
+    let (current, previous) = &mut *world_obstacles;
+    std::mem::swap(current, previous);
+    current.clear();
+    current.extend(obstacles.iter().filter(|(o, _)| o.enabled).map(|(o, gt)| o.to_world(gt)));
+    let obstacles_moved = current != previous;
+    let world_obstacles = &*current;
     characters.par_iter_mut().for_each(|(gt, mut pose, mut chains, mut cache, spawned)| {
         scratch.scope(|s| {
             let to_local = gt.affine().inverse();
@@ -180,7 +183,7 @@ pub(crate) fn solve_chains(
                     let (_, r, p) = t.to_scale_rotation_translation();
                     (to_local.transform_point3(p).as_dvec3(), inv_rot * r.as_dquat())
                 });
-                spec.status = solve_one(skeleton, spec, entry, goal, &mut pose, s);
+                spec.status = solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, s);
             }
         });
     });
@@ -201,6 +204,7 @@ fn solve_one(
     spec: &IkChain,
     entry: &mut CachedChain,
     goal: Option<(DVec3, DQuat)>,
+    obstacles_moved: bool,
     pose: &mut CharacterPose,
     s: &mut SolveScratch,
 ) -> IkStatus {
@@ -213,6 +217,25 @@ fn solve_one(
     if pose.values.len() != skeleton.dof_count {
         return invalid();
     }
+    let settings = spec.settings();
+    // Same goal, incoming pose, settings and obstacles: the last answer still holds.
+    let unchanged = !obstacles_moved
+        && entry.last_goal == Some((position, rotation))
+        && entry.last_settings == Some(settings)
+        && entry.last_input == pose.values
+        && entry.warm.len() == chain.dofs.len()
+        && !chain.anchored;
+    if unchanged {
+        let w = spec.weight.clamp(0.0, 1.0);
+        for (d, v) in chain.dofs.iter().zip(&entry.warm) {
+            pose.values[d.index] += (v - pose.values[d.index]) * w;
+        }
+        return entry.last_status;
+    }
+    entry.last_goal = Some((position, rotation));
+    entry.last_settings = Some(settings);
+    entry.last_input.clear();
+    entry.last_input.extend_from_slice(&pose.values);
     s.pose.clear();
     s.pose.extend_from_slice(&pose.values);
     // Warm start from last frame's solution (an anchored chain restarts from the animation,
@@ -224,9 +247,12 @@ fn solve_one(
     }
     let target = Target { position, orientation: spec.match_rotation.then_some(rotation), weight: 1.0 };
     let obstacles: &[CoreObstacle] = if spec.avoid_obstacles { &s.obstacles } else { &[] };
-    let status = match s.solver.solve(skeleton, chain, &target, &mut s.pose, obstacles, &spec.settings()) {
+    let status = match s.solver.solve(skeleton, chain, &target, &mut s.pose, obstacles, &settings) {
         Ok(st) => st,
-        Err(_) => return invalid(),
+        Err(_) => {
+            entry.last_goal = None;
+            return invalid();
+        }
     };
     entry.warm.clear();
     entry.warm.extend(chain.dofs.iter().map(|d| s.pose[d.index]));
@@ -241,13 +267,14 @@ fn solve_one(
             pose.values[i] = blend(pose.values[i], s.pose[i]);
         }
     }
-    IkStatus {
+    entry.last_status = IkStatus {
         converged: status.converged,
         error: status.error,
         iterations: status.iterations,
         reason: status.reason.into(),
         min_clearance: status.min_clearance,
-    }
+    };
+    entry.last_status
 }
 
 /// Fires [`ChainStabilityChanged`] when a chain turns stable or unstable.

@@ -87,6 +87,8 @@ pub struct Skeleton {
     pub dof_count: usize,
     /// Depth-first entry and exit numbers, for O(1) ancestor tests.
     span: Vec<(u32, u32)>,
+    /// Identity of this model (clones share it), for caches keyed by skeleton.
+    uid: u64,
 }
 
 impl Skeleton {
@@ -160,8 +162,10 @@ impl Skeleton {
                 stack.extend(bones[b].children.iter().rev().map(|&c| (c, false)));
             }
         }
+        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         Self {
             span,
+            uid: NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
             name: asf.name.clone(),
             bones,
             order,
@@ -170,6 +174,11 @@ impl Skeleton {
             scale,
             dof_count: offset,
         }
+    }
+
+    /// Identity of this model: equal for clones, different for every `from_asf`.
+    pub fn uid(&self) -> u64 {
+        self.uid
     }
 
     /// Index of the bone called `name`.

@@ -174,6 +174,16 @@ struct Effector {
     target: Target,
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct PreparedKey {
+    skeleton: u64,
+    start: usize,
+    end: usize,
+    dofs: usize,
+    with_obstacles: bool,
+    orientation: bool,
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Anchor {
     bone: usize,
@@ -217,6 +227,7 @@ pub struct IkSolver {
     rows: Vec<f64>,
     rhs: Vec<f64>,
     anchor: Option<Anchor>,
+    prepared: Option<PreparedKey>,
     reach: f64,
     root_order: Option<AxisOrder>,
 }
@@ -414,6 +425,21 @@ impl IkSolver {
     }
 
     fn prepare(&mut self, skeleton: &Skeleton, chains: &[Chain], targets: &[Target], with_obstacles: bool) {
+        // Consecutive solves of one chain (a crowd, a chain every frame) reuse the set-up.
+        let key = (chains.len() == 1).then(|| PreparedKey {
+            skeleton: skeleton.uid(),
+            start: chains[0].start,
+            end: chains[0].end,
+            dofs: chains[0].dofs.len(),
+            with_obstacles,
+            orientation: targets[0].orientation.is_some(),
+        });
+        if key.is_some() && key == self.prepared {
+            let t = targets[0];
+            self.effectors[0].target = Target { orientation: t.orientation.map(|q| q.normalize()), ..t };
+            return;
+        }
+        self.prepared = key;
         self.dofs.clear();
         self.effectors.clear();
         for (c, t) in chains.iter().zip(targets) {
