@@ -8,6 +8,9 @@
 //! Headless, it times the plugin's system sets (Playback + Solve + Forward + Sync) each
 //! frame and ends with `frame_ms median=X p95=Y characters=N converged=M`.
 
+#[cfg(feature = "render")]
+mod common;
+
 use bevy::app::TaskPoolThreadAssignmentPolicy;
 use bevy::prelude::*;
 use bevy_acclaim_ik::prelude::*;
@@ -64,18 +67,21 @@ fn parse_args() -> Result<Args, String> {
     Ok(a)
 }
 
-/// Grid placement: characters 40 units apart.
+/// Skeleton units to metres (CMU files).
+const SCALE: f32 = 0.056;
+
+/// Grid placement: characters 40 skeleton units (2.2 m) apart.
 fn grid(i: usize, n: usize) -> Vec3 {
     let side = (n as f32).sqrt().ceil() as usize;
-    Vec3::new((i % side) as f32 * 40.0, 0.0, (i / side) as f32 * 40.0)
+    Vec3::new((i % side) as f32 * 40.0, 0.0, (i / side) as f32 * 40.0) * SCALE
 }
 
 fn setup(mut commands: Commands, assets: Res<AssetServer>, args: Res<CrowdArgs>) {
     let skeleton: Handle<SkeletonAsset> = assets.load("acclaim/cmu/02/02.asf");
     for i in 0..args.characters {
         let origin = grid(i, args.characters);
-        // In front of the right shoulder of the rest pose.
-        let center = origin + Vec3::new(-10.0, 8.0, 4.0);
+        // In front of the right shoulder of the rest pose (the root is at hip height).
+        let center = origin + Vec3::new(-10.0, 8.0 + 17.0, 4.0) * SCALE;
         let ball = commands
             .spawn((IkTarget, Ball { center, phase: i as f32 * 0.37 }, Transform::from_translation(center)))
             .id();
@@ -83,7 +89,7 @@ fn setup(mut commands: Commands, assets: Res<AssetServer>, args: Res<CrowdArgs>)
         character.spawn_bones = args.bones;
         commands.spawn((
             character,
-            Transform::from_translation(origin),
+            Transform::from_translation(origin + Vec3::Y * 17.0 * SCALE).with_scale(Vec3::splat(SCALE)),
             IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]),
         ));
     }
@@ -100,7 +106,7 @@ fn move_balls(time: Res<Time>, mut balls: Query<(&Ball, &mut Transform)>) {
     let t = time.elapsed_secs();
     balls.par_iter_mut().for_each(|(ball, mut tr)| {
         let a = t * 1.5 + ball.phase;
-        tr.translation = ball.center + Vec3::new(2.5 * a.cos(), 2.0 * (0.7 * a).sin(), 2.5 * a.sin());
+        tr.translation = ball.center + Vec3::new(2.5 * a.cos(), 2.0 * (0.7 * a).sin(), 2.5 * a.sin()) * SCALE;
     });
 }
 
@@ -141,19 +147,23 @@ fn draw(
         }
     }
     for t in &balls {
-        gizmos.sphere(Isometry3d::from_translation(t.translation), 0.6, Color::srgb(1.0, 0.3, 0.2));
+        gizmos.sphere(Isometry3d::from_translation(t.translation), 0.6 * SCALE, Color::srgb(1.0, 0.3, 0.2));
     }
 }
 
 #[cfg(feature = "render")]
 fn windowed(app: &mut App, n: usize) {
-    app.add_plugins(DefaultPlugins).add_systems(Update, draw);
-    let side = (n as f32).sqrt().ceil() * 40.0;
-    app.world_mut().spawn((
-        Camera3d::default(),
-        Transform::from_xyz(side * 0.5, side * 0.6, side * 1.3)
-            .looking_at(Vec3::new(side * 0.5, 0.0, side * 0.4), Vec3::Y),
-    ));
+    app.add_plugins((DefaultPlugins, common::ExamplePlugin)).add_systems(Update, draw).add_systems(
+        PostStartup,
+        move |mut cams: Query<&mut common::OrbitCamera>| {
+            let side = (n as f32).sqrt().ceil() * 40.0 * SCALE;
+            for mut o in &mut cams {
+                o.focus = Vec3::new(side * 0.5, 0.5, side * 0.5);
+                o.radius = side * 1.1 + 3.0;
+                o.pitch = 0.6;
+            }
+        },
+    );
 }
 
 /// Every core for the compute pool (where `par_iter` runs). Bevy's default gives IO and

@@ -6,29 +6,12 @@
 mod common;
 
 use bevy::prelude::*;
-use bevy_acclaim_ik::debug::AcclaimDebugPlugin;
 use bevy_acclaim_ik::prelude::*;
-use bevy_acclaim_ik::ui::{AcclaimUiPlugin, ControlPanel};
+use bevy_acclaim_ik::ui::ControlPanel;
 use common::*;
 
 fn main() {
-    App::new()
-        .add_plugins((
-            DefaultPlugins.set(WindowPlugin {
-                primary_window: Some(Window {
-                    title: "bevy_acclaim_ik: mocap_reach".into(),
-                    resolution: (1280, 720).into(),
-                    ..default()
-                }),
-                ..default()
-            }),
-            AcclaimIkPlugin,
-            AcclaimDebugPlugin,
-            AcclaimUiPlugin,
-            ExamplePlugin,
-        ))
-        .add_systems(Startup, setup)
-        .run();
+    window_app("bevy_acclaim_ik: mocap_reach").add_systems(Startup, setup).run();
 }
 
 fn setup(

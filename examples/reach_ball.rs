@@ -9,27 +9,12 @@
 mod common;
 
 use bevy::prelude::*;
-use bevy_acclaim_ik::debug::AcclaimDebugPlugin;
 use bevy_acclaim_ik::prelude::*;
-use bevy_acclaim_ik::ui::{AcclaimUiPlugin, ControlPanel};
+use bevy_acclaim_ik::ui::ControlPanel;
 use common::*;
 
 fn main() {
-    App::new()
-        .add_plugins((
-            DefaultPlugins.set(WindowPlugin {
-                primary_window: Some(Window {
-                    title: "bevy_acclaim_ik: reach_ball".into(),
-                    resolution: (1280, 720).into(),
-                    ..default()
-                }),
-                ..default()
-            }),
-            AcclaimIkPlugin,
-            AcclaimDebugPlugin,
-            AcclaimUiPlugin,
-            ExamplePlugin,
-        ))
+    window_app("bevy_acclaim_ik: reach_ball")
         .add_systems(Startup, setup)
         .add_systems(Update, (pose_from_first_frame.run_if(resource_exists::<Character>), sync_obstacle_mesh))
         .run();

@@ -53,6 +53,22 @@ struct ScreenshotState {
 
 pub struct ExamplePlugin;
 
+/// A 1280×720 window with the plugin, its gizmos, the panel and [`ExamplePlugin`].
+pub fn window_app(title: &str) -> App {
+    let mut app = App::new();
+    app.add_plugins((
+        DefaultPlugins.set(WindowPlugin {
+            primary_window: Some(Window { title: title.into(), resolution: (1280, 720).into(), ..default() }),
+            ..default()
+        }),
+        AcclaimIkPlugin,
+        bevy_acclaim_ik::debug::AcclaimDebugPlugin,
+        bevy_acclaim_ik::ui::AcclaimUiPlugin,
+        ExamplePlugin,
+    ));
+    app
+}
+
 impl Plugin for ExamplePlugin {
     fn build(&self, app: &mut App) {
         let args = ExampleArgs::parse();
@@ -84,7 +100,7 @@ fn spawn_stage(
     mut materials: ResMut<Assets<StandardMaterial>>,
 ) {
     commands.spawn((
-        Mesh3d(meshes.add(Plane3d::default().mesh().size(12.0, 12.0))),
+        Mesh3d(meshes.add(Plane3d::default().mesh().size(120.0, 120.0))),
         MeshMaterial3d(materials.add(StandardMaterial {
             base_color: Color::srgb(0.32, 0.36, 0.4),
             perceptual_roughness: 0.9,
