@@ -99,124 +99,129 @@ fn control_panel(
     }
     let ctx = contexts.ctx_mut()?;
     let panel = &mut *panel;
-    egui::Window::new("bevy_acclaim_ik").default_pos([10.0, 10.0]).default_width(300.0).show(ctx, |ui| {
-        ui.label(format!("FPS {:.0}   F1: world inspector ({})", *fps, if open.0 { "open" } else { "closed" }));
-        let Some(Ok((mut chains, mut pose, mut cache, spawned, player))) =
-            panel.character.map(|c| characters.get_mut(c))
-        else {
-            ui.label("loading skeleton…");
-            return;
-        };
-        let names: Vec<String> = spawned.skeleton.bones.iter().map(|b| b.name.clone()).collect();
-        let Some(chain) = chains.0.get_mut(panel.chain) else {
-            ui.label("no chain");
-            return;
-        };
-        let st = chain.status;
-        let (text, color) = if st.converged {
-            ("STABLE", egui::Color32::from_rgb(60, 200, 90))
-        } else {
-            ("UNSTABLE", egui::Color32::from_rgb(230, 70, 60))
-        };
-        ui.horizontal(|ui| {
-            ui.colored_label(color, egui::RichText::new(text).strong());
-            ui.label(format!("error {:.2e}  iterations {}  {:?}", st.error, st.iterations, st.reason));
-        });
-        if panel.show_clearance {
-            let c = if st.min_clearance.is_finite() { format!("{:.4}", st.min_clearance) } else { "-".into() };
-            ui.label(format!("min clearance {c}"));
-        }
-        ui.separator();
-        if let Some(mut t) = chain.target.and_then(|t| transforms.get_mut(t).ok()) {
-            let mut p = t.translation;
-            if vec3_editor(ui, "target", &mut p, 0.01) {
-                t.translation = p;
-            }
-        }
-        for (label, value) in [("start", &mut chain.start), ("end", &mut chain.end)] {
-            egui::ComboBox::from_label(label).selected_text(value.as_str()).show_ui(ui, |ui| {
-                for n in &names {
-                    ui.selectable_value(value, n.clone(), n);
-                }
-            });
-        }
-        egui::ComboBox::from_label("solver").selected_text(format!("{:?}", chain.solver)).show_ui(ui, |ui| {
-            for (kind, default) in [
-                (SolverKind::DampedLeastSquares, 0.01),
-                (SolverKind::PseudoInverse, 1e-4),
-                (SolverKind::SelectivelyDamped, std::f64::consts::FRAC_PI_4),
-                (SolverKind::Transpose, 0.0),
-            ] {
-                if ui.selectable_value(&mut chain.solver, kind, format!("{kind:?}")).changed() {
-                    chain.damping = default;
-                }
-            }
-        });
-        let knob = match chain.solver {
-            SolverKind::DampedLeastSquares => Some("damping (× reach)"),
-            SolverKind::PseudoInverse => Some("σ threshold"),
-            SolverKind::SelectivelyDamped => Some("γ max (rad)"),
-            SolverKind::Transpose => None,
-        };
-        if let Some(knob) = knob {
-            ui.add(egui::Slider::new(&mut chain.damping, 0.0..=1.0).logarithmic(true).text(knob));
-        }
-        ui.add(egui::Slider::new(&mut chain.tolerance, 1e-5..=1e-1).logarithmic(true).text("tolerance"));
-        ui.add(egui::Slider::new(&mut chain.max_iterations, 1..=1000).logarithmic(true).text("max iterations"));
-        ui.add(egui::Slider::new(&mut chain.max_angle_step, 0.01..=3.0).logarithmic(true).text("angle clamp (rad)"));
-        ui.checkbox(&mut chain.respect_limits, "joint limits");
-        ui.checkbox(&mut chain.avoid_obstacles, "avoid obstacles");
-        ui.checkbox(&mut chain.enabled, "IK enabled");
-        if panel.show_weight {
-            ui.add(egui::Slider::new(&mut chain.weight, 0.0..=1.0).text("IK weight (0 = animation)"));
-        }
-        if let Some(mut player) = player {
+    egui::Window::new("bevy_acclaim_ik").anchor(egui::Align2::RIGHT_TOP, [-10.0, 10.0]).default_width(300.0).show(
+        ctx,
+        |ui| {
+            ui.label(format!("FPS {:.0}   F1: world inspector ({})", *fps, if open.0 { "open" } else { "closed" }));
+            let Some(Ok((mut chains, mut pose, mut cache, spawned, player))) =
+                panel.character.map(|c| characters.get_mut(c))
+            else {
+                ui.label("loading skeleton…");
+                return;
+            };
+            let names: Vec<String> = spawned.skeleton.bones.iter().map(|b| b.name.clone()).collect();
+            let Some(chain) = chains.0.get_mut(panel.chain) else {
+                ui.label("no chain");
+                return;
+            };
+            let st = chain.status;
+            let (text, color) = if st.converged {
+                ("STABLE", egui::Color32::from_rgb(60, 200, 90))
+            } else {
+                ("UNSTABLE", egui::Color32::from_rgb(230, 70, 60))
+            };
             ui.horizontal(|ui| {
-                ui.checkbox(&mut player.playing, "play");
-                ui.add(egui::Slider::new(&mut player.speed, 0.0..=2.0).text("speed"));
+                ui.colored_label(color, egui::RichText::new(text).strong());
+                ui.label(format!("error {:.2e}  iterations {}  {:?}", st.error, st.iterations, st.reason));
             });
-        }
-        if ui.button("Reset skeleton").clicked() && panel.reset_pose.len() == pose.animated.len() {
-            pose.animated.clone_from(&panel.reset_pose);
-            pose.values.clone_from(&panel.reset_pose);
-            cache.entries.iter_mut().for_each(|e| e.warm.clear());
-        }
-        if let Some(entity) = panel.obstacle {
-            ui.separator();
-            if let Ok(mut o) = obstacles.get_mut(entity) {
-                ui.checkbox(&mut o.enabled, "obstacle");
-                let current = o.shape;
-                egui::ComboBox::from_label("shape").selected_text(shape_name(&current)).show_ui(ui, |ui| {
-                    let size = shape_size(&current);
-                    for s in [
-                        ObstacleShape::Sphere { radius: size },
-                        ObstacleShape::Cuboid { half_extents: DVec3::splat(size) },
-                        ObstacleShape::Capsule { half_length: size, radius: size * 0.5 },
-                    ] {
-                        if ui.selectable_label(shape_name(&current) == shape_name(&s), shape_name(&s)).clicked() {
-                            o.shape = s;
-                        }
-                    }
-                });
-                let mut size = shape_size(&o.shape);
-                if ui.add(egui::Slider::new(&mut size, 0.01..=2.0).text("size")).changed() {
-                    o.shape = match o.shape {
-                        ObstacleShape::Sphere { .. } => ObstacleShape::Sphere { radius: size },
-                        ObstacleShape::Cuboid { .. } => ObstacleShape::Cuboid { half_extents: DVec3::splat(size) },
-                        ObstacleShape::Capsule { .. } => {
-                            ObstacleShape::Capsule { half_length: size, radius: size * 0.5 }
-                        }
-                    };
-                }
+            if panel.show_clearance {
+                let c = if st.min_clearance.is_finite() { format!("{:.4}", st.min_clearance) } else { "-".into() };
+                ui.label(format!("min clearance {c}"));
             }
-            if let Ok(mut t) = transforms.get_mut(entity) {
+            ui.separator();
+            if let Some(mut t) = chain.target.and_then(|t| transforms.get_mut(t).ok()) {
                 let mut p = t.translation;
-                if vec3_editor(ui, "position", &mut p, 0.01) {
+                if vec3_editor(ui, "target", &mut p, 0.01) {
                     t.translation = p;
                 }
             }
-        }
-    });
+            for (label, value) in [("start", &mut chain.start), ("end", &mut chain.end)] {
+                egui::ComboBox::from_label(label).selected_text(value.as_str()).show_ui(ui, |ui| {
+                    for n in &names {
+                        ui.selectable_value(value, n.clone(), n);
+                    }
+                });
+            }
+            egui::ComboBox::from_label("solver").selected_text(format!("{:?}", chain.solver)).show_ui(ui, |ui| {
+                for (kind, default) in [
+                    (SolverKind::DampedLeastSquares, 0.01),
+                    (SolverKind::PseudoInverse, 1e-4),
+                    (SolverKind::SelectivelyDamped, std::f64::consts::FRAC_PI_4),
+                    (SolverKind::Transpose, 0.0),
+                ] {
+                    if ui.selectable_value(&mut chain.solver, kind, format!("{kind:?}")).changed() {
+                        chain.damping = default;
+                    }
+                }
+            });
+            let knob = match chain.solver {
+                SolverKind::DampedLeastSquares => Some("damping (× reach)"),
+                SolverKind::PseudoInverse => Some("σ threshold"),
+                SolverKind::SelectivelyDamped => Some("γ max (rad)"),
+                SolverKind::Transpose => None,
+            };
+            if let Some(knob) = knob {
+                ui.add(egui::Slider::new(&mut chain.damping, 0.0..=1.0).logarithmic(true).text(knob));
+            }
+            ui.add(egui::Slider::new(&mut chain.tolerance, 1e-5..=1e-1).logarithmic(true).text("tolerance"));
+            ui.add(egui::Slider::new(&mut chain.max_iterations, 1..=1000).logarithmic(true).text("max iterations"));
+            ui.add(
+                egui::Slider::new(&mut chain.max_angle_step, 0.01..=3.0).logarithmic(true).text("angle clamp (rad)"),
+            );
+            ui.checkbox(&mut chain.respect_limits, "joint limits");
+            ui.checkbox(&mut chain.avoid_obstacles, "avoid obstacles");
+            ui.checkbox(&mut chain.enabled, "IK enabled");
+            if panel.show_weight {
+                ui.add(egui::Slider::new(&mut chain.weight, 0.0..=1.0).text("IK weight (0 = animation)"));
+            }
+            if let Some(mut player) = player {
+                ui.horizontal(|ui| {
+                    ui.checkbox(&mut player.playing, "play");
+                    ui.add(egui::Slider::new(&mut player.speed, 0.0..=2.0).text("speed"));
+                });
+            }
+            if ui.button("Reset skeleton").clicked() && panel.reset_pose.len() == pose.animated.len() {
+                pose.animated.clone_from(&panel.reset_pose);
+                pose.values.clone_from(&panel.reset_pose);
+                cache.entries.iter_mut().for_each(|e| e.warm.clear());
+            }
+            if let Some(entity) = panel.obstacle {
+                ui.separator();
+                if let Ok(mut o) = obstacles.get_mut(entity) {
+                    ui.checkbox(&mut o.enabled, "obstacle");
+                    let current = o.shape;
+                    egui::ComboBox::from_label("shape").selected_text(shape_name(&current)).show_ui(ui, |ui| {
+                        let size = shape_size(&current);
+                        for s in [
+                            ObstacleShape::Sphere { radius: size },
+                            ObstacleShape::Cuboid { half_extents: DVec3::splat(size) },
+                            ObstacleShape::Capsule { half_length: size, radius: size * 0.5 },
+                        ] {
+                            if ui.selectable_label(shape_name(&current) == shape_name(&s), shape_name(&s)).clicked() {
+                                o.shape = s;
+                            }
+                        }
+                    });
+                    let mut size = shape_size(&o.shape);
+                    if ui.add(egui::Slider::new(&mut size, 0.01..=2.0).text("size")).changed() {
+                        o.shape = match o.shape {
+                            ObstacleShape::Sphere { .. } => ObstacleShape::Sphere { radius: size },
+                            ObstacleShape::Cuboid { .. } => ObstacleShape::Cuboid { half_extents: DVec3::splat(size) },
+                            ObstacleShape::Capsule { .. } => {
+                                ObstacleShape::Capsule { half_length: size, radius: size * 0.5 }
+                            }
+                        };
+                    }
+                }
+                if let Ok(mut t) = transforms.get_mut(entity) {
+                    let mut p = t.translation;
+                    if vec3_editor(ui, "position", &mut p, 0.01) {
+                        t.translation = p;
+                    }
+                }
+            }
+        },
+    );
     Ok(())
 }
 

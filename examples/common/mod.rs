@@ -17,11 +17,13 @@ pub const SCALE: f64 = 0.056;
 pub struct ExampleArgs {
     pub screenshot: Option<PathBuf>,
     pub frames: u32,
+    /// `--inspector`: open the world inspector at start.
+    pub inspector: bool,
 }
 
 impl ExampleArgs {
     pub fn parse() -> Self {
-        let mut a = ExampleArgs { screenshot: None, frames: 120 };
+        let mut a = ExampleArgs { screenshot: None, frames: 120, inspector: false };
         let args: Vec<String> = std::env::args().skip(1).collect();
         let mut i = 0;
         while i < args.len() {
@@ -34,6 +36,7 @@ impl ExampleArgs {
                     a.frames = args[i + 1].parse().unwrap_or(120);
                     i += 1;
                 }
+                "--inspector" => a.inspector = true,
                 other => eprintln!("ignoring argument `{other}`"),
             }
             i += 1;
@@ -72,7 +75,8 @@ pub fn window_app(title: &str) -> App {
 impl Plugin for ExamplePlugin {
     fn build(&self, app: &mut App) {
         let args = ExampleArgs::parse();
-        app.insert_resource(ScreenshotState { due: args.frames, ..default() })
+        app.insert_resource(bevy_acclaim_ik::ui::InspectorOpen(args.inspector))
+            .insert_resource(ScreenshotState { due: args.frames, ..default() })
             .insert_resource(args)
             .insert_resource(GlobalAmbientLight { brightness: 250.0, ..default() })
             .add_plugins(MeshPickingPlugin)
