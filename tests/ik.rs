@@ -117,8 +117,8 @@ fn reachable_targets_converge_on_every_chain_kind() {
             }
         }
         println!("{start} -> {end}: {converged}/{trials} converged");
-        // Misses are local minima against joint limits (the goals come from other poses).
-        assert!(converged * 100 >= trials * 85, "{start} -> {end}: {converged}/{trials}");
+        // Goals come from other poses, so a miss is a local minimum against the limits.
+        assert!(converged * 100 >= trials * 95, "{start} -> {end}: {converged}/{trials}");
     }
 }
 

@@ -84,7 +84,8 @@ pub struct IkSettings {
 
 impl Default for IkSettings {
     /// Damped least squares (λ = 0.01·reach) with a full step and a backtracking
-    /// line search. On the 301-target benchmark it converges as often and in as
+    /// line search (and, after a stall short of the goal without obstacles, one retry from
+    /// the neutral pose). On the 301-target benchmark it converges as often and in as
     /// few iterations as the pseudo-inverse and SDLS, but each iteration needs only
     /// a 3×3 Cholesky solve instead of an eigen-decomposition, so it is the fastest;
     /// the damping also keeps steps bounded next to singular, stretched poses.
@@ -219,6 +220,7 @@ pub struct IkSolver {
     pinned_delta: Vec<f64>,
     pinned: Vec<bool>,
     saved: Vec<f64>,
+    best: Vec<f64>,
     eig_values: Vec<f64>,
     eig_vectors: Vec<f64>,
     jtu: Vec<f64>,
@@ -276,6 +278,44 @@ impl IkSolver {
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
         self.validate(skeleton, chains, targets, pose, obstacles)?;
+        let first = self.solve_once(skeleton, chains, targets, pose, obstacles, settings);
+        // A stall short of the goal is often a local minimum against the limits: try once
+        // more from the neutral pose (all chain dofs 0, clamped) and keep the better end.
+        // Not with obstacles (the neutral pose may not be clear) or an anchored chain.
+        let retry = first.reason == StopReason::Stalled
+            && obstacles.is_empty()
+            && !chains[0].anchored
+            && first.iterations < settings.max_iterations;
+        if !retry {
+            return Ok(first);
+        }
+        self.best.clear();
+        self.best.extend(self.dofs.iter().map(|d| pose[d.index]));
+        for (d, l) in self.dofs.iter().zip(&self.limits) {
+            pose[d.index] = l.clamp(0.0);
+        }
+        let budget = IkSettings { max_iterations: settings.max_iterations - first.iterations, ..*settings };
+        let mut second = self.solve_once(skeleton, chains, targets, pose, obstacles, &budget);
+        second.iterations += first.iterations;
+        if second.error < first.error {
+            return Ok(second);
+        }
+        for (d, v) in self.dofs.iter().zip(&self.best) {
+            pose[d.index] = *v;
+        }
+        self.update_world(skeleton, pose);
+        Ok(IkStatus { iterations: second.iterations, ..first })
+    }
+
+    fn solve_once(
+        &mut self,
+        skeleton: &Skeleton,
+        chains: &[Chain],
+        targets: &[Target],
+        pose: &mut [f64],
+        obstacles: &[Obstacle],
+        settings: &IkSettings,
+    ) -> IkStatus {
         self.prepare(skeleton, chains, targets, !obstacles.is_empty());
         let reach = chains.iter().map(|c| c.reach).fold(0.0, f64::max).max(1e-12);
         self.reach = reach;
@@ -378,7 +418,7 @@ impl IkSolver {
         }
         status.iterations = iteration;
         status.error = error;
-        Ok(status)
+        status
     }
 
     fn validate(
