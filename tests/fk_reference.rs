@@ -201,3 +201,18 @@ fn incremental_fk_matches_full_fk() {
     forward_kinematics(&s, m.frame(50), &mut full);
     assert_eq!(inc, full);
 }
+
+#[test]
+fn trig_cached_fk_is_identical() {
+    use bevy_acclaim_ik::kinematics::{TrigCache, forward_kinematics_cached};
+    let (s, m) = load("assets/acclaim/cmu/07/07-walk.asf", "assets/acclaim/cmu/07/07_05-walk.amc");
+    let (mut cache, mut cached, mut full) = (TrigCache::default(), Vec::new(), Vec::new());
+    let mut pose = m.frame(0).to_vec();
+    for f in [0, 0, 7, 7, 300] {
+        pose.copy_from_slice(m.frame(f));
+        pose[5] += f as f64 * 1e-3;
+        forward_kinematics_cached(&s, &pose, &mut cache, &mut cached);
+        forward_kinematics(&s, &pose, &mut full);
+        assert_eq!(cached, full, "frame {f}");
+    }
+}

@@ -45,6 +45,9 @@ pub struct CharacterWorld {
     pub ends: Vec<DVec3>,
     /// Bone world rotations `W`.
     pub rotations: Vec<DQuat>,
+    /// Sines and cosines of the last pose's dofs.
+    #[reflect(ignore)]
+    pub(crate) trig: crate::kinematics::TrigCache,
 }
 
 /// The loaded skeleton a character was built from, and its bone entities.

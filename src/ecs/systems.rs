@@ -5,7 +5,7 @@
 use super::assets::{MotionAsset, SkeletonAsset};
 use super::components::*;
 use crate::kinematics::ik::{Chain, IkSolver, Obstacle as CoreObstacle, Shape, Target};
-use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics};
+use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics_cached};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
 use bevy::utils::Parallel;
@@ -301,8 +301,8 @@ pub(crate) fn forward_characters(
             return;
         }
         scratch.scope(|fk| {
-            forward_kinematics(skeleton, &pose.values, fk);
             let world = &mut *world;
+            forward_kinematics_cached(skeleton, &pose.values, &mut world.trig, fk);
             world.starts.resize(fk.len(), DVec3::ZERO);
             world.ends.resize(fk.len(), DVec3::ZERO);
             world.rotations.resize(fk.len(), DQuat::IDENTITY);

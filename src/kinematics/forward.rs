@@ -42,6 +42,18 @@ pub fn forward_kinematics_of(skeleton: &Skeleton, pose: &[f64], bones: &[usize],
 
 #[inline]
 pub(crate) fn bone_world(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[BoneWorld]) -> BoneWorld {
+    bone_world_with(skeleton, pose, i, out, &mut |_, v| v.sin_cos())
+}
+
+/// [`bone_world`] with `sincos(pose index, value)` supplying each rotation's sine and cosine.
+#[inline]
+fn bone_world_with(
+    skeleton: &Skeleton,
+    pose: &[f64],
+    i: usize,
+    out: &[BoneWorld],
+    sincos: &mut impl FnMut(usize, f64) -> (f64, f64),
+) -> BoneWorld {
     let bone = &skeleton.bones[i];
     let values = &pose[bone.dof_offset..bone.dof_offset + bone.dofs.len()];
     let (frame, base) = match bone.parent {
@@ -52,10 +64,11 @@ pub(crate) fn bone_world(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[Bon
     let mut rotation = frame;
     let mut t = DVec3::ZERO;
     let mut dl = 0.0;
-    for (c, &v) in bone.dofs.iter().zip(values).rev() {
+    for (k, (c, &v)) in bone.dofs.iter().zip(values).enumerate().rev() {
         match c {
             Channel::Rx | Channel::Ry | Channel::Rz => {
-                rotation = mul_axis_rotation(rotation, *c as usize - Channel::Rx as usize, v.sin_cos());
+                let sc = sincos(bone.dof_offset + k, v);
+                rotation = mul_axis_rotation(rotation, *c as usize - Channel::Rx as usize, sc);
             }
             Channel::Tx | Channel::Ty | Channel::Tz => t[*c as usize] += v,
             Channel::L => dl += v,
@@ -103,4 +116,35 @@ pub fn forward_kinematics_incremental(
     previous.clear();
     previous.extend_from_slice(pose);
     count
+}
+
+/// Sines and cosines of a pose's dofs, kept between calls of [`forward_kinematics_cached`].
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct TrigCache {
+    entries: Vec<(u64, f64, f64)>,
+}
+
+/// [`forward_kinematics`] that reuses the sine and cosine of every dof whose value did
+/// not change since the last call with the same `cache` (results are identical).
+pub fn forward_kinematics_cached(skeleton: &Skeleton, pose: &[f64], cache: &mut TrigCache, out: &mut Vec<BoneWorld>) {
+    if cache.entries.len() != pose.len() {
+        cache.entries.clear();
+        cache.entries.extend(pose.iter().map(|v| {
+            let (s, c) = v.sin_cos();
+            (v.to_bits(), s, c)
+        }));
+    }
+    out.resize(skeleton.bones.len(), BoneWorld::default());
+    let entries = &mut cache.entries;
+    let mut sincos = |k: usize, v: f64| {
+        let e = &mut entries[k];
+        if e.0 != v.to_bits() {
+            let (s, c) = v.sin_cos();
+            *e = (v.to_bits(), s, c);
+        }
+        (e.1, e.2)
+    };
+    for &i in &skeleton.order {
+        out[i] = bone_world_with(skeleton, pose, i, out, &mut sincos);
+    }
 }
