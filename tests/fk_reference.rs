@@ -183,26 +183,6 @@ fn sampling_hits_frames_and_slerps_between() {
 }
 
 #[test]
-fn incremental_fk_matches_full_fk() {
-    use bevy_acclaim_ik::kinematics::forward_kinematics_incremental;
-    let (s, m) = load("assets/acclaim/cmu/07/07-walk.asf", "assets/acclaim/cmu/07/07_05-walk.amc");
-    let (mut prev, mut inc, mut moved, mut full) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut pose = m.frame(0).to_vec();
-    assert_eq!(forward_kinematics_incremental(&s, &pose, &mut prev, &mut inc, &mut moved), s.bones.len());
-    assert_eq!(forward_kinematics_incremental(&s, &pose, &mut prev, &mut inc, &mut moved), 0);
-    // Change only the right arm's dofs, then a whole new frame.
-    let rhumerus = &s.bones[s.bone_index("rhumerus").unwrap()];
-    pose[rhumerus.dof_offset] += 0.3;
-    let n = forward_kinematics_incremental(&s, &pose, &mut prev, &mut inc, &mut moved);
-    assert!(n > 0 && n < 8, "{n} bones recomputed");
-    forward_kinematics(&s, &pose, &mut full);
-    assert_eq!(inc, full);
-    forward_kinematics_incremental(&s, m.frame(50), &mut prev, &mut inc, &mut moved);
-    forward_kinematics(&s, m.frame(50), &mut full);
-    assert_eq!(inc, full);
-}
-
-#[test]
 fn trig_cached_fk_is_identical() {
     use bevy_acclaim_ik::kinematics::{TrigCache, forward_kinematics_cached};
     let (s, m) = load("assets/acclaim/cmu/07/07-walk.asf", "assets/acclaim/cmu/07/07_05-walk.amc");

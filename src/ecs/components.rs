@@ -279,6 +279,17 @@ pub enum ObstacleShape {
     },
 }
 
+impl From<ObstacleShape> for crate::kinematics::ik::Shape {
+    fn from(s: ObstacleShape) -> Self {
+        use crate::kinematics::ik::Shape;
+        match s {
+            ObstacleShape::Sphere { radius } => Shape::Sphere { radius },
+            ObstacleShape::Cuboid { half_extents } => Shape::Cuboid { half_extents },
+            ObstacleShape::Capsule { half_length, radius } => Shape::Capsule { half_length, radius },
+        }
+    }
+}
+
 /// Something the chains must not pass through.
 #[derive(Component, Reflect, Debug, Clone, Copy)]
 #[reflect(Component)]
@@ -298,18 +309,8 @@ impl Obstacle {
 
     /// The core obstacle placed by `gt` (its scale multiplies the sizes).
     pub fn to_world(&self, gt: &GlobalTransform) -> crate::kinematics::ik::Obstacle {
-        use crate::kinematics::ik::Shape;
         let (scale, rotation, center) = gt.to_scale_rotation_translation();
-        let s = scale.abs().max_element() as f64;
-        let shape = match self.shape {
-            ObstacleShape::Sphere { radius } => Shape::Sphere { radius: radius * s },
-            ObstacleShape::Cuboid { half_extents } => {
-                Shape::Cuboid { half_extents: half_extents * scale.abs().as_dvec3() }
-            }
-            ObstacleShape::Capsule { half_length, radius } => {
-                Shape::Capsule { half_length: half_length * scale.y.abs() as f64, radius: radius * s }
-            }
-        };
+        let shape = crate::kinematics::ik::Shape::from(self.shape).scaled(scale.as_dvec3());
         crate::kinematics::ik::Obstacle { shape, center: center.as_dvec3(), rotation: rotation.as_dquat() }
     }
 }

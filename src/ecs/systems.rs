@@ -4,7 +4,7 @@
 
 use super::assets::{MotionAsset, SkeletonAsset};
 use super::components::*;
-use crate::kinematics::ik::{Chain, IkSolver, Obstacle as CoreObstacle, Shape, Target};
+use crate::kinematics::ik::{Chain, IkSolver, Obstacle as CoreObstacle, Target};
 use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics_cached};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
@@ -162,13 +162,7 @@ pub(crate) fn solve_chains(
             s.obstacles.clear();
             for o in world_obstacles {
                 let c = to_local.transform_point3(o.center.as_vec3()).as_dvec3();
-                let shape = match o.shape {
-                    Shape::Sphere { radius } => Shape::Sphere { radius: radius * k },
-                    Shape::Cuboid { half_extents } => Shape::Cuboid { half_extents: half_extents * k },
-                    Shape::Capsule { half_length, radius } => {
-                        Shape::Capsule { half_length: half_length * k, radius: radius * k }
-                    }
-                };
+                let shape = o.shape.scaled(DVec3::splat(k));
                 s.obstacles.push(CoreObstacle { shape, center: c, rotation: inv_rot * o.rotation });
             }
             let skeleton = &spawned.skeleton;

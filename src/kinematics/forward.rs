@@ -30,12 +30,7 @@ impl Default for BoneWorld {
 /// `start + W·direction·(length + l)`. `out` is resized to the bone count.
 pub fn forward_kinematics(skeleton: &Skeleton, pose: &[f64], out: &mut Vec<BoneWorld>) {
     out.resize(skeleton.bones.len(), BoneWorld::default());
-    forward_kinematics_of(skeleton, pose, &skeleton.order, out);
-}
-
-/// Recomputes only `bones` (parent-first); other entries of `out` must be current.
-pub fn forward_kinematics_of(skeleton: &Skeleton, pose: &[f64], bones: &[usize], out: &mut [BoneWorld]) {
-    for &i in bones {
+    for &i in &skeleton.order {
         out[i] = bone_world(skeleton, pose, i, out);
     }
 }
@@ -83,39 +78,6 @@ fn bone_world_with(
             BoneWorld { start, end: start + rotation * (bone.direction * (bone.length + dl)), rotation }
         }
     }
-}
-
-/// Forward kinematics that recomputes only bones whose dofs differ from `previous` or
-/// whose parent moved, and marks them in `moved`. `previous` becomes `pose`. Start with
-/// an empty `previous` to compute everything. Returns the number of bones recomputed.
-pub fn forward_kinematics_incremental(
-    skeleton: &Skeleton,
-    pose: &[f64],
-    previous: &mut Vec<f64>,
-    out: &mut Vec<BoneWorld>,
-    moved: &mut Vec<bool>,
-) -> usize {
-    let n = skeleton.bones.len();
-    let fresh = previous.len() != pose.len() || out.len() != n;
-    out.resize(n, BoneWorld::default());
-    moved.clear();
-    moved.resize(n, false);
-    let mut count = 0;
-    for &i in &skeleton.order {
-        let bone = &skeleton.bones[i];
-        let range = bone.dof_offset..bone.dof_offset + bone.dofs.len();
-        let changed = fresh
-            || bone.parent.is_some_and(|p| moved[p])
-            || pose[range.clone()].iter().zip(&previous[range]).any(|(a, b)| a.to_bits() != b.to_bits());
-        if changed {
-            out[i] = bone_world(skeleton, pose, i, out);
-            moved[i] = true;
-            count += 1;
-        }
-    }
-    previous.clear();
-    previous.extend_from_slice(pose);
-    count
 }
 
 /// Sines and cosines of a pose's dofs, kept between calls of [`forward_kinematics_cached`].

@@ -6,10 +6,7 @@ mod pose;
 mod rotation;
 mod skeleton;
 
-pub use forward::{
-    BoneWorld, TrigCache, forward_kinematics, forward_kinematics_cached, forward_kinematics_incremental,
-    forward_kinematics_of,
-};
+pub use forward::{BoneWorld, TrigCache, forward_kinematics, forward_kinematics_cached};
 pub use pose::{Motion, Pose};
 pub use rotation::{axis_rotation, euler, euler_angles, unit_axis};
 pub use skeleton::{Bone, Limit, LoadOptions, Skeleton};

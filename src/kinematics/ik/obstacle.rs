@@ -24,6 +24,20 @@ pub enum Shape {
     },
 }
 
+impl Shape {
+    /// The shape with local x, y, z stretched by `s` (round parts take the largest factor).
+    pub fn scaled(self, s: DVec3) -> Self {
+        let s = s.abs();
+        match self {
+            Self::Sphere { radius } => Self::Sphere { radius: radius * s.max_element() },
+            Self::Cuboid { half_extents } => Self::Cuboid { half_extents: half_extents * s },
+            Self::Capsule { half_length, radius } => {
+                Self::Capsule { half_length: half_length * s.y, radius: radius * s.max_element() }
+            }
+        }
+    }
+}
+
 /// An obstacle placed in the world.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Obstacle {
