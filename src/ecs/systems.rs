@@ -5,7 +5,7 @@
 use super::assets::{MotionAsset, SkeletonAsset};
 use super::components::*;
 use crate::kinematics::ik::{Chain, IkSolver, Obstacle as CoreObstacle, Target};
-use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics_cached};
+use crate::kinematics::{BoneWorld, Skeleton, TrigCache, forward_kinematics_cached};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
 use bevy::utils::Parallel;
@@ -140,7 +140,14 @@ pub(crate) struct SolveScratch {
 
 /// Solves every enabled chain of every character, characters in parallel.
 pub(crate) fn solve_chains(
-    mut characters: Query<(&GlobalTransform, &mut CharacterPose, &mut IkChains, &mut ChainCache, &SpawnedSkeleton)>,
+    mut characters: Query<(
+        &GlobalTransform,
+        &mut CharacterPose,
+        &mut IkChains,
+        &mut ChainCache,
+        &mut CharacterWorld,
+        &SpawnedSkeleton,
+    )>,
     goals: Query<&GlobalTransform>,
     obstacles: Query<(&Obstacle, &GlobalTransform)>,
     mut world_obstacles: Local<(Vec<CoreObstacle>, Vec<CoreObstacle>)>,
@@ -152,7 +159,7 @@ pub(crate) fn solve_chains(
     current.extend(obstacles.iter().filter(|(o, _)| o.enabled).map(|(o, gt)| o.to_world(gt)));
     let obstacles_moved = current != previous;
     let world_obstacles = &*current;
-    characters.par_iter_mut().for_each(|(gt, mut pose, mut chains, mut cache, spawned)| {
+    characters.par_iter_mut().for_each(|(gt, mut pose, mut chains, mut cache, mut world, spawned)| {
         scratch.scope(|s| {
             let to_local = gt.affine().inverse();
             let (char_scale, char_rot, _) = gt.to_scale_rotation_translation();
@@ -177,7 +184,8 @@ pub(crate) fn solve_chains(
                     let (_, r, p) = t.to_scale_rotation_translation();
                     (to_local.transform_point3(p).as_dvec3(), inv_rot * r.as_dquat())
                 });
-                spec.status = solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, s);
+                let trig = &mut world.trig;
+                spec.status = solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, trig, s);
             }
         });
     });
@@ -200,6 +208,7 @@ fn solve_one(
     goal: Option<(DVec3, DQuat)>,
     obstacles_moved: bool,
     pose: &mut CharacterPose,
+    trig: &mut TrigCache,
     s: &mut SolveScratch,
 ) -> IkStatus {
     if entry.names.0 != spec.start || entry.names.1 != spec.end || entry.chain.is_none() {
@@ -241,7 +250,10 @@ fn solve_one(
     }
     let target = Target { position, orientation: spec.match_rotation.then_some(rotation), weight: 1.0 };
     let obstacles: &[CoreObstacle] = if spec.avoid_obstacles { &s.obstacles } else { &[] };
-    let status = match s.solver.solve(skeleton, chain, &target, &mut s.pose, obstacles, &settings) {
+    let (solver, pose_buf) = (&mut s.solver, &mut s.pose);
+    let solved =
+        solver.with_trig_cache(trig, |solver| solver.solve(skeleton, chain, &target, pose_buf, obstacles, &settings));
+    let status = match solved {
         Ok(st) => st,
         Err(_) => {
             entry.last_goal = None;

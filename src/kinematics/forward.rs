@@ -36,12 +36,12 @@ pub fn forward_kinematics(skeleton: &Skeleton, pose: &[f64], out: &mut Vec<BoneW
 }
 
 #[inline]
-pub(crate) fn bone_world(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[BoneWorld]) -> BoneWorld {
+fn bone_world(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[BoneWorld]) -> BoneWorld {
     bone_world_with(skeleton, pose, i, out, &mut |_, v| v.sin_cos())
 }
 
 /// [`bone_world`] with `sincos(pose index, value)` supplying each rotation's sine and cosine.
-#[inline]
+#[inline(always)]
 fn bone_world_with(
     skeleton: &Skeleton,
     pose: &[f64],
@@ -70,7 +70,11 @@ fn bone_world_with(
         }
     }
     // The root translates in the world; other bones in their parent's axis frame.
-    let start = if bone.parent.is_none() { base + t } else { base + frame * t };
+    let start = match bone.parent {
+        None => base + t,
+        Some(_) if t == DVec3::ZERO => base,
+        Some(_) => base + frame * t,
+    };
     match bone.parent {
         None => BoneWorld { start, end: start, rotation },
         Some(_) => {
@@ -80,33 +84,56 @@ fn bone_world_with(
     }
 }
 
-/// Sines and cosines of a pose's dofs, kept between calls of [`forward_kinematics_cached`].
+/// Sines and cosines of a pose's dofs, each kept with the value it belongs to.
+///
+/// An entry is used only when its value matches bit for bit, so results are identical
+/// to computing afresh. One cache belongs to one pose (one character); lend it to
+/// [`forward_kinematics_cached`] and to [`IkSolver::with_trig_cache`](crate::kinematics::ik::IkSolver::with_trig_cache).
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TrigCache {
     entries: Vec<(u64, f64, f64)>,
 }
 
-/// [`forward_kinematics`] that reuses the sine and cosine of every dof whose value did
-/// not change since the last call with the same `cache` (results are identical).
-pub fn forward_kinematics_cached(skeleton: &Skeleton, pose: &[f64], cache: &mut TrigCache, out: &mut Vec<BoneWorld>) {
-    if cache.entries.len() != pose.len() {
-        cache.entries.clear();
-        cache.entries.extend(pose.iter().map(|v| {
-            let (s, c) = v.sin_cos();
-            (v.to_bits(), s, c)
-        }));
+impl TrigCache {
+    /// Makes room for a pose of `dofs` values (new entries match no finite value).
+    #[inline]
+    pub(crate) fn fit(&mut self, dofs: usize) {
+        if self.entries.len() != dofs {
+            self.entries.clear();
+            self.entries.resize(dofs, (f64::NAN.to_bits(), 0.0, 1.0));
+        }
     }
-    out.resize(skeleton.bones.len(), BoneWorld::default());
-    let entries = &mut cache.entries;
-    let mut sincos = |k: usize, v: f64| {
-        let e = &mut entries[k];
+
+    /// `v.sin_cos()` for dof `k`, from the cache when `v` is unchanged.
+    #[inline]
+    pub(crate) fn sin_cos(&mut self, k: usize, v: f64) -> (f64, f64) {
+        let e = &mut self.entries[k];
         if e.0 != v.to_bits() {
             let (s, c) = v.sin_cos();
             *e = (v.to_bits(), s, c);
         }
         (e.1, e.2)
-    };
-    for &i in &skeleton.order {
-        out[i] = bone_world_with(skeleton, pose, i, out, &mut sincos);
     }
+}
+
+/// [`forward_kinematics`] that reuses the sine and cosine of every dof whose value did
+/// not change since `cache` last saw it (results are identical).
+pub fn forward_kinematics_cached(skeleton: &Skeleton, pose: &[f64], cache: &mut TrigCache, out: &mut Vec<BoneWorld>) {
+    cache.fit(pose.len());
+    out.resize(skeleton.bones.len(), BoneWorld::default());
+    for &i in &skeleton.order {
+        out[i] = bone_world_cached(skeleton, pose, i, out, cache);
+    }
+}
+
+/// [`bone_world`] with sines and cosines from `cache` (fitted to `pose`).
+#[inline(always)]
+pub(crate) fn bone_world_cached(
+    skeleton: &Skeleton,
+    pose: &[f64],
+    i: usize,
+    out: &[BoneWorld],
+    cache: &mut TrigCache,
+) -> BoneWorld {
+    bone_world_with(skeleton, pose, i, out, &mut |k, v| cache.sin_cos(k, v))
 }

@@ -5,8 +5,8 @@ use super::chain::{Chain, ChainDof};
 use super::obstacle::{Contact, Obstacle};
 use crate::acclaim::AxisOrder;
 use crate::acclaim::Channel;
-use crate::kinematics::forward::{BoneWorld, bone_world};
-use crate::kinematics::rotation::{euler_angles, mul_axis_rotation, unit_axis};
+use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world_cached};
+use crate::kinematics::rotation::{euler_angles, mul_axis_rotation};
 use crate::kinematics::{Limit, Skeleton};
 use glam::{DMat3, DQuat, DVec3};
 use nalgebra::{DMatrix, Matrix3};
@@ -232,12 +232,27 @@ pub struct IkSolver {
     prepared: Option<PreparedKey>,
     reach: f64,
     root_order: Option<AxisOrder>,
+    trig: TrigCache,
 }
 
 impl IkSolver {
     /// A solver with empty buffers.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Runs `f` with `cache` as this solver's sine and cosine cache.
+    ///
+    /// Lend each character's own cache (the one its [`forward_kinematics_cached`] uses):
+    /// a warm-started solve then finds last frame's values there, and the forward pass
+    /// after it finds the solver's. Results are identical either way.
+    ///
+    /// [`forward_kinematics_cached`]: crate::kinematics::forward_kinematics_cached
+    pub fn with_trig_cache<R>(&mut self, cache: &mut TrigCache, f: impl FnOnce(&mut Self) -> R) -> R {
+        std::mem::swap(&mut self.trig, cache);
+        let r = f(self);
+        std::mem::swap(&mut self.trig, cache);
+        r
     }
 
     /// World placement of every bone after the last solve.
@@ -323,8 +338,9 @@ impl IkSolver {
         let clamp_len = settings.target_clamp * reach;
 
         self.world.resize(skeleton.bones.len(), BoneWorld::default());
+        self.trig.fit(pose.len());
         for &i in &self.init_bones {
-            self.world[i] = bone_world(skeleton, pose, i, &self.world);
+            self.world[i] = bone_world_cached(skeleton, pose, i, &self.world, &mut self.trig);
         }
         self.fk(skeleton, pose);
         self.anchor = chains.first().filter(|c| c.anchored).map(|c| Anchor {
@@ -589,11 +605,12 @@ impl IkSolver {
 
     /// FK of the moving bones; chain bones also get their dof axes and joints.
     fn fk(&mut self, skeleton: &Skeleton, pose: &[f64]) {
+        self.trig.fit(pose.len());
         for idx in 0..self.fk_bones.len() {
             let i = self.fk_bones[idx];
             let k0 = self.group_of[i];
             if k0 == u32::MAX {
-                self.world[i] = bone_world(skeleton, pose, i, &self.world);
+                self.world[i] = bone_world_cached(skeleton, pose, i, &self.world, &mut self.trig);
                 continue;
             }
             let k0 = k0 as usize;
@@ -604,9 +621,9 @@ impl IkSolver {
             let mut r = 0;
             let mut t = DVec3::ZERO;
             let mut dl = 0.0;
-            for (c, &v) in bone.dofs.iter().zip(values) {
+            for (k, (c, &v)) in bone.dofs.iter().zip(values).enumerate() {
                 if let Some(axis) = c.rotation_axis() {
-                    sincos[r] = v.sin_cos();
+                    sincos[r] = self.trig.sin_cos(bone.dof_offset + k, v);
                     axes[r] = axis;
                     r += 1;
                 } else if let Some(axis) = c.translation_axis() {
@@ -620,12 +637,16 @@ impl IkSolver {
                 Some(p) => (self.world[p].rotation * bone.axis, self.world[p].end),
             };
             // The root translates in the world; other bones in their parent's axis frame.
-            let start = if bone.parent.is_none() { base + t } else { base + frame * t };
+            let start = match bone.parent {
+                None => base + t,
+                Some(_) if t == DVec3::ZERO => base,
+                Some(_) => base + frame * t,
+            };
             // M = R_r⋯R_1; the axis of angle j is frame·(R_r⋯R_{j+1})·e_j.
             let mut after = frame;
             for j in (0..r).rev() {
                 let sign = if self.dofs[k0 + j].reversed { -1.0 } else { 1.0 };
-                self.axes[k0 + j] = after * unit_axis(axes[j]) * sign;
+                self.axes[k0 + j] = after.col(axes[j]) * sign;
                 self.joints[k0 + j] = start;
                 after = mul_axis_rotation(after, axes[j], sincos[j]);
             }
@@ -1149,9 +1170,9 @@ mod tests {
         solver.solve(&s, &chain, &Target::at(DVec3::ZERO), &mut pose, &[], &settings).unwrap();
         let mut world = Vec::new();
         forward_kinematics(&s, &pose, &mut world);
+        // Bit for bit: the plugin's forward pass reuses the solver's placements.
         for &b in &chain.bones {
-            assert!((world[b].end - solver.world()[b].end).length() < 1e-12);
-            assert!((world[b].rotation - solver.world()[b].rotation).abs().to_cols_array().iter().all(|d| *d < 1e-12));
+            assert_eq!(world[b], solver.world()[b], "{}", s.bones[b].name);
         }
     }
 }
