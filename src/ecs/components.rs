@@ -45,9 +45,6 @@ pub struct CharacterWorld {
     pub ends: Vec<DVec3>,
     /// Bone world rotations `W`.
     pub rotations: Vec<DQuat>,
-    /// Sines and cosines of the last pose's dofs.
-    #[reflect(ignore)]
-    pub(crate) trig: crate::kinematics::TrigCache,
 }
 
 /// The loaded skeleton a character was built from, and its bone entities.
@@ -240,8 +237,11 @@ pub struct ChainCache {
 
 #[derive(Debug, Clone, Default)]
 pub(crate) struct CachedChain {
+    /// [`Skeleton::uid`] of the model `chain` belongs to.
+    pub skeleton: u64,
     pub names: (String, String),
-    pub chain: Option<Chain>,
+    /// Shared by every character with the same skeleton and bone names.
+    pub chain: Option<Arc<Chain>>,
     pub warm: Vec<f64>,
     pub was_stable: bool,
     /// What the last solve started from: the goal, the incoming pose and the settings.

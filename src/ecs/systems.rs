@@ -5,10 +5,12 @@
 use super::assets::{MotionAsset, SkeletonAsset};
 use super::components::*;
 use crate::kinematics::ik::{Chain, IkSolver, Obstacle as CoreObstacle, Target};
-use crate::kinematics::{BoneWorld, Skeleton, TrigCache, forward_kinematics_cached};
+use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
 use bevy::utils::Parallel;
+use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
 
 /// Builds (or rebuilds after a reload) each character once its skeleton is loaded.
 pub(crate) fn spawn_characters(
@@ -138,20 +140,27 @@ pub(crate) struct SolveScratch {
     obstacles: Vec<CoreObstacle>,
 }
 
+/// Chains by skeleton and bone names, built once and shared by every character.
+#[derive(Default)]
+pub(crate) struct ChainLibrary(Mutex<HashMap<(u64, String, String), Option<Arc<Chain>>>>);
+
+impl ChainLibrary {
+    fn get(&self, skeleton: &Skeleton, start: &str, end: &str) -> Option<Arc<Chain>> {
+        let mut map = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        map.entry((skeleton.uid(), start.to_string(), end.to_string()))
+            .or_insert_with(|| Chain::from_names(skeleton, start, end).ok().map(Arc::new))
+            .clone()
+    }
+}
+
 /// Solves every enabled chain of every character, characters in parallel.
 pub(crate) fn solve_chains(
-    mut characters: Query<(
-        &GlobalTransform,
-        &mut CharacterPose,
-        &mut IkChains,
-        &mut ChainCache,
-        &mut CharacterWorld,
-        &SpawnedSkeleton,
-    )>,
+    mut characters: Query<(&GlobalTransform, &mut CharacterPose, &mut IkChains, &mut ChainCache, &SpawnedSkeleton)>,
     goals: Query<&GlobalTransform>,
     obstacles: Query<(&Obstacle, &GlobalTransform)>,
     mut world_obstacles: Local<(Vec<CoreObstacle>, Vec<CoreObstacle>)>,
     scratch: Local<Parallel<SolveScratch>>,
+    library: Local<ChainLibrary>,
 ) {
     let (current, previous) = &mut *world_obstacles;
     std::mem::swap(current, previous);
@@ -159,7 +168,7 @@ pub(crate) fn solve_chains(
     current.extend(obstacles.iter().filter(|(o, _)| o.enabled).map(|(o, gt)| o.to_world(gt)));
     let obstacles_moved = current != previous;
     let world_obstacles = &*current;
-    characters.par_iter_mut().for_each(|(gt, mut pose, mut chains, mut cache, mut world, spawned)| {
+    characters.par_iter_mut().for_each(|(gt, mut pose, mut chains, mut cache, spawned)| {
         scratch.scope(|s| {
             let to_local = gt.affine().inverse();
             let (char_scale, char_rot, _) = gt.to_scale_rotation_translation();
@@ -184,8 +193,7 @@ pub(crate) fn solve_chains(
                     let (_, r, p) = t.to_scale_rotation_translation();
                     (to_local.transform_point3(p).as_dvec3(), inv_rot * r.as_dquat())
                 });
-                let trig = &mut world.trig;
-                spec.status = solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, trig, s);
+                spec.status = solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, &library, s);
             }
         });
     });
@@ -208,13 +216,16 @@ fn solve_one(
     goal: Option<(DVec3, DQuat)>,
     obstacles_moved: bool,
     pose: &mut CharacterPose,
-    trig: &mut TrigCache,
+    library: &ChainLibrary,
     s: &mut SolveScratch,
 ) -> IkStatus {
-    if entry.names.0 != spec.start || entry.names.1 != spec.end || entry.chain.is_none() {
+    let stale = entry.skeleton != skeleton.uid() || entry.chain.is_none();
+    if stale || entry.names.0 != spec.start || entry.names.1 != spec.end {
+        entry.skeleton = skeleton.uid();
         entry.names = (spec.start.clone(), spec.end.clone());
-        entry.chain = Chain::from_names(skeleton, &spec.start, &spec.end).ok();
+        entry.chain = library.get(skeleton, &spec.start, &spec.end);
         entry.warm.clear();
+        entry.last_goal = None;
     }
     let (Some(chain), Some((position, rotation))) = (entry.chain.as_ref(), goal) else { return invalid() };
     if pose.values.len() != skeleton.dof_count {
@@ -250,10 +261,7 @@ fn solve_one(
     }
     let target = Target { position, orientation: spec.match_rotation.then_some(rotation), weight: 1.0 };
     let obstacles: &[CoreObstacle] = if spec.avoid_obstacles { &s.obstacles } else { &[] };
-    let (solver, pose_buf) = (&mut s.solver, &mut s.pose);
-    let solved =
-        solver.with_trig_cache(trig, |solver| solver.solve(skeleton, chain, &target, pose_buf, obstacles, &settings));
-    let status = match solved {
+    let status = match s.solver.solve(skeleton, chain, &target, &mut s.pose, obstacles, &settings) {
         Ok(st) => st,
         Err(_) => {
             entry.last_goal = None;
@@ -308,7 +316,7 @@ pub(crate) fn forward_characters(
         }
         scratch.scope(|fk| {
             let world = &mut *world;
-            forward_kinematics_cached(skeleton, &pose.values, &mut world.trig, fk);
+            forward_kinematics(skeleton, &pose.values, fk);
             world.starts.resize(fk.len(), DVec3::ZERO);
             world.ends.resize(fk.len(), DVec3::ZERO);
             world.rotations.resize(fk.len(), DQuat::IDENTITY);

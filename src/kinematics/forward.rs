@@ -87,8 +87,7 @@ fn bone_world_with(
 /// Sines and cosines of a pose's dofs, each kept with the value it belongs to.
 ///
 /// An entry is used only when its value matches bit for bit, so results are identical
-/// to computing afresh. One cache belongs to one pose (one character); lend it to
-/// [`forward_kinematics_cached`] and to [`IkSolver::with_trig_cache`](crate::kinematics::ik::IkSolver::with_trig_cache).
+/// to computing afresh.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TrigCache {
     entries: Vec<(u64, f64, f64)>,

@@ -241,20 +241,6 @@ impl IkSolver {
         Self::default()
     }
 
-    /// Runs `f` with `cache` as this solver's sine and cosine cache.
-    ///
-    /// Lend each character's own cache (the one its [`forward_kinematics_cached`] uses):
-    /// a warm-started solve then finds last frame's values there, and the forward pass
-    /// after it finds the solver's. Results are identical either way.
-    ///
-    /// [`forward_kinematics_cached`]: crate::kinematics::forward_kinematics_cached
-    pub fn with_trig_cache<R>(&mut self, cache: &mut TrigCache, f: impl FnOnce(&mut Self) -> R) -> R {
-        std::mem::swap(&mut self.trig, cache);
-        let r = f(self);
-        std::mem::swap(&mut self.trig, cache);
-        r
-    }
-
     /// World placement of every bone after the last solve.
     pub fn world(&self) -> &[BoneWorld] {
         &self.world
