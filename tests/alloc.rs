@@ -1,5 +1,5 @@
-//! Heap allocations: none per solve in steady state, and an ECS frame's count does not
-//! grow with the number of characters.
+//! Heap allocations: none per solve in steady state, none inside the plugin's system
+//! sets in a steady frame, and an ECS frame's count does not grow with the number of characters.
 
 use bevy::prelude::*;
 use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
@@ -70,10 +70,34 @@ fn solver_allocations() -> usize {
     after - before
 }
 
-fn frame_allocations(characters: usize) -> usize {
+/// Allocations counted between two marks that run just before and just after the
+/// plugin's sets (only on one thread does nothing else run between them).
+#[derive(Resource, Default)]
+struct InSets {
+    start: usize,
+    total: usize,
+}
+
+/// Allocations per frame: all of them, and those made inside the plugin's sets. `inline`
+/// runs every schedule on one thread, so that nothing else runs inside the sets.
+fn frame_allocations(characters: usize, inline: bool) -> (usize, usize) {
     let mut app = App::new();
-    app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin, AcclaimIkPlugin));
+    let pool = if inline {
+        TaskPoolPlugin { task_pool_options: TaskPoolOptions::with_num_threads(1) }
+    } else {
+        TaskPoolPlugin::default()
+    };
+    app.add_plugins((MinimalPlugins.set(pool), AssetPlugin::default(), TransformPlugin, AcclaimIkPlugin));
     app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_millis(16)));
+    app.init_resource::<InSets>().add_systems(
+        PostUpdate,
+        (
+            (|mut m: ResMut<InSets>| m.start = count()).before(AcclaimIkSet::Playback),
+            (|mut m: ResMut<InSets>| m.total += count() - m.start)
+                .after(AcclaimIkSet::Sync)
+                .before(bevy::transform::TransformSystems::Propagate),
+        ),
+    );
     let skeleton: Handle<SkeletonAsset> = app.world().resource::<AssetServer>().load("acclaim/cmu/02/02.asf");
     let mut balls = Vec::new();
     for i in 0..characters {
@@ -91,7 +115,13 @@ fn frame_allocations(characters: usize) -> usize {
         }
         std::thread::sleep(Duration::from_millis(1));
     }
-    let mut step = |app: &mut App, k: usize| {
+    if inline {
+        let mut schedules = app.world_mut().resource_mut::<Schedules>();
+        for (_, schedule) in schedules.iter_mut() {
+            schedule.set_executor(bevy::ecs::schedule::SingleThreadedExecutor::new());
+        }
+    }
+    let step = |app: &mut App, k: usize| {
         // Every ball moves a little every frame.
         for (i, b) in balls.iter().enumerate() {
             let a = k as f32 * 0.05 + i as f32;
@@ -104,19 +134,25 @@ fn frame_allocations(characters: usize) -> usize {
         step(&mut app, k);
     }
     let before = count();
+    app.world_mut().resource_mut::<InSets>().total = 0;
     for k in 20..40 {
         step(&mut app, k);
     }
-    (count() - before) / 20
+    ((count() - before) / 20, app.world().resource::<InSets>().total / 20)
 }
 
 #[test]
 fn allocations() {
     let solver = solver_allocations();
     assert_eq!(solver, 0, "solver allocated {solver} times in steady state");
-    let small = frame_allocations(8);
-    let large = frame_allocations(256);
-    println!("allocations per frame: {small} with 8 characters, {large} with 256");
+    let (small, _) = frame_allocations(8, false);
+    let (large, _) = frame_allocations(256, false);
+    let (inline, ours) = frame_allocations(256, true);
+    println!(
+        "allocations per frame: {small} with 8 characters, {large} with 256; on one thread {inline}, {ours} of them in our sets"
+    );
+    // Inside the plugin's sets a steady frame allocates nothing.
+    assert_eq!(ours, 0, "{ours} allocations per frame inside the plugin's sets");
     // What Bevy's scheduler and task pool allocate per frame is fixed; ours adds nothing per character.
     assert!(large <= small + 8, "{large} allocations per frame with 256 characters vs {small} with 8");
 }
