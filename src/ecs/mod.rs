@@ -67,7 +67,7 @@ impl Plugin for AcclaimIkPlugin {
                     )
                         .chain()
                         .in_set(AcclaimIkSet::Playback),
-                    (systems::solve_chains, systems::report_stability).chain().in_set(AcclaimIkSet::Solve),
+                    systems::solve_chains.in_set(AcclaimIkSet::Solve),
                     systems::forward_characters.in_set(AcclaimIkSet::Forward),
                     systems::sync_bones.in_set(AcclaimIkSet::Sync),
                 ),

@@ -122,14 +122,14 @@ pub(crate) fn play_motions(
 
 /// Starts each frame's final pose from the animated one.
 pub(crate) fn reset_to_animation(mut poses: Query<&mut CharacterPose, With<SpawnedSkeleton>>) {
-    for mut pose in &mut poses {
+    poses.par_iter_mut().for_each(|mut pose| {
         let pose = &mut *pose;
         if pose.values.len() == pose.animated.len() {
             pose.values.copy_from_slice(&pose.animated);
         } else {
             pose.values.clone_from(&pose.animated);
         }
-    }
+    });
 }
 
 /// Per-thread solve buffers.
@@ -138,6 +138,8 @@ pub(crate) struct SolveScratch {
     solver: IkSolver,
     pose: Vec<f64>,
     obstacles: Vec<CoreObstacle>,
+    /// Stability changes found this frame, fired after the parallel loop.
+    events: Vec<ChainStabilityChanged>,
 }
 
 /// Chains by skeleton and bone names, built once and shared by every character.
@@ -153,13 +155,23 @@ impl ChainLibrary {
     }
 }
 
-/// Solves every enabled chain of every character, characters in parallel.
+/// Solves every enabled chain of every character, characters in parallel, and fires
+/// [`ChainStabilityChanged`] when a chain turns stable or unstable.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn solve_chains(
-    mut characters: Query<(&GlobalTransform, &mut CharacterPose, &mut IkChains, &mut ChainCache, &SpawnedSkeleton)>,
+    mut commands: Commands,
+    mut characters: Query<(
+        Entity,
+        &GlobalTransform,
+        &mut CharacterPose,
+        &mut IkChains,
+        &mut ChainCache,
+        &SpawnedSkeleton,
+    )>,
     goals: Query<&GlobalTransform>,
     obstacles: Query<(&Obstacle, &GlobalTransform)>,
     mut world_obstacles: Local<(Vec<CoreObstacle>, Vec<CoreObstacle>)>,
-    scratch: Local<Parallel<SolveScratch>>,
+    mut scratch: Local<Parallel<SolveScratch>>,
     library: Local<ChainLibrary>,
 ) {
     let (current, previous) = &mut *world_obstacles;
@@ -168,7 +180,7 @@ pub(crate) fn solve_chains(
     current.extend(obstacles.iter().filter(|(o, _)| o.enabled).map(|(o, gt)| o.to_world(gt)));
     let obstacles_moved = current != previous;
     let world_obstacles = &*current;
-    characters.par_iter_mut().for_each(|(gt, mut pose, mut chains, mut cache, spawned)| {
+    characters.par_iter_mut().for_each(|(entity, gt, mut pose, mut chains, mut cache, spawned)| {
         scratch.scope(|s| {
             let to_local = gt.affine().inverse();
             let (char_scale, char_rot, _) = gt.to_scale_rotation_translation();
@@ -195,8 +207,20 @@ pub(crate) fn solve_chains(
                 });
                 spec.status = solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, &library, s);
             }
+            for (chain, (spec, entry)) in chains.0.iter().zip(cache.entries.iter_mut()).enumerate() {
+                let stable = spec.status.converged;
+                if stable != entry.was_stable {
+                    entry.was_stable = stable;
+                    s.events.push(ChainStabilityChanged { entity, chain, stable });
+                }
+            }
         });
     });
+    for s in scratch.iter_mut() {
+        for event in s.events.drain(..) {
+            commands.trigger(event);
+        }
+    }
 }
 
 fn invalid() -> IkStatus {
@@ -289,19 +313,6 @@ fn solve_one(
         min_clearance: status.min_clearance,
     };
     entry.last_status
-}
-
-/// Fires [`ChainStabilityChanged`] when a chain turns stable or unstable.
-pub(crate) fn report_stability(mut commands: Commands, mut characters: Query<(Entity, &IkChains, &mut ChainCache)>) {
-    for (entity, chains, mut cache) in &mut characters {
-        for (i, (spec, entry)) in chains.0.iter().zip(cache.entries.iter_mut()).enumerate() {
-            let stable = spec.status.converged;
-            if stable != entry.was_stable {
-                entry.was_stable = stable;
-                commands.trigger(ChainStabilityChanged { entity, chain: i, stable });
-            }
-        }
-    }
 }
 
 /// Forward kinematics of every character's final pose, in parallel.
