@@ -233,6 +233,16 @@ pub struct IkChains(pub Vec<IkChain>);
 #[derive(Component, Debug, Clone, Default)]
 pub struct ChainCache {
     pub(crate) entries: Vec<CachedChain>,
+    pub(crate) frame: Option<CharacterFrame>,
+}
+
+/// The character's `GlobalTransform` and what the solve derives from it.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct CharacterFrame {
+    pub world: GlobalTransform,
+    pub to_local: bevy::math::Affine3A,
+    pub inv_rot: DQuat,
+    pub inv_scale: f64,
 }
 
 #[derive(Debug, Clone, Default)]

@@ -182,11 +182,19 @@ pub(crate) fn solve_chains(
     let world_obstacles = &*current;
     characters.par_iter_mut().for_each(|(entity, gt, mut pose, mut chains, mut cache, spawned)| {
         scratch.scope(|s| {
-            let to_local = gt.affine().inverse();
-            let (char_scale, char_rot, _) = gt.to_scale_rotation_translation();
-            let inv_rot = char_rot.inverse().as_dquat();
-            // Obstacle sizes in the character's units (uniform character scale assumed).
-            let k = 1.0 / (char_scale.abs().max_element() as f64).max(1e-12);
+            let cache = &mut *cache;
+            // World to character space, recomputed only when the character moves.
+            if cache.frame.is_none_or(|f| f.world != *gt) {
+                let (scale, rotation, _) = gt.to_scale_rotation_translation();
+                cache.frame = Some(CharacterFrame {
+                    world: *gt,
+                    to_local: gt.affine().inverse(),
+                    inv_rot: rotation.inverse().as_dquat(),
+                    // Obstacle sizes in the character's units (uniform character scale assumed).
+                    inv_scale: 1.0 / (scale.abs().max_element() as f64).max(1e-12),
+                });
+            }
+            let Some(CharacterFrame { to_local, inv_rot, inv_scale: k, .. }) = cache.frame else { return };
             s.obstacles.clear();
             for o in world_obstacles {
                 let c = to_local.transform_point3(o.center.as_vec3()).as_dvec3();
@@ -194,7 +202,6 @@ pub(crate) fn solve_chains(
                 s.obstacles.push(CoreObstacle { shape, center: c, rotation: inv_rot * o.rotation });
             }
             let skeleton = &spawned.skeleton;
-            let cache = &mut *cache;
             cache.entries.resize_with(chains.0.len(), CachedChain::default);
             for (spec, entry) in chains.0.iter_mut().zip(cache.entries.iter_mut()) {
                 if !spec.enabled {
@@ -202,8 +209,10 @@ pub(crate) fn solve_chains(
                     continue;
                 }
                 let goal = spec.target.and_then(|t| goals.get(t).ok()).map(|t| {
-                    let (_, r, p) = t.to_scale_rotation_translation();
-                    (to_local.transform_point3(p).as_dvec3(), inv_rot * r.as_dquat())
+                    let p = to_local.transform_point3(t.translation()).as_dvec3();
+                    // The rotation is only decomposed when the chain matches it.
+                    let r = if spec.match_rotation { inv_rot * t.rotation().as_dquat() } else { DQuat::IDENTITY };
+                    (p, r)
                 });
                 spec.status = solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, &library, s);
             }
