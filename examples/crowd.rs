@@ -143,7 +143,7 @@ fn draw(
 ) {
     for (gt, world) in &characters {
         for (s, e) in world.starts.iter().zip(&world.ends) {
-            gizmos.line(gt.transform_point(s.as_vec3()), gt.transform_point(e.as_vec3()), Color::srgb(0.9, 0.8, 0.6));
+            gizmos.line(gt.transform_point(*s), gt.transform_point(*e), Color::srgb(0.9, 0.8, 0.6));
         }
     }
     for t in &balls {

@@ -2,7 +2,6 @@
 
 use crate::ecs::{AcclaimIkSet, Bone, ChainCache, CharacterWorld, IkChains, Obstacle, SpawnedSkeleton};
 use crate::kinematics::ik::{Obstacle as CoreObstacle, Shape};
-use bevy::math::DVec3;
 use bevy::prelude::*;
 
 /// What the debug gizmos show.
@@ -112,7 +111,7 @@ fn draw_gizmos(
         }
     }
     for (gt, world, chains, cache) in &characters {
-        let to_world = |p: DVec3| gt.transform_point(p.as_vec3());
+        let to_world = |p: Vec3| gt.transform_point(p);
         if settings.bones {
             for (s, e) in world.starts.iter().zip(&world.ends) {
                 gizmos.line(to_world(*s), to_world(*e), Color::srgb(0.8, 0.8, 0.8));

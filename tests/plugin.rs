@@ -95,9 +95,9 @@ fn character_reaches_its_target() {
     // The hand bone entity's tip, through Bevy's transform propagation.
     let hand = app.world().get::<SpawnedSkeleton>(character).unwrap().bones[skeleton.bone_index("rfingers").unwrap()];
     let placement = *app.world().get::<BonePlacement>(hand).unwrap();
-    assert!((placement.end.as_vec3() - goal).length() <= 2e-3);
+    assert!((placement.end - goal).length() <= 2e-3);
     let gt = app.world().get::<GlobalTransform>(hand).unwrap();
-    assert!((gt.translation() - placement.start.as_vec3()).length() < 1e-3);
+    assert!((gt.translation() - placement.start).length() < 1e-3);
     // Dofs inside the limits.
     let pose = app.world().get::<CharacterPose>(character).unwrap();
     assert!(pose.values.iter().zip(skeleton.limits()).all(|(v, l)| *v >= l.min - 1e-9 && *v <= l.max + 1e-9));
@@ -133,10 +133,13 @@ fn obstacle_entity_is_not_entered() {
     }
     let status = chain_status(&app, character);
     assert!(status.min_clearance >= -1e-4, "{status:?}");
-    // Independent check on every bone.
-    let world = app.world().get::<CharacterWorld>(character).unwrap();
+    // Independent check on every bone, from an f64 forward pass of the final pose.
+    let pose = &app.world().get::<CharacterPose>(character).unwrap().values;
+    let mut world = Vec::new();
+    forward_kinematics(&skeleton_of(&app, character), pose, &mut world);
     let c = mid.as_dvec3();
-    for (s, e) in world.starts.iter().zip(&world.ends) {
+    for b in &world {
+        let (s, e) = (&b.start, &b.end);
         let d = *e - *s;
         let t = if d.length_squared() > 0.0 { ((c - *s).dot(d) / d.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
         assert!((*s + d * t - c).length() - 1.0 >= -1e-4);
@@ -310,7 +313,7 @@ fn unchanged_goal_is_not_solved_again() {
     assert_eq!(chain_status(&app, character).min_clearance, f64::INFINITY);
     // An obstacle appearing next to the arm triggers a new solve (which now sees it).
     let w = app.world().get::<CharacterWorld>(character).unwrap();
-    let elbow = w.ends[skeleton.bone_index("rhumerus").unwrap()].as_vec3();
+    let elbow = w.ends[skeleton.bone_index("rhumerus").unwrap()];
     app.world_mut().spawn((
         Obstacle::new(ObstacleShape::Sphere { radius: 0.5 }),
         Transform::from_translation(elbow + Vec3::Y * 0.6),

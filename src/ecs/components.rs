@@ -36,15 +36,19 @@ pub struct CharacterPose {
 }
 
 /// World placement of every bone, in the character's own space.
+///
+/// In `f32`, like `Transform`: it is what rendering and gameplay read, and half the size
+/// to write each frame. The forward pass behind it runs in `f64`; for full precision call
+/// [`forward_kinematics`](crate::kinematics::forward_kinematics) on the [`CharacterPose`].
 #[derive(Component, Reflect, Debug, Clone, Default)]
 #[reflect(Component, Default)]
 pub struct CharacterWorld {
     /// Bone starts (joints).
-    pub starts: Vec<DVec3>,
+    pub starts: Vec<Vec3>,
     /// Bone ends (tips).
-    pub ends: Vec<DVec3>,
+    pub ends: Vec<Vec3>,
     /// Bone world rotations `W`.
-    pub rotations: Vec<DQuat>,
+    pub rotations: Vec<Quat>,
 }
 
 /// The loaded skeleton a character was built from, and its bone entities.
@@ -82,16 +86,16 @@ pub struct BoneDofs {
     pub values: Vec<f64>,
 }
 
-/// A bone's placement in the character's space.
+/// A bone's placement in the character's space (from [`CharacterWorld`]).
 #[derive(Component, Reflect, Debug, Clone, Copy, Default)]
 #[reflect(Component, Default)]
 pub struct BonePlacement {
     /// Joint position.
-    pub start: DVec3,
+    pub start: Vec3,
     /// Tip position.
-    pub end: DVec3,
+    pub end: Vec3,
     /// World rotation `W`.
-    pub rotation: DQuat,
+    pub rotation: Quat,
 }
 
 /// Which Jacobian method a chain uses.

@@ -337,13 +337,13 @@ pub(crate) fn forward_characters(
         scratch.scope(|fk| {
             let world = &mut *world;
             forward_kinematics(skeleton, &pose.values, fk);
-            world.starts.resize(fk.len(), DVec3::ZERO);
-            world.ends.resize(fk.len(), DVec3::ZERO);
-            world.rotations.resize(fk.len(), DQuat::IDENTITY);
+            world.starts.resize(fk.len(), Vec3::ZERO);
+            world.ends.resize(fk.len(), Vec3::ZERO);
+            world.rotations.resize(fk.len(), Quat::IDENTITY);
             for (i, b) in fk.iter().enumerate() {
-                world.starts[i] = b.start;
-                world.ends[i] = b.end;
-                world.rotations[i] = DQuat::from_mat3(&b.rotation);
+                world.starts[i] = b.start.as_vec3();
+                world.ends[i] = b.end.as_vec3();
+                world.rotations[i] = DQuat::from_mat3(&b.rotation).as_quat();
             }
         });
     });
@@ -369,7 +369,7 @@ pub(crate) fn sync_bones(
                 (inv * (start - world.starts[p]), inv * rotation)
             }
         };
-        let t = Transform::from_translation(local_t.as_vec3()).with_rotation(local_r.as_quat().normalize());
+        let t = Transform::from_translation(local_t).with_rotation(local_r.normalize());
         if t.translation.is_finite() && t.rotation.is_finite() && *transform != t {
             *transform = t;
         }
