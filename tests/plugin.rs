@@ -323,3 +323,35 @@ fn unchanged_goal_is_not_solved_again() {
     let status = chain_status(&app, character);
     assert!(status.min_clearance.is_finite() && status.min_clearance >= -1e-4, "{status:?}");
 }
+
+#[test]
+fn a_change_the_chain_reads_solves_again_and_one_it_does_not_keeps_the_answer() {
+    let mut app = app();
+    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
+    let skeleton = skeleton_of(&app, character);
+    let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
+    let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
+    app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    let hand = skeleton.bone_index("rfingers").unwrap();
+    let chain_dofs = |app: &App| {
+        let v = &app.world().get::<CharacterPose>(character).unwrap().values;
+        let b = &skeleton.bones[skeleton.bone_index("rhumerus").unwrap()];
+        v[b.dof_offset..b.dof_offset + b.dofs.len()].to_vec()
+    };
+    // A leg dof: not read by the chain, so its answer stays bit for bit.
+    let before = chain_dofs(&app);
+    let femur = &skeleton.bones[skeleton.bone_index("lfemur").unwrap()];
+    app.world_mut().get_mut::<CharacterPose>(character).unwrap().animated[femur.dof_offset] = 0.3;
+    app.update();
+    assert_eq!(chain_dofs(&app), before);
+    // A root rotation moves the whole chain: the solve runs again and the hand stays on the goal.
+    let root = &skeleton.bones[0];
+    let rx = root.dofs.iter().position(|c| c.rotation_axis() == Some(0)).unwrap();
+    app.world_mut().get_mut::<CharacterPose>(character).unwrap().animated[root.dof_offset + rx] = 0.2;
+    app.update();
+    app.update();
+    let end = app.world().get::<CharacterWorld>(character).unwrap().ends[hand];
+    assert!((end - goal).length() <= 2e-3, "hand at {end}, goal {goal}");
+    assert_ne!(chain_dofs(&app), before);
+}

@@ -265,11 +265,20 @@ fn solve_one(
         return invalid();
     }
     let settings = spec.settings();
+    // The pose values the solve reads: the chain's own and its ancestors' (all of them
+    // when obstacles may touch any bone the chain moves).
+    let reads = (!spec.avoid_obstacles || s.obstacles.is_empty()).then_some(&chain.reads[..]);
+    let same_input = match reads {
+        Some(r) => {
+            entry.last_input.len() == r.len() && r.iter().zip(&entry.last_input).all(|(&i, v)| pose.values[i] == *v)
+        }
+        None => entry.last_input == pose.values,
+    };
     // Same goal, incoming pose, settings and obstacles: the last answer still holds.
     let unchanged = !obstacles_moved
         && entry.last_goal == Some((position, rotation))
         && entry.last_settings == Some(settings)
-        && entry.last_input == pose.values
+        && same_input
         && entry.warm.len() == chain.dofs.len()
         && !chain.anchored;
     if unchanged {
@@ -282,7 +291,10 @@ fn solve_one(
     entry.last_goal = Some((position, rotation));
     entry.last_settings = Some(settings);
     entry.last_input.clear();
-    entry.last_input.extend_from_slice(&pose.values);
+    match reads {
+        Some(r) => entry.last_input.extend(r.iter().map(|&i| pose.values[i])),
+        None => entry.last_input.extend_from_slice(&pose.values),
+    }
     s.pose.clear();
     s.pose.extend_from_slice(&pose.values);
     // Warm start from last frame's solution (an anchored chain restarts from the animation,

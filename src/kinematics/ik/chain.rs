@@ -36,6 +36,10 @@ pub struct Chain {
     pub anchored: bool,
     /// Sum of bone lengths along the chain.
     pub reach: f64,
+    /// Pose indices the chain's placement depends on: every dof of its bones and of
+    /// their ancestors, ascending. Without obstacles, a solve of a chain that is not
+    /// anchored reads no others.
+    pub reads: Vec<usize>,
 }
 
 impl Chain {
@@ -94,7 +98,14 @@ impl Chain {
             return Err(IkError::FixedRoot);
         }
         let reach = bones.iter().map(|&b| skeleton.bones[b].length).sum::<f64>();
-        Ok(Self { start, end, common_ancestor, bones, dofs, anchored, reach })
+        let mut reads = Vec::new();
+        for (q, bone) in skeleton.bones.iter().enumerate() {
+            if bones.iter().any(|&b| skeleton.is_ancestor_or_self(q, b)) {
+                reads.extend(bone.dof_offset..bone.dof_offset + bone.dofs.len());
+            }
+        }
+        reads.sort_unstable();
+        Ok(Self { start, end, common_ancestor, bones, dofs, anchored, reach, reads })
     }
 
     /// Whether chain dof `dof` moves bone `bone` (as seen with `start` fixed).
