@@ -256,7 +256,8 @@ pub(crate) struct CachedChain {
     pub names: (String, String),
     /// Shared by every character with the same skeleton and bone names.
     pub chain: Option<Arc<Chain>>,
-    pub warm: Vec<f64>,
+    /// Last solution of each chain dof, with its sine and cosine.
+    pub warm: Vec<(f64, (f64, f64))>,
     pub was_stable: bool,
     /// What the last solve started from: the goal, the pose values it reads (see
     /// `Chain::reads`, or the whole pose with obstacles) and the settings.

@@ -5,7 +5,7 @@
 use super::assets::{MotionAsset, SkeletonAsset};
 use super::components::*;
 use crate::kinematics::ik::{Chain, IkSolver, Obstacle as CoreObstacle, Target};
-use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics};
+use crate::kinematics::{BoneWorld, Skeleton, TrigCache, forward_kinematics_cached};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
 use bevy::utils::Parallel;
@@ -283,8 +283,9 @@ fn solve_one(
         && !chain.anchored;
     if unchanged {
         let w = spec.weight.clamp(0.0, 1.0);
-        for (d, v) in chain.dofs.iter().zip(&entry.warm) {
-            pose.values[d.index] += (v - pose.values[d.index]) * w;
+        for (d, (v, _)) in chain.dofs.iter().zip(&entry.warm) {
+            let p = &mut pose.values[d.index];
+            *p = if w == 1.0 { *v } else { *p + (v - *p) * w };
         }
         return entry.last_status;
     }
@@ -300,8 +301,10 @@ fn solve_one(
     // Warm start from last frame's solution (an anchored chain restarts from the animation,
     // which is where its fixed start bone is).
     if entry.warm.len() == chain.dofs.len() && !chain.anchored {
-        for (d, v) in chain.dofs.iter().zip(&entry.warm) {
-            s.pose[d.index] = *v;
+        let trig = s.solver.trig_cache(s.pose.len());
+        for (d, &(v, sin_cos)) in chain.dofs.iter().zip(&entry.warm) {
+            s.pose[d.index] = v;
+            trig.seed(d.index, v, sin_cos);
         }
     }
     let target = Target { position, orientation: spec.match_rotation.then_some(rotation), weight: 1.0 };
@@ -314,9 +317,14 @@ fn solve_one(
         }
     };
     entry.warm.clear();
-    entry.warm.extend(chain.dofs.iter().map(|d| s.pose[d.index]));
+    let trig = s.solver.trig_cache(s.pose.len());
+    entry.warm.extend(chain.dofs.iter().map(|d| {
+        let v = s.pose[d.index];
+        (v, trig.lookup(d.index, v).unwrap_or_else(|| v.sin_cos()))
+    }));
     let w = spec.weight.clamp(0.0, 1.0);
-    let blend = |a: f64, b: f64| a + (b - a) * w;
+    // Full weight takes the solver's values exactly.
+    let blend = |a: f64, b: f64| if w == 1.0 { b } else { a + (b - a) * w };
     for d in &chain.dofs {
         pose.values[d.index] = blend(pose.values[d.index], s.pose[d.index]);
     }
@@ -338,17 +346,25 @@ fn solve_one(
 
 /// Forward kinematics of every character's final pose, in parallel.
 pub(crate) fn forward_characters(
-    mut characters: Query<(&CharacterPose, &mut CharacterWorld, &SpawnedSkeleton)>,
-    scratch: Local<Parallel<Vec<BoneWorld>>>,
+    mut characters: Query<(&CharacterPose, &mut CharacterWorld, &SpawnedSkeleton, Option<&ChainCache>)>,
+    scratch: Local<Parallel<(Vec<BoneWorld>, TrigCache)>>,
 ) {
-    characters.par_iter_mut().for_each(|(pose, mut world, spawned)| {
+    characters.par_iter_mut().for_each(|(pose, mut world, spawned, chains)| {
         let skeleton = &spawned.skeleton;
         if pose.values.len() != skeleton.dof_count || pose.values.iter().any(|v| !v.is_finite()) {
             return;
         }
-        scratch.scope(|fk| {
+        scratch.scope(|(fk, trig)| {
             let world = &mut *world;
-            forward_kinematics(skeleton, &pose.values, fk);
+            // The solve left each chain dof's sine and cosine; used while the value matches.
+            trig.fit(pose.values.len());
+            for entry in chains.iter().flat_map(|c| &c.entries) {
+                let Some(chain) = entry.chain.as_ref().filter(|_| entry.skeleton == skeleton.uid()) else { continue };
+                for (d, &(v, sin_cos)) in chain.dofs.iter().zip(&entry.warm) {
+                    trig.seed(d.index, v, sin_cos);
+                }
+            }
+            forward_kinematics_cached(skeleton, &pose.values, trig, fk);
             world.starts.resize(fk.len(), Vec3::ZERO);
             world.ends.resize(fk.len(), Vec3::ZERO);
             world.rotations.resize(fk.len(), Quat::IDENTITY);

@@ -103,6 +103,20 @@ impl TrigCache {
         }
     }
 
+    /// Records `sin_cos`, which must be `v.sin_cos()`, for dof `k` with value `v`.
+    #[inline]
+    pub(crate) fn seed(&mut self, k: usize, v: f64, sin_cos: (f64, f64)) {
+        if let Some(e) = self.entries.get_mut(k) {
+            *e = (v.to_bits(), sin_cos.0, sin_cos.1);
+        }
+    }
+
+    /// `v.sin_cos()` for dof `k` if the cache holds it.
+    #[inline]
+    pub(crate) fn lookup(&self, k: usize, v: f64) -> Option<(f64, f64)> {
+        self.entries.get(k).filter(|e| e.0 == v.to_bits()).map(|e| (e.1, e.2))
+    }
+
     /// `v.sin_cos()` for dof `k`, from the cache when `v` is unchanged.
     #[inline]
     pub(crate) fn sin_cos(&mut self, k: usize, v: f64) -> (f64, f64) {

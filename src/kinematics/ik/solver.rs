@@ -241,6 +241,12 @@ impl IkSolver {
         Self::default()
     }
 
+    /// The sine and cosine cache of the solver's pose (fitted to `dofs` values).
+    pub(crate) fn trig_cache(&mut self, dofs: usize) -> &mut TrigCache {
+        self.trig.fit(dofs);
+        &mut self.trig
+    }
+
     /// World placement of every bone after the last solve.
     pub fn world(&self) -> &[BoneWorld] {
         &self.world
