@@ -295,8 +295,8 @@ fn motion_errors_name_the_line() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-#[test]
-fn unchanged_goal_is_not_solved_again() {
+/// A CMU 02 character whose right arm has converged on a reachable goal.
+fn converged_reach() -> (App, Entity, std::sync::Arc<Skeleton>, Vec3) {
     let mut app = app();
     let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
     let skeleton = skeleton_of(&app, character);
@@ -304,6 +304,12 @@ fn unchanged_goal_is_not_solved_again() {
     let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
     app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
     run_until(&mut app, |a| chain_status(a, character).converged);
+    (app, character, skeleton, goal)
+}
+
+#[test]
+fn unchanged_goal_is_not_solved_again() {
+    let (mut app, character, skeleton, _) = converged_reach();
     let before = app.world().get::<CharacterPose>(character).unwrap().values.clone();
     app.update();
     app.update();
@@ -326,13 +332,7 @@ fn unchanged_goal_is_not_solved_again() {
 
 #[test]
 fn a_change_the_chain_reads_solves_again_and_one_it_does_not_keeps_the_answer() {
-    let mut app = app();
-    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
-    let skeleton = skeleton_of(&app, character);
-    let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
-    let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
-    app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
-    run_until(&mut app, |a| chain_status(a, character).converged);
+    let (mut app, character, skeleton, goal) = converged_reach();
     let hand = skeleton.bone_index("rfingers").unwrap();
     let chain_dofs = |app: &App| {
         let v = &app.world().get::<CharacterPose>(character).unwrap().values;
