@@ -71,7 +71,8 @@ fn solver_allocations() -> usize {
 }
 
 /// Allocations counted between two marks that run just before and just after the
-/// plugin's sets (only on one thread does nothing else run between them).
+/// plugin's sets. On one thread nothing runs beside them; a system not ordered against the
+/// marks may still run between them, which can only raise the count.
 #[derive(Resource, Default)]
 struct InSets {
     start: usize,

@@ -313,9 +313,11 @@ fn unchanged_goal_is_not_solved_again() {
     let before = app.world().get::<CharacterPose>(character).unwrap().values.clone();
     app.update();
     app.update();
-    // Same answer, bit for bit, and still reported converged.
+    // Same answer, bit for bit, and still reported converged. The status is the converging
+    // solve's (a new solve from the converged pose would report 0 iterations).
     assert_eq!(app.world().get::<CharacterPose>(character).unwrap().values, before);
     assert!(chain_status(&app, character).converged);
+    assert!(chain_status(&app, character).iterations > 0);
     assert_eq!(chain_status(&app, character).min_clearance, f64::INFINITY);
     // An obstacle appearing next to the arm triggers a new solve (which now sees it).
     let w = app.world().get::<CharacterWorld>(character).unwrap();
@@ -345,6 +347,7 @@ fn a_change_the_chain_reads_solves_again_and_one_it_does_not_keeps_the_answer() 
     app.world_mut().get_mut::<CharacterPose>(character).unwrap().animated[femur.dof_offset] = 0.3;
     app.update();
     assert_eq!(chain_dofs(&app), before);
+    assert!(chain_status(&app, character).iterations > 0, "a leg change solved the arm again");
     // A root rotation moves the whole chain: the solve runs again and the hand stays on the goal.
     let root = &skeleton.bones[0];
     let rx = root.dofs.iter().position(|c| c.rotation_axis() == Some(0)).unwrap();
@@ -354,4 +357,19 @@ fn a_change_the_chain_reads_solves_again_and_one_it_does_not_keeps_the_answer() 
     let end = app.world().get::<CharacterWorld>(character).unwrap().ends[hand];
     assert!((end - goal).length() <= 2e-3, "hand at {end}, goal {goal}");
     assert_ne!(chain_dofs(&app), before);
+}
+
+#[test]
+fn a_solve_cut_short_by_the_iteration_cap_goes_on_next_frame() {
+    let mut app = app();
+    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
+    let skeleton = skeleton_of(&app, character);
+    let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
+    let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
+    let chain = IkChain { max_iterations: 1, ..IkChain::new("lowerback", "rfingers", target) };
+    app.world_mut().entity_mut(character).insert(IkChains(vec![chain]));
+    run_until(&mut app, |a| chain_status(a, character).iterations == 1);
+    assert_eq!(chain_status(&app, character).reason, ChainStop::IterationCap);
+    // Nothing moves, yet each frame's single iteration carries on from the last.
+    run_until(&mut app, |a| chain_status(a, character).converged);
 }

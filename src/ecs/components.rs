@@ -261,7 +261,7 @@ pub(crate) struct CachedChain {
     pub was_stable: bool,
     /// What the last solve started from: the goal, the pose values it reads (see
     /// `Chain::reads`, or the whole pose with obstacles) and the settings.
-    pub last_goal: Option<(DVec3, DQuat)>,
+    pub last_goal: Option<(DVec3, Option<DQuat>)>,
     pub last_input: Vec<f64>,
     pub last_settings: Option<IkSettings>,
     pub last_status: IkStatus,

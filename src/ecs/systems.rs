@@ -157,7 +157,6 @@ impl ChainLibrary {
 
 /// Solves every enabled chain of every character, characters in parallel, and fires
 /// [`ChainStabilityChanged`] when a chain turns stable or unstable.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn solve_chains(
     mut commands: Commands,
     mut characters: Query<(
@@ -184,17 +183,19 @@ pub(crate) fn solve_chains(
         scratch.scope(|s| {
             let cache = &mut *cache;
             // World to character space, recomputed only when the character moves.
-            if cache.frame.is_none_or(|f| f.world != *gt) {
-                let (scale, rotation, _) = gt.to_scale_rotation_translation();
-                cache.frame = Some(CharacterFrame {
-                    world: *gt,
-                    to_local: gt.affine().inverse(),
-                    inv_rot: rotation.inverse().as_dquat(),
-                    // Obstacle sizes in the character's units (uniform character scale assumed).
-                    inv_scale: 1.0 / (scale.abs().max_element() as f64).max(1e-12),
-                });
-            }
-            let Some(CharacterFrame { to_local, inv_rot, inv_scale: k, .. }) = cache.frame else { return };
+            let CharacterFrame { to_local, inv_rot, inv_scale: k, .. } = match cache.frame {
+                Some(f) if f.world == *gt => f,
+                _ => {
+                    let (scale, rotation, _) = gt.to_scale_rotation_translation();
+                    *cache.frame.insert(CharacterFrame {
+                        world: *gt,
+                        to_local: gt.affine().inverse(),
+                        inv_rot: rotation.inverse().as_dquat(),
+                        // Obstacle sizes in the character's units (uniform character scale assumed).
+                        inv_scale: 1.0 / (scale.abs().max_element() as f64).max(1e-12),
+                    })
+                }
+            };
             s.obstacles.clear();
             for o in world_obstacles {
                 let c = to_local.transform_point3(o.center.as_vec3()).as_dvec3();
@@ -211,8 +212,7 @@ pub(crate) fn solve_chains(
                 let goal = spec.target.and_then(|t| goals.get(t).ok()).map(|t| {
                     let p = to_local.transform_point3(t.translation()).as_dvec3();
                     // The rotation is only decomposed when the chain matches it.
-                    let r = if spec.match_rotation { inv_rot * t.rotation().as_dquat() } else { DQuat::IDENTITY };
-                    (p, r)
+                    (p, spec.match_rotation.then(|| inv_rot * t.rotation().as_dquat()))
                 });
                 spec.status = solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, &library, s);
             }
@@ -242,18 +242,19 @@ fn invalid() -> IkStatus {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn solve_one(
     skeleton: &Skeleton,
     spec: &IkChain,
     entry: &mut CachedChain,
-    goal: Option<(DVec3, DQuat)>,
+    goal: Option<(DVec3, Option<DQuat>)>,
     obstacles_moved: bool,
     pose: &mut CharacterPose,
     library: &ChainLibrary,
     s: &mut SolveScratch,
 ) -> IkStatus {
-    let stale = entry.skeleton != skeleton.uid() || entry.chain.is_none();
-    if stale || entry.names.0 != spec.start || entry.names.1 != spec.end {
+    // (A chain that does not resolve stays `None` until its names or skeleton change.)
+    if entry.skeleton != skeleton.uid() || entry.names.0 != spec.start || entry.names.1 != spec.end {
         entry.skeleton = skeleton.uid();
         entry.names = (spec.start.clone(), spec.end.clone());
         entry.chain = library.get(skeleton, &spec.start, &spec.end);
@@ -274,8 +275,10 @@ fn solve_one(
         }
         None => entry.last_input == pose.values,
     };
-    // Same goal, incoming pose, settings and obstacles: the last answer still holds.
+    // Same goal, incoming pose, settings and obstacles: the last answer still holds (unless
+    // it ran out of iterations, when another solve from it gets further).
     let unchanged = !obstacles_moved
+        && entry.last_status.reason != ChainStop::IterationCap
         && entry.last_goal == Some((position, rotation))
         && entry.last_settings == Some(settings)
         && same_input
@@ -307,7 +310,7 @@ fn solve_one(
             trig.seed(d.index, v, sin_cos);
         }
     }
-    let target = Target { position, orientation: spec.match_rotation.then_some(rotation), weight: 1.0 };
+    let target = Target { position, orientation: rotation, weight: 1.0 };
     let obstacles: &[CoreObstacle] = if spec.avoid_obstacles { &s.obstacles } else { &[] };
     let status = match s.solver.solve(skeleton, chain, &target, &mut s.pose, obstacles, &settings) {
         Ok(st) => st,

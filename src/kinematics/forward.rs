@@ -94,12 +94,13 @@ pub struct TrigCache {
 }
 
 impl TrigCache {
-    /// Makes room for a pose of `dofs` values (new entries match no finite value).
+    /// Makes room for a pose of `dofs` values (new entries match no finite value, and a
+    /// NaN gets NaN back, as from `sin_cos`).
     #[inline]
     pub(crate) fn fit(&mut self, dofs: usize) {
         if self.entries.len() != dofs {
             self.entries.clear();
-            self.entries.resize(dofs, (f64::NAN.to_bits(), 0.0, 1.0));
+            self.entries.resize(dofs, (f64::NAN.to_bits(), f64::NAN, f64::NAN));
         }
     }
 

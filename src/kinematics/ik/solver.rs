@@ -1162,7 +1162,7 @@ mod tests {
         solver.solve(&s, &chain, &Target::at(DVec3::ZERO), &mut pose, &[], &settings).unwrap();
         let mut world = Vec::new();
         forward_kinematics(&s, &pose, &mut world);
-        // Bit for bit: the plugin's forward pass reuses the solver's placements.
+        // Bit for bit: the solver's placements are the forward pass's.
         for &b in &chain.bones {
             assert_eq!(world[b], solver.world()[b], "{}", s.bones[b].name);
         }
