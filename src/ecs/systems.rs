@@ -147,11 +147,18 @@ pub(crate) struct SolveScratch {
 pub(crate) struct ChainLibrary(Mutex<HashMap<(u64, String, String), Option<Arc<Chain>>>>);
 
 impl ChainLibrary {
+    /// The shared chain (`None` if the names do not make one); called only when a
+    /// character's chain is (re)built, never per frame.
     fn get(&self, skeleton: &Skeleton, start: &str, end: &str) -> Option<Arc<Chain>> {
         let mut map = self.0.lock().unwrap_or_else(|e| e.into_inner());
-        map.entry((skeleton.uid(), start.to_string(), end.to_string()))
+        let uid = skeleton.uid();
+        let chain = map
+            .entry((uid, start.to_string(), end.to_string()))
             .or_insert_with(|| Chain::from_names(skeleton, start, end).ok().map(Arc::new))
-            .clone()
+            .clone();
+        // Chains of other (replaced) skeletons go once no character holds them.
+        map.retain(|k, v| k.0 == uid || v.as_ref().is_some_and(|c| Arc::strong_count(c) > 1));
+        chain
     }
 }
 
