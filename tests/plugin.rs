@@ -76,14 +76,30 @@ fn all_bone_transforms_finite(app: &mut App) -> bool {
     q.iter(world).all(|(t, g)| t.translation.is_finite() && t.rotation.is_finite() && g.translation().is_finite())
 }
 
-#[test]
-fn character_reaches_its_target() {
+/// A CMU 02 character whose right arm (`lowerback` → `rfingers`, set up by `chain`)
+/// reaches for a reachable goal; nothing is solved yet.
+fn reaching(chain: impl FnOnce(IkChain) -> IkChain) -> (App, Entity, std::sync::Arc<Skeleton>, Vec3) {
     let mut app = app();
     let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
     let skeleton = skeleton_of(&app, character);
     let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
     let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
-    app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
+    let chain = chain(IkChain::new("lowerback", "rfingers", target));
+    app.world_mut().entity_mut(character).insert(IkChains(vec![chain]));
+    (app, character, skeleton, goal)
+}
+
+/// [`reaching`] with the default chain, run until it has converged.
+fn converged_reach() -> (App, Entity, std::sync::Arc<Skeleton>, Vec3) {
+    let (mut app, character, skeleton, goal) = reaching(|c| c);
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    (app, character, skeleton, goal)
+}
+
+#[test]
+fn character_reaches_its_target() {
+    let (mut app, character, skeleton, goal) = reaching(|c| c);
+    let target = app.world().get::<IkChains>(character).unwrap().0[0].target.unwrap();
     let stable = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
     let seen = stable.clone();
     app.add_observer(move |ev: On<ChainStabilityChanged>| seen.lock().unwrap().push(ev.stable));
@@ -295,18 +311,6 @@ fn motion_errors_name_the_line() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// A CMU 02 character whose right arm has converged on a reachable goal.
-fn converged_reach() -> (App, Entity, std::sync::Arc<Skeleton>, Vec3) {
-    let mut app = app();
-    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
-    let skeleton = skeleton_of(&app, character);
-    let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
-    let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
-    app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
-    run_until(&mut app, |a| chain_status(a, character).converged);
-    (app, character, skeleton, goal)
-}
-
 #[test]
 fn unchanged_goal_is_not_solved_again() {
     let (mut app, character, skeleton, _) = converged_reach();
@@ -361,13 +365,7 @@ fn a_change_the_chain_reads_solves_again_and_one_it_does_not_keeps_the_answer() 
 
 #[test]
 fn a_solve_cut_short_by_the_iteration_cap_goes_on_next_frame() {
-    let mut app = app();
-    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
-    let skeleton = skeleton_of(&app, character);
-    let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
-    let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
-    let chain = IkChain { max_iterations: 1, ..IkChain::new("lowerback", "rfingers", target) };
-    app.world_mut().entity_mut(character).insert(IkChains(vec![chain]));
+    let (mut app, character, _, _) = reaching(|c| IkChain { max_iterations: 1, ..c });
     run_until(&mut app, |a| chain_status(a, character).iterations == 1);
     assert_eq!(chain_status(&app, character).reason, ChainStop::IterationCap);
     // Nothing moves, yet each frame's single iteration carries on from the last.
