@@ -7,28 +7,21 @@ mod common;
 
 use bevy::prelude::*;
 use bevy_acclaim_ik::prelude::*;
-use bevy_acclaim_ik::ui::ControlPanel;
 use common::*;
 
 fn main() {
     window_app("bevy_acclaim_ik: mocap_reach").add_systems(Startup, setup).run();
 }
 
-fn setup(
-    mut commands: Commands,
-    assets: Res<AssetServer>,
-    mut meshes: ResMut<Assets<Mesh>>,
-    mut materials: ResMut<Assets<StandardMaterial>>,
-    mut panel: ResMut<ControlPanel>,
-) {
-    let ball = spawn_ball(&mut commands, &mut meshes, &mut materials, Vec3::new(-0.45, 1.35, 0.35));
-    let character = spawn_character(&mut commands, &assets, &mut materials, ball);
+fn setup(mut scene: SceneSetup) {
+    let ball = scene.ball(Vec3::new(-0.45, 1.35, 0.35));
+    let character = scene.character(ball);
     // Walk on the spot at the first frame's place, so the ball stays in reach.
     let mut player = MotionPlayer::new(character.motion.clone());
     player.in_place = true;
     let mut chains = IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]);
     chains.0[0].weight = 0.8;
-    commands.entity(character.entity).insert((player, chains));
-    panel.character = Some(character.entity);
-    panel.show_weight = true;
+    scene.commands.entity(character.entity).insert((player, chains));
+    scene.panel.character = Some(character.entity);
+    scene.panel.show_weight = true;
 }

@@ -10,35 +10,22 @@ mod common;
 
 use bevy::prelude::*;
 use bevy_acclaim_ik::prelude::*;
-use bevy_acclaim_ik::ui::ControlPanel;
 use common::*;
 
 fn main() {
-    window_app("bevy_acclaim_ik: reach_ball")
-        .add_systems(Startup, setup)
-        .add_systems(Update, (pose_from_first_frame.run_if(resource_exists::<Character>), sync_obstacle_mesh))
-        .run();
+    posed_scene_app("bevy_acclaim_ik: reach_ball").add_systems(Startup, setup).run();
 }
 
-fn setup(
-    mut commands: Commands,
-    assets: Res<AssetServer>,
-    mut meshes: ResMut<Assets<Mesh>>,
-    mut materials: ResMut<Assets<StandardMaterial>>,
-    mut panel: ResMut<ControlPanel>,
-) {
-    let ball = spawn_ball(&mut commands, &mut meshes, &mut materials, Vec3::new(-0.45, 1.35, 0.35));
-    let obstacle = spawn_obstacle(
-        &mut commands,
-        &mut meshes,
-        &mut materials,
+fn setup(mut scene: SceneSetup) {
+    let ball = scene.ball(Vec3::new(-0.45, 1.35, 0.35));
+    let obstacle = scene.obstacle(
         ObstacleShape::Cuboid { half_extents: bevy::math::DVec3::splat(0.08) },
         Vec3::new(-0.5, 1.2, 0.12),
         false,
     );
-    let character = spawn_character(&mut commands, &assets, &mut materials, ball);
-    panel.character = Some(character.entity);
-    panel.obstacle = Some(obstacle);
-    panel.show_clearance = true;
-    commands.insert_resource(character);
+    let character = scene.character(ball);
+    scene.panel.character = Some(character.entity);
+    scene.panel.obstacle = Some(obstacle);
+    scene.panel.show_clearance = true;
+    scene.commands.insert_resource(character);
 }

@@ -3,6 +3,7 @@
 
 #![allow(dead_code)]
 
+use bevy::ecs::system::SystemParam;
 use bevy::input::mouse::{AccumulatedMouseMotion, AccumulatedMouseScroll};
 use bevy::prelude::*;
 use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
@@ -57,6 +58,14 @@ struct ScreenshotState {
 pub struct ExamplePlugin;
 
 /// A 1280×720 window with the plugin, its gizmos, the panel and [`ExamplePlugin`].
+/// [`window_app`] for a scene whose character stands in its first frame and whose
+/// obstacle meshes follow the panel.
+pub fn posed_scene_app(title: &str) -> App {
+    let mut app = window_app(title);
+    app.add_systems(Update, (pose_from_first_frame.run_if(resource_exists::<Character>), sync_obstacle_mesh));
+    app
+}
+
 pub fn window_app(title: &str) -> App {
     let mut app = App::new();
     app.add_plugins((
@@ -144,23 +153,56 @@ fn orbit_camera(
     }
 }
 
-/// Spawns the ball at `at`, draggable on a plane facing the camera.
-pub fn spawn_ball(
-    commands: &mut Commands,
-    meshes: &mut Assets<Mesh>,
-    materials: &mut Assets<StandardMaterial>,
-    at: Vec3,
-) -> Entity {
-    commands
-        .spawn((
-            Ball,
-            IkTarget,
-            Mesh3d(meshes.add(Sphere::new(0.06).mesh().uv(32, 16))),
-            MeshMaterial3d(materials.add(StandardMaterial { base_color: Color::srgb(0.95, 0.25, 0.2), ..default() })),
-            Transform::from_translation(at),
-        ))
-        .observe(drag_ball)
-        .id()
+/// What the scenes' set-up systems spawn with.
+#[derive(SystemParam)]
+pub struct SceneSetup<'w, 's> {
+    pub commands: Commands<'w, 's>,
+    assets: Res<'w, AssetServer>,
+    meshes: ResMut<'w, Assets<Mesh>>,
+    materials: ResMut<'w, Assets<StandardMaterial>>,
+    pub panel: ResMut<'w, bevy_acclaim_ik::ui::ControlPanel>,
+}
+
+impl SceneSetup<'_, '_> {
+    /// Spawns the ball at `at`, draggable on a plane facing the camera.
+    pub fn ball(&mut self, at: Vec3) -> Entity {
+        let (meshes, materials) = (&mut self.meshes, &mut self.materials);
+        self.commands
+            .spawn((
+                Ball,
+                IkTarget,
+                Mesh3d(meshes.add(Sphere::new(0.06).mesh().uv(32, 16))),
+                MeshMaterial3d(
+                    materials.add(StandardMaterial { base_color: Color::srgb(0.95, 0.25, 0.2), ..default() }),
+                ),
+                Transform::from_translation(at),
+            ))
+            .observe(drag_ball)
+            .id()
+    }
+
+    /// Spawns an obstacle entity with a see-through mesh.
+    pub fn obstacle(&mut self, shape: ObstacleShape, at: Vec3, enabled: bool) -> Entity {
+        let (meshes, materials) = (&mut self.meshes, &mut self.materials);
+        self.commands
+            .spawn((
+                Obstacle { shape, enabled },
+                Mesh3d(meshes.add(obstacle_mesh(&shape))),
+                MeshMaterial3d(materials.add(StandardMaterial {
+                    base_color: Color::srgba(0.2, 0.6, 1.0, 0.45),
+                    alpha_mode: AlphaMode::Blend,
+                    ..default()
+                })),
+                Transform::from_translation(at),
+                Pickable::IGNORE,
+            ))
+            .id()
+    }
+
+    /// Loads CMU subject 02 at [`SCALE`] and spawns it with capsule bones and one chain.
+    pub fn character(&mut self, ball: Entity) -> Character {
+        spawn_character(&mut self.commands, &self.assets, &mut self.materials, ball)
+    }
 }
 
 fn drag_ball(
@@ -254,30 +296,6 @@ pub fn obstacle_mesh(shape: &ObstacleShape) -> Mesh {
     }
 }
 
-/// Spawns an obstacle entity with a see-through mesh.
-pub fn spawn_obstacle(
-    commands: &mut Commands,
-    meshes: &mut Assets<Mesh>,
-    materials: &mut Assets<StandardMaterial>,
-    shape: ObstacleShape,
-    at: Vec3,
-    enabled: bool,
-) -> Entity {
-    commands
-        .spawn((
-            Obstacle { shape, enabled },
-            Mesh3d(meshes.add(obstacle_mesh(&shape))),
-            MeshMaterial3d(materials.add(StandardMaterial {
-                base_color: Color::srgba(0.2, 0.6, 1.0, 0.45),
-                alpha_mode: AlphaMode::Blend,
-                ..default()
-            })),
-            Transform::from_translation(at),
-            Pickable::IGNORE,
-        ))
-        .id()
-}
-
 /// A CMU character standing at the origin, posed from frame 0 of its motion.
 #[derive(Resource, Debug, Clone)]
 pub struct Character {
@@ -286,8 +304,7 @@ pub struct Character {
     pub posed: bool,
 }
 
-/// Loads CMU subject 02 at [`SCALE`] and spawns it with capsule bones and one chain.
-pub fn spawn_character(
+fn spawn_character(
     commands: &mut Commands,
     assets: &AssetServer,
     materials: &mut Assets<StandardMaterial>,
