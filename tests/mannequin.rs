@@ -1,0 +1,149 @@
+//! The project's own mannequin (`assets/mannequin/`): the committed files are the
+//! generator's output, and the skeleton and motions are what the README promises.
+
+#[path = "../examples/mannequin/mod.rs"]
+mod mannequin;
+
+use bevy_acclaim_ik::acclaim::{Asf, parse_amc, parse_asf};
+use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
+use glam::DVec3;
+
+fn load(motion: &str) -> (Asf, Skeleton, Motion) {
+    let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
+    let amc = parse_amc(&std::fs::read(format!("assets/mannequin/{motion}.amc")).unwrap(), &asf).unwrap();
+    let skeleton = Skeleton::from_asf(&asf, &LoadOptions::default());
+    let motion = Motion::from_amc(&amc, &skeleton, &LoadOptions::default());
+    (asf, skeleton, motion)
+}
+
+fn world(skeleton: &Skeleton, pose: &[f64]) -> Vec<BoneWorld> {
+    let mut out = Vec::new();
+    forward_kinematics(skeleton, pose, &mut out);
+    out
+}
+
+fn bone(skeleton: &Skeleton, name: &str) -> usize {
+    skeleton.bones.iter().position(|b| b.name == name).unwrap_or_else(|| panic!("no bone {name}"))
+}
+
+#[test]
+fn committed_files_are_the_generators_output() {
+    let first = mannequin::files();
+    assert_eq!(first.len(), 3);
+    for ((path, text), (_, again)) in first.iter().zip(mannequin::files()) {
+        assert_eq!(*text, again, "{path}: two runs of the generator differ");
+        let committed = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+        assert!(committed == *text, "{path} is not what `cargo run --example make_mannequin` writes");
+    }
+}
+
+#[test]
+fn skeleton_is_a_humanoid_in_metres_with_limits() {
+    let (asf, skeleton, _) = load("idle");
+    assert_eq!(asf.units.angle, bevy_acclaim_ik::acclaim::AngleUnit::Degrees, "angles in degrees");
+    let middle = ["root", "lowerback", "upperback", "thorax", "lowerneck", "upperneck", "head"];
+    let sides = [
+        "hipjoint", "femur", "tibia", "foot", "toes", "clavicle", "humerus", "radius", "wrist", "hand", "fingers",
+        "thumb",
+    ];
+    for name in middle {
+        bone(&skeleton, name);
+    }
+    for name in sides {
+        bone(&skeleton, &format!("l{name}"));
+        bone(&skeleton, &format!("r{name}"));
+    }
+    assert_eq!(skeleton.bones.len(), 31);
+    assert_eq!(skeleton.dof_count, 62, "as many dofs as a CMU subject");
+    for b in &skeleton.bones[1..] {
+        for (dof, limit) in b.dofs.iter().zip(&b.limits) {
+            assert!(dof.rotation_axis().is_some(), "{}: only rotations", b.name);
+            assert!(limit.min.is_finite() && limit.max.is_finite() && limit.min < limit.max, "{}: {limit:?}", b.name);
+            assert!(limit.max - limit.min <= std::f64::consts::PI * 1.1, "{}: {limit:?} is not anatomical", b.name);
+        }
+    }
+    // Standing height at rest: the top of the head above the sole.
+    let rest = world(&skeleton, &vec![0.0; skeleton.dof_count]);
+    let height = rest[bone(&skeleton, "head")].end.y - rest[bone(&skeleton, "ltoes")].end.y + mannequin::BALL_HEIGHT;
+    assert!((height - 1.75).abs() < 0.02, "height {height}");
+    let span = rest[bone(&skeleton, "lfingers")].end.x - rest[bone(&skeleton, "rfingers")].end.x;
+    assert!((1.6..1.9).contains(&span), "arm span {span}");
+}
+
+#[test]
+fn motions_stay_inside_the_limits() {
+    for (motion, frames) in [("idle", 720), ("walk", 120)] {
+        let (_, skeleton, m) = load(motion);
+        assert_eq!(m.frame_count(), frames, "{motion}");
+        for f in 0..m.frame_count() {
+            let pose = m.frame(f);
+            for b in &skeleton.bones[1..] {
+                for (k, limit) in b.limits.iter().enumerate() {
+                    let v = pose[b.dof_offset + k];
+                    assert!(limit.min - 1e-12 <= v && v <= limit.max + 1e-12, "{motion} frame {f} {}: {v}", b.name);
+                }
+            }
+        }
+    }
+}
+
+/// Positions of `name`'s start over `laps` plays of the motion, each lap carried on by the
+/// root's travel over one lap (as a looping walk moves on).
+fn track(skeleton: &Skeleton, motion: &Motion, name: &str, laps: usize) -> Vec<DVec3> {
+    let n = motion.frame_count();
+    let root = |f: usize| DVec3::from_slice(&motion.frame(f)[0..3]);
+    let lap = if n > 1 { (root(n - 1) - root(0)) * n as f64 / (n - 1) as f64 } else { DVec3::ZERO };
+    let i = bone(skeleton, name);
+    (0..laps * n).map(|f| world(skeleton, motion.frame(f % n))[i].start + lap * (f / n) as f64).collect()
+}
+
+/// The longest slide of a point over the runs of frames where it is on the ground, and the
+/// number of frames on the ground.
+fn slide_while_planted(points: &[DVec3]) -> (f64, usize) {
+    let ground = points.iter().map(|p| p.y).fold(f64::INFINITY, f64::min);
+    let (mut worst, mut planted, mut anchor) = (0.0f64, 0, None);
+    for p in points {
+        if p.y <= ground + 0.005 {
+            planted += 1;
+            let a = *anchor.get_or_insert(*p);
+            worst = worst.max((*p - a).length());
+        } else {
+            anchor = None;
+        }
+    }
+    (worst, planted)
+}
+
+#[test]
+fn planted_feet_do_not_slide() {
+    for (motion, laps) in [("idle", 1), ("walk", 3)] {
+        let (_, skeleton, m) = load(motion);
+        for side in ['l', 'r'] {
+            // The ball of the foot (toes' start) and the ankle (foot's start).
+            for (point, min_share) in [("toes", 0.5), ("foot", 0.3)] {
+                let track = track(&skeleton, &m, &format!("{side}{point}"), laps);
+                let (slide, planted) = slide_while_planted(&track);
+                let share = planted as f64 / track.len() as f64;
+                println!(
+                    "{motion} {side}{point}: planted {:.0} % of frames, slides {:.2} mm",
+                    share * 100.0,
+                    slide * 1e3
+                );
+                assert!(share >= min_share, "{motion} {side}{point}: planted in only {:.0} % of frames", share * 100.0);
+                assert!(slide < 0.02, "{motion} {side}{point}: slides {slide} m while planted");
+            }
+        }
+    }
+}
+
+#[test]
+fn walk_moves_forward_and_loops_without_a_jump() {
+    let (_, skeleton, m) = load("walk");
+    let n = m.frame_count();
+    let speed = (m.frame(n - 1)[2] - m.frame(0)[2]) / ((n - 1) as f64 / mannequin::FRAME_RATE);
+    assert!((0.9..1.5).contains(&speed), "walks at {speed} m/s");
+    let step = |a: &[f64], b: &[f64]| (3..skeleton.dof_count).map(|k| (a[k] - b[k]).abs()).fold(0.0, f64::max);
+    let within = (1..n).map(|f| step(m.frame(f - 1), m.frame(f))).fold(0.0, f64::max);
+    let wrap = step(m.frame(n - 1), m.frame(0));
+    assert!(wrap <= within * 1.5, "loop seam {wrap} rad against {within} rad inside the cycle");
+}
