@@ -9,13 +9,13 @@ fn frame(c: &mut Criterion) {
     let mut app = App::new();
     app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin, AcclaimIkPlugin));
     app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_millis(16)));
-    let skeleton: Handle<SkeletonAsset> = app.world().resource::<AssetServer>().load("acclaim/cmu/02/02.asf");
+    let skeleton: Handle<SkeletonAsset> = app.world().resource::<AssetServer>().load("mannequin/mannequin.asf");
     let n = 1000;
     let mut balls = Vec::new();
     for i in 0..n {
-        let origin = Vec3::new((i % 32) as f32 * 40.0, 0.0, (i / 32) as f32 * 40.0);
+        let origin = Vec3::new((i % 32) as f32 * 2.2, 0.0, (i / 32) as f32 * 2.2);
         let ball =
-            app.world_mut().spawn((IkTarget, Transform::from_translation(origin + Vec3::new(-10.0, 8.0, 4.0)))).id();
+            app.world_mut().spawn((IkTarget, Transform::from_translation(origin + Vec3::new(-0.56, 0.45, 0.22)))).id();
         let mut ch = AcclaimCharacter::new(skeleton.clone());
         ch.spawn_bones = false;
         app.world_mut().spawn((
@@ -41,7 +41,7 @@ fn frame(c: &mut Criterion) {
             for (i, (ball, origin)) in balls.iter().enumerate() {
                 let a = t * 1.5 + i as f32 * 0.37;
                 app.world_mut().get_mut::<Transform>(*ball).unwrap().translation =
-                    *origin + Vec3::new(-10.0 + 2.5 * a.cos(), 8.0 + 2.0 * (0.7 * a).sin(), 4.0 + 2.5 * a.sin());
+                    *origin + Vec3::new(-0.56 + 0.14 * a.cos(), 0.45 + 0.11 * (0.7 * a).sin(), 0.22 + 0.14 * a.sin());
             }
             app.update();
         })

@@ -2,7 +2,7 @@
 //!
 //! The IK benches use the course-framework skeleton and its 301 targets from
 //! `../shared` when present (scale 0.2, `IK.amc` frame 0, lowerback → rfingers),
-//! else the shipped CMU skeleton 02 with targets from random in-limit poses.
+//! else the mannequin (31 bones, 62 dofs, as a CMU subject) with targets from its walk.
 
 use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Target};
@@ -12,14 +12,14 @@ use glam::DVec3;
 use std::hint::black_box;
 
 fn fk(c: &mut Criterion) {
-    let asf = parse_asf(&std::fs::read("assets/acclaim/cmu/07/07-walk.asf").unwrap()).unwrap();
-    let amc = parse_amc(&std::fs::read("assets/acclaim/cmu/07/07_05-walk.amc").unwrap(), &asf).unwrap();
+    let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
+    let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
     let options = LoadOptions::default();
     let skeleton = Skeleton::from_asf(&asf, &options);
     let motion = Motion::from_amc(&amc, &skeleton, &options);
     let mut world = Vec::new();
     let mut f = 0;
-    c.bench_function("fk_cmu_31_bones", |b| {
+    c.bench_function("fk_mannequin_31_bones", |b| {
         b.iter(|| {
             f = (f + 1) % motion.frame_count();
             forward_kinematics(&skeleton, black_box(motion.frame(f)), &mut world);
@@ -47,8 +47,8 @@ fn ik_setup() -> (Skeleton, Vec<f64>, Chain, Vec<Target>) {
             .collect();
         return (skeleton, pose, chain, targets);
     }
-    let asf = parse_asf(&std::fs::read("assets/acclaim/cmu/02/02.asf").unwrap()).unwrap();
-    let amc = parse_amc(&std::fs::read("assets/acclaim/cmu/02/02_01.amc").unwrap(), &asf).unwrap();
+    let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
+    let amc = parse_amc(&std::fs::read("assets/mannequin/idle.amc").unwrap(), &asf).unwrap();
     let options = LoadOptions::default();
     let skeleton = Skeleton::from_asf(&asf, &options);
     let motion = Motion::from_amc(&amc, &skeleton, &options);
@@ -56,7 +56,7 @@ fn ik_setup() -> (Skeleton, Vec<f64>, Chain, Vec<Target>) {
     let mut world = Vec::new();
     let targets = (0..100)
         .map(|f| {
-            forward_kinematics(&skeleton, motion.frame(f * 3 + 50), &mut world);
+            forward_kinematics(&skeleton, motion.frame(f * 7), &mut world);
             Target::at(world[chain.end].end)
         })
         .collect();

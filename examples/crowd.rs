@@ -10,6 +10,11 @@
 
 #[cfg(feature = "render")]
 mod common;
+#[cfg(not(feature = "render"))]
+#[path = "common/files.rs"]
+mod files;
+#[cfg(feature = "render")]
+use common::files;
 
 use bevy::app::TaskPoolThreadAssignmentPolicy;
 use bevy::prelude::*;
@@ -41,10 +46,12 @@ struct Args {
     frames: usize,
     threads: Option<usize>,
     bones: bool,
+    files: files::CharacterFiles,
 }
 
 fn parse_args() -> Result<Args, String> {
-    let mut a = Args { characters: 1000, headless: false, frames: 300, threads: None, bones: false };
+    let mut a =
+        Args { characters: 1000, headless: false, frames: 300, threads: None, bones: false, files: Default::default() };
     let raw: Vec<String> = std::env::args().skip(1).collect();
     let mut it = raw.iter();
     while let Some(flag) = it.next() {
@@ -56,6 +63,10 @@ fn parse_args() -> Result<Args, String> {
             "--frames" => a.frames = value("--frames")?,
             "--threads" => a.threads = Some(value("--threads")?),
             "--headless" => a.headless = true,
+            "--asf" | "--amc" | "--scale" => {
+                let v = it.next().ok_or(format!("{flag} needs a value"))?;
+                a.files.set(flag, v);
+            }
             "--bones" => a.bones = true,
             // Accepted by every window example (see reach_ball); the crowd ignores them headless.
             "--screenshot" => {
@@ -67,21 +78,25 @@ fn parse_args() -> Result<Args, String> {
     Ok(a)
 }
 
-/// Skeleton units to metres (CMU files).
-const SCALE: f32 = 0.056;
+/// Metres between neighbours on the grid.
+const SPACING: f32 = 2.2;
 
-/// Grid placement: characters 40 skeleton units (2.2 m) apart.
+/// Grid placement, [`SPACING`] apart.
 fn grid(i: usize, n: usize) -> Vec3 {
     let side = (n as f32).sqrt().ceil() as usize;
-    Vec3::new((i % side) as f32 * 40.0, 0.0, (i / side) as f32 * 40.0) * SCALE
+    Vec3::new((i % side) as f32, 0.0, (i / side) as f32) * SPACING
 }
 
+/// Height of the root over the ground, metres.
+const HIP_HEIGHT: f32 = 0.97;
+
 fn setup(mut commands: Commands, assets: Res<AssetServer>, args: Res<CrowdArgs>) {
-    let skeleton: Handle<SkeletonAsset> = assets.load("acclaim/cmu/02/02.asf");
+    // The skeleton only: the crowd plays no motion and stands in the rest pose.
+    let skeleton = args.files.skeleton(&assets);
     for i in 0..args.characters {
         let origin = grid(i, args.characters);
         // In front of the right shoulder of the rest pose (the root is at hip height).
-        let center = origin + Vec3::new(-10.0, 8.0 + 17.0, 4.0) * SCALE;
+        let center = origin + Vec3::new(-0.56, 0.45 + HIP_HEIGHT, 0.22);
         let ball = commands
             .spawn((IkTarget, Ball { center, phase: i as f32 * 0.37 }, Transform::from_translation(center)))
             .id();
@@ -89,7 +104,7 @@ fn setup(mut commands: Commands, assets: Res<AssetServer>, args: Res<CrowdArgs>)
         character.spawn_bones = args.bones;
         commands.spawn((
             character,
-            Transform::from_translation(origin + Vec3::Y * 17.0 * SCALE).with_scale(Vec3::splat(SCALE)),
+            Transform::from_translation(origin + Vec3::Y * HIP_HEIGHT),
             IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]),
         ));
     }
@@ -99,6 +114,7 @@ fn setup(mut commands: Commands, assets: Res<AssetServer>, args: Res<CrowdArgs>)
 struct CrowdArgs {
     characters: usize,
     bones: bool,
+    files: files::CharacterFiles,
 }
 
 /// Every ball moves every frame along a smooth loop.
@@ -106,7 +122,7 @@ fn move_balls(time: Res<Time>, mut balls: Query<(&Ball, &mut Transform)>) {
     let t = time.elapsed_secs();
     balls.par_iter_mut().for_each(|(ball, mut tr)| {
         let a = t * 1.5 + ball.phase;
-        tr.translation = ball.center + Vec3::new(2.5 * a.cos(), 2.0 * (0.7 * a).sin(), 2.5 * a.sin()) * SCALE;
+        tr.translation = ball.center + Vec3::new(0.14 * a.cos(), 0.11 * (0.7 * a).sin(), 0.14 * a.sin());
     });
 }
 
@@ -147,7 +163,7 @@ fn draw(
         }
     }
     for t in &balls {
-        gizmos.sphere(Isometry3d::from_translation(t.translation), 0.6 * SCALE, Color::srgb(1.0, 0.3, 0.2));
+        gizmos.sphere(Isometry3d::from_translation(t.translation), 0.034, Color::srgb(1.0, 0.3, 0.2));
     }
 }
 
@@ -156,7 +172,7 @@ fn windowed(app: &mut App, n: usize) {
     app.add_plugins((DefaultPlugins, common::ExamplePlugin)).add_systems(Update, draw).add_systems(
         PostStartup,
         move |mut cams: Query<&mut common::OrbitCamera>| {
-            let side = (n as f32).sqrt().ceil() * 40.0 * SCALE;
+            let side = (n as f32).sqrt().ceil() * SPACING;
             for mut o in &mut cams {
                 o.focus = Vec3::new(side * 0.5, 0.5, side * 0.5);
                 o.radius = side * 1.1 + 3.0;
@@ -201,6 +217,7 @@ fn main() {
         }
     };
     let mut app = App::new();
+    files::CharacterFiles::register_source(&mut app);
     if args.headless {
         let task_pool = TaskPoolPlugin { task_pool_options: compute_heavy(args.threads) };
         app.add_plugins((MinimalPlugins.set(task_pool), AssetPlugin::default(), TransformPlugin));
@@ -215,7 +232,7 @@ fn main() {
         }
     }
     app.add_plugins(AcclaimIkPlugin)
-        .insert_resource(CrowdArgs { characters: args.characters, bones: args.bones })
+        .insert_resource(CrowdArgs { characters: args.characters, bones: args.bones, files: args.files.clone() })
         .init_resource::<FrameTimes>()
         .add_systems(Startup, setup)
         .add_systems(Update, move_balls)

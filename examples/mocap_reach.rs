@@ -15,13 +15,19 @@ fn main() {
 
 fn setup(mut scene: SceneSetup) {
     let ball = scene.ball(Vec3::new(-0.45, 1.35, 0.35));
-    let character = scene.character(ball);
+    let character = scene.character(ball, "walk.amc");
     // Walk on the spot at the first frame's place, so the ball stays in reach.
-    let mut player = MotionPlayer::new(character.motion.clone());
-    player.in_place = true;
     let mut chains = IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]);
     chains.0[0].weight = 0.8;
-    scene.commands.entity(character.entity).insert((player, chains));
+    scene.commands.entity(character.entity).insert(chains);
+    match &character.motion {
+        Some(motion) => {
+            let mut player = MotionPlayer::new(motion.clone());
+            player.in_place = true;
+            scene.commands.entity(character.entity).insert(player);
+        }
+        None => eprintln!("mocap_reach: no motion to play (give --amc PATH with --asf)"),
+    }
     scene.panel.character = Some(character.entity);
     scene.panel.show_weight = true;
 }

@@ -28,7 +28,7 @@ fn setup(mut scene: SceneSetup) {
         .commands
         .entity(capsule)
         .insert(Transform::from_xyz(-0.45, 0.9, 0.3).with_rotation(Quat::from_rotation_z(1.2)));
-    let character = scene.character(ball);
+    let character = scene.character(ball, "idle.amc");
     scene.panel.character = Some(character.entity);
     scene.panel.obstacle = Some(first);
     scene.panel.show_clearance = true;

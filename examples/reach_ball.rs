@@ -23,7 +23,7 @@ fn setup(mut scene: SceneSetup) {
         Vec3::new(-0.5, 1.2, 0.12),
         false,
     );
-    let character = scene.character(ball);
+    let character = scene.character(ball, "idle.amc");
     scene.panel.character = Some(character.entity);
     scene.panel.obstacle = Some(obstacle);
     scene.panel.show_clearance = true;

@@ -10,8 +10,8 @@
 //!
 //! let mut app = App::new();
 //! app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin, AcclaimIkPlugin));
-//! let skeleton = app.world().resource::<AssetServer>().load("acclaim/cmu/02/02.asf");
-//! let ball = app.world_mut().spawn((IkTarget, Transform::from_xyz(-11.0, 9.0, 3.0))).id();
+//! let skeleton = app.world().resource::<AssetServer>().load("mannequin/mannequin.asf");
+//! let ball = app.world_mut().spawn((IkTarget, Transform::from_xyz(-0.5, 0.5, 0.3))).id();
 //! let chains = IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]);
 //! let character = app.world_mut().spawn((AcclaimCharacter::new(skeleton), chains)).id();
 //! // The skeleton loads in the background; from then on the chain solves every frame.
@@ -32,18 +32,18 @@
 //!
 //! The core works without Bevy's ECS too:
 //!
-//! ```no_run
+//! ```
 //! use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
 //! use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Target};
 //! use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
 //!
-//! let asf = parse_asf(&std::fs::read("assets/acclaim/cmu/02/02.asf")?)?;
-//! let amc = parse_amc(&std::fs::read("assets/acclaim/cmu/02/02_01.amc")?, &asf)?;
+//! let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf")?)?;
+//! let amc = parse_amc(&std::fs::read("assets/mannequin/idle.amc")?, &asf)?;
 //! let options = LoadOptions::default();
 //! let skeleton = Skeleton::from_asf(&asf, &options);
 //! let mut pose = Motion::from_amc(&amc, &skeleton, &options).frame(0).to_vec();
 //! let chain = Chain::from_names(&skeleton, "lowerback", "rfingers")?;
-//! let target = Target::at(glam::DVec3::new(-5.0, 20.0, -25.0));
+//! let target = Target::at(glam::DVec3::new(-0.4, 1.3, 0.3));
 //! let status = IkSolver::new().solve(&skeleton, &chain, &target, &mut pose, &[], &IkSettings::default())?;
 //! println!("converged {} after {} iterations, error {}", status.converged, status.iterations, status.error);
 //! # Ok::<(), Box<dyn std::error::Error>>(())

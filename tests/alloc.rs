@@ -36,16 +36,17 @@ fn count() -> usize {
 }
 
 fn solver_allocations() -> usize {
-    let asf = parse_asf(&std::fs::read("assets/acclaim/cmu/02/02.asf").unwrap()).unwrap();
-    let amc = parse_amc(&std::fs::read("assets/acclaim/cmu/02/02_01.amc").unwrap(), &asf).unwrap();
-    let o = LoadOptions::default();
+    let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
+    let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
+    // At CMU 02's size (its femur length), so the offsets below are in those units.
+    let o = LoadOptions { scale: 18.0, ..LoadOptions::default() };
     let s = Skeleton::from_asf(&asf, &o);
     let m = Motion::from_amc(&amc, &s, &o);
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     let mut w = Vec::new();
     let targets: Vec<Target> = (0..100)
         .map(|f| {
-            forward_kinematics(&s, m.frame(f * 3), &mut w);
+            forward_kinematics(&s, m.frame((f * 3) % m.frame_count()), &mut w);
             Target::at(w[chain.end].end + DVec3::new(1.0, -2.0, 0.5))
         })
         .collect();
@@ -99,10 +100,10 @@ fn frame_allocations(characters: usize, inline: bool) -> (usize, usize) {
                 .before(bevy::transform::TransformSystems::Propagate),
         ),
     );
-    let skeleton: Handle<SkeletonAsset> = app.world().resource::<AssetServer>().load("acclaim/cmu/02/02.asf");
+    let skeleton: Handle<SkeletonAsset> = app.world().resource::<AssetServer>().load("mannequin/mannequin.asf");
     let mut balls = Vec::new();
     for i in 0..characters {
-        let ball = app.world_mut().spawn((IkTarget, Transform::from_xyz(-10.0, 8.0, 4.0 + i as f32 * 0.001))).id();
+        let ball = app.world_mut().spawn((IkTarget, Transform::from_xyz(-0.5, 0.3, 0.25 + i as f32 * 0.0001))).id();
         let mut c = AcclaimCharacter::new(skeleton.clone());
         c.spawn_bones = false;
         app.world_mut().spawn((c, IkChains(vec![IkChain::new("lowerback", "rfingers", ball)])));
@@ -127,7 +128,7 @@ fn frame_allocations(characters: usize, inline: bool) -> (usize, usize) {
         for (i, b) in balls.iter().enumerate() {
             let a = k as f32 * 0.05 + i as f32;
             app.world_mut().get_mut::<Transform>(*b).unwrap().translation =
-                Vec3::new(-10.0 + a.cos(), 8.0 + 0.5 * a.sin(), 4.0 + a.sin());
+                Vec3::new(-0.5 + 0.05 * a.cos(), 0.3 + 0.03 * a.sin(), 0.25 + 0.05 * a.sin());
         }
         app.update();
     };

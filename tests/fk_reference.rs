@@ -1,23 +1,27 @@
-//! Forward kinematics against independent reference outputs.
+//! Forward kinematics against independent reference outputs (read from `../shared`, so
+//! those tests are ignored where it is absent), and on the project's own files.
+
+#[path = "../examples/mannequin/features.rs"]
+mod features;
 
 use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
 
 const CASES: &[(&str, &str, &str)] = &[
-    ("assets/acclaim/cmu/02/02.asf", "assets/acclaim/cmu/02/02_01.amc", "cmu_02_01"),
-    ("assets/acclaim/cmu/07/07-walk.asf", "assets/acclaim/cmu/07/07_05-walk.amc", "cmu_07_05"),
-    ("assets/acclaim/cmu/09/09-run.asf", "assets/acclaim/cmu/09/09_06-run.amc", "cmu_09_06"),
-    ("assets/acclaim/cmu/13/13.asf", "assets/acclaim/cmu/13/13_39.amc", "cmu_13_39"),
-    ("assets/acclaim/cmu/35/35.asf", "assets/acclaim/cmu/35/35_01.amc", "cmu_35_01"),
-    ("assets/acclaim/cmu/misc/backflip.asf", "assets/acclaim/cmu/misc/backflip.amc", "cmu_backflip"),
+    ("../shared/acclaim/cmu/02/02.asf", "../shared/acclaim/cmu/02/02_01.amc", "cmu_02_01"),
+    ("../shared/acclaim/cmu/07/07-walk.asf", "../shared/acclaim/cmu/07/07_05-walk.amc", "cmu_07_05"),
+    ("../shared/acclaim/cmu/09/09-run.asf", "../shared/acclaim/cmu/09/09_06-run.amc", "cmu_09_06"),
+    ("../shared/acclaim/cmu/13/13.asf", "../shared/acclaim/cmu/13/13_39.amc", "cmu_13_39"),
+    ("../shared/acclaim/cmu/35/35.asf", "../shared/acclaim/cmu/35/35_01.amc", "cmu_35_01"),
+    ("../shared/acclaim/cmu/misc/backflip.asf", "../shared/acclaim/cmu/misc/backflip.amc", "cmu_backflip"),
     (
-        "tests/data/acclaim/synthetic/09-run.rad.asf",
-        "tests/data/acclaim/synthetic/09_06-run.rad.amc",
+        "../shared/acclaim/synthetic/09-run.rad.asf",
+        "../shared/acclaim/synthetic/09_06-run.rad.amc",
         "synthetic_09_06_rad",
     ),
-    ("tests/data/acclaim/generated/s101.asf", "tests/data/acclaim/generated/s101.amc", "generated_s101"),
-    ("tests/data/acclaim/generated/s102.asf", "tests/data/acclaim/generated/s102.amc", "generated_s102"),
-    ("tests/data/acclaim/generated/s103.asf", "tests/data/acclaim/generated/s103.amc", "generated_s103"),
+    ("../shared/acclaim/generated/s101.asf", "../shared/acclaim/generated/s101.amc", "generated_s101"),
+    ("../shared/acclaim/generated/s102.asf", "../shared/acclaim/generated/s102.amc", "generated_s102"),
+    ("../shared/acclaim/generated/s103.asf", "../shared/acclaim/generated/s103.amc", "generated_s103"),
 ];
 
 fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
@@ -30,10 +34,11 @@ fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
 }
 
 #[test]
+#[ignore = "needs ../shared (CMU files and reference outputs)"]
 fn fk_matches_every_reference() {
     for (asf, amc, name) in CASES {
         let (skeleton, motion) = load(asf, amc);
-        let csv = std::fs::read_to_string(format!("tests/data/reference/fk/{name}.csv")).unwrap();
+        let csv = std::fs::read_to_string(format!("../shared/reference/fk/{name}.csv")).unwrap();
         let mut world: Vec<BoneWorld> = Vec::new();
         let mut current = usize::MAX;
         let (mut rows, mut worst) = (0, 0.0f64);
@@ -61,10 +66,10 @@ fn fk_matches_every_reference() {
 }
 
 #[test]
+#[ignore = "needs ../shared (CMU files and reference outputs)"]
 fn radians_and_degrees_files_agree() {
-    let (sd, md) = load("assets/acclaim/cmu/09/09-run.asf", "assets/acclaim/cmu/09/09_06-run.amc");
-    let (sr, mr) =
-        load("tests/data/acclaim/synthetic/09-run.rad.asf", "tests/data/acclaim/synthetic/09_06-run.rad.amc");
+    let (sd, md) = load("../shared/acclaim/cmu/09/09-run.asf", "../shared/acclaim/cmu/09/09_06-run.amc");
+    let (sr, mr) = load("../shared/acclaim/synthetic/09-run.rad.asf", "../shared/acclaim/synthetic/09_06-run.rad.amc");
     let (mut a, mut b) = (Vec::new(), Vec::new());
     for f in (0..md.frame_count()).step_by(37) {
         forward_kinematics(&sd, md.frame(f), &mut a);
@@ -77,8 +82,8 @@ fn radians_and_degrees_files_agree() {
 
 #[test]
 fn scale_multiplies_lengths_and_translations() {
-    let asf = parse_asf(&std::fs::read("assets/acclaim/cmu/02/02.asf").unwrap()).unwrap();
-    let amc = parse_amc(&std::fs::read("assets/acclaim/cmu/02/02_01.amc").unwrap(), &asf).unwrap();
+    let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
+    let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
     let one = LoadOptions::default();
     let fifth = LoadOptions { scale: 0.2, ..one };
     let (s1, s2) = (Skeleton::from_asf(&asf, &one), Skeleton::from_asf(&asf, &fifth));
@@ -92,9 +97,10 @@ fn scale_multiplies_lengths_and_translations() {
 }
 
 #[test]
+#[ignore = "needs ../shared (CMU files and reference outputs)"]
 fn odd_exporters_load() {
     // Tabs, un-normalised directions, child-first hierarchy, root line not first.
-    let (s, m) = load("tests/data/acclaim/variants/pyasfamc/test.asf", "tests/data/acclaim/variants/pyasfamc/test.amc");
+    let (s, m) = load("../shared/acclaim/variants/pyasfamc/test.asf", "../shared/acclaim/variants/pyasfamc/test.amc");
     assert!(m.frame_count() > 0);
     let mut w = Vec::new();
     forward_kinematics(&s, m.frame(0), &mut w);
@@ -108,20 +114,20 @@ fn odd_exporters_load() {
         assert!(n == 0.0 || (n - 1.0).abs() < 1e-12);
     }
     // Bone lines in no ASF order, against a CMU skeleton; CRLF files.
-    let (_, z) = load("assets/acclaim/cmu/02/02.asf", "tests/data/acclaim/dm_control/zeros.amc");
+    let (_, z) = load("../shared/acclaim/cmu/02/02.asf", "../shared/acclaim/dm_control/zeros.amc");
     assert_eq!(z.frame_count(), 7);
     assert!(z.values.iter().all(|v| *v == 0.0));
-    let (_, crlf) = load("assets/acclaim/cmu/35/35.asf", "assets/acclaim/cmu/35/35_01.amc");
+    let (_, crlf) = load("../shared/acclaim/cmu/35/35.asf", "../shared/acclaim/cmu/35/35_01.amc");
     assert!(crlf.frame_count() > 100);
     let (_, nfs) =
-        load("assets/acclaim/cmu/09/09-run.asf", "tests/data/acclaim/synthetic/09_06-run.no_fully_specified.amc");
-    let (_, full) = load("assets/acclaim/cmu/09/09-run.asf", "assets/acclaim/cmu/09/09_06-run.amc");
+        load("../shared/acclaim/cmu/09/09-run.asf", "../shared/acclaim/synthetic/09_06-run.no_fully_specified.amc");
+    let (_, full) = load("../shared/acclaim/cmu/09/09-run.asf", "../shared/acclaim/cmu/09/09_06-run.amc");
     assert_eq!(nfs.values, full.values);
     for skel in [
-        "assets/acclaim/cmu/11/11.asf",
-        "assets/acclaim/cmu/12/12.asf",
-        "assets/acclaim/cmu/131/131-dance.asf",
-        "assets/acclaim/cmu/135/135-martialArts.asf",
+        "../shared/acclaim/cmu/11/11.asf",
+        "../shared/acclaim/cmu/12/12.asf",
+        "../shared/acclaim/cmu/131/131-dance.asf",
+        "../shared/acclaim/cmu/135/135-martialArts.asf",
     ] {
         let asf = parse_asf(&std::fs::read(skel).unwrap()).unwrap();
         assert_eq!(asf.bone_count(), 31, "{skel}");
@@ -129,14 +135,14 @@ fn odd_exporters_load() {
 }
 
 #[test]
+#[ignore = "needs ../shared (CMU files and reference outputs)"]
 fn spec_features() {
-    let asf = parse_asf(&std::fs::read("tests/data/acclaim/synthetic/spec_features.asf").unwrap()).unwrap();
+    let asf = parse_asf(&std::fs::read("../shared/acclaim/synthetic/spec_features.asf").unwrap()).unwrap();
     let waist = &asf.bones[0];
     assert_eq!(waist.dofs.len(), 7);
     assert_eq!(waist.limits[0], (f64::NEG_INFINITY, f64::INFINITY));
     assert_eq!(waist.bodymass, Some(10.0));
-    let (s, m) =
-        load("tests/data/acclaim/synthetic/spec_features.asf", "tests/data/acclaim/synthetic/spec_features.amc");
+    let (s, m) = load("../shared/acclaim/synthetic/spec_features.asf", "../shared/acclaim/synthetic/spec_features.amc");
     assert_eq!(m.frame_count(), 2);
     let mut w = Vec::new();
     forward_kinematics(&s, m.frame(0), &mut w);
@@ -148,10 +154,41 @@ fn spec_features() {
     assert!(w.iter().all(|b| b.end.is_finite() && b.start.is_finite()));
 }
 
+/// The project's own spec-features file: radians, `tx ty tz l` dofs, infinite limits,
+/// body mass, mixed line endings, bone lines in any order.
+#[test]
+fn own_spec_features() {
+    let asf = parse_asf(features::ASF.as_bytes()).unwrap();
+    let waist = &asf.bones[0];
+    assert_eq!(waist.dofs.len(), 7);
+    assert_eq!(waist.limits[0], (f64::NEG_INFINITY, f64::INFINITY));
+    assert_eq!(waist.limits[6], (0.0, 0.2));
+    assert_eq!((waist.bodymass, waist.cofmass), (Some(10.0), Some(0.15)));
+    let amc = parse_amc(features::AMC.as_bytes(), &asf).unwrap();
+    let o = LoadOptions::default();
+    let s = Skeleton::from_asf(&asf, &o);
+    let m = Motion::from_amc(&amc, &s, &o);
+    assert_eq!(m.frame_count(), 2);
+    let mut w = Vec::new();
+    forward_kinematics(&s, m.frame(0), &mut w);
+    // Frame 1: translation (0.01, 0.02, 0.03) in the waist's axis frame, length 0.3 + 0.1.
+    let waist = &w[1];
+    assert!(((waist.end - waist.start).length() - 0.4).abs() < 1e-12);
+    let offset = waist.start - w[0].end;
+    assert!((offset.length() - (0.0001f64 + 0.0004 + 0.0009).sqrt()).abs() < 1e-12);
+    // The root sits at its position plus the frame's translation, read in `order` (rz ry rx tx ty tz).
+    assert!((w[0].end - glam::DVec3::new(0.1 + 0.1, 0.9 + 0.2, -0.2 + 0.3)).length() < 1e-12);
+    // A zero direction adds nothing; the second frame lists its bones in another order.
+    assert_eq!(w[2].start, w[2].end);
+    forward_kinematics(&s, m.frame(1), &mut w);
+    assert!(((w[1].end - w[1].start).length() - 0.35).abs() < 1e-12);
+    assert!(w.iter().all(|b| b.end.is_finite() && b.start.is_finite()));
+}
+
 #[test]
 fn sampling_hits_frames_and_slerps_between() {
     use bevy_acclaim_ik::kinematics::euler;
-    let (s, m) = load("assets/acclaim/cmu/02/02.asf", "assets/acclaim/cmu/02/02_01.amc");
+    let (s, m) = load("assets/mannequin/mannequin.asf", "assets/mannequin/walk.amc");
     let mut out = vec![0.0; m.dofs_per_frame];
     // On a frame: exactly that frame.
     m.sample(&s, 10.0, &mut out);
@@ -185,10 +222,10 @@ fn sampling_hits_frames_and_slerps_between() {
 #[test]
 fn trig_cached_fk_is_identical() {
     use bevy_acclaim_ik::kinematics::{TrigCache, forward_kinematics_cached};
-    let (s, m) = load("assets/acclaim/cmu/07/07-walk.asf", "assets/acclaim/cmu/07/07_05-walk.amc");
+    let (s, m) = load("assets/mannequin/mannequin.asf", "assets/mannequin/walk.amc");
     let (mut cache, mut cached, mut full) = (TrigCache::default(), Vec::new(), Vec::new());
     let mut pose = m.frame(0).to_vec();
-    for f in [0, 0, 7, 7, 300] {
+    for f in [0, 0, 7, 7, 100] {
         pose.copy_from_slice(m.frame(f));
         pose[5] += f as f64 * 1e-3;
         forward_kinematics_cached(&s, &pose, &mut cache, &mut cached);

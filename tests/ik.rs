@@ -1,4 +1,5 @@
-//! Inverse kinematics through the public API, on a shipped CMU skeleton.
+//! Inverse kinematics through the public API: each test runs on the project's mannequin and,
+//! ignored unless `../shared` is beside the repository, on CMU subject 02.
 
 use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkError, IkSettings, IkSolver, Obstacle, StopReason, Target};
@@ -15,11 +16,46 @@ fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
     (s, motion)
 }
 
+/// The mannequin standing (idle frame 0), at CMU 02's size: at scale 18 its femur is as
+/// long as 02's, so the distances below mean the same on both skeletons.
+fn mannequin() -> (Skeleton, Vec<f64>) {
+    let a = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
+    let m = parse_amc(&std::fs::read("assets/mannequin/idle.amc").unwrap(), &a).unwrap();
+    let o = LoadOptions { scale: MANNEQUIN_SCALE, ..LoadOptions::default() };
+    let s = Skeleton::from_asf(&a, &o);
+    let p = Motion::from_amc(&m, &s, &o).frame(0).to_vec();
+    (s, p)
+}
+
+const MANNEQUIN_SCALE: f64 = 18.0;
+
+/// CMU subject 02, frame 0 of 02_01, read from `../shared`.
 fn cmu() -> (Skeleton, Vec<f64>) {
-    let (s, m) = load("assets/acclaim/cmu/02/02.asf", "assets/acclaim/cmu/02/02_01.amc");
+    let (s, m) = load("../shared/acclaim/cmu/02/02.asf", "../shared/acclaim/cmu/02/02_01.amc");
     let p = m.frame(0).to_vec();
     (s, p)
 }
+
+/// Each named test body runs on the mannequin, and on CMU 02 where `../shared` is present.
+macro_rules! on_both_skeletons {
+    ($($name:ident),* $(,)?) => {
+        mod mannequin {
+            $(#[test] fn $name() { super::$name(super::mannequin()) })*
+        }
+        mod cmu_02 {
+            $(#[test] #[ignore = "needs ../shared (CMU subject 02)"] fn $name() { super::$name(super::cmu()) })*
+        }
+    };
+}
+
+on_both_skeletons!(
+    reachable_targets_converge_on_every_chain_kind,
+    every_method_reaches,
+    invalid_input_is_refused_and_pose_unchanged,
+    unreachable_target_gets_as_close_as_the_chain_allows,
+    obstacle_in_the_way_is_never_entered,
+    stacked_hands_and_orientation,
+);
 
 struct Lcg(u64);
 impl Lcg {
@@ -69,9 +105,7 @@ fn clearance(s: &Skeleton, pose: &[f64], obstacles: &[Obstacle]) -> f64 {
     min
 }
 
-#[test]
-fn reachable_targets_converge_on_every_chain_kind() {
-    let (s, base) = cmu();
+fn reachable_targets_converge_on_every_chain_kind((s, base): (Skeleton, Vec<f64>)) {
     let settings = IkSettings::default();
     let mut solver = IkSolver::new();
     let mut rng = Lcg(11);
@@ -122,10 +156,8 @@ fn reachable_targets_converge_on_every_chain_kind() {
     }
 }
 
-#[test]
-fn every_method_reaches() {
+fn every_method_reaches((s, base): (Skeleton, Vec<f64>)) {
     use bevy_acclaim_ik::kinematics::ik::IkMethod;
-    let (s, base) = cmu();
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     let mut rng = Lcg(3);
     let goals: Vec<DVec3> =
@@ -146,9 +178,7 @@ fn every_method_reaches() {
     }
 }
 
-#[test]
-fn invalid_input_is_refused_and_pose_unchanged() {
-    let (s, base) = cmu();
+fn invalid_input_is_refused_and_pose_unchanged((s, base): (Skeleton, Vec<f64>)) {
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     let mut solver = IkSolver::new();
     let settings = IkSettings::default();
@@ -167,9 +197,7 @@ fn invalid_input_is_refused_and_pose_unchanged() {
     assert!(matches!(Chain::from_names(&s, "lowerback", "tail").unwrap_err(), IkError::UnknownBone(_)));
 }
 
-#[test]
-fn unreachable_target_gets_as_close_as_the_chain_allows() {
-    let (s, base) = cmu();
+fn unreachable_target_gets_as_close_as_the_chain_allows((s, base): (Skeleton, Vec<f64>)) {
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     let w0 = world(&s, &base);
     let shoulder = w0[s.bone_index("rhumerus").unwrap()].start;
@@ -188,9 +216,7 @@ fn unreachable_target_gets_as_close_as_the_chain_allows() {
     assert!(status.error <= best + 1e-6, "solver {} vs sampled {best}", status.error);
 }
 
-#[test]
-fn obstacle_in_the_way_is_never_entered() {
-    let (s, base) = cmu();
+fn obstacle_in_the_way_is_never_entered((s, base): (Skeleton, Vec<f64>)) {
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     let w0 = world(&s, &base);
     let hand = w0[chain.end].end;
@@ -229,9 +255,7 @@ fn obstacle_in_the_way_is_never_entered() {
     assert!(clearance(&s, &pose, &[blocked]) >= -1e-4);
 }
 
-#[test]
-fn stacked_hands_and_orientation() {
-    let (s, base) = cmu();
+fn stacked_hands_and_orientation((s, base): (Skeleton, Vec<f64>)) {
     let right = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     let left = Chain::from_names(&s, "lowerback", "lfingers").unwrap();
     let mut rng = Lcg(21);
@@ -294,15 +318,13 @@ proptest! {
     fn any_target_keeps_the_pose_sane(
         target in weird_target(),
         on_joint in 0usize..40,
-        skeleton in 0usize..4,
+        skeleton in 0usize..2,
         chain_pick in 0usize..5,
         with_obstacle in any::<bool>(),
     ) {
         let (s, m) = match skeleton {
-            0 => load("assets/acclaim/cmu/02/02.asf", "assets/acclaim/cmu/02/02_01.amc"),
-            1 => load("tests/data/acclaim/generated/s101.asf", "tests/data/acclaim/generated/s101.amc"),
-            2 => load("tests/data/acclaim/generated/s102.asf", "tests/data/acclaim/generated/s102.amc"),
-            _ => load("tests/data/acclaim/generated/s103.asf", "tests/data/acclaim/generated/s103.amc"),
+            0 => load("assets/mannequin/mannequin.asf", "assets/mannequin/idle.amc"),
+            _ => load("assets/mannequin/mannequin.asf", "assets/mannequin/walk.amc"),
         };
         let base = m.frame(0).to_vec();
         let n = s.bones.len();

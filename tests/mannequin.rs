@@ -29,7 +29,7 @@ fn bone(skeleton: &Skeleton, name: &str) -> usize {
 #[test]
 fn committed_files_are_the_generators_output() {
     let first = mannequin::files();
-    assert_eq!(first.len(), 3);
+    assert_eq!(first.len(), 9);
     for ((path, text), (_, again)) in first.iter().zip(mannequin::files()) {
         assert_eq!(*text, again, "{path}: two runs of the generator differ");
         let committed = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
@@ -72,7 +72,7 @@ fn skeleton_is_a_humanoid_in_metres_with_limits() {
 
 #[test]
 fn motions_stay_inside_the_limits() {
-    for (motion, frames) in [("idle", 720), ("walk", 120)] {
+    for (motion, frames) in [("idle", 721), ("walk", 121)] {
         let (_, skeleton, m) = load(motion);
         assert_eq!(m.frame_count(), frames, "{motion}");
         for f in 0..m.frame_count() {
@@ -88,11 +88,11 @@ fn motions_stay_inside_the_limits() {
 }
 
 /// Positions of `name`'s start over `laps` plays of the motion, each lap carried on by the
-/// root's travel over one lap (as a looping walk moves on).
+/// root's travel over one lap (as a looping walk moves on). The last frame closes the loop
+/// (it is the first pose again), so a lap is all frames but the last.
 fn track(skeleton: &Skeleton, motion: &Motion, name: &str, laps: usize) -> Vec<DVec3> {
-    let n = motion.frame_count();
-    let root = |f: usize| DVec3::from_slice(&motion.frame(f)[0..3]);
-    let lap = if n > 1 { (root(n - 1) - root(0)) * n as f64 / (n - 1) as f64 } else { DVec3::ZERO };
+    let n = motion.frame_count() - 1;
+    let lap = DVec3::from_slice(&motion.frame(n)[0..3]) - DVec3::from_slice(&motion.frame(0)[0..3]);
     let i = bone(skeleton, name);
     (0..laps * n).map(|f| world(skeleton, motion.frame(f % n))[i].start + lap * (f / n) as f64).collect()
 }
@@ -137,13 +137,17 @@ fn planted_feet_do_not_slide() {
 }
 
 #[test]
-fn walk_moves_forward_and_loops_without_a_jump() {
-    let (_, skeleton, m) = load("walk");
-    let n = m.frame_count();
-    let speed = (m.frame(n - 1)[2] - m.frame(0)[2]) / ((n - 1) as f64 / mannequin::FRAME_RATE);
+fn motions_loop_without_a_jump() {
+    for motion in ["idle", "walk"] {
+        let (_, skeleton, m) = load(motion);
+        let n = m.frame_count() - 1;
+        // The closing frame is the first pose again (the walk one stride on).
+        for k in (0..skeleton.dof_count).filter(|&k| motion == "idle" || k != 2) {
+            assert!((m.frame(n)[k] - m.frame(0)[k]).abs() < 1e-6, "{motion} dof {k}");
+        }
+    }
+    let (_, _, m) = load("walk");
+    let n = m.frame_count() - 1;
+    let speed = (m.frame(n)[2] - m.frame(0)[2]) / (n as f64 / mannequin::FRAME_RATE);
     assert!((0.9..1.5).contains(&speed), "walks at {speed} m/s");
-    let step = |a: &[f64], b: &[f64]| (3..skeleton.dof_count).map(|k| (a[k] - b[k]).abs()).fold(0.0, f64::max);
-    let within = (1..n).map(|f| step(m.frame(f - 1), m.frame(f))).fold(0.0, f64::max);
-    let wrap = step(m.frame(n - 1), m.frame(0));
-    assert!(wrap <= within * 1.5, "loop seam {wrap} rad against {within} rad inside the cycle");
 }

@@ -194,14 +194,37 @@ fn other_amc_errors() {
 }
 
 #[test]
+#[ignore = "needs ../shared (CMU 09 and its truncated copies)"]
 fn real_truncated_files() {
-    let asf = parse_asf(&std::fs::read("assets/acclaim/cmu/09/09-run.asf").unwrap()).unwrap();
-    let mid_line = std::fs::read("tests/data/acclaim/synthetic/09_06-run.truncated_midline.amc").unwrap();
+    let asf = parse_asf(&std::fs::read("../shared/acclaim/cmu/09/09-run.asf").unwrap()).unwrap();
+    let mid_line = std::fs::read("../shared/acclaim/synthetic/09_06-run.truncated_midline.amc").unwrap();
     let e = parse_amc(&mid_line, &asf).unwrap_err();
     assert_eq!(e.line, 4209);
     assert!(matches!(e.kind, K::WrongValueCount { found: 1, .. }));
-    let mid_frame = std::fs::read("tests/data/acclaim/synthetic/09_06-run.truncated_midframe.amc").unwrap();
+    let mid_frame = std::fs::read("../shared/acclaim/synthetic/09_06-run.truncated_midframe.amc").unwrap();
     let e = parse_amc(&mid_frame, &asf).unwrap_err();
     assert_eq!(e.line, 4214);
     assert!(matches!(e.kind, K::TruncatedFrame { frame: 141, .. }));
+}
+
+/// The mannequin's walk cut mid-line and mid-frame: the error names the line of the cut.
+#[test]
+fn truncated_mannequin_walk() {
+    let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
+    let amc = std::fs::read_to_string("assets/mannequin/walk.amc").unwrap();
+    let lines: Vec<&str> = amc.lines().collect();
+    // Frame 3 starts at the line holding "3"; its `lfemur` line (three dofs) is cut after one value.
+    let frame3 = lines.iter().position(|l| *l == "3").unwrap();
+    let cut = frame3 + 2;
+    assert!(lines[cut].starts_with("lfemur "));
+    let two_values: Vec<&str> = lines[cut].split(' ').take(2).collect();
+    let mid_line = format!("{}\n{}\n", lines[..cut].join("\n"), two_values.join(" "));
+    let e = parse_amc(mid_line.as_bytes(), &asf).unwrap_err();
+    assert_eq!(e.line, cut + 1);
+    assert!(matches!(e.kind, K::WrongValueCount { found: 1, .. }), "{e}");
+    // The file ends after that frame's fifth bone line.
+    let mid_frame = format!("{}\n", lines[..frame3 + 6].join("\n"));
+    let e = parse_amc(mid_frame.as_bytes(), &asf).unwrap_err();
+    assert_eq!(e.line, frame3 + 6);
+    assert!(matches!(e.kind, K::TruncatedFrame { frame: 3, .. }), "{e}");
 }

@@ -1,4 +1,8 @@
-//! Mutated real files never make the readers panic, and every error names a line.
+//! Mutated files never make the readers panic, and every error names a line: the project's
+//! own files always, and real files from `../shared` where it is present.
+
+#[path = "../examples/mannequin/features.rs"]
+mod features;
 
 use bevy_acclaim_ik::acclaim::{ParseError, parse_amc, parse_asf};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
@@ -155,27 +159,37 @@ struct Pair {
     amc: Vec<u8>,
 }
 
-fn pairs() -> Vec<Pair> {
+/// The project's own files: the mannequin with the head of its walk, and the features pair.
+fn own_pairs() -> Vec<Pair> {
+    vec![
+        Pair { asf: read("assets/mannequin/mannequin.asf"), amc: head_frames(&read("assets/mannequin/walk.amc"), 3) },
+        Pair { asf: features::ASF.into(), amc: features::AMC.into() },
+    ]
+}
+
+/// Real and third-party files from `../shared`: CMU (LF and CRLF), another exporter, the
+/// shared spec-features pair and a generated skeleton.
+fn shared_pairs() -> Vec<Pair> {
     vec![
         Pair {
-            asf: read("assets/acclaim/cmu/02/02.asf"),
-            amc: head_frames(&read("assets/acclaim/cmu/02/02_01.amc"), 3),
+            asf: read("../shared/acclaim/cmu/02/02.asf"),
+            amc: head_frames(&read("../shared/acclaim/cmu/02/02_01.amc"), 3),
         },
         Pair {
-            asf: read("assets/acclaim/cmu/35/35.asf"),
-            amc: head_frames(&read("assets/acclaim/cmu/35/35_01.amc"), 2),
+            asf: read("../shared/acclaim/cmu/35/35.asf"),
+            amc: head_frames(&read("../shared/acclaim/cmu/35/35_01.amc"), 2),
         },
         Pair {
-            asf: read("tests/data/acclaim/variants/pyasfamc/test.asf"),
-            amc: head_frames(&read("tests/data/acclaim/variants/pyasfamc/test.amc"), 2),
+            asf: read("../shared/acclaim/variants/pyasfamc/test.asf"),
+            amc: head_frames(&read("../shared/acclaim/variants/pyasfamc/test.amc"), 2),
         },
         Pair {
-            asf: read("tests/data/acclaim/synthetic/spec_features.asf"),
-            amc: read("tests/data/acclaim/synthetic/spec_features.amc"),
+            asf: read("../shared/acclaim/synthetic/spec_features.asf"),
+            amc: read("../shared/acclaim/synthetic/spec_features.amc"),
         },
         Pair {
-            asf: read("tests/data/acclaim/generated/s103.asf"),
-            amc: head_frames(&read("tests/data/acclaim/generated/s103.amc"), 2),
+            asf: read("../shared/acclaim/generated/s103.asf"),
+            amc: head_frames(&read("../shared/acclaim/generated/s103.amc"), 2),
         },
     ]
 }
@@ -184,26 +198,36 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 1500, ..ProptestConfig::default() })]
 
     #[test]
-    fn mutated_asf_never_panics(which in 0usize..5, muts in prop::collection::vec(mutation(), 1..4)) {
-        let p = &pairs()[which];
+    fn mutated_asf_never_panics(which in 0usize..2, muts in prop::collection::vec(mutation(), 1..4)) {
+        let p = &own_pairs()[which];
         exercise(&apply(&p.asf, &muts), &p.amc);
     }
 
     #[test]
-    fn mutated_amc_never_panics(which in 0usize..5, muts in prop::collection::vec(mutation(), 1..4)) {
-        let p = &pairs()[which];
+    fn mutated_amc_never_panics(which in 0usize..2, muts in prop::collection::vec(mutation(), 1..4)) {
+        let p = &own_pairs()[which];
         exercise(&p.asf, &apply(&p.amc, &muts));
+    }
+
+    #[test]
+    #[ignore = "needs ../shared (real files)"]
+    fn mutated_shared_files_never_panic(
+        which in 0usize..5,
+        on_asf in any::<bool>(),
+        muts in prop::collection::vec(mutation(), 1..4),
+    ) {
+        let p = &shared_pairs()[which];
+        if on_asf { exercise(&apply(&p.asf, &muts), &p.amc) } else { exercise(&p.asf, &apply(&p.amc, &muts)) }
     }
 }
 
 #[test]
 fn every_prefix_of_a_small_file_is_handled() {
-    let asf = read("tests/data/acclaim/synthetic/spec_features.asf");
-    let amc = read("tests/data/acclaim/synthetic/spec_features.amc");
+    let (asf, amc) = (features::ASF.as_bytes(), features::AMC.as_bytes());
     for cut in 0..=asf.len() {
-        exercise(&asf[..cut], &amc);
+        exercise(&asf[..cut], amc);
     }
     for cut in 0..=amc.len() {
-        exercise(&asf, &amc[..cut]);
+        exercise(asf, &amc[..cut]);
     }
 }

@@ -8,6 +8,10 @@ use bevy_acclaim_ik::ecs::*;
 use bevy_acclaim_ik::kinematics::{BoneWorld, Skeleton, forward_kinematics};
 use std::time::Duration;
 
+/// The project's mannequin and its walk (the walk's `.meta` names the skeleton).
+const MANNEQUIN: &str = "mannequin/mannequin.asf";
+const WALK: &str = "mannequin/walk.amc";
+
 fn app_with_root(root: &str) -> App {
     let mut app = App::new();
     app.add_plugins((
@@ -76,11 +80,11 @@ fn all_bone_transforms_finite(app: &mut App) -> bool {
     q.iter(world).all(|(t, g)| t.translation.is_finite() && t.rotation.is_finite() && g.translation().is_finite())
 }
 
-/// A CMU 02 character whose right arm (`lowerback` → `rfingers`, set up by `chain`)
+/// A mannequin whose right arm (`lowerback` → `rfingers`, set up by `chain`)
 /// reaches for a reachable goal; nothing is solved yet.
 fn reaching(chain: impl FnOnce(IkChain) -> IkChain) -> (App, Entity, std::sync::Arc<Skeleton>, Vec3) {
     let mut app = app();
-    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
+    let character = load_character(&mut app, MANNEQUIN);
     let skeleton = skeleton_of(&app, character);
     let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
     let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
@@ -119,7 +123,7 @@ fn character_reaches_its_target() {
     assert!(pose.values.iter().zip(skeleton.limits()).all(|(v, l)| *v >= l.min - 1e-9 && *v <= l.max + 1e-9));
     assert_eq!(stable.lock().unwrap().first(), Some(&true));
     // Move the target away: it follows, warm-started.
-    let goal2 = goal + Vec3::new(0.5, -0.5, 0.3);
+    let goal2 = goal + Vec3::new(0.03, -0.03, 0.02);
     app.world_mut().get_mut::<Transform>(target).unwrap().translation = goal2;
     app.update();
     app.update();
@@ -131,7 +135,7 @@ fn character_reaches_its_target() {
 #[test]
 fn obstacle_entity_is_not_entered() {
     let mut app = app();
-    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
+    let character = load_character(&mut app, MANNEQUIN);
     let skeleton = skeleton_of(&app, character);
     let mut w = Vec::new();
     forward_kinematics(&skeleton, &vec![0.0; skeleton.dof_count], &mut w);
@@ -141,7 +145,7 @@ fn obstacle_entity_is_not_entered() {
     let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
     let obstacle = app
         .world_mut()
-        .spawn((Obstacle::new(ObstacleShape::Sphere { radius: 1.0 }), Transform::from_translation(mid)))
+        .spawn((Obstacle::new(ObstacleShape::Sphere { radius: 0.06 }), Transform::from_translation(mid)))
         .id();
     app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
     for _ in 0..5 {
@@ -158,7 +162,7 @@ fn obstacle_entity_is_not_entered() {
         let (s, e) = (&b.start, &b.end);
         let d = *e - *s;
         let t = if d.length_squared() > 0.0 { ((c - *s).dot(d) / d.length_squared()).clamp(0.0, 1.0) } else { 0.0 };
-        assert!((*s + d * t - c).length() - 1.0 >= -1e-4);
+        assert!((*s + d * t - c).length() - 0.06 >= -1e-4);
     }
     app.world_mut().despawn(obstacle);
     app.update();
@@ -167,8 +171,8 @@ fn obstacle_entity_is_not_entered() {
 #[test]
 fn playback_advances_and_interpolates() {
     let mut app = app();
-    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
-    let motion = app.world().resource::<AssetServer>().load::<MotionAsset>("acclaim/cmu/02/02_01.amc");
+    let character = load_character(&mut app, MANNEQUIN);
+    let motion = app.world().resource::<AssetServer>().load::<MotionAsset>(WALK);
     app.world_mut().entity_mut(character).insert(MotionPlayer::new(motion.clone()));
     run_until(&mut app, |a| a.world().resource::<Assets<MotionAsset>>().get(&motion).is_some());
     let m = app.world().resource::<Assets<MotionAsset>>().get(&motion).unwrap().motion.clone();
@@ -200,10 +204,10 @@ fn playback_advances_and_interpolates() {
 #[test]
 fn weight_zero_leaves_the_animation_alone() {
     let mut app = app();
-    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
-    let motion = app.world().resource::<AssetServer>().load::<MotionAsset>("acclaim/cmu/02/02_01.amc");
+    let character = load_character(&mut app, MANNEQUIN);
+    let motion = app.world().resource::<AssetServer>().load::<MotionAsset>(WALK);
     run_until(&mut app, |a| a.world().resource::<Assets<MotionAsset>>().get(&motion).is_some());
-    let target = app.world_mut().spawn((IkTarget, Transform::from_xyz(0.0, 20.0, -20.0))).id();
+    let target = app.world_mut().spawn((IkTarget, Transform::from_xyz(-0.3, 1.2, 0.4))).id();
     let mut chain = IkChain::new("lowerback", "rfingers", target);
     chain.weight = 0.0;
     app.world_mut().entity_mut(character).insert((MotionPlayer::new(motion), IkChains(vec![chain])));
@@ -223,7 +227,7 @@ fn weight_zero_leaves_the_animation_alone() {
 #[test]
 fn nan_target_is_invalid_and_never_reaches_a_transform() {
     let mut app = app();
-    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
+    let character = load_character(&mut app, MANNEQUIN);
     let target = app.world_mut().spawn((IkTarget, Transform::from_xyz(f32::NAN, 1.0, 2.0))).id();
     app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
     for _ in 0..3 {
@@ -242,8 +246,8 @@ fn nan_target_is_invalid_and_never_reaches_a_transform() {
 #[test]
 fn despawning_targets_and_characters_mid_run() {
     let mut app = app();
-    let character = load_character(&mut app, "acclaim/cmu/02/02.asf");
-    let target = app.world_mut().spawn((IkTarget, Transform::from_xyz(-5.0, 18.0, -25.0))).id();
+    let character = load_character(&mut app, MANNEQUIN);
+    let target = app.world_mut().spawn((IkTarget, Transform::from_xyz(-0.3, 1.1, 0.45))).id();
     app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
     app.update();
     app.world_mut().despawn(target);
@@ -260,7 +264,7 @@ fn despawning_targets_and_characters_mid_run() {
 fn broken_reload_keeps_the_last_good_skeleton() {
     let dir = std::env::temp_dir().join(format!("acclaim_reload_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let good = std::fs::read_to_string("assets/acclaim/cmu/02/02.asf").unwrap();
+    let good = std::fs::read_to_string("assets/mannequin/mannequin.asf").unwrap();
     std::fs::write(dir.join("s.asf"), &good).unwrap();
     let mut app = app_with_root(dir.to_str().unwrap());
     let character = load_character(&mut app, "s.asf");
@@ -268,11 +272,11 @@ fn broken_reload_keeps_the_last_good_skeleton() {
     let handle = app.world().get::<AcclaimCharacter>(character).unwrap().skeleton.clone();
 
     // A broken edit: the load fails with a message naming the line; the old asset stays.
-    std::fs::write(dir.join("s.asf"), good.replace("length 7.59371", "length 7.5x")).unwrap();
+    std::fs::write(dir.join("s.asf"), good.replacen("length 0.430000", "length 0.43x", 1)).unwrap();
     app.world().resource::<AssetServer>().reload("s.asf");
     run_until(&mut app, |a| matches!(a.world().resource::<AssetServer>().load_state(&handle), LoadState::Failed(_)));
     let LoadState::Failed(err) = app.world().resource::<AssetServer>().load_state(&handle) else { unreachable!() };
-    assert!(err.to_string().contains("line 29"), "{err}");
+    assert!(err.to_string().contains("line 28"), "{err}");
     for _ in 0..3 {
         app.update();
     }
@@ -280,11 +284,11 @@ fn broken_reload_keeps_the_last_good_skeleton() {
     assert_eq!(app.world().get::<SpawnedSkeleton>(character).unwrap().bones, bones_before);
 
     // A fixed edit is picked up: the character is rebuilt with the new lengths.
-    std::fs::write(dir.join("s.asf"), good.replace("length 7.59371", "length 9.0")).unwrap();
+    std::fs::write(dir.join("s.asf"), good.replacen("length 0.430000", "length 0.5", 1)).unwrap();
     app.world().resource::<AssetServer>().reload("s.asf");
     run_until(&mut app, |a| {
         let s = skeleton_of(a, character);
-        (s.bones[s.bone_index("lfemur").unwrap()].length - 9.0).abs() < 1e-12
+        (s.bones[s.bone_index("lfemur").unwrap()].length - 0.5).abs() < 1e-12
     });
     assert_ne!(app.world().get::<SpawnedSkeleton>(character).unwrap().bones, bones_before);
 
@@ -301,7 +305,7 @@ fn broken_reload_keeps_the_last_good_skeleton() {
 fn motion_errors_name_the_line() {
     let dir = std::env::temp_dir().join(format!("acclaim_amc_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::copy("assets/acclaim/cmu/02/02.asf", dir.join("02.asf")).unwrap();
+    std::fs::copy("assets/mannequin/mannequin.asf", dir.join("02.asf")).unwrap();
     std::fs::write(dir.join("02_99.amc"), ":FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0 0 0 0 0\nlowerback 1 2\n").unwrap();
     let mut app = app_with_root(dir.to_str().unwrap());
     let handle = app.world().resource::<AssetServer>().load::<MotionAsset>("02_99.amc");
@@ -325,10 +329,13 @@ fn unchanged_goal_is_not_solved_again() {
     assert_eq!(chain_status(&app, character).min_clearance, f64::INFINITY);
     // An obstacle appearing next to the arm triggers a new solve (which now sees it).
     let w = app.world().get::<CharacterWorld>(character).unwrap();
-    let elbow = w.ends[skeleton.bone_index("rhumerus").unwrap()];
+    let (upper, fore) = (skeleton.bone_index("rhumerus").unwrap(), skeleton.bone_index("rradius").unwrap());
+    let elbow = w.ends[upper];
+    // Beside the elbow, off the plane of the upper arm and forearm.
+    let side = (w.ends[upper] - w.starts[upper]).cross(w.ends[fore] - w.starts[fore]).normalize();
     app.world_mut().spawn((
-        Obstacle::new(ObstacleShape::Sphere { radius: 0.5 }),
-        Transform::from_translation(elbow + Vec3::Y * 0.6),
+        Obstacle::new(ObstacleShape::Sphere { radius: 0.03 }),
+        Transform::from_translation(elbow + side * 0.035),
     ));
     app.update();
     app.update();

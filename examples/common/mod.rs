@@ -10,37 +10,41 @@ use bevy::render::view::screenshot::{Screenshot, ScreenshotCaptured};
 use bevy_acclaim_ik::prelude::*;
 use std::path::PathBuf;
 
-/// Skeleton units to metres for the CMU files (a person is about 1.8 m tall).
-pub const SCALE: f64 = 0.056;
+pub mod files;
+pub use files::*;
 
-/// `--screenshot PATH` and `--frames N`.
+/// `--screenshot PATH`, `--frames N`, `--inspector`, and the character's files.
 #[derive(Resource, Debug, Clone, Default)]
 pub struct ExampleArgs {
     pub screenshot: Option<PathBuf>,
     pub frames: u32,
     /// `--inspector`: open the world inspector at start.
     pub inspector: bool,
+    /// `--asf PATH [--amc PATH] [--scale S]`: a skeleton of the user's instead of the mannequin.
+    pub files: CharacterFiles,
 }
 
 impl ExampleArgs {
     pub fn parse() -> Self {
-        let mut a = ExampleArgs { screenshot: None, frames: 120, inspector: false };
+        let mut a = ExampleArgs { screenshot: None, frames: 120, inspector: false, files: CharacterFiles::default() };
         let args: Vec<String> = std::env::args().skip(1).collect();
         let mut i = 0;
         while i < args.len() {
-            match args[i].as_str() {
-                "--screenshot" if i + 1 < args.len() => {
-                    a.screenshot = Some(PathBuf::from(&args[i + 1]));
-                    i += 1;
+            let value = args.get(i + 1).cloned();
+            match (args[i].as_str(), value) {
+                ("--screenshot", Some(v)) => a.screenshot = Some(PathBuf::from(v)),
+                ("--frames", Some(v)) => a.frames = v.parse().unwrap_or(120),
+                ("--asf" | "--amc" | "--scale", Some(v)) => a.files.set(&args[i], &v),
+                ("--inspector", _) => {
+                    a.inspector = true;
+                    i -= 1;
                 }
-                "--frames" if i + 1 < args.len() => {
-                    a.frames = args[i + 1].parse().unwrap_or(120);
-                    i += 1;
+                (other, _) => {
+                    eprintln!("ignoring argument `{other}`");
+                    i -= 1;
                 }
-                "--inspector" => a.inspector = true,
-                other => eprintln!("ignoring argument `{other}`"),
             }
-            i += 1;
+            i += 2;
         }
         a
     }
@@ -68,6 +72,7 @@ pub fn posed_scene_app(title: &str) -> App {
 
 pub fn window_app(title: &str) -> App {
     let mut app = App::new();
+    CharacterFiles::register_source(&mut app);
     app.add_plugins((
         DefaultPlugins.set(WindowPlugin {
             primary_window: Some(Window { title: title.into(), resolution: (1280, 720).into(), ..default() }),
@@ -199,9 +204,10 @@ impl SceneSetup<'_, '_> {
             .id()
     }
 
-    /// Loads CMU subject 02 at [`SCALE`] and spawns it with capsule bones and one chain.
-    pub fn character(&mut self, ball: Entity) -> Character {
-        spawn_character(&mut self.commands, &self.assets, &mut self.materials, ball)
+    /// Loads the scene's character ([`CharacterFiles`]) and spawns it with capsule bones and one
+    /// chain; the mannequin plays `default_motion`.
+    pub fn character(&mut self, ball: Entity, default_motion: &str) -> Character {
+        spawn_character(&mut self.commands, &self.assets, &mut self.materials, ball, default_motion)
     }
 }
 
@@ -296,11 +302,12 @@ pub fn obstacle_mesh(shape: &ObstacleShape) -> Mesh {
     }
 }
 
-/// A CMU character standing at the origin, posed from frame 0 of its motion.
+/// The scene's character (the mannequin, or the user's `--asf`), standing at the origin,
+/// posed from frame 0 of its motion, or from its rest pose lifted onto the ground.
 #[derive(Resource, Debug, Clone)]
 pub struct Character {
     pub entity: Entity,
-    pub motion: Handle<MotionAsset>,
+    pub motion: Option<Handle<MotionAsset>>,
     pub posed: bool,
 }
 
@@ -309,11 +316,10 @@ fn spawn_character(
     assets: &AssetServer,
     materials: &mut Assets<StandardMaterial>,
     ball: Entity,
+    default_motion: &str,
 ) -> Character {
-    let skeleton =
-        assets.load_builder().with_settings(|s: &mut AsfSettings| s.scale = SCALE).load("acclaim/cmu/02/02.asf");
-    let motion =
-        assets.load_builder().with_settings(|s: &mut AmcSettings| s.scale = SCALE).load("acclaim/cmu/02/02_01.amc");
+    let files = ExampleArgs::parse().files;
+    let (skeleton, motion) = (files.skeleton(assets), files.motion(assets, default_motion));
     let material = materials.add(StandardMaterial {
         base_color: Color::srgb(0.85, 0.75, 0.6),
         perceptual_roughness: 0.6,
@@ -331,21 +337,42 @@ fn spawn_character(
     Character { entity, motion, posed: false }
 }
 
-/// Once the motion is in: frame 0 as the base pose, moved over the origin.
+/// Once the skeleton (and motion) are in: frame 0 as the base pose, moved over the origin;
+/// without a motion, the rest pose with its lowest point on the ground.
 pub fn pose_from_first_frame(
     mut character: ResMut<Character>,
     motions: Res<Assets<MotionAsset>>,
-    mut poses: Query<&mut CharacterPose, With<SpawnedSkeleton>>,
+    mut poses: Query<(&mut CharacterPose, &SpawnedSkeleton)>,
     mut panel: ResMut<bevy_acclaim_ik::ui::ControlPanel>,
 ) {
+    use bevy_acclaim_ik::acclaim::Channel;
     if character.posed {
         return;
     }
-    let (Some(m), Ok(mut pose)) = (motions.get(&character.motion), poses.get_mut(character.entity)) else { return };
-    let mut frame = m.motion.frame(0).to_vec();
-    // Root channels are TX TY TZ RX RY RZ: stand over the origin, keep the height.
-    frame[0] = 0.0;
-    frame[2] = 0.0;
+    let Ok((mut pose, spawned)) = poses.get_mut(character.entity) else { return };
+    let skeleton = &spawned.skeleton;
+    let root = &skeleton.bones[0];
+    let slot = |c: Channel| root.dofs.iter().position(|d| *d == c).map(|k| root.dof_offset + k);
+    let frame = match &character.motion {
+        Some(handle) => {
+            let Some(m) = motions.get(handle) else { return };
+            let mut frame = m.motion.frame(0).to_vec();
+            for k in [slot(Channel::Tx), slot(Channel::Tz)].into_iter().flatten() {
+                frame[k] = 0.0;
+            }
+            frame
+        }
+        None => {
+            let mut frame = vec![0.0; skeleton.dof_count];
+            let mut world = Vec::new();
+            bevy_acclaim_ik::kinematics::forward_kinematics(skeleton, &frame, &mut world);
+            let lowest = world.iter().map(|b| b.end.y.min(b.start.y)).fold(0.0, f64::min);
+            if let Some(k) = slot(Channel::Ty) {
+                frame[k] = -lowest;
+            }
+            frame
+        }
+    };
     pose.animated.clone_from(&frame);
     pose.values.clone_from(&frame);
     panel.reset_pose = frame;

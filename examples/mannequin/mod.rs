@@ -8,6 +8,8 @@
 
 #![allow(dead_code)]
 
+pub mod features;
+
 use bevy_acclaim_ik::acclaim::AxisOrder;
 use bevy_acclaim_ik::kinematics::{axis_rotation, euler, euler_angles};
 use glam::{DMat3, DVec3};
@@ -293,11 +295,12 @@ const TOE_OUT: f64 = 6.0;
 /// Half the distance between the feet, at the ball.
 const STANCE: f64 = 0.11;
 
-/// `idle.amc`: six seconds of standing, with two breaths and one shift of the weight from
+/// `idle.amc`: six seconds (721 frames) of standing, with two breaths and one shift of the weight from
 /// foot to foot. The feet stay where they are.
 pub fn idle_frames() -> Vec<Frame> {
     let n = (6.0 * FRAME_RATE) as usize;
-    (0..n)
+    // The last frame closes the loop: it is the first one again.
+    (0..=n)
         .map(|f| {
             let t = f as f64 / FRAME_RATE;
             let shift = (TAU * t / 6.0).sin();
@@ -347,10 +350,11 @@ fn foot_path(t: f64, p: f64, x: f64) -> (DVec3, f64) {
     }
 }
 
-/// `walk.amc`: one walk cycle (two steps) along +z at 1.1 m/s, looping.
+/// `walk.amc`: one walk cycle (two steps, 121 frames) along +z at 1.1 m/s, looping.
 pub fn walk_frames() -> Vec<Frame> {
     let n = (CYCLE * FRAME_RATE) as usize;
-    (0..n)
+    // The last frame closes the loop: the first pose again, one stride on.
+    (0..=n)
         .map(|f| {
             let t = f as f64 / FRAME_RATE;
             let p = (t / CYCLE).fract();
@@ -395,11 +399,30 @@ pub fn walk_amc() -> String {
     amc(&walk_frames(), "walk: one looping cycle along +z")
 }
 
+/// Bevy's `.meta` settings of a motion: its skeleton is `mannequin.asf`.
+fn amc_meta() -> String {
+    format!(
+        "(\n    meta_format_version: \"1.0\",\n    asset: Load(\n        loader: \"bevy_acclaim_ik::ecs::assets::AmcLoader\",\n        settings: (\n            skeleton: \"mannequin.asf\",\n            scale: 1.0,\n            frame_rate: {FRAME_RATE:?},\n        ),\n    ),\n)\n"
+    )
+}
+
+/// The header and first `n` frames of an AMC text.
+pub fn head_frames(amc: &str, n: usize) -> String {
+    let end = amc.find(&format!("\n{}\n", n + 1)).map_or(amc.len(), |i| i + 1);
+    amc[..end].into()
+}
+
 /// Every generated file, by path relative to the repository.
 pub fn files() -> Vec<(&'static str, String)> {
     vec![
         ("assets/mannequin/mannequin.asf", asf()),
         ("assets/mannequin/idle.amc", idle_amc()),
         ("assets/mannequin/walk.amc", walk_amc()),
+        ("assets/mannequin/idle.amc.meta", amc_meta()),
+        ("assets/mannequin/walk.amc.meta", amc_meta()),
+        ("fuzz/seeds/asf/mannequin.asf", asf()),
+        ("fuzz/seeds/asf/features.asf", features::ASF.into()),
+        ("fuzz/seeds/amc/walk_head.amc", head_frames(&walk_amc(), 3)),
+        ("fuzz/seeds/amc/features.amc", features::AMC.into()),
     ]
 }

@@ -1085,8 +1085,8 @@ mod tests {
     fn jacobian_matches_central_differences() {
         let cases = [
             (
-                "assets/acclaim/cmu/02/02.asf",
-                "assets/acclaim/cmu/02/02_01.amc",
+                "assets/mannequin/mannequin.asf",
+                "assets/mannequin/idle.amc",
                 vec![
                     ("lowerback", "rfingers"),
                     ("lfingers", "rfingers"),
@@ -1095,9 +1095,7 @@ mod tests {
                     ("rtoes", "lthumb"),
                 ],
             ),
-            ("tests/data/acclaim/generated/s101.asf", "tests/data/acclaim/generated/s101.amc", vec![]),
-            ("tests/data/acclaim/generated/s102.asf", "tests/data/acclaim/generated/s102.amc", vec![]),
-            ("tests/data/acclaim/generated/s103.asf", "tests/data/acclaim/generated/s103.amc", vec![]),
+            ("assets/mannequin/mannequin.asf", "assets/mannequin/walk.amc", vec![]),
         ];
         let mut rng = Lcg(7);
         let mut checked = 0;
@@ -1154,7 +1152,7 @@ mod tests {
 
     #[test]
     fn solver_fk_matches_forward_kinematics() {
-        let (s, m) = load("assets/acclaim/cmu/07/07-walk.asf", "assets/acclaim/cmu/07/07_05-walk.amc");
+        let (s, m) = load("assets/mannequin/mannequin.asf", "assets/mannequin/walk.amc");
         let chain = Chain::from_names(&s, "root", "lfingers").unwrap();
         let mut solver = IkSolver::new();
         let mut pose = m.frame(40).to_vec();
