@@ -22,12 +22,27 @@ const CASES: &[(&str, &str, &str)] = &[
     ("../shared/acclaim/generated/s101.asf", "../shared/acclaim/generated/s101.amc", "generated_s101"),
     ("../shared/acclaim/generated/s102.asf", "../shared/acclaim/generated/s102.amc", "generated_s102"),
     ("../shared/acclaim/generated/s103.asf", "../shared/acclaim/generated/s103.amc", "generated_s103"),
+    ("../shared/acclaim/framework/skeleton.asf", "../shared/acclaim/framework/IK.amc", "framework_IK_scale0.2"),
+    (
+        "../shared/acclaim/framework/skeleton.asf",
+        "../shared/acclaim/framework/running.amc",
+        "framework_running_scale0.2",
+    ),
 ];
 
+/// The scale a reference was computed at: the number after `scale` in its name, else 1.
+fn reference_scale(name: &str) -> f64 {
+    name.split_once("scale").map_or(1.0, |(_, s)| s.parse().unwrap())
+}
+
 fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
+    load_scaled(asf, amc, 1.0)
+}
+
+fn load_scaled(asf: &str, amc: &str, scale: f64) -> (Skeleton, Motion) {
     let asf = parse_asf(&std::fs::read(asf).unwrap()).unwrap();
     let amc_doc = parse_amc(&std::fs::read(amc).unwrap(), &asf).unwrap();
-    let options = LoadOptions::default();
+    let options = LoadOptions { scale, ..LoadOptions::default() };
     let skeleton = Skeleton::from_asf(&asf, &options);
     let motion = Motion::from_amc(&amc_doc, &skeleton, &options);
     (skeleton, motion)
@@ -37,7 +52,7 @@ fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
 #[ignore = "needs ../shared (CMU files and reference outputs)"]
 fn fk_matches_every_reference() {
     for (asf, amc, name) in CASES {
-        let (skeleton, motion) = load(asf, amc);
+        let (skeleton, motion) = load_scaled(asf, amc, reference_scale(name));
         let csv = std::fs::read_to_string(format!("../shared/reference/fk/{name}.csv")).unwrap();
         let mut world: Vec<BoneWorld> = Vec::new();
         let mut current = usize::MAX;

@@ -7,9 +7,16 @@ use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forw
 use glam::{DQuat, DVec3};
 use proptest::prelude::*;
 
+#[path = "support/random_acclaim.rs"]
+mod random_acclaim;
+
 fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
-    let a = parse_asf(&std::fs::read(asf).unwrap()).unwrap();
-    let m = parse_amc(&std::fs::read(amc).unwrap(), &a).unwrap();
+    load_bytes(&std::fs::read(asf).unwrap(), &std::fs::read(amc).unwrap())
+}
+
+fn load_bytes(asf: &[u8], amc: &[u8]) -> (Skeleton, Motion) {
+    let a = parse_asf(asf).unwrap();
+    let m = parse_amc(amc, &a).unwrap();
     let o = LoadOptions::default();
     let s = Skeleton::from_asf(&a, &o);
     let motion = Motion::from_amc(&m, &s, &o);
@@ -318,13 +325,19 @@ proptest! {
     fn any_target_keeps_the_pose_sane(
         target in weird_target(),
         on_joint in 0usize..40,
-        skeleton in 0usize..2,
+        skeleton in 0usize..4,
+        seed in any::<u64>(),
         chain_pick in 0usize..5,
         with_obstacle in any::<bool>(),
     ) {
         let (s, m) = match skeleton {
             0 => load("assets/mannequin/mannequin.asf", "assets/mannequin/idle.amc"),
-            _ => load("assets/mannequin/mannequin.asf", "assets/mannequin/walk.amc"),
+            1 => load("assets/mannequin/mannequin.asf", "assets/mannequin/walk.amc"),
+            // Random skeletons of our own: any tree, axis order, dof subset and unit.
+            _ => {
+                let g = random_acclaim::generate(seed);
+                load_bytes(g.asf.as_bytes(), g.amc.as_bytes())
+            }
         };
         let base = m.frame(0).to_vec();
         let n = s.bones.len();

@@ -57,7 +57,8 @@ pub fn generate(seed: u64) -> Generated {
 /// frames (at least 1); everything else comes from `seed`.
 pub fn generate_sized(seed: u64, bones: usize, frames: usize) -> Generated {
     let (bones, frames) = (bones.max(1), frames.max(1));
-    let mut g = Gen { rng: Rng(seed ^ 0x5EED_ACC1_A1A0_0001), out: String::new(), eol: 0, sep: 0, indent: "", comments: 0.0 };
+    let rng = Rng(seed ^ 0x5EED_ACC1_A1A0_0001);
+    let mut g = Gen { rng, out: String::new(), eol: 0, sep: 0, indent: "", comments: 0.0 };
     let mut model = random_model(&mut g.rng, bones);
     g.restyle();
     write_asf(&mut g, &mut model, seed);
@@ -159,8 +160,8 @@ struct Model {
     motion: Vec<Vec<Vec<f64>>>,
 }
 
-const WORDS: [&str; 12] =
-    ["lfemur", "rtibia", "thorax", "lhand", "neck", "rclavicle", "lowerback", "toes", "Head", "finger", "thumb", "wrist"];
+/// Bone names are one of these plus the bone's number, so never `root`, `begin`, `end` or a number.
+const WORDS: [&str; 8] = ["lfemur", "rtibia", "thorax", "lhand", "neck", "rclavicle", "Head", "thumb"];
 
 fn random_order(r: &mut Rng) -> [usize; 3] {
     let mut o = [0, 1, 2];
@@ -192,14 +193,17 @@ fn random_model(r: &mut Rng, bones: usize) -> Model {
     }
     let bones = (1..=bones)
         .map(|i| {
-            let direction = match r.below(10) {
+            let kind = r.below(10);
+            let v = loop {
+                let v: V3 = std::array::from_fn(|_| r.range(-3.0, 3.0));
+                if norm(v) > 0.1 {
+                    break v;
+                }
+            };
+            let direction = match kind {
                 0 => [0.0; 3],
-                d => loop {
-                    let v: V3 = std::array::from_fn(|_| r.range(-3.0, 3.0));
-                    if norm(v) > 0.1 {
-                        break if d <= 3 { normalize(v) } else { v };
-                    }
-                },
+                1..=3 => normalize(v),
+                _ => v,
             };
             let length = if r.chance(0.05) { 0.0 } else { r.range(0.0, 3.0) };
             let axis = if r.chance(0.2) { [0.0; 3] } else { std::array::from_fn(|_| angle(r)) };
@@ -268,8 +272,9 @@ fn write_asf(g: &mut Gen, m: &mut Model, seed: u64) {
         let s = g.join(&[":name".to_string(), format!("gen{seed:016x}")]);
         g.line(0, &s);
     }
-    let mass = if g.rng.chance(0.2) { "kg".to_string() } else { g.num(0.5 + g.rng.unit()) };
-    let length = g.num(0.1 + g.rng.unit());
+    let (mass, length) = (0.5 + g.rng.unit(), 0.1 + g.rng.unit());
+    let mass = if g.rng.chance(0.2) { "kg".to_string() } else { g.num(mass) };
+    let length = g.num(length);
     let mut units = vec![
         g.join(&["mass", mass.as_str()]),
         g.join(&["length", length.as_str()]),
@@ -372,7 +377,9 @@ fn write_amc(g: &mut Gen, m: &mut Model, frames: usize) {
             g.rng.shuffle(&mut order);
         }
         for &i in &order {
-            let (dofs, limits) = if i == 0 { (&m.root_order, &[][..]) } else { (&m.bones[i - 1].dofs, &m.bones[i - 1].limits[..]) };
+            let bone = i.checked_sub(1).map(|b| &m.bones[b]);
+            let dofs = bone.map_or(&m.root_order[..], |b| &b.dofs[..]);
+            let limits = bone.map_or(&[][..], |b| &b.limits[..]);
             let mut line = vec![bone_name(m, i).to_string()];
             for (k, &d) in dofs.iter().enumerate() {
                 let (lo, hi) = limits.get(k).copied().unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
@@ -391,7 +398,7 @@ fn write_amc(g: &mut Gen, m: &mut Model, frames: usize) {
                 let raw = g.rng.range(a, b);
                 let mut v = raw;
                 let mut s = g.num_mut(&mut v);
-                if !(lo <= v && v <= hi) {
+                if !(lo..=hi).contains(&v) {
                     // Rounding left the range: write the clamped value exactly.
                     v = raw.clamp(lo, hi);
                     s = format!("{v}");
@@ -411,7 +418,7 @@ fn write_amc(g: &mut Gen, m: &mut Model, frames: usize) {
 struct Rng(u64);
 
 impl Rng {
-    fn next(&mut self) -> u64 {
+    fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
         z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
@@ -421,7 +428,7 @@ impl Rng {
 
     /// Uniform in [0, 1).
     fn unit(&mut self) -> f64 {
-        (self.next() >> 11) as f64 / (1u64 << 53) as f64
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 
     fn range(&mut self, lo: f64, hi: f64) -> f64 {
@@ -430,7 +437,7 @@ impl Rng {
 
     /// Uniform in 0..n (n > 0).
     fn below(&mut self, n: usize) -> usize {
-        (self.next() % n as u64) as usize
+        (self.next_u64() % n as u64) as usize
     }
 
     fn chance(&mut self, p: f64) -> bool {

@@ -1037,6 +1037,11 @@ fn limit_step(delta: &mut [f64], max: f64) {
     }
 }
 
+/// Random valid ASF/AMC files of the project's own, for the tests below.
+#[cfg(test)]
+#[path = "../../../tests/support/random_acclaim.rs"]
+mod random_acclaim;
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1045,8 +1050,12 @@ mod tests {
 
     fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
         let root = env!("CARGO_MANIFEST_DIR");
-        let a = parse_asf(&std::fs::read(format!("{root}/{asf}")).unwrap()).unwrap();
-        let m = parse_amc(&std::fs::read(format!("{root}/{amc}")).unwrap(), &a).unwrap();
+        load_bytes(&std::fs::read(format!("{root}/{asf}")).unwrap(), &std::fs::read(format!("{root}/{amc}")).unwrap())
+    }
+
+    fn load_bytes(asf: &[u8], amc: &[u8]) -> (Skeleton, Motion) {
+        let a = parse_asf(asf).unwrap();
+        let m = parse_amc(amc, &a).unwrap();
         let o = LoadOptions::default();
         let s = Skeleton::from_asf(&a, &o);
         let motion = Motion::from_amc(&m, &s, &o);
@@ -1097,10 +1106,23 @@ mod tests {
             ),
             ("assets/mannequin/mannequin.asf", "assets/mannequin/walk.amc", vec![]),
         ];
+        // Random skeletons of our own: any tree, axis order, dof subset and unit.
+        let generated: Vec<_> = [3, 11, 29, 47].map(random_acclaim::generate).into();
         let mut rng = Lcg(7);
         let mut checked = 0;
-        for (asf, amc, named) in cases {
-            let (s, m) = load(asf, amc);
+        let files = cases
+            .into_iter()
+            .map(|(asf, amc, named)| {
+                let root = env!("CARGO_MANIFEST_DIR");
+                (
+                    std::fs::read(format!("{root}/{asf}")).unwrap(),
+                    std::fs::read(format!("{root}/{amc}")).unwrap(),
+                    named,
+                )
+            })
+            .chain(generated.iter().map(|g| (g.asf.clone().into_bytes(), g.amc.clone().into_bytes(), vec![])));
+        for (asf, amc, named) in files {
+            let (s, m) = load_bytes(&asf, &amc);
             let mut pairs: Vec<(usize, usize)> =
                 named.iter().map(|(a, b)| (s.bone_index(a).unwrap(), s.bone_index(b).unwrap())).collect();
             if pairs.is_empty() {
@@ -1141,7 +1163,7 @@ mod tests {
                         let fd = (tip(&mut probe, &s, &a, end) - tip(&mut probe, &s, &b, end)) / (2.0 * h);
                         let col = solver.jac[k];
                         let err = (fd - col).length() / scale;
-                        assert!(err <= 1e-6, "{asf} chain {start}->{end} dof {k}: {col} vs {fd}");
+                        assert!(err <= 1e-6, "{:?} chain {start}->{end} dof {k}: {col} vs {fd}", s.name);
                         checked += 1;
                     }
                 }
