@@ -48,7 +48,7 @@ fn ik_setup() -> (Skeleton, Vec<f64>, Chain, Vec<Target>) {
         return (skeleton, pose, chain, targets);
     }
     let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
-    let amc = parse_amc(&std::fs::read("assets/mannequin/idle.amc").unwrap(), &asf).unwrap();
+    let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
     let options = LoadOptions::default();
     let skeleton = Skeleton::from_asf(&asf, &options);
     let motion = Motion::from_amc(&amc, &skeleton, &options);
@@ -56,7 +56,10 @@ fn ik_setup() -> (Skeleton, Vec<f64>, Chain, Vec<Target>) {
     let mut world = Vec::new();
     let targets = (0..100)
         .map(|f| {
-            forward_kinematics(&skeleton, motion.frame(f * 7), &mut world);
+            // The arm and spine of walk frame f, the root where frame 0 has it (TX TY TZ first).
+            let mut pose = motion.frame(f).to_vec();
+            pose[..3].copy_from_slice(&motion.frame(0)[..3]);
+            forward_kinematics(&skeleton, &pose, &mut world);
             Target::at(world[chain.end].end)
         })
         .collect();

@@ -63,10 +63,11 @@ fn parse_args() -> Result<Args, String> {
             "--frames" => a.frames = value("--frames")?,
             "--threads" => a.threads = Some(value("--threads")?),
             "--headless" => a.headless = true,
-            "--asf" | "--amc" | "--scale" => {
+            "--asf" | "--scale" => {
                 let v = it.next().ok_or(format!("{flag} needs a value"))?;
                 a.files.set(flag, v);
             }
+            "--amc" => return Err("the crowd plays no motion: it takes --asf and --scale only".into()),
             "--bones" => a.bones = true,
             // Accepted by every window example (see reach_ball); the crowd ignores them headless.
             "--screenshot" => {
@@ -87,7 +88,8 @@ fn grid(i: usize, n: usize) -> Vec3 {
     Vec3::new((i % side) as f32, 0.0, (i / side) as f32) * SPACING
 }
 
-/// Height of the root over the ground, metres.
+/// Height of the root over the ground, metres: the mannequin's, and about a CMU subject's
+/// at `--scale 0.0564`.
 const HIP_HEIGHT: f32 = 0.97;
 
 fn setup(mut commands: Commands, assets: Res<AssetServer>, args: Res<CrowdArgs>) {
@@ -217,7 +219,7 @@ fn main() {
         }
     };
     let mut app = App::new();
-    files::CharacterFiles::register_source(&mut app);
+    args.files.register_sources(&mut app);
     if args.headless {
         let task_pool = TaskPoolPlugin { task_pool_options: compute_heavy(args.threads) };
         app.add_plugins((MinimalPlugins.set(task_pool), AssetPlugin::default(), TransformPlugin));

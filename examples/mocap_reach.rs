@@ -1,4 +1,4 @@
-//! A CMU walk plays in a loop while the right arm keeps reaching for the ball; the
+//! The mannequin's walk (or `--asf A --amc M`) plays in a loop while the right arm keeps reaching for the ball; the
 //! panel's weight slider blends from pure animation (0) to pure IK (1).
 //!
 //! `cargo run --release --features inspector --example mocap_reach`
@@ -10,7 +10,7 @@ use bevy_acclaim_ik::prelude::*;
 use common::*;
 
 fn main() {
-    window_app("bevy_acclaim_ik: mocap_reach").add_systems(Startup, setup).run();
+    posed_scene_app("bevy_acclaim_ik: mocap_reach").add_systems(Startup, setup).run();
 }
 
 fn setup(mut scene: SceneSetup) {
@@ -30,4 +30,5 @@ fn setup(mut scene: SceneSetup) {
     }
     scene.panel.character = Some(character.entity);
     scene.panel.show_weight = true;
+    scene.commands.insert_resource(character);
 }

@@ -1,4 +1,4 @@
-//! A CMU character reaches for a ball you drag with the mouse.
+//! The mannequin (or `--asf PATH [--amc PATH] [--scale S]`) reaches for a ball you drag with the mouse.
 //!
 //! `cargo run --release --features inspector --example reach_ball`
 //!

@@ -15,9 +15,13 @@ fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
 }
 
 fn load_bytes(asf: &[u8], amc: &[u8]) -> (Skeleton, Motion) {
+    load_scaled(asf, amc, 1.0)
+}
+
+fn load_scaled(asf: &[u8], amc: &[u8], scale: f64) -> (Skeleton, Motion) {
     let a = parse_asf(asf).unwrap();
     let m = parse_amc(amc, &a).unwrap();
-    let o = LoadOptions::default();
+    let o = LoadOptions { scale, ..LoadOptions::default() };
     let s = Skeleton::from_asf(&a, &o);
     let motion = Motion::from_amc(&m, &s, &o);
     (s, motion)
@@ -26,12 +30,16 @@ fn load_bytes(asf: &[u8], amc: &[u8]) -> (Skeleton, Motion) {
 /// The mannequin standing (idle frame 0), at CMU 02's size: at scale 18 its femur is as
 /// long as 02's, so the distances below mean the same on both skeletons.
 fn mannequin() -> (Skeleton, Vec<f64>) {
-    let a = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
-    let m = parse_amc(&std::fs::read("assets/mannequin/idle.amc").unwrap(), &a).unwrap();
-    let o = LoadOptions { scale: MANNEQUIN_SCALE, ..LoadOptions::default() };
-    let s = Skeleton::from_asf(&a, &o);
-    let p = Motion::from_amc(&m, &s, &o).frame(0).to_vec();
+    let (s, m) = mannequin_motion("idle");
+    let p = m.frame(0).to_vec();
     (s, p)
+}
+
+/// The mannequin at [`MANNEQUIN_SCALE`] with one of its motions.
+fn mannequin_motion(motion: &str) -> (Skeleton, Motion) {
+    let asf = std::fs::read("assets/mannequin/mannequin.asf").unwrap();
+    let amc = std::fs::read(format!("assets/mannequin/{motion}.amc")).unwrap();
+    load_scaled(&asf, &amc, MANNEQUIN_SCALE)
 }
 
 const MANNEQUIN_SCALE: f64 = 18.0;
@@ -331,8 +339,8 @@ proptest! {
         with_obstacle in any::<bool>(),
     ) {
         let (s, m) = match skeleton {
-            0 => load("assets/mannequin/mannequin.asf", "assets/mannequin/idle.amc"),
-            1 => load("assets/mannequin/mannequin.asf", "assets/mannequin/walk.amc"),
+            0 => mannequin_motion("idle"),
+            1 => mannequin_motion("walk"),
             // Random skeletons of our own: any tree, axis order, dof subset and unit.
             _ => {
                 let g = random_acclaim::generate(seed);

@@ -23,7 +23,7 @@ fn world(skeleton: &Skeleton, pose: &[f64]) -> Vec<BoneWorld> {
 }
 
 fn bone(skeleton: &Skeleton, name: &str) -> usize {
-    skeleton.bones.iter().position(|b| b.name == name).unwrap_or_else(|| panic!("no bone {name}"))
+    skeleton.bone_index(name).unwrap_or_else(|| panic!("no bone {name}"))
 }
 
 #[test]
@@ -68,6 +68,16 @@ fn skeleton_is_a_humanoid_in_metres_with_limits() {
     assert!((height - 1.75).abs() < 0.02, "height {height}");
     let span = rest[bone(&skeleton, "lfingers")].end.x - rest[bone(&skeleton, "rfingers")].end.x;
     assert!((1.6..1.9).contains(&span), "arm span {span}");
+}
+
+#[test]
+fn the_generator_authors_inside_the_limits() {
+    // Clamping would bend the authored curves (and could lift a planted foot).
+    for (motion, frames) in [("idle", mannequin::idle_frames()), ("walk", mannequin::walk_frames())] {
+        let worst = frames.iter().map(mannequin::Frame::clamped).fold(0.0, f64::max);
+        println!("{motion}: largest cut to a limit {worst:.3}°");
+        assert!(worst < 1.0, "{motion}: a value was cut by {worst}° to its limits");
+    }
 }
 
 #[test]

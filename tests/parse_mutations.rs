@@ -1,8 +1,10 @@
 //! Mutated files never make the readers panic, and every error names a line: the project's
 //! own files always, and real files from `../shared` where it is present.
 
-#[path = "../examples/mannequin/features.rs"]
-mod features;
+#[path = "../examples/mannequin/mod.rs"]
+mod mannequin;
+
+use mannequin::features;
 
 use bevy_acclaim_ik::acclaim::{ParseError, parse_amc, parse_asf};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
@@ -14,19 +16,7 @@ fn read(p: &str) -> Vec<u8> {
 
 /// The first `frames` frames of an AMC file.
 fn head_frames(amc: &[u8], frames: usize) -> Vec<u8> {
-    let text = String::from_utf8_lossy(amc);
-    let mut out = String::new();
-    let mut seen = 0;
-    for line in text.split_inclusive('\n') {
-        if line.trim().parse::<u32>().is_ok() {
-            seen += 1;
-            if seen > frames {
-                break;
-            }
-        }
-        out.push_str(line);
-    }
-    out.into_bytes()
+    mannequin::head_frames(&String::from_utf8_lossy(amc), frames).into_bytes()
 }
 
 #[derive(Debug, Clone)]

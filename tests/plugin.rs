@@ -378,3 +378,32 @@ fn a_solve_cut_short_by_the_iteration_cap_goes_on_next_frame() {
     // Nothing moves, yet each frame's single iteration carries on from the last.
     run_until(&mut app, |a| chain_status(a, character).converged);
 }
+
+#[test]
+fn a_looping_walk_walks_on_and_in_place_stays_on_the_spot() {
+    let mut app = app();
+    let character = load_character(&mut app, MANNEQUIN);
+    let motion = app.world().resource::<AssetServer>().load::<MotionAsset>(WALK);
+    run_until(&mut app, |a| a.world().resource::<Assets<MotionAsset>>().get(&motion).is_some());
+    app.world_mut().entity_mut(character).insert(MotionPlayer::new(motion));
+    // The mannequin's root channels are TX TY TZ RX RY RZ.
+    let root = |app: &App| {
+        let v = &app.world().get::<CharacterPose>(character).unwrap().animated;
+        (v[0], v[2])
+    };
+    // 1.5 s at 240 Hz: one and a half laps of a one-second cycle at 1.1 m/s, never stepping back.
+    let (mut z, mut step_back) = (root(&app).1, 0.0f64);
+    for _ in 0..360 {
+        app.update();
+        let now = root(&app).1;
+        step_back = step_back.max(z - now);
+        z = now;
+    }
+    assert!((z - 1.65).abs() < 0.05, "root at z = {z} after 1.5 s");
+    assert!(step_back <= 0.0, "the root stepped back by {step_back} at the loop");
+    app.world_mut().get_mut::<MotionPlayer>(character).unwrap().in_place = true;
+    for _ in 0..100 {
+        app.update();
+        assert_eq!(root(&app), (0.0, 0.0));
+    }
+}

@@ -66,8 +66,14 @@ fn fixed_seeds_cover_large_skeletons() {
 fn the_reference_is_not_the_reader() {
     // A changed number in the text must show as an FK difference: the reference is computed
     // from the generator's own data, not from what the reader makes of the file.
-    let g = (0..64).map(generate).find(|g| g.asf.contains("length 1")).expect("a bone of length 1.x");
-    let mut bent = g.clone();
-    bent.asf = g.asf.replacen("length 1", "length 2", 1);
-    assert!(worst_fk_error(&bent) > 1e-3);
+    let g = generate(7);
+    let mut moved = g.clone();
+    let lines: Vec<String> = g
+        .asf
+        .split_inclusive('\n')
+        .map(|l| if l.trim_start().starts_with("position") { "  position 100 100 100\n".into() } else { l.into() })
+        .collect();
+    moved.asf = lines.concat();
+    assert_ne!(moved.asf, g.asf, "no root position line");
+    assert!(worst_fk_error(&moved) > 1.0);
 }

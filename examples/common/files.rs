@@ -3,50 +3,68 @@
 
 #![allow(dead_code)]
 
+use bevy::asset::io::{AssetSource, AssetSourceBuilder};
 use bevy::prelude::*;
 use bevy_acclaim_ik::prelude::*;
+use std::path::{Path, PathBuf};
 
-/// Asset source of files named on the command line: the file system from its root.
-pub const USER_SOURCE: &str = "user";
-const USER_PREFIX: &str = "user://";
+/// The mannequin, in metres.
+pub const MANNEQUIN: &str = "mannequin/mannequin.asf";
+/// Asset sources of files named on the command line, each rooted at the file's folder.
+const ASF_SOURCE: &str = "user-asf";
+const AMC_SOURCE: &str = "user-amc";
 
 /// Which skeleton and motion a scene loads: the project's mannequin (metres), or
 /// `--asf PATH [--amc PATH] [--scale S]`, for example a CMU subject at `--scale 0.0564`.
 #[derive(Debug, Clone, Default)]
 pub struct CharacterFiles {
-    /// Asset path of the `.asf`, if the user named one.
-    pub asf: Option<String>,
-    /// Asset path of the `.amc`, if the user named one.
-    pub amc: Option<String>,
-    /// Scale of the user's files (1 for the mannequin, which is in metres).
+    /// The user's `.asf`, if named.
+    pub asf: Option<PathBuf>,
+    /// The user's `.amc`, if named.
+    pub amc: Option<PathBuf>,
+    /// Scale of the user's files (the mannequin is in metres already).
     pub scale: Option<f64>,
 }
 
-/// The mannequin, in metres.
-pub const MANNEQUIN: &str = "mannequin/mannequin.asf";
-
 impl CharacterFiles {
-    /// Reads one `--asf`, `--amc` or `--scale` value.
+    /// Reads one `--asf`, `--amc` or `--scale` value; a bad one ends the program.
     pub fn set(&mut self, flag: &str, value: &str) {
+        let fail = |why: String| -> ! {
+            eprintln!("{flag} {value}: {why}");
+            std::process::exit(2)
+        };
         match flag {
             "--scale" => match value.parse::<f64>() {
                 Ok(s) if s.is_finite() && s > 0.0 => self.scale = Some(s),
-                _ => eprintln!("--scale needs a positive number, not `{value}`"),
+                _ => fail("needs a positive number".into()),
             },
-            _ => match std::fs::canonicalize(value) {
-                // Files of the user's are read through the `user://` source, rooted at `/`.
-                Ok(p) => {
-                    let path = format!("{USER_PREFIX}{}", p.to_string_lossy().trim_start_matches('/'));
-                    if flag == "--asf" { self.asf = Some(path) } else { self.amc = Some(path) }
+            _ => {
+                let path = std::fs::canonicalize(value).unwrap_or_else(|e| fail(e.to_string()));
+                if path.parent().is_none() || path.file_name().is_none() {
+                    fail("not a file".into());
                 }
-                Err(e) => eprintln!("{flag} {value}: {e}"),
-            },
+                if flag == "--asf" { self.asf = Some(path) } else { self.amc = Some(path) }
+            }
         }
     }
 
-    /// Registers [`USER_SOURCE`]; call before `DefaultPlugins`.
-    pub fn register_source(app: &mut App) {
-        app.register_asset_source(USER_SOURCE, bevy::asset::io::AssetSourceBuilder::platform_default("/", None));
+    /// Ends the program on combinations that cannot work.
+    pub fn check(&self) {
+        if self.amc.is_some() && self.asf.is_none() {
+            eprintln!("--amc needs the --asf it was recorded on");
+            std::process::exit(2);
+        }
+    }
+
+    /// Registers an asset source for each file the user named (no watcher); call before
+    /// `DefaultPlugins`.
+    pub fn register_sources(&self, app: &mut App) {
+        for (id, file) in [(ASF_SOURCE, &self.asf), (AMC_SOURCE, &self.amc)] {
+            if let Some(dir) = file.as_deref().and_then(Path::parent) {
+                let reader = AssetSource::get_default_reader(dir.to_string_lossy().into_owned());
+                app.register_asset_source(id, AssetSourceBuilder::new(reader));
+            }
+        }
     }
 
     /// Scale of the skeleton and motion.
@@ -64,27 +82,32 @@ impl CharacterFiles {
     /// under `assets/mannequin/`). A user's `.asf` without `--amc` has none.
     pub fn motion(&self, assets: &AssetServer, default_motion: &str) -> Option<Handle<MotionAsset>> {
         let amc = match (&self.asf, &self.amc) {
-            (None, None) => format!("mannequin/{default_motion}"),
-            (_, amc) => amc.clone()?,
+            (None, _) => format!("mannequin/{default_motion}"),
+            (Some(_), None) => return None,
+            (Some(_), Some(amc)) => source_path(AMC_SOURCE, amc),
         };
         let scale = self.scale();
-        // A user's motion reads the skeleton named here, wherever the two files are
-        // (`/…` is rooted in the `user://` source); the mannequin's `.meta` names its own.
-        let skeleton = self.asf.as_ref().map(|_| format!("/{}", self.asf_path().trim_start_matches(USER_PREFIX)));
-        Some(
-            assets
-                .load_builder()
-                .with_settings(move |s: &mut AmcSettings| {
-                    s.scale = scale;
-                    if let Some(skeleton) = &skeleton {
-                        s.skeleton.clone_from(skeleton);
-                    }
-                })
-                .load(amc),
-        )
+        // A user's motion reads the skeleton named here, wherever the two files are; the
+        // mannequin's `.meta` names its own.
+        let skeleton = self.asf.is_some().then(|| self.asf_path());
+        let handle = assets
+            .load_builder()
+            .with_settings(move |s: &mut AmcSettings| {
+                s.scale = scale;
+                if let Some(skeleton) = &skeleton {
+                    s.skeleton.clone_from(skeleton);
+                }
+            })
+            .load(amc);
+        Some(handle)
     }
 
     fn asf_path(&self) -> String {
-        self.asf.clone().unwrap_or_else(|| MANNEQUIN.into())
+        self.asf.as_ref().map_or_else(|| MANNEQUIN.into(), |p| source_path(ASF_SOURCE, p))
     }
+}
+
+/// `source://file-name` of a file whose folder is the source's root.
+fn source_path(source: &str, file: &Path) -> String {
+    format!("{source}://{}", file.file_name().unwrap_or_default().to_string_lossy())
 }

@@ -27,25 +27,25 @@ pub struct ExampleArgs {
 impl ExampleArgs {
     pub fn parse() -> Self {
         let mut a = ExampleArgs { screenshot: None, frames: 120, inspector: false, files: CharacterFiles::default() };
-        let args: Vec<String> = std::env::args().skip(1).collect();
-        let mut i = 0;
-        while i < args.len() {
-            let value = args.get(i + 1).cloned();
-            match (args[i].as_str(), value) {
-                ("--screenshot", Some(v)) => a.screenshot = Some(PathBuf::from(v)),
-                ("--frames", Some(v)) => a.frames = v.parse().unwrap_or(120),
-                ("--asf" | "--amc" | "--scale", Some(v)) => a.files.set(&args[i], &v),
-                ("--inspector", _) => {
-                    a.inspector = true;
-                    i -= 1;
+        let mut args = std::env::args().skip(1);
+        while let Some(flag) = args.next() {
+            match flag.as_str() {
+                "--inspector" => a.inspector = true,
+                "--screenshot" | "--frames" | "--asf" | "--amc" | "--scale" => {
+                    let Some(value) = args.next() else {
+                        eprintln!("{flag} needs a value");
+                        std::process::exit(2);
+                    };
+                    match flag.as_str() {
+                        "--screenshot" => a.screenshot = Some(PathBuf::from(value)),
+                        "--frames" => a.frames = value.parse().unwrap_or(120),
+                        _ => a.files.set(&flag, &value),
+                    }
                 }
-                (other, _) => {
-                    eprintln!("ignoring argument `{other}`");
-                    i -= 1;
-                }
+                other => eprintln!("ignoring argument `{other}`"),
             }
-            i += 2;
         }
+        a.files.check();
         a
     }
 }
@@ -72,7 +72,9 @@ pub fn posed_scene_app(title: &str) -> App {
 
 pub fn window_app(title: &str) -> App {
     let mut app = App::new();
-    CharacterFiles::register_source(&mut app);
+    let args = ExampleArgs::parse();
+    args.files.register_sources(&mut app);
+    app.insert_resource(args);
     app.add_plugins((
         DefaultPlugins.set(WindowPlugin {
             primary_window: Some(Window { title: title.into(), resolution: (1280, 720).into(), ..default() }),
@@ -88,7 +90,7 @@ pub fn window_app(title: &str) -> App {
 
 impl Plugin for ExamplePlugin {
     fn build(&self, app: &mut App) {
-        let args = ExampleArgs::parse();
+        let args = app.world().get_resource::<ExampleArgs>().cloned().unwrap_or_else(ExampleArgs::parse);
         app.insert_resource(bevy_acclaim_ik::ui::InspectorOpen(args.inspector))
             .insert_resource(ScreenshotState { due: args.frames, ..default() })
             .insert_resource(args)
@@ -166,6 +168,7 @@ pub struct SceneSetup<'w, 's> {
     meshes: ResMut<'w, Assets<Mesh>>,
     materials: ResMut<'w, Assets<StandardMaterial>>,
     pub panel: ResMut<'w, bevy_acclaim_ik::ui::ControlPanel>,
+    args: Res<'w, ExampleArgs>,
 }
 
 impl SceneSetup<'_, '_> {
@@ -207,7 +210,8 @@ impl SceneSetup<'_, '_> {
     /// Loads the scene's character ([`CharacterFiles`]) and spawns it with capsule bones and one
     /// chain; the mannequin plays `default_motion`.
     pub fn character(&mut self, ball: Entity, default_motion: &str) -> Character {
-        spawn_character(&mut self.commands, &self.assets, &mut self.materials, ball, default_motion)
+        let files = &self.args.files;
+        spawn_character(&mut self.commands, &self.assets, &mut self.materials, ball, files, default_motion)
     }
 }
 
@@ -316,9 +320,9 @@ fn spawn_character(
     assets: &AssetServer,
     materials: &mut Assets<StandardMaterial>,
     ball: Entity,
+    files: &CharacterFiles,
     default_motion: &str,
 ) -> Character {
-    let files = ExampleArgs::parse().files;
     let (skeleton, motion) = (files.skeleton(assets), files.motion(assets, default_motion));
     let material = materials.add(StandardMaterial {
         base_color: Color::srgb(0.85, 0.75, 0.6),
@@ -345,19 +349,19 @@ pub fn pose_from_first_frame(
     mut poses: Query<(&mut CharacterPose, &SpawnedSkeleton)>,
     mut panel: ResMut<bevy_acclaim_ik::ui::ControlPanel>,
 ) {
-    use bevy_acclaim_ik::acclaim::Channel;
     if character.posed {
         return;
     }
     let Ok((mut pose, spawned)) = poses.get_mut(character.entity) else { return };
     let skeleton = &spawned.skeleton;
     let root = &skeleton.bones[0];
-    let slot = |c: Channel| root.dofs.iter().position(|d| *d == c).map(|k| root.dof_offset + k);
+    let slot =
+        |axis: usize| root.dofs.iter().position(|d| d.translation_axis() == Some(axis)).map(|k| root.dof_offset + k);
     let frame = match &character.motion {
         Some(handle) => {
             let Some(m) = motions.get(handle) else { return };
             let mut frame = m.motion.frame(0).to_vec();
-            for k in [slot(Channel::Tx), slot(Channel::Tz)].into_iter().flatten() {
+            for k in [slot(0), slot(2)].into_iter().flatten() {
                 frame[k] = 0.0;
             }
             frame
@@ -367,7 +371,7 @@ pub fn pose_from_first_frame(
             let mut world = Vec::new();
             bevy_acclaim_ik::kinematics::forward_kinematics(skeleton, &frame, &mut world);
             let lowest = world.iter().map(|b| b.end.y.min(b.start.y)).fold(0.0, f64::min);
-            if let Some(k) = slot(Channel::Ty) {
+            if let Some(k) = slot(1) {
                 frame[k] = -lowest;
             }
             frame

@@ -185,19 +185,27 @@ pub fn asf() -> String {
 pub struct Frame {
     root: [f64; 6],
     dofs: Vec<Vec<f64>>,
+    clamped: f64,
 }
 
 impl Frame {
     fn rest() -> Self {
-        Self { root: [0.0; 6], dofs: BONES.iter().map(|b| vec![0.0; b.dofs.len()]).collect() }
+        Self { root: [0.0; 6], dofs: BONES.iter().map(|b| vec![0.0; b.dofs.len()]).collect(), clamped: 0.0 }
     }
 
+    /// Sets a bone's dofs, clamped into its limits; `clamped` keeps the largest cut.
     fn set(&mut self, name: &str, values: &[f64]) {
         let i = BONES.iter().position(|b| b.name == name).expect("a mannequin bone");
         for (k, v) in values.iter().enumerate() {
             let (_, lo, hi) = BONES[i].dofs[k];
             self.dofs[i][k] = v.clamp(lo, hi);
+            self.clamped = self.clamped.max((v - self.dofs[i][k]).abs());
         }
+    }
+
+    /// The largest amount, in degrees, by which a value was cut to its limits.
+    pub fn clamped(&self) -> f64 {
+        self.clamped
     }
 
     fn root_rotation(&self) -> DMat3 {
@@ -406,10 +414,20 @@ fn amc_meta() -> String {
     )
 }
 
-/// The header and first `n` frames of an AMC text.
+/// The header and first `n` frames of an AMC text (frames start at lines holding a number).
 pub fn head_frames(amc: &str, n: usize) -> String {
-    let end = amc.find(&format!("\n{}\n", n + 1)).map_or(amc.len(), |i| i + 1);
-    amc[..end].into()
+    let mut seen = 0;
+    let mut out = String::new();
+    for line in amc.split_inclusive('\n') {
+        if line.trim().parse::<u64>().is_ok() {
+            seen += 1;
+            if seen > n {
+                break;
+            }
+        }
+        out.push_str(line);
+    }
+    out
 }
 
 /// Every generated file, by path relative to the repository.
@@ -423,6 +441,6 @@ pub fn files() -> Vec<(&'static str, String)> {
         ("fuzz/seeds/asf/mannequin.asf", asf()),
         ("fuzz/seeds/asf/features.asf", features::ASF.into()),
         ("fuzz/seeds/amc/walk_head.amc", head_frames(&walk_amc(), 3)),
-        ("fuzz/seeds/amc/features.amc", features::AMC.into()),
+        ("fuzz/seeds/amc/idle_head.amc", head_frames(&idle_amc(), 2)),
     ]
 }

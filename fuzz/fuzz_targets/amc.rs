@@ -1,16 +1,16 @@
 #![no_main]
-//! AMC reader, motion model and FK on arbitrary bytes, against a CMU skeleton.
+//! AMC reader, motion model and FK on arbitrary bytes, against the mannequin skeleton.
 
 use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
 use libfuzzer_sys::fuzz_target;
 use std::sync::OnceLock;
 
-static ASF: &[u8] = include_bytes!("../../assets/acclaim/cmu/02/02.asf");
+static ASF: &[u8] = include_bytes!("../../assets/mannequin/mannequin.asf");
 
 fuzz_target!(|data: &[u8]| {
     static PARSED: OnceLock<bevy_acclaim_ik::acclaim::Asf> = OnceLock::new();
-    let asf = PARSED.get_or_init(|| parse_asf(ASF).expect("CMU skeleton parses"));
+    let asf = PARSED.get_or_init(|| parse_asf(ASF).expect("the mannequin parses"));
     match parse_amc(data, asf) {
         Ok(amc) => {
             let options = LoadOptions::default();

@@ -181,7 +181,7 @@ pub struct AsfBone {
     pub direction: [f64; 3],
     /// `length` (raw file units).
     pub length: f64,
-    /// `axis` angles for x, y, z (file angle unit).
+    /// `axis` angles as written: the i-th belongs to the i-th letter of `axis_order` (file angle unit).
     pub axis: [f64; 3],
     /// `axis` order.
     pub axis_order: AxisOrder,

@@ -341,11 +341,12 @@ pub struct MotionPlayer {
     pub time: f64,
     /// Playback rate (1 is real time).
     pub speed: f64,
-    /// Wrap at the end.
+    /// Wrap at the end. The root's ground travel (x, z) carries on from lap to lap by the
+    /// motion's last frame minus its first, so a looping walk walks on.
     pub looping: bool,
     /// Advance time.
     pub playing: bool,
-    /// Keep the root's ground position (x, z) at the first frame's: walk on the spot.
+    /// Hold the root's ground position (x, z) at the character's origin: walk on the spot.
     pub in_place: bool,
 }
 

@@ -109,12 +109,19 @@ pub(crate) fn play_motions(
         let frame = motion.frame_at(player.time, player.looping);
         let pose = &mut *pose;
         motion.sample(&spawned.skeleton, frame, &mut pose.animated);
-        if player.in_place {
-            let root = &spawned.skeleton.bones[0];
-            for (k, c) in root.dofs.iter().enumerate() {
-                if matches!(c.translation_axis(), Some(0 | 2)) {
-                    pose.animated[root.dof_offset + k] -= motion.frame(0)[root.dof_offset + k];
-                }
+        // Laps completed: a looping motion's horizontal travel carries on from lap to lap.
+        let last = motion.frame_count() - 1;
+        let laps =
+            if player.looping && last > 0 { (player.time * motion.frame_rate / last as f64).floor() } else { 0.0 };
+        let root = &spawned.skeleton.bones[0];
+        for (k, c) in root.dofs.iter().enumerate() {
+            if matches!(c.translation_axis(), Some(0 | 2)) {
+                let i = root.dof_offset + k;
+                pose.animated[i] = if player.in_place {
+                    0.0
+                } else {
+                    pose.animated[i] + laps * (motion.frame(last)[i] - motion.frame(0)[i])
+                };
             }
         }
     });
