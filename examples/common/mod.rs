@@ -132,7 +132,7 @@ fn spawn_stage(
         DirectionalLight { illuminance: 9000.0, shadow_maps_enabled: true, ..default() },
         Transform::from_xyz(3.0, 6.0, 4.0).looking_at(Vec3::ZERO, Vec3::Y),
     ));
-    let orbit = OrbitCamera { focus: Vec3::new(0.0, 1.1, 0.0), radius: 4.2, yaw: 0.5, pitch: 0.25 };
+    let orbit = OrbitCamera { focus: Vec3::new(0.0, 1.0, 0.0), radius: 3.4, yaw: 0.5, pitch: 0.2 };
     commands.spawn((Camera3d::default(), orbit_transform(&orbit), orbit));
 }
 
