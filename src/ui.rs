@@ -1,8 +1,8 @@
 //! The egui control panel and the world inspector (features `render`, `inspector`).
 
 use crate::ecs::{
-    AcclaimIkSet, ChainCache, CharacterPose, IkChains, MotionPlayer, Obstacle, ObstacleShape, SolverKind,
-    SpawnedSkeleton,
+    AcclaimCharacter, AcclaimIkSet, ChainCache, CharacterPose, IkChains, MotionPlayer, Obstacle, ObstacleShape,
+    SolverKind, SpawnedSkeleton,
 };
 use bevy::math::DVec3;
 use bevy::prelude::*;
@@ -92,6 +92,7 @@ fn control_panel(
     mut transforms: Query<&mut Transform>,
     mut obstacles: Query<&mut Obstacle>,
     open: Res<InspectorOpen>,
+    (loading, assets): (Query<&AcclaimCharacter>, Res<AssetServer>),
 ) -> Result {
     let dt = time.delta_secs();
     if dt > 0.0 {
@@ -106,7 +107,20 @@ fn control_panel(
             let Some(Ok((mut chains, mut pose, mut cache, spawned, player))) =
                 panel.character.map(|c| characters.get_mut(c))
             else {
-                ui.label("loading skeleton…");
+                // A failed load says why (Bevy's message names the path it tried).
+                let handle = panel.character.and_then(|c| loading.get(c).ok()).map(|c| &c.skeleton);
+                match handle.map(|h| assets.load_state(h)) {
+                    Some(bevy::asset::LoadState::Failed(e)) => {
+                        ui.colored_label(
+                            egui::Color32::from_rgb(230, 90, 80),
+                            format!("the skeleton did not load: {e}"),
+                        );
+                        ui.label("(run through `cargo run`, or set BEVY_ASSET_ROOT to the folder holding `assets/`)");
+                    }
+                    _ => {
+                        ui.label("loading skeleton…");
+                    }
+                }
                 return;
             };
             let names: Vec<String> = spawned.skeleton.bones.iter().map(|b| b.name.clone()).collect();

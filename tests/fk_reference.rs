@@ -75,7 +75,10 @@ fn fk_matches_every_reference() {
             }
             rows += 1;
         }
-        assert!(rows >= skeleton.bones.len() && rows % skeleton.bones.len() == 0, "{name}: {rows} rows, not whole frames");
+        assert!(
+            rows >= skeleton.bones.len() && rows % skeleton.bones.len() == 0,
+            "{name}: {rows} rows, not whole frames"
+        );
         println!("{name}: {rows} rows, worst relative error {worst:e}");
     }
 }

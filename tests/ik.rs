@@ -150,7 +150,7 @@ fn reachable_targets_converge_on_every_chain_kind((s, base): (Skeleton, Vec<f64>
             let status = solver.solve(&s, &chain, &target, &mut pose, &[], &settings).unwrap();
             assert_in_limits(&s, &chain, &pose);
             let after = world(&s, &pose);
-            assert!((after[chain.end].end - target.position).length() - status.error < 1e-9);
+            assert!(((after[chain.end].end - target.position).length() - status.error).abs() < 1e-9);
             if !status.converged {
                 println!("  miss: {status:?}");
             }

@@ -228,3 +228,21 @@ fn truncated_mannequin_walk() {
     assert_eq!(e.line, frame3 + 6);
     assert!(matches!(e.kind, K::TruncatedFrame { frame: 3, .. }), "{e}");
 }
+
+#[test]
+fn infinite_axis_orientation_position_and_direction_are_refused() {
+    for (n, text, token) in [
+        (18, "    axis inf 0 -20 XYZ", "inf"),
+        (11, "  orientation 0 -inf 0", "-inf"),
+        (10, "  position 0 0 inf", "inf"),
+        (16, "    direction inf 1 0", "inf"),
+    ] {
+        let e = err_asf(n, text);
+        assert_eq!((e.line, e.token.as_deref()), (n, Some(token)), "{text}");
+        assert!(matches!(e.kind, K::BadNumber { .. }), "{text}: {e}");
+    }
+    let e = err_asf(18, "    axis nan 0 0 XYZ");
+    assert_eq!((e.line, e.token.as_deref()), (18, Some("nan")));
+    // Limits may still be infinite.
+    assert!(asf_with(20, "    limits (-inf inf)").is_ok());
+}

@@ -153,6 +153,9 @@ fn obstacle_entity_is_not_entered() {
     }
     let status = chain_status(&app, character);
     assert!(status.min_clearance >= -1e-4, "{status:?}");
+    // It did solve, with the obstacle in view, and the hand got closer.
+    assert!(status.iterations > 0 && status.min_clearance.is_finite(), "{status:?}");
+    assert!(status.error < f64::from((hand - goal).length()), "{status:?}");
     // Independent check on every bone, from an f64 forward pass of the final pose.
     let pose = &app.world().get::<CharacterPose>(character).unwrap().values;
     let mut world = Vec::new();
@@ -406,4 +409,107 @@ fn a_looping_walk_walks_on_and_in_place_stays_on_the_spot() {
         app.update();
         assert_eq!(root(&app), (0.0, 0.0));
     }
+}
+
+/// Moves `target` to `to` in `Update` (before the plugin's sets), once.
+fn move_in_update(app: &mut App, target: Entity, to: Vec3) {
+    let mut done = false;
+    app.add_systems(Update, move |mut transforms: Query<&mut Transform>| {
+        if !done {
+            transforms.get_mut(target).unwrap().translation = to;
+            done = true;
+        }
+    });
+}
+
+#[test]
+fn a_target_moved_in_update_is_reached_the_same_frame() {
+    let (mut app, character, skeleton, goal) = converged_reach();
+    let target = app.world().get::<IkChains>(character).unwrap().0[0].target.unwrap();
+    let goal2 = goal + Vec3::new(0.03, -0.03, 0.02);
+    move_in_update(&mut app, target, goal2);
+    app.update();
+    let hand = app.world().get::<CharacterWorld>(character).unwrap().ends[skeleton.bone_index("rfingers").unwrap()];
+    assert!((hand - goal2).length() <= 2e-3, "hand at {hand}, the target moved to {goal2} this frame");
+}
+
+#[test]
+fn a_character_moved_with_its_goal_sees_the_obstacles_move() {
+    let (mut app, character, skeleton, _) = reaching(|c| c);
+    app.world_mut().entity_mut(character).insert(Transform::default());
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    // An obstacle 1 m to the side of the elbow: far from everything, then on the elbow once
+    // the character and its goal move 1 m towards it.
+    let elbow = app.world().get::<CharacterWorld>(character).unwrap().ends[skeleton.bone_index("rhumerus").unwrap()];
+    let shift = Vec3::new(1.0, 0.0, 0.0);
+    app.world_mut()
+        .spawn((Obstacle::new(ObstacleShape::Sphere { radius: 0.03 }), Transform::from_translation(elbow + shift)));
+    app.update();
+    app.update();
+    let far = chain_status(&app, character);
+    assert!(far.min_clearance > 0.5, "{far:?}");
+    let target = app.world().get::<IkChains>(character).unwrap().0[0].target.unwrap();
+    let goal = app.world().get::<Transform>(target).unwrap().translation;
+    app.world_mut().get_mut::<Transform>(character).unwrap().translation += shift;
+    app.world_mut().get_mut::<Transform>(target).unwrap().translation = goal + shift;
+    app.update();
+    let near = chain_status(&app, character);
+    assert!(near.min_clearance < 0.1, "the solve was skipped: {near:?}");
+}
+
+#[test]
+fn a_shortened_pose_is_mended_not_a_panic() {
+    let (mut app, character, skeleton, _) = converged_reach();
+    app.world_mut().get_mut::<CharacterPose>(character).unwrap().animated.truncate(5);
+    app.update();
+    app.update();
+    let pose = app.world().get::<CharacterPose>(character).unwrap();
+    assert_eq!((pose.animated.len(), pose.values.len()), (skeleton.dof_count, skeleton.dof_count));
+    assert!(all_bone_transforms_finite(&mut app));
+}
+
+#[test]
+fn a_bad_frame_rate_fails_the_load_and_an_empty_motion_plays_nothing() {
+    let mut app = app();
+    let handle = app
+        .world()
+        .resource::<AssetServer>()
+        .load_builder()
+        .with_settings(|s: &mut AmcSettings| s.frame_rate = 0.0)
+        .load::<MotionAsset>(WALK);
+    run_until(&mut app, |a| matches!(a.world().resource::<AssetServer>().load_state(&handle), LoadState::Failed(_)));
+    let LoadState::Failed(err) = app.world().resource::<AssetServer>().load_state(&handle) else { unreachable!() };
+    assert!(err.to_string().contains("frame_rate"), "{err}");
+    // A valid AMC with no frames: the player leaves the pose alone.
+    let dir = std::env::temp_dir().join(format!("acclaim_empty_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::copy("assets/mannequin/mannequin.asf", dir.join("02.asf")).unwrap();
+    std::fs::write(dir.join("02_98.amc"), ":FULLY-SPECIFIED\n:DEGREES\n").unwrap();
+    let mut app = app_with_root(dir.to_str().unwrap());
+    let character = load_character(&mut app, "02.asf");
+    let empty = app.world().resource::<AssetServer>().load::<MotionAsset>("02_98.amc");
+    run_until(&mut app, |a| a.world().resource::<Assets<MotionAsset>>().get(&empty).is_some());
+    let m = app.world().resource::<Assets<MotionAsset>>().get(&empty).unwrap().motion.clone();
+    assert_eq!((m.frame_count(), m.get(0)), (0, None));
+    let mut player = MotionPlayer::new(empty);
+    player.looping = false;
+    app.world_mut().entity_mut(character).insert(player);
+    for _ in 0..3 {
+        app.update();
+    }
+    assert!(app.world().get::<CharacterPose>(character).unwrap().animated.iter().all(|v| *v == 0.0));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_nan_weight_is_invalid_and_a_broken_obstacle_is_left_out() {
+    let (mut app, character, _, _) = reaching(|c| c);
+    app.world_mut().spawn((Obstacle::new(ObstacleShape::Sphere { radius: f64::NAN }), Transform::default()));
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].weight = f64::NAN;
+    app.update();
+    assert_eq!(chain_status(&app, character).reason, ChainStop::Invalid);
+    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].weight = 1.0;
+    app.update();
+    assert!(chain_status(&app, character).converged);
 }

@@ -360,7 +360,12 @@ pub fn pose_from_first_frame(
     let frame = match &character.motion {
         Some(handle) => {
             let Some(m) = motions.get(handle) else { return };
-            let mut frame = m.motion.frame(0).to_vec();
+            let Some(first) = m.motion.get(0) else {
+                error!("the motion has no frames");
+                character.motion = None;
+                return;
+            };
+            let mut frame = first.to_vec();
             for k in [slot(0), slot(2)].into_iter().flatten() {
                 frame[k] = 0.0;
             }

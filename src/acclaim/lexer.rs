@@ -129,13 +129,21 @@ pub(crate) fn expect_f64(tokens: &mut Tokens<'_>, line: usize, expected: &'stati
     parse_f64(t, line, expected)
 }
 
-/// Reads three floats.
+/// Reads three finite floats (`inf` is refused, naming the token).
 pub(crate) fn expect_vec3(
     tokens: &mut Tokens<'_>,
     line: usize,
     expected: &'static str,
 ) -> Result<[f64; 3], ParseError> {
-    Ok([expect_f64(tokens, line, expected)?, expect_f64(tokens, line, expected)?, expect_f64(tokens, line, expected)?])
+    let mut v = [0.0; 3];
+    for x in &mut v {
+        let t = expect(tokens, line, expected)?;
+        *x = parse_f64(t, line, expected)?;
+        if !x.is_finite() {
+            return Err(ParseError::at(line, t, ParseErrorKind::BadNumber { expected }));
+        }
+    }
+    Ok(v)
 }
 
 #[cfg(test)]

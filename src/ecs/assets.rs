@@ -24,6 +24,8 @@ pub struct SkeletonAsset {
 pub struct MotionAsset {
     /// Frames in model units.
     pub motion: Arc<Motion>,
+    /// The parser's warnings.
+    pub warnings: Vec<Warning>,
 }
 
 /// Settings of the `.asf` loader (also settable in `.meta` files).
@@ -71,6 +73,14 @@ pub enum AcclaimAssetError {
         /// The parse error.
         error: ParseError,
     },
+    /// A loader setting is out of range (from code or a `.meta` file).
+    #[error("{path}: {what}")]
+    Settings {
+        /// Asset path.
+        path: String,
+        /// Which setting, and what it must be.
+        what: &'static str,
+    },
     /// The skeleton of a motion could not be loaded.
     #[error("skeleton for {path}: {error}")]
     Skeleton {
@@ -96,10 +106,12 @@ impl AssetLoader for AsfLoader {
         settings: &AsfSettings,
         load_context: &mut LoadContext<'_>,
     ) -> Result<SkeletonAsset, AcclaimAssetError> {
+        let path = load_context.path().to_string();
+        check_scale(&path, settings.scale)?;
         let mut bytes = Vec::new();
         reader.read_to_end(&mut bytes).await?;
-        let asf = parse_asf(&bytes)
-            .map_err(|error| AcclaimAssetError::Parse { path: load_context.path().to_string(), error })?;
+        let asf = parse_asf(&bytes).map_err(|error| AcclaimAssetError::Parse { path: path.clone(), error })?;
+        log_warnings(&path, &asf.warnings);
         let options = LoadOptions { scale: settings.scale, ..LoadOptions::default() };
         let skeleton = Arc::new(Skeleton::from_asf(&asf, &options));
         Ok(SkeletonAsset { warnings: asf.warnings.clone(), asf: Arc::new(asf), skeleton })
@@ -113,6 +125,21 @@ impl AssetLoader for AsfLoader {
 /// Loads `.amc` files into [`MotionAsset`]s, reading their `.asf` as a dependency.
 #[derive(Default, TypePath)]
 pub struct AmcLoader;
+
+fn check_scale(path: &str, scale: f64) -> Result<(), AcclaimAssetError> {
+    if scale.is_finite() && scale > 0.0 {
+        Ok(())
+    } else {
+        Err(AcclaimAssetError::Settings { path: path.into(), what: "scale must be a positive number" })
+    }
+}
+
+/// The parser's warnings go to the log, each with its file and line.
+fn log_warnings(path: &str, warnings: &[Warning]) {
+    for w in warnings {
+        warn!("{path}: line {}: {}", w.line, w.message);
+    }
+}
 
 /// The CMU naming: `02_01.amc` → `02.asf`, `07_05-walk.amc` → `07-walk.asf`.
 fn default_skeleton_name(amc: &str) -> String {
@@ -138,9 +165,13 @@ impl AssetLoader for AmcLoader {
         settings: &AmcSettings,
         load_context: &mut LoadContext<'_>,
     ) -> Result<MotionAsset, AcclaimAssetError> {
+        let path = load_context.path().to_string();
+        check_scale(&path, settings.scale)?;
+        if !(settings.frame_rate.is_finite() && settings.frame_rate > 0.0) {
+            return Err(AcclaimAssetError::Settings { path, what: "frame_rate must be a positive number" });
+        }
         let mut bytes = Vec::new();
         reader.read_to_end(&mut bytes).await?;
-        let path = load_context.path().to_string();
         let name = if settings.skeleton.is_empty() {
             default_skeleton_name(&load_context.path().path().to_string_lossy())
         } else {
@@ -159,9 +190,10 @@ impl AssetLoader for AmcLoader {
             .map_err(|error| AcclaimAssetError::Skeleton { path: path.clone(), error: Box::new(error) })?;
         let SkeletonAsset { asf, skeleton, .. } = loaded.get();
         let (asf, skeleton): (&Asf, &Skeleton) = (asf, skeleton);
-        let amc = parse_amc(&bytes, asf).map_err(|error| AcclaimAssetError::Parse { path, error })?;
+        let amc = parse_amc(&bytes, asf).map_err(|error| AcclaimAssetError::Parse { path: path.clone(), error })?;
+        log_warnings(&path, &amc.warnings);
         let options = LoadOptions { scale, frame_rate: settings.frame_rate };
-        Ok(MotionAsset { motion: Arc::new(Motion::from_amc(&amc, skeleton, &options)) })
+        Ok(MotionAsset { motion: Arc::new(Motion::from_amc(&amc, skeleton, &options)), warnings: amc.warnings })
     }
 
     fn extensions(&self) -> &[&str] {

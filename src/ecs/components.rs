@@ -265,6 +265,8 @@ pub(crate) struct CachedChain {
     pub last_input: Vec<f64>,
     pub last_settings: Option<IkSettings>,
     pub last_status: IkStatus,
+    /// A problem with this chain was logged (logged once until it is fixed).
+    pub warned: bool,
 }
 
 /// Marks an entity whose `Transform` is an IK goal.

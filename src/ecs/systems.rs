@@ -8,6 +8,7 @@ use crate::kinematics::ik::{Chain, IkSolver, Obstacle as CoreObstacle, Target};
 use crate::kinematics::{BoneWorld, Skeleton, TrigCache, forward_kinematics_cached};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
+use bevy::transform::helper::TransformHelper;
 use bevy::utils::Parallel;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
@@ -99,15 +100,18 @@ pub(crate) fn play_motions(
         if motion.dofs_per_frame != spawned.skeleton.dof_count || motion.frame_count() == 0 {
             return;
         }
-        if player.playing {
+        if player.playing && player.speed.is_finite() {
             let speed = player.speed;
             player.time += dt * speed;
             if !player.looping {
-                player.time = player.time.clamp(0.0, motion.duration());
+                // (`max`/`min`, not `clamp`: no panic on a motion without a valid duration.)
+                player.time = player.time.max(0.0).min(motion.duration());
             }
         }
         let frame = motion.frame_at(player.time, player.looping);
         let pose = &mut *pose;
+        // An edit (the inspector, say) may have resized the pose.
+        pose.animated.resize(motion.dofs_per_frame, 0.0);
         motion.sample(&spawned.skeleton, frame, &mut pose.animated);
         // Laps completed: a looping motion's horizontal travel carries on from lap to lap.
         let last = motion.frame_count() - 1;
@@ -128,9 +132,13 @@ pub(crate) fn play_motions(
 }
 
 /// Starts each frame's final pose from the animated one.
-pub(crate) fn reset_to_animation(mut poses: Query<&mut CharacterPose, With<SpawnedSkeleton>>) {
-    poses.par_iter_mut().for_each(|mut pose| {
+pub(crate) fn reset_to_animation(mut poses: Query<(&mut CharacterPose, &SpawnedSkeleton)>) {
+    poses.par_iter_mut().for_each(|(mut pose, spawned)| {
         let pose = &mut *pose;
+        // An edit (the inspector, say) may have resized the pose: back to one value per dof.
+        if pose.animated.len() != spawned.skeleton.dof_count {
+            pose.animated.resize(spawned.skeleton.dof_count, 0.0);
+        }
         if pose.values.len() == pose.animated.len() {
             pose.values.copy_from_slice(&pose.animated);
         } else {
@@ -173,30 +181,46 @@ impl ChainLibrary {
 /// [`ChainStabilityChanged`] when a chain turns stable or unstable.
 pub(crate) fn solve_chains(
     mut commands: Commands,
-    mut characters: Query<(
-        Entity,
-        &GlobalTransform,
-        &mut CharacterPose,
-        &mut IkChains,
-        &mut ChainCache,
-        &SpawnedSkeleton,
-    )>,
-    goals: Query<&GlobalTransform>,
-    obstacles: Query<(&Obstacle, &GlobalTransform)>,
+    mut characters: Query<(Entity, &mut CharacterPose, &mut IkChains, &mut ChainCache, &SpawnedSkeleton)>,
+    // This frame's transforms (propagation runs after these sets), from `Transform`s and parents.
+    transforms: TransformHelper,
+    obstacles: Query<(Entity, &Obstacle)>,
     mut world_obstacles: Local<(Vec<CoreObstacle>, Vec<CoreObstacle>)>,
+    mut invalid_obstacles: Local<Vec<Entity>>,
     mut scratch: Local<Parallel<SolveScratch>>,
     library: Local<ChainLibrary>,
 ) {
     let (current, previous) = &mut *world_obstacles;
     std::mem::swap(current, previous);
     current.clear();
-    current.extend(obstacles.iter().filter(|(o, _)| o.enabled).map(|(o, gt)| o.to_world(gt)));
+    for (entity, o) in obstacles.iter().filter(|(_, o)| o.enabled) {
+        let Ok(gt) = transforms.compute_global_transform(entity) else { continue };
+        let world = o.to_world(&gt);
+        // A broken obstacle is left out (and named once), not allowed to stop every solve.
+        let known = invalid_obstacles.contains(&entity);
+        match (world.is_valid(), known) {
+            (true, true) => invalid_obstacles.retain(|e| *e != entity),
+            (true, false) => {}
+            (false, true) => continue,
+            (false, false) => {
+                warn!("obstacle {entity} has a size or transform that is not finite (or is negative): left out");
+                invalid_obstacles.push(entity);
+                continue;
+            }
+        }
+        current.push(world);
+    }
     let obstacles_moved = current != previous;
     let world_obstacles = &*current;
-    characters.par_iter_mut().for_each(|(entity, gt, mut pose, mut chains, mut cache, spawned)| {
+    characters.par_iter_mut().for_each(|(entity, mut pose, mut chains, mut cache, spawned)| {
+        let Ok(gt) = transforms.compute_global_transform(entity) else { return };
+        let gt = &gt;
         scratch.scope(|s| {
             let cache = &mut *cache;
             // World to character space, recomputed only when the character moves.
+            // (The skip of unchanged goals compares obstacles in character space: a character
+            // that moves has its obstacles move relative to it.)
+            let character_moved = cache.frame.is_none_or(|f| f.world != *gt);
             let CharacterFrame { to_local, inv_rot, inv_scale: k, .. } = match cache.frame {
                 Some(f) if f.world == *gt => f,
                 _ => {
@@ -223,11 +247,12 @@ pub(crate) fn solve_chains(
                     spec.status = IkStatus { reason: ChainStop::Idle, ..spec.status };
                     continue;
                 }
-                let goal = spec.target.and_then(|t| goals.get(t).ok()).map(|t| {
+                let goal = spec.target.and_then(|t| transforms.compute_global_transform(t).ok()).map(|t| {
                     let p = to_local.transform_point3(t.translation()).as_dvec3();
                     // The rotation is only decomposed when the chain matches it.
                     (p, spec.match_rotation.then(|| inv_rot * t.rotation().as_dquat()))
                 });
+                let obstacles_moved = obstacles_moved || (character_moved && !s.obstacles.is_empty());
                 spec.status = solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, &library, s);
             }
             for (chain, (spec, entry)) in chains.0.iter().zip(cache.entries.iter_mut()).enumerate() {
@@ -274,6 +299,23 @@ fn solve_one(
         entry.chain = library.get(skeleton, &spec.start, &spec.end);
         entry.warm.clear();
         entry.last_goal = None;
+        entry.warned = false;
+        if entry.chain.is_none() {
+            let why = Chain::from_names(skeleton, &spec.start, &spec.end).err();
+            let why = why.map_or_else(|| "it does not make a chain".to_string(), |e| e.to_string());
+            warn!("IK chain `{}` → `{}`: {why}", spec.start, spec.end);
+            entry.warned = true;
+        }
+    }
+    if !spec.weight.is_finite() {
+        if !entry.warned {
+            warn!("IK chain `{}` → `{}`: weight {} is not a number in [0, 1]", spec.start, spec.end, spec.weight);
+            entry.warned = true;
+        }
+        return invalid();
+    }
+    if entry.chain.is_some() {
+        entry.warned = false;
     }
     let (Some(chain), Some((position, rotation))) = (entry.chain.as_ref(), goal) else { return invalid() };
     if pose.values.len() != skeleton.dof_count {
@@ -422,7 +464,7 @@ pub(crate) fn sync_bones(
         if placement.start != p.start || placement.end != p.end || placement.rotation != p.rotation {
             *placement = p;
         }
-        let values = &pose.values[b.dof_offset..b.dof_offset + b.dofs.len()];
+        let Some(values) = pose.values.get(b.dof_offset..b.dof_offset + b.dofs.len()) else { return };
         if dofs.values != values {
             dofs.values.clear();
             dofs.values.extend_from_slice(values);

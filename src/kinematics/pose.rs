@@ -72,8 +72,17 @@ impl Motion {
     }
 
     /// Values of frame index `f`.
+    ///
+    /// # Panics
+    /// If `f` is not below [`Motion::frame_count`] (an AMC may hold no frame at all);
+    /// [`Motion::get`] returns `None` instead.
     pub fn frame(&self, f: usize) -> &[f64] {
-        &self.values[f * self.dofs_per_frame..(f + 1) * self.dofs_per_frame]
+        self.get(f).unwrap_or_else(|| panic!("frame {f} of a motion with {} frames", self.frame_count()))
+    }
+
+    /// Values of frame index `f`, if the motion has it.
+    pub fn get(&self, f: usize) -> Option<&[f64]> {
+        (f < self.frame_count()).then(|| &self.values[f * self.dofs_per_frame..(f + 1) * self.dofs_per_frame])
     }
 
     /// Frame index `f` as a pose.

@@ -84,10 +84,17 @@ mod tests {
     }
 
     #[test]
-    fn xyz_means_z_after_y_after_x() {
-        let o = AxisOrder::XYZ;
-        let m = euler(o, [0.1, 0.2, 0.3]);
-        let expect = axis_rotation(2, 0.3) * axis_rotation(1, 0.2) * axis_rotation(0, 0.1);
-        assert!((m - expect).abs().to_cols_array().iter().all(|d| *d < 1e-15));
+    fn xyz_means_x_first_then_y_then_z() {
+        use std::f64::consts::FRAC_PI_2 as QUARTER;
+        let near = |a: DVec3, b: DVec3| (a - b).length() < 1e-15;
+        // Right-handed quarter turns.
+        assert!(near(axis_rotation(2, QUARTER) * DVec3::X, DVec3::Y));
+        assert!(near(axis_rotation(0, QUARTER) * DVec3::Y, DVec3::Z));
+        assert!(near(axis_rotation(1, QUARTER) * DVec3::Z, DVec3::X));
+        // x first: y → z, then y: z → x. (y first would leave y, then x would take it to z.)
+        assert!(near(euler(AxisOrder::parse("XYZ").unwrap(), [QUARTER, QUARTER, 0.0]) * DVec3::Y, DVec3::X));
+        assert!(near(euler(AxisOrder::parse("YXZ").unwrap(), [QUARTER, QUARTER, 0.0]) * DVec3::Y, DVec3::Z));
+        // The numbers follow the letters: in YZX the first number turns about y.
+        assert!(near(euler(AxisOrder::parse("YZX").unwrap(), [QUARTER, 0.0, 0.0]) * DVec3::X, -DVec3::Z));
     }
 }
