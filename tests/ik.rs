@@ -261,6 +261,8 @@ fn obstacle_in_the_way_is_never_entered((s, base): (Skeleton, Vec<f64>)) {
     }
     println!("{reached}/{runs} reached around the obstacle");
     assert!(runs >= 20);
+    // Most goals are reached around the obstacle (34/37 on the mannequin, 36/37 on CMU 02).
+    assert!(reached * 10 >= runs * 8, "only {reached}/{runs} reached around the obstacle");
     // A target inside the obstacle: the chain stops short.
     let blocked = Obstacle::sphere(w0[chain.end].end + DVec3::new(-3.0, 2.0, 1.0), 1.0);
     let mut pose = base.clone();
