@@ -7,15 +7,14 @@ use std::time::Duration;
 
 fn frame(c: &mut Criterion) {
     let mut app = App::new();
-    app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin, AcclaimIkPlugin));
+    app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin, AcclaimIkPlugin::default()));
     app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_millis(16)));
     let skeleton: Handle<SkeletonAsset> = app.world().resource::<AssetServer>().load("mannequin/mannequin.asf");
     let n = 1000;
     let mut balls = Vec::new();
     for i in 0..n {
         let origin = Vec3::new((i % 32) as f32 * 2.2, 0.0, (i / 32) as f32 * 2.2);
-        let ball =
-            app.world_mut().spawn((IkTarget, Transform::from_translation(origin + Vec3::new(-0.56, 0.45, 0.22)))).id();
+        let ball = app.world_mut().spawn(Transform::from_translation(origin + Vec3::new(-0.56, 0.45, 0.22))).id();
         let mut ch = AcclaimCharacter::new(skeleton.clone());
         ch.spawn_bones = false;
         app.world_mut().spawn((

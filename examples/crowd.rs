@@ -99,9 +99,7 @@ fn setup(mut commands: Commands, assets: Res<AssetServer>, args: Res<CrowdArgs>)
         let origin = grid(i, args.characters);
         // In front of the right shoulder of the rest pose (the root is at hip height).
         let center = origin + Vec3::new(-0.56, 0.45 + HIP_HEIGHT, 0.22);
-        let ball = commands
-            .spawn((IkTarget, Ball { center, phase: i as f32 * 0.37 }, Transform::from_translation(center)))
-            .id();
+        let ball = commands.spawn((Ball { center, phase: i as f32 * 0.37 }, Transform::from_translation(center))).id();
         let mut character = AcclaimCharacter::new(skeleton.clone());
         character.spawn_bones = args.bones;
         commands.spawn((
@@ -233,7 +231,7 @@ fn main() {
             std::process::exit(1);
         }
     }
-    app.add_plugins(AcclaimIkPlugin)
+    app.add_plugins(AcclaimIkPlugin::default())
         .insert_resource(CrowdArgs { characters: args.characters, bones: args.bones, files: args.files.clone() })
         .init_resource::<FrameTimes>()
         .add_systems(Startup, setup)
@@ -241,11 +239,11 @@ fn main() {
         .add_systems(
             PostUpdate,
             (
-                start_clock.before(AcclaimIkSet::Playback),
-                mark.after(AcclaimIkSet::Playback).before(AcclaimIkSet::Solve),
-                mark.after(AcclaimIkSet::Solve).before(AcclaimIkSet::Forward),
-                mark.after(AcclaimIkSet::Forward).before(AcclaimIkSet::Sync),
-                stop_clock.after(AcclaimIkSet::Sync),
+                start_clock.before(AcclaimIkSystems::Playback),
+                mark.after(AcclaimIkSystems::Playback).before(AcclaimIkSystems::Solve),
+                mark.after(AcclaimIkSystems::Solve).before(AcclaimIkSystems::Forward),
+                mark.after(AcclaimIkSystems::Forward).before(AcclaimIkSystems::Sync),
+                stop_clock.after(AcclaimIkSystems::Sync),
             )
                 .chain(),
         );
@@ -284,9 +282,9 @@ fn main() {
     }
     let world = app.world_mut();
     let converged =
-        world.query::<&IkChains>().iter(world).filter(|c| c.0.first().is_some_and(|c| c.status.converged)).count();
+        world.query::<&IkChainStatus>().iter(world).filter(|c| c.0.first().is_some_and(|c| c.converged)).count();
     let iterations: f64 =
-        world.query::<&IkChains>().iter(world).filter_map(|c| c.0.first()).map(|c| c.status.iterations as f64).sum();
+        world.query::<&IkChainStatus>().iter(world).filter_map(|c| c.0.first()).map(|c| c.iterations as f64).sum();
     eprintln!("mean iterations per solve in the last frame: {:.2}", iterations / args.characters.max(1) as f64);
     let mut times = std::mem::take(&mut *world.resource_mut::<FrameTimes>());
     let mut sets = String::new();

@@ -15,20 +15,21 @@ fn main() {
 
 fn setup(mut scene: SceneSetup) {
     let ball = scene.ball(Vec3::new(-0.45, 1.35, 0.35));
-    let character = scene.character(ball, "walk.amc");
-    // Walk on the spot at the first frame's place, so the ball stays in reach.
-    let mut chains = IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]);
-    chains.0[0].weight = 0.8;
-    scene.commands.entity(character.entity).insert(chains);
-    match &character.motion {
+    let (skeleton, motion) = scene.character_files("walk.amc");
+    let bones = scene.bone_meshes();
+    // The arm reaches at 0.8 over the animation (the panel's slider changes it).
+    let chains = IkChains(vec![IkChain::new("lowerback", "rfingers", ball).with_weight(0.8)]);
+    let character = scene.commands.spawn((AcclaimCharacter::new(skeleton), chains, bones)).id();
+    match &motion {
+        // The walk plays in a loop, on the spot.
         Some(motion) => {
-            let mut player = MotionPlayer::new(motion.clone());
-            player.in_place = true;
-            scene.commands.entity(character.entity).insert(player);
+            scene
+                .commands
+                .entity(character)
+                .insert(MotionPlayer { in_place: true, ..MotionPlayer::new(motion.clone()) });
         }
         None => eprintln!("mocap_reach: no motion to play (give --amc PATH with --asf)"),
     }
-    scene.panel.character = Some(character.entity);
+    scene.stand(character, motion);
     scene.panel.show_weight = true;
-    scene.commands.insert_resource(character);
 }

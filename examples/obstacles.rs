@@ -16,21 +16,24 @@ fn main() {
 
 fn setup(mut scene: SceneSetup) {
     let ball = scene.ball(Vec3::new(-0.35, 1.1, 0.45));
-    let first = scene.obstacle(
-        ObstacleShape::Cuboid { half_extents: DVec3::new(0.06, 0.2, 0.06) },
-        Vec3::new(-0.55, 1.15, 0.2),
-        true,
-    );
-    scene.obstacle(ObstacleShape::Sphere { radius: 0.08 }, Vec3::new(-0.3, 1.35, 0.25), true);
-    let capsule =
-        scene.obstacle(ObstacleShape::Capsule { half_length: 0.15, radius: 0.04 }, Vec3::new(-0.45, 0.9, 0.3), true);
-    scene
+    // A post, a ball and a tilted bar between the hand and the ball. An obstacle's entity
+    // places it; its `Transform` scale would multiply the sizes.
+    let mut obstacle = |shape: Shape, at: Transform| {
+        let look = scene.see_through(&shape);
+        scene.commands.spawn((Obstacle::new(shape), at, look)).id()
+    };
+    let post =
+        obstacle(Shape::Cuboid { half_extents: DVec3::new(0.06, 0.2, 0.06) }, Transform::from_xyz(-0.55, 1.15, 0.2));
+    obstacle(Shape::Sphere { radius: 0.08 }, Transform::from_xyz(-0.3, 1.35, 0.25));
+    let bar = Transform::from_xyz(-0.45, 0.9, 0.3).with_rotation(Quat::from_rotation_z(1.2));
+    obstacle(Shape::Capsule { half_length: 0.15, radius: 0.04 }, bar);
+    let (skeleton, motion) = scene.character_files("idle.amc");
+    let bones = scene.bone_meshes();
+    let character = scene
         .commands
-        .entity(capsule)
-        .insert(Transform::from_xyz(-0.45, 0.9, 0.3).with_rotation(Quat::from_rotation_z(1.2)));
-    let character = scene.character(ball, "idle.amc");
-    scene.panel.character = Some(character.entity);
-    scene.panel.obstacle = Some(first);
+        .spawn((AcclaimCharacter::new(skeleton), IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]), bones))
+        .id();
+    scene.stand(character, motion);
+    scene.panel.obstacle = Some(post);
     scene.panel.show_clearance = true;
-    scene.commands.insert_resource(character);
 }

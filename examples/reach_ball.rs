@@ -17,15 +17,21 @@ fn main() {
 }
 
 fn setup(mut scene: SceneSetup) {
+    // The ball: any entity with a `Transform` can be a chain's target.
     let ball = scene.ball(Vec3::new(-0.45, 1.35, 0.35));
-    let obstacle = scene.obstacle(
-        ObstacleShape::Cuboid { half_extents: bevy::math::DVec3::splat(0.08) },
-        Vec3::new(-0.5, 1.2, 0.12),
-        false,
-    );
-    let character = scene.character(ball, "idle.amc");
-    scene.panel.character = Some(character.entity);
+    // A box between the hand and the ball, off until the panel turns it on.
+    let shape = Shape::Cuboid { half_extents: bevy::math::DVec3::splat(0.08) };
+    let look = scene.see_through(&shape);
+    let obstacle =
+        scene.commands.spawn((Obstacle { shape, enabled: false }, Transform::from_xyz(-0.5, 1.2, 0.12), look)).id();
+    // The character (the mannequin, or `--asf`): its right arm reaches from the lower back.
+    let (skeleton, motion) = scene.character_files("idle.amc");
+    let bones = scene.bone_meshes();
+    let character = scene
+        .commands
+        .spawn((AcclaimCharacter::new(skeleton), IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]), bones))
+        .id();
+    scene.stand(character, motion);
     scene.panel.obstacle = Some(obstacle);
     scene.panel.show_clearance = true;
-    scene.commands.insert_resource(character);
 }

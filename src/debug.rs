@@ -1,6 +1,8 @@
 //! Gizmos and bone meshes for seeing what the solver does (feature `render`).
 
-use crate::ecs::{AcclaimIkSet, Bone, ChainCache, CharacterWorld, IkChains, Obstacle, SpawnedSkeleton};
+use crate::ecs::{
+    AcclaimIkSystems, Bone, ChainCache, CharacterWorld, IkChainStatus, IkChains, Obstacle, SpawnedSkeleton,
+};
 use crate::kinematics::ik::{Obstacle as CoreObstacle, Shape};
 use bevy::prelude::*;
 
@@ -47,7 +49,7 @@ impl Plugin for AcclaimDebugPlugin {
         app.init_resource::<DebugGizmos>()
             .register_type::<DebugGizmos>()
             .register_type::<BoneMeshes>()
-            .add_systems(PostUpdate, (spawn_bone_meshes, draw_gizmos).after(AcclaimIkSet::Sync));
+            .add_systems(PostUpdate, (spawn_bone_meshes, draw_gizmos).after(AcclaimIkSystems::Sync));
     }
 }
 
@@ -84,7 +86,7 @@ fn spawn_bone_meshes(
 fn draw_gizmos(
     settings: Res<DebugGizmos>,
     mut gizmos: Gizmos,
-    characters: Query<(&GlobalTransform, &CharacterWorld, &IkChains, &ChainCache)>,
+    characters: Query<(&GlobalTransform, &CharacterWorld, &IkChains, &IkChainStatus, &ChainCache)>,
     targets: Query<&GlobalTransform>,
     obstacles: Query<(&Obstacle, &GlobalTransform)>,
 ) {
@@ -110,19 +112,19 @@ fn draw_gizmos(
             }
         }
     }
-    for (gt, world, chains, cache) in &characters {
+    for (gt, world, chains, statuses, cache) in &characters {
         let to_world = |p: Vec3| gt.transform_point(p);
         if settings.bones {
             for (s, e) in world.starts.iter().zip(&world.ends) {
                 gizmos.line(to_world(*s), to_world(*e), Color::srgb(0.8, 0.8, 0.8));
             }
         }
-        for (spec, entry) in chains.0.iter().zip(&cache.entries) {
+        for ((spec, entry), status) in chains.0.iter().zip(&cache.entries).zip(&statuses.0) {
             let Some(chain) = entry.chain.as_ref().filter(|_| spec.enabled) else { continue };
             if world.ends.len() <= chain.end {
                 continue;
             }
-            let color = if spec.status.converged { Color::srgb(0.2, 1.0, 0.3) } else { Color::srgb(1.0, 0.2, 0.2) };
+            let color = if status.converged { Color::srgb(0.2, 1.0, 0.3) } else { Color::srgb(1.0, 0.2, 0.2) };
             if settings.chains {
                 for &b in &chain.bones {
                     gizmos.line(to_world(world.starts[b]), to_world(world.ends[b]), color);

@@ -1,7 +1,7 @@
 //! Acclaim ASF/AMC motion-capture skeletons and Jacobian inverse kinematics for Bevy.
 //!
 //! Add [`AcclaimIkPlugin`], spawn an [`AcclaimCharacter`](ecs::AcclaimCharacter) from an
-//! `.asf` asset, give it [`IkChains`](ecs::IkChains) aimed at an [`IkTarget`](ecs::IkTarget),
+//! `.asf` asset, give it [`IkChains`](ecs::IkChains) aimed at any entity with a `Transform`,
 //! and it reaches. This runs headless (no renderer):
 //!
 //! ```
@@ -9,19 +9,19 @@
 //! use bevy_acclaim_ik::prelude::*;
 //!
 //! let mut app = App::new();
-//! app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin, AcclaimIkPlugin));
+//! app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin, AcclaimIkPlugin::default()));
 //! let skeleton = app.world().resource::<AssetServer>().load("mannequin/mannequin.asf");
-//! let ball = app.world_mut().spawn((IkTarget, Transform::from_xyz(-0.5, 0.5, 0.3))).id();
+//! let ball = app.world_mut().spawn(Transform::from_xyz(-0.5, 0.5, 0.3)).id();
 //! let chains = IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]);
 //! let character = app.world_mut().spawn((AcclaimCharacter::new(skeleton), chains)).id();
 //! // The skeleton loads in the background; from then on the chain solves every frame.
-//! let status = |app: &App| app.world().get::<IkChains>(character).unwrap().0[0].status;
+//! let status = |app: &App| app.world().get::<IkChainStatus>(character).unwrap().0.first().copied();
 //! for _ in 0..10_000 {
-//!     if status(&app).reason != ChainStop::Idle { break; }
+//!     if status(&app).is_some_and(|s| s.reason != StopReason::NotSolved) { break; }
 //!     app.update();
 //!     std::thread::sleep(std::time::Duration::from_millis(1));
 //! }
-//! assert!(status(&app).converged, "{:?}", status(&app));
+//! assert!(status(&app).unwrap().converged, "{:?}", status(&app));
 //! ```
 //!
 //! Layers, lowest first; nothing imports upward:
@@ -54,18 +54,23 @@
 pub mod acclaim;
 #[cfg(feature = "render")]
 pub mod debug;
+#[cfg(feature = "bevy")]
 pub mod ecs;
 pub mod kinematics;
 #[cfg(feature = "render")]
 pub mod ui;
 
-pub use ecs::{AcclaimIkPlugin, AcclaimIkSet};
+#[cfg(feature = "bevy")]
+pub use ecs::{AcclaimIkPlugin, AcclaimIkSystems};
 
 /// The plugin and its components, for `use bevy_acclaim_ik::prelude::*`.
+#[cfg(feature = "bevy")]
 pub mod prelude {
     pub use crate::ecs::{
-        AcclaimCharacter, AcclaimIkPlugin, AcclaimIkSet, AmcSettings, AsfSettings, Bone, BoneDofs, BonePlacement,
-        ChainStabilityChanged, ChainStop, CharacterPose, CharacterWorld, IkChain, IkChains, IkStatus, IkTarget,
-        MotionAsset, MotionPlayer, Obstacle, ObstacleShape, SkeletonAsset, SolverKind, SpawnedSkeleton,
+        AcclaimCharacter, AcclaimIkPlugin, AcclaimIkSystems, AmcSettings, AsfSettings, Bone, BoneDofs, BonePlacement,
+        ChainStabilityChanged, CharacterPose, CharacterWorld, IkChain, IkChainStatus, IkChains, MotionAsset,
+        MotionPlayer, Obstacle, SkeletonAsset, SpawnedSkeleton,
     };
+    // The core's settings, outcome and shapes, the same types the components hold.
+    pub use crate::kinematics::ik::{IkMethod, IkSettings, IkStatus, Shape, StopReason};
 }

@@ -1,9 +1,10 @@
 //! The egui control panel and the world inspector (features `render`, `inspector`).
 
 use crate::ecs::{
-    AcclaimCharacter, AcclaimIkSet, ChainCache, CharacterPose, IkChains, MotionPlayer, Obstacle, ObstacleShape,
-    SolverKind, SpawnedSkeleton,
+    AcclaimCharacter, AcclaimIkSystems, ChainCache, CharacterPose, IkChainStatus, IkChains, MotionPlayer, Obstacle,
+    SpawnedSkeleton,
 };
+use crate::kinematics::ik::{IkMethod, Shape};
 use bevy::math::DVec3;
 use bevy::prelude::*;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
@@ -40,7 +41,7 @@ impl Plugin for AcclaimUiPlugin {
         app.init_resource::<ControlPanel>()
             .init_resource::<InspectorOpen>()
             .add_systems(Update, toggle_inspector)
-            .add_systems(PostUpdate, remember_reset_pose.after(AcclaimIkSet::Playback))
+            .add_systems(PostUpdate, remember_reset_pose.after(AcclaimIkSystems::Playback))
             .add_systems(EguiPrimaryContextPass, control_panel);
         #[cfg(feature = "inspector")]
         app.add_plugins(
@@ -84,6 +85,7 @@ fn control_panel(
     mut panel: ResMut<ControlPanel>,
     mut characters: Query<(
         &mut IkChains,
+        &IkChainStatus,
         &mut CharacterPose,
         &mut ChainCache,
         &SpawnedSkeleton,
@@ -104,7 +106,7 @@ fn control_panel(
         ctx,
         |ui| {
             ui.label(format!("FPS {:.0}   F1: world inspector ({})", *fps, if open.0 { "open" } else { "closed" }));
-            let Some(Ok((mut chains, mut pose, mut cache, spawned, player))) =
+            let Some(Ok((mut chains, statuses, mut pose, mut cache, spawned, player))) =
                 panel.character.map(|c| characters.get_mut(c))
             else {
                 // A failed load says why (Bevy's message names the path it tried).
@@ -128,7 +130,7 @@ fn control_panel(
                 ui.label("no chain");
                 return;
             };
-            let st = chain.status;
+            let st = statuses.0.get(panel.chain).copied().unwrap_or_default();
             let (text, color) = if st.converged {
                 ("STABLE", egui::Color32::from_rgb(60, 200, 90))
             } else {
@@ -156,33 +158,37 @@ fn control_panel(
                     }
                 });
             }
-            egui::ComboBox::from_label("solver").selected_text(format!("{:?}", chain.solver)).show_ui(ui, |ui| {
-                for (kind, default) in [
-                    (SolverKind::DampedLeastSquares, 0.01),
-                    (SolverKind::PseudoInverse, 1e-4),
-                    (SolverKind::SelectivelyDamped, std::f64::consts::FRAC_PI_4),
-                    (SolverKind::Transpose, 0.0),
-                ] {
-                    if ui.selectable_value(&mut chain.solver, kind, format!("{kind:?}")).changed() {
-                        chain.damping = default;
+            let settings = &mut chain.settings;
+            let method = settings.method;
+            egui::ComboBox::from_label("solver").selected_text(method_label(&method)).show_ui(ui, |ui| {
+                // Each method with its own default parameters.
+                for m in IkMethod::ALL {
+                    if ui.selectable_label(m.name() == method.name(), method_label(&m)).clicked()
+                        && m.name() != method.name()
+                    {
+                        settings.method = m;
                     }
                 }
             });
-            let knob = match chain.solver {
-                SolverKind::DampedLeastSquares => Some("damping (× reach)"),
-                SolverKind::PseudoInverse => Some("σ threshold"),
-                SolverKind::SelectivelyDamped => Some("γ max (rad)"),
-                SolverKind::Transpose => None,
-            };
-            if let Some(knob) = knob {
-                ui.add(egui::Slider::new(&mut chain.damping, 0.0..=1.0).logarithmic(true).text(knob));
+            match &mut settings.method {
+                IkMethod::DampedLeastSquares { damping, adaptive } => {
+                    ui.add(egui::Slider::new(damping, 1e-4..=1.0).logarithmic(true).text("damping (× reach)"));
+                    ui.checkbox(adaptive, "adaptive damping");
+                }
+                IkMethod::PseudoInverse { threshold } => {
+                    ui.add(egui::Slider::new(threshold, 1e-8..=1e-1).logarithmic(true).text("σ threshold"));
+                }
+                IkMethod::SelectivelyDamped { max_angle } => {
+                    ui.add(egui::Slider::new(max_angle, 1e-3..=3.0).logarithmic(true).text("γ max (rad)"));
+                }
+                IkMethod::Transpose => {}
             }
-            ui.add(egui::Slider::new(&mut chain.tolerance, 1e-5..=1e-1).logarithmic(true).text("tolerance"));
-            ui.add(egui::Slider::new(&mut chain.max_iterations, 1..=1000).logarithmic(true).text("max iterations"));
+            ui.add(egui::Slider::new(&mut settings.tolerance, 1e-5..=1e-1).logarithmic(true).text("tolerance"));
+            ui.add(egui::Slider::new(&mut settings.max_iterations, 1..=1000).logarithmic(true).text("max iterations"));
             ui.add(
-                egui::Slider::new(&mut chain.max_angle_step, 0.01..=3.0).logarithmic(true).text("angle clamp (rad)"),
+                egui::Slider::new(&mut settings.max_angle_step, 0.01..=3.0).logarithmic(true).text("angle clamp (rad)"),
             );
-            ui.checkbox(&mut chain.respect_limits, "joint limits");
+            ui.checkbox(&mut settings.respect_limits, "joint limits");
             ui.checkbox(&mut chain.avoid_obstacles, "avoid obstacles");
             ui.checkbox(&mut chain.enabled, "IK enabled");
             if panel.show_weight {
@@ -207,9 +213,9 @@ fn control_panel(
                     egui::ComboBox::from_label("shape").selected_text(shape_name(&current)).show_ui(ui, |ui| {
                         let size = shape_size(&current);
                         for s in [
-                            ObstacleShape::Sphere { radius: size },
-                            ObstacleShape::Cuboid { half_extents: DVec3::splat(size) },
-                            ObstacleShape::Capsule { half_length: size, radius: size * 0.5 },
+                            Shape::Sphere { radius: size },
+                            Shape::Cuboid { half_extents: DVec3::splat(size) },
+                            Shape::Capsule { half_length: size, radius: size * 0.5 },
                         ] {
                             if ui.selectable_label(shape_name(&current) == shape_name(&s), shape_name(&s)).clicked() {
                                 o.shape = s;
@@ -219,11 +225,9 @@ fn control_panel(
                     let mut size = shape_size(&o.shape);
                     if ui.add(egui::Slider::new(&mut size, 0.01..=2.0).text("size")).changed() {
                         o.shape = match o.shape {
-                            ObstacleShape::Sphere { .. } => ObstacleShape::Sphere { radius: size },
-                            ObstacleShape::Cuboid { .. } => ObstacleShape::Cuboid { half_extents: DVec3::splat(size) },
-                            ObstacleShape::Capsule { .. } => {
-                                ObstacleShape::Capsule { half_length: size, radius: size * 0.5 }
-                            }
+                            Shape::Sphere { .. } => Shape::Sphere { radius: size },
+                            Shape::Cuboid { .. } => Shape::Cuboid { half_extents: DVec3::splat(size) },
+                            Shape::Capsule { .. } => Shape::Capsule { half_length: size, radius: size * 0.5 },
                         };
                     }
                 }
@@ -239,18 +243,27 @@ fn control_panel(
     Ok(())
 }
 
-fn shape_name(s: &ObstacleShape) -> &'static str {
-    match s {
-        ObstacleShape::Sphere { .. } => "sphere",
-        ObstacleShape::Cuboid { .. } => "box",
-        ObstacleShape::Capsule { .. } => "capsule",
+fn method_label(m: &IkMethod) -> &'static str {
+    match m {
+        IkMethod::DampedLeastSquares { .. } => "damped least squares",
+        IkMethod::PseudoInverse { .. } => "SVD pseudo-inverse",
+        IkMethod::SelectivelyDamped { .. } => "selectively damped (SDLS)",
+        IkMethod::Transpose => "Jacobian transpose",
     }
 }
 
-fn shape_size(s: &ObstacleShape) -> f64 {
+fn shape_name(s: &Shape) -> &'static str {
+    match s {
+        Shape::Sphere { .. } => "sphere",
+        Shape::Cuboid { .. } => "box",
+        Shape::Capsule { .. } => "capsule",
+    }
+}
+
+fn shape_size(s: &Shape) -> f64 {
     match *s {
-        ObstacleShape::Sphere { radius } => radius,
-        ObstacleShape::Cuboid { half_extents } => half_extents.max_element(),
-        ObstacleShape::Capsule { half_length, .. } => half_length,
+        Shape::Sphere { radius } => radius,
+        Shape::Cuboid { half_extents } => half_extents.max_element(),
+        Shape::Capsule { half_length, .. } => half_length,
     }
 }

@@ -89,21 +89,21 @@ fn frame_allocations(characters: usize, inline: bool) -> (usize, usize) {
     } else {
         TaskPoolPlugin::default()
     };
-    app.add_plugins((MinimalPlugins.set(pool), AssetPlugin::default(), TransformPlugin, AcclaimIkPlugin));
+    app.add_plugins((MinimalPlugins.set(pool), AssetPlugin::default(), TransformPlugin, AcclaimIkPlugin::default()));
     app.insert_resource(bevy::time::TimeUpdateStrategy::ManualDuration(Duration::from_millis(16)));
     app.init_resource::<InSets>().add_systems(
         PostUpdate,
         (
-            (|mut m: ResMut<InSets>| m.start = count()).before(AcclaimIkSet::Playback),
+            (|mut m: ResMut<InSets>| m.start = count()).before(AcclaimIkSystems::Playback),
             (|mut m: ResMut<InSets>| m.total += count() - m.start)
-                .after(AcclaimIkSet::Sync)
+                .after(AcclaimIkSystems::Sync)
                 .before(bevy::transform::TransformSystems::Propagate),
         ),
     );
     let skeleton: Handle<SkeletonAsset> = app.world().resource::<AssetServer>().load("mannequin/mannequin.asf");
     let mut balls = Vec::new();
     for i in 0..characters {
-        let ball = app.world_mut().spawn((IkTarget, Transform::from_xyz(-0.5, 0.3, 0.25 + i as f32 * 0.0001))).id();
+        let ball = app.world_mut().spawn(Transform::from_xyz(-0.5, 0.3, 0.25 + i as f32 * 0.0001)).id();
         let mut c = AcclaimCharacter::new(skeleton.clone());
         c.spawn_bones = false;
         app.world_mut().spawn((c, IkChains(vec![IkChain::new("lowerback", "rfingers", ball)])));

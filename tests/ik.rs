@@ -102,7 +102,7 @@ fn assert_in_limits(s: &Skeleton, chain: &Chain, pose: &[f64]) {
     for d in &chain.dofs {
         let b = &s.bones[d.bone];
         let l = b.limits[d.index - b.dof_offset];
-        assert!(pose[d.index] >= l.min - 1e-12 && pose[d.index] <= l.max + 1e-12, "{} outside limits", b.name);
+        assert!(l.contains(pose[d.index]), "{} outside limits", b.name);
     }
     assert!(pose.iter().all(|v| v.is_finite()));
 }
@@ -190,6 +190,31 @@ fn every_method_reaches((s, base): (Skeleton, Vec<f64>)) {
             .count();
         println!("{name}: {ok}/30");
         assert!(ok >= if name == "transpose" { 20 } else { 29 }, "{name}: {ok}/30");
+    }
+    // Adaptive DLS, and DLS without the clamping loop (dofs pinned at a limit stay in the
+    // Jacobian, the step is clamped): both reach, inside the limits.
+    let variants = [
+        (
+            "adaptive dls",
+            IkSettings {
+                method: IkMethod::DampedLeastSquares { damping: 0.01, adaptive: true },
+                ..IkSettings::default()
+            },
+        ),
+        ("dls without the clamping loop", IkSettings { clamping_loop: false, ..IkSettings::default() }),
+    ];
+    for (name, settings) in variants {
+        let mut solver = IkSolver::new();
+        let mut ok = 0;
+        for g in &goals {
+            let mut pose = base.clone();
+            let status = solver.solve(&s, &chain, &Target::at(*g), &mut pose, &[], &settings).unwrap();
+            assert_in_limits(&s, &chain, &pose);
+            assert!(((world(&s, &pose)[chain.end].end - *g).length() - status.error).abs() < 1e-9);
+            ok += status.converged as usize;
+        }
+        println!("{name}: {ok}/30");
+        assert!(ok >= 27, "{name}: {ok}/30");
     }
 }
 

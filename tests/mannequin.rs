@@ -90,7 +90,7 @@ fn motions_stay_inside_the_limits() {
             for b in &skeleton.bones[1..] {
                 for (k, limit) in b.limits.iter().enumerate() {
                     let v = pose[b.dof_offset + k];
-                    assert!(limit.min - 1e-12 <= v && v <= limit.max + 1e-12, "{motion} frame {f} {}: {v}", b.name);
+                    assert!(limit.contains(v), "{motion} frame {f} {}: {v}", b.name);
                 }
             }
         }

@@ -5,6 +5,7 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_acclaim_ik::AcclaimIkPlugin;
 use bevy_acclaim_ik::ecs::*;
+use bevy_acclaim_ik::kinematics::ik::{IkSettings, IkStatus, Shape, StopReason};
 use bevy_acclaim_ik::kinematics::{BoneWorld, Skeleton, forward_kinematics};
 use std::time::Duration;
 
@@ -18,7 +19,7 @@ fn app_with_root(root: &str) -> App {
         MinimalPlugins,
         AssetPlugin { file_path: root.to_string(), ..default() },
         TransformPlugin,
-        AcclaimIkPlugin,
+        AcclaimIkPlugin::default(),
     ));
     app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 240.0)));
     app
@@ -71,7 +72,7 @@ fn reachable_point(skeleton: &Skeleton, base: &[f64]) -> Vec3 {
 }
 
 fn chain_status(app: &App, character: Entity) -> IkStatus {
-    app.world().get::<IkChains>(character).unwrap().0[0].status
+    app.world().get::<IkChainStatus>(character).and_then(|s| s.0.first().copied()).unwrap_or_default()
 }
 
 fn all_bone_transforms_finite(app: &mut App) -> bool {
@@ -87,7 +88,7 @@ fn reaching(chain: impl FnOnce(IkChain) -> IkChain) -> (App, Entity, std::sync::
     let character = load_character(&mut app, MANNEQUIN);
     let skeleton = skeleton_of(&app, character);
     let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
-    let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
+    let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
     let chain = chain(IkChain::new("lowerback", "rfingers", target));
     app.world_mut().entity_mut(character).insert(IkChains(vec![chain]));
     (app, character, skeleton, goal)
@@ -110,7 +111,7 @@ fn character_reaches_its_target() {
     run_until(&mut app, |a| chain_status(a, character).converged);
     app.update();
     let status = chain_status(&app, character);
-    assert_eq!(status.reason, ChainStop::Converged);
+    assert_eq!(status.reason, StopReason::Converged);
     assert!(status.error <= 1e-3);
     // The hand bone entity's tip, through Bevy's transform propagation.
     let hand = app.world().get::<SpawnedSkeleton>(character).unwrap().bones[skeleton.bone_index("rfingers").unwrap()];
@@ -142,11 +143,9 @@ fn obstacle_entity_is_not_entered() {
     let hand = w[skeleton.bone_index("rfingers").unwrap()].end.as_vec3();
     let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
     let mid = hand.lerp(goal, 0.5);
-    let target = app.world_mut().spawn((IkTarget, Transform::from_translation(goal))).id();
-    let obstacle = app
-        .world_mut()
-        .spawn((Obstacle::new(ObstacleShape::Sphere { radius: 0.06 }), Transform::from_translation(mid)))
-        .id();
+    let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
+    let obstacle =
+        app.world_mut().spawn((Obstacle::new(Shape::Sphere { radius: 0.06 }), Transform::from_translation(mid))).id();
     app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
     for _ in 0..5 {
         app.update();
@@ -210,7 +209,7 @@ fn weight_zero_leaves_the_animation_alone() {
     let character = load_character(&mut app, MANNEQUIN);
     let motion = app.world().resource::<AssetServer>().load::<MotionAsset>(WALK);
     run_until(&mut app, |a| a.world().resource::<Assets<MotionAsset>>().get(&motion).is_some());
-    let target = app.world_mut().spawn((IkTarget, Transform::from_xyz(-0.3, 1.2, 0.4))).id();
+    let target = app.world_mut().spawn(Transform::from_xyz(-0.3, 1.2, 0.4)).id();
     let mut chain = IkChain::new("lowerback", "rfingers", target);
     chain.weight = 0.0;
     app.world_mut().entity_mut(character).insert((MotionPlayer::new(motion), IkChains(vec![chain])));
@@ -219,7 +218,7 @@ fn weight_zero_leaves_the_animation_alone() {
     }
     let pose = app.world().get::<CharacterPose>(character).unwrap();
     assert_eq!(pose.values, pose.animated);
-    assert_ne!(chain_status(&app, character).reason, ChainStop::Idle);
+    assert_ne!(chain_status(&app, character).reason, StopReason::NotSolved);
     // Weight 1 moves the chain.
     app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].weight = 1.0;
     app.update();
@@ -231,31 +230,31 @@ fn weight_zero_leaves_the_animation_alone() {
 fn nan_target_is_invalid_and_never_reaches_a_transform() {
     let mut app = app();
     let character = load_character(&mut app, MANNEQUIN);
-    let target = app.world_mut().spawn((IkTarget, Transform::from_xyz(f32::NAN, 1.0, 2.0))).id();
+    let target = app.world_mut().spawn(Transform::from_xyz(f32::NAN, 1.0, 2.0)).id();
     app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
     for _ in 0..3 {
         app.update();
     }
-    assert_eq!(chain_status(&app, character).reason, ChainStop::Invalid);
+    assert_eq!(chain_status(&app, character).reason, StopReason::InvalidInput);
     assert!(all_bone_transforms_finite(&mut app));
     let pose = app.world().get::<CharacterPose>(character).unwrap();
     assert!(pose.values.iter().all(|v| v.is_finite()));
     // Unknown bone names are invalid too, not a panic.
     app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].end = "tail".into();
     app.update();
-    assert_eq!(chain_status(&app, character).reason, ChainStop::Invalid);
+    assert_eq!(chain_status(&app, character).reason, StopReason::InvalidInput);
 }
 
 #[test]
 fn despawning_targets_and_characters_mid_run() {
     let mut app = app();
     let character = load_character(&mut app, MANNEQUIN);
-    let target = app.world_mut().spawn((IkTarget, Transform::from_xyz(-0.3, 1.1, 0.45))).id();
+    let target = app.world_mut().spawn(Transform::from_xyz(-0.3, 1.1, 0.45)).id();
     app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
     app.update();
     app.world_mut().despawn(target);
     app.update();
-    assert_eq!(chain_status(&app, character).reason, ChainStop::Invalid);
+    assert_eq!(chain_status(&app, character).reason, StopReason::InvalidInput);
     app.world_mut().despawn(character);
     app.update();
     app.update();
@@ -336,10 +335,8 @@ fn unchanged_goal_is_not_solved_again() {
     let elbow = w.ends[upper];
     // Beside the elbow, off the plane of the upper arm and forearm.
     let side = (w.ends[upper] - w.starts[upper]).cross(w.ends[fore] - w.starts[fore]).normalize();
-    app.world_mut().spawn((
-        Obstacle::new(ObstacleShape::Sphere { radius: 0.03 }),
-        Transform::from_translation(elbow + side * 0.035),
-    ));
+    app.world_mut()
+        .spawn((Obstacle::new(Shape::Sphere { radius: 0.03 }), Transform::from_translation(elbow + side * 0.035)));
     app.update();
     app.update();
     let status = chain_status(&app, character);
@@ -375,9 +372,9 @@ fn a_change_the_chain_reads_solves_again_and_one_it_does_not_keeps_the_answer() 
 
 #[test]
 fn a_solve_cut_short_by_the_iteration_cap_goes_on_next_frame() {
-    let (mut app, character, _, _) = reaching(|c| IkChain { max_iterations: 1, ..c });
+    let (mut app, character, _, _) = reaching(|c| c.with_settings(IkSettings { max_iterations: 1, ..default() }));
     run_until(&mut app, |a| chain_status(a, character).iterations == 1);
-    assert_eq!(chain_status(&app, character).reason, ChainStop::IterationCap);
+    assert_eq!(chain_status(&app, character).reason, StopReason::IterationCap);
     // Nothing moves, yet each frame's single iteration carries on from the last.
     run_until(&mut app, |a| chain_status(a, character).converged);
 }
@@ -442,8 +439,7 @@ fn a_character_moved_with_its_goal_sees_the_obstacles_move() {
     // the character and its goal move 1 m towards it.
     let elbow = app.world().get::<CharacterWorld>(character).unwrap().ends[skeleton.bone_index("rhumerus").unwrap()];
     let shift = Vec3::new(1.0, 0.0, 0.0);
-    app.world_mut()
-        .spawn((Obstacle::new(ObstacleShape::Sphere { radius: 0.03 }), Transform::from_translation(elbow + shift)));
+    app.world_mut().spawn((Obstacle::new(Shape::Sphere { radius: 0.03 }), Transform::from_translation(elbow + shift)));
     app.update();
     app.update();
     let far = chain_status(&app, character);
@@ -504,12 +500,186 @@ fn a_bad_frame_rate_fails_the_load_and_an_empty_motion_plays_nothing() {
 #[test]
 fn a_nan_weight_is_invalid_and_a_broken_obstacle_is_left_out() {
     let (mut app, character, _, _) = reaching(|c| c);
-    app.world_mut().spawn((Obstacle::new(ObstacleShape::Sphere { radius: f64::NAN }), Transform::default()));
+    app.world_mut().spawn((Obstacle::new(Shape::Sphere { radius: f64::NAN }), Transform::default()));
     run_until(&mut app, |a| chain_status(a, character).converged);
     app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].weight = f64::NAN;
     app.update();
-    assert_eq!(chain_status(&app, character).reason, ChainStop::Invalid);
+    assert_eq!(chain_status(&app, character).reason, StopReason::InvalidInput);
     app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].weight = 1.0;
     app.update();
     assert!(chain_status(&app, character).converged);
+}
+
+/// Where the end of `bones`' chain lands, and its world rotation, in a reachable pose of
+/// `bones` (each dof at 0.3 of the way from its lower limit, capped at ±1 rad).
+fn reachable_goal(skeleton: &Skeleton, bones: &[&str], end: &str) -> (Vec3, Quat) {
+    let mut pose = vec![0.0; skeleton.dof_count];
+    for name in bones {
+        let b = &skeleton.bones[skeleton.bone_index(name).unwrap()];
+        for k in 0..b.dofs.len() {
+            let l = b.limits[k];
+            pose[b.dof_offset + k] = l.min.max(-1.0) * 0.3 + l.max.min(1.0) * 0.7;
+        }
+    }
+    let mut w: Vec<BoneWorld> = Vec::new();
+    forward_kinematics(skeleton, &pose, &mut w);
+    let e = &w[skeleton.bone_index(end).unwrap()];
+    (e.end.as_vec3(), bevy::math::DQuat::from_mat3(&e.rotation).as_quat())
+}
+
+#[test]
+fn a_rotated_and_scaled_character_reaches_in_world_space() {
+    let mut app = app();
+    let character = load_character(&mut app, MANNEQUIN);
+    let skeleton = skeleton_of(&app, character);
+    let (local_goal, _) = reachable_goal(&skeleton, &["rhumerus", "rradius", "upperback"], "rfingers");
+    let placed =
+        Transform::from_xyz(2.0, 0.5, -1.0).with_rotation(Quat::from_rotation_y(1.2)).with_scale(Vec3::splat(2.0));
+    let target = app.world_mut().spawn(Transform::from_translation(placed.transform_point(local_goal))).id();
+    app.world_mut()
+        .entity_mut(character)
+        .insert((placed, IkChains(vec![IkChain::new("lowerback", "rfingers", target)])));
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    app.update();
+    // In the character's space the hand is on the goal; in the world, its bone entity is where
+    // the character's transform puts it.
+    let hand_index = skeleton.bone_index("rfingers").unwrap();
+    let hand = app.world().get::<CharacterWorld>(character).unwrap().ends[hand_index];
+    assert!((hand - local_goal).length() <= 2e-3, "hand {hand}, goal {local_goal}");
+    let bone = app.world().get::<SpawnedSkeleton>(character).unwrap().bones[hand_index];
+    let start = app.world().get::<BonePlacement>(bone).unwrap().start;
+    let gt = app.world().get::<GlobalTransform>(bone).unwrap().translation();
+    assert!((gt - placed.transform_point(start)).length() < 1e-3, "{gt} vs {}", placed.transform_point(start));
+}
+
+#[test]
+fn match_rotation_turns_the_hand_to_the_target() {
+    let mut app = app();
+    let character = load_character(&mut app, MANNEQUIN);
+    let skeleton = skeleton_of(&app, character);
+    let (goal, rotation) =
+        reachable_goal(&skeleton, &["rhumerus", "rradius", "rwrist", "rhand", "upperback"], "rfingers");
+    let target = app.world_mut().spawn(Transform::from_translation(goal).with_rotation(rotation)).id();
+    let chain = IkChain::new("lowerback", "rfingers", target).matching_rotation();
+    app.world_mut().entity_mut(character).insert(IkChains(vec![chain]));
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    app.update();
+    let w = app.world().get::<CharacterWorld>(character).unwrap();
+    let hand = skeleton.bone_index("rfingers").unwrap();
+    assert!((w.ends[hand] - goal).length() <= 2e-3);
+    assert!(w.rotations[hand].angle_between(rotation) <= 2e-3, "{}", w.rotations[hand].angle_between(rotation));
+}
+
+#[test]
+fn several_chains_on_one_character_and_one_through_the_common_ancestor() {
+    let mut app = app();
+    let character = load_character(&mut app, MANNEQUIN);
+    let skeleton = skeleton_of(&app, character);
+    let (arm_goal, _) = reachable_goal(&skeleton, &["rhumerus", "rradius"], "rfingers");
+    let (leg_goal, _) = reachable_goal(&skeleton, &["lfemur", "ltibia"], "ltoes");
+    let arm = app.world_mut().spawn(Transform::from_translation(arm_goal)).id();
+    let leg = app.world_mut().spawn(Transform::from_translation(leg_goal)).id();
+    let chains = IkChains(vec![IkChain::new("thorax", "rfingers", arm), IkChain::new("lfemur", "ltoes", leg)]);
+    app.world_mut().entity_mut(character).insert(chains);
+    let both = |a: &mut App| {
+        a.world().get::<IkChainStatus>(character).is_some_and(|s| s.0.len() == 2 && s.0.iter().all(|c| c.converged))
+    };
+    run_until(&mut app, both);
+    app.update();
+    let w = app.world().get::<CharacterWorld>(character).unwrap();
+    assert!((w.ends[skeleton.bone_index("rfingers").unwrap()] - arm_goal).length() <= 2e-3);
+    assert!((w.ends[skeleton.bone_index("ltoes").unwrap()] - leg_goal).length() <= 2e-3);
+
+    // Left hand to right hand, through the thorax: the left hand stays where the animation
+    // (here the rest pose) has it.
+    let left = skeleton.bone_index("lfingers").unwrap();
+    let mut rest: Vec<BoneWorld> = Vec::new();
+    forward_kinematics(&skeleton, &app.world().get::<CharacterPose>(character).unwrap().animated, &mut rest);
+    let held = rest[left].end.as_vec3();
+    let (goal, _) = reachable_goal(&skeleton, &["rclavicle", "rhumerus", "rradius"], "rfingers");
+    let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
+    app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lfingers", "rfingers", target)]));
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    app.update();
+    let w = app.world().get::<CharacterWorld>(character).unwrap();
+    assert!((w.ends[skeleton.bone_index("rfingers").unwrap()] - goal).length() <= 2e-3);
+    assert!((w.ends[left] - held).length() <= 1e-4, "the held hand moved to {}", w.ends[left]);
+}
+
+#[test]
+fn an_edit_of_bone_dofs_moves_the_pose() {
+    let mut app = app();
+    let character = load_character(&mut app, MANNEQUIN);
+    let skeleton = skeleton_of(&app, character);
+    app.update();
+    let index = skeleton.bone_index("lhumerus").unwrap();
+    let bone = app.world().get::<SpawnedSkeleton>(character).unwrap().bones[index];
+    app.world_mut().get_mut::<BoneDofs>(bone).unwrap().values = vec![0.1, -0.2, 0.3];
+    app.update();
+    let b = &skeleton.bones[index];
+    let pose = app.world().get::<CharacterPose>(character).unwrap();
+    assert_eq!(pose.values[b.dof_offset..b.dof_offset + 3], [0.1, -0.2, 0.3]);
+    // A NaN edit is refused.
+    app.world_mut().get_mut::<BoneDofs>(bone).unwrap().values = vec![f64::NAN, 0.0, 0.0];
+    app.update();
+    assert_eq!(app.world().get::<CharacterPose>(character).unwrap().values[b.dof_offset], 0.1);
+}
+
+#[test]
+fn a_motion_that_does_not_loop_holds_its_last_frame() {
+    let mut app = app();
+    let character = load_character(&mut app, MANNEQUIN);
+    let motion = app.world().resource::<AssetServer>().load::<MotionAsset>(WALK);
+    run_until(&mut app, |a| a.world().resource::<Assets<MotionAsset>>().get(&motion).is_some());
+    let m = app.world().resource::<Assets<MotionAsset>>().get(&motion).unwrap().motion.clone();
+    let mut player = MotionPlayer::new(motion);
+    player.looping = false;
+    app.world_mut().entity_mut(character).insert(player);
+    // 1.25 s of a 1 s motion.
+    for _ in 0..300 {
+        app.update();
+    }
+    assert_eq!(app.world().get::<MotionPlayer>(character).unwrap().time, m.duration());
+    let last = m.frame(m.frame_count() - 1);
+    let pose = app.world().get::<CharacterPose>(character).unwrap();
+    assert!(pose.animated.iter().zip(last).all(|(a, b)| (a - b).abs() < 1e-9));
+}
+
+#[test]
+fn a_chain_reports_turning_unstable() {
+    let (mut app, character, _, _) = reaching(|c| c);
+    let events = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let seen = events.clone();
+    app.add_observer(move |ev: On<ChainStabilityChanged>| seen.lock().unwrap().push((ev.chain, ev.stable)));
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    // Out of reach: the chain stops short, and says so once.
+    let target = app.world().get::<IkChains>(character).unwrap().0[0].target.unwrap();
+    app.world_mut().get_mut::<Transform>(target).unwrap().translation = Vec3::new(-5.0, 1.0, 0.0);
+    for _ in 0..5 {
+        app.update();
+    }
+    assert!(!chain_status(&app, character).converged);
+    assert_eq!(*events.lock().unwrap(), [(0, true), (0, false)]);
+}
+
+#[test]
+fn a_reloaded_motion_replaces_the_frames() {
+    let dir = std::env::temp_dir().join(format!("acclaim_amc_reload_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // A root and one bone without dofs: the motion holds only root lines.
+    let asf = ":version 1.10\n:name tiny\n:units\n  angle deg\n:root\n  order TX TY TZ RX RY RZ\n  axis XYZ\n  \
+               position 0 0 0\n  orientation 0 0 0\n:bonedata\n  begin\n    id 1\n    name hip\n    \
+               direction 0 1 0\n    length 1\n    axis 0 0 0 XYZ\n  end\n:hierarchy\n  begin\n    root hip\n  end\n";
+    std::fs::write(dir.join("02.asf"), asf).unwrap();
+    let amc = ":FULLY-SPECIFIED\n:DEGREES\n1\nroot 0 0.9 0 0 0 0\n2\nroot 0 0.95 0 0 0 0\n";
+    std::fs::write(dir.join("02_01.amc"), amc).unwrap();
+    let mut app = app_with_root(dir.to_str().unwrap());
+    let handle = app.world().resource::<AssetServer>().load::<MotionAsset>("02_01.amc");
+    let root_y = |a: &App| a.world().resource::<Assets<MotionAsset>>().get(&handle).map(|m| m.motion.frame(0)[1]);
+    run_until(&mut app, |a| root_y(a).is_some());
+    assert_eq!(root_y(&app), Some(0.9));
+    std::fs::write(dir.join("02_01.amc"), amc.replace("0 0.9 0", "0 1.1 0")).unwrap();
+    app.world().resource::<AssetServer>().reload("02_01.amc");
+    run_until(&mut app, |a| root_y(a) == Some(1.1));
+    std::fs::remove_dir_all(&dir).ok();
 }

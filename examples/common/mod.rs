@@ -80,7 +80,7 @@ pub fn window_app(title: &str) -> App {
             primary_window: Some(Window { title: title.into(), resolution: (1280, 720).into(), ..default() }),
             ..default()
         }),
-        AcclaimIkPlugin,
+        AcclaimIkPlugin::default(),
         bevy_acclaim_ik::debug::AcclaimDebugPlugin,
         bevy_acclaim_ik::ui::AcclaimUiPlugin,
         ExamplePlugin,
@@ -172,13 +172,12 @@ pub struct SceneSetup<'w, 's> {
 }
 
 impl SceneSetup<'_, '_> {
-    /// Spawns the ball at `at`, draggable on a plane facing the camera.
+    /// Spawns the ball at `at`: a red sphere, draggable on a plane facing the camera.
     pub fn ball(&mut self, at: Vec3) -> Entity {
         let (meshes, materials) = (&mut self.meshes, &mut self.materials);
         self.commands
             .spawn((
                 Ball,
-                IkTarget,
                 Mesh3d(meshes.add(Sphere::new(0.06).mesh().uv(32, 16))),
                 MeshMaterial3d(
                     materials.add(StandardMaterial { base_color: Color::srgb(0.95, 0.25, 0.2), ..default() }),
@@ -189,29 +188,41 @@ impl SceneSetup<'_, '_> {
             .id()
     }
 
-    /// Spawns an obstacle entity with a see-through mesh.
-    pub fn obstacle(&mut self, shape: ObstacleShape, at: Vec3, enabled: bool) -> Entity {
-        let (meshes, materials) = (&mut self.meshes, &mut self.materials);
-        self.commands
-            .spawn((
-                Obstacle { shape, enabled },
-                Mesh3d(meshes.add(obstacle_mesh(&shape))),
-                MeshMaterial3d(materials.add(StandardMaterial {
-                    base_color: Color::srgba(0.2, 0.6, 1.0, 0.45),
-                    alpha_mode: AlphaMode::Blend,
-                    ..default()
-                })),
-                Transform::from_translation(at),
-                Pickable::IGNORE,
-            ))
-            .id()
+    /// A see-through mesh of `shape`, for an obstacle entity.
+    pub fn see_through(&mut self, shape: &Shape) -> impl Bundle {
+        (
+            Mesh3d(self.meshes.add(obstacle_mesh(shape))),
+            MeshMaterial3d(self.materials.add(StandardMaterial {
+                base_color: Color::srgba(0.2, 0.6, 1.0, 0.45),
+                alpha_mode: AlphaMode::Blend,
+                ..default()
+            })),
+            Pickable::IGNORE,
+        )
     }
 
-    /// Loads the scene's character ([`CharacterFiles`]) and spawns it with capsule bones and one
-    /// chain; the mannequin plays `default_motion`.
-    pub fn character(&mut self, ball: Entity, default_motion: &str) -> Character {
+    /// The scene's skeleton and motion: the mannequin playing `default_motion`, or the
+    /// user's `--asf`/`--amc` ([`CharacterFiles`]).
+    pub fn character_files(&self, default_motion: &str) -> (Handle<SkeletonAsset>, Option<Handle<MotionAsset>>) {
         let files = &self.args.files;
-        spawn_character(&mut self.commands, &self.assets, &mut self.materials, ball, files, default_motion)
+        (files.skeleton(&self.assets), files.motion(&self.assets, default_motion))
+    }
+
+    /// Capsule meshes for a character's bones.
+    pub fn bone_meshes(&mut self) -> impl Bundle {
+        let material = self.materials.add(StandardMaterial {
+            base_color: Color::srgb(0.85, 0.75, 0.6),
+            perceptual_roughness: 0.6,
+            ..default()
+        });
+        (bevy_acclaim_ik::debug::BoneMeshes { radius: 0.03, material }, Visibility::default())
+    }
+
+    /// Stands `character` at the origin in frame 0 of `motion` (or its rest pose on the
+    /// ground) and shows it in the panel.
+    pub fn stand(&mut self, character: Entity, motion: Option<Handle<MotionAsset>>) {
+        self.panel.character = Some(character);
+        self.commands.insert_resource(Character { entity: character, motion, posed: false });
     }
 }
 
@@ -296,11 +307,11 @@ pub fn sync_obstacle_mesh(
     }
 }
 
-pub fn obstacle_mesh(shape: &ObstacleShape) -> Mesh {
+pub fn obstacle_mesh(shape: &Shape) -> Mesh {
     match *shape {
-        ObstacleShape::Sphere { radius } => Sphere::new(radius as f32).mesh().uv(32, 16),
-        ObstacleShape::Cuboid { half_extents } => Cuboid::from_size(half_extents.as_vec3() * 2.0).mesh().build(),
-        ObstacleShape::Capsule { half_length, radius } => {
+        Shape::Sphere { radius } => Sphere::new(radius as f32).mesh().uv(32, 16),
+        Shape::Cuboid { half_extents } => Cuboid::from_size(half_extents.as_vec3() * 2.0).mesh().build(),
+        Shape::Capsule { half_length, radius } => {
             Capsule3d::new(radius as f32, 2.0 * half_length as f32).mesh().build()
         }
     }
@@ -313,32 +324,6 @@ pub struct Character {
     pub entity: Entity,
     pub motion: Option<Handle<MotionAsset>>,
     pub posed: bool,
-}
-
-fn spawn_character(
-    commands: &mut Commands,
-    assets: &AssetServer,
-    materials: &mut Assets<StandardMaterial>,
-    ball: Entity,
-    files: &CharacterFiles,
-    default_motion: &str,
-) -> Character {
-    let (skeleton, motion) = (files.skeleton(assets), files.motion(assets, default_motion));
-    let material = materials.add(StandardMaterial {
-        base_color: Color::srgb(0.85, 0.75, 0.6),
-        perceptual_roughness: 0.6,
-        ..default()
-    });
-    let entity = commands
-        .spawn((
-            AcclaimCharacter::new(skeleton),
-            bevy_acclaim_ik::debug::BoneMeshes { radius: 0.03, material },
-            IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]),
-            Transform::default(),
-            Visibility::default(),
-        ))
-        .id();
-    Character { entity, motion, posed: false }
 }
 
 /// Once the skeleton (and motion) are in: frame 0 as the base pose, moved over the origin;

@@ -2,7 +2,7 @@
 
 use super::assets::{MotionAsset, SkeletonAsset};
 use crate::kinematics::Skeleton;
-use crate::kinematics::ik::{Chain, IkMethod, IkSettings, StopReason};
+use crate::kinematics::ik::{Chain, IkSettings, IkStatus, Shape};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
 use std::sync::Arc;
@@ -98,140 +98,91 @@ pub struct BonePlacement {
     pub rotation: Quat,
 }
 
-/// Which Jacobian method a chain uses.
-#[derive(Reflect, Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum SolverKind {
-    /// SVD pseudo-inverse with a singular-value threshold.
-    PseudoInverse,
-    /// Damped least squares.
-    #[default]
-    DampedLeastSquares,
-    /// Selectively damped least squares.
-    SelectivelyDamped,
-    /// Jacobian transpose.
-    Transpose,
-}
-
-/// Why the last solve of a chain stopped.
-#[derive(Reflect, Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum ChainStop {
-    /// Not solved yet (or disabled).
-    #[default]
-    Idle,
-    /// Within tolerance.
-    Converged,
-    /// The error stopped falling.
-    Stalled,
-    /// Iteration cap.
-    IterationCap,
-    /// Bad input (unknown bone, NaN target, missing target): the pose was left alone.
-    Invalid,
-}
-
-impl From<StopReason> for ChainStop {
-    fn from(r: StopReason) -> Self {
-        match r {
-            StopReason::Converged => Self::Converged,
-            StopReason::Stalled => Self::Stalled,
-            StopReason::IterationCap => Self::IterationCap,
-            StopReason::InvalidInput => Self::Invalid,
-        }
-    }
-}
-
-/// The outcome of a chain's last solve.
-#[derive(Reflect, Debug, Clone, Copy, PartialEq, Default)]
-pub struct IkStatus {
-    /// Within tolerance.
-    pub converged: bool,
-    /// Remaining error.
-    pub error: f64,
-    /// Iterations used.
-    pub iterations: u32,
-    /// Why it stopped.
-    pub reason: ChainStop,
-    /// Smallest obstacle clearance over the iterations (`inf` with none).
-    pub min_clearance: f64,
-}
-
 /// An IK chain of a character, reaching for a target entity.
+///
+/// ```
+/// # use bevy::prelude::*;
+/// # use bevy_acclaim_ik::prelude::*;
+/// # let ball = Entity::PLACEHOLDER;
+/// let settings = IkSettings { method: IkMethod::SELECTIVELY_DAMPED, ..default() };
+/// let chain = IkChain::new("lowerback", "rfingers", ball).with_weight(0.8).with_settings(settings);
+/// ```
 #[derive(Reflect, Debug, Clone)]
+#[reflect(Default)]
 pub struct IkChain {
     /// The last bone allowed to move.
     pub start: String,
     /// The effector bone.
     pub end: String,
-    /// The entity whose `GlobalTransform` is the goal.
+    /// The entity whose transform is the goal.
     pub target: Option<Entity>,
     /// Also match the target's rotation.
     pub match_rotation: bool,
-    /// Step method.
-    pub solver: SolverKind,
-    /// DLS damping (fraction of reach), pseudo-inverse threshold, or SDLS γ_max.
-    pub damping: f64,
-    /// Position tolerance.
-    pub tolerance: f64,
-    /// Iteration cap per frame.
-    pub max_iterations: u32,
-    /// Largest dof change per iteration (radians).
-    pub max_angle_step: f64,
-    /// Keep the ASF joint limits.
-    pub respect_limits: bool,
+    /// How the chain solves: the step method with its own parameters, the tolerance, the
+    /// iteration cap per frame, the limits.
+    pub settings: IkSettings,
     /// Steer around `Obstacle` entities.
     pub avoid_obstacles: bool,
     /// Solve this chain.
     pub enabled: bool,
     /// Blend over the animation: 0 is pure animation, 1 pure IK.
     pub weight: f64,
-    /// The last solve's outcome.
-    pub status: IkStatus,
+}
+
+impl Default for IkChain {
+    /// `lowerback` → `rfingers` with no target yet.
+    fn default() -> Self {
+        Self {
+            start: "lowerback".into(),
+            end: "rfingers".into(),
+            target: None,
+            match_rotation: false,
+            settings: IkSettings::default(),
+            avoid_obstacles: true,
+            enabled: true,
+            weight: 1.0,
+        }
+    }
 }
 
 impl IkChain {
     /// A chain from `start` to `end` reaching for `target`, with default settings.
     pub fn new(start: impl Into<String>, end: impl Into<String>, target: Entity) -> Self {
-        Self {
-            start: start.into(),
-            end: end.into(),
-            target: Some(target),
-            match_rotation: false,
-            solver: SolverKind::default(),
-            damping: 0.01,
-            tolerance: 1e-3,
-            max_iterations: 100,
-            max_angle_step: 0.5,
-            respect_limits: true,
-            avoid_obstacles: true,
-            enabled: true,
-            weight: 1.0,
-            status: IkStatus::default(),
-        }
+        Self { start: start.into(), end: end.into(), target: Some(target), ..Self::default() }
     }
 
-    /// The core settings these fields describe.
-    pub fn settings(&self) -> IkSettings {
-        let method = match self.solver {
-            SolverKind::PseudoInverse => IkMethod::PseudoInverse { threshold: self.damping },
-            SolverKind::DampedLeastSquares => IkMethod::DampedLeastSquares { damping: self.damping, adaptive: false },
-            SolverKind::SelectivelyDamped => IkMethod::SelectivelyDamped { max_angle: self.damping },
-            SolverKind::Transpose => IkMethod::Transpose,
-        };
-        IkSettings {
-            method,
-            tolerance: self.tolerance,
-            max_iterations: self.max_iterations,
-            max_angle_step: self.max_angle_step,
-            respect_limits: self.respect_limits,
-            ..IkSettings::default()
-        }
+    /// The chain blended over the animation by `weight` (0 is pure animation).
+    pub fn with_weight(self, weight: f64) -> Self {
+        Self { weight, ..self }
+    }
+
+    /// The chain solved with `settings`.
+    pub fn with_settings(self, settings: IkSettings) -> Self {
+        Self { settings, ..self }
+    }
+
+    /// The chain matching the target's rotation as well as its position.
+    pub fn matching_rotation(self) -> Self {
+        Self { match_rotation: true, ..self }
+    }
+
+    /// The chain passing through obstacles.
+    pub fn ignoring_obstacles(self) -> Self {
+        Self { avoid_obstacles: false, ..self }
     }
 }
 
 /// The IK chains of a character, solved in order each frame.
 #[derive(Component, Reflect, Debug, Clone, Default)]
 #[reflect(Component, Default)]
-#[require(ChainCache)]
+#[require(ChainCache, IkChainStatus)]
 pub struct IkChains(pub Vec<IkChain>);
+
+/// The outcome of each chain's last solve, in [`IkChains`] order. It is written only when
+/// an outcome changes, so `Changed<IkChainStatus>` means something changed.
+#[derive(Component, Reflect, Debug, Clone, Default)]
+#[reflect(Component, Default)]
+pub struct IkChainStatus(pub Vec<IkStatus>);
 
 /// Resolved chains and warm starts (internal).
 #[derive(Component, Debug, Clone, Default)]
@@ -269,66 +220,27 @@ pub(crate) struct CachedChain {
     pub warned: bool,
 }
 
-/// Marks an entity whose `Transform` is an IK goal.
-#[derive(Component, Reflect, Debug, Clone, Copy, Default)]
-#[reflect(Component, Default)]
-#[require(Transform)]
-pub struct IkTarget;
-
-/// An obstacle's shape; placed by its entity's `Transform` (scale multiplies sizes).
-#[derive(Reflect, Debug, Clone, Copy, PartialEq)]
-pub enum ObstacleShape {
-    /// A ball.
-    Sphere {
-        /// Radius.
-        radius: f64,
-    },
-    /// A box.
-    Cuboid {
-        /// Half size along local x, y, z.
-        half_extents: DVec3,
-    },
-    /// A capsule along local y.
-    Capsule {
-        /// Half the core length.
-        half_length: f64,
-        /// Radius.
-        radius: f64,
-    },
-}
-
-impl From<ObstacleShape> for crate::kinematics::ik::Shape {
-    fn from(s: ObstacleShape) -> Self {
-        use crate::kinematics::ik::Shape;
-        match s {
-            ObstacleShape::Sphere { radius } => Shape::Sphere { radius },
-            ObstacleShape::Cuboid { half_extents } => Shape::Cuboid { half_extents },
-            ObstacleShape::Capsule { half_length, radius } => Shape::Capsule { half_length, radius },
-        }
-    }
-}
-
 /// Something the chains must not pass through.
 #[derive(Component, Reflect, Debug, Clone, Copy)]
 #[reflect(Component)]
 #[require(Transform)]
 pub struct Obstacle {
-    /// Shape in the entity's local frame.
-    pub shape: ObstacleShape,
+    /// Shape in the entity's local frame; the entity's scale multiplies its sizes.
+    pub shape: Shape,
     /// Whether chains avoid it.
     pub enabled: bool,
 }
 
 impl Obstacle {
     /// An enabled obstacle of `shape`.
-    pub fn new(shape: ObstacleShape) -> Self {
+    pub fn new(shape: Shape) -> Self {
         Self { shape, enabled: true }
     }
 
     /// The core obstacle placed by `gt` (its scale multiplies the sizes).
     pub fn to_world(&self, gt: &GlobalTransform) -> crate::kinematics::ik::Obstacle {
         let (scale, rotation, center) = gt.to_scale_rotation_translation();
-        let shape = crate::kinematics::ik::Shape::from(self.shape).scaled(scale.as_dvec3());
+        let shape = self.shape.scaled(scale.as_dvec3());
         crate::kinematics::ik::Obstacle { shape, center: center.as_dvec3(), rotation: rotation.as_dquat() }
     }
 }

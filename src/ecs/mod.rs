@@ -1,7 +1,8 @@
 //! The Bevy layer: assets, components and systems over the kinematics core.
 //!
-//! Systems run in [`AcclaimIkSet`] order in `PostUpdate`, before transform
-//! propagation: playback, then IK, then forward kinematics, then `Transform` sync.
+//! Systems run in [`AcclaimIkSystems`] order in `PostUpdate` (or the schedule given to
+//! [`AcclaimIkPlugin::new`]), before transform propagation: playback, then IK, then forward
+//! kinematics, then `Transform` sync.
 
 mod assets;
 mod components;
@@ -9,17 +10,18 @@ mod systems;
 
 pub use assets::{AcclaimAssetError, AmcLoader, AmcSettings, AsfLoader, AsfSettings, MotionAsset, SkeletonAsset};
 pub use components::{
-    AcclaimCharacter, Bone, BoneDofs, BonePlacement, ChainCache, ChainStabilityChanged, ChainStop, CharacterPose,
-    CharacterWorld, IkChain, IkChains, IkStatus, IkTarget, MotionPlayer, Obstacle, ObstacleShape, SolverKind,
-    SpawnedSkeleton,
+    AcclaimCharacter, Bone, BoneDofs, BonePlacement, ChainCache, ChainStabilityChanged, CharacterPose, CharacterWorld,
+    IkChain, IkChainStatus, IkChains, MotionPlayer, Obstacle, SpawnedSkeleton,
 };
 
+use bevy::ecs::intern::Interned;
+use bevy::ecs::schedule::ScheduleLabel;
 use bevy::prelude::*;
 use bevy::transform::TransformSystems;
 
 /// The ordered phases of a frame.
 #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum AcclaimIkSet {
+pub enum AcclaimIkSystems {
     /// Spawn characters, apply edits, play motions.
     Playback,
     /// Solve the IK chains over the animation.
@@ -30,9 +32,24 @@ pub enum AcclaimIkSet {
     Sync,
 }
 
-/// Adds the asset loaders, components and systems.
-#[derive(Default)]
-pub struct AcclaimIkPlugin;
+/// Adds the asset loaders, components and systems, in `PostUpdate` by default.
+pub struct AcclaimIkPlugin {
+    schedule: Interned<dyn ScheduleLabel>,
+}
+
+impl AcclaimIkPlugin {
+    /// The plugin with its systems in `schedule` (for example `FixedPostUpdate`). In a
+    /// schedule without transform propagation, the sets see the transforms as they are.
+    pub fn new(schedule: impl ScheduleLabel) -> Self {
+        Self { schedule: schedule.intern() }
+    }
+}
+
+impl Default for AcclaimIkPlugin {
+    fn default() -> Self {
+        Self::new(PostUpdate)
+    }
+}
 
 impl Plugin for AcclaimIkPlugin {
     fn build(&self, app: &mut App) {
@@ -47,17 +64,22 @@ impl Plugin for AcclaimIkPlugin {
             .register_type::<BoneDofs>()
             .register_type::<BonePlacement>()
             .register_type::<IkChains>()
-            .register_type::<IkTarget>()
+            .register_type::<IkChainStatus>()
             .register_type::<Obstacle>()
             .register_type::<MotionPlayer>()
             .configure_sets(
-                PostUpdate,
-                (AcclaimIkSet::Playback, AcclaimIkSet::Solve, AcclaimIkSet::Forward, AcclaimIkSet::Sync)
+                self.schedule,
+                (
+                    AcclaimIkSystems::Playback,
+                    AcclaimIkSystems::Solve,
+                    AcclaimIkSystems::Forward,
+                    AcclaimIkSystems::Sync,
+                )
                     .chain()
                     .before(TransformSystems::Propagate),
             )
             .add_systems(
-                PostUpdate,
+                self.schedule,
                 (
                     (
                         systems::spawn_characters,
@@ -66,10 +88,10 @@ impl Plugin for AcclaimIkPlugin {
                         systems::reset_to_animation,
                     )
                         .chain()
-                        .in_set(AcclaimIkSet::Playback),
-                    systems::solve_chains.in_set(AcclaimIkSet::Solve),
-                    systems::forward_characters.in_set(AcclaimIkSet::Forward),
-                    systems::sync_bones.in_set(AcclaimIkSet::Sync),
+                        .in_set(AcclaimIkSystems::Playback),
+                    systems::solve_chains.in_set(AcclaimIkSystems::Solve),
+                    systems::forward_characters.in_set(AcclaimIkSystems::Forward),
+                    systems::sync_bones.in_set(AcclaimIkSystems::Sync),
                 ),
             );
     }

@@ -4,7 +4,7 @@
 
 use super::assets::{MotionAsset, SkeletonAsset};
 use super::components::*;
-use crate::kinematics::ik::{Chain, IkSolver, Obstacle as CoreObstacle, Target};
+use crate::kinematics::ik::{Chain, IkSolver, IkStatus, Obstacle as CoreObstacle, StopReason, Target};
 use crate::kinematics::{BoneWorld, Skeleton, TrigCache, forward_kinematics_cached};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
@@ -181,7 +181,14 @@ impl ChainLibrary {
 /// [`ChainStabilityChanged`] when a chain turns stable or unstable.
 pub(crate) fn solve_chains(
     mut commands: Commands,
-    mut characters: Query<(Entity, &mut CharacterPose, &mut IkChains, &mut ChainCache, &SpawnedSkeleton)>,
+    mut characters: Query<(
+        Entity,
+        &mut CharacterPose,
+        &IkChains,
+        &mut IkChainStatus,
+        &mut ChainCache,
+        &SpawnedSkeleton,
+    )>,
     // This frame's transforms (propagation runs after these sets), from `Transform`s and parents.
     transforms: TransformHelper,
     obstacles: Query<(Entity, &Obstacle)>,
@@ -212,7 +219,7 @@ pub(crate) fn solve_chains(
     }
     let obstacles_moved = current != previous;
     let world_obstacles = &*current;
-    characters.par_iter_mut().for_each(|(entity, mut pose, mut chains, mut cache, spawned)| {
+    characters.par_iter_mut().for_each(|(entity, mut pose, chains, mut statuses, mut cache, spawned)| {
         let Ok(gt) = transforms.compute_global_transform(entity) else { return };
         let gt = &gt;
         scratch.scope(|s| {
@@ -242,21 +249,34 @@ pub(crate) fn solve_chains(
             }
             let skeleton = &spawned.skeleton;
             cache.entries.resize_with(chains.0.len(), CachedChain::default);
-            for (spec, entry) in chains.0.iter_mut().zip(cache.entries.iter_mut()) {
-                if !spec.enabled {
-                    spec.status = IkStatus { reason: ChainStop::Idle, ..spec.status };
-                    continue;
-                }
-                let goal = spec.target.and_then(|t| transforms.compute_global_transform(t).ok()).map(|t| {
-                    let p = to_local.transform_point3(t.translation()).as_dvec3();
-                    // The rotation is only decomposed when the chain matches it.
-                    (p, spec.match_rotation.then(|| inv_rot * t.rotation().as_dquat()))
-                });
-                let obstacles_moved = obstacles_moved || (character_moved && !s.obstacles.is_empty());
-                spec.status = solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, &library, s);
+            // Statuses are written only when one changes, so change detection means something.
+            if statuses.0.len() != chains.0.len() {
+                statuses.0.resize(chains.0.len(), IkStatus::default());
             }
-            for (chain, (spec, entry)) in chains.0.iter().zip(cache.entries.iter_mut()).enumerate() {
-                let stable = spec.status.converged;
+            let mut changed = false;
+            let written = statuses.bypass_change_detection();
+            for ((spec, entry), written) in chains.0.iter().zip(cache.entries.iter_mut()).zip(written.0.iter_mut()) {
+                let status = if spec.enabled {
+                    let goal = spec.target.and_then(|t| transforms.compute_global_transform(t).ok()).map(|t| {
+                        let p = to_local.transform_point3(t.translation()).as_dvec3();
+                        // The rotation is only decomposed when the chain matches it.
+                        (p, spec.match_rotation.then(|| inv_rot * t.rotation().as_dquat()))
+                    });
+                    let obstacles_moved = obstacles_moved || (character_moved && !s.obstacles.is_empty());
+                    solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, &library, s)
+                } else {
+                    IkStatus { reason: StopReason::NotSolved, ..*written }
+                };
+                if !status.same_as(written) {
+                    *written = status;
+                    changed = true;
+                }
+            }
+            if changed {
+                statuses.set_changed();
+            }
+            for (chain, (status, entry)) in statuses.0.iter().zip(cache.entries.iter_mut()).enumerate() {
+                let stable = status.converged;
                 if stable != entry.was_stable {
                     entry.was_stable = stable;
                     s.events.push(ChainStabilityChanged { entity, chain, stable });
@@ -272,13 +292,7 @@ pub(crate) fn solve_chains(
 }
 
 fn invalid() -> IkStatus {
-    IkStatus {
-        converged: false,
-        error: f64::NAN,
-        iterations: 0,
-        reason: ChainStop::Invalid,
-        min_clearance: f64::INFINITY,
-    }
+    IkStatus::INVALID
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -321,7 +335,7 @@ fn solve_one(
     if pose.values.len() != skeleton.dof_count {
         return invalid();
     }
-    let settings = spec.settings();
+    let settings = spec.settings;
     // The pose values the solve reads: the chain's own and its ancestors' (all of them
     // when obstacles may touch any bone the chain moves).
     let reads = (!spec.avoid_obstacles || s.obstacles.is_empty()).then_some(&chain.reads[..]);
@@ -334,7 +348,7 @@ fn solve_one(
     // Same goal, incoming pose, settings and obstacles: the last answer still holds (unless
     // it ran out of iterations, when another solve from it gets further).
     let unchanged = !obstacles_moved
-        && entry.last_status.reason != ChainStop::IterationCap
+        && entry.last_status.reason != StopReason::IterationCap
         && entry.last_goal == Some((position, rotation))
         && entry.last_settings == Some(settings)
         && same_input
@@ -393,14 +407,8 @@ fn solve_one(
             pose.values[i] = blend(pose.values[i], s.pose[i]);
         }
     }
-    entry.last_status = IkStatus {
-        converged: status.converged,
-        error: status.error,
-        iterations: status.iterations,
-        reason: status.reason.into(),
-        min_clearance: status.min_clearance,
-    };
-    entry.last_status
+    entry.last_status = status;
+    status
 }
 
 /// Forward kinematics of every character's final pose, in parallel.

@@ -106,6 +106,7 @@ impl TrigCache {
 
     /// Records `sin_cos`, which must be `v.sin_cos()`, for dof `k` with value `v`.
     #[inline]
+    #[cfg_attr(not(feature = "bevy"), allow(dead_code))]
     pub(crate) fn seed(&mut self, k: usize, v: f64, sin_cos: (f64, f64)) {
         if let Some(e) = self.entries.get_mut(k) {
             *e = (v.to_bits(), sin_cos.0, sin_cos.1);
@@ -114,6 +115,7 @@ impl TrigCache {
 
     /// `v.sin_cos()` for dof `k` if the cache holds it.
     #[inline]
+    #[cfg_attr(not(feature = "bevy"), allow(dead_code))]
     pub(crate) fn lookup(&self, k: usize, v: f64) -> Option<(f64, f64)> {
         self.entries.get(k).filter(|e| e.0 == v.to_bits()).map(|e| (e.1, e.2))
     }

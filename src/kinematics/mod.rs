@@ -8,5 +8,5 @@ mod skeleton;
 
 pub use forward::{BoneWorld, TrigCache, forward_kinematics, forward_kinematics_cached};
 pub use pose::{Motion, Pose};
-pub use rotation::{axis_rotation, euler, euler_angles, unit_axis};
+pub use rotation::{axis_rotation, euler, euler_angles};
 pub use skeleton::{Bone, Limit, LoadOptions, Skeleton};

@@ -17,18 +17,6 @@ impl Pose {
     pub fn rest(skeleton: &Skeleton) -> Self {
         Self { values: vec![0.0; skeleton.dof_count] }
     }
-
-    /// Clamps every value into its limit.
-    pub fn clamp_to_limits(&mut self, skeleton: &Skeleton) {
-        for (v, l) in self.values.iter_mut().zip(skeleton.limits()) {
-            *v = l.clamp(*v);
-        }
-    }
-
-    /// Whether every value is inside its limit, with slack `eps`.
-    pub fn within_limits(&self, skeleton: &Skeleton, eps: f64) -> bool {
-        self.values.iter().zip(skeleton.limits()).all(|(v, l)| *v >= l.min - eps && *v <= l.max + eps)
-    }
 }
 
 /// A motion: frames of dof values, flat and frame-major, in model units.

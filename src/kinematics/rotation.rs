@@ -25,12 +25,6 @@ pub(crate) fn mul_axis_rotation(m: DMat3, axis: usize, (s, c): (f64, f64)) -> DM
     }
 }
 
-/// Unit vector of axis `axis`.
-#[inline]
-pub fn unit_axis(axis: usize) -> DVec3 {
-    [DVec3::X, DVec3::Y, DVec3::Z][axis]
-}
-
 /// Euler rotation: `order` lists the axes in the order they are applied, and
 /// `angles[i]` belongs to axis `order.0[i]`, as `axis a b c ORDER` is written.
 /// So `XYZ` gives `Rz(c)·Ry(b)·Rx(a)` and `ZYX` gives `Rx(c)·Ry(b)·Rz(a)`.

@@ -197,9 +197,4 @@ impl Skeleton {
     pub fn limits(&self) -> impl Iterator<Item = Limit> + '_ {
         self.bones.iter().flat_map(|b| b.limits.iter().copied())
     }
-
-    /// The bone owning pose dof `dof`.
-    pub fn dof_bone(&self, dof: usize) -> Option<usize> {
-        self.bones.iter().position(|b| dof >= b.dof_offset && dof < b.dof_offset + b.dofs.len())
-    }
 }

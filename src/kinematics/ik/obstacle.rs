@@ -4,6 +4,7 @@ use glam::{DQuat, DVec3};
 
 /// The shape of an obstacle, in its local frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 pub enum Shape {
     /// A ball.
     Sphere {

@@ -8,11 +8,15 @@ use crate::acclaim::Channel;
 use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world_cached};
 use crate::kinematics::rotation::{euler_angles, mul_axis_rotation};
 use crate::kinematics::{Limit, Skeleton};
+#[cfg(feature = "bevy")]
+use bevy::reflect::std_traits::ReflectDefault;
 use glam::{DMat3, DQuat, DVec3};
 use nalgebra::{DMatrix, Matrix3};
 
-/// How each iteration turns the task error into joint changes.
+/// How each iteration turns the task error into joint changes; each method carries its
+/// own parameters ([`IkMethod::ALL`] lists them with their defaults).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 pub enum IkMethod {
     /// SVD pseudo-inverse; singular values at or below `threshold` are dropped.
     PseudoInverse {
@@ -37,6 +41,16 @@ pub enum IkMethod {
 }
 
 impl IkMethod {
+    /// Damped least squares with its default damping, 0.01 of the chain's reach.
+    pub const DAMPED_LEAST_SQUARES: Self = Self::DampedLeastSquares { damping: 0.01, adaptive: false };
+    /// The SVD pseudo-inverse with its default singular-value cut-off, 1e-4.
+    pub const PSEUDO_INVERSE: Self = Self::PseudoInverse { threshold: 1e-4 };
+    /// SDLS with its default γ_max, π/4.
+    pub const SELECTIVELY_DAMPED: Self = Self::SelectivelyDamped { max_angle: std::f64::consts::FRAC_PI_4 };
+    /// Every method with its default parameters, the default ([`Self::DAMPED_LEAST_SQUARES`]) first.
+    pub const ALL: [Self; 4] =
+        [Self::DAMPED_LEAST_SQUARES, Self::PSEUDO_INVERSE, Self::SELECTIVELY_DAMPED, Self::Transpose];
+
     /// The method's name as used on command lines (`pinv`, `dls`, `sdls`, `transpose`).
     pub fn name(&self) -> &'static str {
         match self {
@@ -47,20 +61,15 @@ impl IkMethod {
         }
     }
 
-    /// The default settings of the method called `name`.
+    /// The method called `name`, with its default parameters.
     pub fn from_name(name: &str) -> Option<Self> {
-        Some(match name {
-            "pinv" => Self::PseudoInverse { threshold: 1e-4 },
-            "dls" => Self::DampedLeastSquares { damping: 0.01, adaptive: false },
-            "sdls" => Self::SelectivelyDamped { max_angle: std::f64::consts::FRAC_PI_4 },
-            "transpose" => Self::Transpose,
-            _ => return None,
-        })
+        Self::ALL.into_iter().find(|m| m.name() == name)
     }
 }
 
 /// Settings of a solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect), reflect(Default))]
 pub struct IkSettings {
     /// Step method.
     pub method: IkMethod,
@@ -91,7 +100,7 @@ impl Default for IkSettings {
     /// the damping also keeps steps bounded next to singular, stretched poses.
     fn default() -> Self {
         Self {
-            method: IkMethod::DampedLeastSquares { damping: 0.01, adaptive: false },
+            method: IkMethod::DAMPED_LEAST_SQUARES,
             tolerance: 1e-3,
             max_iterations: 100,
             max_angle_step: 0.5,
@@ -120,24 +129,38 @@ impl Target {
     pub fn at(position: DVec3) -> Self {
         Self { position, orientation: None, weight: 1.0 }
     }
+
+    /// The goal with the end bone's world orientation to match as well.
+    pub fn with_orientation(self, orientation: DQuat) -> Self {
+        Self { orientation: Some(orientation), ..self }
+    }
+
+    /// The goal with `weight` in a stacked solve.
+    pub fn with_weight(self, weight: f64) -> Self {
+        Self { weight, ..self }
+    }
 }
 
 /// Why a solve stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 pub enum StopReason {
+    /// No solve has run (a chain not solved yet, or disabled).
+    #[default]
+    NotSolved,
     /// Every goal is within tolerance.
     Converged,
     /// The error stopped falling (an unreachable or blocked target).
     Stalled,
     /// The iteration cap was hit.
-    #[default]
     IterationCap,
-    /// The input was refused; the pose is unchanged.
+    /// The input was refused (an unknown bone, a NaN target, no target): the pose is unchanged.
     InvalidInput,
 }
 
 /// The outcome of a solve.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect), reflect(Default))]
 pub struct IkStatus {
     /// Whether every goal is within tolerance.
     pub converged: bool,
@@ -155,17 +178,39 @@ pub struct IkStatus {
     pub start_clearance: f64,
 }
 
-impl IkStatus {
-    /// The status of a refused solve.
-    pub fn invalid() -> Self {
+impl Default for IkStatus {
+    /// Not solved yet: no error measured, no obstacle seen.
+    fn default() -> Self {
         Self {
             converged: false,
-            reason: StopReason::InvalidInput,
+            reason: StopReason::NotSolved,
             iterations: 0,
             error: f64::NAN,
             min_clearance: f64::INFINITY,
             start_clearance: f64::INFINITY,
         }
+    }
+}
+
+impl IkStatus {
+    /// A refused solve: the pose was left alone.
+    pub const INVALID: Self = Self {
+        converged: false,
+        reason: StopReason::InvalidInput,
+        iterations: 0,
+        error: f64::NAN,
+        min_clearance: f64::INFINITY,
+        start_clearance: f64::INFINITY,
+    };
+
+    /// Whether two outcomes are the same, NaN errors included.
+    pub fn same_as(&self, other: &Self) -> bool {
+        self.converged == other.converged
+            && self.reason == other.reason
+            && self.iterations == other.iterations
+            && self.error.to_bits() == other.error.to_bits()
+            && self.min_clearance.to_bits() == other.min_clearance.to_bits()
+            && self.start_clearance.to_bits() == other.start_clearance.to_bits()
     }
 }
 
@@ -242,6 +287,7 @@ impl IkSolver {
     }
 
     /// The sine and cosine cache of the solver's pose (fitted to `dofs` values).
+    #[cfg_attr(not(feature = "bevy"), allow(dead_code))]
     pub(crate) fn trig_cache(&mut self, dofs: usize) -> &mut TrigCache {
         self.trig.fit(dofs);
         &mut self.trig
@@ -353,7 +399,12 @@ impl IkSolver {
         }
         let (mut error, mut merit) = self.evaluate();
         let mut clearance = self.clearance(obstacles, margin, false);
-        let mut status = IkStatus { min_clearance: clearance, start_clearance: clearance, ..IkStatus::default() };
+        let mut status = IkStatus {
+            min_clearance: clearance,
+            start_clearance: clearance,
+            reason: StopReason::IterationCap,
+            ..IkStatus::default()
+        };
         let mut stalls = 0;
         let mut iteration = 0;
         loop {
