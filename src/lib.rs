@@ -11,9 +11,11 @@
 //! let mut app = App::new();
 //! app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin, AcclaimIkPlugin::default()));
 //! let skeleton = app.world().resource::<AssetServer>().load("mannequin/mannequin.asf");
-//! let ball = app.world_mut().spawn(Transform::from_xyz(-0.5, 0.5, 0.3)).id();
+//! let ball = app.world_mut().spawn(Transform::from_xyz(-0.5, 1.45, 0.3)).id();
 //! let chains = IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]);
-//! let character = app.world_mut().spawn((AcclaimCharacter::new(skeleton), chains)).id();
+//! // The mannequin's root (its pelvis) at hip height.
+//! let placed = Transform::from_xyz(0.0, 0.97, 0.0);
+//! let character = app.world_mut().spawn((AcclaimCharacter::new(skeleton), chains, placed)).id();
 //! // The skeleton loads in the background; from then on the chain solves every frame.
 //! let status = |app: &App| app.world().get::<IkChainStatus>(character).unwrap().0.first().copied();
 //! for _ in 0..10_000 {

@@ -56,19 +56,9 @@ fn load_character(app: &mut App, path: &str) -> Entity {
     character
 }
 
-/// Where the right hand is in a reachable pose (lower-back and arm dofs changed).
-fn reachable_point(skeleton: &Skeleton, base: &[f64]) -> Vec3 {
-    let mut pose = base.to_vec();
-    for name in ["rhumerus", "rradius", "upperback"] {
-        let b = &skeleton.bones[skeleton.bone_index(name).unwrap()];
-        for k in 0..b.dofs.len() {
-            let l = b.limits[k];
-            pose[b.dof_offset + k] = l.min.max(-1.0) * 0.3 + l.max.min(1.0) * 0.7;
-        }
-    }
-    let mut w: Vec<BoneWorld> = Vec::new();
-    forward_kinematics(skeleton, &pose, &mut w);
-    w[skeleton.bone_index("rfingers").unwrap()].end.as_vec3()
+/// Where the right hand is in a reachable pose (upper-back and arm dofs changed).
+fn reachable_point(skeleton: &Skeleton) -> Vec3 {
+    reachable_goal(skeleton, &["rhumerus", "rradius", "upperback"], "rfingers").0
 }
 
 fn chain_status(app: &App, character: Entity) -> IkStatus {
@@ -87,7 +77,7 @@ fn reaching(chain: impl FnOnce(IkChain) -> IkChain) -> (App, Entity, std::sync::
     let mut app = app();
     let character = load_character(&mut app, MANNEQUIN);
     let skeleton = skeleton_of(&app, character);
-    let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
+    let goal = reachable_point(&skeleton);
     let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
     let chain = chain(IkChain::new("lowerback", "rfingers", target));
     app.world_mut().entity_mut(character).insert(IkChains(vec![chain]));
@@ -141,7 +131,7 @@ fn obstacle_entity_is_not_entered() {
     let mut w = Vec::new();
     forward_kinematics(&skeleton, &vec![0.0; skeleton.dof_count], &mut w);
     let hand = w[skeleton.bone_index("rfingers").unwrap()].end.as_vec3();
-    let goal = reachable_point(&skeleton, &vec![0.0; skeleton.dof_count]);
+    let goal = reachable_point(&skeleton);
     let mid = hand.lerp(goal, 0.5);
     let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
     let obstacle =
