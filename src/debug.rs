@@ -130,10 +130,10 @@ fn draw_gizmos(
                     gizmos.line(to_world(world.starts[b]), to_world(world.ends[b]), color);
                 }
             }
-            if settings.target_lines {
-                if let Some(t) = spec.target.and_then(|t| targets.get(t).ok()) {
-                    gizmos.line(to_world(world.ends[chain.end]), t.translation(), Color::srgb(1.0, 1.0, 0.2));
-                }
+            if settings.target_lines
+                && let Some(t) = spec.target.and_then(|t| targets.get(t).ok())
+            {
+                gizmos.line(to_world(world.ends[chain.end]), t.translation(), Color::srgb(1.0, 1.0, 0.2));
             }
         }
         if settings.contact_distance > 0.0 {

@@ -57,12 +57,11 @@ fn toggle_inspector(keys: Res<ButtonInput<KeyCode>>, mut open: ResMut<InspectorO
 }
 
 fn remember_reset_pose(mut panel: ResMut<ControlPanel>, poses: Query<&CharacterPose, With<SpawnedSkeleton>>) {
-    if panel.reset_pose.is_empty() {
-        if let Some(pose) = panel.character.and_then(|c| poses.get(c).ok()) {
-            if !pose.animated.is_empty() {
-                panel.reset_pose = pose.animated.clone();
-            }
-        }
+    if panel.reset_pose.is_empty()
+        && let Some(pose) = panel.character.and_then(|c| poses.get(c).ok())
+        && !pose.animated.is_empty()
+    {
+        panel.reset_pose = pose.animated.clone();
     }
 }
 
@@ -77,7 +76,7 @@ fn vec3_editor(ui: &mut egui::Ui, label: &str, v: &mut Vec3, speed: f32) -> bool
     changed
 }
 
-#[allow(clippy::too_many_arguments)]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)] // a Bevy system's parameters
 fn control_panel(
     mut contexts: EguiContexts,
     time: Res<Time>,

@@ -141,8 +141,7 @@ fn reachable_targets_converge_on_every_chain_kind((s, base): (Skeleton, Vec<f64>
                 // With the start bone held, the goal is where the end lands relative to it.
                 let (w0, wg) = (world(&s, &base), goal_world.clone());
                 let r = w0[chain.start].rotation * wg[chain.start].rotation.transpose();
-                let map = |p: DVec3| r * (p - wg[chain.start].start) + w0[chain.start].start;
-                goal_world[chain.end].end = map(wg[chain.end].end);
+                goal_world[chain.end].end = r * (wg[chain.end].end - wg[chain.start].start) + w0[chain.start].start;
             }
             let target = Target::at(goal_world[chain.end].end);
             let mut pose = base.clone();

@@ -315,9 +315,9 @@ pub fn idle_frames() -> Vec<Frame> {
             let breath = (TAU * t / 3.0).sin();
             let mut frame = Frame::rest();
             frame.root = [0.03 * shift, 0.985 - 0.004 * shift.abs(), 0.0, 1.0, 2.0 * shift, -1.5 * shift];
-            frame.set("lowerback", &[1.0 - 0.5 * breath, -1.0 * shift, 1.0 * shift]);
+            frame.set("lowerback", &[1.0 - 0.5 * breath, -shift, 1.0 * shift]);
             frame.set("upperback", &[0.5 - 0.5 * breath, -0.5 * shift, 0.5 * shift]);
-            frame.set("thorax", &[-1.0 * breath, 0.0, 0.3 * shift]);
+            frame.set("thorax", &[-breath, 0.0, 0.3 * shift]);
             frame.set("lowerneck", &[2.0 + 0.5 * breath, 0.0, 0.0]);
             frame.set("upperneck", &[1.0 + 0.5 * breath, 0.0, 0.0]);
             frame.set("head", &[-2.0, 3.0 * (TAU * t / 6.0).cos(), 0.0]);

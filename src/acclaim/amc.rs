@@ -72,7 +72,7 @@ pub fn parse_amc(bytes: &[u8], asf: &Asf) -> Result<Amc, ParseError> {
     let mut frame: Option<Frame> = None;
     let mut lines = Lines::new(bytes);
     let mut guess = 0usize;
-    while let Some(line) = lines.next() {
+    for line in lines.by_ref() {
         let line = line?;
         let n = line.number;
         let mut tokens = line.tokens();
@@ -94,23 +94,19 @@ pub fn parse_amc(bytes: &[u8], asf: &Asf) -> Result<Amc, ParseError> {
             continue;
         }
         let lead = first.as_bytes()[0];
-        if lead.is_ascii_digit() || (lead == b'-' && first.len() > 1) {
-            if let Ok(number) = first.parse::<i64>() {
-                if let Some(extra) = tokens.next() {
-                    return Err(ParseError::at(
-                        n,
-                        extra,
-                        K::Unexpected { expected: "only a frame number on this line" },
-                    ));
-                }
-                if let Some(f) = frame.take() {
-                    close_frame(&f, n, needed, &stamp, asf, amc.frame_numbers.len() - 1)?;
-                }
-                amc.frame_numbers.push(number);
-                amc.values.resize(amc.values.len() + per_frame, 0.0);
-                frame = Some(Frame { number, seen: 0 });
-                continue;
+        if (lead.is_ascii_digit() || (lead == b'-' && first.len() > 1))
+            && let Ok(number) = first.parse::<i64>()
+        {
+            if let Some(extra) = tokens.next() {
+                return Err(ParseError::at(n, extra, K::Unexpected { expected: "only a frame number on this line" }));
             }
+            if let Some(f) = frame.take() {
+                close_frame(&f, n, needed, &stamp, asf, amc.frame_numbers.len() - 1)?;
+            }
+            amc.frame_numbers.push(number);
+            amc.values.resize(amc.values.len() + per_frame, 0.0);
+            frame = Some(Frame { number, seen: 0 });
+            continue;
         }
         let Some(f) = frame.as_mut() else {
             return Err(ParseError::at(n, first, K::Unexpected { expected: "a frame number before bone lines" }));

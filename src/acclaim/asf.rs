@@ -565,10 +565,10 @@ impl AsfParser {
     }
 
     fn finish_limits(&mut self, n: usize) -> Result<(), ParseError> {
-        if let Some(state) = self.limits.take() {
-            if state.open {
-                return Err(ParseError::new(n, K::Unexpected { expected: "`)` closing the limit pair" }));
-            }
+        if let Some(state) = self.limits.take()
+            && state.open
+        {
+            return Err(ParseError::new(n, K::Unexpected { expected: "`)` closing the limit pair" }));
         }
         Ok(())
     }
@@ -675,6 +675,7 @@ impl AsfParser {
             }
         }
         // Every bone must reach the root; a walk longer than the bone count is a cycle.
+        #[allow(clippy::needless_range_loop)] // `start` indexes three parallel tables
         for start in 1..count {
             let mut b = start;
             let mut steps = 0;

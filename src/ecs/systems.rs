@@ -159,7 +159,10 @@ pub(crate) struct SolveScratch {
 
 /// Chains by skeleton and bone names, built once and shared by every character.
 #[derive(Default)]
-pub(crate) struct ChainLibrary(Mutex<HashMap<(u64, String, String), Option<Arc<Chain>>>>);
+pub(crate) struct ChainLibrary(Mutex<HashMap<ChainKey, Option<Arc<Chain>>>>);
+
+/// A skeleton's [`Skeleton::uid`] and the chain's start and end bone names.
+type ChainKey = (u64, String, String);
 
 impl ChainLibrary {
     /// The shared chain (`None` if the names do not make one); called only when a
@@ -179,6 +182,7 @@ impl ChainLibrary {
 
 /// Solves every enabled chain of every character, characters in parallel, and fires
 /// [`ChainStabilityChanged`] when a chain turns stable or unstable.
+#[allow(clippy::too_many_arguments, clippy::type_complexity)] // a Bevy system's parameters
 pub(crate) fn solve_chains(
     mut commands: Commands,
     mut characters: Query<(

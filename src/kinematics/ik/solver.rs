@@ -905,25 +905,25 @@ impl IkSolver {
             self.delta.iter_mut().for_each(|d| *d *= alpha);
             return;
         }
-        if let IkMethod::DampedLeastSquares { damping, adaptive: false } = *method {
-            if blocks == 1 {
-                // w = (JJᵀ + λ²I)⁻¹ e by Cholesky: no eigen needed.
-                let l = damping * self.reach;
-                let mut a = Matrix3::identity() * (l * l);
-                for j in &self.jac[..n] {
-                    let v = nalgebra::Vector3::new(j.x, j.y, j.z);
-                    a += v * v.transpose();
-                }
-                let e = self.residual[0];
-                let w = a.cholesky().map(|c| c.solve(&nalgebra::Vector3::new(e.x, e.y, e.z)));
-                if let Some(w) = w {
-                    let w = DVec3::new(w.x, w.y, w.z);
-                    for k in 0..n {
-                        self.delta[k] = self.jac[k].dot(w);
-                    }
-                }
-                return;
+        if let IkMethod::DampedLeastSquares { damping, adaptive: false } = *method
+            && blocks == 1
+        {
+            // w = (JJᵀ + λ²I)⁻¹ e by Cholesky: no eigen needed.
+            let l = damping * self.reach;
+            let mut a = Matrix3::identity() * (l * l);
+            for j in &self.jac[..n] {
+                let v = nalgebra::Vector3::new(j.x, j.y, j.z);
+                a += v * v.transpose();
             }
+            let e = self.residual[0];
+            let w = a.cholesky().map(|c| c.solve(&nalgebra::Vector3::new(e.x, e.y, e.z)));
+            if let Some(w) = w {
+                let w = DVec3::new(w.x, w.y, w.z);
+                for k in 0..n {
+                    self.delta[k] = self.jac[k].dot(w);
+                }
+            }
+            return;
         }
         self.decompose();
         let largest = self.eig_values[..m].iter().fold(0.0f64, |a, b| a.max(*b)).sqrt();
@@ -985,8 +985,8 @@ impl IkSolver {
                 let ue: f64 =
                     (0..blocks).map(|b| DVec3::new(u[3 * b], u[3 * b + 1], u[3 * b + 2]).dot(self.residual[b])).sum();
                 let f = ue / (s2 + l2);
-                for r in 0..m {
-                    self.w[r] += f * u[r];
+                for (w, u) in self.w[..m].iter_mut().zip(u) {
+                    *w += f * u;
                 }
             }
             for k in 0..n {
