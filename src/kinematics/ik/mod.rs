@@ -5,11 +5,13 @@
 
 mod chain;
 mod obstacle;
+mod settings;
 mod solver;
 
 pub use chain::{Chain, ChainDof};
 pub use obstacle::{Contact, Obstacle, Shape};
-pub use solver::{IkMethod, IkSettings, IkSolver, IkStatus, StopReason, Target};
+pub use settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
+pub use solver::IkSolver;
 
 /// Why a chain or a solve was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -1,0 +1,207 @@
+//! What a solve is asked and what it answers: the step method, the settings, a goal and
+//! the outcome.
+
+#[cfg(feature = "bevy")]
+use bevy::reflect::std_traits::ReflectDefault;
+use glam::{DQuat, DVec3};
+
+/// How each iteration turns the task error into joint changes; each method carries its
+/// own parameters ([`IkMethod::ALL`] lists them with their defaults).
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
+pub enum IkMethod {
+    /// SVD pseudo-inverse; singular values at or below `threshold` are dropped.
+    PseudoInverse {
+        /// Singular-value cut-off.
+        threshold: f64,
+    },
+    /// Damped least squares with damping λ = `damping`·reach. With `adaptive`, the
+    /// damping fades to zero as the smallest singular value grows past `2λ`.
+    DampedLeastSquares {
+        /// Damping as a fraction of the chain's reach.
+        damping: f64,
+        /// Adapt λ from the smallest singular value.
+        adaptive: bool,
+    },
+    /// Selectively damped least squares (Buss & Kim 2005).
+    SelectivelyDamped {
+        /// Largest angle change per iteration, γ_max (radians).
+        max_angle: f64,
+    },
+    /// Jacobian transpose with Buss's step α = ⟨e, JJᵀe⟩ / ⟨JJᵀe, JJᵀe⟩.
+    Transpose,
+}
+
+impl IkMethod {
+    /// Damped least squares with its default damping, 0.01 of the chain's reach.
+    pub const DAMPED_LEAST_SQUARES: Self = Self::DampedLeastSquares { damping: 0.01, adaptive: false };
+    /// The SVD pseudo-inverse with its default singular-value cut-off, 1e-4.
+    pub const PSEUDO_INVERSE: Self = Self::PseudoInverse { threshold: 1e-4 };
+    /// SDLS with its default γ_max, π/4.
+    pub const SELECTIVELY_DAMPED: Self = Self::SelectivelyDamped { max_angle: std::f64::consts::FRAC_PI_4 };
+    /// Every method with its default parameters, the default ([`Self::DAMPED_LEAST_SQUARES`]) first.
+    pub const ALL: [Self; 4] =
+        [Self::DAMPED_LEAST_SQUARES, Self::PSEUDO_INVERSE, Self::SELECTIVELY_DAMPED, Self::Transpose];
+
+    /// The method's name as used on command lines (`pinv`, `dls`, `sdls`, `transpose`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::PseudoInverse { .. } => "pinv",
+            Self::DampedLeastSquares { .. } => "dls",
+            Self::SelectivelyDamped { .. } => "sdls",
+            Self::Transpose => "transpose",
+        }
+    }
+
+    /// The method called `name`, with its default parameters.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|m| m.name() == name)
+    }
+}
+
+/// Settings of a solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect), reflect(Default))]
+pub struct IkSettings {
+    /// Step method.
+    pub method: IkMethod,
+    /// Position error (and orientation error, in radians) that counts as reached.
+    pub tolerance: f64,
+    /// Iteration cap.
+    pub max_iterations: u32,
+    /// Largest change of any dof in one iteration (radians).
+    pub max_angle_step: f64,
+    /// Far targets are pulled to this fraction of the chain's reach per iteration.
+    pub target_clamp: f64,
+    /// Keep dofs inside their ASF limits.
+    pub respect_limits: bool,
+    /// Re-solve without dofs pinned at a limit (the clamping loop); otherwise just clamp.
+    pub clamping_loop: bool,
+    /// Clearance, as a fraction of the chain's reach, below which obstacles push back.
+    pub obstacle_margin: f64,
+    /// Iterations of negligible progress before the solve reports a stall.
+    pub stall_iterations: u32,
+}
+
+impl Default for IkSettings {
+    /// Damped least squares (λ = 0.01·reach) with a full step and a backtracking
+    /// line search (and, after a stall short of the goal without obstacles, one retry from
+    /// the neutral pose). On the 301-target benchmark it converges as often and in as
+    /// few iterations as the pseudo-inverse and SDLS, but each iteration needs only
+    /// a 3×3 Cholesky solve instead of an eigen-decomposition, so it is the fastest;
+    /// the damping also keeps steps bounded next to singular, stretched poses.
+    fn default() -> Self {
+        Self {
+            method: IkMethod::DAMPED_LEAST_SQUARES,
+            tolerance: 1e-3,
+            max_iterations: 100,
+            max_angle_step: 0.5,
+            target_clamp: 0.5,
+            respect_limits: true,
+            clamping_loop: true,
+            obstacle_margin: 0.02,
+            stall_iterations: 6,
+        }
+    }
+}
+
+/// A goal for a chain's end bone.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Target {
+    /// Where the end bone's tip should be.
+    pub position: DVec3,
+    /// Optional world orientation for the end bone.
+    pub orientation: Option<DQuat>,
+    /// Weight of this goal in a stacked solve.
+    pub weight: f64,
+}
+
+impl Target {
+    /// A position goal of weight 1.
+    pub fn at(position: DVec3) -> Self {
+        Self { position, orientation: None, weight: 1.0 }
+    }
+
+    /// The goal with the end bone's world orientation to match as well.
+    pub fn with_orientation(self, orientation: DQuat) -> Self {
+        Self { orientation: Some(orientation), ..self }
+    }
+
+    /// The goal with `weight` in a stacked solve.
+    pub fn with_weight(self, weight: f64) -> Self {
+        Self { weight, ..self }
+    }
+}
+
+/// Why a solve stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
+pub enum StopReason {
+    /// No solve has run (a chain not solved yet, or disabled).
+    #[default]
+    NotSolved,
+    /// Every goal is within tolerance.
+    Converged,
+    /// The error stopped falling (an unreachable or blocked target).
+    Stalled,
+    /// The iteration cap was hit.
+    IterationCap,
+    /// The input was refused (an unknown bone, a NaN target, no target): the pose is unchanged.
+    InvalidInput,
+}
+
+/// The outcome of a solve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect), reflect(Default))]
+pub struct IkStatus {
+    /// Whether every goal is within tolerance.
+    pub converged: bool,
+    /// Why the solve stopped.
+    pub reason: StopReason,
+    /// Iterations used.
+    pub iterations: u32,
+    /// Largest remaining goal error.
+    pub error: f64,
+    /// Smallest signed clearance to any obstacle over all iterates (`inf` with none).
+    pub min_clearance: f64,
+    /// Clearance of the pose the iterations start from: the input clamped into the
+    /// limits (and, for an anchored chain, re-anchored). From a clear start, every
+    /// iterate stays clear.
+    pub start_clearance: f64,
+}
+
+impl Default for IkStatus {
+    /// Not solved yet: no error measured, no obstacle seen.
+    fn default() -> Self {
+        Self {
+            converged: false,
+            reason: StopReason::NotSolved,
+            iterations: 0,
+            error: f64::NAN,
+            min_clearance: f64::INFINITY,
+            start_clearance: f64::INFINITY,
+        }
+    }
+}
+
+impl IkStatus {
+    /// A refused solve: the pose was left alone.
+    pub const INVALID: Self = Self {
+        converged: false,
+        reason: StopReason::InvalidInput,
+        iterations: 0,
+        error: f64::NAN,
+        min_clearance: f64::INFINITY,
+        start_clearance: f64::INFINITY,
+    };
+
+    /// Whether two outcomes are the same, NaN errors included.
+    pub fn same_as(&self, other: &Self) -> bool {
+        self.converged == other.converged
+            && self.reason == other.reason
+            && self.iterations == other.iterations
+            && self.error.to_bits() == other.error.to_bits()
+            && self.min_clearance.to_bits() == other.min_clearance.to_bits()
+            && self.start_clearance.to_bits() == other.start_clearance.to_bits()
+    }
+}
