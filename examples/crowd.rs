@@ -282,9 +282,13 @@ fn main() {
     }
     let world = app.world_mut();
     let converged =
-        world.query::<&IkChainStatus>().iter(world).filter(|c| c.0.first().is_some_and(|c| c.converged)).count();
-    let iterations: f64 =
-        world.query::<&IkChainStatus>().iter(world).filter_map(|c| c.0.first()).map(|c| c.iterations as f64).sum();
+        world.query::<&IkChainStatus>().iter(world).filter(|c| c.outcomes.first().is_some_and(|c| c.converged)).count();
+    let iterations: f64 = world
+        .query::<&IkChainStatus>()
+        .iter(world)
+        .filter_map(|c| c.outcomes.first())
+        .map(|c| c.iterations as f64)
+        .sum();
     eprintln!("mean iterations per solve in the last frame: {:.2}", iterations / args.characters.max(1) as f64);
     let mut times = std::mem::take(&mut *world.resource_mut::<FrameTimes>());
     let mut sets = String::new();

@@ -119,7 +119,7 @@ fn draw_gizmos(
                 gizmos.line(to_world(*s), to_world(*e), Color::srgb(0.8, 0.8, 0.8));
             }
         }
-        for ((spec, entry), status) in chains.0.iter().zip(&cache.entries).zip(&statuses.0) {
+        for ((spec, entry), status) in chains.0.iter().zip(&cache.entries).zip(&statuses.outcomes) {
             let Some(chain) = entry.chain.as_ref().filter(|_| spec.enabled) else { continue };
             if world.ends.len() <= chain.end {
                 continue;

@@ -17,7 +17,7 @@
 //! let placed = Transform::from_xyz(0.0, 0.97, 0.0);
 //! let character = app.world_mut().spawn((AcclaimCharacter::new(skeleton), chains, placed)).id();
 //! // The skeleton loads in the background; from then on the chain solves every frame.
-//! let status = |app: &App| app.world().get::<IkChainStatus>(character).unwrap().0.first().copied();
+//! let status = |app: &App| app.world().get::<IkChainStatus>(character).unwrap().outcomes.first().copied();
 //! for _ in 0..10_000 {
 //!     if status(&app).is_some_and(|s| s.reason != StopReason::NotSolved) { break; }
 //!     app.update();

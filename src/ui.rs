@@ -129,7 +129,8 @@ fn control_panel(
                 ui.label("no chain");
                 return;
             };
-            let st = statuses.0.get(panel.chain).copied().unwrap_or_default();
+            let st = statuses.outcomes.get(panel.chain).copied().unwrap_or_default();
+            let problem = statuses.problems.get(panel.chain).cloned().flatten();
             let (text, color) = if st.converged {
                 ("STABLE", egui::Color32::from_rgb(60, 200, 90))
             } else {
@@ -139,6 +140,9 @@ fn control_panel(
                 ui.colored_label(color, egui::RichText::new(text).strong());
                 ui.label(format!("error {:.2e}  iterations {}  {:?}", st.error, st.iterations, st.reason));
             });
+            if let Some(problem) = problem {
+                ui.colored_label(egui::Color32::from_rgb(230, 90, 80), problem.to_string());
+            }
             if panel.show_clearance {
                 let c = if st.min_clearance.is_finite() { format!("{:.4}", st.min_clearance) } else { "-".into() };
                 ui.label(format!("min clearance {c}"));

@@ -5,7 +5,7 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_acclaim_ik::AcclaimIkPlugin;
 use bevy_acclaim_ik::ecs::*;
-use bevy_acclaim_ik::kinematics::ik::{IkSettings, IkStatus, Shape, StopReason};
+use bevy_acclaim_ik::kinematics::ik::{IkError, IkSettings, IkStatus, Shape, StopReason};
 use bevy_acclaim_ik::kinematics::{BoneWorld, Skeleton, forward_kinematics};
 use std::time::Duration;
 
@@ -62,7 +62,7 @@ fn reachable_point(skeleton: &Skeleton) -> Vec3 {
 }
 
 fn chain_status(app: &App, character: Entity) -> IkStatus {
-    app.world().get::<IkChainStatus>(character).and_then(|s| s.0.first().copied()).unwrap_or_default()
+    app.world().get::<IkChainStatus>(character).and_then(|s| s.outcomes.first().copied()).unwrap_or_default()
 }
 
 fn all_bone_transforms_finite(app: &mut App) -> bool {
@@ -572,7 +572,9 @@ fn several_chains_on_one_character_and_one_through_the_common_ancestor() {
     let chains = IkChains(vec![IkChain::new("thorax", "rfingers", arm), IkChain::new("lfemur", "ltoes", leg)]);
     app.world_mut().entity_mut(character).insert(chains);
     let both = |a: &mut App| {
-        a.world().get::<IkChainStatus>(character).is_some_and(|s| s.0.len() == 2 && s.0.iter().all(|c| c.converged))
+        a.world()
+            .get::<IkChainStatus>(character)
+            .is_some_and(|s| s.outcomes.len() == 2 && s.outcomes.iter().all(|c| c.converged))
     };
     run_until(&mut app, both);
     app.update();
@@ -672,4 +674,41 @@ fn a_reloaded_motion_replaces_the_frames() {
     app.world().resource::<AssetServer>().reload("02_01.amc");
     run_until(&mut app, |a| root_y(a) == Some(1.1));
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_refused_chain_says_why() {
+    let (mut app, character, _, _) = reaching(|c| IkChain { end: "rfinger".into(), ..c });
+    for _ in 0..3 {
+        app.update();
+    }
+    let problem = |app: &App| app.world().get::<IkChainStatus>(character).unwrap().problems[0].clone();
+    assert_eq!(problem(&app), Some(IkError::UnknownBone("rfinger".into())));
+    assert_eq!(chain_status(&app, character).reason, StopReason::InvalidInput);
+    // Fixed: the problem goes, the chain reaches.
+    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].end = "rfingers".into();
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    assert_eq!(problem(&app), None);
+}
+
+#[derive(Resource, Default)]
+struct StatusChanges(usize);
+
+#[test]
+fn the_status_changes_only_when_an_outcome_does() {
+    let (mut app, character, _, goal) = converged_reach();
+    app.init_resource::<StatusChanges>().add_systems(
+        Last,
+        |changed: Query<(), Changed<IkChainStatus>>, mut seen: ResMut<StatusChanges>| seen.0 += changed.iter().count(),
+    );
+    app.update();
+    app.world_mut().resource_mut::<StatusChanges>().0 = 0;
+    for _ in 0..5 {
+        app.update();
+    }
+    assert_eq!(app.world().resource::<StatusChanges>().0, 0, "nothing changed, yet the status was written");
+    let target = app.world().get::<IkChains>(character).unwrap().0[0].target.unwrap();
+    app.world_mut().get_mut::<Transform>(target).unwrap().translation = goal + Vec3::new(0.02, 0.0, 0.0);
+    app.update();
+    assert!(app.world().resource::<StatusChanges>().0 > 0);
 }

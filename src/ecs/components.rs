@@ -2,7 +2,7 @@
 
 use super::assets::{MotionAsset, SkeletonAsset};
 use crate::kinematics::Skeleton;
-use crate::kinematics::ik::{Chain, IkSettings, IkStatus, Shape};
+use crate::kinematics::ik::{Chain, IkError, IkSettings, IkStatus, Shape};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
 use std::sync::Arc;
@@ -182,7 +182,13 @@ pub struct IkChains(pub Vec<IkChain>);
 /// an outcome changes, so `Changed<IkChainStatus>` means something changed.
 #[derive(Component, Reflect, Debug, Clone, Default)]
 #[reflect(Component, Default)]
-pub struct IkChainStatus(pub Vec<IkStatus>);
+pub struct IkChainStatus {
+    /// Each chain's last outcome.
+    pub outcomes: Vec<IkStatus>,
+    /// Why each chain was refused, if it was: an unknown bone name, a NaN target or weight,
+    /// a target entity without a transform. (Each problem is also logged once.)
+    pub problems: Vec<Option<IkError>>,
+}
 
 /// Resolved chains and warm starts (internal).
 #[derive(Component, Debug, Clone, Default)]
@@ -216,8 +222,8 @@ pub(crate) struct CachedChain {
     pub last_input: Vec<f64>,
     pub last_settings: Option<IkSettings>,
     pub last_status: IkStatus,
-    /// A problem with this chain was logged (logged once until it is fixed).
-    pub warned: bool,
+    /// Why the last solve was refused, if it was (logged when it first appears).
+    pub problem: Option<IkError>,
 }
 
 /// Something the chains must not pass through.

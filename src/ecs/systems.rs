@@ -4,7 +4,7 @@
 
 use super::assets::{MotionAsset, SkeletonAsset};
 use super::components::*;
-use crate::kinematics::ik::{Chain, IkSolver, IkStatus, Obstacle as CoreObstacle, StopReason, Target};
+use crate::kinematics::ik::{Chain, IkError, IkSolver, IkStatus, Obstacle as CoreObstacle, StopReason, Target};
 use crate::kinematics::{BoneWorld, Skeleton, TrigCache, forward_kinematics_cached};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
@@ -254,12 +254,15 @@ pub(crate) fn solve_chains(
             let skeleton = &spawned.skeleton;
             cache.entries.resize_with(chains.0.len(), CachedChain::default);
             // Statuses are written only when one changes, so change detection means something.
-            if statuses.0.len() != chains.0.len() {
-                statuses.0.resize(chains.0.len(), IkStatus::default());
+            let n = chains.0.len();
+            if statuses.outcomes.len() != n || statuses.problems.len() != n {
+                statuses.outcomes.resize(n, IkStatus::default());
+                statuses.problems.resize(n, None);
             }
             let mut changed = false;
             let written = statuses.bypass_change_detection();
-            for ((spec, entry), written) in chains.0.iter().zip(cache.entries.iter_mut()).zip(written.0.iter_mut()) {
+            let slots = written.outcomes.iter_mut().zip(written.problems.iter_mut());
+            for ((spec, entry), (written, problem)) in chains.0.iter().zip(cache.entries.iter_mut()).zip(slots) {
                 let status = if spec.enabled {
                     let goal = spec.target.and_then(|t| transforms.compute_global_transform(t).ok()).map(|t| {
                         let p = to_local.transform_point3(t.translation()).as_dvec3();
@@ -269,17 +272,19 @@ pub(crate) fn solve_chains(
                     let obstacles_moved = obstacles_moved || (character_moved && !s.obstacles.is_empty());
                     solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, &library, s)
                 } else {
+                    entry.problem = None;
                     IkStatus { reason: StopReason::NotSolved, ..*written }
                 };
-                if !status.same_as(written) {
+                if !status.same_as(written) || *problem != entry.problem {
                     *written = status;
+                    problem.clone_from(&entry.problem);
                     changed = true;
                 }
             }
             if changed {
                 statuses.set_changed();
             }
-            for (chain, (status, entry)) in statuses.0.iter().zip(cache.entries.iter_mut()).enumerate() {
+            for (chain, (status, entry)) in statuses.outcomes.iter().zip(cache.entries.iter_mut()).enumerate() {
                 let stable = status.converged;
                 if stable != entry.was_stable {
                     entry.was_stable = stable;
@@ -295,10 +300,6 @@ pub(crate) fn solve_chains(
     }
 }
 
-fn invalid() -> IkStatus {
-    IkStatus::INVALID
-}
-
 #[allow(clippy::too_many_arguments)]
 fn solve_one(
     skeleton: &Skeleton,
@@ -310,6 +311,29 @@ fn solve_one(
     library: &ChainLibrary,
     s: &mut SolveScratch,
 ) -> IkStatus {
+    let (status, problem) = match reach(skeleton, spec, entry, goal, obstacles_moved, pose, library, s) {
+        Ok(status) => (status, None),
+        Err(problem) => (IkStatus::INVALID, Some(problem)),
+    };
+    if let Some(why) = problem.as_ref().filter(|_| problem != entry.problem) {
+        warn!("IK chain `{}` → `{}`: {why}", spec.start, spec.end);
+    }
+    entry.problem = problem;
+    status
+}
+
+/// [`solve_one`], or why the chain cannot solve.
+#[allow(clippy::too_many_arguments)]
+fn reach(
+    skeleton: &Skeleton,
+    spec: &IkChain,
+    entry: &mut CachedChain,
+    goal: Option<(DVec3, Option<DQuat>)>,
+    obstacles_moved: bool,
+    pose: &mut CharacterPose,
+    library: &ChainLibrary,
+    s: &mut SolveScratch,
+) -> Result<IkStatus, IkError> {
     // (A chain that does not resolve stays `None` until its names or skeleton change.)
     if entry.skeleton != skeleton.uid() || entry.names.0 != spec.start || entry.names.1 != spec.end {
         entry.skeleton = skeleton.uid();
@@ -317,27 +341,24 @@ fn solve_one(
         entry.chain = library.get(skeleton, &spec.start, &spec.end);
         entry.warm.clear();
         entry.last_goal = None;
-        entry.warned = false;
-        if entry.chain.is_none() {
-            let why = Chain::from_names(skeleton, &spec.start, &spec.end).err();
-            let why = why.map_or_else(|| "it does not make a chain".to_string(), |e| e.to_string());
-            warn!("IK chain `{}` → `{}`: {why}", spec.start, spec.end);
-            entry.warned = true;
-        }
     }
+    let Some(chain) = entry.chain.as_ref() else {
+        // Only when it does not resolve: find out why (rare, and logged once).
+        let why = Chain::from_names(skeleton, &spec.start, &spec.end).err();
+        return Err(why.unwrap_or(IkError::BadProblem("the bones do not make a chain")));
+    };
     if !spec.weight.is_finite() {
-        if !entry.warned {
-            warn!("IK chain `{}` → `{}`: weight {} is not a number in [0, 1]", spec.start, spec.end, spec.weight);
-            entry.warned = true;
-        }
-        return invalid();
+        return Err(IkError::BadProblem("the weight is not a number in [0, 1]"));
     }
-    if entry.chain.is_some() {
-        entry.warned = false;
-    }
-    let (Some(chain), Some((position, rotation))) = (entry.chain.as_ref(), goal) else { return invalid() };
+    let Some((position, rotation)) = goal else {
+        return Err(IkError::BadProblem(if spec.target.is_some() {
+            "the target entity has no transform"
+        } else {
+            "the chain has no target"
+        }));
+    };
     if pose.values.len() != skeleton.dof_count {
-        return invalid();
+        return Err(IkError::NonFinitePose);
     }
     let settings = spec.settings;
     // The pose values the solve reads: the chain's own and its ancestors' (all of them
@@ -364,7 +385,7 @@ fn solve_one(
             let p = &mut pose.values[d.index];
             *p = if w == 1.0 { *v } else { *p + (v - *p) * w };
         }
-        return entry.last_status;
+        return Ok(entry.last_status);
     }
     entry.last_goal = Some((position, rotation));
     entry.last_settings = Some(settings);
@@ -386,13 +407,9 @@ fn solve_one(
     }
     let target = Target { position, orientation: rotation, weight: 1.0 };
     let obstacles: &[CoreObstacle] = if spec.avoid_obstacles { &s.obstacles } else { &[] };
-    let status = match s.solver.solve(skeleton, chain, &target, &mut s.pose, obstacles, &settings) {
-        Ok(st) => st,
-        Err(_) => {
-            entry.last_goal = None;
-            return invalid();
-        }
-    };
+    let status = s.solver.solve(skeleton, chain, &target, &mut s.pose, obstacles, &settings).inspect_err(|_| {
+        entry.last_goal = None;
+    })?;
     entry.warm.clear();
     let trig = s.solver.trig_cache(s.pose.len());
     entry.warm.extend(chain.dofs.iter().map(|d| {
@@ -412,7 +429,7 @@ fn solve_one(
         }
     }
     entry.last_status = status;
-    status
+    Ok(status)
 }
 
 /// Forward kinematics of every character's final pose, in parallel.

@@ -15,6 +15,7 @@ pub use solver::IkSolver;
 
 /// Why a chain or a solve was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 pub enum IkError {
     /// No bone has this name (or index).
     #[error("unknown bone `{0}`")]
