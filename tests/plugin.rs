@@ -697,10 +697,10 @@ struct StatusChanges(usize);
 #[test]
 fn the_status_changes_only_when_an_outcome_does() {
     let (mut app, character, _, goal) = converged_reach();
-    app.init_resource::<StatusChanges>().add_systems(
-        Last,
-        |changed: Query<(), Changed<IkChainStatus>>, mut seen: ResMut<StatusChanges>| seen.0 += changed.iter().count(),
-    );
+    app.init_resource::<StatusChanges>()
+        .add_systems(Last, |changed: Query<(), Changed<IkChainStatus>>, mut seen: ResMut<StatusChanges>| {
+            seen.0 += changed.iter().count()
+        });
     app.update();
     app.world_mut().resource_mut::<StatusChanges>().0 = 0;
     for _ in 0..5 {

@@ -270,7 +270,17 @@ pub(crate) fn solve_chains(
                         (p, spec.match_rotation.then(|| inv_rot * t.rotation().as_dquat()))
                     });
                     let obstacles_moved = obstacles_moved || (character_moved && !s.obstacles.is_empty());
-                    solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, &library, s)
+                    let (status, problem) =
+                        match solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, &library, s) {
+                            Ok(status) => (status, None),
+                            Err(problem) => (IkStatus::INVALID, Some(problem)),
+                        };
+                    // Each new problem is logged once.
+                    if let Some(why) = problem.as_ref().filter(|_| problem != entry.problem) {
+                        warn!("IK chain `{}` → `{}`: {why}", spec.start, spec.end);
+                    }
+                    entry.problem = problem;
+                    status
                 } else {
                     entry.problem = None;
                     IkStatus { reason: StopReason::NotSolved, ..*written }
@@ -300,31 +310,9 @@ pub(crate) fn solve_chains(
     }
 }
 
+/// Solves one chain over the pose, or says why it cannot.
 #[allow(clippy::too_many_arguments)]
 fn solve_one(
-    skeleton: &Skeleton,
-    spec: &IkChain,
-    entry: &mut CachedChain,
-    goal: Option<(DVec3, Option<DQuat>)>,
-    obstacles_moved: bool,
-    pose: &mut CharacterPose,
-    library: &ChainLibrary,
-    s: &mut SolveScratch,
-) -> IkStatus {
-    let (status, problem) = match reach(skeleton, spec, entry, goal, obstacles_moved, pose, library, s) {
-        Ok(status) => (status, None),
-        Err(problem) => (IkStatus::INVALID, Some(problem)),
-    };
-    if let Some(why) = problem.as_ref().filter(|_| problem != entry.problem) {
-        warn!("IK chain `{}` → `{}`: {why}", spec.start, spec.end);
-    }
-    entry.problem = problem;
-    status
-}
-
-/// [`solve_one`], or why the chain cannot solve.
-#[allow(clippy::too_many_arguments)]
-fn reach(
     skeleton: &Skeleton,
     spec: &IkChain,
     entry: &mut CachedChain,
