@@ -712,3 +712,29 @@ fn the_status_changes_only_when_an_outcome_does() {
     app.update();
     assert!(app.world().resource::<StatusChanges>().0 > 0);
 }
+
+#[test]
+fn a_chain_turned_back_on_solves_afresh() {
+    let (mut app, character, skeleton, _) = converged_reach();
+    // A far obstacle: the solves see obstacles from here on.
+    app.world_mut().spawn((Obstacle::new(Shape::Sphere { radius: 0.03 }), Transform::from_xyz(5.0, 5.0, 5.0)));
+    run_until(&mut app, |a| chain_status(a, character).min_clearance.is_finite());
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    let w = app.world().get::<CharacterWorld>(character).unwrap().clone();
+    let (upper, fore) = (skeleton.bone_index("rhumerus").unwrap(), skeleton.bone_index("rradius").unwrap());
+    let side = (w.ends[upper] - w.starts[upper]).cross(w.ends[fore] - w.starts[fore]).normalize();
+    // Off: pure animation, and not converged.
+    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].enabled = false;
+    app.update();
+    let off = chain_status(&app, character);
+    assert_eq!((off.reason, off.converged), (StopReason::NotSolved, false));
+    // An obstacle appears next to the elbow while the chain is off, and stays.
+    let at = w.ends[upper] + side * 0.035;
+    app.world_mut().spawn((Obstacle::new(Shape::Sphere { radius: 0.03 }), Transform::from_translation(at)));
+    app.update();
+    app.update();
+    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].enabled = true;
+    app.update();
+    let on = chain_status(&app, character);
+    assert!(on.min_clearance < 0.1, "the old answer was replayed: {on:?}");
+}

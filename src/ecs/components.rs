@@ -220,7 +220,8 @@ pub(crate) struct CachedChain {
     /// `Chain::reads`, or the whole pose with obstacles) and the settings.
     pub last_goal: Option<(DVec3, Option<DQuat>)>,
     pub last_input: Vec<f64>,
-    pub last_settings: Option<IkSettings>,
+    /// The settings, and whether obstacles were avoided.
+    pub last_settings: Option<(IkSettings, bool)>,
     pub last_status: IkStatus,
     /// Why the last solve was refused, if it was (logged when it first appears).
     pub problem: Option<IkError>,

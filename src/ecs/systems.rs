@@ -100,6 +100,9 @@ pub(crate) fn play_motions(
         if motion.dofs_per_frame != spawned.skeleton.dof_count || motion.frame_count() == 0 {
             return;
         }
+        if !player.time.is_finite() {
+            player.time = 0.0;
+        }
         if player.playing && player.speed.is_finite() {
             let speed = player.speed;
             player.time += dt * speed;
@@ -115,8 +118,12 @@ pub(crate) fn play_motions(
         motion.sample(&spawned.skeleton, frame, &mut pose.animated);
         // Laps completed: a looping motion's horizontal travel carries on from lap to lap.
         let last = motion.frame_count() - 1;
-        let laps =
-            if player.looping && last > 0 { (player.time * motion.frame_rate / last as f64).floor() } else { 0.0 };
+        // (From the same frame position as the sample, so the two agree at a lap's end.)
+        let laps = if player.looping && last > 0 {
+            ((player.time * motion.frame_rate - frame) / last as f64).round()
+        } else {
+            0.0
+        };
         let root = &spawned.skeleton.bones[0];
         for (k, c) in root.dofs.iter().enumerate() {
             if matches!(c.translation_axis(), Some(0 | 2)) {
@@ -224,7 +231,11 @@ pub(crate) fn solve_chains(
     let obstacles_moved = current != previous;
     let world_obstacles = &*current;
     characters.par_iter_mut().for_each(|(entity, mut pose, chains, mut statuses, mut cache, spawned)| {
-        let Ok(gt) = transforms.compute_global_transform(entity) else { return };
+        let Ok(gt) = transforms.compute_global_transform(entity) else {
+            // (No solve this frame: the next one must not replay an old answer.)
+            cache.entries.iter_mut().for_each(|e| e.last_goal = None);
+            return;
+        };
         let gt = &gt;
         scratch.scope(|s| {
             let cache = &mut *cache;
@@ -273,7 +284,10 @@ pub(crate) fn solve_chains(
                     let (status, problem) =
                         match solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, &library, s) {
                             Ok(status) => (status, None),
-                            Err(problem) => (IkStatus::INVALID, Some(problem)),
+                            Err(problem) => {
+                                entry.last_goal = None;
+                                (IkStatus::INVALID, Some(problem))
+                            }
                         };
                     // Each new problem is logged once.
                     if let Some(why) = problem.as_ref().filter(|_| problem != entry.problem) {
@@ -282,8 +296,10 @@ pub(crate) fn solve_chains(
                     entry.problem = problem;
                     status
                 } else {
+                    // Disabled: pure animation, and the next solve starts afresh.
                     entry.problem = None;
-                    IkStatus { reason: StopReason::NotSolved, ..*written }
+                    entry.last_goal = None;
+                    IkStatus::default()
                 };
                 if !status.same_as(written) || *problem != entry.problem {
                     *written = status;
@@ -346,7 +362,7 @@ fn solve_one(
         }));
     };
     if pose.values.len() != skeleton.dof_count {
-        return Err(IkError::NonFinitePose);
+        return Err(IkError::BadProblem("the pose does not match the skeleton"));
     }
     let settings = spec.settings;
     // The pose values the solve reads: the chain's own and its ancestors' (all of them
@@ -363,7 +379,7 @@ fn solve_one(
     let unchanged = !obstacles_moved
         && entry.last_status.reason != StopReason::IterationCap
         && entry.last_goal == Some((position, rotation))
-        && entry.last_settings == Some(settings)
+        && entry.last_settings == Some((settings, spec.avoid_obstacles))
         && same_input
         && entry.warm.len() == chain.dofs.len()
         && !chain.anchored;
@@ -376,7 +392,7 @@ fn solve_one(
         return Ok(entry.last_status);
     }
     entry.last_goal = Some((position, rotation));
-    entry.last_settings = Some(settings);
+    entry.last_settings = Some((settings, spec.avoid_obstacles));
     entry.last_input.clear();
     match reads {
         Some(r) => entry.last_input.extend(r.iter().map(|&i| pose.values[i])),
