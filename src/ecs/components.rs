@@ -213,6 +213,8 @@ pub(crate) struct CachedChain {
     pub names: (String, String),
     /// Shared by every character with the same skeleton and bone names.
     pub chain: Option<Arc<Chain>>,
+    /// Why the names do not make a chain, when they do not.
+    pub unresolved: Option<IkError>,
     /// Last solution of each chain dof, with its sine and cosine.
     pub warm: Vec<(f64, (f64, f64))>,
     pub was_stable: bool,

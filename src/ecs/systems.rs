@@ -166,7 +166,7 @@ pub(crate) struct SolveScratch {
 
 /// Chains by skeleton and bone names, built once and shared by every character.
 #[derive(Default)]
-pub(crate) struct ChainLibrary(Mutex<HashMap<ChainKey, Option<Arc<Chain>>>>);
+pub(crate) struct ChainLibrary(Mutex<HashMap<ChainKey, Result<Arc<Chain>, IkError>>>);
 
 /// A skeleton's [`Skeleton::uid`] and the chain's start and end bone names.
 type ChainKey = (u64, String, String);
@@ -174,15 +174,15 @@ type ChainKey = (u64, String, String);
 impl ChainLibrary {
     /// The shared chain (`None` if the names do not make one); called only when a
     /// character's chain is (re)built, never per frame.
-    fn get(&self, skeleton: &Skeleton, start: &str, end: &str) -> Option<Arc<Chain>> {
+    fn get(&self, skeleton: &Skeleton, start: &str, end: &str) -> Result<Arc<Chain>, IkError> {
         let mut map = self.0.lock().unwrap_or_else(|e| e.into_inner());
         let uid = skeleton.uid();
         let chain = map
             .entry((uid, start.to_string(), end.to_string()))
-            .or_insert_with(|| Chain::from_names(skeleton, start, end).ok().map(Arc::new))
+            .or_insert_with(|| Chain::from_names(skeleton, start, end).map(Arc::new))
             .clone();
         // Chains of other (replaced) skeletons go once no character holds them.
-        map.retain(|k, v| k.0 == uid || v.as_ref().is_some_and(|c| Arc::strong_count(c) > 1));
+        map.retain(|k, v| k.0 == uid || v.as_ref().is_ok_and(|c| Arc::strong_count(c) > 1));
         chain
     }
 }
@@ -342,14 +342,16 @@ fn solve_one(
     if entry.skeleton != skeleton.uid() || entry.names.0 != spec.start || entry.names.1 != spec.end {
         entry.skeleton = skeleton.uid();
         entry.names = (spec.start.clone(), spec.end.clone());
-        entry.chain = library.get(skeleton, &spec.start, &spec.end);
+        (entry.chain, entry.unresolved) = match library.get(skeleton, &spec.start, &spec.end) {
+            Ok(chain) => (Some(chain), None),
+            Err(why) => (None, Some(why)),
+        };
         entry.warm.clear();
         entry.last_goal = None;
     }
+    // (Why a chain does not resolve was found once, when it was built.)
     let Some(chain) = entry.chain.as_ref() else {
-        // Only when it does not resolve: find out why (rare, and logged once).
-        let why = Chain::from_names(skeleton, &spec.start, &spec.end).err();
-        return Err(why.unwrap_or(IkError::BadProblem("the bones do not make a chain")));
+        return Err(entry.unresolved.clone().unwrap_or(IkError::BadProblem("the bones do not make a chain")));
     };
     if !spec.weight.is_finite() {
         return Err(IkError::BadProblem("the weight is not a number in [0, 1]"));
