@@ -15,7 +15,7 @@ fn fk(c: &mut Criterion) {
     let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
     let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
     let options = LoadOptions::default();
-    let skeleton = Skeleton::from_asf(&asf, &options);
+    let skeleton = Skeleton::from_asf(&asf, &options).unwrap();
     let motion = Motion::from_amc(&amc, &skeleton, &options);
     let mut world = Vec::new();
     let mut f = 0;
@@ -33,7 +33,7 @@ fn ik_setup() -> (Skeleton, Vec<f64>, Chain, Vec<Target>) {
         let options = LoadOptions { scale: 0.2, ..LoadOptions::default() };
         let asf = parse_asf(&std::fs::read(shared).unwrap()).unwrap();
         let amc = parse_amc(&std::fs::read("../shared/acclaim/framework/IK.amc").unwrap(), &asf).unwrap();
-        let skeleton = Skeleton::from_asf(&asf, &options);
+        let skeleton = Skeleton::from_asf(&asf, &options).unwrap();
         let pose = Motion::from_amc(&amc, &skeleton, &options).frame(0).to_vec();
         let chain = Chain::from_names(&skeleton, "lowerback", "rfingers").unwrap();
         let csv = std::fs::read_to_string("../shared/reference/ik/targets.csv").unwrap();
@@ -50,7 +50,7 @@ fn ik_setup() -> (Skeleton, Vec<f64>, Chain, Vec<Target>) {
     let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
     let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
     let options = LoadOptions::default();
-    let skeleton = Skeleton::from_asf(&asf, &options);
+    let skeleton = Skeleton::from_asf(&asf, &options).unwrap();
     let motion = Motion::from_amc(&amc, &skeleton, &options);
     let chain = Chain::from_names(&skeleton, "lowerback", "rfingers").unwrap();
     let mut world = Vec::new();

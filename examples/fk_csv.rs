@@ -26,7 +26,7 @@ fn run() -> Result<(), String> {
     let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
     let asf = parse_asf(&read(asf_path)?).map_err(|e| format!("{asf_path}: {e}"))?;
     let amc = parse_amc(&read(amc_path)?, &asf).map_err(|e| format!("{amc_path}: {e}"))?;
-    let skeleton = Skeleton::from_asf(&asf, &options);
+    let skeleton = Skeleton::from_asf(&asf, &options).map_err(|e| format!("{asf_path}: {e}"))?;
     let motion = Motion::from_amc(&amc, &skeleton, &options);
 
     let mut out = BufWriter::new(std::io::stdout().lock());
@@ -35,7 +35,7 @@ fn run() -> Result<(), String> {
     let mut world: Vec<BoneWorld> = Vec::new();
     for f in 0..motion.frame_count() {
         forward_kinematics(&skeleton, motion.frame(f), &mut world);
-        for (i, (bone, w)) in skeleton.bones.iter().zip(&world).enumerate() {
+        for (i, (bone, w)) in skeleton.bones().iter().zip(&world).enumerate() {
             let (s, e) = (w.start, w.end);
             writeln!(out, "{f},{i},{},{},{},{},{},{},{}", bone.name, s.x, s.y, s.z, e.x, e.y, e.z).map_err(io)?;
         }

@@ -127,7 +127,7 @@ fn run() -> Result<(), String> {
     let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
     let asf = parse_asf(&read(&a.asf)?).map_err(|e| format!("{}: {e}", a.asf))?;
     let amc = parse_amc(&read(&a.amc)?, &asf).map_err(|e| format!("{}: {e}", a.amc))?;
-    let skeleton = Skeleton::from_asf(&asf, &a.options);
+    let skeleton = Skeleton::from_asf(&asf, &a.options).map_err(|e| format!("{}: {e}", a.asf))?;
     let motion = Motion::from_amc(&amc, &skeleton, &a.options);
     if a.frame >= motion.frame_count() {
         return Err(format!("--frame {} but the motion has {} frames", a.frame, motion.frame_count()));

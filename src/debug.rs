@@ -65,7 +65,7 @@ fn spawn_bone_meshes(
                 continue;
             }
             commands.entity(entity).insert((HasBoneMesh, Visibility::default()));
-            let b = &spawned.skeleton.bones[i];
+            let b = &spawned.skeleton.bones()[i];
             let length = b.length as f32;
             if length <= 0.0 {
                 continue;

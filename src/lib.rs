@@ -42,7 +42,7 @@
 //! let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf")?)?;
 //! let amc = parse_amc(&std::fs::read("assets/mannequin/idle.amc")?, &asf)?;
 //! let options = LoadOptions::default();
-//! let skeleton = Skeleton::from_asf(&asf, &options);
+//! let skeleton = Skeleton::from_asf(&asf, &options)?;
 //! let mut pose = Motion::from_amc(&amc, &skeleton, &options).frame(0).to_vec();
 //! let chain = Chain::from_names(&skeleton, "lowerback", "rfingers")?;
 //! let target = Target::at(glam::DVec3::new(-0.4, 1.3, 0.3));

@@ -124,7 +124,7 @@ fn control_panel(
                 }
                 return;
             };
-            let names: Vec<String> = spawned.skeleton.bones.iter().map(|b| b.name.clone()).collect();
+            let names: Vec<String> = spawned.skeleton.bones().iter().map(|b| b.name.clone()).collect();
             let Some(chain) = chains.0.get_mut(panel.chain) else {
                 ui.label("no chain");
                 return;

@@ -40,7 +40,7 @@ fn solver_allocations() -> usize {
     let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
     // At CMU 02's size (its femur length), so the offsets below are in those units.
     let o = LoadOptions { scale: 18.0, ..LoadOptions::default() };
-    let s = Skeleton::from_asf(&asf, &o);
+    let s = Skeleton::from_asf(&asf, &o).unwrap();
     let m = Motion::from_amc(&amc, &s, &o);
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     let mut w = Vec::new();

@@ -43,7 +43,7 @@ fn load_scaled(asf: &str, amc: &str, scale: f64) -> (Skeleton, Motion) {
     let asf = parse_asf(&std::fs::read(asf).unwrap()).unwrap();
     let amc_doc = parse_amc(&std::fs::read(amc).unwrap(), &asf).unwrap();
     let options = LoadOptions { scale, ..LoadOptions::default() };
-    let skeleton = Skeleton::from_asf(&asf, &options);
+    let skeleton = Skeleton::from_asf(&asf, &options).unwrap();
     let motion = Motion::from_amc(&amc_doc, &skeleton, &options);
     (skeleton, motion)
 }
@@ -65,7 +65,7 @@ fn fk_matches_every_reference() {
                 forward_kinematics(&skeleton, motion.frame(frame), &mut world);
                 current = frame;
             }
-            assert_eq!(skeleton.bones[bone].name, cols[2], "{name}: bone order");
+            assert_eq!(skeleton.bones()[bone].name, cols[2], "{name}: bone order");
             let got = [world[bone].start.to_array(), world[bone].end.to_array()].concat();
             for (g, want) in got.iter().zip(&cols[3..9]) {
                 let want: f64 = want.parse().unwrap();
@@ -76,7 +76,7 @@ fn fk_matches_every_reference() {
             rows += 1;
         }
         assert!(
-            rows >= skeleton.bones.len() && rows % skeleton.bones.len() == 0,
+            rows >= skeleton.bones().len() && rows % skeleton.bones().len() == 0,
             "{name}: {rows} rows, not whole frames"
         );
         println!("{name}: {rows} rows, worst relative error {worst:e}");
@@ -104,7 +104,7 @@ fn scale_multiplies_lengths_and_translations() {
     let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
     let one = LoadOptions::default();
     let fifth = LoadOptions { scale: 0.2, ..one };
-    let (s1, s2) = (Skeleton::from_asf(&asf, &one), Skeleton::from_asf(&asf, &fifth));
+    let (s1, s2) = (Skeleton::from_asf(&asf, &one).unwrap(), Skeleton::from_asf(&asf, &fifth).unwrap());
     let (m1, m2) = (Motion::from_amc(&amc, &s1, &one), Motion::from_amc(&amc, &s2, &fifth));
     let (mut a, mut b) = (Vec::new(), Vec::new());
     forward_kinematics(&s1, m1.frame(3), &mut a);
@@ -123,11 +123,11 @@ fn odd_exporters_load() {
     let mut w = Vec::new();
     forward_kinematics(&s, m.frame(0), &mut w);
     // A child starts where its parent ends, whatever the file order.
-    for (i, b) in s.bones.iter().enumerate().skip(1) {
+    for (i, b) in s.bones().iter().enumerate().skip(1) {
         let p = b.parent.unwrap();
         assert!((w[i].start - w[p].end).length() < 1e-9, "{}", b.name);
     }
-    for b in &s.bones {
+    for b in s.bones() {
         let n = b.direction.length();
         assert!(n == 0.0 || (n - 1.0).abs() < 1e-12);
     }
@@ -184,7 +184,7 @@ fn own_spec_features() {
     assert_eq!((waist.bodymass, waist.cofmass), (Some(10.0), Some(0.15)));
     let amc = parse_amc(features::AMC.as_bytes(), &asf).unwrap();
     let o = LoadOptions::default();
-    let s = Skeleton::from_asf(&asf, &o);
+    let s = Skeleton::from_asf(&asf, &o).unwrap();
     let m = Motion::from_amc(&amc, &s, &o);
     assert_eq!(m.frame_count(), 2);
     let mut w = Vec::new();
@@ -213,9 +213,9 @@ fn sampling_hits_frames_and_slerps_between() {
     assert_eq!(out, m.frame(10));
     // Halfway: each 3-dof bone's rotation is the slerp midpoint of its neighbours.
     m.sample(&s, 10.5, &mut out);
-    for bone in s.bones.iter().filter(|b| b.dofs.iter().filter(|c| c.rotation_axis().is_some()).count() == 3) {
+    for bone in s.bones().iter().filter(|b| b.dofs.iter().filter(|c| c.rotation_axis().is_some()).count() == 3) {
         let axes: Vec<usize> = bone.dofs.iter().filter_map(|c| c.rotation_axis()).collect();
-        let order = bevy_acclaim_ik::acclaim::AxisOrder([axes[0], axes[1], axes[2]]);
+        let order = bevy_acclaim_ik::kinematics::AxisOrder([axes[0], axes[1], axes[2]]);
         let rot_slots: Vec<usize> = (0..bone.dofs.len())
             .filter(|&k| bone.dofs[k].rotation_axis().is_some())
             .map(|k| bone.dof_offset + k)

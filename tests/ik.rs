@@ -22,7 +22,7 @@ fn load_scaled(asf: &[u8], amc: &[u8], scale: f64) -> (Skeleton, Motion) {
     let a = parse_asf(asf).unwrap();
     let m = parse_amc(amc, &a).unwrap();
     let o = LoadOptions { scale, ..LoadOptions::default() };
-    let s = Skeleton::from_asf(&a, &o);
+    let s = Skeleton::from_asf(&a, &o).unwrap();
     let motion = Motion::from_amc(&m, &s, &o);
     (s, motion)
 }
@@ -84,7 +84,7 @@ impl Lcg {
 fn random_chain_pose(s: &Skeleton, chain: &Chain, base: &[f64], rng: &mut Lcg) -> Vec<f64> {
     let mut p = base.to_vec();
     for d in &chain.dofs {
-        let b = &s.bones[d.bone];
+        let b = &s.bones()[d.bone];
         let l = b.limits[d.index - b.dof_offset];
         let (lo, hi) = (l.min.max(-1.5), l.max.min(1.5));
         p[d.index] = lo + (hi - lo) * rng.next();
@@ -100,9 +100,9 @@ fn world(s: &Skeleton, pose: &[f64]) -> Vec<BoneWorld> {
 
 fn assert_in_limits(s: &Skeleton, chain: &Chain, pose: &[f64]) {
     for d in &chain.dofs {
-        let b = &s.bones[d.bone];
+        let b = &s.bones()[d.bone];
         let l = b.limits[d.index - b.dof_offset];
-        assert!(l.contains(pose[d.index]), "{} outside limits", b.name);
+        assert!(l.min <= pose[d.index] && pose[d.index] <= l.max, "{} outside limits", b.name);
     }
     assert!(pose.iter().all(|v| v.is_finite()));
 }
@@ -111,7 +111,7 @@ fn clearance(s: &Skeleton, pose: &[f64], obstacles: &[Obstacle]) -> f64 {
     let w = world(s, pose);
     let mut min = f64::INFINITY;
     for o in obstacles {
-        for (b, bw) in s.bones.iter().zip(&w) {
+        for (b, bw) in s.bones().iter().zip(&w) {
             if b.length > 0.0 {
                 min = min.min(o.segment_contact(bw.start, bw.end).distance);
             }
@@ -374,7 +374,7 @@ proptest! {
             }
         };
         let base = m.frame(0).to_vec();
-        let n = s.bones.len();
+        let n = s.bones().len();
         let (a, b) = ((chain_pick * 7 + 3) % n, (chain_pick * 13 + on_joint) % n);
         let Ok(chain) = Chain::new(&s, a, b) else { return Ok(()) };
         let w0 = world(&s, &base);
@@ -388,7 +388,7 @@ proptest! {
         // The solve starts by clamping the chain into its limits: that is the start pose.
         let mut clamped = base.clone();
         for d in &chain.dofs {
-            let b = &s.bones[d.bone];
+            let b = &s.bones()[d.bone];
             clamped[d.index] = b.limits[d.index - b.dof_offset].clamp(clamped[d.index]);
         }
         let start_clear = clearance(&s, &clamped, &obstacles) > 0.0;

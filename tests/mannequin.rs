@@ -11,7 +11,7 @@ use glam::DVec3;
 fn load(motion: &str) -> (Asf, Skeleton, Motion) {
     let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
     let amc = parse_amc(&std::fs::read(format!("assets/mannequin/{motion}.amc")).unwrap(), &asf).unwrap();
-    let skeleton = Skeleton::from_asf(&asf, &LoadOptions::default());
+    let skeleton = Skeleton::from_asf(&asf, &LoadOptions::default()).unwrap();
     let motion = Motion::from_amc(&amc, &skeleton, &LoadOptions::default());
     (asf, skeleton, motion)
 }
@@ -53,9 +53,9 @@ fn skeleton_is_a_humanoid_in_metres_with_limits() {
         bone(&skeleton, &format!("l{name}"));
         bone(&skeleton, &format!("r{name}"));
     }
-    assert_eq!(skeleton.bones.len(), 31);
-    assert_eq!(skeleton.dof_count, 62, "as many dofs as a CMU subject");
-    for b in &skeleton.bones[1..] {
+    assert_eq!(skeleton.bones().len(), 31);
+    assert_eq!(skeleton.dof_count(), 62, "as many dofs as a CMU subject");
+    for b in &skeleton.bones()[1..] {
         for (dof, limit) in b.dofs.iter().zip(&b.limits) {
             assert!(dof.rotation_axis().is_some(), "{}: only rotations", b.name);
             assert!(limit.min.is_finite() && limit.max.is_finite() && limit.min < limit.max, "{}: {limit:?}", b.name);
@@ -63,7 +63,7 @@ fn skeleton_is_a_humanoid_in_metres_with_limits() {
         }
     }
     // Standing height at rest: the top of the head above the sole.
-    let rest = world(&skeleton, &vec![0.0; skeleton.dof_count]);
+    let rest = world(&skeleton, &vec![0.0; skeleton.dof_count()]);
     let height = rest[bone(&skeleton, "head")].end.y - rest[bone(&skeleton, "ltoes")].end.y + mannequin::BALL_HEIGHT;
     assert!((height - 1.75).abs() < 0.02, "height {height}");
     let span = rest[bone(&skeleton, "lfingers")].end.x - rest[bone(&skeleton, "rfingers")].end.x;
@@ -87,10 +87,10 @@ fn motions_stay_inside_the_limits() {
         assert_eq!(m.frame_count(), frames, "{motion}");
         for f in 0..m.frame_count() {
             let pose = m.frame(f);
-            for b in &skeleton.bones[1..] {
+            for b in &skeleton.bones()[1..] {
                 for (k, limit) in b.limits.iter().enumerate() {
                     let v = pose[b.dof_offset + k];
-                    assert!(limit.contains(v), "{motion} frame {f} {}: {v}", b.name);
+                    assert!(limit.min <= v && v <= limit.max, "{motion} frame {f} {}: {v}", b.name);
                 }
             }
         }
@@ -152,7 +152,7 @@ fn motions_loop_without_a_jump() {
         let (_, skeleton, m) = load(motion);
         let n = m.frame_count() - 1;
         // The closing frame is the first pose again (the walk one stride on).
-        for k in (0..skeleton.dof_count).filter(|&k| motion == "idle" || k != 2) {
+        for k in (0..skeleton.dof_count()).filter(|&k| motion == "idle" || k != 2) {
             assert!((m.frame(n)[k] - m.frame(0)[k]).abs() < 1e-6, "{motion} dof {k}");
         }
     }

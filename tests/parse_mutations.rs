@@ -131,7 +131,7 @@ fn exercise(asf_bytes: &[u8], amc_bytes: &[u8]) {
         Err(e) => return check_error(&e, asf_bytes),
     };
     let options = LoadOptions::default();
-    let skeleton = Skeleton::from_asf(&asf, &options);
+    let skeleton = Skeleton::from_asf(&asf, &options).unwrap();
     match parse_amc(amc_bytes, &asf) {
         Ok(amc) => {
             let motion = Motion::from_amc(&amc, &skeleton, &options);

@@ -129,7 +129,7 @@ fn obstacle_entity_is_not_entered() {
     let character = load_character(&mut app, MANNEQUIN);
     let skeleton = skeleton_of(&app, character);
     let mut w = Vec::new();
-    forward_kinematics(&skeleton, &vec![0.0; skeleton.dof_count], &mut w);
+    forward_kinematics(&skeleton, &vec![0.0; skeleton.dof_count()], &mut w);
     let hand = w[skeleton.bone_index("rfingers").unwrap()].end.as_vec3();
     let goal = reachable_point(&skeleton);
     let mid = hand.lerp(goal, 0.5);
@@ -280,7 +280,7 @@ fn broken_reload_keeps_the_last_good_skeleton() {
     app.world().resource::<AssetServer>().reload("s.asf");
     run_until(&mut app, |a| {
         let s = skeleton_of(a, character);
-        (s.bones[s.bone_index("lfemur").unwrap()].length - 0.5).abs() < 1e-12
+        (s.bones()[s.bone_index("lfemur").unwrap()].length - 0.5).abs() < 1e-12
     });
     assert_ne!(app.world().get::<SpawnedSkeleton>(character).unwrap().bones, bones_before);
 
@@ -339,18 +339,18 @@ fn a_change_the_chain_reads_solves_again_and_one_it_does_not_keeps_the_answer() 
     let hand = skeleton.bone_index("rfingers").unwrap();
     let chain_dofs = |app: &App| {
         let v = &app.world().get::<CharacterPose>(character).unwrap().values;
-        let b = &skeleton.bones[skeleton.bone_index("rhumerus").unwrap()];
+        let b = &skeleton.bones()[skeleton.bone_index("rhumerus").unwrap()];
         v[b.dof_offset..b.dof_offset + b.dofs.len()].to_vec()
     };
     // A leg dof: not read by the chain, so its answer stays bit for bit.
     let before = chain_dofs(&app);
-    let femur = &skeleton.bones[skeleton.bone_index("lfemur").unwrap()];
+    let femur = &skeleton.bones()[skeleton.bone_index("lfemur").unwrap()];
     app.world_mut().get_mut::<CharacterPose>(character).unwrap().animated[femur.dof_offset] = 0.3;
     app.update();
     assert_eq!(chain_dofs(&app), before);
     assert!(chain_status(&app, character).iterations > 0, "a leg change solved the arm again");
     // A root rotation moves the whole chain: the solve runs again and the hand stays on the goal.
-    let root = &skeleton.bones[0];
+    let root = &skeleton.bones()[0];
     let rx = root.dofs.iter().position(|c| c.rotation_axis() == Some(0)).unwrap();
     app.world_mut().get_mut::<CharacterPose>(character).unwrap().animated[root.dof_offset + rx] = 0.2;
     app.update();
@@ -450,7 +450,7 @@ fn a_shortened_pose_is_mended_not_a_panic() {
     app.update();
     app.update();
     let pose = app.world().get::<CharacterPose>(character).unwrap();
-    assert_eq!((pose.animated.len(), pose.values.len()), (skeleton.dof_count, skeleton.dof_count));
+    assert_eq!((pose.animated.len(), pose.values.len()), (skeleton.dof_count(), skeleton.dof_count()));
     assert!(all_bone_transforms_finite(&mut app));
 }
 
@@ -503,9 +503,9 @@ fn a_nan_weight_is_invalid_and_a_broken_obstacle_is_left_out() {
 /// Where the end of `bones`' chain lands, and its world rotation, in a reachable pose of
 /// `bones` (each dof at 0.3 of the way from its lower limit, capped at ±1 rad).
 fn reachable_goal(skeleton: &Skeleton, bones: &[&str], end: &str) -> (Vec3, Quat) {
-    let mut pose = vec![0.0; skeleton.dof_count];
+    let mut pose = vec![0.0; skeleton.dof_count()];
     for name in bones {
-        let b = &skeleton.bones[skeleton.bone_index(name).unwrap()];
+        let b = &skeleton.bones()[skeleton.bone_index(name).unwrap()];
         for k in 0..b.dofs.len() {
             let l = b.limits[k];
             pose[b.dof_offset + k] = l.min.max(-1.0) * 0.3 + l.max.min(1.0) * 0.7;
@@ -608,7 +608,7 @@ fn an_edit_of_bone_dofs_moves_the_pose() {
     let bone = app.world().get::<SpawnedSkeleton>(character).unwrap().bones[index];
     app.world_mut().get_mut::<BoneDofs>(bone).unwrap().values = vec![0.1, -0.2, 0.3];
     app.update();
-    let b = &skeleton.bones[index];
+    let b = &skeleton.bones()[index];
     let pose = app.world().get::<CharacterPose>(character).unwrap();
     assert_eq!(pose.values[b.dof_offset..b.dof_offset + 3], [0.1, -0.2, 0.3]);
     // A NaN edit is refused.

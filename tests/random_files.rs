@@ -17,9 +17,9 @@ fn worst_fk_error(g: &Generated) -> f64 {
     let amc = parse_amc(g.amc.as_bytes(), &asf).unwrap_or_else(|e| panic!("amc: {e}\n{}", g.amc));
     assert!(amc.warnings.is_empty(), "amc warnings: {:?}", amc.warnings);
     let options = LoadOptions::default();
-    let skeleton = Skeleton::from_asf(&asf, &options);
+    let skeleton = Skeleton::from_asf(&asf, &options).unwrap();
     let motion = Motion::from_amc(&amc, &skeleton, &options);
-    assert_eq!(skeleton.bones.len(), g.bones + 1);
+    assert_eq!(skeleton.bones().len(), g.bones + 1);
     assert_eq!(motion.frame_count(), g.frames);
     let reference = reference_fk(g);
     assert_eq!(reference.len(), g.frames);

@@ -339,7 +339,7 @@ pub fn pose_from_first_frame(
     }
     let Ok((mut pose, spawned)) = poses.get_mut(character.entity) else { return };
     let skeleton = &spawned.skeleton;
-    let root = &skeleton.bones[0];
+    let root = &skeleton.bones()[0];
     let slot =
         |axis: usize| root.dofs.iter().position(|d| d.translation_axis() == Some(axis)).map(|k| root.dof_offset + k);
     let frame = match &character.motion {
@@ -357,7 +357,7 @@ pub fn pose_from_first_frame(
             frame
         }
         None => {
-            let mut frame = vec![0.0; skeleton.dof_count];
+            let mut frame = vec![0.0; skeleton.dof_count()];
             let mut world = Vec::new();
             bevy_acclaim_ik::kinematics::forward_kinematics(skeleton, &frame, &mut world);
             let lowest = world.iter().map(|b| b.end.y.min(b.start.y)).fold(0.0, f64::min);

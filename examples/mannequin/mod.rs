@@ -10,7 +10,7 @@
 
 pub mod features;
 
-use bevy_acclaim_ik::acclaim::AxisOrder;
+use bevy_acclaim_ik::kinematics::AxisOrder;
 use bevy_acclaim_ik::kinematics::{axis_rotation, euler, euler_angles};
 use glam::{DMat3, DVec3};
 use std::f64::consts::TAU;

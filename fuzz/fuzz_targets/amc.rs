@@ -14,7 +14,7 @@ fuzz_target!(|data: &[u8]| {
     match parse_amc(data, asf) {
         Ok(amc) => {
             let options = LoadOptions::default();
-            let skeleton = Skeleton::from_asf(asf, &options);
+            let skeleton = Skeleton::from_asf(asf, &options).unwrap();
             let motion = Motion::from_amc(&amc, &skeleton, &options);
             let mut world = Vec::new();
             for f in 0..motion.frame_count().min(4) {

@@ -8,7 +8,7 @@ use libfuzzer_sys::fuzz_target;
 fuzz_target!(|data: &[u8]| {
     match parse_asf(data) {
         Ok(asf) => {
-            let skeleton = Skeleton::from_asf(&asf, &LoadOptions::default());
+            let skeleton = Skeleton::from_asf(&asf, &LoadOptions::default()).unwrap();
             let mut world = Vec::new();
             forward_kinematics(&skeleton, &Pose::rest(&skeleton).values, &mut world);
         }

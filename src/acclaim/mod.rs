@@ -1,13 +1,15 @@
 //! The Acclaim ASF/AMC file format: lexer, readers and errors.
 //!
-//! This layer knows nothing of kinematics or Bevy. It returns values as
-//! written (file units), validated against the grammar and the hierarchy.
+//! The readers return values as written (file units), validated against the grammar and
+//! the hierarchy; [`Skeleton::from_asf`](crate::kinematics::Skeleton::from_asf) and
+//! [`Motion::from_amc`](crate::kinematics::Motion::from_amc) turn them into the model.
 
 mod amc;
 mod asf;
 mod error;
 mod lexer;
+mod model;
 
 pub use amc::{Amc, channel_offsets, parse_amc};
-pub use asf::{AngleUnit, Asf, AsfBone, AsfRoot, AxisOrder, Channel, UnitValue, Units, Warning, parse_asf};
+pub use asf::{AngleUnit, Asf, AsfBone, AsfRoot, UnitValue, Units, Warning, parse_asf};
 pub use error::{ParseError, ParseErrorKind};

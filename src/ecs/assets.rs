@@ -1,7 +1,7 @@
 //! Bevy assets and loaders for `.asf` skeletons and `.amc` motions.
 
 use crate::acclaim::{Asf, ParseError, Warning, parse_amc, parse_asf};
-use crate::kinematics::{LoadOptions, Motion, Skeleton};
+use crate::kinematics::{LoadOptions, Motion, Skeleton, SkeletonError};
 use bevy::asset::io::Reader;
 use bevy::asset::{AssetLoader, LoadContext, LoadDirectError};
 use bevy::prelude::*;
@@ -89,6 +89,14 @@ pub enum AcclaimAssetError {
         /// Nested load error.
         error: Box<LoadDirectError>,
     },
+    /// The file parses but is not a usable model (a scale that makes a length infinite).
+    #[error("{path}: {error}")]
+    Model {
+        /// Asset path.
+        path: String,
+        /// Why.
+        error: SkeletonError,
+    },
 }
 
 /// Loads `.asf` files into [`SkeletonAsset`]s.
@@ -113,7 +121,7 @@ impl AssetLoader for AsfLoader {
         let asf = parse_asf(&bytes).map_err(|error| AcclaimAssetError::Parse { path: path.clone(), error })?;
         log_warnings(&path, &asf.warnings);
         let options = LoadOptions { scale: settings.scale, ..LoadOptions::default() };
-        let skeleton = Arc::new(Skeleton::from_asf(&asf, &options));
+        let skeleton = Arc::new(Skeleton::from_asf(&asf, &options).map_err(|error| AcclaimAssetError::Model { path: path.clone(), error })?);
         Ok(SkeletonAsset { warnings: asf.warnings.clone(), asf: Arc::new(asf), skeleton })
     }
 

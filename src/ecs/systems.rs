@@ -40,15 +40,15 @@ pub(crate) fn spawn_characters(
             }
         }
         let skeleton = asset.skeleton.clone();
-        let rest = vec![0.0; skeleton.dof_count];
+        let rest = vec![0.0; skeleton.dof_count()];
         if pose.animated.len() != rest.len() {
             pose.animated = rest.clone();
         }
         pose.values = pose.animated.clone();
         let mut bones = Vec::new();
         if character.spawn_bones {
-            bones = skeleton.bones.iter().map(|_| commands.spawn_empty().id()).collect();
-            for (i, b) in skeleton.bones.iter().enumerate() {
+            bones = skeleton.bones().iter().map(|_| commands.spawn_empty().id()).collect();
+            for (i, b) in skeleton.bones().iter().enumerate() {
                 let parent = b.parent.map_or(entity, |p| bones[p]);
                 commands.entity(bones[i]).insert((
                     Name::new(b.name.clone()),
@@ -75,7 +75,7 @@ pub(crate) fn apply_bone_edits(
 ) {
     for (bone, dofs) in &bones {
         let Some(Ok((mut pose, spawned))) = bone.character.map(|c| characters.get_mut(c)) else { continue };
-        let Some(b) = spawned.skeleton.bones.get(bone.index) else { continue };
+        let Some(b) = spawned.skeleton.bones().get(bone.index) else { continue };
         let range = b.dof_offset..b.dof_offset + b.dofs.len();
         if dofs.values.len() != range.len() || pose.values.len() < range.end {
             continue;
@@ -97,7 +97,7 @@ pub(crate) fn play_motions(
     players.par_iter_mut().for_each(|(mut player, mut pose, spawned)| {
         let Some(asset) = motions.get(&player.motion) else { return };
         let motion = &asset.motion;
-        if motion.dofs_per_frame != spawned.skeleton.dof_count || motion.frame_count() == 0 {
+        if motion.dofs_per_frame != spawned.skeleton.dof_count() || motion.frame_count() == 0 {
             return;
         }
         if !player.time.is_finite() {
@@ -124,7 +124,7 @@ pub(crate) fn play_motions(
         } else {
             0.0
         };
-        let root = &spawned.skeleton.bones[0];
+        let root = &spawned.skeleton.bones()[0];
         for (k, c) in root.dofs.iter().enumerate() {
             if matches!(c.translation_axis(), Some(0 | 2)) {
                 let i = root.dof_offset + k;
@@ -143,8 +143,8 @@ pub(crate) fn reset_to_animation(mut poses: Query<(&mut CharacterPose, &SpawnedS
     poses.par_iter_mut().for_each(|(mut pose, spawned)| {
         let pose = &mut *pose;
         // An edit (the inspector, say) may have resized the pose: back to one value per dof.
-        if pose.animated.len() != spawned.skeleton.dof_count {
-            pose.animated.resize(spawned.skeleton.dof_count, 0.0);
+        if pose.animated.len() != spawned.skeleton.dof_count() {
+            pose.animated.resize(spawned.skeleton.dof_count(), 0.0);
         }
         if pose.values.len() == pose.animated.len() {
             pose.values.copy_from_slice(&pose.animated);
@@ -363,7 +363,7 @@ fn solve_one(
             "the chain has no target"
         }));
     };
-    if pose.values.len() != skeleton.dof_count {
+    if pose.values.len() != skeleton.dof_count() {
         return Err(IkError::BadProblem("the pose does not match the skeleton"));
     }
     let settings = spec.settings;
@@ -429,7 +429,7 @@ fn solve_one(
         pose.values[d.index] = blend(pose.values[d.index], s.pose[d.index]);
     }
     if chain.anchored {
-        let root = &skeleton.bones[0];
+        let root = &skeleton.bones()[0];
         for i in root.dof_offset..root.dof_offset + root.dofs.len() {
             pose.values[i] = blend(pose.values[i], s.pose[i]);
         }
@@ -445,7 +445,7 @@ pub(crate) fn forward_characters(
 ) {
     characters.par_iter_mut().for_each(|(pose, mut world, spawned, chains)| {
         let skeleton = &spawned.skeleton;
-        if pose.values.len() != skeleton.dof_count || pose.values.iter().any(|v| !v.is_finite()) {
+        if pose.values.len() != skeleton.dof_count() || pose.values.iter().any(|v| !v.is_finite()) {
             return;
         }
         scratch.scope(|(fk, trig)| {
@@ -479,7 +479,7 @@ pub(crate) fn sync_bones(
     bones.par_iter_mut().for_each(|(bone, mut transform, mut dofs, mut placement)| {
         let Some(Ok((pose, world, spawned))) = bone.character.map(|c| characters.get(c)) else { return };
         let i = bone.index;
-        let Some(b) = spawned.skeleton.bones.get(i) else { return };
+        let Some(b) = spawned.skeleton.bones().get(i) else { return };
         if world.starts.len() <= i {
             return;
         }

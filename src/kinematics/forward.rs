@@ -2,7 +2,7 @@
 
 use super::rotation::mul_axis_rotation;
 use super::skeleton::Skeleton;
-use crate::acclaim::Channel;
+use super::channel::Channel;
 use glam::{DMat3, DVec3};
 
 /// World placement of one bone.
@@ -24,64 +24,74 @@ impl Default for BoneWorld {
 
 /// Computes every bone's start, end and world rotation for `pose`.
 ///
-/// Conventions: `W_root = O·M_root` (O from the root `orientation`), and
-/// `W_bone = W_parent·C·M·Cᵀ`; a bone's start is its parent's end plus any
-/// `tx ty tz` offset, taken in the frame `W_parent·C`; its end is
+/// Conventions (see [`Bone`](super::Bone)): `W = W_parent·C·M·Cᵀ·R`; a bone starts at its
+/// parent's end plus `W_parent·offset`, plus any `tx ty tz` values taken in the frame
+/// `W_parent·C` (the root: at its offset plus its translation, in the world); it ends at
 /// `start + W·direction·(length + l)`. `out` is resized to the bone count.
 pub fn forward_kinematics(skeleton: &Skeleton, pose: &[f64], out: &mut Vec<BoneWorld>) {
-    out.resize(skeleton.bones.len(), BoneWorld::default());
-    for &i in &skeleton.order {
-        out[i] = bone_world(skeleton, pose, i, out);
+    out.resize(skeleton.bones().len(), BoneWorld::default());
+    for &i in skeleton.order() {
+        out[i] = bone_world(skeleton, pose, i, out, &mut |_, v| v.sin_cos(), &mut |_, _, _| {});
     }
 }
 
-#[inline]
-fn bone_world(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[BoneWorld]) -> BoneWorld {
-    bone_world_with(skeleton, pose, i, out, &mut |_, v| v.sin_cos())
-}
-
-/// [`bone_world`] with `sincos(pose index, value)` supplying each rotation's sine and cosine.
+/// One bone's placement from its parent's (already in `out`): the one forward step that
+/// every pass uses. `sincos(pose index, value)` supplies each rotation's sine and cosine,
+/// and `axis(j, world axis, joint)` receives the world axis of the bone's `j`-th rotation
+/// dof (in channel order) and the point it turns about.
 #[inline(always)]
-fn bone_world_with(
+pub(crate) fn bone_world(
     skeleton: &Skeleton,
     pose: &[f64],
     i: usize,
     out: &[BoneWorld],
     sincos: &mut impl FnMut(usize, f64) -> (f64, f64),
+    axis: &mut impl FnMut(usize, DVec3, DVec3),
 ) -> BoneWorld {
-    let bone = &skeleton.bones[i];
+    let bone = &skeleton.bones()[i];
     let values = &pose[bone.dof_offset..bone.dof_offset + bone.dofs.len()];
-    let (frame, base) = match bone.parent {
-        None => (bone.axis, skeleton.root_position),
-        Some(p) => (out[p].rotation * bone.axis, out[p].end),
-    };
-    // frame·M with M = R_r⋯R_1: multiply the rotations on in reverse channel order.
-    let mut rotation = frame;
     let mut t = DVec3::ZERO;
     let mut dl = 0.0;
-    for (k, (c, &v)) in bone.dofs.iter().zip(values).enumerate().rev() {
+    let mut rotations = 0;
+    for (c, &v) in bone.dofs.iter().zip(values) {
         match c {
-            Channel::Rx | Channel::Ry | Channel::Rz => {
-                let sc = sincos(bone.dof_offset + k, v);
-                rotation = mul_axis_rotation(rotation, *c as usize - Channel::Rx as usize, sc);
-            }
+            Channel::Rx | Channel::Ry | Channel::Rz => rotations += 1,
             Channel::Tx | Channel::Ty | Channel::Tz => t[*c as usize] += v,
             Channel::L => dl += v,
         }
     }
-    // The root translates in the world; other bones in their parent's axis frame.
-    let start = match bone.parent {
-        None => base + t,
-        Some(_) if t == DVec3::ZERO => base,
-        Some(_) => base + frame * t,
+    let (frame, start) = match bone.parent {
+        // The root translates in the world.
+        None => (bone.axis, bone.offset + t),
+        Some(p) => {
+            let parent = &out[p];
+            let frame = parent.rotation * bone.axis;
+            let mut start = parent.end;
+            if bone.offset != DVec3::ZERO {
+                start += parent.rotation * bone.offset;
+            }
+            if t != DVec3::ZERO {
+                start += frame * t;
+            }
+            (frame, start)
+        }
     };
-    match bone.parent {
-        None => BoneWorld { start, end: start, rotation },
-        Some(_) => {
-            let rotation = rotation * bone.axis.transpose();
-            BoneWorld { start, end: start + rotation * (bone.direction * (bone.length + dl)), rotation }
+    // frame·M with M = R_r⋯R_1: multiply the rotations on in reverse channel order; the
+    // axis of rotation j is then frame·(R_r⋯R_{j+1})·e_j.
+    let mut rotation = frame;
+    for (k, (c, &v)) in bone.dofs.iter().zip(values).enumerate().rev() {
+        if let Some(a) = c.rotation_axis() {
+            rotations -= 1;
+            axis(rotations, rotation.col(a), start);
+            rotation = mul_axis_rotation(rotation, a, sincos(bone.dof_offset + k, v));
         }
     }
+    if let Some(post) = bone.post() {
+        rotation *= post;
+    }
+    let reach = bone.length + dl;
+    let end = if reach != 0.0 { start + rotation * (bone.direction * reach) } else { start };
+    BoneWorld { start, end, rotation }
 }
 
 /// Sines and cosines of a pose's dofs, each kept with the value it belongs to.
@@ -136,8 +146,8 @@ impl TrigCache {
 /// not change since `cache` last saw it (results are identical).
 pub fn forward_kinematics_cached(skeleton: &Skeleton, pose: &[f64], cache: &mut TrigCache, out: &mut Vec<BoneWorld>) {
     cache.fit(pose.len());
-    out.resize(skeleton.bones.len(), BoneWorld::default());
-    for &i in &skeleton.order {
+    out.resize(skeleton.bones().len(), BoneWorld::default());
+    for &i in skeleton.order() {
         out[i] = bone_world_cached(skeleton, pose, i, out, cache);
     }
 }
@@ -151,5 +161,5 @@ pub(crate) fn bone_world_cached(
     out: &[BoneWorld],
     cache: &mut TrigCache,
 ) -> BoneWorld {
-    bone_world_with(skeleton, pose, i, out, &mut |k, v| cache.sin_cos(k, v))
+    bone_world(skeleton, pose, i, out, &mut |k, v| cache.sin_cos(k, v), &mut |_, _, _| {})
 }

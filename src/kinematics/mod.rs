@@ -1,5 +1,6 @@
 //! Skeleton model, poses and forward kinematics: plain data, no ECS.
 
+mod channel;
 mod forward;
 pub mod ik;
 mod pose;
@@ -9,4 +10,5 @@ mod skeleton;
 pub use forward::{BoneWorld, TrigCache, forward_kinematics, forward_kinematics_cached};
 pub use pose::{Motion, Pose};
 pub use rotation::{axis_rotation, euler, euler_angles};
-pub use skeleton::{Bone, Limit, LoadOptions, Skeleton};
+pub use channel::{AxisOrder, Channel};
+pub use skeleton::{Bone, BoneSpec, Limit, LoadOptions, Skeleton, SkeletonBuilder, SkeletonError};

@@ -1,8 +1,8 @@
 //! Poses (one frame of dof values) and motions (many frames).
 
 use super::rotation::{euler, euler_angles};
-use super::skeleton::{LoadOptions, Skeleton};
-use crate::acclaim::{Amc, AxisOrder};
+use super::skeleton::Skeleton;
+use super::channel::AxisOrder;
 use glam::DQuat;
 
 /// One frame of dof values: radians for rotations, scaled units for translations.
@@ -15,7 +15,7 @@ pub struct Pose {
 impl Pose {
     /// The all-zero pose of `skeleton`.
     pub fn rest(skeleton: &Skeleton) -> Self {
-        Self { values: vec![0.0; skeleton.dof_count] }
+        Self { values: vec![0.0; skeleton.dof_count()] }
     }
 }
 
@@ -33,27 +33,6 @@ pub struct Motion {
 }
 
 impl Motion {
-    /// Converts parsed AMC values into model units for `skeleton`.
-    ///
-    /// `amc` must have been parsed against the ASF that built `skeleton`.
-    pub fn from_amc(amc: &Amc, skeleton: &Skeleton, options: &LoadOptions) -> Self {
-        let angle = amc.angle.to_radians();
-        let factors: Vec<f64> = skeleton
-            .bones
-            .iter()
-            .flat_map(|b| b.dofs.iter())
-            .map(|c| if c.rotation_axis().is_some() { angle } else { options.scale })
-            .collect();
-        debug_assert_eq!(factors.len(), amc.channels_per_frame);
-        let per = factors.len();
-        let values = if per == 0 {
-            Vec::new()
-        } else {
-            amc.values.chunks_exact(per).flat_map(|f| f.iter().zip(&factors).map(|(v, k)| v * k)).collect()
-        };
-        Self { values, dofs_per_frame: per, frame_numbers: amc.frame_numbers.clone(), frame_rate: options.frame_rate }
-    }
-
     /// Number of frames.
     pub fn frame_count(&self) -> usize {
         self.frame_numbers.len()
@@ -112,7 +91,7 @@ impl Motion {
         if t == 0.0 || f0 == f1 {
             return;
         }
-        for bone in &skeleton.bones {
+        for bone in skeleton.bones() {
             let mut slots = [0usize; 3];
             let mut axes = [0usize; 3];
             let mut r = 0;

@@ -1,6 +1,6 @@
 //! Elementary rotations and Euler products.
 
-use crate::acclaim::AxisOrder;
+use super::channel::AxisOrder;
 use glam::{DMat3, DVec3};
 
 /// Rotation by `angle` radians about axis `axis` (0 = x, 1 = y, 2 = z).

@@ -1,15 +1,14 @@
-//! The skeleton model built from an ASF file.
+//! The skeleton model: bones, hierarchy and rest data, whatever file they came from.
 
-use super::rotation::euler;
-use crate::acclaim::{Asf, Channel, Units};
+use super::channel::Channel;
 use glam::{DMat3, DVec3};
 
 /// Options applied when turning file data into a model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LoadOptions {
-    /// Multiplies raw ASF/AMC lengths and translations (`:units length` is not applied).
+    /// Multiplies raw file lengths and translations (ASF `:units length` is not applied).
     pub scale: f64,
-    /// Frames per second of the motion (not stored in AMC files).
+    /// Frames per second of the motion (AMC files do not store it).
     pub frame_rate: f64,
 }
 
@@ -32,105 +31,282 @@ impl Limit {
     /// No bound.
     pub const FREE: Self = Self { min: f64::NEG_INFINITY, max: f64::INFINITY };
 
+    /// The range between `a` and `b`, in either order.
+    pub fn between(a: f64, b: f64) -> Self {
+        Self { min: a.min(b), max: a.max(b) }
+    }
+
     /// Clamps `v` into the range.
     #[inline]
     pub fn clamp(self, v: f64) -> f64 {
         v.max(self.min).min(self.max)
     }
-
-    /// Whether `v` lies inside (inclusive).
-    #[inline]
-    pub fn contains(self, v: f64) -> bool {
-        v >= self.min && v <= self.max
-    }
 }
 
-/// One bone; index 0 of a [`Skeleton`] is the root.
+/// One bone of a [`Skeleton`]; index 0 is the root.
+///
+/// A bone's world rotation is `W = W_parent·C·M·Cᵀ·R`, with `C` its [`axis`](Self::axis),
+/// `M` the product of its rotation dofs and `R` its [`rest`](Self::rest) rotation. It
+/// starts at its parent's end plus `W_parent·offset` (plus any translation dofs, taken in
+/// the frame `W_parent·C`), and ends at `start + W·direction·(length + l)`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bone {
-    /// Name as in the ASF.
+    /// Name, unique in the skeleton.
     pub name: String,
     /// Parent bone index (`None` for the root).
     pub parent: Option<usize>,
     /// Children in hierarchy order.
     pub children: Vec<usize>,
+    /// Start relative to the parent's end, in the parent's frame (the root: its rest position).
+    pub offset: DVec3,
     /// Rest direction, normalised (zero for a zero direction).
     pub direction: DVec3,
-    /// Scaled length.
+    /// Length along `direction`, in model units.
     pub length: f64,
-    /// Axis rotation `C` (for the root: its `orientation`).
+    /// The frame `C` the dof axes are expressed in.
     pub axis: DMat3,
+    /// Rest rotation `R` relative to the parent.
+    pub rest: DMat3,
     /// Dofs in channel order.
     pub dofs: Vec<Channel>,
     /// Index of the first dof in a pose.
     pub dof_offset: usize,
     /// One limit per dof.
     pub limits: Vec<Limit>,
+    /// `Cᵀ·R`, or `None` when it is the identity (`C = R`).
+    post: Option<DMat3>,
 }
 
-/// A skeleton: bones, hierarchy and rest data, in model units.
+impl Bone {
+    /// `Cᵀ·R`, applied after the dof rotations (`None` for the identity).
+    #[inline]
+    pub(crate) fn post(&self) -> Option<DMat3> {
+        self.post
+    }
+}
+
+/// A bone to add to a [`SkeletonBuilder`]: a plain value with `with_*` setters.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Skeleton {
-    /// `:name`, if any.
-    pub name: Option<String>,
-    /// Bones; 0 is the root, then `:bonedata` order.
-    pub bones: Vec<Bone>,
-    /// Bone indices with every parent before its children.
-    pub order: Vec<usize>,
-    /// Scaled root rest position.
-    pub root_position: DVec3,
-    /// The file's units, as written.
-    pub units: Units,
-    /// The scale used at load.
-    pub scale: f64,
-    /// Dofs in a pose.
-    pub dof_count: usize,
-    /// Depth-first entry and exit numbers, for O(1) ancestor tests.
-    span: Vec<(u32, u32)>,
-    /// Identity of this model (clones share it), for caches keyed by skeleton.
-    uid: u64,
+pub struct BoneSpec {
+    /// Name, unique in the skeleton.
+    pub name: String,
+    /// See [`Bone::offset`].
+    pub offset: DVec3,
+    /// Rest direction (any length; normalised on build).
+    pub direction: DVec3,
+    /// See [`Bone::length`].
+    pub length: f64,
+    /// See [`Bone::axis`].
+    pub axis: DMat3,
+    /// See [`Bone::rest`].
+    pub rest: DMat3,
+    /// Dofs in channel order.
+    pub dofs: Vec<Channel>,
+    /// One limit per dof, or empty for none.
+    pub limits: Vec<Limit>,
 }
 
-impl Skeleton {
-    /// Builds the model from a parsed ASF.
-    pub fn from_asf(asf: &Asf, options: &LoadOptions) -> Self {
-        let angle = asf.units.angle.to_radians();
-        let scale = options.scale;
-        let count = asf.bone_count();
+impl BoneSpec {
+    /// A bone with no offset, no length, identity frames and no dofs.
+    pub fn new(name: impl Into<String>) -> Self {
+        Self {
+            name: name.into(),
+            offset: DVec3::ZERO,
+            direction: DVec3::ZERO,
+            length: 0.0,
+            axis: DMat3::IDENTITY,
+            rest: DMat3::IDENTITY,
+            dofs: Vec::new(),
+            limits: Vec::new(),
+        }
+    }
+
+    /// A ball joint at `offset` with rest rotation `rest`: dofs `rx ry rz` about the rest
+    /// frame's axes, so its local rotation is `rest·Rz·Ry·Rx` (singular only at `ry = ±90°`).
+    pub fn ball(name: impl Into<String>, offset: DVec3, rest: DMat3) -> Self {
+        Self::new(name).with_offset(offset).with_axis(rest).with_rest(rest).with_dofs(&[
+            Channel::Rx,
+            Channel::Ry,
+            Channel::Rz,
+        ])
+    }
+
+    /// Sets [`BoneSpec::offset`].
+    pub fn with_offset(self, offset: DVec3) -> Self {
+        Self { offset, ..self }
+    }
+
+    /// Sets the direction and length from the vector to the bone's end.
+    pub fn with_tip(self, tip: DVec3) -> Self {
+        Self { direction: tip, length: tip.length(), ..self }
+    }
+
+    /// Sets the direction and the length separately.
+    pub fn with_direction(self, direction: DVec3, length: f64) -> Self {
+        Self { direction, length, ..self }
+    }
+
+    /// Sets the dof frame `C`.
+    pub fn with_axis(self, axis: DMat3) -> Self {
+        Self { axis, ..self }
+    }
+
+    /// Sets the rest rotation `R`.
+    pub fn with_rest(self, rest: DMat3) -> Self {
+        Self { rest, ..self }
+    }
+
+    /// Sets the dofs, in channel order (with no limits).
+    pub fn with_dofs(self, dofs: &[Channel]) -> Self {
+        Self { dofs: dofs.to_vec(), limits: Vec::new(), ..self }
+    }
+
+    /// Sets one limit per dof.
+    pub fn with_limits(self, limits: Vec<Limit>) -> Self {
+        Self { limits, ..self }
+    }
+}
+
+/// Why a [`SkeletonBuilder`] could not build.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SkeletonError {
+    /// A parent index names no bone.
+    #[error("bone `{bone}`: parent index {parent} names no bone")]
+    UnknownParent {
+        /// The bone.
+        bone: String,
+        /// Its parent index.
+        parent: usize,
+    },
+    /// A bone is not below the root (the parents form a cycle).
+    #[error("bone `{0}` is not below the root (its parents form a cycle)")]
+    Cycle(String),
+    /// Two bones share a name.
+    #[error("two bones are called `{0}`")]
+    DuplicateName(String),
+    /// A bone has limits, but not one per dof.
+    #[error("bone `{bone}`: {limits} limits for {dofs} dofs")]
+    LimitCount {
+        /// The bone.
+        bone: String,
+        /// Limits given.
+        limits: usize,
+        /// Dofs it has.
+        dofs: usize,
+    },
+    /// A bone repeats a dof channel.
+    #[error("bone `{0}` repeats a dof")]
+    RepeatedDof(String),
+    /// A value is infinite or NaN, or a rotation is not one.
+    #[error("bone `{bone}`: {what} is not finite, or not a rotation")]
+    BadValue {
+        /// The bone.
+        bone: String,
+        /// Which field.
+        what: &'static str,
+    },
+}
+
+/// Builds a [`Skeleton`] from bones of any source (ASF, glTF, BVH, code).
+///
+/// ```
+/// use bevy_acclaim_ik::kinematics::{BoneSpec, Channel, SkeletonBuilder};
+/// use glam::{DMat3, DVec3};
+///
+/// let mut builder = SkeletonBuilder::new(BoneSpec::new("root"));
+/// let upper = builder.add(0, BoneSpec::ball("upper", DVec3::ZERO, DMat3::IDENTITY));
+/// let lower = builder.add(upper, BoneSpec::ball("lower", DVec3::Y, DMat3::IDENTITY));
+/// builder.add(lower, BoneSpec::new("hand").with_offset(DVec3::Y));
+/// let skeleton = builder.build()?;
+/// assert_eq!(skeleton.dof_count(), 6);
+/// # Ok::<(), bevy_acclaim_ik::kinematics::SkeletonError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq)]
+pub struct SkeletonBuilder {
+    name: Option<String>,
+    bones: Vec<(Option<usize>, BoneSpec)>,
+}
+
+impl SkeletonBuilder {
+    /// A builder whose bone 0 (the root) is `root`.
+    pub fn new(root: BoneSpec) -> Self {
+        Self { name: None, bones: vec![(None, root)] }
+    }
+
+    /// Names the skeleton.
+    pub fn named(self, name: impl Into<String>) -> Self {
+        Self { name: Some(name.into()), ..self }
+    }
+
+    /// Adds `bone` below `parent` and returns its index. The parent may be added later:
+    /// the hierarchy is checked by [`SkeletonBuilder::build`].
+    pub fn add(&mut self, parent: usize, bone: BoneSpec) -> usize {
+        self.bones.push((Some(parent), bone));
+        self.bones.len() - 1
+    }
+
+    /// Number of bones so far.
+    pub fn len(&self) -> usize {
+        self.bones.len()
+    }
+
+    /// Whether only the root is there (never empty: the root is always there).
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// Checks the hierarchy and values and builds the model. Bone indices are kept; dofs
+    /// are laid out in a pose in bone index order.
+    pub fn build(self) -> Result<Skeleton, SkeletonError> {
+        let count = self.bones.len();
+        let mut names = std::collections::HashSet::with_capacity(count);
         let mut bones = Vec::with_capacity(count);
         let mut offset = 0;
-        for i in 0..count {
-            let dofs = asf.channels(i).to_vec();
-            let (direction, length, axis, raw_limits) = if i == 0 {
-                let o = asf.root.orientation.map(|a| a * angle);
-                (DVec3::ZERO, 0.0, euler(asf.root.axis, o), &[][..])
-            } else {
-                let b = &asf.bones[i - 1];
-                let d = DVec3::from_array(b.direction);
-                let len = d.length();
-                let dir = if len > 0.0 && len.is_finite() { d / len } else { DVec3::ZERO };
-                (dir, b.length * scale, euler(b.axis_order, b.axis.map(|a| a * angle)), &b.limits[..])
-            };
-            let limits = (0..dofs.len())
-                .map(|k| match raw_limits.get(k) {
-                    None => Limit::FREE,
-                    Some(&(lo, hi)) => {
-                        let f = if dofs[k].rotation_axis().is_some() { angle } else { scale };
-                        let (lo, hi) = (lo * f, hi * f);
-                        // A reversed pair is read as the same range.
-                        Limit { min: lo.min(hi), max: lo.max(hi) }
-                    }
-                })
-                .collect();
-            let n = dofs.len();
+        for (parent, spec) in self.bones {
+            let bad = |what| SkeletonError::BadValue { bone: spec.name.clone(), what };
+            if let Some(p) = parent.filter(|&p| p >= count) {
+                return Err(SkeletonError::UnknownParent { bone: spec.name, parent: p });
+            }
+            if !names.insert(spec.name.clone()) {
+                return Err(SkeletonError::DuplicateName(spec.name));
+            }
+            let limits = if spec.limits.is_empty() { vec![Limit::FREE; spec.dofs.len()] } else { spec.limits };
+            if limits.len() != spec.dofs.len() {
+                let (limits, dofs) = (limits.len(), spec.dofs.len());
+                return Err(SkeletonError::LimitCount { bone: spec.name, limits, dofs });
+            }
+            if spec.dofs.iter().enumerate().any(|(k, c)| spec.dofs[..k].contains(c)) {
+                return Err(SkeletonError::RepeatedDof(spec.name));
+            }
+            if !spec.offset.is_finite() {
+                return Err(bad("offset"));
+            }
+            if !spec.direction.is_finite() || !spec.length.is_finite() {
+                return Err(bad("direction or length"));
+            }
+            if !is_rotation(spec.axis) {
+                return Err(bad("axis"));
+            }
+            if !is_rotation(spec.rest) {
+                return Err(bad("rest"));
+            }
+            if limits.iter().any(|l| l.min.is_nan() || l.max.is_nan() || l.min > l.max) {
+                return Err(bad("a limit"));
+            }
+            let len = spec.direction.length();
+            let direction = if len > 0.0 && len.is_finite() { spec.direction / len } else { DVec3::ZERO };
+            let n = spec.dofs.len();
             bones.push(Bone {
-                name: asf.bone_name(i).to_string(),
-                parent: asf.parents[i],
+                name: spec.name,
+                parent,
                 children: Vec::new(),
+                offset: spec.offset,
                 direction,
-                length,
-                axis,
-                dofs,
+                length: spec.length,
+                axis: spec.axis,
+                rest: spec.rest,
+                post: (spec.axis != spec.rest).then(|| spec.axis.transpose() * spec.rest),
+                dofs: spec.dofs,
                 dof_offset: offset,
                 limits,
             });
@@ -149,6 +325,12 @@ impl Skeleton {
             order.extend_from_slice(&bones[b].children);
             k += 1;
         }
+        if order.len() != count {
+            let mut reached = vec![false; count];
+            order.iter().for_each(|&b| reached[b] = true);
+            let lost = reached.iter().position(|r| !r).expect("a bone was not reached");
+            return Err(SkeletonError::Cycle(bones[lost].name.clone()));
+        }
         let mut span = vec![(0u32, 0u32); count];
         let mut clock = 0u32;
         let mut stack = vec![(0usize, false)];
@@ -162,21 +344,65 @@ impl Skeleton {
                 stack.extend(bones[b].children.iter().rev().map(|&c| (c, false)));
             }
         }
-        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
-        Self {
-            span,
-            uid: NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
-            name: asf.name.clone(),
-            bones,
-            order,
-            root_position: DVec3::from_array(asf.root.position) * scale,
-            units: asf.units.clone(),
-            scale,
-            dof_count: offset,
-        }
+        Ok(Skeleton { name: self.name, bones, order, dof_count: offset, span, uid: next_uid() })
+    }
+}
+
+fn is_rotation(m: DMat3) -> bool {
+    m.is_finite() && (m * m.transpose()).abs_diff_eq(DMat3::IDENTITY, 1e-9) && (m.determinant() - 1.0).abs() < 1e-9
+}
+
+fn next_uid() -> u64 {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+    NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed)
+}
+
+/// A skeleton: bones, hierarchy and rest data, in model units.
+///
+/// Built by a [`SkeletonBuilder`] (or [`Skeleton::from_asf`]), and read-only after that
+/// except for limits, through [`Skeleton::set_limit`], so derived data never goes stale.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Skeleton {
+    name: Option<String>,
+    bones: Vec<Bone>,
+    order: Vec<usize>,
+    dof_count: usize,
+    /// Depth-first entry and exit numbers, for O(1) ancestor tests.
+    span: Vec<(u32, u32)>,
+    /// Identity of this model (clones share it), for caches keyed by skeleton.
+    uid: u64,
+}
+
+impl Skeleton {
+    /// The skeleton's name, if it has one.
+    pub fn name(&self) -> Option<&str> {
+        self.name.as_deref()
     }
 
-    /// Identity of this model: equal for clones, different for every `from_asf`.
+    /// Bones by index; 0 is the root.
+    #[inline]
+    pub fn bones(&self) -> &[Bone] {
+        &self.bones
+    }
+
+    /// Bone indices with every parent before its children.
+    #[inline]
+    pub fn order(&self) -> &[usize] {
+        &self.order
+    }
+
+    /// Number of dofs in a pose.
+    #[inline]
+    pub fn dof_count(&self) -> usize {
+        self.dof_count
+    }
+
+    /// The root's rest position.
+    pub fn root_position(&self) -> DVec3 {
+        self.bones[0].offset
+    }
+
+    /// Identity of this model: equal for clones, new for every build and every edit.
     pub fn uid(&self) -> u64 {
         self.uid
     }
@@ -196,5 +422,18 @@ impl Skeleton {
     /// Limit of every dof, in pose order.
     pub fn limits(&self) -> impl Iterator<Item = Limit> + '_ {
         self.bones.iter().flat_map(|b| b.limits.iter().copied())
+    }
+
+    /// Sets the limit of dof `dof` (in channel order) of bone `bone`. Returns `false`, and
+    /// changes nothing, if there is no such dof or the limit is NaN or reversed. The
+    /// skeleton gets a new [`uid`](Self::uid), so solvers set up for it set up afresh.
+    pub fn set_limit(&mut self, bone: usize, dof: usize, limit: Limit) -> bool {
+        let ok = !(limit.min.is_nan() || limit.max.is_nan() || limit.min > limit.max);
+        let Some(slot) = self.bones.get_mut(bone).and_then(|b| b.limits.get_mut(dof)).filter(|_| ok) else {
+            return false;
+        };
+        *slot = limit;
+        self.uid = next_uid();
+        true
     }
 }

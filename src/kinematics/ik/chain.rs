@@ -34,7 +34,7 @@ pub struct Chain {
     pub dofs: Vec<ChainDof>,
     /// Whether `start` is held fixed (the chain runs through a common ancestor).
     pub anchored: bool,
-    /// Sum of bone lengths along the chain.
+    /// Sum of bone lengths and joint offsets along the chain.
     pub reach: f64,
     /// Pose indices the chain's placement depends on: every dof of its bones and of
     /// their ancestors, ascending. Without obstacles, a solve of a chain that is not
@@ -51,14 +51,14 @@ impl Chain {
 
     /// The chain between bone indices `start` and `end`.
     pub fn new(skeleton: &Skeleton, start: usize, end: usize) -> Result<Self, IkError> {
-        let count = skeleton.bones.len();
+        let count = skeleton.bones().len();
         if start >= count || end >= count {
             return Err(IkError::UnknownBone(format!("index {}", start.max(end))));
         }
         let up = |mut b: usize, stop: usize, out: &mut Vec<usize>| {
             while b != stop {
                 out.push(b);
-                b = skeleton.bones[b].parent.expect("stop is an ancestor");
+                b = skeleton.bones()[b].parent.expect("stop is an ancestor");
             }
         };
         let mut bones = Vec::new();
@@ -72,7 +72,7 @@ impl Chain {
         } else {
             let mut ca = start;
             while !skeleton.is_ancestor_or_self(ca, end) {
-                ca = skeleton.bones[ca].parent.expect("root is everyone's ancestor");
+                ca = skeleton.bones()[ca].parent.expect("root is everyone's ancestor");
             }
             up(end, ca, &mut bones);
             end_side = bones.len();
@@ -84,7 +84,7 @@ impl Chain {
         }
         let mut dofs = Vec::new();
         for (i, &b) in bones.iter().enumerate() {
-            let bone = &skeleton.bones[b];
+            let bone = &skeleton.bones()[b];
             for (k, c) in bone.dofs.iter().enumerate() {
                 if c.rotation_axis().is_some() {
                     dofs.push(ChainDof { index: bone.dof_offset + k, bone: b, reversed: i >= end_side });
@@ -94,12 +94,20 @@ impl Chain {
         if dofs.is_empty() {
             return Err(IkError::NoDofs);
         }
-        if anchored && skeleton.bones[0].dofs.len() != 6 {
+        if anchored && skeleton.bones()[0].dofs.len() != 6 {
             return Err(IkError::FixedRoot);
         }
-        let reach = bones.iter().map(|&b| skeleton.bones[b].length).sum::<f64>();
+        // Bone lengths and the offsets between the moving joints (the start bone's own
+        // offset, before its joint, does not move).
+        let reach = bones
+            .iter()
+            .map(|&b| {
+                let bone = &skeleton.bones()[b];
+                bone.length + if b == start && !anchored { 0.0 } else { bone.offset.length() }
+            })
+            .sum::<f64>();
         let mut reads = Vec::new();
-        for (q, bone) in skeleton.bones.iter().enumerate() {
+        for (q, bone) in skeleton.bones().iter().enumerate() {
             if bones.iter().any(|&b| skeleton.is_ancestor_or_self(q, b)) {
                 reads.extend(bone.dof_offset..bone.dof_offset + bone.dofs.len());
             }

@@ -7,6 +7,7 @@ mod chain;
 mod obstacle;
 mod settings;
 mod solver;
+pub mod step;
 
 pub use chain::{Chain, ChainDof};
 pub use obstacle::{Contact, Obstacle, Shape};

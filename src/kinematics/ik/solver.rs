@@ -4,16 +4,15 @@ use super::IkError;
 use super::chain::{Chain, ChainDof};
 use super::obstacle::{Contact, Obstacle};
 use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
-use crate::acclaim::AxisOrder;
-use crate::acclaim::Channel;
-use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world_cached};
-use crate::kinematics::rotation::{euler_angles, mul_axis_rotation};
+use crate::kinematics::AxisOrder;
+use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world, bone_world_cached};
+use crate::kinematics::rotation::euler_angles;
 use crate::kinematics::{Limit, Skeleton};
 use glam::{DMat3, DQuat, DVec3};
-use nalgebra::{DMatrix, Matrix3};
 
+mod avoid;
 mod step;
-use step::limit_step;
+use super::step::{StepScratch, limit_step};
 #[cfg(test)]
 mod tests;
 
@@ -57,7 +56,6 @@ pub struct IkSolver {
     init_bones: Vec<usize>,
     group_of: Vec<u32>,
     mark: Vec<bool>,
-    w: Vec<f64>,
     moved: Vec<usize>,
     axes: Vec<DVec3>,
     joints: Vec<DVec3>,
@@ -69,11 +67,8 @@ pub struct IkSolver {
     pinned: Vec<bool>,
     saved: Vec<f64>,
     best: Vec<f64>,
-    eig_values: Vec<f64>,
-    eig_vectors: Vec<f64>,
-    jtu: Vec<f64>,
-    col_norms: Vec<f64>,
     near: Vec<Near>,
+    scratch: StepScratch,
     rows: Vec<f64>,
     rhs: Vec<f64>,
     anchor: Option<Anchor>,
@@ -178,7 +173,7 @@ impl IkSolver {
         let margin = settings.obstacle_margin * reach;
         let clamp_len = settings.target_clamp * reach;
 
-        self.world.resize(skeleton.bones.len(), BoneWorld::default());
+        self.world.resize(skeleton.bones().len(), BoneWorld::default());
         self.trig.fit(pose.len());
         for &i in &self.init_bones {
             self.world[i] = bone_world_cached(skeleton, pose, i, &self.world, &mut self.trig);
@@ -224,7 +219,7 @@ impl IkSolver {
             for (v, d) in self.saved.iter_mut().zip(&self.dofs) {
                 *v = pose[d.index];
             }
-            let root = skeleton.bones[0].dof_offset..skeleton.bones[0].dof_offset + skeleton.bones[0].dofs.len();
+            let root = skeleton.bones()[0].dof_offset..skeleton.bones()[0].dof_offset + skeleton.bones()[0].dofs.len();
             let saved_root: [f64; 6] = std::array::from_fn(|i| if i < root.len() { pose[root.start + i] } else { 0.0 });
             let mut accepted = false;
             // First the method's step; if no fraction of it helps, a projected gradient step.
@@ -300,10 +295,10 @@ impl IkSolver {
         if chains.iter().any(|c| c.dofs.is_empty()) {
             return Err(IkError::NoDofs);
         }
-        if chains.iter().any(|c| c.end >= skeleton.bones.len() || c.dofs.iter().any(|d| d.index >= pose.len())) {
+        if chains.iter().any(|c| c.end >= skeleton.bones().len() || c.dofs.iter().any(|d| d.index >= pose.len())) {
             return Err(IkError::BadProblem("chain does not belong to this skeleton"));
         }
-        if pose.len() != skeleton.dof_count {
+        if pose.len() != skeleton.dof_count() {
             return Err(IkError::BadProblem("pose does not belong to this skeleton"));
         }
         for t in targets {
@@ -355,30 +350,30 @@ impl IkSolver {
         }
         // Group dofs by bone, each bone's in channel order (the Jacobian walks them so).
         if chains.len() > 1 {
-            self.dofs.sort_by_key(|d| (skeleton.bones[d.bone].dof_offset, d.index));
+            self.dofs.sort_by_key(|d| (skeleton.bones()[d.bone].dof_offset, d.index));
         }
         self.limits.clear();
         self.limits.extend(self.dofs.iter().map(|d| {
-            let bone = &skeleton.bones[d.bone];
+            let bone = &skeleton.bones()[d.bone];
             bone.limits[d.index - bone.dof_offset]
         }));
         let anchored = chains[0].anchored;
         self.root_order = None;
         if anchored {
-            let rot: Vec<usize> = skeleton.bones[0].dofs.iter().filter_map(|c| c.rotation_axis()).collect();
+            let rot: Vec<usize> = skeleton.bones()[0].dofs.iter().filter_map(|c| c.rotation_axis()).collect();
             self.root_order = Some(AxisOrder([rot[0], rot[1], rot[2]]));
         }
         self.fk_bones.clear();
         self.moved.clear();
         self.init_bones.clear();
         self.mark.clear();
-        self.mark.resize(skeleton.bones.len(), false);
+        self.mark.resize(skeleton.bones().len(), false);
         for c in chains {
             for &b in &c.bones {
                 self.mark[b] = true;
             }
         }
-        for &q in &skeleton.order {
+        for &q in skeleton.order() {
             let m = (anchored || with_obstacles) && self.dofs.iter().any(|d| Chain::moves(skeleton, d, q));
             if anchored || self.mark[q] || (with_obstacles && m) {
                 self.fk_bones.push(q);
@@ -386,12 +381,12 @@ impl IkSolver {
                 // Ancestors of the chain: computed once per solve.
                 self.init_bones.push(q);
             }
-            if with_obstacles && m && skeleton.bones[q].length > 0.0 {
+            if with_obstacles && m && skeleton.bones()[q].length > 0.0 {
                 self.moved.push(q);
             }
         }
         self.group_of.clear();
-        self.group_of.resize(skeleton.bones.len(), u32::MAX);
+        self.group_of.resize(skeleton.bones().len(), u32::MAX);
         for (k, d) in self.dofs.iter().enumerate().rev() {
             self.group_of[d.bone] = k as u32;
         }
@@ -406,12 +401,6 @@ impl IkSolver {
         self.pinned_delta.resize(n, 0.0);
         self.pinned.resize(n, false);
         self.saved.resize(n, 0.0);
-        self.col_norms.resize(n, 0.0);
-        let m = 3 * blocks;
-        self.eig_values.resize(m, 0.0);
-        self.w.resize(m, 0.0);
-        self.eig_vectors.resize(m * m, 0.0);
-        self.jtu.resize(n, 0.0);
     }
 
     /// Recomputes the bones the chain moves; re-anchors the start bone if needed.
@@ -423,7 +412,7 @@ impl IkSolver {
         let cur = self.world[a.bone];
         let r = a.rotation * cur.rotation.transpose();
         let map = |p: DVec3| r * (p - cur.start) + a.position;
-        let root = &skeleton.bones[0];
+        let root = &skeleton.bones()[0];
         let w_root = r * self.world[0].rotation;
         let m = root.axis.transpose() * w_root;
         let angles = euler_angles(order, m);
@@ -435,7 +424,7 @@ impl IkSolver {
                 *slot = angles[rot];
                 rot += 1;
             } else if let Some(axis) = c.translation_axis() {
-                *slot = root_start[axis] - skeleton.root_position[axis];
+                *slot = root_start[axis] - skeleton.root_position()[axis];
             }
         }
         for w in self.world.iter_mut() {
@@ -460,50 +449,12 @@ impl IkSolver {
                 continue;
             }
             let k0 = k0 as usize;
-            let bone = &skeleton.bones[i];
-            let values = &pose[bone.dof_offset..bone.dof_offset + bone.dofs.len()];
-            let mut sincos = [(0.0, 1.0); 3];
-            let mut axes = [0usize; 3];
-            let mut r = 0;
-            let mut t = DVec3::ZERO;
-            let mut dl = 0.0;
-            for (k, (c, &v)) in bone.dofs.iter().zip(values).enumerate() {
-                if let Some(axis) = c.rotation_axis() {
-                    sincos[r] = self.trig.sin_cos(bone.dof_offset + k, v);
-                    axes[r] = axis;
-                    r += 1;
-                } else if let Some(axis) = c.translation_axis() {
-                    t[axis] += v;
-                } else if *c == Channel::L {
-                    dl += v;
-                }
-            }
-            let (frame, base) = match bone.parent {
-                None => (bone.axis, skeleton.root_position),
-                Some(p) => (self.world[p].rotation * bone.axis, self.world[p].end),
-            };
-            // The root translates in the world; other bones in their parent's axis frame.
-            let start = match bone.parent {
-                None => base + t,
-                Some(_) if t == DVec3::ZERO => base,
-                Some(_) => base + frame * t,
-            };
-            // M = R_r⋯R_1; the axis of angle j is frame·(R_r⋯R_{j+1})·e_j.
-            let mut after = frame;
-            for j in (0..r).rev() {
-                let sign = if self.dofs[k0 + j].reversed { -1.0 } else { 1.0 };
-                self.axes[k0 + j] = after.col(axes[j]) * sign;
-                self.joints[k0 + j] = start;
-                after = mul_axis_rotation(after, axes[j], sincos[j]);
-            }
-            // `after` is now frame·M.
-            self.world[i] = match bone.parent {
-                None => BoneWorld { start, end: start, rotation: after },
-                Some(_) => {
-                    let rotation = after * bone.axis.transpose();
-                    BoneWorld { start, end: start + rotation * (bone.direction * (bone.length + dl)), rotation }
-                }
-            };
+            let (trig, dofs, axes, joints) = (&mut self.trig, &self.dofs, &mut self.axes, &mut self.joints);
+            self.world[i] = bone_world(skeleton, pose, i, &self.world, &mut |k, v| trig.sin_cos(k, v), &mut |j, a, p| {
+                let sign = if dofs[k0 + j].reversed { -1.0 } else { 1.0 };
+                axes[k0 + j] = a * sign;
+                joints[k0 + j] = p;
+            });
         }
     }
 

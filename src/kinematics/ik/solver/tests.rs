@@ -13,7 +13,7 @@ fn load_bytes(asf: &[u8], amc: &[u8]) -> (Skeleton, Motion) {
     let a = parse_asf(asf).unwrap();
     let m = parse_amc(amc, &a).unwrap();
     let o = LoadOptions::default();
-    let s = Skeleton::from_asf(&a, &o);
+    let s = Skeleton::from_asf(&a, &o).unwrap();
     let motion = Motion::from_amc(&m, &s, &o);
     (s, motion)
 }
@@ -29,7 +29,7 @@ impl Lcg {
 
 fn random_pose(s: &Skeleton, base: &[f64], rng: &mut Lcg) -> Vec<f64> {
     let mut p = base.to_vec();
-    for b in &s.bones {
+    for b in s.bones() {
         for (k, c) in b.dofs.iter().enumerate() {
             if c.rotation_axis().is_some() {
                 p[b.dof_offset + k] = (rng.next() - 0.5) * 3.0;
@@ -79,7 +79,7 @@ fn jacobian_matches_central_differences() {
             named.iter().map(|(a, b)| (s.bone_index(a).unwrap(), s.bone_index(b).unwrap())).collect();
         if pairs.is_empty() {
             // Random bone pairs, both ancestor chains and chains through a common ancestor.
-            let n = s.bones.len();
+            let n = s.bones().len();
             for _ in 0..6 {
                 pairs.push(((rng.next() * n as f64) as usize, (rng.next() * n as f64) as usize));
             }
@@ -93,7 +93,7 @@ fn jacobian_matches_central_differences() {
                 let mut solver = IkSolver::new();
                 let target = Target::at(DVec3::ZERO);
                 solver.prepare(&s, std::slice::from_ref(&chain), std::slice::from_ref(&target), false);
-                solver.world.resize(s.bones.len(), BoneWorld::default());
+                solver.world.resize(s.bones().len(), BoneWorld::default());
                 forward_kinematics(&s, &pose, &mut solver.world);
                 solver.anchor = chain.anchored.then(|| Anchor {
                     bone: chain.start,
@@ -115,7 +115,7 @@ fn jacobian_matches_central_differences() {
                     let fd = (tip(&mut probe, &s, &a, end) - tip(&mut probe, &s, &b, end)) / (2.0 * h);
                     let col = solver.jac[k];
                     let err = (fd - col).length() / scale;
-                    assert!(err <= 1e-6, "{:?} chain {start}->{end} dof {k}: {col} vs {fd}", s.name);
+                    assert!(err <= 1e-6, "{:?} chain {start}->{end} dof {k}: {col} vs {fd}", s.name());
                     checked += 1;
                 }
             }
@@ -136,6 +136,6 @@ fn solver_fk_matches_forward_kinematics() {
     forward_kinematics(&s, &pose, &mut world);
     // Bit for bit: the solver's placements are the forward pass's.
     for &b in &chain.bones {
-        assert_eq!(world[b], solver.world()[b], "{}", s.bones[b].name);
+        assert_eq!(world[b], solver.world()[b], "{}", s.bones()[b].name);
     }
 }

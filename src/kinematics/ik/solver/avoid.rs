@@ -1,0 +1,79 @@
+//! Obstacle avoidance over the whole chain: clearances, and a step deflected so no
+//! near contact closes more than half its gap.
+
+use super::*;
+
+impl IkSolver {
+    /// Smallest signed clearance between moved bones and obstacles; with
+    /// `collect`, also records every contact closer than `margin`.
+    pub(super) fn clearance(&mut self, obstacles: &[Obstacle], margin: f64, collect: bool) -> f64 {
+        if collect {
+            self.near.clear();
+        }
+        let mut min = f64::INFINITY;
+        for o in obstacles {
+            let r = o.bounding_radius();
+            for &q in &self.moved {
+                let (a, b) = (self.world[q].start, self.world[q].end);
+                // Cheap cull: the segment's distance to the bounding sphere.
+                let d = b - a;
+                let t = ((o.center - a).dot(d) / d.length_squared().max(1e-300)).clamp(0.0, 1.0);
+                let far = (a + d * t - o.center).length() - r;
+                if far > margin {
+                    min = min.min(far);
+                    continue;
+                }
+                let contact = o.segment_contact(a, b);
+                min = min.min(contact.distance);
+                if collect && contact.distance < margin {
+                    self.near.push(Near { bone: q, contact });
+                }
+            }
+        }
+        min
+    }
+
+    /// Deflects `delta` so no near contact closes more than half its gap
+    /// (an inequality task above the goal), then re-applies the limits.
+    pub(super) fn avoid(&mut self, skeleton: &Skeleton, pose: &[f64], settings: &IkSettings) {
+        let n = self.dofs.len();
+        if self.near.is_empty() {
+            return;
+        }
+        self.rows.clear();
+        self.rhs.clear();
+        for c in &self.near {
+            for k in 0..n {
+                let moves = Chain::moves(skeleton, &self.dofs[k], c.bone);
+                let v = if moves {
+                    c.contact.normal.dot(self.axes[k].cross(c.contact.point - self.joints[k]))
+                } else {
+                    0.0
+                };
+                self.rows.push(v);
+            }
+            self.rhs.push(-0.5 * c.contact.distance);
+        }
+        for _ in 0..10 {
+            let mut worst = 0.0f64;
+            for (row, rhs) in self.rows.chunks_exact(n).zip(&self.rhs) {
+                let dot: f64 = row.iter().zip(&self.delta).map(|(a, d)| a * d).sum();
+                let norm2: f64 = row.iter().map(|a| a * a).sum();
+                if dot < *rhs && norm2 > 1e-300 {
+                    worst = worst.max(rhs - dot);
+                    let f = (rhs - dot) / norm2;
+                    self.delta.iter_mut().zip(row).for_each(|(d, a)| *d += f * a);
+                }
+            }
+            if settings.respect_limits {
+                for k in 0..n {
+                    let theta = pose[self.dofs[k].index];
+                    self.delta[k] = self.limits[k].clamp(theta + self.delta[k]) - theta;
+                }
+            }
+            if worst < 1e-12 {
+                break;
+            }
+        }
+    }
+}
