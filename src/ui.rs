@@ -125,10 +125,13 @@ fn control_panel(
                 return;
             };
             let names: Vec<String> = spawned.skeleton.bones().iter().map(|b| b.name.clone()).collect();
-            let Some(chain) = chains.0.get_mut(panel.chain) else {
+            // Edit a copy, written back only when it changed, so change detection on
+            // `IkChains` means something.
+            let Some(mut chain) = chains.0.get(panel.chain).cloned() else {
                 ui.label("no chain");
                 return;
             };
+            let chain = &mut chain;
             let st = statuses.outcomes.get(panel.chain).copied().unwrap_or_default();
             let problem = statuses.problems.get(panel.chain).cloned().flatten();
             let (text, color) = if st.converged {
@@ -197,6 +200,9 @@ fn control_panel(
             if panel.show_weight {
                 ui.add(egui::Slider::new(&mut chain.weight, 0.0..=1.0).text("IK weight (0 = animation)"));
             }
+            if chains.0[panel.chain] != *chain {
+                chains.0[panel.chain] = chain.clone();
+            }
             if let Some(mut player) = player {
                 ui.horizontal(|ui| {
                     ui.checkbox(&mut player.playing, "play");
@@ -206,7 +212,7 @@ fn control_panel(
             if ui.button("Reset skeleton").clicked() && panel.reset_pose.len() == pose.animated.len() {
                 pose.animated.clone_from(&panel.reset_pose);
                 pose.values.clone_from(&panel.reset_pose);
-                cache.entries.iter_mut().for_each(|e| e.warm.clear());
+                cache.entries.iter_mut().for_each(|e| e.tracker.reset());
             }
             if let Some(entity) = panel.obstacle {
                 ui.separator();

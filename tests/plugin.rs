@@ -738,3 +738,19 @@ fn a_chain_turned_back_on_solves_afresh() {
     let on = chain_status(&app, character);
     assert!(on.min_clearance < 0.1, "the old answer was replayed: {on:?}");
 }
+
+#[test]
+fn a_character_under_a_parent_without_transform_says_so() {
+    let (mut app, character, _, _) = converged_reach();
+    let bare = app.world_mut().spawn_empty().id();
+    app.world_mut().entity_mut(character).insert(ChildOf(bare));
+    app.update();
+    let status = app.world().get::<IkChainStatus>(character).unwrap();
+    assert_eq!(status.outcomes[0].reason, StopReason::InvalidInput);
+    let why = status.problems[0].as_ref().map(|p| p.to_string()).unwrap_or_default();
+    assert!(why.contains("transform"), "{why}");
+    // Placed again, it solves again.
+    app.world_mut().entity_mut(character).remove::<ChildOf>();
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    assert!(app.world().get::<IkChainStatus>(character).unwrap().problems[0].is_none());
+}

@@ -9,7 +9,9 @@ use glam::{DMat3, DVec3};
 
 /// root → shoulder → elbow → wrist → hand, ball joints with rotated rests and offsets.
 fn arm() -> Skeleton {
-    let mut b = SkeletonBuilder::new(BoneSpec::new("root").with_offset(DVec3::new(1.0, 2.0, 3.0)).with_rest(axis_rotation(2, 0.5)));
+    let mut b = SkeletonBuilder::new(
+        BoneSpec::new("root").with_offset(DVec3::new(1.0, 2.0, 3.0)).with_rest(axis_rotation(2, 0.5)),
+    );
     let shoulder = b.add(0, BoneSpec::ball("shoulder", DVec3::new(0.2, 0.0, 0.0), axis_rotation(1, 0.3)));
     let elbow = b.add(shoulder, BoneSpec::ball("elbow", DVec3::new(0.0, 0.3, 0.0), axis_rotation(0, -0.4)));
     let wrist = b.add(elbow, BoneSpec::ball("wrist", DVec3::new(0.0, 0.25, 0.05), DMat3::IDENTITY));
@@ -37,13 +39,13 @@ fn ball_joints_match_fk_composed_by_hand() {
     };
     let (mut r, mut p) = local(0);
     assert!((world[0].start - p).length() < 1e-15 && world[0].rotation.abs_diff_eq(r, 1e-15));
-    for b in 1..5 {
+    for (b, w) in world.iter().enumerate().skip(1) {
         let (lr, lt) = local(b);
         p += r * lt;
         r *= lr;
-        assert!((world[b].start - p).length() < 1e-14, "bone {b}: {} vs {p}", world[b].start);
-        assert!(world[b].rotation.abs_diff_eq(r, 1e-14), "bone {b}");
-        assert_eq!(world[b].end, world[b].start, "a bone with no length ends where it starts");
+        assert!((w.start - p).length() < 1e-14, "bone {b}: {} vs {p}", w.start);
+        assert!(w.rotation.abs_diff_eq(r, 1e-14), "bone {b}");
+        assert_eq!(w.end, w.start, "a bone with no length ends where it starts");
     }
 }
 
@@ -94,21 +96,48 @@ fn the_builder_refuses_bad_hierarchies_and_values() {
         f(&mut b);
         b.build().unwrap_err()
     };
-    assert!(matches!(build(&|b| { b.add(7, BoneSpec::new("a")); }), SkeletonError::UnknownParent { parent: 7, .. }));
+    assert!(matches!(
+        build(&|b| {
+            b.add(7, BoneSpec::new("a"));
+        }),
+        SkeletonError::UnknownParent { parent: 7, .. }
+    ));
     let cycle = build(&|b| {
         b.add(2, BoneSpec::new("a"));
         b.add(1, BoneSpec::new("b"));
     });
     assert!(matches!(cycle, SkeletonError::Cycle(_)), "{cycle}");
-    assert!(matches!(build(&|b| { b.add(0, BoneSpec::new("root")); }), SkeletonError::DuplicateName(_)));
+    assert!(matches!(
+        build(&|b| {
+            b.add(0, BoneSpec::new("root"));
+        }),
+        SkeletonError::DuplicateName(_)
+    ));
     let limits = BoneSpec::new("a").with_dofs(&[Channel::Rx, Channel::Ry]).with_limits(vec![Limit::FREE]);
-    assert!(matches!(build(&|b| { b.add(0, limits.clone()); }), SkeletonError::LimitCount { limits: 1, dofs: 2, .. }));
+    assert!(matches!(
+        build(&|b| {
+            b.add(0, limits.clone());
+        }),
+        SkeletonError::LimitCount { limits: 1, dofs: 2, .. }
+    ));
     let twice = BoneSpec::new("a").with_dofs(&[Channel::Rx, Channel::Rx]);
-    assert!(matches!(build(&|b| { b.add(0, twice.clone()); }), SkeletonError::RepeatedDof(_)));
+    assert!(matches!(
+        build(&|b| {
+            b.add(0, twice.clone());
+        }),
+        SkeletonError::RepeatedDof(_)
+    ));
     let sheared = BoneSpec::new("a").with_rest(DMat3::from_diagonal(DVec3::new(1.0, 2.0, 1.0)));
-    assert!(matches!(build(&|b| { b.add(0, sheared.clone()); }), SkeletonError::BadValue { what: "rest", .. }));
+    assert!(matches!(
+        build(&|b| {
+            b.add(0, sheared.clone());
+        }),
+        SkeletonError::BadValue { what: "rest", .. }
+    ));
     let far = BoneSpec::new("a").with_offset(DVec3::new(f64::INFINITY, 0.0, 0.0));
-    let e = build(&|b| { b.add(0, far.clone()); });
+    let e = build(&|b| {
+        b.add(0, far.clone());
+    });
     assert!(e.to_string().contains("`a`"), "the error names the bone: {e}");
     // A parent added after its child is fine: indices are kept.
     let mut b = SkeletonBuilder::new(root());

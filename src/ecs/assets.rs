@@ -121,7 +121,10 @@ impl AssetLoader for AsfLoader {
         let asf = parse_asf(&bytes).map_err(|error| AcclaimAssetError::Parse { path: path.clone(), error })?;
         log_warnings(&path, &asf.warnings);
         let options = LoadOptions { scale: settings.scale, ..LoadOptions::default() };
-        let skeleton = Arc::new(Skeleton::from_asf(&asf, &options).map_err(|error| AcclaimAssetError::Model { path: path.clone(), error })?);
+        let skeleton = Arc::new(
+            Skeleton::from_asf(&asf, &options)
+                .map_err(|error| AcclaimAssetError::Model { path: path.clone(), error })?,
+        );
         Ok(SkeletonAsset { warnings: asf.warnings.clone(), asf: Arc::new(asf), skeleton })
     }
 

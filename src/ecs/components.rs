@@ -2,8 +2,8 @@
 
 use super::assets::{MotionAsset, SkeletonAsset};
 use crate::kinematics::Skeleton;
-use crate::kinematics::ik::{Chain, IkError, IkSettings, IkStatus, Shape};
-use bevy::math::{DQuat, DVec3};
+use crate::kinematics::ik::{Chain, ChainTracker, IkError, IkSettings, IkStatus, Shape};
+use bevy::math::DQuat;
 use bevy::prelude::*;
 use std::sync::Arc;
 
@@ -107,7 +107,7 @@ pub struct BonePlacement {
 /// let settings = IkSettings { method: IkMethod::SELECTIVELY_DAMPED, ..default() };
 /// let chain = IkChain::new("lowerback", "rfingers", ball).with_weight(0.8).with_settings(settings);
 /// ```
-#[derive(Reflect, Debug, Clone)]
+#[derive(Reflect, Debug, Clone, PartialEq)]
 #[reflect(Default)]
 pub struct IkChain {
     /// The last bone allowed to move.
@@ -215,16 +215,9 @@ pub(crate) struct CachedChain {
     pub chain: Option<Arc<Chain>>,
     /// Why the names do not make a chain, when they do not.
     pub unresolved: Option<IkError>,
-    /// Last solution of each chain dof, with its sine and cosine.
-    pub warm: Vec<(f64, (f64, f64))>,
+    /// Warm start, skip and blend across frames.
+    pub tracker: ChainTracker,
     pub was_stable: bool,
-    /// What the last solve started from: the goal, the pose values it reads (see
-    /// `Chain::reads`, or the whole pose with obstacles) and the settings.
-    pub last_goal: Option<(DVec3, Option<DQuat>)>,
-    pub last_input: Vec<f64>,
-    /// The settings, and whether obstacles were avoided.
-    pub last_settings: Option<(IkSettings, bool)>,
-    pub last_status: IkStatus,
     /// Why the last solve was refused, if it was (logged when it first appears).
     pub problem: Option<IkError>,
 }

@@ -4,7 +4,7 @@
 
 use super::assets::{MotionAsset, SkeletonAsset};
 use super::components::*;
-use crate::kinematics::ik::{Chain, IkError, IkSolver, IkStatus, Obstacle as CoreObstacle, StopReason, Target};
+use crate::kinematics::ik::{Chain, IkError, IkSolver, IkStatus, Obstacle as CoreObstacle, Target};
 use crate::kinematics::{BoneWorld, Skeleton, TrigCache, forward_kinematics_cached};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
@@ -158,7 +158,6 @@ pub(crate) fn reset_to_animation(mut poses: Query<(&mut CharacterPose, &SpawnedS
 #[derive(Default)]
 pub(crate) struct SolveScratch {
     solver: IkSolver,
-    pose: Vec<f64>,
     obstacles: Vec<CoreObstacle>,
     /// Stability changes found this frame, fired after the parallel loop.
     events: Vec<ChainStabilityChanged>,
@@ -203,14 +202,15 @@ pub(crate) fn solve_chains(
     // This frame's transforms (propagation runs after these sets), from `Transform`s and parents.
     transforms: TransformHelper,
     obstacles: Query<(Entity, &Obstacle)>,
-    mut world_obstacles: Local<(Vec<CoreObstacle>, Vec<CoreObstacle>)>,
+    mut world_obstacles: Local<Vec<CoreObstacle>>,
     mut invalid_obstacles: Local<Vec<Entity>>,
     mut scratch: Local<Parallel<SolveScratch>>,
     library: Local<ChainLibrary>,
 ) {
-    let (current, previous) = &mut *world_obstacles;
-    std::mem::swap(current, previous);
+    let current = &mut *world_obstacles;
     current.clear();
+    // Obstacles named as broken and since despawned or fixed are forgotten.
+    invalid_obstacles.retain(|&e| obstacles.get(e).is_ok_and(|(_, o)| o.enabled));
     for (entity, o) in obstacles.iter().filter(|(_, o)| o.enabled) {
         let Ok(gt) = transforms.compute_global_transform(entity) else { continue };
         let world = o.to_world(&gt);
@@ -228,21 +228,19 @@ pub(crate) fn solve_chains(
         }
         current.push(world);
     }
-    let obstacles_moved = current != previous;
     let world_obstacles = &*current;
     characters.par_iter_mut().for_each(|(entity, mut pose, chains, mut statuses, mut cache, spawned)| {
         let Ok(gt) = transforms.compute_global_transform(entity) else {
-            // (No solve this frame: the next one must not replay an old answer.)
-            cache.entries.iter_mut().for_each(|e| e.last_goal = None);
+            // No solve this frame (and the next must not replay an old answer): say why.
+            scratch.scope(|s| unplaceable(entity, chains, &mut statuses, &mut cache, s));
             return;
         };
         let gt = &gt;
         scratch.scope(|s| {
             let cache = &mut *cache;
-            // World to character space, recomputed only when the character moves.
-            // (The skip of unchanged goals compares obstacles in character space: a character
-            // that moves has its obstacles move relative to it.)
-            let character_moved = cache.frame.is_none_or(|f| f.world != *gt);
+            // World to character space, recomputed only when the character moves. (The
+            // tracker's skip of unchanged goals compares obstacles in character space: a
+            // character that moves has its obstacles move relative to it.)
             let CharacterFrame { to_local, inv_rot, inv_scale: k, .. } = match cache.frame {
                 Some(f) if f.world == *gt => f,
                 _ => {
@@ -280,15 +278,13 @@ pub(crate) fn solve_chains(
                         // The rotation is only decomposed when the chain matches it.
                         (p, spec.match_rotation.then(|| inv_rot * t.rotation().as_dquat()))
                     });
-                    let obstacles_moved = obstacles_moved || (character_moved && !s.obstacles.is_empty());
-                    let (status, problem) =
-                        match solve_one(skeleton, spec, entry, goal, obstacles_moved, &mut pose, &library, s) {
-                            Ok(status) => (status, None),
-                            Err(problem) => {
-                                entry.last_goal = None;
-                                (IkStatus::INVALID, Some(problem))
-                            }
-                        };
+                    let (status, problem) = match solve_one(skeleton, spec, entry, goal, &mut pose, &library, s) {
+                        Ok(status) => (status, None),
+                        Err(problem) => {
+                            entry.tracker.reset();
+                            (IkStatus::INVALID, Some(problem))
+                        }
+                    };
                     // Each new problem is logged once.
                     if let Some(why) = problem.as_ref().filter(|_| problem != entry.problem) {
                         warn!("IK chain `{}` → `{}`: {why}", spec.start, spec.end);
@@ -298,7 +294,7 @@ pub(crate) fn solve_chains(
                 } else {
                     // Disabled: pure animation, and the next solve starts afresh.
                     entry.problem = None;
-                    entry.last_goal = None;
+                    entry.tracker.reset();
                     IkStatus::default()
                 };
                 if !status.same_as(written) || *problem != entry.problem {
@@ -326,14 +322,49 @@ pub(crate) fn solve_chains(
     }
 }
 
+/// Marks every chain of a character whose transform cannot be computed (an ancestor has no
+/// `Transform`) as invalid, once, and logs it once.
+fn unplaceable(
+    entity: Entity,
+    chains: &IkChains,
+    statuses: &mut Mut<IkChainStatus>,
+    cache: &mut ChainCache,
+    s: &mut SolveScratch,
+) {
+    let why = IkError::BadProblem("the character's transform cannot be computed (an ancestor has no Transform)");
+    let n = chains.0.len();
+    cache.entries.resize_with(n, CachedChain::default);
+    if cache.entries.iter().any(|e| e.problem.as_ref() != Some(&why)) {
+        warn!("character {entity}: {why}");
+    }
+    let mut changed = statuses.outcomes.len() != n || statuses.problems.len() != n;
+    let written = statuses.bypass_change_detection();
+    written.outcomes.resize(n, IkStatus::default());
+    written.problems.resize(n, None);
+    for (chain, entry) in cache.entries.iter_mut().enumerate() {
+        entry.tracker.reset();
+        entry.problem = Some(why.clone());
+        if !written.outcomes[chain].same_as(&IkStatus::INVALID) || written.problems[chain] != entry.problem {
+            written.outcomes[chain] = IkStatus::INVALID;
+            written.problems[chain] = entry.problem.clone();
+            changed = true;
+        }
+        if entry.was_stable {
+            entry.was_stable = false;
+            s.events.push(ChainStabilityChanged { entity, chain, stable: false });
+        }
+    }
+    if changed {
+        statuses.set_changed();
+    }
+}
+
 /// Solves one chain over the pose, or says why it cannot.
-#[allow(clippy::too_many_arguments)]
 fn solve_one(
     skeleton: &Skeleton,
     spec: &IkChain,
     entry: &mut CachedChain,
     goal: Option<(DVec3, Option<DQuat>)>,
-    obstacles_moved: bool,
     pose: &mut CharacterPose,
     library: &ChainLibrary,
     s: &mut SolveScratch,
@@ -346,96 +377,23 @@ fn solve_one(
             Ok(chain) => (Some(chain), None),
             Err(why) => (None, Some(why)),
         };
-        entry.warm.clear();
-        entry.last_goal = None;
+        entry.tracker.reset();
     }
     // (Why a chain does not resolve was found once, when it was built.)
     let Some(chain) = entry.chain.as_ref() else {
         return Err(entry.unresolved.clone().unwrap_or(IkError::BadProblem("the bones do not make a chain")));
     };
-    if !spec.weight.is_finite() {
-        return Err(IkError::BadProblem("the weight is not a number in [0, 1]"));
-    }
-    let Some((position, rotation)) = goal else {
+    let Some((position, orientation)) = goal else {
         return Err(IkError::BadProblem(if spec.target.is_some() {
             "the target entity has no transform"
         } else {
             "the chain has no target"
         }));
     };
-    if pose.values.len() != skeleton.dof_count() {
-        return Err(IkError::BadProblem("the pose does not match the skeleton"));
-    }
-    let settings = spec.settings;
-    // The pose values the solve reads: the chain's own and its ancestors' (all of them
-    // when obstacles may touch any bone the chain moves).
-    let reads = (!spec.avoid_obstacles || s.obstacles.is_empty()).then_some(&chain.reads[..]);
-    let same_input = match reads {
-        Some(r) => {
-            entry.last_input.len() == r.len() && r.iter().zip(&entry.last_input).all(|(&i, v)| pose.values[i] == *v)
-        }
-        None => entry.last_input == pose.values,
-    };
-    // Same goal, incoming pose, settings and obstacles: the last answer still holds (unless
-    // it ran out of iterations, when another solve from it gets further).
-    let unchanged = !obstacles_moved
-        && entry.last_status.reason != StopReason::IterationCap
-        && entry.last_goal == Some((position, rotation))
-        && entry.last_settings == Some((settings, spec.avoid_obstacles))
-        && same_input
-        && entry.warm.len() == chain.dofs.len()
-        && !chain.anchored;
-    if unchanged {
-        let w = spec.weight.clamp(0.0, 1.0);
-        for (d, (v, _)) in chain.dofs.iter().zip(&entry.warm) {
-            let p = &mut pose.values[d.index];
-            *p = if w == 1.0 { *v } else { *p + (v - *p) * w };
-        }
-        return Ok(entry.last_status);
-    }
-    entry.last_goal = Some((position, rotation));
-    entry.last_settings = Some((settings, spec.avoid_obstacles));
-    entry.last_input.clear();
-    match reads {
-        Some(r) => entry.last_input.extend(r.iter().map(|&i| pose.values[i])),
-        None => entry.last_input.extend_from_slice(&pose.values),
-    }
-    s.pose.clear();
-    s.pose.extend_from_slice(&pose.values);
-    // Warm start from last frame's solution (an anchored chain restarts from the animation,
-    // which is where its fixed start bone is).
-    if entry.warm.len() == chain.dofs.len() && !chain.anchored {
-        let trig = s.solver.trig_cache(s.pose.len());
-        for (d, &(v, sin_cos)) in chain.dofs.iter().zip(&entry.warm) {
-            s.pose[d.index] = v;
-            trig.seed(d.index, v, sin_cos);
-        }
-    }
-    let target = Target { position, orientation: rotation, weight: 1.0 };
+    let target = Target { position, orientation, weight: 1.0 };
     let obstacles: &[CoreObstacle] = if spec.avoid_obstacles { &s.obstacles } else { &[] };
-    let status = s.solver.solve(skeleton, chain, &target, &mut s.pose, obstacles, &settings).inspect_err(|_| {
-        entry.last_goal = None;
-    })?;
-    entry.warm.clear();
-    let trig = s.solver.trig_cache(s.pose.len());
-    entry.warm.extend(chain.dofs.iter().map(|d| {
-        let v = s.pose[d.index];
-        (v, trig.lookup(d.index, v).unwrap_or_else(|| v.sin_cos()))
-    }));
-    let w = spec.weight.clamp(0.0, 1.0);
-    // Full weight takes the solver's values exactly.
-    let blend = |a: f64, b: f64| if w == 1.0 { b } else { a + (b - a) * w };
-    for d in &chain.dofs {
-        pose.values[d.index] = blend(pose.values[d.index], s.pose[d.index]);
-    }
-    if chain.anchored {
-        let root = &skeleton.bones()[0];
-        for i in root.dof_offset..root.dof_offset + root.dofs.len() {
-            pose.values[i] = blend(pose.values[i], s.pose[i]);
-        }
-    }
-    entry.last_status = status;
-    Ok(status)
+    let weight = if spec.weight.is_nan() { spec.weight } else { spec.weight.clamp(0.0, 1.0) };
+    entry.tracker.solve(&mut s.solver, skeleton, chain, &target, &mut pose.values, obstacles, &spec.settings, weight)
 }
 
 /// Forward kinematics of every character's final pose, in parallel.
@@ -454,7 +412,7 @@ pub(crate) fn forward_characters(
             trig.fit(pose.values.len());
             for entry in chains.iter().flat_map(|c| &c.entries) {
                 let Some(chain) = entry.chain.as_ref().filter(|_| entry.skeleton == skeleton.uid()) else { continue };
-                for (d, &(v, sin_cos)) in chain.dofs.iter().zip(&entry.warm) {
+                for (d, &(v, sin_cos)) in chain.dofs.iter().zip(entry.tracker.solution()) {
                     trig.seed(d.index, v, sin_cos);
                 }
             }

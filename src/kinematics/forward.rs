@@ -1,8 +1,8 @@
 //! Forward kinematics, root to leaves.
 
+use super::channel::Channel;
 use super::rotation::mul_axis_rotation;
 use super::skeleton::Skeleton;
-use super::channel::Channel;
 use glam::{DMat3, DVec3};
 
 /// World placement of one bone.

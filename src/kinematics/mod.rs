@@ -7,8 +7,8 @@ mod pose;
 mod rotation;
 mod skeleton;
 
+pub use channel::{AxisOrder, Channel};
 pub use forward::{BoneWorld, TrigCache, forward_kinematics, forward_kinematics_cached};
 pub use pose::{Motion, Pose};
 pub use rotation::{axis_rotation, euler, euler_angles};
-pub use channel::{AxisOrder, Channel};
 pub use skeleton::{Bone, BoneSpec, Limit, LoadOptions, Skeleton, SkeletonBuilder, SkeletonError};

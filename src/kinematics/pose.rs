@@ -1,8 +1,8 @@
 //! Poses (one frame of dof values) and motions (many frames).
 
+use super::channel::AxisOrder;
 use super::rotation::{euler, euler_angles};
 use super::skeleton::Skeleton;
-use super::channel::AxisOrder;
 use glam::DQuat;
 
 /// One frame of dof values: radians for rotations, scaled units for translations.

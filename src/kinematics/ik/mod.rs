@@ -8,11 +8,13 @@ mod obstacle;
 mod settings;
 mod solver;
 pub mod step;
+mod tracker;
 
 pub use chain::{Chain, ChainDof};
 pub use obstacle::{Contact, Obstacle, Shape};
 pub use settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
 pub use solver::IkSolver;
+pub use tracker::ChainTracker;
 
 /// Why a chain or a solve was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

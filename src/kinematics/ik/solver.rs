@@ -450,11 +450,12 @@ impl IkSolver {
             }
             let k0 = k0 as usize;
             let (trig, dofs, axes, joints) = (&mut self.trig, &self.dofs, &mut self.axes, &mut self.joints);
-            self.world[i] = bone_world(skeleton, pose, i, &self.world, &mut |k, v| trig.sin_cos(k, v), &mut |j, a, p| {
-                let sign = if dofs[k0 + j].reversed { -1.0 } else { 1.0 };
-                axes[k0 + j] = a * sign;
-                joints[k0 + j] = p;
-            });
+            self.world[i] =
+                bone_world(skeleton, pose, i, &self.world, &mut |k, v| trig.sin_cos(k, v), &mut |j, a, p| {
+                    let sign = if dofs[k0 + j].reversed { -1.0 } else { 1.0 };
+                    axes[k0 + j] = a * sign;
+                    joints[k0 + j] = p;
+                });
         }
     }
 

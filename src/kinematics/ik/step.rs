@@ -3,6 +3,9 @@
 //! The Jacobian is stored by goal block: block `b` (3 rows: a position or a rotation goal)
 //! has column `k` at `cols[b * n + k]`. None of these allocate for a single goal.
 
+// Index loops read as the formulas do (J's column k of block b).
+#![allow(clippy::needless_range_loop)]
+
 use glam::DVec3;
 use nalgebra::{DMatrix, Matrix3, Vector3};
 

@@ -96,7 +96,8 @@ fn pseudo_inverse_drops_small_singular_values() {
     for (seed, &(n, blocks)) in SHAPES.iter().enumerate() {
         let p = Problem::random(20 + seed as u64, n, blocks);
         let (j, e) = p.dense();
-        let reference = j.clone().pseudo_inverse(1e-7 * j.clone().svd(false, false).singular_values.max()).unwrap() * &e;
+        let reference =
+            j.clone().pseudo_inverse(1e-7 * j.clone().svd(false, false).singular_values.max()).unwrap() * &e;
         close(&p.ours(|j, e, s, d| pseudo_inverse(j, e, 0.0, s, d)), &reference, "J⁺e");
         // A cut-off between the singular values drops the ones below it.
         let sv = j.svd(false, false).singular_values;

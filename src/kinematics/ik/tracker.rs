@@ -1,0 +1,169 @@
+//! A chain solved frame after frame: warm start, skip and blend.
+
+use super::IkError;
+use super::chain::Chain;
+use super::obstacle::Obstacle;
+use super::settings::{IkSettings, IkStatus, StopReason, Target};
+use super::solver::IkSolver;
+use crate::kinematics::Skeleton;
+
+/// One chain followed across frames, as a game solves it.
+///
+/// Each [`ChainTracker::solve`]:
+/// - starts from the last solution, moved along by the animation's own change of each
+///   chain dof since then (a chain through a common ancestor starts from the animation,
+///   where its fixed start bone is);
+/// - skips the solve and reuses the last answer when the target, the settings, the
+///   obstacles and every pose value the chain reads are as they were (unless the last solve
+///   ran out of iterations, when another from its answer gets further);
+/// - blends the answer into the pose by `weight` (0 = the pose as it came, 1 = the solve).
+#[derive(Debug, Clone, Default)]
+pub struct ChainTracker {
+    /// Last solution of each chain dof, with its sine and cosine.
+    warm: Vec<(f64, (f64, f64))>,
+    /// The incoming (animated) value of each chain dof at that solve.
+    warm_from: Vec<f64>,
+    /// What the last solve read: the goal, the settings, the pose values and the obstacles.
+    goal: Option<Target>,
+    settings: Option<IkSettings>,
+    input: Vec<f64>,
+    obstacles: Vec<Obstacle>,
+    status: IkStatus,
+    solves: u64,
+    /// The pose being solved (kept to save an allocation per frame).
+    work: Vec<f64>,
+}
+
+impl ChainTracker {
+    /// A tracker with nothing solved yet.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Forgets the last solution: the next solve starts afresh from the pose it is given.
+    pub fn reset(&mut self) {
+        self.warm.clear();
+        self.goal = None;
+    }
+
+    /// The outcome of the last solve (or skip).
+    pub fn status(&self) -> IkStatus {
+        self.status
+    }
+
+    /// How many solves ran (skips not counted).
+    pub fn solve_count(&self) -> u64 {
+        self.solves
+    }
+
+    /// The last solution of each chain dof, with its sine and cosine, in `chain.dofs` order.
+    pub(crate) fn solution(&self) -> &[(f64, (f64, f64))] {
+        &self.warm
+    }
+
+    /// Moves `chain`'s end towards `target` in `pose`, which holds this frame's animated pose
+    /// and gets the blended answer. The tracker must be used with one skeleton and chain
+    /// (call [`ChainTracker::reset`] when they change).
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve(
+        &mut self,
+        solver: &mut IkSolver,
+        skeleton: &Skeleton,
+        chain: &Chain,
+        target: &Target,
+        pose: &mut [f64],
+        obstacles: &[Obstacle],
+        settings: &IkSettings,
+        weight: f64,
+    ) -> Result<IkStatus, IkError> {
+        let failed = |tracker: &mut Self, e: IkError| {
+            tracker.reset();
+            tracker.status = IkStatus::INVALID;
+            Err(e)
+        };
+        if !(0.0..=1.0).contains(&weight) {
+            return failed(self, IkError::BadProblem("the weight is not a number in [0, 1]"));
+        }
+        if pose.len() != skeleton.dof_count() {
+            return failed(self, IkError::BadProblem("the pose does not match the skeleton"));
+        }
+        // The pose values the solve reads: the chain's own and its ancestors' (all of them
+        // when obstacles may touch any bone the chain moves).
+        let reads = obstacles.is_empty().then_some(&chain.reads[..]);
+        let same_input = match reads {
+            Some(r) => self.input.len() == r.len() && r.iter().zip(&self.input).all(|(&i, v)| pose[i] == *v),
+            None => self.input == pose,
+        };
+        let known = self.warm.len() == chain.dofs.len();
+        let unchanged = known
+            && !chain.anchored
+            && self.status.reason != StopReason::IterationCap
+            && self.goal.as_ref() == Some(target)
+            && self.settings.as_ref() == Some(settings)
+            && same_input
+            && self.obstacles == obstacles;
+        if unchanged {
+            blend(chain, pose, self.warm.iter().map(|w| w.0), weight);
+            return Ok(self.status);
+        }
+        self.goal = Some(*target);
+        self.settings = Some(*settings);
+        self.input.clear();
+        match reads {
+            Some(r) => self.input.extend(r.iter().map(|&i| pose[i])),
+            None => self.input.extend_from_slice(pose),
+        }
+        self.obstacles.clear();
+        self.obstacles.extend_from_slice(obstacles);
+        self.work.clear();
+        self.work.extend_from_slice(pose);
+        if known && !chain.anchored {
+            let trig = solver.trig_cache(pose.len());
+            for (k, d) in chain.dofs.iter().enumerate() {
+                let (v, sin_cos) = self.warm[k];
+                let carried = v + (pose[d.index] - self.warm_from[k]);
+                self.work[d.index] = carried;
+                if carried == v {
+                    trig.seed(d.index, v, sin_cos);
+                }
+            }
+        }
+        self.warm_from.clear();
+        self.warm_from.extend(chain.dofs.iter().map(|d| pose[d.index]));
+        self.solves += 1;
+        let status = match solver.solve(skeleton, chain, target, &mut self.work, obstacles, settings) {
+            Ok(status) => status,
+            Err(e) => return failed(self, e),
+        };
+        self.warm.clear();
+        let trig = solver.trig_cache(pose.len());
+        self.warm.extend(chain.dofs.iter().map(|d| {
+            let v = self.work[d.index];
+            (v, trig.lookup(d.index, v).unwrap_or_else(|| v.sin_cos()))
+        }));
+        let work = std::mem::take(&mut self.work);
+        blend(chain, pose, chain.dofs.iter().map(|d| work[d.index]), weight);
+        if chain.anchored {
+            // The root moved to hold the start bone: blend it too.
+            let root = &skeleton.bones()[0];
+            for i in root.dof_offset..root.dof_offset + root.dofs.len() {
+                pose[i] = mix(pose[i], work[i], weight);
+            }
+        }
+        self.work = work;
+        self.status = status;
+        Ok(status)
+    }
+}
+
+/// `a + (b − a)·w`, and exactly `b` at full weight.
+#[inline]
+fn mix(a: f64, b: f64, w: f64) -> f64 {
+    if w == 1.0 { b } else { a + (b - a) * w }
+}
+
+fn blend(chain: &Chain, pose: &mut [f64], solved: impl Iterator<Item = f64>, w: f64) {
+    for (d, v) in chain.dofs.iter().zip(solved) {
+        pose[d.index] = mix(pose[d.index], v, w);
+    }
+}
