@@ -4,13 +4,18 @@
 //! cargo run --release --example ik_bench -- --asf F.asf --amc F.amc --frame 0 --scale 0.2 \
 //!   --start lowerback --end rfingers --targets T.csv [--solver pinv|dls|sdls|transpose] \
 //!   [--tolerance 1e-3] [--max-iterations N] [--box cx cy cz hx hy hz]... [--sphere cx cy cz r]...
-//!   [--no-limits] [--no-clamping-loop]
+//!   [--no-limits] [--no-clamping-loop] [--pull P] [--no-stiffness] [--poses OUT.csv]
 //! ```
+//!
+//! `--pull` sets the pull towards the start pose (0 = off), `--no-stiffness` makes every
+//! joint of the chain equally free, and `--poses` writes each solved pose: `id`, then one
+//! column per dof named `bone:channel`, values as an AMC line holds them.
 
 use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkMethod, IkSettings, IkSolver, Obstacle, Target};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
 use glam::DVec3;
+use std::io::Write;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -25,6 +30,8 @@ struct Args {
     settings: IkSettings,
     obstacles: Vec<Obstacle>,
     repeats: usize,
+    stiffness: bool,
+    poses: Option<String>,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -40,6 +47,8 @@ fn parse_args() -> Result<Args, String> {
         settings: IkSettings::default(),
         obstacles: Vec::new(),
         repeats: 5,
+        stiffness: true,
+        poses: None,
     };
     let mut i = 0;
     let take = |i: &mut usize, n: usize| -> Result<Vec<String>, String> {
@@ -71,6 +80,12 @@ fn parse_args() -> Result<Args, String> {
                 a.settings.respect_limits = false;
                 i += 1;
             }
+            "--pull" => a.settings.pull = num(&take(&mut i, 1)?[0])?,
+            "--poses" => a.poses = Some(take(&mut i, 1)?.remove(0)),
+            "--no-stiffness" => {
+                a.stiffness = false;
+                i += 1;
+            }
             "--no-clamping-loop" => {
                 a.settings.clamping_loop = false;
                 i += 1;
@@ -88,6 +103,9 @@ fn parse_args() -> Result<Args, String> {
     }
     if a.asf.is_empty() || a.amc.is_empty() || a.targets.is_empty() {
         return Err("--asf, --amc and --targets are required".into());
+    }
+    if !(a.settings.pull >= 0.0 && a.settings.pull.is_finite()) {
+        return Err("--pull must be a number of at least 0".into());
     }
     if a.repeats < 5 {
         return Err("--repeats must be at least 5".into());
@@ -132,7 +150,33 @@ fn run() -> Result<(), String> {
     if a.frame >= motion.frame_count() {
         return Err(format!("--frame {} but the motion has {} frames", a.frame, motion.frame_count()));
     }
-    let chain = Chain::from_names(&skeleton, &a.start, &a.end).map_err(|e| e.to_string())?;
+    let mut chain = Chain::from_names(&skeleton, &a.start, &a.end).map_err(|e| e.to_string())?;
+    if !a.stiffness {
+        chain.stiffness.iter_mut().for_each(|s| *s = 0.0);
+    }
+    // The pose file: a header of `bone:channel` names, and values in the AMC's units.
+    let mut poses = match &a.poses {
+        None => None,
+        Some(path) => {
+            let file = std::fs::File::create(path).map_err(|e| format!("{path}: {e}"))?;
+            let mut w = std::io::BufWriter::new(file);
+            let names: Vec<String> = skeleton
+                .bones()
+                .iter()
+                .flat_map(|b| b.dofs.iter().map(move |c| format!("{}:{}", b.name, c.name())))
+                .collect();
+            writeln!(w, "id,{}", names.join(",")).map_err(|e| format!("{path}: {e}"))?;
+            Some((w, path.clone()))
+        }
+    };
+    let angle = asf.units.angle.to_radians();
+    let to_file: Vec<f64> = skeleton
+        .bones()
+        .iter()
+        .flat_map(|b| {
+            b.dofs.iter().map(|c| if c.rotation_axis().is_some() { 1.0 / angle } else { 1.0 / a.options.scale })
+        })
+        .collect();
     let targets = read_targets(&a.targets)?;
     let start_pose = motion.pose(a.frame);
     let mut solver = IkSolver::new();
@@ -156,9 +200,16 @@ fn run() -> Result<(), String> {
         let us = median(&mut times);
         let clearance = if a.obstacles.is_empty() { String::new() } else { format!("{:.6e}", s.min_clearance) };
         println!("{id},{},{},{:.6e},{us:.2},{clearance}", s.converged as u8, s.iterations, s.error);
+        if let Some((w, path)) = poses.as_mut() {
+            let values: Vec<String> = pose.iter().zip(&to_file).map(|(v, k)| format!("{}", v * k)).collect();
+            writeln!(w, "{id},{}", values.join(",")).map_err(|e| format!("{path}: {e}"))?;
+        }
         converged += s.converged as usize;
         iters.push(s.iterations as f64);
         micros.push(us);
+    }
+    if let Some((mut w, path)) = poses {
+        w.flush().map_err(|e| format!("{path}: {e}"))?;
     }
     eprintln!(
         "{} targets, {converged} converged; iterations median {}; solve median {:.2} us; solver {}",

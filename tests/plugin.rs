@@ -425,10 +425,10 @@ fn a_character_moved_with_its_goal_sees_the_obstacles_move() {
     let (mut app, character, skeleton, _) = reaching(|c| c);
     app.world_mut().entity_mut(character).insert(Transform::default());
     run_until(&mut app, |a| chain_status(a, character).converged);
-    // An obstacle 1 m to the side of the elbow: far from everything, then on the elbow once
-    // the character and its goal move 1 m towards it.
+    // An obstacle 2 m to the side of the elbow: far from everything, then on the elbow once
+    // the character and its goal move 2 m towards it.
     let elbow = app.world().get::<CharacterWorld>(character).unwrap().ends[skeleton.bone_index("rhumerus").unwrap()];
-    let shift = Vec3::new(1.0, 0.0, 0.0);
+    let shift = Vec3::new(2.0, 0.0, 0.0);
     app.world_mut().spawn((Obstacle::new(Shape::Sphere { radius: 0.03 }), Transform::from_translation(elbow + shift)));
     app.update();
     app.update();

@@ -9,7 +9,9 @@ mod asf;
 mod error;
 mod lexer;
 mod model;
+mod write;
 
 pub use amc::{Amc, channel_offsets, parse_amc};
 pub use asf::{AngleUnit, Asf, AsfBone, AsfRoot, UnitValue, Units, Warning, parse_asf};
 pub use error::{ParseError, ParseErrorKind};
+pub use write::write_amc;

@@ -1,6 +1,7 @@
 //! Chains of bones between a start and an end bone.
 
 use super::IkError;
+use super::stiffness::BodyRegion;
 use crate::kinematics::Skeleton;
 
 /// One rotational dof of a chain.
@@ -34,6 +35,10 @@ pub struct Chain {
     pub dofs: Vec<ChainDof>,
     /// Whether `start` is held fixed (the chain runs through a common ancestor).
     pub anchored: bool,
+    /// Stiffness of each dof in `dofs`, in `[0, 1]` (0 moves freely, 1 not at all): from
+    /// [`BodyRegion`] by bone name, or set with [`Chain::with_stiffness`]. A stiff dof moves
+    /// only as far as the free ones cannot reach.
+    pub stiffness: Vec<f64>,
     /// Sum of bone lengths and joint offsets along the chain.
     pub reach: f64,
     /// Pose indices the chain's placement depends on: every dof of its bones and of
@@ -113,7 +118,23 @@ impl Chain {
             }
         }
         reads.sort_unstable();
-        Ok(Self { start, end, common_ancestor, bones, dofs, anchored, reach, reads })
+        let stiffness = dofs.iter().map(|d| BodyRegion::of(&skeleton.bones()[d.bone].name).stiffness()).collect();
+        Ok(Self { start, end, common_ancestor, bones, dofs, anchored, stiffness, reach, reads })
+    }
+
+    /// The chain with every dof of bone `bone` at `stiffness` (in `[0, 1]`).
+    pub fn with_stiffness(mut self, skeleton: &Skeleton, bone: &str, stiffness: f64) -> Result<Self, IkError> {
+        let index = skeleton.bone_index(bone);
+        let bad = || IkError::BadStiffness { bone: bone.to_string(), stiffness };
+        if !(0.0..=1.0).contains(&stiffness) || index.is_none_or(|b| !self.bones.contains(&b)) {
+            return Err(bad());
+        }
+        for (d, s) in self.dofs.iter().zip(&mut self.stiffness) {
+            if Some(d.bone) == index {
+                *s = stiffness;
+            }
+        }
+        Ok(self)
     }
 
     /// Whether chain dof `dof` moves bone `bone` (as seen with `start` fixed).

@@ -8,12 +8,14 @@ mod obstacle;
 mod settings;
 mod solver;
 pub mod step;
+mod stiffness;
 mod tracker;
 
 pub use chain::{Chain, ChainDof};
 pub use obstacle::{Contact, Obstacle, Shape};
 pub use settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
 pub use solver::IkSolver;
+pub use stiffness::BodyRegion;
 pub use tracker::ChainTracker;
 
 /// Why a chain or a solve was refused.
@@ -38,6 +40,14 @@ pub enum IkError {
     /// An obstacle has a non-finite or negative parameter.
     #[error("obstacle {0} is not valid")]
     InvalidObstacle(usize),
+    /// A stiffness outside `[0, 1]`, or for a bone outside the chain.
+    #[error("stiffness {stiffness} for `{bone}`: it must be in [0, 1], for a bone of the chain")]
+    BadStiffness {
+        /// The bone.
+        bone: String,
+        /// The value.
+        stiffness: f64,
+    },
     /// Targets and chains do not pair up, or anchored chains were stacked.
     #[error("{0}")]
     BadProblem(&'static str),

@@ -81,6 +81,11 @@ pub struct IkSettings {
     pub obstacle_margin: f64,
     /// Iterations of negligible progress before the solve reports a stall.
     pub stall_iterations: u32,
+    /// Pull towards the preferred pose (the animation), in the task's null space: the
+    /// fraction of the way closed per iteration (0 = off), at most 0.02 rad a dof. It never
+    /// costs the goal: a step that would is cut back, and once the goal is reached only
+    /// steps that stay within tolerance count.
+    pub pull: f64,
 }
 
 impl Default for IkSettings {
@@ -101,6 +106,7 @@ impl Default for IkSettings {
             clamping_loop: true,
             obstacle_margin: 0.02,
             stall_iterations: 6,
+            pull: 0.5,
         }
     }
 }

@@ -16,6 +16,14 @@ use super::step::{StepScratch, limit_step};
 #[cfg(test)]
 mod tests;
 
+/// An accepted step that leaves more than this fraction of the error halves the stiffness:
+/// a reach the free joints cannot make bends the stiff ones.
+const RELAX_BELOW: f64 = 0.9;
+
+/// Iterations a solve that starts within tolerance (a frame of a tracked chain) spends
+/// pulling towards the preferred pose.
+const POLISH_ITERATIONS: u32 = 1;
+
 #[derive(Debug, Clone, Copy)]
 struct Effector {
     bone: usize,
@@ -69,6 +77,19 @@ pub struct IkSolver {
     best: Vec<f64>,
     near: Vec<Near>,
     scratch: StepScratch,
+    /// Each dof's stiffness, and `1 − stiffness·relax`: the step is solved in coordinates
+    /// scaled by the latter.
+    stiffness: Vec<f64>,
+    scale: Vec<f64>,
+    relax_factor: f64,
+    /// The Jacobian with its columns scaled by `scale`.
+    jac_scaled: Vec<DVec3>,
+    /// The pose the solve is pulled towards in the task's null space, per dof.
+    preferred: Vec<f64>,
+    pull: Vec<f64>,
+    pull_task: Vec<DVec3>,
+    /// Whether this iteration's step carries a pull (see `set_pull`).
+    pulling: bool,
     rows: Vec<f64>,
     rhs: Vec<f64>,
     anchor: Option<Anchor>,
@@ -98,6 +119,9 @@ impl IkSolver {
 
     /// Moves `chain`'s end towards `target`, changing only the chain's dofs in `pose`
     /// (and, for a chain through a common ancestor, the root's).
+    ///
+    /// With [`IkSettings::pull`] above 0, the redundant dofs are pulled back towards the
+    /// pose the solve started from; [`IkSolver::solve_towards`] names another pose.
     pub fn solve(
         &mut self,
         skeleton: &Skeleton,
@@ -107,14 +131,28 @@ impl IkSolver {
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
-        self.solve_stacked(
-            skeleton,
-            std::slice::from_ref(chain),
-            std::slice::from_ref(target),
-            pose,
-            obstacles,
-            settings,
-        )
+        let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
+        self.solve_inner(skeleton, chains, targets, pose, None, obstacles, settings)
+    }
+
+    /// [`IkSolver::solve`] starting from `pose` (a warm start, say) while the redundant dofs
+    /// are pulled towards `preferred` (this frame's animation, say), a whole pose.
+    #[allow(clippy::too_many_arguments)]
+    pub fn solve_towards(
+        &mut self,
+        skeleton: &Skeleton,
+        chain: &Chain,
+        target: &Target,
+        pose: &mut [f64],
+        preferred: &[f64],
+        obstacles: &[Obstacle],
+        settings: &IkSettings,
+    ) -> Result<IkStatus, IkError> {
+        if preferred.len() != pose.len() || preferred.iter().any(|v| !v.is_finite()) {
+            return Err(IkError::BadProblem("the preferred pose does not match the pose"));
+        }
+        let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
+        self.solve_inner(skeleton, chains, targets, pose, Some(preferred), obstacles, settings)
     }
 
     /// Solves several chains at once in one stacked Jacobian: `targets[i]` is for
@@ -128,8 +166,26 @@ impl IkSolver {
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
+        self.solve_inner(skeleton, chains, targets, pose, None, obstacles, settings)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn solve_inner(
+        &mut self,
+        skeleton: &Skeleton,
+        chains: &[Chain],
+        targets: &[Target],
+        pose: &mut [f64],
+        preferred: Option<&[f64]>,
+        obstacles: &[Obstacle],
+        settings: &IkSettings,
+    ) -> Result<IkStatus, IkError> {
         self.validate(skeleton, chains, targets, pose, obstacles)?;
-        let first = self.solve_once(skeleton, chains, targets, pose, obstacles, settings);
+        self.prepare(skeleton, chains, targets, !obstacles.is_empty());
+        let preferred = preferred.unwrap_or(&*pose);
+        self.preferred.clear();
+        self.preferred.extend(self.dofs.iter().map(|d| preferred[d.index]));
+        let first = self.solve_once(skeleton, chains, pose, obstacles, settings);
         // A stall short of the goal is often a local minimum against the limits: try once
         // more from the neutral pose (all chain dofs 0, clamped) and keep the better end.
         // Not with obstacles (the neutral pose may not be clear) or an anchored chain.
@@ -146,7 +202,7 @@ impl IkSolver {
             pose[d.index] = l.clamp(0.0);
         }
         let budget = IkSettings { max_iterations: settings.max_iterations - first.iterations, ..*settings };
-        let mut second = self.solve_once(skeleton, chains, targets, pose, obstacles, &budget);
+        let mut second = self.solve_once(skeleton, chains, pose, obstacles, &budget);
         second.iterations += first.iterations;
         if second.error < first.error {
             return Ok(second);
@@ -162,12 +218,10 @@ impl IkSolver {
         &mut self,
         skeleton: &Skeleton,
         chains: &[Chain],
-        targets: &[Target],
         pose: &mut [f64],
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> IkStatus {
-        self.prepare(skeleton, chains, targets, !obstacles.is_empty());
         let reach = chains.iter().map(|c| c.reach).fold(0.0, f64::max).max(1e-12);
         self.reach = reach;
         let margin = settings.obstacle_margin * reach;
@@ -205,13 +259,27 @@ impl IkSolver {
         };
         let mut stalls = 0;
         let mut iteration = 0;
+        self.relax(1.0);
+        let pulling = settings.pull > 0.0;
+        let mut gap = if pulling { self.preference_gap(pose) } else { 0.0 };
+        // Once within tolerance, steps that only pull towards the preferred pose.
+        let mut polish = 0;
         loop {
-            if error <= settings.tolerance {
+            let reached = error <= settings.tolerance;
+            if reached {
                 status.converged = true;
                 status.reason = StopReason::Converged;
-                break;
-            }
-            if iteration >= settings.max_iterations {
+                let polishing = iteration == polish;
+                if !pulling
+                    || !polishing
+                    || polish >= POLISH_ITERATIONS
+                    || gap <= 1e-12
+                    || iteration >= settings.max_iterations
+                {
+                    break;
+                }
+                polish += 1;
+            } else if iteration >= settings.max_iterations {
                 status.reason = StopReason::IterationCap;
                 break;
             }
@@ -223,9 +291,13 @@ impl IkSolver {
             let saved_root: [f64; 6] = std::array::from_fn(|i| if i < root.len() { pose[root.start + i] } else { 0.0 });
             let mut accepted = false;
             // First the method's step; if no fraction of it helps, a projected gradient step.
-            for method in [settings.method, IkMethod::Transpose] {
+            let methods = [settings.method, IkMethod::Transpose];
+            for &method in if reached { &methods[..1] } else { &methods[..] } {
                 self.build_jacobian(skeleton);
                 self.clamped_error(clamp_len);
+                // The transpose's small steps would lose to the pull: it pulls only at the goal.
+                let pull = if method == IkMethod::Transpose && !reached { 0.0 } else { settings.pull };
+                self.set_pull(pose, pull);
                 self.step_with_limits(pose, &IkSettings { method, ..*settings });
                 if !obstacles.is_empty() {
                     self.clearance(obstacles, margin, true);
@@ -247,11 +319,28 @@ impl IkSolver {
                     self.update_world(skeleton, pose);
                     let (e, m) = self.evaluate();
                     let c = self.clearance(obstacles, margin, false);
-                    if m < merit && m.is_finite() && c >= clearance.min(0.0) {
+                    let g = if pulling { self.preference_gap(pose) } else { 0.0 };
+                    // Short of the goal a step must bring it closer; at the goal it must stay
+                    // there and come closer to the preferred pose.
+                    let better = if reached { e <= settings.tolerance && g < gap } else { m < merit };
+                    if better && m.is_finite() && c >= clearance.min(0.0) {
                         // Fallback steps make slow progress: they count towards a stall.
                         let slow = merit - m < 0.1 * settings.tolerance || method != settings.method;
-                        stalls = if slow { stalls + 1 } else { 0 };
-                        (error, merit, clearance) = (e, m, c);
+                        stalls = if reached {
+                            0
+                        } else if slow {
+                            stalls + 1
+                        } else {
+                            0
+                        };
+                        // Free dofs that no longer get far: the stiff ones take over more.
+                        if !reached && m > RELAX_BELOW * merit {
+                            self.relax(0.5 * self.relax_factor);
+                        }
+                        (error, merit, clearance, gap) = (e, m, c, g);
+                        if pulling {
+                            gap = self.preference_gap(pose);
+                        }
                         status.min_clearance = status.min_clearance.min(c);
                         accepted = true;
                         break;
@@ -267,6 +356,9 @@ impl IkSolver {
                 pose[root.clone()].copy_from_slice(&saved_root[..root.len()]);
                 self.update_world(skeleton, pose);
                 self.evaluate();
+            }
+            if reached && !accepted {
+                break;
             }
             if !accepted || stalls >= settings.stall_iterations {
                 status.reason = StopReason::Stalled;
@@ -334,6 +426,8 @@ impl IkSolver {
         if key.is_some() && key == self.prepared {
             let t = targets[0];
             self.effectors[0].target = Target { orientation: t.orientation.map(|q| q.normalize()), ..t };
+            self.stiffness.clear();
+            self.stiffness.extend(chains[0].stiffness.iter().map(|s| s.clamp(0.0, 1.0)));
             return;
         }
         self.prepared = key;
@@ -352,6 +446,14 @@ impl IkSolver {
         if chains.len() > 1 {
             self.dofs.sort_by_key(|d| (skeleton.bones()[d.bone].dof_offset, d.index));
         }
+        self.stiffness.clear();
+        self.stiffness.extend(self.dofs.iter().map(|d| {
+            let (c, k) = chains
+                .iter()
+                .find_map(|c| c.dofs.iter().position(|x| x.index == d.index).map(|k| (c, k)))
+                .expect("every dof comes from a chain");
+            c.stiffness.get(k).copied().unwrap_or(0.0).clamp(0.0, 1.0)
+        }));
         self.limits.clear();
         self.limits.extend(self.dofs.iter().map(|d| {
             let bone = &skeleton.bones()[d.bone];
@@ -401,6 +503,16 @@ impl IkSolver {
         self.pinned_delta.resize(n, 0.0);
         self.pinned.resize(n, false);
         self.saved.resize(n, 0.0);
+        self.jac_scaled.resize(blocks * n, DVec3::ZERO);
+        self.pull.resize(n, 0.0);
+        self.pull_task.resize(blocks, DVec3::ZERO);
+    }
+
+    /// Scales the stiffness by `factor` (1 = as set, 0 = none) for the steps that follow.
+    fn relax(&mut self, factor: f64) {
+        self.relax_factor = factor;
+        self.scale.clear();
+        self.scale.extend(self.stiffness.iter().map(|s| 1.0 - s * factor));
     }
 
     /// Recomputes the bones the chain moves; re-anchors the start bone if needed.

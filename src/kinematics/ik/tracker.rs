@@ -131,7 +131,8 @@ impl ChainTracker {
         self.warm_from.clear();
         self.warm_from.extend(chain.dofs.iter().map(|d| pose[d.index]));
         self.solves += 1;
-        let status = match solver.solve(skeleton, chain, target, &mut self.work, obstacles, settings) {
+        // Pulled towards this frame's animation, not towards the warm start.
+        let status = match solver.solve_towards(skeleton, chain, target, &mut self.work, pose, obstacles, settings) {
             Ok(status) => status,
             Err(e) => return failed(self, e),
         };

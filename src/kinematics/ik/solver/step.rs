@@ -1,6 +1,9 @@
 //! One iteration's step: the clamped error, the limits' clamping loop, and the method.
 
 use super::*;
+
+/// Largest change of a dof per iteration from the pull towards the preferred pose (radians).
+pub(super) const PULL_STEP: f64 = 0.02;
 use crate::kinematics::ik::step::{self, Jacobian};
 
 impl IkSolver {
@@ -61,10 +64,34 @@ impl IkSolver {
         }
     }
 
-    /// Free-dof step for the current residual into `delta`, by the method's own function.
+    /// Free-dof step for the current residual into `delta`, by the method's own function,
+    /// in coordinates scaled by `1 − stiffness` (so `J̃ = J·S` and `Δθ = S·Δφ`).
+    ///
+    /// With a pull `z` towards the preferred pose (see [`IkSolver::set_pull`]), the method
+    /// solves for what `z` leaves of the task: `Δφ = z + step(J̃, e − J̃z)`, which for the
+    /// pseudo-inverse is `J̃⁺e + (I − J̃⁺J̃)z`, and for DLS the damped form of it.
     pub(super) fn compute_step(&mut self, method: &IkMethod) {
-        let j = Jacobian { n: self.dofs.len(), blocks: self.err.len(), cols: &self.jac };
-        let (e, scratch, delta) = (&self.residual[..], &mut self.scratch, &mut self.delta[..]);
+        let n = self.dofs.len();
+        for (b, cols) in self.jac_scaled.chunks_exact_mut(n).enumerate() {
+            for (k, c) in cols.iter_mut().enumerate() {
+                *c = self.jac[b * n + k] * self.scale[k];
+            }
+        }
+        let j = Jacobian { n, blocks: self.err.len(), cols: &self.jac_scaled };
+        let pulling = self.pulling;
+        if pulling {
+            for k in 0..n {
+                if self.pinned[k] {
+                    self.pull[k] = 0.0;
+                }
+            }
+            j.times(&self.pull, &mut self.pull_task);
+            for (t, r) in self.pull_task.iter_mut().zip(&self.residual) {
+                *t = *r - *t;
+            }
+        }
+        let e = if pulling { &self.pull_task[..] } else { &self.residual[..] };
+        let (scratch, delta) = (&mut self.scratch, &mut self.delta[..]);
         match *method {
             IkMethod::Transpose => step::transpose(&j, e, delta),
             IkMethod::DampedLeastSquares { damping, adaptive } => {
@@ -73,8 +100,48 @@ impl IkSolver {
             IkMethod::PseudoInverse { threshold } => step::pseudo_inverse(&j, e, threshold, scratch, delta),
             IkMethod::SelectivelyDamped { max_angle } => step::selectively_damped(&j, e, max_angle, scratch, delta),
         }
+        for (k, d) in delta.iter_mut().enumerate() {
+            let z = if pulling { self.pull[k] } else { 0.0 };
+            *d = (*d + z) * self.scale[k];
+        }
         if delta.iter().any(|d| !d.is_finite()) {
             delta.iter_mut().for_each(|d| *d = 0.0);
         }
+    }
+
+    /// Sets the pull `z = pull·S⁻¹·(preferred − θ)` for this iteration, its length at most
+    /// [`PULL_STEP`] (so no dof moves more than that by it).
+    pub(super) fn set_pull(&mut self, pose: &[f64], pull: f64) {
+        self.pulling = pull > 0.0;
+        if !self.pulling {
+            return;
+        }
+        let mut norm = 0.0;
+        for k in 0..self.dofs.len() {
+            let s = self.scale[k];
+            let gap = self.preferred[k] - pose[self.dofs[k].index];
+            self.pull[k] = if s > 0.0 { pull * gap / s } else { 0.0 };
+            norm += self.pull[k] * self.pull[k];
+        }
+        let norm = norm.sqrt();
+        if norm > PULL_STEP {
+            self.pull.iter_mut().for_each(|z| *z *= PULL_STEP / norm);
+        }
+        if !norm.is_finite() {
+            self.pulling = false;
+        }
+    }
+
+    /// `Σ ((θ − preferred)/s)²` over the dofs that can move: how far the pose is from the
+    /// preferred one, stiff dofs counting more.
+    pub(super) fn preference_gap(&self, pose: &[f64]) -> f64 {
+        let mut g = 0.0;
+        for (k, d) in self.dofs.iter().enumerate() {
+            let s = self.scale[k];
+            if s > 0.0 {
+                g += ((pose[d.index] - self.preferred[k]) / s).powi(2);
+            }
+        }
+        g
     }
 }

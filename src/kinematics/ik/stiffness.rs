@@ -1,0 +1,90 @@
+//! How readily each joint moves in a reach: default stiffness by body region.
+
+/// A region of a humanoid body, told from a bone's name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodyRegion {
+    /// The pelvis or hips (a character's root).
+    Pelvis,
+    /// Lower back to thorax.
+    Spine,
+    /// Neck and head.
+    Neck,
+    /// A clavicle (a rig's "shoulder" bone).
+    Clavicle,
+    /// Upper arm, forearm, wrist, hand and fingers.
+    Arm,
+    /// Thigh, shin, foot and toes.
+    Leg,
+    /// A name this does not know.
+    Other,
+}
+
+impl BodyRegion {
+    /// The region of a bone called `name`: CMU names (`lowerback`, `rhumerus`, `lfemur`, …)
+    /// and common rig words (`Spine1`, `mixamorig:LeftForeArm`, `neck_01`, …), in any case.
+    pub fn of(name: &str) -> Self {
+        let n = name.rsplit(':').next().unwrap_or(name).to_ascii_lowercase();
+        let has = |words: &[&str]| words.iter().any(|w| n.contains(w));
+        if has(&["clavicle", "collar", "shoulder"]) {
+            Self::Clavicle
+        } else if has(&["neck", "head"]) {
+            Self::Neck
+        } else if has(&["lowerback", "upperback", "thorax", "spine", "chest", "torso", "abdomen"]) {
+            Self::Spine
+        } else if n == "root" || has(&["pelvis", "hips"]) {
+            Self::Pelvis
+        } else if has(&["humerus", "radius", "wrist", "hand", "finger", "thumb", "arm", "elbow"]) {
+            Self::Arm
+        } else if has(&["femur", "tibia", "foot", "toe", "leg", "thigh", "knee", "ankle", "shin", "calf"]) {
+            Self::Leg
+        } else {
+            Self::Other
+        }
+    }
+
+    /// The default stiffness of the region's joints, in `[0, 1]`: 0 moves freely, 1 not at
+    /// all. A stiff spine and neck, a free arm, and 0 for names this does not know.
+    pub fn stiffness(self) -> f64 {
+        match self {
+            Self::Pelvis => 0.9,
+            Self::Spine => 0.9,
+            Self::Neck => 0.9,
+            Self::Clavicle => 0.3,
+            Self::Arm | Self::Leg | Self::Other => 0.0,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::BodyRegion::{self, *};
+
+    #[test]
+    fn regions_from_cmu_and_rig_names() {
+        for (name, region) in [
+            ("lowerback", Spine),
+            ("thorax", Spine),
+            ("upperneck", Neck),
+            ("head", Neck),
+            ("rclavicle", Clavicle),
+            ("rhumerus", Arm),
+            ("lradius", Arm),
+            ("rfingers", Arm),
+            ("lthumb", Arm),
+            ("rfemur", Leg),
+            ("ltoes", Leg),
+            ("root", Pelvis),
+            ("mixamorig:Hips", Pelvis),
+            ("mixamorig:Spine1", Spine),
+            ("mixamorig:LeftShoulder", Clavicle),
+            ("mixamorig:LeftArm", Arm),
+            ("mixamorig:LeftForeArm", Arm),
+            ("neck_01", Neck),
+            ("b_Tail01_012", Other),
+        ] {
+            assert_eq!(BodyRegion::of(name), region, "{name}");
+        }
+        assert_eq!(Other.stiffness(), 0.0, "unknown names are neutral");
+        assert!(Spine.stiffness() > Clavicle.stiffness() && Clavicle.stiffness() > Arm.stiffness());
+    }
+}
