@@ -17,7 +17,7 @@ fn setup(mut scene: SceneSetup) {
     let ball = scene.ball(Vec3::new(-0.45, 1.35, 0.35));
     let (skeleton, motion) = scene.character_files("walk.amc");
     let bones = scene.bone_meshes();
-    // The arm reaches at 0.8 over the animation (the panel's slider changes it).
+
     let chains = IkChains(vec![IkChain::new("lowerback", "rfingers", ball).with_weight(0.8)]);
     let character = scene.commands.spawn((AcclaimCharacter::new(skeleton), chains, bones)).id();
     match &motion {

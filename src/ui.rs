@@ -194,7 +194,20 @@ fn control_panel(
             ui.add(
                 egui::Slider::new(&mut settings.max_angle_step, 0.01..=3.0).logarithmic(true).text("angle clamp (rad)"),
             );
+            ui.add(egui::Slider::new(&mut settings.pull, 0.0..=1.0).text("pull to animation"));
             ui.checkbox(&mut settings.respect_limits, "joint limits");
+            // Per-bone stiffness of the resolved chain, start bone first.
+            if let Some(resolved) = cache.entries.get(panel.chain).and_then(|e| e.chain.clone()) {
+                egui::CollapsingHeader::new("stiffness (0 free, 1 locked)").show(ui, |ui| {
+                    for &b in resolved.bones.iter().rev() {
+                        let name = &spawned.skeleton.bones()[b].name;
+                        let Some(mut v) = chain.stiffness_of(name, &resolved, &spawned.skeleton) else { continue };
+                        if ui.add(egui::Slider::new(&mut v, 0.0..=1.0).text(name.as_str())).changed() {
+                            *chain = chain.clone().with_stiffness(name.clone(), v);
+                        }
+                    }
+                });
+            }
             ui.checkbox(&mut chain.avoid_obstacles, "avoid obstacles");
             ui.checkbox(&mut chain.enabled, "IK enabled");
             if panel.show_weight {

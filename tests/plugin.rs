@@ -754,3 +754,22 @@ fn a_character_under_a_parent_without_transform_says_so() {
     run_until(&mut app, |a| chain_status(a, character).converged);
     assert!(app.world().get::<IkChainStatus>(character).unwrap().problems[0].is_none());
 }
+
+#[test]
+fn a_locked_spine_stays_with_the_animation_and_a_bad_stiffness_says_so() {
+    let spine = ["lowerback", "upperback", "thorax"];
+    let (mut app, character, skeleton, goal) = reaching(|c| spine.iter().fold(c, |c, b| c.with_stiffness(*b, 1.0)));
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    let pose = app.world().get::<CharacterPose>(character).unwrap();
+    for b in spine {
+        let bone = &skeleton.bones()[skeleton.bone_index(b).unwrap()];
+        let r = bone.dof_offset..bone.dof_offset + bone.dofs.len();
+        assert_eq!(pose.values[r.clone()], pose.animated[r], "{b} is locked");
+    }
+    let hand = app.world().get::<CharacterWorld>(character).unwrap().ends[skeleton.bone_index("rfingers").unwrap()];
+    assert!((hand - goal).length() <= 2e-3, "the arm alone reaches: {hand} vs {goal}");
+    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].stiffness[0].stiffness = 1.5;
+    app.update();
+    let status = app.world().get::<IkChainStatus>(character).unwrap();
+    assert!(matches!(status.problems[0], Some(IkError::BadStiffness { .. })), "{:?}", status.problems[0]);
+}

@@ -123,3 +123,87 @@ fn each_frame_starts_from_the_last_answer() {
     }
     assert!(warm_iterations * 2 <= cold_iterations, "warm {warm_iterations} vs cold {cold_iterations} iterations");
 }
+
+/// The walk in place (the root's horizontal translation held at frame 0), `laps` times.
+fn walk_in_place(s: &Skeleton, m: &Motion, laps: usize) -> Vec<Vec<f64>> {
+    let root = &s.bones()[0];
+    let x = root.dofs.iter().position(|c| *c == bevy_acclaim_ik::kinematics::Channel::Tx).unwrap();
+    let z = root.dofs.iter().position(|c| *c == bevy_acclaim_ik::kinematics::Channel::Tz).unwrap();
+    let first = m.frame(0).to_vec();
+    (0..laps * m.frame_count())
+        .map(|f| {
+            let mut p = m.frame(f % m.frame_count()).to_vec();
+            p[root.dof_offset + x] = first[root.dof_offset + x];
+            p[root.dof_offset + z] = first[root.dof_offset + z];
+            p
+        })
+        .collect()
+}
+
+/// Follows a fixed target over the walk in place; returns the share of frames with the hand
+/// on the target and the largest change of a chain dof from one frame to the next beyond
+/// the animation's own (the animation held to the dof's limits, which the solve keeps).
+fn follow(s: &Skeleton, m: &Motion, laps: usize, chain: &Chain, target: Target) -> (f64, f64) {
+    let frames = walk_in_place(s, m, laps);
+    let (mut tracker, mut solver, settings) = (ChainTracker::new(), IkSolver::new(), IkSettings::default());
+    let mut on_target = 0;
+    let mut last_offset: Option<Vec<f64>> = None;
+    let mut worst = 0.0f64;
+    for anim in &frames {
+        let mut pose = anim.clone();
+        let status = tracker.solve(&mut solver, s, chain, &target, &mut pose, &[], &settings, 1.0).unwrap();
+        if status.converged && (hand(s, &pose) - target.position).length() <= settings.tolerance {
+            on_target += 1;
+        }
+        let offset: Vec<f64> = chain
+            .dofs
+            .iter()
+            .map(|d| {
+                let b = &s.bones()[d.bone];
+                pose[d.index] - b.limits[d.index - b.dof_offset].clamp(anim[d.index])
+            })
+            .collect();
+        if let Some(last) = &last_offset {
+            for (a, b) in offset.iter().zip(last) {
+                worst = worst.max((a - b).abs());
+            }
+        }
+        last_offset = Some(offset);
+    }
+    (on_target as f64 / frames.len() as f64, worst.to_degrees())
+}
+
+#[test]
+fn a_fixed_target_over_the_walk_holds_the_hand_without_pops() {
+    let (s, m, chain) = walk();
+    let target = Target::at(hand(&s, m.frame(0)) + DVec3::new(0.0, 0.1, 0.25));
+    // Twice round the looping walk, over its seam.
+    let (share, worst) = follow(&s, &m, 2, &chain, target);
+    println!(
+        "mannequin: hand on target in {:.1} % of frames; largest change beyond the animation {worst:.2}°",
+        share * 100.0
+    );
+    assert!(share >= 0.99, "on target in {share}");
+    assert!(worst <= 5.0, "a frame jumps {worst}° beyond the animation");
+}
+
+#[test]
+#[ignore = "needs ../shared (CMU 02)"]
+fn a_fixed_target_over_a_cmu_walk_holds_the_hand_without_pops() {
+    let asf = parse_asf(&std::fs::read("../shared/acclaim/cmu/02/02.asf").unwrap()).unwrap();
+    let amc = parse_amc(&std::fs::read("../shared/acclaim/cmu/02/02_01.amc").unwrap(), &asf).unwrap();
+    let o = LoadOptions::default();
+    let s = Skeleton::from_asf(&asf, &o).unwrap();
+    let m = Motion::from_amc(&amc, &s, &o);
+    let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
+    // Ahead of the first frame's hand (the walk heads along +z) and a little up.
+    let target = Target::at(hand(&s, m.frame(0)) + DVec3::new(0.0, 3.0, 1.5));
+    // Once: the capture does not loop.
+    let (share, worst) = follow(&s, &m, 1, &chain, target);
+    println!(
+        "CMU 02_01: hand on target in {:.1} % of frames; largest change beyond the animation {worst:.2}°",
+        share * 100.0
+    );
+    assert!(share >= 0.99, "on target in {share}");
+    assert!(worst <= 5.0, "a frame jumps {worst}° beyond the animation");
+}

@@ -127,6 +127,18 @@ pub struct IkChain {
     pub enabled: bool,
     /// Blend over the animation: 0 is pure animation, 1 pure IK.
     pub weight: f64,
+    /// Stiffness of named bones of the chain, over the defaults by body region
+    /// ([`BodyRegion`](crate::kinematics::ik::BodyRegion)): 0 moves freely, 1 not at all.
+    pub stiffness: Vec<BoneStiffness>,
+}
+
+/// A bone's stiffness in a chain, in `[0, 1]`.
+#[derive(Reflect, Debug, Clone, PartialEq)]
+pub struct BoneStiffness {
+    /// The bone's name.
+    pub bone: String,
+    /// 0 moves freely, 1 not at all.
+    pub stiffness: f64,
 }
 
 impl Default for IkChain {
@@ -141,6 +153,7 @@ impl Default for IkChain {
             avoid_obstacles: true,
             enabled: true,
             weight: 1.0,
+            stiffness: Vec::new(),
         }
     }
 }
@@ -164,6 +177,23 @@ impl IkChain {
     /// The chain matching the target's rotation as well as its position.
     pub fn matching_rotation(self) -> Self {
         Self { match_rotation: true, ..self }
+    }
+
+    /// The chain with bone `bone` at `stiffness` (0 moves freely, 1 not at all).
+    pub fn with_stiffness(mut self, bone: impl Into<String>, stiffness: f64) -> Self {
+        let bone = bone.into();
+        self.stiffness.retain(|s| s.bone != bone);
+        self.stiffness.push(BoneStiffness { bone, stiffness });
+        self
+    }
+
+    /// The stiffness of bone `bone` in `chain`: its override, else the chain's default.
+    pub fn stiffness_of(&self, bone: &str, chain: &Chain, skeleton: &Skeleton) -> Option<f64> {
+        if let Some(s) = self.stiffness.iter().find(|s| s.bone == bone) {
+            return Some(s.stiffness);
+        }
+        let index = skeleton.bone_index(bone)?;
+        chain.dofs.iter().position(|d| d.bone == index).map(|k| chain.stiffness[k])
     }
 
     /// The chain passing through obstacles.
@@ -217,6 +247,8 @@ pub(crate) struct CachedChain {
     pub unresolved: Option<IkError>,
     /// Warm start, skip and blend across frames.
     pub tracker: ChainTracker,
+    /// The chain with the component's stiffness overrides, and those overrides.
+    pub stiffened: Option<(Vec<BoneStiffness>, Arc<Chain>)>,
     pub was_stable: bool,
     /// Why the last solve was refused, if it was (logged when it first appears).
     pub problem: Option<IkError>,

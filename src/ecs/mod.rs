@@ -10,8 +10,8 @@ mod systems;
 
 pub use assets::{AcclaimAssetError, AmcLoader, AmcSettings, AsfLoader, AsfSettings, MotionAsset, SkeletonAsset};
 pub use components::{
-    AcclaimCharacter, Bone, BoneDofs, BonePlacement, ChainCache, ChainStabilityChanged, CharacterPose, CharacterWorld,
-    IkChain, IkChainStatus, IkChains, MotionPlayer, Obstacle, SpawnedSkeleton,
+    AcclaimCharacter, Bone, BoneDofs, BonePlacement, BoneStiffness, ChainCache, ChainStabilityChanged, CharacterPose,
+    CharacterWorld, IkChain, IkChainStatus, IkChains, MotionPlayer, Obstacle, SpawnedSkeleton,
 };
 
 use bevy::ecs::intern::Interned;

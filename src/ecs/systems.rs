@@ -380,8 +380,23 @@ fn solve_one(
         entry.tracker.reset();
     }
     // (Why a chain does not resolve was found once, when it was built.)
-    let Some(chain) = entry.chain.as_ref() else {
+    let Some(shared) = entry.chain.as_ref() else {
         return Err(entry.unresolved.clone().unwrap_or(IkError::BadProblem("the bones do not make a chain")));
+    };
+    // Stiffness overrides: a chain of this character's own, rebuilt when they change.
+    let chain = if spec.stiffness.is_empty() {
+        entry.stiffened = None;
+        shared
+    } else {
+        if entry.stiffened.as_ref().is_none_or(|(s, _)| *s != spec.stiffness) {
+            let mut chain = (**shared).clone();
+            for s in &spec.stiffness {
+                chain = chain.with_stiffness(skeleton, &s.bone, s.stiffness)?;
+            }
+            entry.stiffened = Some((spec.stiffness.clone(), Arc::new(chain)));
+            entry.tracker.reset();
+        }
+        &entry.stiffened.as_ref().expect("just set").1
     };
     let Some((position, orientation)) = goal else {
         return Err(IkError::BadProblem(if spec.target.is_some() {

@@ -11,8 +11,10 @@ pub enum BodyRegion {
     Neck,
     /// A clavicle (a rig's "shoulder" bone).
     Clavicle,
-    /// Upper arm, forearm, wrist, hand and fingers.
+    /// Upper arm and forearm.
     Arm,
+    /// Wrist, hand, fingers and thumb.
+    Hand,
     /// Thigh, shin, foot and toes.
     Leg,
     /// A name this does not know.
@@ -33,7 +35,9 @@ impl BodyRegion {
             Self::Spine
         } else if n == "root" || has(&["pelvis", "hips"]) {
             Self::Pelvis
-        } else if has(&["humerus", "radius", "wrist", "hand", "finger", "thumb", "arm", "elbow"]) {
+        } else if has(&["wrist", "hand", "finger", "thumb"]) {
+            Self::Hand
+        } else if has(&["humerus", "radius", "arm", "elbow"]) {
             Self::Arm
         } else if has(&["femur", "tibia", "foot", "toe", "leg", "thigh", "knee", "ankle", "shin", "calf"]) {
             Self::Leg
@@ -43,13 +47,15 @@ impl BodyRegion {
     }
 
     /// The default stiffness of the region's joints, in `[0, 1]`: 0 moves freely, 1 not at
-    /// all. A stiff spine and neck, a free arm, and 0 for names this does not know.
+    /// all. A stiff spine and neck, a free arm, a wrist a little stiffer (as a hand steadies
+    /// itself), and 0 for names this does not know.
     pub fn stiffness(self) -> f64 {
         match self {
             Self::Pelvis => 0.9,
             Self::Spine => 0.9,
             Self::Neck => 0.9,
             Self::Clavicle => 0.3,
+            Self::Hand => 0.3,
             Self::Arm | Self::Leg | Self::Other => 0.0,
         }
     }
@@ -69,8 +75,9 @@ mod tests {
             ("rclavicle", Clavicle),
             ("rhumerus", Arm),
             ("lradius", Arm),
-            ("rfingers", Arm),
-            ("lthumb", Arm),
+            ("rfingers", Hand),
+            ("lthumb", Hand),
+            ("rwrist", Hand),
             ("rfemur", Leg),
             ("ltoes", Leg),
             ("root", Pelvis),

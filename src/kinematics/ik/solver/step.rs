@@ -3,7 +3,7 @@
 use super::*;
 
 /// Largest change of a dof per iteration from the pull towards the preferred pose (radians).
-pub(super) const PULL_STEP: f64 = 0.02;
+pub(super) const PULL_STEP: f64 = 0.01;
 use crate::kinematics::ik::step::{self, Jacobian};
 
 impl IkSolver {
