@@ -101,7 +101,7 @@ fn parse_args() -> Result<Args, String> {
     if a.asf.is_empty() || a.amc.is_empty() || a.out.is_empty() || a.target.is_none() {
         return Err("--asf, --amc, --target and --out are required".into());
     }
-    if !(a.options.scale > 0.0) {
+    if a.options.scale.is_nan() || a.options.scale <= 0.0 {
         return Err("--scale must be above 0".into());
     }
     if !(0.0..=1.0).contains(&a.weight) {

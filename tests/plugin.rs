@@ -321,10 +321,10 @@ fn unchanged_goal_is_not_solved_again() {
     assert_eq!(chain_status(&app, character).min_clearance, f64::INFINITY);
     // An obstacle appearing next to the arm triggers a new solve (which now sees it).
     let w = app.world().get::<CharacterWorld>(character).unwrap();
-    let (upper, fore) = (skeleton.bone_index("rhumerus").unwrap(), skeleton.bone_index("rradius").unwrap());
+    let upper = skeleton.bone_index("rhumerus").unwrap();
     let elbow = w.ends[upper];
     // Beside the elbow, off the plane of the upper arm and forearm.
-    let side = (w.ends[upper] - w.starts[upper]).cross(w.ends[fore] - w.starts[fore]).normalize();
+    let side = away_from_body(w, &skeleton);
     app.world_mut()
         .spawn((Obstacle::new(Shape::Sphere { radius: 0.03 }), Transform::from_translation(elbow + side * 0.035)));
     app.update();
@@ -396,6 +396,14 @@ fn a_looping_walk_walks_on_and_in_place_stays_on_the_spot() {
         app.update();
         assert_eq!(root(&app), (0.0, 0.0));
     }
+}
+
+/// A direction from the right elbow square to the forearm and away from the chest.
+fn away_from_body(w: &CharacterWorld, skeleton: &Skeleton) -> Vec3 {
+    let (upper, fore) = (skeleton.bone_index("rhumerus").unwrap(), skeleton.bone_index("rradius").unwrap());
+    let out = w.ends[upper] - w.ends[skeleton.bone_index("thorax").unwrap()];
+    let along = (w.ends[fore] - w.starts[fore]).normalize();
+    (out - along * out.dot(along)).normalize()
 }
 
 /// Moves `target` to `to` in `Update` (before the plugin's sets), once.
@@ -721,8 +729,8 @@ fn a_chain_turned_back_on_solves_afresh() {
     run_until(&mut app, |a| chain_status(a, character).min_clearance.is_finite());
     run_until(&mut app, |a| chain_status(a, character).converged);
     let w = app.world().get::<CharacterWorld>(character).unwrap().clone();
-    let (upper, fore) = (skeleton.bone_index("rhumerus").unwrap(), skeleton.bone_index("rradius").unwrap());
-    let side = (w.ends[upper] - w.starts[upper]).cross(w.ends[fore] - w.starts[fore]).normalize();
+    let upper = skeleton.bone_index("rhumerus").unwrap();
+    let side = away_from_body(&w, &skeleton);
     // Off: pure animation, and not converged.
     app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].enabled = false;
     app.update();
