@@ -1,7 +1,9 @@
 //! The mannequin's walk (or `--asf A --amc M`) plays in a loop while the right arm keeps reaching for the ball; the
 //! panel's weight slider blends from pure animation (0) to pure IK (1).
 //!
-//! `cargo run --release --features inspector --example mocap_reach`
+//! `cargo run --release --features inspector --example mocap_reach [-- --plain-ik]`
+//!
+//! `--plain-ik` turns off the stiffness and the pull towards the animation, to compare.
 
 mod common;
 
@@ -17,8 +19,17 @@ fn setup(mut scene: SceneSetup) {
     let ball = scene.ball(Vec3::new(-0.45, 1.35, 0.35));
     let (skeleton, motion) = scene.character_files("walk.amc");
     let bones = scene.bone_meshes();
-
-    let chains = IkChains(vec![IkChain::new("lowerback", "rfingers", ball).with_weight(0.8)]);
+    // At the default weight the hand stays on the ball (the panel's slider blends back to
+    // the animation); the stiff spine and the pull towards the walk keep the rest of it.
+    let mut chain = IkChain::new("lowerback", "rfingers", ball);
+    if scene.args.plain_ik {
+        // As before natural reaching: every joint alike, nothing pulling towards the walk.
+        for bone in ["lowerback", "upperback", "thorax", "rclavicle", "rhumerus", "rradius", "rwrist", "rhand", "rfingers"] {
+            chain = chain.with_stiffness(bone, 0.0);
+        }
+        chain.settings.pull = 0.0;
+    }
+    let chains = IkChains(vec![chain]);
     let character = scene.commands.spawn((AcclaimCharacter::new(skeleton), chains, bones)).id();
     match &motion {
         // The walk plays in a loop, on the spot.

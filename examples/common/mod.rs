@@ -22,15 +22,18 @@ pub struct ExampleArgs {
     pub inspector: bool,
     /// `--asf PATH [--amc PATH] [--scale S]`: a skeleton of the user's instead of the mannequin.
     pub files: CharacterFiles,
+    /// `--plain-ik`: every joint equally free and no pull towards the animation (to compare).
+    pub plain_ik: bool,
 }
 
 impl ExampleArgs {
     pub fn parse() -> Self {
-        let mut a = ExampleArgs { screenshot: None, frames: 120, inspector: false, files: CharacterFiles::default() };
+        let mut a = ExampleArgs { frames: 120, ..default() };
         let mut args = std::env::args().skip(1);
         while let Some(flag) = args.next() {
             match flag.as_str() {
                 "--inspector" => a.inspector = true,
+                "--plain-ik" => a.plain_ik = true,
                 "--screenshot" | "--frames" | "--asf" | "--amc" | "--scale" => {
                     let Some(value) = args.next() else {
                         eprintln!("{flag} needs a value");
@@ -168,7 +171,7 @@ pub struct SceneSetup<'w, 's> {
     meshes: ResMut<'w, Assets<Mesh>>,
     materials: ResMut<'w, Assets<StandardMaterial>>,
     pub panel: ResMut<'w, bevy_acclaim_ik::ui::ControlPanel>,
-    args: Res<'w, ExampleArgs>,
+    pub args: Res<'w, ExampleArgs>,
 }
 
 impl SceneSetup<'_, '_> {
