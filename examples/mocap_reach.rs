@@ -24,7 +24,9 @@ fn setup(mut scene: SceneSetup) {
     let mut chain = IkChain::new("lowerback", "rfingers", ball);
     if scene.args.plain_ik {
         // As before natural reaching: every joint alike, nothing pulling towards the walk.
-        for bone in ["lowerback", "upperback", "thorax", "rclavicle", "rhumerus", "rradius", "rwrist", "rhand", "rfingers"] {
+        for bone in
+            ["lowerback", "upperback", "thorax", "rclavicle", "rhumerus", "rradius", "rwrist", "rhand", "rfingers"]
+        {
             chain = chain.with_stiffness(bone, 0.0);
         }
         chain.settings.pull = 0.0;
