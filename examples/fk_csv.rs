@@ -1,8 +1,11 @@
 //! Writes forward-kinematics positions of every bone and frame as CSV.
 //!
-//! `cargo run --release --example fk_csv -- SKELETON.asf MOTION.amc [--scale S]`
+//! `cargo run --release --example fk_csv -- SKELETON.asf MOTION.amc [--scale S]`, or
+//! `fk_csv FILE.bvh [--scale S]`: one row per joint and End Site in file order, `start` the
+//! parent's world position (the root's own for the root) and `end` the joint's.
 
 use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::bvh::parse_bvh;
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
 use std::io::{BufWriter, Write};
 use std::process::ExitCode;
@@ -20,14 +23,23 @@ fn run() -> Result<(), String> {
             files.push(a.clone());
         }
     }
-    let [asf_path, amc_path] = files.as_slice() else {
-        return Err("usage: fk_csv SKELETON.asf MOTION.amc [--scale S]".into());
-    };
     let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
-    let asf = parse_asf(&read(asf_path)?).map_err(|e| format!("{asf_path}: {e}"))?;
-    let amc = parse_amc(&read(amc_path)?, &asf).map_err(|e| format!("{amc_path}: {e}"))?;
-    let skeleton = Skeleton::from_asf(&asf, &options).map_err(|e| format!("{asf_path}: {e}"))?;
-    let motion = Motion::from_amc(&amc, &skeleton, &options);
+    let (skeleton, motion, bvh) = match files.as_slice() {
+        [bvh_path] if bvh_path.to_ascii_lowercase().ends_with(".bvh") => {
+            let bvh = parse_bvh(&read(bvh_path)?).map_err(|e| format!("{bvh_path}: {e}"))?;
+            let skeleton = bvh.skeleton(&options).map_err(|e| format!("{bvh_path}: {e}"))?;
+            let motion = bvh.motion(&options);
+            (skeleton, motion, true)
+        }
+        [asf_path, amc_path] => {
+            let asf = parse_asf(&read(asf_path)?).map_err(|e| format!("{asf_path}: {e}"))?;
+            let amc = parse_amc(&read(amc_path)?, &asf).map_err(|e| format!("{amc_path}: {e}"))?;
+            let skeleton = Skeleton::from_asf(&asf, &options).map_err(|e| format!("{asf_path}: {e}"))?;
+            let motion = Motion::from_amc(&amc, &skeleton, &options);
+            (skeleton, motion, false)
+        }
+        _ => return Err("usage: fk_csv SKELETON.asf MOTION.amc [--scale S], or fk_csv FILE.bvh [--scale S]".into()),
+    };
 
     let mut out = BufWriter::new(std::io::stdout().lock());
     let io = |e: std::io::Error| e.to_string();
@@ -36,7 +48,12 @@ fn run() -> Result<(), String> {
     for f in 0..motion.frame_count() {
         forward_kinematics(&skeleton, motion.frame(f), &mut world);
         for (i, (bone, w)) in skeleton.bones().iter().zip(&world).enumerate() {
-            let (s, e) = (w.start, w.end);
+            // A BVH joint is a point: its row runs from its parent's position to its own.
+            let (s, e) = match (bvh, bone.parent) {
+                (true, Some(p)) => (world[p].start, w.start),
+                (true, None) => (w.start, w.start),
+                (false, _) => (w.start, w.end),
+            };
             writeln!(out, "{f},{i},{},{},{},{},{},{},{}", bone.name, s.x, s.y, s.z, e.x, e.y, e.z).map_err(io)?;
         }
     }

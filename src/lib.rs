@@ -56,6 +56,7 @@
 #![warn(missing_docs)]
 
 pub mod acclaim;
+pub mod bvh;
 #[cfg(feature = "render")]
 pub mod debug;
 #[cfg(feature = "bevy")]

@@ -14,4 +14,5 @@ mod write;
 pub use amc::{Amc, channel_offsets, parse_amc};
 pub use asf::{AngleUnit, Asf, AsfBone, AsfRoot, UnitValue, Units, Warning, parse_asf};
 pub use error::{ParseError, ParseErrorKind};
+pub(crate) use write::push_number;
 pub use write::write_amc;

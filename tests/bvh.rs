@@ -1,0 +1,135 @@
+//! BVH in and out: random files in every variant against an independent FK, a file written
+//! by hand, malformed files, and read → write → read.
+
+use bevy_acclaim_ik::bvh::{parse_bvh, write_bvh};
+use bevy_acclaim_ik::kinematics::{LoadOptions, forward_kinematics};
+use glam::DVec3;
+use proptest::prelude::*;
+
+#[path = "support/random_bvh.rs"]
+mod random_bvh;
+use random_bvh::generate_bvh;
+
+/// World position of every joint and End Site, per frame, through the crate.
+fn crate_positions(text: &[u8], scale: f64) -> Vec<Vec<DVec3>> {
+    let bvh = parse_bvh(text).unwrap();
+    let o = LoadOptions { scale, ..LoadOptions::default() };
+    let s = bvh.skeleton(&o).unwrap();
+    let m = bvh.motion(&o);
+    let mut world = Vec::new();
+    (0..m.frame_count())
+        .map(|f| {
+            forward_kinematics(&s, m.frame(f), &mut world);
+            world.iter().map(|w| w.start).collect()
+        })
+        .collect()
+}
+
+#[test]
+fn a_file_written_by_hand() {
+    // Root at (1, 2, 3) turned 90° about z; the child's offset (1, 0, 0) lands on +y, then
+    // its own Zrotation Xrotation Yrotation (Rz·Rx·Ry) turns the End Site's (0, 2, 0).
+    let text = b"HIERARCHY\nROOT mixamorig:Hips\n{\n\tOFFSET 1 2 3\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n\tJOINT Left Arm\n\t{\n\t\tOFFSET 1 0 0\n\t\tCHANNELS 4 Zrotation Xposition Xrotation Yrotation\n\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 2 0\n\t\t}\n\t}\n}\nMOTION\nFrames: 1\nFrame Time: 0.0333333\n0 0 0 90 0 0 0 0.5 90 0\n";
+    let bvh = parse_bvh(text).unwrap();
+    let names: Vec<&str> = bvh.joints.iter().map(|j| j.name.as_str()).collect();
+    assert_eq!(names, ["mixamorig:Hips", "Left Arm", "Left Arm_end"]);
+    assert!((bvh.frame_time - 0.0333333).abs() < 1e-15);
+    let p = &crate_positions(text, 1.0)[0];
+    let close = |a: DVec3, b: DVec3| assert!((a - b).length() < 1e-12, "{a} vs {b}");
+    close(p[0], DVec3::new(1.0, 2.0, 3.0));
+    // Child: root + Rz(90)·(1 + 0.5, 0, 0) = (1, 2 + 1.5, 3).
+    close(p[1], DVec3::new(1.0, 3.5, 3.0));
+    // End: child + Rz(90)·Rx(90)·(0, 2, 0): Rx(90) takes +y to +z, Rz keeps z.
+    close(p[2], DVec3::new(1.0, 3.5, 5.0));
+    let m = bvh.motion(&LoadOptions::default());
+    assert!((m.frame_rate - 1.0 / 0.0333333).abs() < 1e-9);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+
+    #[test]
+    fn random_files_match_the_reference_fk(seed in any::<u64>(), scale in prop_oneof![Just(1.0), 0.01f64..10.0]) {
+        let g = generate_bvh(seed);
+        let ours = crate_positions(g.text.as_bytes(), scale);
+        prop_assert_eq!(ours.len(), g.positions.len());
+        for (f, (a, b)) in ours.iter().zip(&g.positions).enumerate() {
+            for (j, (p, q)) in a.iter().zip(b).enumerate() {
+                let q = *q * scale;
+                prop_assert!((*p - q).length() <= 1e-9 * q.length().max(1.0), "frame {} {}: {} vs {}", f, g.names[j], p, q);
+            }
+        }
+    }
+
+    #[test]
+    fn read_write_read_is_exact(seed in any::<u64>()) {
+        let g = generate_bvh(seed);
+        let first = parse_bvh(g.text.as_bytes()).unwrap();
+        let text = write_bvh(&first);
+        let second = parse_bvh(text.as_bytes()).unwrap();
+        prop_assert_eq!(&second, &first);
+        // Through the model and back.
+        let o = LoadOptions { scale: 0.3, ..LoadOptions::default() };
+        let back = first.with_motion(&first.motion(&o), &o);
+        for (a, b) in first.values.iter().zip(&back.values) {
+            prop_assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0));
+        }
+        prop_assert!((back.frame_time - first.frame_time).abs() <= 1e-15);
+    }
+
+    #[test]
+    fn mutated_files_never_panic_and_name_a_line(seed in any::<u64>(), cuts in proptest::collection::vec((any::<usize>(), any::<u8>(), 0u8..4), 1..4)) {
+        let g = generate_bvh(seed);
+        let mut bytes = g.text.into_bytes();
+        for (at, byte, how) in cuts {
+            if bytes.is_empty() {
+                break;
+            }
+            let i = at % bytes.len();
+            match how {
+                0 => bytes[i] = byte,
+                1 => { bytes.remove(i); }
+                2 => bytes.truncate(i),
+                _ => bytes.insert(i, [b'{', b'}', b'\n', b'x', b'-', b'.', b'e'][byte as usize % 7]),
+            }
+        }
+        let lines = 1 + bytes.iter().filter(|&&b| b == b'\n').count() + bytes.iter().filter(|&&b| b == b'\r').count();
+        if let Err(e) = parse_bvh(&bytes) {
+            prop_assert!(e.line >= 1 && e.line <= lines, "line {} of {}: {}", e.line, lines, e);
+        } else if let Ok(bvh) = parse_bvh(&bytes) {
+            // What parses builds a model (or says why), and plays.
+            if let Ok(s) = bvh.skeleton(&LoadOptions::default()) {
+                let m = bvh.motion(&LoadOptions::default());
+                let mut world = Vec::new();
+                for f in 0..m.frame_count() {
+                    forward_kinematics(&s, m.frame(f), &mut world);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn malformed_files_name_the_line() {
+    let good = "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 3 Xrotation Yrotation Zrotation\n}\nMOTION\nFrames: 1\nFrame Time: 0.01\n1 2 3\n";
+    assert!(parse_bvh(good.as_bytes()).is_ok());
+    for (bad, line, words) in [
+        (good.replace("Yrotation", "Wrotation"), 5, "unknown channel"),
+        (good.replace("OFFSET 0 0 0", "OFFSET 0 nan 0"), 4, "finite"),
+        (good.replace("1 2 3\n", "1 2\n"), 10, "2 values"),
+        (good.replace("1 2 3\n", "1 2 3\n4 5 6\n"), 11, "more values"),
+        (good.replace("Frames: 1", "Frames: 2"), 11, "ends after 1 of 2"),
+        (good.replace("Frame Time: 0.01", "Frame Time: 0"), 9, "above 0"),
+        (good.replace("}\nMOTION", "MOTION"), 6, "expected"),
+        (good.replace("ROOT Hips", "ROOT"), 2, "needs a name"),
+        (good.replace("CHANNELS 3", "CHANNELS 7"), 5, "at most 6"),
+        (good.replace("Xrotation Yrotation", "Xrotation Xrotation"), 5, "twice"),
+        (good.replace("1 2 3", "1 2 inf"), 10, "finite"),
+    ] {
+        let e = parse_bvh(bad.as_bytes()).expect_err(&bad);
+        assert_eq!(e.line, line, "{e} in\n{bad}");
+        assert!(e.to_string().contains(words), "{e}");
+    }
+    let crlf = good.replace('\n', "\r\n").replace("1 2 3", "1 2 x");
+    assert_eq!(parse_bvh(crlf.as_bytes()).unwrap_err().line, 10, "CRLF lines count once");
+}
