@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! cargo run --release --example bake -- --asf A.asf --amc M.amc [--scale S] \
-//!   --start lowerback --end rfingers --target X Y Z [--in-place] [--weight W] [--verbose] --out OUT.amc
+//!   --start lowerback --end rfingers --target X Y Z [--in-place] [--weight W] [--verbose] --out OUT.amc|OUT.bvh
 //! ```
 //!
 //! The target is in model space (after `--scale`). `--in-place` holds the root's horizontal
@@ -13,6 +13,7 @@
 //! for every frame first.
 
 use bevy_acclaim_ik::acclaim::{Amc, parse_amc, parse_asf, write_amc};
+use bevy_acclaim_ik::bvh::{Bvh, write_bvh};
 use bevy_acclaim_ik::kinematics::ik::{Chain, ChainTracker, IkSettings, IkSolver, Target};
 use bevy_acclaim_ik::kinematics::{Channel, LoadOptions, Motion, Skeleton, forward_kinematics};
 use glam::DVec3;
@@ -176,7 +177,12 @@ fn run() -> Result<(), String> {
         }
         last = Some(offset);
     }
-    let text = write_amc(&Amc::from_motion(&motion, &asf, &a.options), &asf);
+    // BVH when the name says so (in model units, after --scale), else AMC in the file's units.
+    let text = if a.out.to_ascii_lowercase().ends_with(".bvh") {
+        write_bvh(&Bvh::from_model(&skeleton, &motion).map_err(|e| e.to_string())?)
+    } else {
+        write_amc(&Amc::from_motion(&motion, &asf, &a.options), &asf)
+    };
     std::fs::write(&a.out, text).map_err(|e| format!("{}: {e}", a.out))?;
     let n = motion.frame_count();
     println!(

@@ -133,3 +133,83 @@ fn malformed_files_name_the_line() {
     let crlf = good.replace('\n', "\r\n").replace("1 2 3", "1 2 x");
     assert_eq!(parse_bvh(crlf.as_bytes()).unwrap_err().line, 10, "CRLF lines count once");
 }
+
+/// ASF/AMC → BVH → read back: every joint where the ASF bone starts, every End Site where
+/// its leaf ends, to 1e-9.
+fn converts_with_the_same_fk(asf: &[u8], amc: &[u8], scale: f64, what: &str) -> Result<(), String> {
+    use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+    use bevy_acclaim_ik::bvh::Bvh;
+    use bevy_acclaim_ik::kinematics::{Motion, Skeleton};
+    let a = parse_asf(asf).unwrap();
+    let m = parse_amc(amc, &a).unwrap();
+    let o = LoadOptions { scale, ..LoadOptions::default() };
+    let s = Skeleton::from_asf(&a, &o).unwrap();
+    let motion = Motion::from_amc(&m, &s, &o);
+    let bvh = Bvh::from_model(&s, &motion).map_err(|e| e.to_string())?;
+    let back = parse_bvh(write_bvh(&bvh).as_bytes()).unwrap();
+    let one = LoadOptions::default();
+    let (bs, bm) = (back.skeleton(&one).unwrap(), back.motion(&one));
+    assert_eq!(bm.frame_count(), motion.frame_count());
+    let (mut wa, mut wb) = (Vec::new(), Vec::new());
+    for f in 0..motion.frame_count() {
+        forward_kinematics(&s, motion.frame(f), &mut wa);
+        forward_kinematics(&bs, bm.frame(f), &mut wb);
+        for (j, joint) in bs.bones().iter().enumerate() {
+            let (name, end) = match joint
+                .name
+                .strip_suffix("_end")
+                .filter(|n| s.bone_index(n).is_some() && s.bone_index(&joint.name).is_none())
+            {
+                Some(n) => (n, true),
+                None => (joint.name.as_str(), false),
+            };
+            let i = s.bone_index(name).unwrap();
+            let want = if end { wa[i].end } else { wa[i].start };
+            let got = wb[j].start;
+            assert!(
+                (got - want).length() <= 1e-9 * want.length().max(1.0),
+                "{what} frame {f} {}: {got} vs {want}",
+                joint.name
+            );
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn the_mannequin_converts_to_bvh_with_the_same_fk() {
+    let asf = std::fs::read("assets/mannequin/mannequin.asf").unwrap();
+    for m in ["idle", "walk"] {
+        let amc = std::fs::read(format!("assets/mannequin/{m}.amc")).unwrap();
+        converts_with_the_same_fk(&asf, &amc, 1.0, m).unwrap();
+    }
+}
+
+#[path = "support/random_acclaim.rs"]
+mod random_acclaim;
+
+#[test]
+fn random_acclaim_files_convert_to_bvh_with_the_same_fk() {
+    let mut converted = 0;
+    for seed in 0..200 {
+        let g = random_acclaim::generate(seed);
+        // (A leaf that changes length has no BVH form: that is the only refusal.)
+        match converts_with_the_same_fk(g.asf.as_bytes(), g.amc.as_bytes(), 0.5, &format!("seed {seed}")) {
+            Ok(()) => converted += 1,
+            Err(e) => assert!(e.contains("changes length"), "seed {seed}: {e}"),
+        }
+    }
+    assert!(converted >= 100, "only {converted} of 200 converted");
+}
+
+#[test]
+#[ignore = "needs ../shared (CMU files)"]
+fn cmu_files_convert_to_bvh_with_the_same_fk() {
+    let dir = "../shared/acclaim/cmu/";
+    for (asf, amc) in
+        [("02/02.asf", "02/02_01.amc"), ("09/09-run.asf", "09/09_06-run.amc"), ("13/13.asf", "13/13_39.amc")]
+    {
+        let read = |p: &str| std::fs::read(format!("{dir}{p}")).unwrap();
+        converts_with_the_same_fk(&read(asf), &read(amc), 1.0, amc).unwrap();
+    }
+}

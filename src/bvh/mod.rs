@@ -15,6 +15,7 @@ mod model;
 mod parse;
 mod write;
 
+pub use model::ExportError;
 pub use parse::parse_bvh;
 pub use write::write_bvh;
 

@@ -71,3 +71,123 @@ impl Bvh {
         Self { frames: motion.frame_count(), frame_time: 1.0 / motion.frame_rate, values, ..self.clone() }
     }
 }
+
+/// Why a model cannot be written as BVH.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("cannot write BVH: {0}")]
+pub struct ExportError(pub String);
+
+impl Bvh {
+    /// A BVH whose FK equals the model's: one joint per bone, depth first from the root,
+    /// at the bone's start, with an End Site at the tip of each leaf with a length. Each
+    /// joint turns by `Zrotation Xrotation Yrotation` (its rotation relative to its
+    /// parent, `C·M·Cᵀ·R`, turned into those angles per frame); the root and any bone that
+    /// translates (or whose parent changes length) get position channels too. Values are in
+    /// degrees and model units, at the motion's frame rate.
+    pub fn from_model(skeleton: &Skeleton, motion: &Motion) -> Result<Self, ExportError> {
+        use super::{BvhChannel as C, BvhJoint};
+        let bones = skeleton.bones();
+        if motion.dofs_per_frame != skeleton.dof_count() {
+            return Err(ExportError("the motion does not belong to the skeleton".into()));
+        }
+        if let Some(b) = bones.iter().find(|b| b.children.is_empty() && b.dofs.contains(&Channel::L)) {
+            return Err(ExportError(format!("the leaf `{}` changes length (`l`), which BVH cannot say", b.name)));
+        }
+        // Depth-first order, and each bone's joint.
+        let mut order = Vec::with_capacity(bones.len());
+        let mut stack = vec![0usize];
+        while let Some(b) = stack.pop() {
+            order.push(b);
+            stack.extend(bones[b].children.iter().rev());
+        }
+        let rotates = |b: usize| bones[b].dofs.iter().any(|c| c.rotation_axis().is_some());
+        let translates = |b: usize| {
+            bones[b].parent.is_none()
+                || bones[b].dofs.iter().any(|c| c.translation_axis().is_some())
+                || bones[b].parent.is_some_and(|p| bones[p].dofs.contains(&Channel::L))
+        };
+        let mut joints: Vec<BvhJoint> = Vec::new();
+        // (joint index, bone, whether it is the bone's End Site)
+        let mut rows: Vec<(usize, bool)> = Vec::new();
+        let mut joint_of = vec![usize::MAX; bones.len()];
+        for &b in &order {
+            let bone = &bones[b];
+            let offset = match bone.parent {
+                None => bone.offset,
+                Some(p) => bones[p].direction * bones[p].length + bone.offset,
+            };
+            let mut channels = Vec::new();
+            if translates(b) {
+                channels.extend([C::Xposition, C::Yposition, C::Zposition]);
+            }
+            if rotates(b) || bone.parent.is_none() {
+                channels.extend([C::Zrotation, C::Xrotation, C::Yrotation]);
+            }
+            joint_of[b] = joints.len();
+            let parent = bone.parent.map(|p| joint_of[p]);
+            joints.push(BvhJoint {
+                name: bone.name.clone(),
+                parent,
+                offset: offset.to_array(),
+                channels,
+                end_site: false,
+                line: 0,
+            });
+            rows.push((b, false));
+            if bone.children.is_empty() && bone.length != 0.0 && bone.direction != DVec3::ZERO {
+                let tip = bone.direction * bone.length;
+                let name = format!("{}_end", bone.name);
+                joints.push(BvhJoint {
+                    name,
+                    parent: Some(joint_of[b]),
+                    offset: tip.to_array(),
+                    channels: Vec::new(),
+                    end_site: true,
+                    line: 0,
+                });
+                rows.push((b, true));
+            }
+        }
+        let mut names = std::collections::HashSet::new();
+        if let Some(j) = joints.iter().find(|j| !names.insert(j.name.as_str())) {
+            return Err(ExportError(format!("two joints would be called `{}`", j.name)));
+        }
+        let per: usize = joints.iter().map(|j| j.channels.len()).sum();
+        let zxy = crate::kinematics::AxisOrder([1, 0, 2]);
+        let mut values = Vec::with_capacity(per * motion.frame_count());
+        let mut world = Vec::new();
+        for f in 0..motion.frame_count() {
+            crate::kinematics::forward_kinematics(skeleton, motion.frame(f), &mut world);
+            for (j, &(b, end)) in joints.iter().zip(&rows) {
+                if end {
+                    continue;
+                }
+                let (w, offset) = (&world[b], DVec3::from_array(j.offset));
+                let (rotation, t) = match bones[b].parent {
+                    None => (w.rotation, w.start - offset),
+                    Some(p) => {
+                        let inv = world[p].rotation.transpose();
+                        (inv * w.rotation, inv * (w.start - world[p].start) - offset)
+                    }
+                };
+                for c in &j.channels {
+                    values.push(match c {
+                        C::Xposition | C::Yposition | C::Zposition => t[*c as usize],
+                        _ => {
+                            // Rz(a)·Rx(b)·Ry(c): Y applied first, then X, then Z.
+                            let [ay, ax, az] = crate::kinematics::euler_angles(zxy, rotation);
+                            [ax, ay, az][*c as usize - 3].to_degrees()
+                        }
+                    });
+                }
+            }
+        }
+        Ok(Self {
+            joints,
+            frame_time: 1.0 / motion.frame_rate,
+            frames: motion.frame_count(),
+            channels_per_frame: per,
+            values,
+        })
+    }
+}
