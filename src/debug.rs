@@ -66,6 +66,21 @@ fn spawn_bone_meshes(
             }
             commands.entity(entity).insert((HasBoneMesh, Visibility::default()));
             let b = &spawned.skeleton.bones()[i];
+            // A joint offset from its parent's end (BVH, glTF) is drawn on the parent, whose
+            // frame it is fixed in.
+            if let (Some(p), true) = (b.parent, b.offset != bevy::math::DVec3::ZERO) {
+                let parent = &spawned.skeleton.bones()[p];
+                let (from, offset) = ((parent.direction * parent.length).as_vec3(), b.offset.as_vec3());
+                let length = offset.length();
+                let radius = visual.radius.min(length * 0.5);
+                let mesh = meshes.add(Capsule3d::new(radius, (length - 2.0 * radius).max(0.0)));
+                let rotation = Quat::from_rotation_arc(Vec3::Y, offset / length);
+                commands.entity(spawned.bones[p]).with_child((
+                    Mesh3d(mesh),
+                    MeshMaterial3d(visual.material.clone()),
+                    Transform::from_translation(from + offset * 0.5).with_rotation(rotation),
+                ));
+            }
             let length = b.length as f32;
             if length <= 0.0 {
                 continue;

@@ -73,8 +73,8 @@ pub use ecs::{AcclaimIkPlugin, AcclaimIkSystems};
 pub mod prelude {
     pub use crate::ecs::{
         AcclaimCharacter, AcclaimIkPlugin, AcclaimIkSystems, AmcSettings, AsfSettings, Bone, BoneDofs, BonePlacement,
-        BoneStiffness, ChainStabilityChanged, CharacterPose, CharacterWorld, IkChain, IkChainStatus, IkChains,
-        MotionAsset, MotionPlayer, Obstacle, SkeletonAsset, SpawnedSkeleton,
+        BoneStiffness, BvhSettings, ChainStabilityChanged, CharacterPose, CharacterWorld, IkChain, IkChainStatus,
+        IkChains, MotionAsset, MotionPlayer, Obstacle, SkeletonAsset, SpawnedSkeleton,
     };
     // The core's settings, outcome and shapes, the same types the components hold.
     pub use crate::kinematics::ik::{IkMethod, IkSettings, IkStatus, Shape, StopReason};

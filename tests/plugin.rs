@@ -781,3 +781,36 @@ fn a_locked_spine_stays_with_the_animation_and_a_bad_stiffness_says_so() {
     let status = app.world().get::<IkChainStatus>(character).unwrap();
     assert!(matches!(status.problems[0], Some(IkError::BadStiffness { .. })), "{:?}", status.problems[0]);
 }
+
+#[test]
+fn a_bvh_character_plays_its_motion_and_reaches() {
+    use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+    use bevy_acclaim_ik::bvh::{Bvh, write_bvh};
+    use bevy_acclaim_ik::kinematics::{LoadOptions, Motion};
+    // The mannequin's walk as BVH, in a folder of its own.
+    let dir = std::env::temp_dir().join(format!("bevy_acclaim_ik_bvh_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
+    let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
+    let o = LoadOptions::default();
+    let s = Skeleton::from_asf(&asf, &o).unwrap();
+    let bvh = Bvh::from_model(&s, &Motion::from_amc(&amc, &s, &o)).unwrap();
+    std::fs::write(dir.join("walk.bvh"), write_bvh(&bvh)).unwrap();
+    let mut app = app_with_root(dir.to_str().unwrap());
+    let server = app.world().resource::<AssetServer>().clone();
+    let skeleton = server.load::<SkeletonAsset>("walk.bvh");
+    let motion = server.load::<MotionAsset>("walk.bvh#motion");
+    let ball = app.world_mut().spawn(Transform::from_xyz(-0.35, 0.45, 0.3)).id();
+    let chains = IkChains(vec![IkChain::new("lowerback", "rfingers_end", ball)]);
+    let character =
+        app.world_mut().spawn((AcclaimCharacter::new(skeleton), chains, MotionPlayer::new(motion.clone()))).id();
+    run_until(&mut app, |a| chain_status(a, character).converged);
+    let m = app.world().resource::<Assets<MotionAsset>>().get(&motion).unwrap().motion.clone();
+    assert_eq!(m.frame_count(), bvh.frames);
+    assert!((m.frame_rate - 120.0).abs() < 1e-9, "the frame time sets the rate: {}", m.frame_rate);
+    let skeleton = skeleton_of(&app, character);
+    let hand =
+        app.world().get::<CharacterWorld>(character).unwrap().starts[skeleton.bone_index("rfingers_end").unwrap()];
+    assert!((hand - Vec3::new(-0.35, 0.45, 0.3)).length() <= 2e-3, "{hand}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -20,7 +20,8 @@ pub struct ExampleArgs {
     pub frames: u32,
     /// `--inspector`: open the world inspector at start.
     pub inspector: bool,
-    /// `--asf PATH [--amc PATH] [--scale S]`: a skeleton of the user's instead of the mannequin.
+    /// `--asf PATH [--amc PATH] [--scale S]` or `--bvh PATH [--scale S]`: a skeleton of the
+    /// user's instead of the mannequin.
     pub files: CharacterFiles,
     /// `--plain-ik`: every joint equally free and no pull towards the animation (to compare).
     pub plain_ik: bool,
@@ -34,7 +35,7 @@ impl ExampleArgs {
             match flag.as_str() {
                 "--inspector" => a.inspector = true,
                 "--plain-ik" => a.plain_ik = true,
-                "--screenshot" | "--frames" | "--asf" | "--amc" | "--scale" => {
+                "--screenshot" | "--frames" | "--asf" | "--amc" | "--bvh" | "--scale" => {
                     let Some(value) = args.next() else {
                         eprintln!("{flag} needs a value");
                         std::process::exit(2);

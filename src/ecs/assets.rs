@@ -1,6 +1,7 @@
 //! Bevy assets and loaders for `.asf` skeletons and `.amc` motions.
 
 use crate::acclaim::{Asf, ParseError, Warning, parse_amc, parse_asf};
+use crate::bvh::{BvhError, parse_bvh};
 use crate::kinematics::{LoadOptions, Motion, Skeleton, SkeletonError};
 use bevy::asset::io::Reader;
 use bevy::asset::{AssetLoader, LoadContext, LoadDirectError};
@@ -11,8 +12,9 @@ use std::sync::Arc;
 /// A skeleton loaded from an `.asf` file.
 #[derive(Asset, TypePath, Debug, Clone)]
 pub struct SkeletonAsset {
-    /// The file as parsed (motions are read against it).
-    pub asf: Arc<Asf>,
+    /// The ASF as parsed, which `.amc` motions are read against (`None` for a `.bvh`,
+    /// whose motion is the sub-asset `FILE.bvh#motion`).
+    pub asf: Option<Arc<Asf>>,
     /// The model (shared, so characters clone it cheaply).
     pub skeleton: Arc<Skeleton>,
     /// The parser's warnings (unknown keywords and such).
@@ -89,6 +91,14 @@ pub enum AcclaimAssetError {
         /// Nested load error.
         error: Box<LoadDirectError>,
     },
+    /// A `.bvh` file does not parse; the message names the line.
+    #[error("{path}: {error}")]
+    Bvh {
+        /// Asset path.
+        path: String,
+        /// The parse error.
+        error: BvhError,
+    },
     /// The file parses but is not a usable model (a scale that makes a length infinite).
     #[error("{path}: {error}")]
     Model {
@@ -125,11 +135,58 @@ impl AssetLoader for AsfLoader {
             Skeleton::from_asf(&asf, &options)
                 .map_err(|error| AcclaimAssetError::Model { path: path.clone(), error })?,
         );
-        Ok(SkeletonAsset { warnings: asf.warnings.clone(), asf: Arc::new(asf), skeleton })
+        Ok(SkeletonAsset { warnings: asf.warnings.clone(), asf: Some(Arc::new(asf)), skeleton })
     }
 
     fn extensions(&self) -> &[&str] {
         &["asf", "ASF"]
+    }
+}
+
+/// Settings of the `.bvh` loader (also settable in `.meta` files).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct BvhSettings {
+    /// Multiplies offsets and position values.
+    pub scale: f64,
+}
+
+impl Default for BvhSettings {
+    fn default() -> Self {
+        Self { scale: 1.0 }
+    }
+}
+
+/// Loads `.bvh` files into a [`SkeletonAsset`], with the motion as the sub-asset
+/// `FILE.bvh#motion` (at `1 / Frame Time` fps).
+#[derive(Default, TypePath)]
+pub struct BvhLoader;
+
+impl AssetLoader for BvhLoader {
+    type Asset = SkeletonAsset;
+    type Settings = BvhSettings;
+    type Error = AcclaimAssetError;
+
+    async fn load(
+        &self,
+        reader: &mut dyn Reader,
+        settings: &BvhSettings,
+        load_context: &mut LoadContext<'_>,
+    ) -> Result<SkeletonAsset, AcclaimAssetError> {
+        let path = load_context.path().to_string();
+        check_scale(&path, settings.scale)?;
+        let mut bytes = Vec::new();
+        reader.read_to_end(&mut bytes).await?;
+        let bvh = parse_bvh(&bytes).map_err(|error| AcclaimAssetError::Bvh { path: path.clone(), error })?;
+        let options = LoadOptions { scale: settings.scale, ..LoadOptions::default() };
+        let skeleton =
+            bvh.skeleton(&options).map_err(|error| AcclaimAssetError::Model { path: path.clone(), error })?;
+        let motion = MotionAsset { motion: Arc::new(bvh.motion(&options)), warnings: Vec::new() };
+        load_context.add_labeled_asset("motion", motion);
+        Ok(SkeletonAsset { asf: None, skeleton: Arc::new(skeleton), warnings: Vec::new() })
+    }
+
+    fn extensions(&self) -> &[&str] {
+        &["bvh", "BVH"]
     }
 }
 
@@ -200,7 +257,10 @@ impl AssetLoader for AmcLoader {
             .await
             .map_err(|error| AcclaimAssetError::Skeleton { path: path.clone(), error: Box::new(error) })?;
         let SkeletonAsset { asf, skeleton, .. } = loaded.get();
-        let (asf, skeleton): (&Asf, &Skeleton) = (asf, skeleton);
+        let Some(asf) = asf.as_deref() else {
+            return Err(AcclaimAssetError::Settings { path, what: "the skeleton of an .amc must be an .asf" });
+        };
+        let skeleton: &Skeleton = skeleton;
         let amc = parse_amc(&bytes, asf).map_err(|error| AcclaimAssetError::Parse { path: path.clone(), error })?;
         log_warnings(&path, &amc.warnings);
         let options = LoadOptions { scale, frame_rate: settings.frame_rate };

@@ -8,7 +8,10 @@ mod assets;
 mod components;
 mod systems;
 
-pub use assets::{AcclaimAssetError, AmcLoader, AmcSettings, AsfLoader, AsfSettings, MotionAsset, SkeletonAsset};
+pub use assets::{
+    AcclaimAssetError, AmcLoader, AmcSettings, AsfLoader, AsfSettings, BvhLoader, BvhSettings, MotionAsset,
+    SkeletonAsset,
+};
 pub use components::{
     AcclaimCharacter, Bone, BoneDofs, BonePlacement, BoneStiffness, ChainCache, ChainStabilityChanged, CharacterPose,
     CharacterWorld, IkChain, IkChainStatus, IkChains, MotionPlayer, Obstacle, SpawnedSkeleton,
@@ -57,6 +60,7 @@ impl Plugin for AcclaimIkPlugin {
             .init_asset::<MotionAsset>()
             .register_asset_loader(AsfLoader)
             .register_asset_loader(AmcLoader)
+            .register_asset_loader(BvhLoader)
             .register_type::<AcclaimCharacter>()
             .register_type::<CharacterPose>()
             .register_type::<CharacterWorld>()
