@@ -30,8 +30,8 @@
 //! - [`kinematics`]: the skeleton model (built from any source by a
 //!   [`SkeletonBuilder`](kinematics::SkeletonBuilder)), poses, forward kinematics, and
 //!   [`kinematics::ik`] (chains, solvers, limits, obstacles) over plain data;
-//! - [`acclaim`]: the file format (lexer, ASF and AMC readers, typed errors with lines),
-//!   read into the model;
+//! - [`acclaim`] and [`bvh`]: the file formats (readers with typed errors that name the
+//!   line, and writers), read into the model;
 //! - [`ecs`]: Bevy assets, components and systems that copy data in and out of the core.
 //!
 //! The core works without Bevy's ECS too:
