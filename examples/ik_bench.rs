@@ -1,7 +1,7 @@
 //! Solves a set of IK targets and prints one CSV row per target.
 //!
 //! ```text
-//! cargo run --release --example ik_bench -- --asf F.asf --amc F.amc --frame 0 --scale 0.2 \
+//! cargo run --release --example ik_bench -- (--asf F.asf --amc F.amc --frame 0 --scale 0.2 | --gltf F.glb) \
 //!   --start lowerback --end rfingers --targets T.csv [--solver pinv|dls|sdls|transpose] \
 //!   [--tolerance 1e-3] [--max-iterations N] [--box cx cy cz hx hy hz]... [--sphere cx cy cz r]...
 //!   [--no-limits] [--no-clamping-loop] [--pull P] [--no-stiffness] [--poses OUT.csv]
@@ -9,9 +9,11 @@
 //!
 //! `--pull` sets the pull towards the start pose (0 = off), `--no-stiffness` makes every
 //! joint of the chain equally free, and `--poses` writes each solved pose: `id`, then one
-//! column per dof named `bone:channel`, values as an AMC line holds them.
+//! column per dof named `bone:channel`, values as an AMC line holds them. With `--gltf`, the
+//! chain is a node tree's (`--start` an ancestor of `--end`) from the file's rest pose.
 
 use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::gltf_rig::skeleton_from_gltf;
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkMethod, IkSettings, IkSolver, Obstacle, Target};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
 use glam::DVec3;
@@ -20,6 +22,7 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 struct Args {
+    gltf: Option<String>,
     asf: String,
     amc: String,
     frame: usize,
@@ -37,6 +40,7 @@ struct Args {
 fn parse_args() -> Result<Args, String> {
     let raw: Vec<String> = std::env::args().skip(1).collect();
     let mut a = Args {
+        gltf: None,
         asf: String::new(),
         amc: String::new(),
         frame: 0,
@@ -61,6 +65,7 @@ fn parse_args() -> Result<Args, String> {
     while i < raw.len() {
         match raw[i].as_str() {
             "--asf" => a.asf = take(&mut i, 1)?.remove(0),
+            "--gltf" => a.gltf = Some(take(&mut i, 1)?.remove(0)),
             "--amc" => a.amc = take(&mut i, 1)?.remove(0),
             "--frame" => a.frame = take(&mut i, 1)?[0].parse().map_err(|_| "bad --frame")?,
             "--scale" => a.options.scale = num(&take(&mut i, 1)?[0])?,
@@ -101,8 +106,8 @@ fn parse_args() -> Result<Args, String> {
             other => return Err(format!("unknown argument `{other}`")),
         }
     }
-    if a.asf.is_empty() || a.amc.is_empty() || a.targets.is_empty() {
-        return Err("--asf, --amc and --targets are required".into());
+    if a.targets.is_empty() || (a.gltf.is_none() && (a.asf.is_empty() || a.amc.is_empty())) {
+        return Err("--targets and either --gltf or --asf and --amc are required".into());
     }
     if !(a.settings.pull >= 0.0 && a.settings.pull.is_finite()) {
         return Err("--pull must be a number of at least 0".into());
@@ -143,13 +148,31 @@ fn median(v: &mut [f64]) -> f64 {
 fn run() -> Result<(), String> {
     let a = parse_args()?;
     let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
-    let asf = parse_asf(&read(&a.asf)?).map_err(|e| format!("{}: {e}", a.asf))?;
-    let amc = parse_amc(&read(&a.amc)?, &asf).map_err(|e| format!("{}: {e}", a.amc))?;
-    let skeleton = Skeleton::from_asf(&asf, &a.options).map_err(|e| format!("{}: {e}", a.asf))?;
-    let motion = Motion::from_amc(&amc, &skeleton, &a.options);
-    if a.frame >= motion.frame_count() {
-        return Err(format!("--frame {} but the motion has {} frames", a.frame, motion.frame_count()));
-    }
+    // A glTF node tree (at its rest pose, the all-zero pose), or an ASF/AMC frame.
+    let (skeleton, start_pose, angle) = match &a.gltf {
+        Some(path) => {
+            let (skeleton, _) = skeleton_from_gltf(&read(path)?).map_err(|e| format!("{path}: {e}"))?;
+            for name in [&a.start, &a.end] {
+                skeleton.bone_index(name).ok_or(format!("{path}: no node called `{name}`"))?;
+            }
+            let (start, end) = (skeleton.bone_index(&a.start).unwrap(), skeleton.bone_index(&a.end).unwrap());
+            if !skeleton.is_ancestor_or_self(start, end) {
+                return Err(format!("{path}: node `{}` is not an ancestor of `{}`", a.start, a.end));
+            }
+            let rest = vec![0.0; skeleton.dof_count()];
+            (skeleton, rest, 1.0)
+        }
+        None => {
+            let asf = parse_asf(&read(&a.asf)?).map_err(|e| format!("{}: {e}", a.asf))?;
+            let amc = parse_amc(&read(&a.amc)?, &asf).map_err(|e| format!("{}: {e}", a.amc))?;
+            let skeleton = Skeleton::from_asf(&asf, &a.options).map_err(|e| format!("{}: {e}", a.asf))?;
+            let motion = Motion::from_amc(&amc, &skeleton, &a.options);
+            if a.frame >= motion.frame_count() {
+                return Err(format!("--frame {} but the motion has {} frames", a.frame, motion.frame_count()));
+            }
+            (skeleton, motion.frame(a.frame).to_vec(), asf.units.angle.to_radians())
+        }
+    };
     let mut chain = Chain::from_names(&skeleton, &a.start, &a.end).map_err(|e| e.to_string())?;
     if !a.stiffness {
         chain.stiffness.iter_mut().for_each(|s| *s = 0.0);
@@ -169,7 +192,6 @@ fn run() -> Result<(), String> {
             Some((w, path.clone()))
         }
     };
-    let angle = asf.units.angle.to_radians();
     let to_file: Vec<f64> = skeleton
         .bones()
         .iter()
@@ -178,9 +200,9 @@ fn run() -> Result<(), String> {
         })
         .collect();
     let targets = read_targets(&a.targets)?;
-    let start_pose = motion.pose(a.frame);
+
     let mut solver = IkSolver::new();
-    let mut pose = start_pose.values.clone();
+    let mut pose = start_pose.clone();
     println!("id,converged,iterations,final_error,micros,min_clearance");
     let (mut converged, mut iters, mut micros) = (0, Vec::new(), Vec::new());
     for (id, p) in targets.iter().enumerate() {
@@ -188,7 +210,7 @@ fn run() -> Result<(), String> {
         let mut times = Vec::with_capacity(a.repeats);
         let mut status = None;
         for _ in 0..a.repeats {
-            pose.copy_from_slice(&start_pose.values);
+            pose.copy_from_slice(&start_pose);
             let t0 = Instant::now();
             let s = solver
                 .solve(&skeleton, &chain, &target, &mut pose, &a.obstacles, &a.settings)

@@ -61,6 +61,8 @@ pub mod bvh;
 pub mod debug;
 #[cfg(feature = "bevy")]
 pub mod ecs;
+#[cfg(feature = "gltf")]
+pub mod gltf_rig;
 pub mod kinematics;
 #[cfg(feature = "render")]
 pub mod ui;

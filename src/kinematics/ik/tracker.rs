@@ -57,6 +57,7 @@ impl ChainTracker {
     }
 
     /// The last solution of each chain dof, with its sine and cosine, in `chain.dofs` order.
+    #[cfg_attr(not(feature = "bevy"), allow(dead_code))]
     pub(crate) fn solution(&self) -> &[(f64, (f64, f64))] {
         &self.warm
     }
