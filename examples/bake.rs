@@ -149,33 +149,25 @@ fn run() -> Result<(), String> {
         }
         // Beyond the animation held to the limits: where the file's own values leave a dof's
         // limits (CMU's wrists do), the solve holds the dof at its limit, which is not a jump.
-        let offset: Vec<f64> = chain
-            .dofs
-            .iter()
-            .map(|d| {
-                let bone = &skeleton.bones()[d.bone];
-                frame[d.index] - bone.limits[d.index - bone.dof_offset].clamp(animated[d.index])
-            })
-            .collect();
-        let raw_offset: Vec<f64> = chain.dofs.iter().map(|d| frame[d.index] - animated[d.index]).collect();
-        if let Some(last) = &last_raw {
-            worst_raw = raw_offset.iter().zip(last).fold(worst_raw, |w, (a, b): (&f64, &f64)| w.max((a - b).abs()));
+        // Also reported against the file's values as they are.
+        let (mut offset, mut raw) = (Vec::with_capacity(chain.dofs.len()), Vec::with_capacity(chain.dofs.len()));
+        for d in &chain.dofs {
+            let bone = &skeleton.bones()[d.bone];
+            offset.push(frame[d.index] - bone.limits[d.index - bone.dof_offset].clamp(animated[d.index]));
+            raw.push(frame[d.index] - animated[d.index]);
         }
-        last_raw = Some(raw_offset);
-        let jump = last.map_or(0.0, |last| offset.iter().zip(&last).fold(0.0f64, |w, (a, b)| w.max((a - b).abs())));
-        if jump > worst {
-            (worst, worst_at) = (jump, f);
+        let jump = |now: &[f64], before: &Option<Vec<f64>>| {
+            before.as_ref().map_or(0.0, |b| now.iter().zip(b).fold(0.0f64, |w, (x, y)| w.max((x - y).abs())))
+        };
+        let (j, j_raw) = (jump(&offset, &last), jump(&raw, &last_raw));
+        if j > worst {
+            (worst, worst_at) = (j, f);
         }
+        worst_raw = worst_raw.max(j_raw);
+        (last, last_raw) = (Some(offset), Some(raw));
         if a.verbose {
-            println!(
-                "{f},{},{},{:.3e},{:.3}",
-                status.converged as u8,
-                status.iterations,
-                status.error,
-                jump.to_degrees()
-            );
+            println!("{f},{},{},{:.3e},{:.3}", status.converged as u8, status.iterations, status.error, j.to_degrees());
         }
-        last = Some(offset);
     }
     // BVH when the name says so (in model units, after --scale), else AMC in the file's units.
     let text = if a.out.to_ascii_lowercase().ends_with(".bvh") {

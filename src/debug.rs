@@ -66,34 +66,29 @@ fn spawn_bone_meshes(
             }
             commands.entity(entity).insert((HasBoneMesh, Visibility::default()));
             let b = &spawned.skeleton.bones()[i];
-            // A joint offset from its parent's end (BVH, glTF) is drawn on the parent, whose
-            // frame it is fixed in.
-            if let (Some(p), true) = (b.parent, b.offset != bevy::math::DVec3::ZERO) {
-                let parent = &spawned.skeleton.bones()[p];
-                let (from, offset) = ((parent.direction * parent.length).as_vec3(), b.offset.as_vec3());
-                let length = offset.length();
+            // A capsule from `from` along `along`, in the frame of bone entity `on`.
+            let mut capsule = |on: Entity, from: Vec3, along: Vec3| {
+                let length = along.length();
+                if length <= 0.0 {
+                    return;
+                }
                 let radius = visual.radius.min(length * 0.5);
                 let mesh = meshes.add(Capsule3d::new(radius, (length - 2.0 * radius).max(0.0)));
-                let rotation = Quat::from_rotation_arc(Vec3::Y, offset / length);
-                commands.entity(spawned.bones[p]).with_child((
+                commands.entity(on).with_child((
                     Mesh3d(mesh),
                     MeshMaterial3d(visual.material.clone()),
-                    Transform::from_translation(from + offset * 0.5).with_rotation(rotation),
+                    Transform::from_translation(from + along * 0.5)
+                        .with_rotation(Quat::from_rotation_arc(Vec3::Y, along / length)),
                 ));
-            }
-            let length = b.length as f32;
-            if length <= 0.0 {
-                continue;
+            };
+            // A joint offset from its parent's end (BVH, glTF) is drawn on the parent, whose
+            // frame it is fixed in.
+            if let Some(p) = b.parent {
+                let parent = &spawned.skeleton.bones()[p];
+                capsule(spawned.bones[p], (parent.direction * parent.length).as_vec3(), b.offset.as_vec3());
             }
             // The bone's frame is W at its start; the tip is W·direction·length.
-            let dir = b.direction.as_vec3();
-            let radius = visual.radius.min(length * 0.5);
-            let mesh = meshes.add(Capsule3d::new(radius, (length - 2.0 * radius).max(0.0)));
-            commands.entity(entity).with_child((
-                Mesh3d(mesh),
-                MeshMaterial3d(visual.material.clone()),
-                Transform::from_translation(dir * length * 0.5).with_rotation(Quat::from_rotation_arc(Vec3::Y, dir)),
-            ));
+            capsule(entity, Vec3::ZERO, (b.direction * b.length).as_vec3());
         }
     }
 }

@@ -18,10 +18,7 @@ fn walk() -> (Skeleton, Motion, Chain) {
 
 /// In front of the right hand at frame 0, within reach.
 fn reachable(s: &Skeleton, pose: &[f64]) -> Target {
-    let mut world = Vec::new();
-    forward_kinematics(s, pose, &mut world);
-    let hand = world[s.bone_index("rfingers").unwrap()].end;
-    Target::at(hand + DVec3::new(0.0, 0.15, 0.2))
+    Target::at(hand(s, pose) + DVec3::new(0.0, 0.15, 0.2))
 }
 
 fn hand(s: &Skeleton, pose: &[f64]) -> DVec3 {

@@ -170,14 +170,12 @@ impl Bvh {
                         (inv * w.rotation, inv * (w.start - world[p].start) - offset)
                     }
                 };
+                // Rz(a)·Rx(b)·Ry(c): Y applied first, then X, then Z.
+                let [ay, ax, az] = crate::kinematics::euler_angles(zxy, rotation);
                 for c in &j.channels {
                     values.push(match c {
                         C::Xposition | C::Yposition | C::Zposition => t[*c as usize],
-                        _ => {
-                            // Rz(a)·Rx(b)·Ry(c): Y applied first, then X, then Z.
-                            let [ay, ax, az] = crate::kinematics::euler_angles(zxy, rotation);
-                            [ax, ay, az][*c as usize - 3].to_degrees()
-                        }
+                        _ => [ax, ay, az][*c as usize - 3].to_degrees(),
                     });
                 }
             }

@@ -161,6 +161,8 @@ pub(crate) struct SolveScratch {
     obstacles: Vec<CoreObstacle>,
     /// Stability changes found this frame, fired after the parallel loop.
     events: Vec<ChainStabilityChanged>,
+    /// This character's outcomes, one per chain, before they are published.
+    outcomes: Vec<IkStatus>,
 }
 
 /// Chains by skeleton and bone names, built once and shared by every character.
@@ -262,16 +264,8 @@ pub(crate) fn solve_chains(
             }
             let skeleton = &spawned.skeleton;
             cache.entries.resize_with(chains.0.len(), CachedChain::default);
-            // Statuses are written only when one changes, so change detection means something.
-            let n = chains.0.len();
-            if statuses.outcomes.len() != n || statuses.problems.len() != n {
-                statuses.outcomes.resize(n, IkStatus::default());
-                statuses.problems.resize(n, None);
-            }
-            let mut changed = false;
-            let written = statuses.bypass_change_detection();
-            let slots = written.outcomes.iter_mut().zip(written.problems.iter_mut());
-            for ((spec, entry), (written, problem)) in chains.0.iter().zip(cache.entries.iter_mut()).zip(slots) {
+            s.outcomes.clear();
+            for (spec, entry) in chains.0.iter().zip(cache.entries.iter_mut()) {
                 let status = if spec.enabled {
                     let goal = spec.target.and_then(|t| transforms.compute_global_transform(t).ok()).map(|t| {
                         let p = to_local.transform_point3(t.translation()).as_dvec3();
@@ -297,22 +291,9 @@ pub(crate) fn solve_chains(
                     entry.tracker.reset();
                     IkStatus::default()
                 };
-                if !status.same_as(written) || *problem != entry.problem {
-                    *written = status;
-                    problem.clone_from(&entry.problem);
-                    changed = true;
-                }
+                s.outcomes.push(status);
             }
-            if changed {
-                statuses.set_changed();
-            }
-            for (chain, (status, entry)) in statuses.outcomes.iter().zip(cache.entries.iter_mut()).enumerate() {
-                let stable = status.converged;
-                if stable != entry.was_stable {
-                    entry.was_stable = stable;
-                    s.events.push(ChainStabilityChanged { entity, chain, stable });
-                }
-            }
+            publish(entity, &mut statuses, &mut cache.entries, s);
         });
     });
     for s in scratch.iter_mut() {
@@ -337,21 +318,32 @@ fn unplaceable(
     if cache.entries.iter().any(|e| e.problem.as_ref() != Some(&why)) {
         warn!("character {entity}: {why}");
     }
+    s.outcomes.clear();
+    for entry in cache.entries.iter_mut() {
+        entry.tracker.reset();
+        entry.problem = Some(why.clone());
+        s.outcomes.push(IkStatus::INVALID);
+    }
+    publish(entity, statuses, &mut cache.entries, s);
+}
+
+/// Writes each chain's outcome in `s.outcomes` (and its entry's problem) where it changed,
+/// marking `IkChainStatus` changed only then, and queues the stability changes.
+fn publish(entity: Entity, statuses: &mut Mut<IkChainStatus>, entries: &mut [CachedChain], s: &mut SolveScratch) {
+    let n = s.outcomes.len();
     let mut changed = statuses.outcomes.len() != n || statuses.problems.len() != n;
     let written = statuses.bypass_change_detection();
     written.outcomes.resize(n, IkStatus::default());
     written.problems.resize(n, None);
-    for (chain, entry) in cache.entries.iter_mut().enumerate() {
-        entry.tracker.reset();
-        entry.problem = Some(why.clone());
-        if !written.outcomes[chain].same_as(&IkStatus::INVALID) || written.problems[chain] != entry.problem {
-            written.outcomes[chain] = IkStatus::INVALID;
-            written.problems[chain] = entry.problem.clone();
+    for (chain, (status, entry)) in s.outcomes.iter().zip(entries.iter_mut()).enumerate() {
+        if !status.same_as(&written.outcomes[chain]) || written.problems[chain] != entry.problem {
+            written.outcomes[chain] = *status;
+            written.problems[chain].clone_from(&entry.problem);
             changed = true;
         }
-        if entry.was_stable {
-            entry.was_stable = false;
-            s.events.push(ChainStabilityChanged { entity, chain, stable: false });
+        if status.converged != entry.was_stable {
+            entry.was_stable = status.converged;
+            s.events.push(ChainStabilityChanged { entity, chain, stable: status.converged });
         }
     }
     if changed {

@@ -245,16 +245,6 @@ impl SkeletonBuilder {
         self.bones.len() - 1
     }
 
-    /// Number of bones so far.
-    pub fn len(&self) -> usize {
-        self.bones.len()
-    }
-
-    /// Whether only the root is there (never empty: the root is always there).
-    pub fn is_empty(&self) -> bool {
-        false
-    }
-
     /// Checks the hierarchy and values and builds the model. Bone indices are kept; dofs
     /// are laid out in a pose in bone index order.
     pub fn build(self) -> Result<Skeleton, SkeletonError> {

@@ -261,21 +261,22 @@ impl IkSolver {
         let mut iteration = 0;
         self.relax(1.0);
         let pulling = settings.pull > 0.0;
-        let mut gap = if pulling { self.preference_gap(pose) } else { 0.0 };
-        // Once within tolerance, steps that only pull towards the preferred pose.
+        // Once within tolerance, steps that only pull towards the preferred pose: each must
+        // bring the pose closer to it than `gap`, measured when the polish starts.
         let mut polish = 0;
+        let mut gap = 0.0;
         loop {
             let reached = error <= settings.tolerance;
             if reached {
                 status.converged = true;
                 status.reason = StopReason::Converged;
-                let polishing = iteration == polish;
-                if !pulling
-                    || !polishing
-                    || polish >= POLISH_ITERATIONS
-                    || gap <= 1e-12
-                    || iteration >= settings.max_iterations
-                {
+                // (Only a solve that starts within tolerance polishes.)
+                let polishing = pulling && iteration == polish && polish < POLISH_ITERATIONS;
+                if !polishing || iteration >= settings.max_iterations {
+                    break;
+                }
+                gap = self.preference_gap(pose);
+                if gap <= 1e-12 {
                     break;
                 }
                 polish += 1;
@@ -319,10 +320,10 @@ impl IkSolver {
                     self.update_world(skeleton, pose);
                     let (e, m) = self.evaluate();
                     let c = self.clearance(obstacles, margin, false);
-                    let g = if pulling { self.preference_gap(pose) } else { 0.0 };
                     // Short of the goal a step must bring it closer; at the goal it must stay
                     // there and come closer to the preferred pose.
-                    let better = if reached { e <= settings.tolerance && g < gap } else { m < merit };
+                    let better =
+                        if reached { e <= settings.tolerance && self.preference_gap(pose) < gap } else { m < merit };
                     if better && m.is_finite() && c >= clearance.min(0.0) {
                         // Fallback steps make slow progress: they count towards a stall.
                         let slow = merit - m < 0.1 * settings.tolerance || method != settings.method;
@@ -337,10 +338,7 @@ impl IkSolver {
                         if !reached && m > RELAX_BELOW * merit {
                             self.relax(0.5 * self.relax_factor);
                         }
-                        (error, merit, clearance, gap) = (e, m, c, g);
-                        if pulling {
-                            gap = self.preference_gap(pose);
-                        }
+                        (error, merit, clearance) = (e, m, c);
                         status.min_clearance = status.min_clearance.min(c);
                         accepted = true;
                         break;
