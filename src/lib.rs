@@ -76,7 +76,7 @@ pub mod prelude {
     pub use crate::ecs::{
         AcclaimCharacter, AcclaimIkPlugin, AcclaimIkSystems, AmcSettings, AsfSettings, Bone, BoneDofs, BonePlacement,
         BoneStiffness, BvhSettings, ChainStabilityChanged, CharacterPose, CharacterWorld, IkChain, IkChainStatus,
-        IkChains, MotionAsset, MotionPlayer, Obstacle, SkeletonAsset, SpawnedSkeleton,
+        IkChains, IkRig, MotionAsset, MotionPlayer, Obstacle, RigJoints, SkeletonAsset, SpawnedSkeleton,
     };
     // The core's settings, outcome and shapes, the same types the components hold.
     pub use crate::kinematics::ik::{IkMethod, IkSettings, IkStatus, Shape, StopReason};

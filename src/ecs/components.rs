@@ -130,6 +130,9 @@ pub struct IkChain {
     /// Stiffness of named bones of the chain, over the defaults by body region
     /// ([`BodyRegion`](crate::kinematics::ik::BodyRegion)): 0 moves freely, 1 not at all.
     pub stiffness: Vec<BoneStiffness>,
+    /// On an [`IkRig`](super::IkRig): the start and end joint entities, used instead of
+    /// `start` and `end`.
+    pub joints: Option<[Entity; 2]>,
 }
 
 /// A bone's stiffness in a chain, in `[0, 1]`.
@@ -154,6 +157,7 @@ impl Default for IkChain {
             enabled: true,
             weight: 1.0,
             stiffness: Vec::new(),
+            joints: None,
         }
     }
 }
@@ -162,6 +166,12 @@ impl IkChain {
     /// A chain from `start` to `end` reaching for `target`, with default settings.
     pub fn new(start: impl Into<String>, end: impl Into<String>, target: Entity) -> Self {
         Self { start: start.into(), end: end.into(), target: Some(target), ..Self::default() }
+    }
+
+    /// A chain of an [`IkRig`](super::IkRig) from joint entity `start` to joint entity `end`
+    /// reaching for `target`.
+    pub fn between(start: Entity, end: Entity, target: Entity) -> Self {
+        Self { joints: Some([start, end]), ..Self::new("", "", target) }
     }
 
     /// The chain blended over the animation by `weight` (0 is pure animation).

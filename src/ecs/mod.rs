@@ -6,12 +6,14 @@
 
 mod assets;
 mod components;
+mod rig;
 mod systems;
 
 pub use assets::{
     AcclaimAssetError, AmcLoader, AmcSettings, AsfLoader, AsfSettings, BvhLoader, BvhSettings, MotionAsset,
     SkeletonAsset,
 };
+pub use rig::{IkRig, RigJoints};
 pub use components::{
     AcclaimCharacter, Bone, BoneDofs, BonePlacement, BoneStiffness, ChainCache, ChainStabilityChanged, CharacterPose,
     CharacterWorld, IkChain, IkChainStatus, IkChains, MotionPlayer, Obstacle, SpawnedSkeleton,
@@ -71,6 +73,7 @@ impl Plugin for AcclaimIkPlugin {
             .register_type::<IkChainStatus>()
             .register_type::<Obstacle>()
             .register_type::<MotionPlayer>()
+            .register_type::<IkRig>()
             .configure_sets(
                 self.schedule,
                 (
@@ -80,12 +83,16 @@ impl Plugin for AcclaimIkPlugin {
                     AcclaimIkSystems::Sync,
                 )
                     .chain()
+                    // Over Bevy's animation (an empty set without it), before propagation.
+                    .after(bevy::app::AnimationSystems)
                     .before(TransformSystems::Propagate),
             )
             .add_systems(
                 self.schedule,
                 (
                     (
+                        rig::build_rigs,
+                        rig::read_rigs,
                         systems::spawn_characters,
                         systems::apply_bone_edits,
                         systems::play_motions,
@@ -95,7 +102,7 @@ impl Plugin for AcclaimIkPlugin {
                         .in_set(AcclaimIkSystems::Playback),
                     systems::solve_chains.in_set(AcclaimIkSystems::Solve),
                     systems::forward_characters.in_set(AcclaimIkSystems::Forward),
-                    systems::sync_bones.in_set(AcclaimIkSystems::Sync),
+                    (systems::sync_bones, rig::write_rigs).in_set(AcclaimIkSystems::Sync),
                 ),
             );
     }

@@ -4,6 +4,7 @@
 
 use super::assets::{MotionAsset, SkeletonAsset};
 use super::components::*;
+use super::rig::RigJoints;
 use crate::kinematics::ik::{Chain, IkError, IkSolver, IkStatus, Obstacle as CoreObstacle, Target};
 use crate::kinematics::{BoneWorld, Skeleton, TrigCache, forward_kinematics_cached};
 use bevy::math::{DQuat, DVec3};
@@ -200,6 +201,7 @@ pub(crate) fn solve_chains(
         &mut IkChainStatus,
         &mut ChainCache,
         &SpawnedSkeleton,
+        Option<&RigJoints>,
     )>,
     // This frame's transforms (propagation runs after these sets), from `Transform`s and parents.
     transforms: TransformHelper,
@@ -231,7 +233,7 @@ pub(crate) fn solve_chains(
         current.push(world);
     }
     let world_obstacles = &*current;
-    characters.par_iter_mut().for_each(|(entity, mut pose, chains, mut statuses, mut cache, spawned)| {
+    characters.par_iter_mut().for_each(|(entity, mut pose, chains, mut statuses, mut cache, spawned, rig)| {
         let Ok(gt) = transforms.compute_global_transform(entity) else {
             // No solve this frame (and the next must not replay an old answer): say why.
             scratch.scope(|s| unplaceable(entity, chains, &mut statuses, &mut cache, s));
@@ -272,7 +274,9 @@ pub(crate) fn solve_chains(
                         // The rotation is only decomposed when the chain matches it.
                         (p, spec.match_rotation.then(|| inv_rot * t.rotation().as_dquat()))
                     });
-                    let (status, problem) = match solve_one(skeleton, spec, entry, goal, &mut pose, &library, s) {
+                    let names = bone_names(spec, rig);
+                    let solved = names.and_then(|n| solve_one(skeleton, spec, n, entry, goal, &mut pose, &library, s));
+                    let (status, problem) = match solved {
                         Ok(status) => (status, None),
                         Err(problem) => {
                             entry.tracker.reset();
@@ -351,10 +355,21 @@ fn publish(entity: Entity, statuses: &mut Mut<IkChainStatus>, entries: &mut [Cac
     }
 }
 
+/// The chain's start and end bone names: its own, or those of its joint entities on a rig.
+fn bone_names<'a>(spec: &'a IkChain, rig: Option<&'a RigJoints>) -> Result<(&'a str, &'a str), IkError> {
+    let Some(joints) = spec.joints else { return Ok((&spec.start, &spec.end)) };
+    let name = |e: Entity| {
+        rig.and_then(|r| r.name_of(e)).ok_or_else(|| IkError::UnknownBone(format!("entity {e} (not a joint of this rig)")))
+    };
+    Ok((name(joints[0])?, name(joints[1])?))
+}
+
 /// Solves one chain over the pose, or says why it cannot.
+#[allow(clippy::too_many_arguments)]
 fn solve_one(
     skeleton: &Skeleton,
     spec: &IkChain,
+    (start, end): (&str, &str),
     entry: &mut CachedChain,
     goal: Option<(DVec3, Option<DQuat>)>,
     pose: &mut CharacterPose,
@@ -362,10 +377,10 @@ fn solve_one(
     s: &mut SolveScratch,
 ) -> Result<IkStatus, IkError> {
     // (A chain that does not resolve stays `None` until its names or skeleton change.)
-    if entry.skeleton != skeleton.uid() || entry.names.0 != spec.start || entry.names.1 != spec.end {
+    if entry.skeleton != skeleton.uid() || entry.names.0 != start || entry.names.1 != end {
         entry.skeleton = skeleton.uid();
-        entry.names = (spec.start.clone(), spec.end.clone());
-        (entry.chain, entry.unresolved) = match library.get(skeleton, &spec.start, &spec.end) {
+        entry.names = (start.to_string(), end.to_string());
+        (entry.chain, entry.unresolved) = match library.get(skeleton, start, end) {
             Ok(chain) => (Some(chain), None),
             Err(why) => (None, Some(why)),
         };
