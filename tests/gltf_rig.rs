@@ -6,6 +6,9 @@ use bevy_acclaim_ik::kinematics::forward_kinematics;
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Target};
 use glam::{DMat4, DQuat, DVec3};
 
+#[path = "support/random_gltf.rs"]
+mod random_gltf;
+
 const ARM: &str = r#"{
   "asset": {"version": "2.0"},
   "scene": 0,
@@ -71,25 +74,109 @@ fn bad_files_name_the_node() {
     assert!(matches!(skeleton_from_gltf(b"not json"), Err(GltfError::Parse(_))));
 }
 
+/// Random hierarchies of our own: the reader and forward pass match the generator's own
+/// matrices at random poses, and the solver reaches what the chain can reach, and never
+/// calls an unreachable target converged. (Speed: `examples/gltf_bench.rs`.)
+#[test]
+fn random_hierarchies_match_their_matrices_and_solve() {
+    let (mut reachable, mut solved) = (0, 0);
+    let mut solver = IkSolver::new();
+    for seed in 0..60 {
+        let g = random_gltf::generate(seed, 12);
+        let (s, bone_of) = skeleton_from_gltf(g.json.as_bytes()).unwrap();
+        let chain = Chain::from_names(&s, g.start_name(), g.end_name()).unwrap();
+        // The moving joints and the end's own (which turns only the end's frame).
+        assert_eq!(chain.dofs.len(), 3 * (g.moving.len() + 1), "hierarchy {seed}");
+        // FK at a random pose against the generator's matrices: local = rest·Rz·Ry·Rx.
+        let mut pose = vec![0.0; s.dof_count()];
+        for (k, v) in pose.iter_mut().enumerate() {
+            *v = (((seed as usize * 31 + k * 17) % 97) as f64 / 97.0 - 0.5) * 2.5;
+        }
+        let extra: Vec<DQuat> = bone_of
+            .iter()
+            .map(|b| {
+                let b = &s.bones()[b.unwrap()];
+                let v = &pose[b.dof_offset..b.dof_offset + 3];
+                DQuat::from_euler(glam::EulerRot::ZYX, v[2], v[1], v[0])
+            })
+            .collect();
+        let mut world = Vec::new();
+        forward_kinematics(&s, &pose, &mut world);
+        for (node, m) in g.world(&extra).iter().enumerate() {
+            let bone = bone_of[node].unwrap();
+            let scale = m.x_axis.truncate().length();
+            assert!((world[bone].start - m.w_axis.truncate()).length() < 1e-9, "hierarchy {seed} node {node}");
+            let r = glam::DMat3::from_mat4(*m) * (1.0 / scale);
+            assert!((world[bone].rotation - r).abs().to_cols_array().iter().all(|d| *d < 1e-9), "hierarchy {seed} node {node}: {} vs {r} scale {scale}", world[bone].rotation);
+        }
+        let rest = vec![0.0; s.dof_count()];
+        let settings = IkSettings::default();
+        for (goals, can_reach) in [(&g.reachable, true), (&g.unreachable, false)] {
+            for &p in goals {
+                let mut pose = rest.clone();
+                let status = solver.solve(&s, &chain, &Target::at(p), &mut pose, &[], &settings).unwrap();
+                assert!(status.error.is_finite(), "hierarchy {seed}: {status:?}");
+                if !can_reach {
+                    assert!(!status.converged, "hierarchy {seed}: unreachable {p} reported converged");
+                    continue;
+                }
+                reachable += 1;
+                if status.converged {
+                    solved += 1;
+                    forward_kinematics(&s, &pose, &mut world);
+                    let reached = world[chain.end].start.distance(p);
+                    assert!(reached <= settings.tolerance * (1.0 + 1e-9), "hierarchy {seed}: {reached}");
+                }
+            }
+        }
+    }
+    assert!(solved as f64 >= 0.99 * reachable as f64, "{solved} of {reachable}");
+}
+
+/// Reachable targets for `chain`: where its end is with the chain's joints turned at random.
+fn bent_targets(s: &bevy_acclaim_ik::kinematics::Skeleton, chain: &Chain, count: usize, seed: u64) -> Vec<DVec3> {
+    let mut state = seed;
+    let mut next = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut world = Vec::new();
+    (0..count)
+        .map(|_| {
+            let mut pose = vec![0.0; s.dof_count()];
+            for d in &chain.dofs {
+                pose[d.index] = (next() - 0.5) * 2.0;
+            }
+            forward_kinematics(s, &pose, &mut world);
+            world[chain.end].start
+        })
+        .collect()
+}
+
 #[test]
 #[ignore = "needs ../shared (the glTF sample fox)"]
-fn the_fox_loads_and_its_chains_solve() {
+fn the_fox_chains_reach_99_percent_of_reachable_targets() {
     let (s, _) = skeleton_from_gltf(&std::fs::read("../shared/gltf/Fox.glb").unwrap()).unwrap();
-    for (start, end) in
-        [("b_Spine01_02", "b_Head_05"), ("b_RightLeg01_019", "b_RightFoot02_022"), ("b_Tail01_012", "b_Tail03_014")]
-    {
+    let chains = [
+        ("b_Spine01_02", "b_Head_05"),
+        ("b_RightLeg01_019", "b_RightFoot02_022"),
+        ("b_LeftUpperArm_09", "b_LeftHand_011"),
+        ("b_Tail01_012", "b_Tail03_014"),
+        ("b_Hip_01", "b_RightHand_08"),
+    ];
+    let mut solver = IkSolver::new();
+    let settings = IkSettings::default();
+    for (k, (start, end)) in chains.into_iter().enumerate() {
         let chain = Chain::from_names(&s, start, end).unwrap_or_else(|e| panic!("{start} → {end}: {e}"));
-        let rest = vec![0.0; s.dof_count()];
-        let mut bent = rest.clone();
-        for d in &chain.dofs {
-            bent[d.index] = 0.25 * ((d.index * 7) as f64).sin();
+        let targets = bent_targets(&s, &chain, 300, k as u64 + 1);
+        let mut solved = 0;
+        for &p in &targets {
+            let mut pose = vec![0.0; s.dof_count()];
+            let status = solver.solve(&s, &chain, &Target::at(p), &mut pose, &[], &settings).unwrap();
+            assert!(status.error.is_finite());
+            solved += status.converged as usize;
         }
-        let mut world = Vec::new();
-        forward_kinematics(&s, &bent, &mut world);
-        let mut pose = rest.clone();
-        let tol = IkSettings { tolerance: 1e-2, ..IkSettings::default() };
-        let status =
-            IkSolver::new().solve(&s, &chain, &Target::at(world[chain.end].start), &mut pose, &[], &tol).unwrap();
-        assert!(status.converged, "{start} → {end}: {status:?}");
+        println!("fox {start} → {end}: {solved} of {}", targets.len());
+        assert!(solved * 100 >= 99 * targets.len(), "{start} → {end}: {solved} of {}", targets.len());
     }
 }

@@ -623,3 +623,8 @@ impl IkSolver {
 #[cfg(test)]
 #[path = "../../../tests/support/random_acclaim.rs"]
 mod random_acclaim;
+
+/// Random glTF hierarchies of the project's own, for the tests below.
+#[cfg(all(test, feature = "gltf"))]
+#[path = "../../../tests/support/random_gltf.rs"]
+mod random_gltf;

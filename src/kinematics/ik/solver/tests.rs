@@ -73,10 +73,23 @@ fn jacobian_matches_central_differences() {
             (std::fs::read(format!("{root}/{asf}")).unwrap(), std::fs::read(format!("{root}/{amc}")).unwrap(), named)
         })
         .chain(generated.iter().map(|g| (g.asf.clone().into_bytes(), g.amc.clone().into_bytes(), vec![])));
-    for (asf, amc, named) in files {
+    let models = files.map(|(asf, amc, named)| {
         let (s, m) = load_bytes(&asf, &amc);
-        let mut pairs: Vec<(usize, usize)> =
+        let base = m.frame(0).to_vec();
+        let pairs: Vec<(usize, usize)> =
             named.iter().map(|(a, b)| (s.bone_index(a).unwrap(), s.bone_index(b).unwrap())).collect();
+        (s, base, pairs)
+    });
+    // Ball joints about rotated, scaled rest frames: random glTF hierarchies.
+    #[cfg(feature = "gltf")]
+    let models = models.chain((0..6).map(|seed| {
+        let g = random_gltf::generate(seed, 0);
+        let (s, _) = crate::gltf_rig::skeleton_from_gltf(g.json.as_bytes()).unwrap();
+        let base = vec![0.0; s.dof_count()];
+        let pairs = vec![(s.bone_index(g.start_name()).unwrap(), s.bone_index(g.end_name()).unwrap())];
+        (s, base, pairs)
+    }));
+    for (s, base, mut pairs) in models {
         if pairs.is_empty() {
             // Random bone pairs, both ancestor chains and chains through a common ancestor.
             let n = s.bones().len();
@@ -89,7 +102,7 @@ fn jacobian_matches_central_differences() {
                 continue;
             };
             for _ in 0..3 {
-                let pose = random_pose(&s, m.frame(0), &mut rng);
+                let pose = random_pose(&s, &base, &mut rng);
                 let mut solver = IkSolver::new();
                 let target = Target::at(DVec3::ZERO);
                 solver.prepare(&s, std::slice::from_ref(&chain), std::slice::from_ref(&target), false);
