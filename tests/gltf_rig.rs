@@ -107,7 +107,11 @@ fn random_hierarchies_match_their_matrices_and_solve() {
             let scale = m.x_axis.truncate().length();
             assert!((world[bone].start - m.w_axis.truncate()).length() < 1e-9, "hierarchy {seed} node {node}");
             let r = glam::DMat3::from_mat4(*m) * (1.0 / scale);
-            assert!((world[bone].rotation - r).abs().to_cols_array().iter().all(|d| *d < 1e-9), "hierarchy {seed} node {node}: {} vs {r} scale {scale}", world[bone].rotation);
+            assert!(
+                (world[bone].rotation - r).abs().to_cols_array().iter().all(|d| *d < 1e-9),
+                "hierarchy {seed} node {node}: {} vs {r} scale {scale}",
+                world[bone].rotation
+            );
         }
         let rest = vec![0.0; s.dof_count()];
         let settings = IkSettings::default();

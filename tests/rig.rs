@@ -12,7 +12,13 @@ use std::time::Duration;
 
 fn app() -> App {
     let mut app = App::new();
-    app.add_plugins((MinimalPlugins, AssetPlugin::default(), TransformPlugin, AnimationPlugin, AcclaimIkPlugin::default()));
+    app.add_plugins((
+        MinimalPlugins,
+        AssetPlugin::default(),
+        TransformPlugin,
+        AnimationPlugin,
+        AcclaimIkPlugin::default(),
+    ));
     app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)));
     app
 }
@@ -137,7 +143,9 @@ fn renamed_despawned_and_reparented_joints_get_a_status() {
     let goal = reachable_target(&mut app, &mut Lcg(3));
     let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
     let (rig, joints) = spawn_hierarchy(app.world_mut(), "rig");
-    app.world_mut().entity_mut(rig).insert((IkRig::default(), IkChains(vec![IkChain::new("shoulder", "hand", target)])));
+    app.world_mut()
+        .entity_mut(rig)
+        .insert((IkRig::default(), IkChains(vec![IkChain::new("shoulder", "hand", target)])));
     let converged = |app: &App| status(app, rig).0.is_some_and(|s| s.converged);
     app.update();
     assert!(converged(&app));
@@ -172,8 +180,9 @@ fn target_id(root: &str, i: usize) -> AnimationTargetId {
     while let Some(p) = layout()[*path.last().unwrap()].1 {
         path.push(p);
     }
-    let names: Vec<Name> =
-        std::iter::once(Name::new(root.to_string())).chain(path.iter().rev().map(|&k| Name::new(layout()[k].0))).collect();
+    let names: Vec<Name> = std::iter::once(Name::new(root.to_string()))
+        .chain(path.iter().rev().map(|&k| Name::new(layout()[k].0)))
+        .collect();
     AnimationTargetId::from_names(names.iter())
 }
 
@@ -184,10 +193,16 @@ fn clip(root: &str) -> AnimationClip {
     let elbow = layout()[index("elbow")].2.rotation;
     let turns = [0.0, 0.6, 1.2, 0.4, 0.0].map(|a| elbow * Quat::from_rotation_z(a));
     let curve = UnevenSampleAutoCurve::new(times.into_iter().zip(turns)).unwrap();
-    clip.add_curve_to_target(target_id(root, index("elbow")), AnimatableCurve::new(animated_field!(Transform::rotation), curve));
+    clip.add_curve_to_target(
+        target_id(root, index("elbow")),
+        AnimatableCurve::new(animated_field!(Transform::rotation), curve),
+    );
     let hips = [0.0, 0.1, 0.0, -0.1, 0.0].map(|d| Vec3::new(0.0, 1.0 + d, d));
     let curve = UnevenSampleAutoCurve::new(times.into_iter().zip(hips)).unwrap();
-    clip.add_curve_to_target(target_id(root, index("hips")), AnimatableCurve::new(animated_field!(Transform::translation), curve));
+    clip.add_curve_to_target(
+        target_id(root, index("hips")),
+        AnimatableCurve::new(animated_field!(Transform::translation), curve),
+    );
     clip
 }
 

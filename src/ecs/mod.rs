@@ -13,11 +13,11 @@ pub use assets::{
     AcclaimAssetError, AmcLoader, AmcSettings, AsfLoader, AsfSettings, BvhLoader, BvhSettings, MotionAsset,
     SkeletonAsset,
 };
-pub use rig::{IkRig, RigJoints};
 pub use components::{
     AcclaimCharacter, Bone, BoneDofs, BonePlacement, BoneStiffness, ChainCache, ChainStabilityChanged, CharacterPose,
     CharacterWorld, IkChain, IkChainStatus, IkChains, MotionPlayer, Obstacle, SpawnedSkeleton,
 };
+pub use rig::{IkRig, RigJoints};
 
 use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;

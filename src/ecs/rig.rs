@@ -122,7 +122,8 @@ fn build(root: Entity, joints: &JointQuery, children: &Query<Ref<Children>>) -> 
                 return Err(format!("joint `{label}`: its transform is not finite"));
             }
             let rest = DMat3::from_quat(t.rotation.as_dquat().normalize());
-            let spec = BoneSpec::ball(label.clone(), t.translation.as_dvec3() * scale, rest).with_dofs(&TRANSLATED_BALL);
+            let spec =
+                BoneSpec::ball(label.clone(), t.translation.as_dvec3() * scale, rest).with_dofs(&TRANSLATED_BALL);
             let index = builder.add(bone, spec);
             debug_assert_eq!(index, rig.len());
             rig.push(RigJoint {
@@ -211,7 +212,10 @@ pub(crate) fn read_rigs(mut rigs: Query<(&RigJoints, &SpawnedSkeleton, &mut Char
 }
 
 /// Writes the rotation of every rig joint the chains moved into its `Transform`.
-pub(crate) fn write_rigs(rigs: Query<(&RigJoints, &SpawnedSkeleton, &CharacterPose)>, mut joints: Query<&mut Transform>) {
+pub(crate) fn write_rigs(
+    rigs: Query<(&RigJoints, &SpawnedSkeleton, &CharacterPose)>,
+    mut joints: Query<&mut Transform>,
+) {
     for (rig, spawned, pose) in &rigs {
         if pose.values.len() != spawned.skeleton.dof_count() || pose.animated.len() != pose.values.len() {
             continue;

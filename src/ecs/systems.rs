@@ -359,7 +359,8 @@ fn publish(entity: Entity, statuses: &mut Mut<IkChainStatus>, entries: &mut [Cac
 fn bone_names<'a>(spec: &'a IkChain, rig: Option<&'a RigJoints>) -> Result<(&'a str, &'a str), IkError> {
     let Some(joints) = spec.joints else { return Ok((&spec.start, &spec.end)) };
     let name = |e: Entity| {
-        rig.and_then(|r| r.name_of(e)).ok_or_else(|| IkError::UnknownBone(format!("entity {e} (not a joint of this rig)")))
+        rig.and_then(|r| r.name_of(e))
+            .ok_or_else(|| IkError::UnknownBone(format!("entity {e} (not a joint of this rig)")))
     };
     Ok((name(joints[0])?, name(joints[1])?))
 }

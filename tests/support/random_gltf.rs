@@ -72,7 +72,11 @@ impl GeneratedGltf {
     pub fn world(&self, extra: &[DQuat]) -> Vec<DMat4> {
         let mut out: Vec<DMat4> = Vec::with_capacity(self.nodes.len());
         for (i, n) in self.nodes.iter().enumerate() {
-            let local = DMat4::from_scale_rotation_translation(DVec3::splat(n.scale), n.rotation.normalize() * extra[i], n.translation);
+            let local = DMat4::from_scale_rotation_translation(
+                DVec3::splat(n.scale),
+                n.rotation.normalize() * extra[i],
+                n.translation,
+            );
             out.push(match n.parent {
                 Some(p) => out[p] * local,
                 None => local,
@@ -133,7 +137,8 @@ pub fn generate(seed: u64, targets: usize) -> GeneratedGltf {
             at = add(&mut rng, &mut nodes, Some(at), (0.1, 0.8));
         }
     }
-    let mut g = GeneratedGltf { json: String::new(), nodes, moving, end, reachable: Vec::new(), unreachable: Vec::new() };
+    let mut g =
+        GeneratedGltf { json: String::new(), nodes, moving, end, reachable: Vec::new(), unreachable: Vec::new() };
     g.json = to_json(&g.nodes);
     let rest = vec![DQuat::IDENTITY; g.nodes.len()];
     let world = g.world(&rest);
@@ -160,9 +165,13 @@ fn to_json(nodes: &[Node]) -> String {
     out += &format!("\"scenes\":[{{\"nodes\":[{}]}}],\"nodes\":[", roots.join(","));
     for (i, n) in nodes.iter().enumerate() {
         let q = n.rotation.as_quat();
-        let children: Vec<String> = (0..nodes.len()).filter(|&c| nodes[c].parent == Some(i)).map(|c| c.to_string()).collect();
+        let children: Vec<String> =
+            (0..nodes.len()).filter(|&c| nodes[c].parent == Some(i)).map(|c| c.to_string()).collect();
+        let children =
+            if children.is_empty() { String::new() } else { format!(",\"children\":[{}]", children.join(",")) };
+        let scale = n.scale as f32;
         out += &format!(
-            "{}{{\"name\":\"{}\",\"translation\":{},\"rotation\":[{:?},{:?},{:?},{:?}],\"scale\":{}{}}}",
+            "{}{{\"name\":\"{}\",\"translation\":{},\"rotation\":[{:?},{:?},{:?},{:?}],\"scale\":[{scale:?},{scale:?},{scale:?}]{children}}}",
             if i == 0 { "" } else { "," },
             n.name,
             v(n.translation),
@@ -170,8 +179,6 @@ fn to_json(nodes: &[Node]) -> String {
             q.y,
             q.z,
             q.w,
-            format!("[{0:?},{0:?},{0:?}]", n.scale as f32),
-            if children.is_empty() { String::new() } else { format!(",\"children\":[{}]", children.join(",")) }
         );
     }
     out + "]}"
