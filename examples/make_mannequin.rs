@@ -13,5 +13,8 @@ fn main() -> std::io::Result<()> {
         std::fs::write(path, &text)?;
         println!("wrote {path} ({} bytes)", text.len());
     }
+    let glb = mannequin::glb();
+    std::fs::write(mannequin::GLB, &glb)?;
+    println!("wrote {} ({} bytes)", mannequin::GLB, glb.len());
     Ok(())
 }

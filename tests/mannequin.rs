@@ -161,3 +161,75 @@ fn motions_loop_without_a_jump() {
     let speed = (m.frame(n)[2] - m.frame(0)[2]) / (n as f64 / mannequin::FRAME_RATE);
     assert!((0.9..1.5).contains(&speed), "walks at {speed} m/s");
 }
+
+#[test]
+fn the_skinned_mannequin_is_the_generators_output_with_a_skin_a_mesh_and_animations() {
+    let glb = mannequin::glb();
+    assert!(std::fs::read(mannequin::GLB).unwrap() == glb, "{} is not what make_mannequin writes", mannequin::GLB);
+    let file = gltf::Gltf::from_slice(&glb).expect("a valid glTF binary");
+    let buffers = [file.blob.clone().expect("a binary chunk")];
+    let doc = file.document;
+    let (_, skeleton, walk) = load("walk");
+    // One joint per bone, in bone order, named as the bones.
+    let skin = doc.skins().next().expect("a skin");
+    let joints: Vec<gltf::Node> = skin.joints().collect();
+    assert_eq!(joints.len(), skeleton.bones().len());
+    for (j, b) in joints.iter().zip(skeleton.bones()) {
+        assert_eq!(j.name(), Some(b.name.as_str()));
+    }
+    // A closed skinned mesh of at least 5k triangles, weights summing to one.
+    let mesh = doc.meshes().next().expect("a mesh");
+    let primitive = mesh.primitives().next().unwrap();
+    let reader = primitive.reader(|b| Some(&buffers[b.index()][..]));
+    let triangles = reader.read_indices().unwrap().into_u32().count() / 3;
+    assert!(triangles >= 5000, "{triangles} triangles");
+    let weights: Vec<[f32; 4]> = reader.read_weights(0).unwrap().into_f32().collect();
+    let influences: Vec<[u16; 4]> = reader.read_joints(0).unwrap().into_u16().collect();
+    assert_eq!(weights.len(), reader.read_positions().unwrap().count());
+    assert!(weights.iter().all(|w| (w.iter().sum::<f32>() - 1.0).abs() < 1e-6));
+    // Smooth: some vertices share their weight between two joints.
+    let blended = weights.iter().filter(|w| w[1] > 0.1).count();
+    assert!(blended * 5 > weights.len(), "{blended} of {} vertices blend two joints", weights.len());
+    assert!(influences.iter().flatten().all(|&j| (j as usize) < joints.len()));
+
+    // The walk animation, sampled at its keys and composed node by node, puts every joint
+    // where the forward pass of the AMC frame does.
+    let animation = doc.animations().find(|a| a.name() == Some("walk")).expect("a walk");
+    assert!(doc.animations().any(|a| a.name() == Some("idle")));
+    let key = 10;
+    let mut rotation = vec![None; doc.nodes().count()];
+    let mut translation = vec![None; doc.nodes().count()];
+    let mut time = 0.0;
+    for channel in animation.channels() {
+        let reader = channel.reader(|b| Some(&buffers[b.index()][..]));
+        time = reader.read_inputs().unwrap().nth(key).unwrap();
+        let node = channel.target().node().index();
+        match reader.read_outputs().unwrap() {
+            gltf::animation::util::ReadOutputs::Rotations(r) => rotation[node] = r.into_f32().nth(key),
+            gltf::animation::util::ReadOutputs::Translations(mut t) => translation[node] = t.nth(key),
+            _ => {}
+        }
+    }
+    let frame = (time as f64 * walk.frame_rate).round() as usize;
+    let fk = world(&skeleton, walk.frame(frame));
+    let mut placed = vec![glam::DMat4::IDENTITY; doc.nodes().count()];
+    let mut stack = vec![(doc.default_scene().unwrap().nodes().next().unwrap(), glam::DMat4::IDENTITY)];
+    while let Some((node, parent)) = stack.pop() {
+        let (t, r, _) = node.transform().decomposed();
+        let t = translation[node.index()].unwrap_or(t);
+        let r = rotation[node.index()].unwrap_or(r);
+        let local = glam::DMat4::from_rotation_translation(
+            glam::Quat::from_array(r).as_dquat().normalize(),
+            glam::Vec3::from_array(t).as_dvec3(),
+        );
+        placed[node.index()] = parent * local;
+        stack.extend(node.children().map(|c| (c, parent * local)));
+    }
+    for (j, b) in joints.iter().zip(&fk) {
+        let p = placed[j.index()].w_axis.truncate() - DVec3::Y * mannequin::skinned::ROOT_HEIGHT;
+        assert!((p - b.start).length() < 1e-5, "{:?}: {p} vs {}", j.name(), b.start);
+    }
+    // Tips below the leaf bones, for chains that reach with the fingertips.
+    let (rig, _) = bevy_acclaim_ik::gltf_rig::skeleton_from_gltf(&glb).unwrap();
+    bevy_acclaim_ik::kinematics::ik::Chain::from_names(&rig, "lowerback", "rfingers_end").unwrap();
+}

@@ -9,6 +9,7 @@
 #![allow(dead_code)]
 
 pub mod features;
+pub mod skinned;
 
 use bevy_acclaim_ik::kinematics::AxisOrder;
 use bevy_acclaim_ik::kinematics::{axis_rotation, euler, euler_angles};
@@ -443,4 +444,12 @@ pub fn files() -> Vec<(&'static str, String)> {
         ("fuzz/seeds/amc/walk_head.amc", head_frames(&walk_amc(), 3)),
         ("fuzz/seeds/amc/idle_head.amc", head_frames(&idle_amc(), 2)),
     ]
+}
+
+/// Where `make_mannequin` writes [`glb`].
+pub const GLB: &str = "assets/mannequin/mannequin.glb";
+
+/// `mannequin.glb`: the skinned mannequin with its motions as animations.
+pub fn glb() -> Vec<u8> {
+    skinned::glb(&asf(), &[("idle", &idle_amc()), ("walk", &walk_amc())])
 }
