@@ -63,7 +63,7 @@ impl Blob {
         extra: &str,
         target: Option<u32>,
     ) -> usize {
-        while self.bytes.len() % 4 != 0 {
+        while !self.bytes.len().is_multiple_of(4) {
             self.bytes.push(0);
         }
         let target = target.map_or(String::new(), |t| format!(",\"target\":{t}"));
@@ -288,7 +288,7 @@ pub fn glb(asf: &str, motions: &[(&str, &str)]) -> Vec<u8> {
             channels.join(",")
         ));
     }
-    while blob.bytes.len() % 4 != 0 {
+    while !blob.bytes.len().is_multiple_of(4) {
         blob.bytes.push(0);
     }
     let joint_nodes: Vec<usize> = (0..bones.len()).map(bone_node).collect();
@@ -311,7 +311,7 @@ pub fn glb(asf: &str, motions: &[(&str, &str)]) -> Vec<u8> {
         blob.bytes.len()
     )
     .expect("write to a String");
-    while json.len() % 4 != 0 {
+    while !json.len().is_multiple_of(4) {
         json.push(' ');
     }
     let total = 12 + 8 + json.len() + 8 + blob.bytes.len();
