@@ -226,7 +226,7 @@ fn the_skinned_mannequin_is_the_generators_output_with_a_skin_a_mesh_and_animati
         stack.extend(node.children().map(|c| (c, parent * local)));
     }
     for (j, b) in joints.iter().zip(&fk) {
-        let p = placed[j.index()].w_axis.truncate() - DVec3::Y * mannequin::skinned::ROOT_HEIGHT;
+        let p = placed[j.index()].w_axis.truncate();
         assert!((p - b.start).length() < 1e-5, "{:?}: {p} vs {}", j.name(), b.start);
     }
     // Tips below the leaf bones, for chains that reach with the fingertips.

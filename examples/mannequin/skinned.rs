@@ -101,14 +101,15 @@ fn f32s(v: DVec3) -> [f32; 3] {
     [v.x as f32, v.y as f32, v.z as f32]
 }
 
-/// Each bone's local translation and rotation (relative to its parent bone) in `world`.
-fn locals(skeleton: &Skeleton, world: &[BoneWorld]) -> Vec<(DVec3, DQuat)> {
+/// Each bone's local translation and rotation (relative to its parent bone) in `world`,
+/// with the root raised by `lift`.
+fn locals(skeleton: &Skeleton, world: &[BoneWorld], lift: f64) -> Vec<(DVec3, DQuat)> {
     skeleton
         .bones()
         .iter()
         .enumerate()
         .map(|(i, b)| match b.parent {
-            None => (world[i].start + DVec3::Y * ROOT_HEIGHT, DQuat::from_mat3(&world[i].rotation)),
+            None => (world[i].start + DVec3::Y * lift, DQuat::from_mat3(&world[i].rotation)),
             Some(p) => {
                 let inv = world[p].rotation.transpose();
                 (inv * (world[i].start - world[p].start), DQuat::from_mat3(&(inv * world[i].rotation)).normalize())
@@ -200,7 +201,8 @@ pub fn glb(asf: &str, motions: &[(&str, &str)]) -> Vec<u8> {
 
     // Nodes: 0 the character, 1 the mesh, then one per bone, then the tips.
     let bone_node = |i: usize| 2 + i;
-    let rest_locals = locals(&skeleton, &rest);
+    // The rest pose stands on the ground; the motions hold the root's height themselves.
+    let rest_locals = locals(&skeleton, &rest, ROOT_HEIGHT);
     let leaves: Vec<usize> =
         (0..bones.len()).filter(|&i| bones[i].children.is_empty() && bones[i].length > 0.0).collect();
     let mut nodes = vec![
@@ -251,7 +253,7 @@ pub fn glb(asf: &str, motions: &[(&str, &str)]) -> Vec<u8> {
         let mut root_path = Vec::new();
         for &f in &frames {
             forward_kinematics(&skeleton, motion.frame(f), &mut world);
-            for (i, (t, q)) in locals(&skeleton, &world).into_iter().enumerate() {
+            for (i, (t, q)) in locals(&skeleton, &world, 0.0).into_iter().enumerate() {
                 // Keep each track on one side of the quaternion sphere, for linear blending.
                 let q = match rotations[i].last() {
                     Some(&last) if q.dot(last) < 0.0 => -q,

@@ -1,0 +1,72 @@
+//! The skinned mannequin (`assets/mannequin/mannequin.glb`, loaded with Bevy's glTF loader)
+//! plays its idle animation through an `AnimationPlayer`, and its right hand reaches for a
+//! ball you drag with the mouse: IK on a glTF rig with [`IkRig`].
+//!
+//! `cargo run --release --features inspector --example gltf_reach`
+//!
+//! Left-drag the ball, right-drag to orbit, scroll to zoom, F1 for the world inspector; the
+//! panel sets the blend over the animation, the solver and the obstacle. `--screenshot
+//! out.png --frames N` saves a screenshot after N frames and exits.
+
+mod common;
+
+use bevy::prelude::*;
+use bevy::world_serialization::WorldInstanceReady;
+use bevy_acclaim_ik::prelude::*;
+use common::*;
+
+const MANNEQUIN: &str = "mannequin/mannequin.glb";
+
+/// The clip to start once the scene has spawned.
+#[derive(Component)]
+struct Idle {
+    graph: Handle<AnimationGraph>,
+    node: AnimationNodeIndex,
+}
+
+fn main() {
+    let mut app = window_app("bevy_acclaim_ik: gltf_reach");
+    app.add_systems(Startup, setup).add_systems(Update, sync_obstacle_mesh).run();
+}
+
+fn setup(mut scene: SceneSetup, mut graphs: ResMut<Assets<AnimationGraph>>, assets: Res<AssetServer>) {
+    let ball = scene.ball(Vec3::new(-0.45, 1.35, 0.35));
+    let shape = Shape::Cuboid { half_extents: bevy::math::DVec3::splat(0.08) };
+    let look = scene.see_through(&shape);
+    let obstacle =
+        scene.commands.spawn((Obstacle { shape, enabled: false }, Transform::from_xyz(-0.5, 1.2, 0.12), look)).id();
+    // The glTF's first animation is `idle`.
+    let (graph, node) = AnimationGraph::from_clip(assets.load(GltfAssetLabel::Animation(0).from_asset(MANNEQUIN)));
+    let rig = scene
+        .commands
+        .spawn((
+            WorldAssetRoot(assets.load(GltfAssetLabel::Scene(0).from_asset(MANNEQUIN))),
+            // IK on the scene's joints: from the lower back to the right fingertips.
+            IkRig::default(),
+            IkChains(vec![IkChain::new("lowerback", "rfingers_end", ball)]),
+            Idle { graph: graphs.add(graph), node },
+        ))
+        .observe(play_idle)
+        .id();
+    scene.panel.character = Some(rig);
+    scene.panel.obstacle = Some(obstacle);
+    scene.panel.show_weight = true;
+    scene.panel.show_clearance = true;
+}
+
+/// Starts the idle clip on the scene's animation player once the scene is spawned.
+fn play_idle(
+    ready: On<WorldInstanceReady>,
+    mut commands: Commands,
+    idle: Query<&Idle>,
+    children: Query<&Children>,
+    mut players: Query<&mut AnimationPlayer>,
+) {
+    let Ok(idle) = idle.get(ready.entity) else { return };
+    for entity in children.iter_descendants(ready.entity) {
+        if let Ok(mut player) = players.get_mut(entity) {
+            player.play(idle.node).repeat();
+            commands.entity(entity).insert(AnimationGraphHandle(idle.graph.clone()));
+        }
+    }
+}
