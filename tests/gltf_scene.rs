@@ -1,0 +1,156 @@
+//! glTF files through Bevy's own glTF loader, headless (no renderer): the scene spawns, its
+//! animation plays on its `AnimationPlayer`, and an `IkRig` chain layers over it.
+
+use bevy::prelude::*;
+use bevy::time::TimeUpdateStrategy;
+use bevy::world_serialization::WorldInstanceReady;
+use bevy_acclaim_ik::AcclaimIkPlugin;
+use bevy_acclaim_ik::ecs::*;
+use std::time::Duration;
+
+fn app(root: &str) -> App {
+    let mut app = App::new();
+    app.add_plugins((
+        MinimalPlugins,
+        AssetPlugin { file_path: root.to_string(), ..default() },
+        TransformPlugin,
+        bevy::image::ImagePlugin::default(),
+        bevy::mesh::MeshPlugin,
+        AnimationPlugin,
+        bevy::world_serialization::WorldSerializationPlugin,
+        bevy::gltf::GltfPlugin::default(),
+        AcclaimIkPlugin::default(),
+    ));
+    app.insert_resource(TimeUpdateStrategy::ManualDuration(Duration::from_secs_f64(1.0 / 60.0)));
+    // The glTF loader registers in `finish` (which `App::run` would call).
+    app.finish();
+    app.cleanup();
+    app
+}
+
+/// The clip to play once the scene is in.
+#[derive(Component)]
+struct Play(Handle<AnimationGraph>, AnimationNodeIndex);
+
+fn play_when_ready(
+    ready: On<WorldInstanceReady>,
+    mut commands: Commands,
+    play: Query<&Play>,
+    children: Query<&Children>,
+    mut players: Query<&mut AnimationPlayer>,
+) {
+    let Ok(Play(graph, node)) = play.get(ready.entity) else { return };
+    for e in children.iter_descendants(ready.entity) {
+        if let Ok(mut player) = players.get_mut(e) {
+            player.play(*node).repeat();
+            commands.entity(e).insert(AnimationGraphHandle(graph.clone()));
+        }
+    }
+}
+
+fn named(app: &mut App, root: Entity, name: &str) -> Entity {
+    let mut q = app.world_mut().query::<(Entity, &Name)>();
+    let found: Vec<Entity> = q.iter(app.world()).filter(|(_, n)| n.as_str() == name).map(|(e, _)| e).collect();
+    let world = app.world();
+    *found
+        .iter()
+        .find(|&&e| {
+            let mut at = e;
+            while let Some(p) = world.get::<ChildOf>(at) {
+                at = p.parent();
+                if at == root {
+                    return true;
+                }
+            }
+            false
+        })
+        .unwrap_or_else(|| panic!("no joint `{name}` under the scene"))
+}
+
+/// Spawns `file`'s scene twice, both playing animation `clip`: one with a rig reaching for
+/// where `end` is in a bent pose of the clip's first frames, one without. Runs `frames`
+/// frames and checks, every frame once the rig is built, that the chain holds the target
+/// and that joints outside the chain move exactly as the clip plays them.
+fn reach_over_clip(root: &str, file: &str, clip: usize, start: &str, end: &str, outside: &str) {
+    let mut app = app(root);
+    let assets = app.world().resource::<AssetServer>().clone();
+    // The file once, and its scene and clip from it (two labelled loads may read it twice,
+    // and the second read would replace the spawned instances).
+    let file: Handle<bevy::gltf::Gltf> = assets.load(file.to_string());
+    let mut waited = 0;
+    while !assets.is_loaded_with_dependencies(&file) {
+        app.update();
+        std::thread::sleep(Duration::from_millis(2));
+        waited += 1;
+        assert!(waited < 5000, "the file did not load: {:?}", assets.load_state(&file));
+    }
+    let gltf = app.world().resource::<Assets<bevy::gltf::Gltf>>().get(&file).unwrap();
+    let (scene, clip) = (gltf.scenes[0].clone(), gltf.animations[clip].clone());
+    let (graph, node) = AnimationGraph::from_clip(clip);
+    let graph = app.world_mut().resource_mut::<Assets<AnimationGraph>>().add(graph);
+    let target = app.world_mut().spawn(Transform::default()).id();
+    let spawn = |app: &mut App, rig: bool| {
+        let mut e = app.world_mut().spawn((WorldAssetRoot(scene.clone()), Play(graph.clone(), node)));
+        if rig {
+            e.insert((IkRig::default(), IkChains(vec![IkChain::new(start, end, target)])));
+        }
+        e.observe(play_when_ready);
+        e.id()
+    };
+    let (reaching, plain) = (spawn(&mut app, true), spawn(&mut app, false));
+    // Until the rig is built and the clip has moved the joints.
+    while app.world().get::<IkRig>(reaching).unwrap().joint_count == 0 {
+        app.update();
+        std::thread::sleep(Duration::from_millis(2));
+        waited += 1;
+        assert!(waited < 10000, "the scene did not spawn");
+    }
+    for _ in 0..3 {
+        app.update();
+    }
+    // A reachable goal: the plain copy's `end`, moved a little towards its `start`.
+    let (plain_end, plain_start) = (named(&mut app, plain, end), named(&mut app, plain, start));
+    let (e, s) = (
+        app.world().get::<GlobalTransform>(plain_end).unwrap().translation(),
+        app.world().get::<GlobalTransform>(plain_start).unwrap().translation(),
+    );
+    app.world_mut().get_mut::<Transform>(target).unwrap().translation = e + (s - e) * 0.25;
+    let reaching_end = named(&mut app, reaching, end);
+    let (a, b) = (named(&mut app, reaching, outside), named(&mut app, plain, outside));
+    let mut converged = 0;
+    let first = *app.world().get::<Transform>(b).unwrap();
+    let mut played = 0.0f32;
+    for frame in 0..120 {
+        app.update();
+        let status = app.world().get::<IkChainStatus>(reaching).unwrap();
+        assert_eq!(status.problems.first().cloned().flatten(), None, "frame {frame}");
+        let outcome = status.outcomes[0];
+        let goal = app.world().get::<Transform>(target).unwrap().translation;
+        let end_at = app.world().get::<GlobalTransform>(reaching_end).expect("the instance stays");
+        let miss = end_at.translation().distance(goal);
+        if outcome.converged {
+            converged += 1;
+            assert!(miss <= 2e-3, "frame {frame}: {miss} from the goal, {outcome:?}");
+        }
+        let (ta, tb) = (*app.world().get::<Transform>(a).unwrap(), *app.world().get::<Transform>(b).unwrap());
+        played = played.max(tb.rotation.angle_between(first.rotation));
+        assert!(ta.rotation.abs_diff_eq(tb.rotation, 1e-6), "frame {frame}: `{outside}` left the clip");
+        assert!(ta.translation.abs_diff_eq(tb.translation, 1e-5), "frame {frame}: `{outside}` left the clip");
+    }
+    assert!(converged >= 118, "converged on {converged} of 120 frames");
+    assert!(played > 0.01, "the clip did not move `{outside}` ({played} rad)");
+}
+
+#[test]
+fn the_skinned_mannequin_loads_and_reaches_over_its_idle_clip() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/assets");
+    reach_over_clip(root, "mannequin/mannequin.glb", 0, "lowerback", "rfingers_end", "lfemur");
+}
+
+#[test]
+#[ignore = "needs ../shared (the glTF sample fox)"]
+fn the_fox_loads_and_a_leg_reaches_over_its_walk() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/gltf");
+    // Fox.glb's clips: Survey, Walk, Run.
+    reach_over_clip(root, "Fox.glb", 1, "b_RightLeg01_019", "b_RightFoot02_022", "b_LeftLeg01_015");
+}
