@@ -260,3 +260,29 @@ fn ik_layers_over_an_animation_clip() {
     }
     assert!(hips_moved > 0.05, "the clip did not play: {hips_moved}");
 }
+
+#[test]
+fn rig_chains_steer_round_obstacles_and_report_stability() {
+    let mut app = app();
+    let goal = reachable_target(&mut app, &mut Lcg(21));
+    let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
+    let (rig, joints) = spawn_hierarchy(app.world_mut(), "rig");
+    app.world_mut().entity_mut(rig).insert((IkRig::default(), IkChains(vec![IkChain::new("shoulder", "hand", target)])));
+    let events = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+    let seen = events.clone();
+    app.world_mut().add_observer(move |e: On<ChainStabilityChanged>| seen.lock().unwrap().push(*e.event()));
+    app.update();
+    assert!(status(&app, rig).0.unwrap().converged);
+    // A sphere on the wrist's path: the chain bends round it, or says it cannot.
+    let wrist = app.world().get::<GlobalTransform>(joints[index("wrist")]).unwrap().translation();
+    let elbow = app.world().get::<GlobalTransform>(joints[index("elbow")]).unwrap().translation();
+    let shape = bevy_acclaim_ik::kinematics::ik::Shape::Sphere { radius: 0.02 };
+    app.world_mut().spawn((Obstacle::new(shape), Transform::from_translation((wrist + elbow) / 2.0)));
+    for _ in 0..5 {
+        app.update();
+    }
+    let outcome = status(&app, rig).0.unwrap();
+    assert!(outcome.min_clearance.is_finite() && outcome.min_clearance >= -1e-9, "{outcome:?}");
+    let events = events.lock().unwrap();
+    assert_eq!(events.first().map(|e| (e.entity, e.stable)), Some((rig, true)), "{events:?}");
+}
