@@ -65,6 +65,9 @@ pub struct IkSolver {
     group_of: Vec<u32>,
     mark: Vec<bool>,
     moved: Vec<usize>,
+    /// Joint offsets that move: `(p, q)` is the segment from bone `p`'s end to its child
+    /// `q`'s start, rigid with `p` (a glTF or BVH limb, whose bones have no length).
+    moved_offsets: Vec<(usize, usize)>,
     axes: Vec<DVec3>,
     joints: Vec<DVec3>,
     jac: Vec<DVec3>,
@@ -465,6 +468,7 @@ impl IkSolver {
         }
         self.fk_bones.clear();
         self.moved.clear();
+        self.moved_offsets.clear();
         self.init_bones.clear();
         self.mark.clear();
         self.mark.resize(skeleton.bones().len(), false);
@@ -483,6 +487,13 @@ impl IkSolver {
             }
             if with_obstacles && m && skeleton.bones()[q].length > 0.0 {
                 self.moved.push(q);
+            }
+            let bone = &skeleton.bones()[q];
+            let offset = bone.offset != DVec3::ZERO || bone.dofs.iter().any(|c| c.translation_axis().is_some());
+            if let Some(p) = bone.parent.filter(|_| with_obstacles && offset)
+                && self.dofs.iter().any(|d| Chain::moves(skeleton, d, p))
+            {
+                self.moved_offsets.push((p, q));
             }
         }
         self.group_of.clear();

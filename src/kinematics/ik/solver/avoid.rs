@@ -13,21 +13,14 @@ impl IkSolver {
         let mut min = f64::INFINITY;
         for o in obstacles {
             let r = o.bounding_radius();
+            // Each moved bone, and each moved joint offset (rigid with the parent bone).
             for &q in &self.moved {
                 let (a, b) = (self.world[q].start, self.world[q].end);
-                // Cheap cull: the segment's distance to the bounding sphere.
-                let d = b - a;
-                let t = ((o.center - a).dot(d) / d.length_squared().max(1e-300)).clamp(0.0, 1.0);
-                let far = (a + d * t - o.center).length() - r;
-                if far > margin {
-                    min = min.min(far);
-                    continue;
-                }
-                let contact = o.segment_contact(a, b);
-                min = min.min(contact.distance);
-                if collect && contact.distance < margin {
-                    self.near.push(Near { bone: q, contact });
-                }
+                segment_clearance(o, r, q, a, b, margin, collect, &mut min, &mut self.near);
+            }
+            for &(p, q) in &self.moved_offsets {
+                let (a, b) = (self.world[p].end, self.world[q].start);
+                segment_clearance(o, r, p, a, b, margin, collect, &mut min, &mut self.near);
             }
         }
         min
@@ -75,5 +68,35 @@ impl IkSolver {
                 break;
             }
         }
+    }
+}
+
+/// Lowers `min` to the clearance of segment `a`–`b` of `bone` from `o` (bounding radius
+/// `r`), and records the contact in `near` when `collect` and closer than `margin`.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn segment_clearance(
+    o: &Obstacle,
+    r: f64,
+    bone: usize,
+    a: DVec3,
+    b: DVec3,
+    margin: f64,
+    collect: bool,
+    min: &mut f64,
+    near: &mut Vec<Near>,
+) {
+    // Cheap cull: the segment's distance to the bounding sphere.
+    let d = b - a;
+    let t = ((o.center - a).dot(d) / d.length_squared().max(1e-300)).clamp(0.0, 1.0);
+    let far = (a + d * t - o.center).length() - r;
+    if far > margin {
+        *min = min.min(far);
+        return;
+    }
+    let contact = o.segment_contact(a, b);
+    *min = min.min(contact.distance);
+    if collect && contact.distance < margin {
+        near.push(Near { bone, contact });
     }
 }
