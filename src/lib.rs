@@ -30,9 +30,11 @@
 //! - [`kinematics`]: the skeleton model (built from any source by a
 //!   [`SkeletonBuilder`](kinematics::SkeletonBuilder)), poses, forward kinematics, and
 //!   [`kinematics::ik`] (chains, solvers, limits, obstacles) over plain data;
-//! - [`acclaim`] and [`bvh`]: the file formats (readers with typed errors that name the
-//!   line, and writers), read into the model;
-//! - [`ecs`]: Bevy assets, components and systems that copy data in and out of the core.
+//! - [`acclaim`], [`bvh`] and `gltf_rig`: the file formats (readers with typed errors that
+//!   name the line or node, and writers), read into the model;
+//! - [`ecs`]: Bevy assets, components and systems that copy data in and out of the core,
+//!   for ASF/BVH characters and for glTF scenes or any named entity tree
+//!   ([`IkRig`](ecs::IkRig)).
 //!
 //! The core works without Bevy's ECS too:
 //!
