@@ -267,7 +267,9 @@ fn rig_chains_steer_round_obstacles_and_report_stability() {
     let goal = reachable_target(&mut app, &mut Lcg(21));
     let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
     let (rig, joints) = spawn_hierarchy(app.world_mut(), "rig");
-    app.world_mut().entity_mut(rig).insert((IkRig::default(), IkChains(vec![IkChain::new("shoulder", "hand", target)])));
+    app.world_mut()
+        .entity_mut(rig)
+        .insert((IkRig::default(), IkChains(vec![IkChain::new("shoulder", "hand", target)])));
     let events = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
     let seen = events.clone();
     app.world_mut().add_observer(move |e: On<ChainStabilityChanged>| seen.lock().unwrap().push(*e.event()));
@@ -285,4 +287,53 @@ fn rig_chains_steer_round_obstacles_and_report_stability() {
     assert!(outcome.min_clearance.is_finite() && outcome.min_clearance >= -1e-9, "{outcome:?}");
     let events = events.lock().unwrap();
     assert_eq!(events.first().map(|e| (e.entity, e.stable)), Some((rig, true)), "{events:?}");
+}
+
+#[test]
+fn rig_joints_keep_to_their_cones() {
+    use bevy_acclaim_ik::kinematics::ConeLimit;
+    let mut app = app();
+    let mut rng = Lcg(33);
+    let target = app.world_mut().spawn(Transform::default()).id();
+    let (rig, joints) = spawn_hierarchy(app.world_mut(), "rig");
+    // The forearm runs along the elbow's x axis: it may swing 0.35 rad and twist 0.2.
+    let cone = ConeLimit::new(Vec3::X.as_dvec3(), 0.35, (-0.2, 0.2));
+    let chain = IkChain::new("shoulder", "hand", target);
+    app.world_mut().entity_mut(rig).insert((IkRig::default().with_cone("elbow", cone), IkChains(vec![chain])));
+    let rest = layout()[index("elbow")].2.rotation.as_dquat();
+    let (mut converged, mut held) = (0, 0);
+    for _ in 0..20 {
+        let goal = reachable_target(&mut app, &mut rng);
+        app.world_mut().get_mut::<Transform>(target).unwrap().translation = goal;
+        app.update();
+        converged += status(&app, rig).0.unwrap().converged as usize;
+        let elbow = app.world().get::<Transform>(joints[index("elbow")]).unwrap().rotation.as_dquat();
+        let local = rest.inverse() * elbow;
+        // (f32 transforms: inside to their rounding.)
+        let (swing, twist) = cone.swing_twist(local);
+        let angle = swing.to_axis_angle().1;
+        assert!(angle <= 0.35 + 1e-5 && twist.abs() <= 0.2 + 1e-5, "{swing:?} {twist}");
+        held += (angle > 0.35 - 1e-4 || twist.abs() > 0.2 - 1e-4) as usize;
+    }
+    assert!(converged >= 10, "{converged} of 20 converged");
+    assert!(held > 0, "the elbow never reached its cone's edge");
+    // A cone naming no joint: the rig says so, and builds again once it is fixed.
+    app.world_mut().get_mut::<IkRig>(rig).unwrap().cones[0].0 = "knee".into();
+    app.update();
+    let problem = app.world().get::<IkRig>(rig).unwrap().problem.clone();
+    assert!(problem.as_deref().is_some_and(|p| p.contains("knee")), "{problem:?}");
+    app.world_mut().get_mut::<IkRig>(rig).unwrap().cones[0].0 = "elbow".into();
+    app.update();
+    assert_eq!(app.world().get::<IkRig>(rig).unwrap().problem, None);
+    assert_eq!(app.world().get::<IkRig>(rig).unwrap().joint_count, 7);
+    // Rebuilt from the joints it knew, the elbow kept its first rest: the cone did not move
+    // (solves after the rebuild still keep it inside the cone about the first rest).
+    for _ in 0..5 {
+        let goal = reachable_target(&mut app, &mut rng);
+        app.world_mut().get_mut::<Transform>(target).unwrap().translation = goal;
+        app.update();
+        let elbow = app.world().get::<Transform>(joints[index("elbow")]).unwrap().rotation.as_dquat();
+        let (swing, twist) = cone.swing_twist(rest.inverse() * elbow);
+        assert!(swing.to_axis_angle().1 <= 0.35 + 1e-5 && twist.abs() <= 0.2 + 1e-5, "{swing:?} {twist}");
+    }
 }

@@ -6,7 +6,7 @@
 //! are written back before transform propagation.
 
 use super::components::{CharacterPose, IkChainStatus, IkChains, SpawnedSkeleton};
-use crate::kinematics::{BoneSpec, Channel, Skeleton, SkeletonBuilder};
+use crate::kinematics::{BoneSpec, Channel, ConeLimit, Skeleton, SkeletonBuilder};
 use bevy::math::{DMat3, DQuat, EulerRot};
 use bevy::prelude::*;
 use std::sync::Arc;
@@ -16,20 +16,37 @@ use std::sync::Arc;
 /// [`IkChains`](super::IkChains) naming joints (or see [`IkChain::between`](super::IkChain::between)).
 ///
 /// The rig builds once the descendants exist, and rebuilds when a joint is despawned,
-/// renamed, re-parented or rescaled, or a child is added. Joint translations may animate;
-/// the chains turn the joints' rotations only.
+/// renamed or re-parented, a joint with children is rescaled, or a child is added. Each
+/// joint is a ball joint about its rest: its `Transform` when the rig first sees it (kept
+/// across rebuilds). Joint translations may animate; the chains turn the rotations only.
 #[derive(Component, Reflect, Debug, Clone, Default)]
 #[reflect(Component, Default)]
 #[require(Transform, CharacterPose, super::CharacterWorld, IkChains, IkChainStatus)]
 pub struct IkRig {
     /// Joints in the built rig (0 until it is built).
     pub joint_count: usize,
+    /// Why the hierarchy could not be built into a rig, if it could not (also logged once).
+    pub problem: Option<String>,
+    /// Swing-twist limits of named joints (the twist axis in the joint's rest frame),
+    /// applied when the rig builds; a change rebuilds it.
+    #[reflect(ignore)]
+    pub cones: Vec<(String, ConeLimit)>,
+}
+
+impl IkRig {
+    /// The rig with joint `joint` held in `cone`.
+    pub fn with_cone(mut self, joint: impl Into<String>, cone: ConeLimit) -> Self {
+        self.cones.push((joint.into(), cone));
+        self
+    }
 }
 
 /// The joints of a built [`IkRig`], by bone index (bone 0 is the rig entity itself).
 #[derive(Component, Debug, Clone)]
 pub struct RigJoints {
     joints: Vec<RigJoint>,
+    /// The cones it was built with.
+    cones: Vec<(String, ConeLimit)>,
 }
 
 /// One joint as the rig was built from it.
@@ -60,7 +77,10 @@ impl RigJoints {
 }
 
 /// Why a built rig no longer matches its hierarchy.
-fn stale(rig: &RigJoints, joints: &JointQuery, children: &Query<Ref<Children>>) -> Option<String> {
+fn stale(rig: &RigJoints, spec: &IkRig, joints: &JointQuery, children: &Query<Ref<Children>>) -> Option<String> {
+    if rig.cones != spec.cones {
+        return Some("its cone limits changed".into());
+    }
     for (i, j) in rig.joints.iter().enumerate() {
         if children.get(j.entity).map_or(0, |c| c.len()) != j.children
             || children.get(j.entity).is_ok_and(|c| c.is_changed() && !c.is_added())
@@ -79,7 +99,8 @@ fn stale(rig: &RigJoints, joints: &JointQuery, children: &Query<Ref<Children>>) 
         if name.map(|n| n.as_str()) != j.source.as_deref() {
             return Some(format!("joint `{}` was renamed", j.name));
         }
-        if (transform.scale - j.rest.scale).abs().max_element() > 1e-6 * j.rest.scale.abs().max_element() {
+        let rescaled = (transform.scale - j.rest.scale).abs().max_element() > 1e-6 * j.rest.scale.abs().max_element();
+        if rescaled && j.children > 0 {
             return Some(format!("joint `{}` was rescaled", j.name));
         }
     }
@@ -89,7 +110,13 @@ fn stale(rig: &RigJoints, joints: &JointQuery, children: &Query<Ref<Children>>) 
 type JointQuery<'w, 's> = Query<'w, 's, (&'static Transform, Option<&'static Name>, Option<&'static ChildOf>)>;
 
 /// Why a hierarchy cannot be a rig.
-fn build(root: Entity, joints: &JointQuery, children: &Query<Ref<Children>>) -> Result<(Skeleton, RigJoints), String> {
+fn build(
+    root: Entity,
+    previous: Option<&RigJoints>,
+    cones: &[(String, ConeLimit)],
+    joints: &JointQuery,
+    children: &Query<Ref<Children>>,
+) -> Result<(Skeleton, RigJoints), String> {
     let count = |e: Entity| children.get(e).map_or(0, |c| c.len());
     let mut rig = vec![RigJoint {
         entity: root,
@@ -113,17 +140,25 @@ fn build(root: Entity, joints: &JointQuery, children: &Query<Ref<Children>>) -> 
                 label = format!("{label}#{}", rig.len());
                 names.insert(label.clone());
             }
+            // A joint seen before keeps its rest (so cones and poses keep their frame).
+            let t = &previous
+                .and_then(|p| p.joints.iter().find(|j| j.entity == child))
+                .map_or(*t, |j| Transform { scale: t.scale, ..j.rest });
             let s = t.scale;
             let uniform = s.x > 0.0 && s.is_finite() && (s - Vec3::splat(s.x)).abs().max_element() <= 1e-6 * s.x;
-            if !uniform {
+            // (A leaf's scale places nothing: any is fine.)
+            if !uniform && count(child) > 0 {
                 return Err(format!("joint `{label}`: scale {s} is not uniform and positive (not supported)"));
             }
             if !t.translation.is_finite() || !t.rotation.is_finite() {
                 return Err(format!("joint `{label}`: its transform is not finite"));
             }
             let rest = DMat3::from_quat(t.rotation.as_dquat().normalize());
-            let spec =
+            let mut spec =
                 BoneSpec::ball(label.clone(), t.translation.as_dvec3() * scale, rest).with_dofs(&TRANSLATED_BALL);
+            if let Some((_, cone)) = cones.iter().find(|(j, _)| *j == label) {
+                spec = spec.with_cone(*cone);
+            }
             let index = builder.add(bone, spec);
             debug_assert_eq!(index, rig.len());
             rig.push(RigJoint {
@@ -138,8 +173,11 @@ fn build(root: Entity, joints: &JointQuery, children: &Query<Ref<Children>>) -> 
             stack.push((child, index, scale * s.x as f64));
         }
     }
+    if let Some((joint, _)) = cones.iter().find(|(j, _)| !names.contains(j)) {
+        return Err(format!("a cone limit names `{joint}`, which is not a joint of the rig"));
+    }
     let skeleton = builder.build().map_err(|e| e.to_string())?;
-    Ok((skeleton, RigJoints { joints: rig }))
+    Ok((skeleton, RigJoints { joints: rig, cones: cones.to_vec() }))
 }
 
 /// A rig joint's dofs: its translation from the rest (so animated translations place the
@@ -150,27 +188,38 @@ const TRANSLATED_BALL: [Channel; 6] = [Channel::Tx, Channel::Ty, Channel::Tz, Ch
 #[allow(clippy::type_complexity)] // a Bevy system's parameters
 pub(crate) fn build_rigs(
     mut commands: Commands,
-    mut rigs: Query<(Entity, &mut IkRig, Option<&mut RigJoints>, Option<&mut SpawnedSkeleton>, &mut CharacterPose)>,
+    mut rigs: Query<(
+        Entity,
+        &mut IkRig,
+        Option<&mut RigJoints>,
+        Option<&mut SpawnedSkeleton>,
+        &mut CharacterPose,
+        &IkChains,
+        &mut IkChainStatus,
+    )>,
     joints: JointQuery,
     children: Query<Ref<Children>>,
 ) {
-    for (entity, mut rig, built, spawned, mut pose) in &mut rigs {
-        let why = match &built {
-            None => None,
-            Some(built) => match stale(built, &joints, &children) {
+    for (entity, mut rig, built, spawned, mut pose, chains, mut status) in &mut rigs {
+        let why = match (&built, &spawned) {
+            (None, _) => None,
+            (Some(built), Some(_)) => match stale(built, &rig, &joints, &children) {
                 Some(why) => Some(why),
                 None => continue,
             },
+            // The last build failed: try again (the joints' rests are kept).
+            (Some(_), None) => None,
         };
         if children.get(entity).map_or(0, |c| c.len()) == 0 && built.is_none() {
             continue; // The scene has not spawned yet.
         }
-        match build(entity, &joints, &children) {
+        match build(entity, built.as_deref(), &rig.cones, &joints, &children) {
             Ok((skeleton, joints)) => {
                 if let Some(why) = why {
                     info!("rig {entity}: {why}; rebuilt from the hierarchy");
                 }
                 rig.joint_count = joints.joints.len() - 1;
+                rig.problem = None;
                 let skeleton = Arc::new(skeleton);
                 pose.animated = vec![0.0; skeleton.dof_count()];
                 pose.values = pose.animated.clone();
@@ -186,9 +235,22 @@ pub(crate) fn build_rigs(
                 }
             }
             Err(problem) => {
-                warn!("rig {entity}: {problem}");
-                commands.entity(entity).remove::<(RigJoints, SpawnedSkeleton)>();
-                rig.joint_count = 0;
+                if rig.problem.as_ref() != Some(&problem) {
+                    warn!("rig {entity}: {problem}");
+                    rig.problem = Some(problem);
+                }
+                if spawned.is_some() {
+                    // No solve until it builds; the chains say why.
+                    commands.entity(entity).remove::<SpawnedSkeleton>();
+                    let n = chains.0.len();
+                    status.outcomes = vec![crate::kinematics::ik::IkStatus::INVALID; n];
+                    let why =
+                        crate::kinematics::ik::IkError::BadProblem("the rig could not be built (see IkRig::problem)");
+                    status.problems = vec![Some(why); n];
+                }
+                if rig.joint_count != 0 {
+                    rig.joint_count = 0;
+                }
             }
         }
     }
@@ -203,7 +265,9 @@ pub(crate) fn read_rigs(mut rigs: Query<(&RigJoints, &SpawnedSkeleton, &mut Char
             let Ok((t, _, _)) = joints.get(joint.entity) else { continue };
             let rest = joint.rest.rotation.as_dquat().normalize();
             let local = rest.inverse() * t.rotation.as_dquat().normalize();
-            let (z, y, x) = local.to_euler(EulerRot::ZYX);
+            // The angle triple nearest last frame's, so the animation's dofs do not jump.
+            let values = &pose.animated[bone.dof_offset + 3..bone.dof_offset + 6];
+            let [x, y, z] = crate::kinematics::euler_zyx_near(local, [values[0], values[1], values[2]]);
             let moved = rest.inverse() * (t.translation - joint.rest.translation).as_dvec3() * joint.scale_above;
             let values = &mut pose.animated[bone.dof_offset..bone.dof_offset + 6];
             values.copy_from_slice(&[moved.x, moved.y, moved.z, x, y, z]);

@@ -1,6 +1,7 @@
 //! Skeleton model, poses and forward kinematics: plain data, no ECS.
 
 mod channel;
+mod cone;
 mod forward;
 pub mod ik;
 mod pose;
@@ -8,6 +9,7 @@ mod rotation;
 mod skeleton;
 
 pub use channel::{AxisOrder, Channel};
+pub use cone::{ConeLimit, euler_zyx_near};
 pub use forward::{BoneWorld, TrigCache, forward_kinematics, forward_kinematics_cached};
 pub use pose::{Motion, Pose};
 pub use rotation::{axis_rotation, euler, euler_angles};

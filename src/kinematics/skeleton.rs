@@ -1,6 +1,7 @@
 //! The skeleton model: bones, hierarchy and rest data, whatever file they came from.
 
 use super::channel::Channel;
+use super::cone::ConeLimit;
 use glam::{DMat3, DVec3};
 
 /// Options applied when turning file data into a model.
@@ -73,6 +74,10 @@ pub struct Bone {
     pub dof_offset: usize,
     /// One limit per dof.
     pub limits: Vec<Limit>,
+    /// A ball joint's swing-twist limit on `M` (so its twist axis is in the frame `C`, the
+    /// rest frame of a glTF or BVH joint), for bones whose rotations are `rx ry rz`. The
+    /// solver applies it after the per-dof limits: where both hold a dof, the cone wins.
+    pub cone: Option<ConeLimit>,
     /// `Cᵀ·R`, or `None` when it is the identity (`C = R`).
     post: Option<DMat3>,
 }
@@ -104,6 +109,8 @@ pub struct BoneSpec {
     pub dofs: Vec<Channel>,
     /// One limit per dof, or empty for none.
     pub limits: Vec<Limit>,
+    /// See [`Bone::cone`].
+    pub cone: Option<ConeLimit>,
 }
 
 impl BoneSpec {
@@ -118,6 +125,7 @@ impl BoneSpec {
             rest: DMat3::IDENTITY,
             dofs: Vec::new(),
             limits: Vec::new(),
+            cone: None,
         }
     }
 
@@ -165,6 +173,11 @@ impl BoneSpec {
     pub fn with_limits(self, limits: Vec<Limit>) -> Self {
         Self { limits, ..self }
     }
+
+    /// Sets [`BoneSpec::cone`]: a swing cone and twist range for a ball joint (rotations `rx ry rz`).
+    pub fn with_cone(self, cone: ConeLimit) -> Self {
+        Self { cone: Some(cone), ..self }
+    }
 }
 
 /// Why a [`SkeletonBuilder`] could not build.
@@ -197,6 +210,11 @@ pub enum SkeletonError {
     /// A bone repeats a dof channel.
     #[error("bone `{0}` repeats a dof")]
     RepeatedDof(String),
+    /// A cone limit is on a bone whose rotations are not `rx ry rz`, or its numbers are not a limit.
+    #[error(
+        "bone `{0}`: a cone limit needs rotations `rx ry rz`, a unit axis, a swing in [0, π] and an ordered twist range in [−π, π]"
+    )]
+    BadCone(String),
     /// A value is infinite or NaN, or a rotation is not one.
     #[error("bone `{bone}`: {what} is not finite, or not a rotation")]
     BadValue {
@@ -283,6 +301,9 @@ impl SkeletonBuilder {
             if limits.iter().any(|l| l.min.is_nan() || l.max.is_nan() || l.min > l.max) {
                 return Err(bad("a limit"));
             }
+            if spec.cone.is_some_and(|c| !c.is_valid() || ball_rotations(&spec.dofs).is_none()) {
+                return Err(SkeletonError::BadCone(spec.name));
+            }
             let len = spec.direction.length();
             let direction = if len > 0.0 && len.is_finite() { spec.direction / len } else { DVec3::ZERO };
             let n = spec.dofs.len();
@@ -299,6 +320,7 @@ impl SkeletonBuilder {
                 dofs: spec.dofs,
                 dof_offset: offset,
                 limits,
+                cone: spec.cone,
             });
             offset += n;
         }
@@ -414,6 +436,19 @@ impl Skeleton {
         self.bones.iter().flat_map(|b| b.limits.iter().copied())
     }
 
+    /// Sets (or with `None` removes) the cone limit of ball joint `bone`. Returns `false`,
+    /// and changes nothing, if the bone's rotations are not `rx ry rz` or the limit is not valid.
+    /// The skeleton gets a new [`uid`](Self::uid).
+    pub fn set_cone(&mut self, bone: usize, cone: Option<ConeLimit>) -> bool {
+        let Some(b) = self.bones.get_mut(bone) else { return false };
+        if cone.is_some_and(|c| !c.is_valid() || ball_rotations(&b.dofs).is_none()) {
+            return false;
+        }
+        b.cone = cone;
+        self.uid = next_uid();
+        true
+    }
+
     /// Sets the limit of dof `dof` (in channel order) of bone `bone`. Returns `false`, and
     /// changes nothing, if there is no such dof or the limit is NaN or reversed. The
     /// skeleton gets a new [`uid`](Self::uid), so solvers set up for it set up afresh.
@@ -426,4 +461,13 @@ impl Skeleton {
         self.uid = next_uid();
         true
     }
+}
+
+/// Where a ball joint's `rx ry rz` start among `dofs`: its only rotations, in that order
+/// (translations may come before or after).
+pub(crate) fn ball_rotations(dofs: &[Channel]) -> Option<usize> {
+    let start = dofs.iter().position(|c| *c == Channel::Rx)?;
+    let rotations = dofs.iter().filter(|c| c.rotation_axis().is_some()).count();
+    (dofs.get(start..start + 3) == Some(&[Channel::Rx, Channel::Ry, Channel::Rz][..]) && rotations == 3)
+        .then_some(start)
 }

@@ -7,7 +7,7 @@ use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
 use crate::kinematics::AxisOrder;
 use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world, bone_world_cached};
 use crate::kinematics::rotation::euler_angles;
-use crate::kinematics::{Limit, Skeleton};
+use crate::kinematics::{ConeLimit, Limit, Skeleton};
 use glam::{DMat3, DQuat, DVec3};
 
 mod avoid;
@@ -59,6 +59,8 @@ pub struct IkSolver {
     world: Vec<BoneWorld>,
     dofs: Vec<ChainDof>,
     limits: Vec<Limit>,
+    /// Cone limits of the chain's ball joints: the pose index of each one's `rx`.
+    cones: Vec<(usize, ConeLimit)>,
     effectors: Vec<Effector>,
     fk_bones: Vec<usize>,
     init_bones: Vec<usize>,
@@ -248,6 +250,7 @@ impl IkSolver {
                 changed |= v != pose[d.index];
                 pose[d.index] = v;
             }
+            changed |= self.clamp_cones(pose);
             if changed {
                 self.update_world(skeleton, pose);
             }
@@ -317,6 +320,9 @@ impl IkSolver {
                         }
                         pose[d.index] = v;
                     }
+                    if settings.respect_limits {
+                        self.clamp_cones(pose);
+                    }
                     if self.anchor.is_some() {
                         pose[root.clone()].copy_from_slice(&saved_root[..root.len()]);
                     }
@@ -369,6 +375,15 @@ impl IkSolver {
         status.iterations = iteration;
         status.error = error;
         status
+    }
+
+    /// Moves each cone-limited ball joint of the chain into its cone; whether any moved.
+    fn clamp_cones(&self, pose: &mut [f64]) -> bool {
+        let mut changed = false;
+        for &(rx, cone) in &self.cones {
+            changed |= cone.clamp_angles(&mut pose[rx..rx + 3]);
+        }
+        changed
     }
 
     fn validate(
@@ -460,6 +475,17 @@ impl IkSolver {
             let bone = &skeleton.bones()[d.bone];
             bone.limits[d.index - bone.dof_offset]
         }));
+        self.cones.clear();
+        for &b in chains.iter().flat_map(|c| &c.bones) {
+            let bone = &skeleton.bones()[b];
+            if let (Some(cone), Some(k)) = (bone.cone, crate::kinematics::skeleton::ball_rotations(&bone.dofs)) {
+                let rx = bone.dof_offset + k;
+                let all = (rx..rx + 3).all(|i| self.dofs.iter().any(|d| d.index == i));
+                if all && !self.cones.iter().any(|c| c.0 == rx) {
+                    self.cones.push((rx, cone));
+                }
+            }
+        }
         let anchored = chains[0].anchored;
         self.root_order = None;
         if anchored {
