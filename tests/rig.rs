@@ -82,6 +82,15 @@ fn reachable_target(app: &mut App, rng: &mut Lcg) -> Vec3 {
     p
 }
 
+/// A target at `goal`, and a rig `rig` whose chain reaches from the shoulder to the hand for
+/// it: the rig, its joints and the target.
+fn reaching_rig(app: &mut App, goal: Vec3, rig: IkRig) -> (Entity, Vec<Entity>, Entity) {
+    let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
+    let (root, joints) = spawn_hierarchy(app.world_mut(), "rig");
+    app.world_mut().entity_mut(root).insert((rig, IkChains(vec![IkChain::new("shoulder", "hand", target)])));
+    (root, joints, target)
+}
+
 fn status(app: &App, rig: Entity) -> (Option<bevy_acclaim_ik::kinematics::ik::IkStatus>, Option<IkError>) {
     let s = app.world().get::<IkChainStatus>(rig).unwrap();
     (s.outcomes.first().copied(), s.problems.first().cloned().flatten())
@@ -95,10 +104,7 @@ fn hand(app: &App, joints: &[Entity]) -> Vec3 {
 fn a_rig_reaches_under_rotated_translated_and_scaled_parents() {
     let mut app = app();
     let mut rng = Lcg(11);
-    let target = app.world_mut().spawn(Transform::default()).id();
-    let (rig, joints) = spawn_hierarchy(app.world_mut(), "rig");
-    let chain = IkChain::new("shoulder", "hand", target);
-    app.world_mut().entity_mut(rig).insert((IkRig::default(), IkChains(vec![chain])));
+    let (rig, joints, target) = reaching_rig(&mut app, Vec3::ZERO, IkRig::default());
     let untouched: Vec<(usize, Transform)> =
         ["hips", "spine", "head", "hand"].iter().map(|n| (index(n), layout()[index(n)].2)).collect();
     for round in 0..8 {
@@ -141,11 +147,7 @@ fn chains_name_joints_by_entity() {
 fn renamed_despawned_and_reparented_joints_get_a_status() {
     let mut app = app();
     let goal = reachable_target(&mut app, &mut Lcg(3));
-    let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
-    let (rig, joints) = spawn_hierarchy(app.world_mut(), "rig");
-    app.world_mut()
-        .entity_mut(rig)
-        .insert((IkRig::default(), IkChains(vec![IkChain::new("shoulder", "hand", target)])));
+    let (rig, joints, _) = reaching_rig(&mut app, goal, IkRig::default());
     let converged = |app: &App| status(app, rig).0.is_some_and(|s| s.converged);
     app.update();
     assert!(converged(&app));
@@ -265,11 +267,7 @@ fn ik_layers_over_an_animation_clip() {
 fn rig_chains_steer_round_obstacles_and_report_stability() {
     let mut app = app();
     let goal = reachable_target(&mut app, &mut Lcg(21));
-    let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
-    let (rig, joints) = spawn_hierarchy(app.world_mut(), "rig");
-    app.world_mut()
-        .entity_mut(rig)
-        .insert((IkRig::default(), IkChains(vec![IkChain::new("shoulder", "hand", target)])));
+    let (rig, joints, _) = reaching_rig(&mut app, goal, IkRig::default());
     let events = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
     let seen = events.clone();
     app.world_mut().add_observer(move |e: On<ChainStabilityChanged>| seen.lock().unwrap().push(*e.event()));
@@ -294,12 +292,9 @@ fn rig_joints_keep_to_their_cones() {
     use bevy_acclaim_ik::kinematics::ConeLimit;
     let mut app = app();
     let mut rng = Lcg(33);
-    let target = app.world_mut().spawn(Transform::default()).id();
-    let (rig, joints) = spawn_hierarchy(app.world_mut(), "rig");
     // The forearm runs along the elbow's x axis: it may swing 0.35 rad and twist 0.2.
     let cone = ConeLimit::new(Vec3::X.as_dvec3(), 0.35, (-0.2, 0.2));
-    let chain = IkChain::new("shoulder", "hand", target);
-    app.world_mut().entity_mut(rig).insert((IkRig::default().with_cone("elbow", cone), IkChains(vec![chain])));
+    let (rig, joints, target) = reaching_rig(&mut app, Vec3::ZERO, IkRig::default().with_cone("elbow", cone));
     let rest = layout()[index("elbow")].2.rotation.as_dquat();
     let (mut converged, mut held) = (0, 0);
     for _ in 0..20 {

@@ -82,9 +82,8 @@ fn stale(rig: &RigJoints, spec: &IkRig, joints: &JointQuery, children: &Query<Re
         return Some("its cone limits changed".into());
     }
     for (i, j) in rig.joints.iter().enumerate() {
-        if children.get(j.entity).map_or(0, |c| c.len()) != j.children
-            || children.get(j.entity).is_ok_and(|c| c.is_changed() && !c.is_added())
-        {
+        let kids = children.get(j.entity).ok();
+        if kids.as_ref().map_or(0, |c| c.len()) != j.children || kids.is_some_and(|c| c.is_changed() && !c.is_added()) {
             return Some(format!("the children of `{}` changed", j.name));
         }
         if i == 0 {

@@ -50,6 +50,11 @@ impl ConeLimit {
     /// range (the twist to the nearer end of its range round the circle).
     pub fn clamp(&self, q: DQuat) -> DQuat {
         let (swing, twist) = self.swing_twist(q);
+        self.clamp_split(swing, twist)
+    }
+
+    /// [`ConeLimit::clamp`] of the rotation `swing·twist` already split.
+    fn clamp_split(&self, swing: DQuat, twist: f64) -> DQuat {
         let (axis, angle) = swing.to_axis_angle();
         let swing = if angle > self.swing { DQuat::from_axis_angle(axis, self.swing) } else { swing };
         let twist = if self.twist_in_range(twist) {
@@ -65,6 +70,11 @@ impl ConeLimit {
     /// Whether `q` is inside the limit (to `1e-9`).
     pub fn contains(&self, q: DQuat) -> bool {
         let (swing, twist) = self.swing_twist(q);
+        self.contains_split(swing, twist)
+    }
+
+    /// [`ConeLimit::contains`] of the rotation `swing·twist` already split.
+    fn contains_split(&self, swing: DQuat, twist: f64) -> bool {
         swing.to_axis_angle().1 <= self.swing + 1e-9 && self.twist_in_range(twist)
     }
 
@@ -79,11 +89,12 @@ impl ConeLimit {
     /// the angle triple of the clamped rotation nearest the values they had (so no angle
     /// jumps by a turn, and the other Euler branch is taken when it is nearer).
     pub fn clamp_angles(&self, xyz: &mut [f64]) -> bool {
-        let q = DQuat::from_euler(EulerRot::ZYX, xyz[2], xyz[1], xyz[0]);
-        if self.contains(q) {
+        // (Split once: this runs at every line-search trial of a solve.)
+        let (swing, twist) = self.swing_twist(DQuat::from_euler(EulerRot::ZYX, xyz[2], xyz[1], xyz[0]));
+        if self.contains_split(swing, twist) {
             return false;
         }
-        let best = euler_zyx_near(self.clamp(q), [xyz[0], xyz[1], xyz[2]]);
+        let best = euler_zyx_near(self.clamp_split(swing, twist), [xyz[0], xyz[1], xyz[2]]);
         xyz.copy_from_slice(&best);
         true
     }
