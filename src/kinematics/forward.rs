@@ -65,7 +65,7 @@ pub(crate) fn bone_world(
         None => (bone.axis, bone.offset + t),
         Some(p) => {
             let parent = &out[p];
-            let frame = parent.rotation * bone.axis;
+            let frame = if bone.plain_axis() { parent.rotation } else { parent.rotation * bone.axis };
             let mut start = parent.end;
             if bone.offset != DVec3::ZERO {
                 start += parent.rotation * bone.offset;
@@ -150,6 +150,75 @@ pub fn forward_kinematics_cached(skeleton: &Skeleton, pose: &[f64], cache: &mut 
     for &i in skeleton.order() {
         out[i] = bone_world_cached(skeleton, pose, i, out, cache);
     }
+}
+
+/// The bones a change of pose moves, as [`forward_kinematics_changed`] finds them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct MovedBones {
+    moved: Vec<bool>,
+    /// Moved bones and their ancestors: what the forward pass computes.
+    needed: Vec<bool>,
+}
+
+impl MovedBones {
+    /// Whether bone `bone` moved (`false` for a bone this does not know).
+    #[inline]
+    pub fn contains(&self, bone: usize) -> bool {
+        self.moved.get(bone).copied().unwrap_or(false)
+    }
+}
+
+/// Forward kinematics of what changed since `previous` (a pose of the same skeleton):
+/// `moved` gets the bones whose placement can differ (a dof of theirs, or of an ancestor,
+/// differs bit for bit), and those bones and their ancestors are computed into `out` as
+/// [`forward_kinematics_cached`] computes them. Other entries of `out` are left as they
+/// are. Returns how many bones moved.
+///
+/// # Panics
+/// If `previous` is not as long as `pose`.
+pub fn forward_kinematics_changed(
+    skeleton: &Skeleton,
+    pose: &[f64],
+    previous: &[f64],
+    cache: &mut TrigCache,
+    out: &mut Vec<BoneWorld>,
+    moved: &mut MovedBones,
+) -> usize {
+    assert_eq!(pose.len(), previous.len(), "`previous` is a pose of the same skeleton");
+    let bones = skeleton.bones();
+    let (flags, needed) = (&mut moved.moved, &mut moved.needed);
+    flags.clear();
+    flags.resize(bones.len(), false);
+    let mut count = 0;
+    for &i in skeleton.order() {
+        let b = &bones[i];
+        let range = b.dof_offset..b.dof_offset + b.dofs.len();
+        let own = pose[range.clone()].iter().zip(&previous[range]).any(|(a, p)| a.to_bits() != p.to_bits());
+        flags[i] = own || b.parent.is_some_and(|p| flags[p]);
+        count += flags[i] as usize;
+    }
+    if count == 0 {
+        return 0;
+    }
+    cache.fit(pose.len());
+    out.resize(bones.len(), BoneWorld::default());
+    // A moved bone needs its ancestors' placements. `order` lists parents before
+    // children, so walking it backwards passes each need up the tree.
+    needed.clear();
+    needed.extend_from_slice(flags);
+    for &i in skeleton.order().iter().rev() {
+        if needed[i]
+            && let Some(p) = bones[i].parent
+        {
+            needed[p] = true;
+        }
+    }
+    for &i in skeleton.order() {
+        if needed[i] {
+            out[i] = bone_world_cached(skeleton, pose, i, out, cache);
+        }
+    }
+    count
 }
 
 /// [`bone_world`] with sines and cosines from `cache` (fitted to `pose`).

@@ -25,6 +25,59 @@ pub(crate) fn mul_axis_rotation(m: DMat3, axis: usize, (s, c): (f64, f64)) -> DM
     }
 }
 
+/// `(sin x, cos x)` within an ulp or so of [`f64::sin_cos`], inlined and without its
+/// calls: the solver's own passes take it (results that feed a pose or a reference
+/// comparison take `f64::sin_cos`). fdlibm's kernels on [−π/4, π/4] after a
+/// Cody–Waite reduction by π/2; outside |x| < 10⁵ (and for NaN) it is `f64::sin_cos`.
+#[inline]
+pub(crate) fn sin_cos_near(x: f64) -> (f64, f64) {
+    if !(x.abs() < 1e5) {
+        return x.sin_cos();
+    }
+    // π/2 in three parts (fdlibm's pio2_1, pio2_2, pio2_2t): q·P1 and q·P2 are exact.
+    const P1: f64 = 1.570_796_326_734_125_614_17;
+    const P2: f64 = 6.077_100_506_303_965_976_6e-11;
+    const P3: f64 = 2.022_266_248_795_950_631_54e-21;
+    // Round to nearest without a libm call: 1.5·2⁵² leaves no fraction bits.
+    const SHIFTER: f64 = 6_755_399_441_055_744.0;
+    let shifted = x * std::f64::consts::FRAC_2_PI + SHIFTER;
+    let q = shifted - SHIFTER;
+    let r = ((x - q * P1) - q * P2) - q * P3;
+    let z = r * r;
+    let sin = {
+        const S: [f64; 6] = [
+            -1.666_666_666_666_663_243_48e-1,
+            8.333_333_333_322_489_461_24e-3,
+            -1.984_126_982_985_794_931_34e-4,
+            2.755_731_370_707_006_767_89e-6,
+            -2.505_076_025_340_686_341_95e-8,
+            1.589_690_995_211_550_102_21e-10,
+        ];
+        let t = S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * S[5])));
+        r + z * r * (S[0] + z * t)
+    };
+    let cos = {
+        const C: [f64; 6] = [
+            4.166_666_666_666_660_190_37e-2,
+            -1.388_888_888_887_410_957_49e-3,
+            2.480_158_728_947_672_941_78e-5,
+            -2.755_731_435_139_066_330_35e-7,
+            2.087_572_321_298_174_827_90e-9,
+            -1.135_964_755_778_819_482_65e-11,
+        ];
+        let t = z * (C[0] + z * (C[1] + z * (C[2] + z * (C[3] + z * (C[4] + z * C[5])))));
+        let h = 0.5 * z;
+        let w = 1.0 - h;
+        w + (((1.0 - w) - h) + z * t)
+    };
+    match shifted.to_bits() & 3 {
+        0 => (sin, cos),
+        1 => (cos, -sin),
+        2 => (-sin, -cos),
+        _ => (-cos, sin),
+    }
+}
+
 /// Euler rotation: `order` lists the axes in the order they are applied, and
 /// `angles[i]` belongs to axis `order.0[i]`, as `axis a b c ORDER` is written.
 /// So `XYZ` gives `Rz(c)·Ry(b)·Rx(a)` and `ZYX` gives `Rx(c)·Ry(b)·Rz(a)`.
@@ -56,6 +109,34 @@ pub fn euler_angles(order: AxisOrder, m: DMat3) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sin_cos_near_is_within_two_ulps_of_std() {
+        let ulp = |v: f64| (v.abs().max(f64::MIN_POSITIVE) * f64::EPSILON).max(f64::MIN_POSITIVE);
+        let mut worst: f64 = 0.0;
+        let mut x = -40.0;
+        while x < 40.0 {
+            for v in [x, x * 1e-6, x * 2000.0] {
+                let ((s, c), (rs, rc)) = (sin_cos_near(v), v.sin_cos());
+                // In ulps of the larger of the pair (a value near 0 is judged against 1).
+                let scale = ulp(rs.abs().max(rc.abs()));
+                worst = worst.max((s - rs).abs() / scale).max((c - rc).abs() / scale);
+            }
+            x += 0.000_731;
+        }
+        assert!(worst <= 2.0, "worst {worst} ulps");
+        // Quarter turns land in the right quadrant, and the fallbacks are std's.
+        for k in -8..=8 {
+            let v = k as f64 * std::f64::consts::FRAC_PI_2;
+            let ((s, c), (rs, rc)) = (sin_cos_near(v), v.sin_cos());
+            assert!((s - rs).abs() < 1e-15 && (c - rc).abs() < 1e-15, "{k}");
+        }
+        for v in [1e6, -3e7, f64::INFINITY] {
+            let ((s, c), (rs, rc)) = (sin_cos_near(v), v.sin_cos());
+            assert!(s.to_bits() == rs.to_bits() && c.to_bits() == rc.to_bits(), "{v}");
+        }
+        assert!(sin_cos_near(f64::NAN).0.is_nan());
+    }
 
     #[test]
     fn euler_round_trip_all_orders() {

@@ -80,6 +80,8 @@ pub struct Bone {
     pub cone: Option<ConeLimit>,
     /// `Cᵀ·R`, or `None` when it is the identity (`C = R`).
     post: Option<DMat3>,
+    /// Whether `C` is the identity (FK then skips the product by it).
+    plain_axis: bool,
 }
 
 impl Bone {
@@ -87,6 +89,12 @@ impl Bone {
     #[inline]
     pub(crate) fn post(&self) -> Option<DMat3> {
         self.post
+    }
+
+    /// Whether the frame `C` is the identity.
+    #[inline]
+    pub(crate) fn plain_axis(&self) -> bool {
+        self.plain_axis
     }
 }
 
@@ -317,6 +325,7 @@ impl SkeletonBuilder {
                 axis: spec.axis,
                 rest: spec.rest,
                 post: (spec.axis != spec.rest).then(|| spec.axis.transpose() * spec.rest),
+                plain_axis: spec.axis == DMat3::IDENTITY,
                 dofs: spec.dofs,
                 dof_offset: offset,
                 limits,

@@ -6,7 +6,7 @@ use super::obstacle::{Contact, Obstacle};
 use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
 use crate::kinematics::AxisOrder;
 use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world, bone_world_cached};
-use crate::kinematics::rotation::euler_angles;
+use crate::kinematics::rotation::{euler_angles, sin_cos_near};
 use crate::kinematics::{ConeLimit, Limit, Skeleton};
 use glam::{DMat3, DQuat, DVec3};
 
@@ -596,9 +596,10 @@ impl IkSolver {
                 continue;
             }
             let k0 = k0 as usize;
-            let (trig, dofs, axes, joints) = (&mut self.trig, &self.dofs, &mut self.axes, &mut self.joints);
+            let (dofs, axes, joints) = (&self.dofs, &mut self.axes, &mut self.joints);
+            // Chain dofs change every trial: no cache, and the inlined sine and cosine.
             self.world[i] =
-                bone_world(skeleton, pose, i, &self.world, &mut |k, v| trig.sin_cos(k, v), &mut |j, a, p| {
+                bone_world(skeleton, pose, i, &self.world, &mut |_, v| sin_cos_near(v), &mut |j, a, p| {
                     let sign = if dofs[k0 + j].reversed { -1.0 } else { 1.0 };
                     axes[k0 + j] = a * sign;
                     joints[k0 + j] = p;

@@ -176,14 +176,12 @@ pub fn damped_least_squares(
 ) {
     if !adaptive && j.blocks == 1 {
         // One goal: a 3×3 Cholesky solve, no eigen needed.
-        let mut a = Matrix3::identity() * (lambda * lambda);
-        for c in &j.cols[..j.n] {
-            let v = Vector3::new(c.x, c.y, c.z);
-            a += v * v.transpose();
-        }
-        let w = a.cholesky().map(|c| c.solve(&Vector3::new(e[0].x, e[0].y, e[0].z)));
-        match w {
-            Some(w) => j.transpose_times(&[DVec3::new(w.x, w.y, w.z)], delta),
+        match damped_normal_solve(&j.cols[..j.n], lambda * lambda, e[0]) {
+            Some(w) => {
+                for (d, c) in delta[..j.n].iter_mut().zip(&j.cols[..j.n]) {
+                    *d = c.dot(w);
+                }
+            }
             None => delta[..j.n].iter_mut().for_each(|d| *d = 0.0),
         }
         return;
@@ -197,6 +195,40 @@ pub fn damped_least_squares(
         lambda * lambda
     };
     scratch.filtered(j, e, l2, 0.0, delta);
+}
+
+/// `(JJᵀ + λ²I)⁻¹e` for one 3-row goal with columns `cols`, by a 3×3 Cholesky
+/// factorisation of the symmetric matrix's six entries; `None` if it is not positive definite.
+#[inline]
+fn damped_normal_solve(cols: &[DVec3], lambda2: f64, e: DVec3) -> Option<DVec3> {
+    let (mut xx, mut xy, mut xz, mut yy, mut yz, mut zz) = (lambda2, 0.0, 0.0, lambda2, 0.0, lambda2);
+    for c in cols {
+        xx += c.x * c.x;
+        xy += c.x * c.y;
+        xz += c.x * c.z;
+        yy += c.y * c.y;
+        yz += c.y * c.z;
+        zz += c.z * c.z;
+    }
+    // A = L·Lᵀ, L lower triangular.
+    let l00 = xx.sqrt();
+    let (l10, l20) = (xy / l00, xz / l00);
+    let d1 = yy - l10 * l10;
+    let l11 = d1.sqrt();
+    let l21 = (yz - l20 * l10) / l11;
+    let d2 = zz - l20 * l20 - l21 * l21;
+    let l22 = d2.sqrt();
+    if !(xx > 0.0 && d1 > 0.0 && d2 > 0.0) || !(l00 * l11 * l22).is_finite() {
+        return None;
+    }
+    // L·y = e, then Lᵀ·w = y.
+    let y0 = e.x / l00;
+    let y1 = (e.y - l10 * y0) / l11;
+    let y2 = (e.z - l20 * y0 - l21 * y1) / l22;
+    let w2 = y2 / l22;
+    let w1 = (y1 - l21 * w2) / l11;
+    let w0 = (y0 - l10 * w1 - l20 * w2) / l00;
+    Some(DVec3::new(w0, w1, w2))
 }
 
 /// SVD pseudo-inverse: `Δθ = J⁺e`, dropping singular values at or below `threshold`.
