@@ -814,3 +814,48 @@ fn a_bvh_character_plays_its_motion_and_reaches() {
     assert!((hand - Vec3::new(-0.35, 0.45, 0.3)).length() <= 2e-3, "{hand}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `CharacterWorld` as the whole forward pass of the final pose gives it, in `f32`.
+fn world_is_fk_of_pose(app: &App, character: Entity, skeleton: &Skeleton) -> bool {
+    let mut fk: Vec<BoneWorld> = Vec::new();
+    forward_kinematics(skeleton, &app.world().get::<CharacterPose>(character).unwrap().values, &mut fk);
+    let w = app.world().get::<CharacterWorld>(character).unwrap();
+    fk.iter().enumerate().all(|(i, b)| {
+        w.starts[i] == b.start.as_vec3()
+            && w.ends[i] == b.end.as_vec3()
+            && w.rotations[i] == bevy::math::DQuat::from_mat3(&b.rotation).as_quat()
+    })
+}
+
+#[test]
+fn forward_redoes_what_moved_and_stays_the_whole_pass() {
+    let mut app = app();
+    let character = load_character(&mut app, MANNEQUIN);
+    let skeleton = skeleton_of(&app, character);
+    let target = app.world_mut().spawn(Transform::from_translation(reachable_point(&skeleton))).id();
+    app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
+    // A goal that moves every frame with the rest pose under it: only the upper body moves.
+    for f in 0..12 {
+        app.world_mut().get_mut::<Transform>(target).unwrap().translation =
+            reachable_point(&skeleton) + Vec3::new(0.01 * f as f32, 0.0, 0.0);
+        app.update();
+        assert!(world_is_fk_of_pose(&app, character, &skeleton), "frame {f}");
+    }
+    // Then the walk: every bone moves.
+    let motion = app.world().resource::<AssetServer>().load::<MotionAsset>(WALK);
+    app.world_mut().entity_mut(character).insert(MotionPlayer::new(motion.clone()));
+    run_until(&mut app, |a| a.world().resource::<Assets<MotionAsset>>().get(&motion).is_some());
+    let left_foot = skeleton.bone_index("lfoot").unwrap();
+    let foot = app.world().get::<CharacterWorld>(character).unwrap().ends[left_foot];
+    for f in 0..6 {
+        app.update();
+        assert!(world_is_fk_of_pose(&app, character, &skeleton), "walk frame {f}");
+    }
+    assert_ne!(app.world().get::<CharacterWorld>(character).unwrap().ends[left_foot], foot, "the legs walk");
+    // An edit of `CharacterWorld` from elsewhere is overwritten by the next pass.
+    app.world_mut().get_mut::<MotionPlayer>(character).unwrap().speed = 0.0;
+    app.update();
+    app.world_mut().get_mut::<CharacterWorld>(character).unwrap().ends[left_foot] = Vec3::splat(9.0);
+    app.update();
+    assert!(world_is_fk_of_pose(&app, character, &skeleton), "after an edit");
+}
