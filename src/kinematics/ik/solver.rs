@@ -24,6 +24,10 @@ const RELAX_BELOW: f64 = 0.9;
 /// pulling towards the preferred pose.
 const POLISH_ITERATIONS: u32 = 1;
 
+/// Against a target out of reach, a step closing less than this fraction of the error above
+/// its lower bound counts towards a stall.
+const HOPELESS_PROGRESS: f64 = 0.02;
+
 #[derive(Debug, Clone, Copy)]
 struct Effector {
     bone: usize,
@@ -265,6 +269,13 @@ impl IkSolver {
         };
         let mut stalls = 0;
         let mut iteration = 0;
+        // Against a target provably out of reach, a step that closes little of what is left
+        // above the lower bound counts as slow (the last part of such a creep moves the hand
+        // by less than the creep costs).
+        let floor = chains.first().map_or(0.0, |c| self.unreachable_by(skeleton, chains.len(), c));
+        let hopeless = floor > settings.tolerance;
+        // The first fraction of a step the line search tries: twice the last accepted one.
+        let mut first_scale = 1.0f64;
         self.relax(1.0);
         let pulling = settings.pull > 0.0;
         // Once within tolerance, steps that only pull towards the preferred pose: each must
@@ -311,7 +322,7 @@ impl IkSolver {
                     self.avoid(skeleton, pose, settings);
                 }
                 limit_step(&mut self.delta, settings.max_angle_step);
-                let mut scale = 1.0;
+                let mut scale = if method == settings.method { first_scale } else { 1.0 };
                 for _ in 0..8 {
                     for (k, d) in self.dofs.iter().enumerate() {
                         let mut v = self.saved[k] + scale * self.delta[k];
@@ -335,7 +346,8 @@ impl IkSolver {
                         if reached { e <= settings.tolerance && self.preference_gap(pose) < gap } else { m < merit };
                     if better && m.is_finite() && c >= clearance.min(0.0) {
                         // Fallback steps make slow progress: they count towards a stall.
-                        let slow = merit - m < 0.1 * settings.tolerance || method != settings.method;
+                        let little = if hopeless { HOPELESS_PROGRESS * (merit - floor).max(0.0) } else { 0.0 };
+                        let slow = merit - m < (0.1 * settings.tolerance).max(little) || method != settings.method;
                         stalls = if reached {
                             0
                         } else if slow {
@@ -346,6 +358,9 @@ impl IkSolver {
                         // Free dofs that no longer get far: the stiff ones take over more.
                         if !reached && m > RELAX_BELOW * merit {
                             self.relax(0.5 * self.relax_factor);
+                        }
+                        if method == settings.method {
+                            first_scale = (2.0 * scale).min(1.0);
                         }
                         (error, merit, clearance) = (e, m, c);
                         status.min_clearance = status.min_clearance.min(c);
@@ -375,6 +390,29 @@ impl IkSolver {
         status.iterations = iteration;
         status.error = error;
         status
+    }
+
+    /// A lower bound on the position error of `chain` (the only chain of `count`), from the
+    /// current world: how far its target lies beyond the longest reach of its joints about
+    /// the start bone's fixed joint (0 for a stacked, anchored or oriented goal).
+    fn unreachable_by(&self, skeleton: &Skeleton, count: usize, chain: &Chain) -> f64 {
+        let e = &self.effectors[0];
+        if count != 1 || chain.anchored || e.target.orientation.is_some() || e.target.weight != 1.0 {
+            return 0.0;
+        }
+        // Each bone's length and the offset to its joint are rigid under the chain's turns.
+        let mut span = 0.0;
+        for &b in &chain.bones {
+            let w = &self.world[b];
+            span += (w.end - w.start).length();
+            if b != chain.start {
+                if let Some(p) = skeleton.bones()[b].parent {
+                    span += (w.start - self.world[p].end).length();
+                }
+            }
+        }
+        let base = self.world[chain.start].start;
+        ((e.target.position - base).length() - span).max(0.0)
     }
 
     /// Moves each cone-limited ball joint of the chain into its cone; whether any moved.
