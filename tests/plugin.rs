@@ -815,15 +815,17 @@ fn a_bvh_character_plays_its_motion_and_reaches() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// `CharacterWorld` as the whole forward pass of the final pose gives it, in `f32`.
+/// `CharacterWorld` as the whole forward pass of the final pose gives it, to `f32`
+/// rounding (the pass takes sines within 2 ulps; a stale bone is off by far more).
 fn world_is_fk_of_pose(app: &App, character: Entity, skeleton: &Skeleton) -> bool {
     let mut fk: Vec<BoneWorld> = Vec::new();
     forward_kinematics(skeleton, &app.world().get::<CharacterPose>(character).unwrap().values, &mut fk);
     let w = app.world().get::<CharacterWorld>(character).unwrap();
     fk.iter().enumerate().all(|(i, b)| {
-        w.starts[i] == b.start.as_vec3()
-            && w.ends[i] == b.end.as_vec3()
-            && w.rotations[i] == bevy::math::DQuat::from_mat3(&b.rotation).as_quat()
+        let q = bevy::math::DQuat::from_mat3(&b.rotation).as_quat();
+        w.starts[i].abs_diff_eq(b.start.as_vec3(), 1e-6)
+            && w.ends[i].abs_diff_eq(b.end.as_vec3(), 1e-6)
+            && Vec4::from(w.rotations[i]).abs_diff_eq(Vec4::from(q), 1e-6)
     })
 }
 

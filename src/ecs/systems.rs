@@ -422,11 +422,17 @@ fn solve_one(
 }
 
 /// Per-thread buffers of the Forward pass.
-#[derive(Default)]
 pub(crate) struct ForwardScratch {
     world: Vec<BoneWorld>,
+    /// Sines and cosines within 2 ulps (the output is `f32`), as the solve leaves them.
     trig: TrigCache,
     moved: MovedBones,
+}
+
+impl Default for ForwardScratch {
+    fn default() -> Self {
+        Self { world: Vec::new(), trig: TrigCache::near(), moved: MovedBones::default() }
+    }
 }
 
 /// Forward kinematics of every character's final pose, in parallel: of the bones that

@@ -1,7 +1,7 @@
 //! Forward kinematics, root to leaves.
 
 use super::channel::Channel;
-use super::rotation::mul_axis_rotation;
+use super::rotation::{mul_axis_rotation, sin_cos_near};
 use super::skeleton::Skeleton;
 use glam::{DMat3, DVec3};
 
@@ -101,9 +101,18 @@ pub(crate) fn bone_world(
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct TrigCache {
     entries: Vec<(u64, f64, f64)>,
+    /// Computes with `sin_cos_near` (within 2 ulps) instead of `f64::sin_cos`: for passes
+    /// whose output is `f32` (the ECS's `CharacterWorld`).
+    near: bool,
 }
 
 impl TrigCache {
+    /// A cache that computes each sine and cosine with `sin_cos_near`.
+    #[cfg_attr(not(feature = "bevy"), allow(dead_code))]
+    pub(crate) fn near() -> Self {
+        Self { entries: Vec::new(), near: true }
+    }
+
     /// Makes room for a pose of `dofs` values (new entries match no finite value, and a
     /// NaN gets NaN back, as from `sin_cos`).
     #[inline]
@@ -114,7 +123,7 @@ impl TrigCache {
         }
     }
 
-    /// Records `sin_cos`, which must be `v.sin_cos()`, for dof `k` with value `v`.
+    /// Records `sin_cos`, which must be what this cache computes for `v`, for dof `k`.
     #[inline]
     #[cfg_attr(not(feature = "bevy"), allow(dead_code))]
     pub(crate) fn seed(&mut self, k: usize, v: f64, sin_cos: (f64, f64)) {
@@ -123,19 +132,12 @@ impl TrigCache {
         }
     }
 
-    /// `v.sin_cos()` for dof `k` if the cache holds it.
-    #[inline]
-    #[cfg_attr(not(feature = "bevy"), allow(dead_code))]
-    pub(crate) fn lookup(&self, k: usize, v: f64) -> Option<(f64, f64)> {
-        self.entries.get(k).filter(|e| e.0 == v.to_bits()).map(|e| (e.1, e.2))
-    }
-
     /// `v.sin_cos()` for dof `k`, from the cache when `v` is unchanged.
     #[inline]
     pub(crate) fn sin_cos(&mut self, k: usize, v: f64) -> (f64, f64) {
         let e = &mut self.entries[k];
         if e.0 != v.to_bits() {
-            let (s, c) = v.sin_cos();
+            let (s, c) = if self.near { sin_cos_near(v) } else { v.sin_cos() };
             *e = (v.to_bits(), s, c);
         }
         (e.1, e.2)

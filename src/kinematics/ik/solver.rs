@@ -106,6 +106,8 @@ pub struct IkSolver {
     reach: f64,
     root_order: Option<AxisOrder>,
     trig: TrigCache,
+    /// See [`IkSolver::chain_sin_cos`].
+    chain_trig: Vec<(f64, (f64, f64))>,
 }
 
 impl IkSolver {
@@ -114,11 +116,10 @@ impl IkSolver {
         Self::default()
     }
 
-    /// The sine and cosine cache of the solver's pose (fitted to `dofs` values).
-    #[cfg_attr(not(feature = "bevy"), allow(dead_code))]
-    pub(crate) fn trig_cache(&mut self, dofs: usize) -> &mut TrigCache {
-        self.trig.fit(dofs);
-        &mut self.trig
+    /// Each chain dof's value in the last forward pass (the solved pose's), with the
+    /// `sin_cos_near` of it, in the order of the chain's dofs.
+    pub(crate) fn chain_sin_cos(&self) -> &[(f64, (f64, f64))] {
+        &self.chain_trig
     }
 
     /// World placement of every bone after the last solve.
@@ -575,6 +576,7 @@ impl IkSolver {
         self.delta.resize(n, 0.0);
         self.pinned_delta.resize(n, 0.0);
         self.pinned.resize(n, false);
+        self.chain_trig.resize(n, (f64::NAN, (f64::NAN, f64::NAN)));
         self.saved.resize(n, 0.0);
         self.jac_scaled.resize(blocks * n, DVec3::ZERO);
         self.pull.resize(n, 0.0);
@@ -635,13 +637,27 @@ impl IkSolver {
             }
             let k0 = k0 as usize;
             let (dofs, axes, joints) = (&self.dofs, &mut self.axes, &mut self.joints);
+            let trig = &mut self.chain_trig;
+            // The rotation being placed: `axis` names it just before `sincos` is asked.
+            let j = std::cell::Cell::new(0);
             // Chain dofs change every trial: no cache, and the inlined sine and cosine.
-            self.world[i] =
-                bone_world(skeleton, pose, i, &self.world, &mut |_, v| sin_cos_near(v), &mut |j, a, p| {
-                    let sign = if dofs[k0 + j].reversed { -1.0 } else { 1.0 };
-                    axes[k0 + j] = a * sign;
-                    joints[k0 + j] = p;
-                });
+            self.world[i] = bone_world(
+                skeleton,
+                pose,
+                i,
+                &self.world,
+                &mut |_, v| {
+                    let sc = sin_cos_near(v);
+                    trig[k0 + j.get()] = (v, sc);
+                    sc
+                },
+                &mut |r, a, p| {
+                    j.set(r);
+                    let sign = if dofs[k0 + r].reversed { -1.0 } else { 1.0 };
+                    axes[k0 + r] = a * sign;
+                    joints[k0 + r] = p;
+                },
+            );
         }
     }
 

@@ -6,6 +6,7 @@ use super::obstacle::Obstacle;
 use super::settings::{IkSettings, IkStatus, StopReason, Target};
 use super::solver::IkSolver;
 use crate::kinematics::Skeleton;
+use crate::kinematics::rotation::sin_cos_near;
 
 /// One chain followed across frames, as a game solves it.
 ///
@@ -19,7 +20,7 @@ use crate::kinematics::Skeleton;
 /// - blends the answer into the pose by `weight` (0 = the pose as it came, 1 = the solve).
 #[derive(Debug, Clone, Default)]
 pub struct ChainTracker {
-    /// Last solution of each chain dof, with its sine and cosine.
+    /// Last solution of each chain dof, with its sine and cosine (`sin_cos_near`).
     warm: Vec<(f64, (f64, f64))>,
     /// The incoming (animated) value of each chain dof at that solve.
     warm_from: Vec<f64>,
@@ -56,7 +57,8 @@ impl ChainTracker {
         self.solves
     }
 
-    /// The last solution of each chain dof, with its sine and cosine, in `chain.dofs` order.
+    /// The last solution of each chain dof, with its sine and cosine (within 2 ulps of
+    /// `f64::sin_cos`), in `chain.dofs` order.
     #[cfg_attr(not(feature = "bevy"), allow(dead_code))]
     pub(crate) fn solution(&self) -> &[(f64, (f64, f64))] {
         &self.warm
@@ -119,14 +121,8 @@ impl ChainTracker {
         self.work.clear();
         self.work.extend_from_slice(pose);
         if known && !chain.anchored {
-            let trig = solver.trig_cache(pose.len());
             for (k, d) in chain.dofs.iter().enumerate() {
-                let (v, sin_cos) = self.warm[k];
-                let carried = v + (pose[d.index] - self.warm_from[k]);
-                self.work[d.index] = carried;
-                if carried == v {
-                    trig.seed(d.index, v, sin_cos);
-                }
+                self.work[d.index] = self.warm[k].0 + (pose[d.index] - self.warm_from[k]);
             }
         }
         self.warm_from.clear();
@@ -138,10 +134,11 @@ impl ChainTracker {
             Err(e) => return failed(self, e),
         };
         self.warm.clear();
-        let trig = solver.trig_cache(pose.len());
-        self.warm.extend(chain.dofs.iter().map(|d| {
+        let last = solver.chain_sin_cos();
+        self.warm.extend(chain.dofs.iter().enumerate().map(|(k, d)| {
             let v = self.work[d.index];
-            (v, trig.lookup(d.index, v).unwrap_or_else(|| v.sin_cos()))
+            let known = last.get(k).filter(|e| e.0.to_bits() == v.to_bits()).map(|e| e.1);
+            (v, known.unwrap_or_else(|| sin_cos_near(v)))
         }));
         let work = std::mem::take(&mut self.work);
         blend(chain, pose, chain.dofs.iter().map(|d| work[d.index]), weight);
