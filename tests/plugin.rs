@@ -830,7 +830,7 @@ fn world_is_fk_of_pose(app: &App, character: Entity, skeleton: &Skeleton) -> boo
 }
 
 #[test]
-fn forward_redoes_what_moved_and_stays_the_whole_pass() {
+fn character_world_is_the_forward_pass_of_the_pose() {
     let mut app = app();
     let character = load_character(&mut app, MANNEQUIN);
     let skeleton = skeleton_of(&app, character);
@@ -854,7 +854,7 @@ fn forward_redoes_what_moved_and_stays_the_whole_pass() {
         assert!(world_is_fk_of_pose(&app, character, &skeleton), "walk frame {f}");
     }
     assert_ne!(app.world().get::<CharacterWorld>(character).unwrap().ends[left_foot], foot, "the legs walk");
-    // An edit of `CharacterWorld` from elsewhere is overwritten by the next pass.
+    // An edit of `CharacterWorld` from elsewhere lasts a frame: the next pass writes over it.
     app.world_mut().get_mut::<MotionPlayer>(character).unwrap().speed = 0.0;
     app.update();
     app.world_mut().get_mut::<CharacterWorld>(character).unwrap().ends[left_foot] = Vec3::splat(9.0);

@@ -40,12 +40,8 @@ pub struct CharacterPose {
 /// In `f32`, like `Transform`: it is what rendering and gameplay read, and half the size
 /// to write each frame. The forward pass behind it runs in `f64`; for full precision call
 /// [`forward_kinematics`](crate::kinematics::forward_kinematics) on the [`CharacterPose`].
-///
-/// Each frame the Forward pass recomputes the bones whose dofs, or whose ancestors' dofs,
-/// changed (and all of them after an edit of this component from elsewhere).
 #[derive(Component, Reflect, Debug, Clone, Default)]
 #[reflect(Component, Default)]
-#[require(ForwardCache)]
 pub struct CharacterWorld {
     /// Bone starts (joints).
     pub starts: Vec<Vec3>,
@@ -232,13 +228,6 @@ pub struct IkChainStatus {
     /// Why each chain was refused, if it was: an unknown bone name, a NaN target or weight,
     /// a target entity without a transform. (Each problem is also logged once.)
     pub problems: Vec<Option<IkError>>,
-}
-
-/// The pose [`CharacterWorld`] was last computed from (internal).
-#[derive(Component, Debug, Clone, Default)]
-pub struct ForwardCache {
-    pub(crate) skeleton: Option<u64>,
-    pub(crate) pose: Vec<f64>,
 }
 
 /// Resolved chains and warm starts (internal).

@@ -6,9 +6,7 @@ use super::assets::{MotionAsset, SkeletonAsset};
 use super::components::*;
 use super::rig::RigJoints;
 use crate::kinematics::ik::{Chain, IkError, IkSolver, IkStatus, Obstacle as CoreObstacle, Target};
-use crate::kinematics::{
-    BoneWorld, MovedBones, Skeleton, TrigCache, forward_kinematics_cached, forward_kinematics_changed,
-};
+use crate::kinematics::{BoneWorld, Skeleton, TrigCache, forward_kinematics_cached};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
 use bevy::transform::helper::TransformHelper;
@@ -426,34 +424,26 @@ pub(crate) struct ForwardScratch {
     world: Vec<BoneWorld>,
     /// Sines and cosines within 2 ulps (the output is `f32`), as the solve leaves them.
     trig: TrigCache,
-    moved: MovedBones,
 }
 
 impl Default for ForwardScratch {
     fn default() -> Self {
-        Self { world: Vec::new(), trig: TrigCache::near(), moved: MovedBones::default() }
+        Self { world: Vec::new(), trig: TrigCache::near() }
     }
 }
 
-/// Forward kinematics of every character's final pose, in parallel: of the bones that
-/// moved since the last pass, or of all after an edit of `CharacterWorld` from elsewhere.
-#[allow(clippy::type_complexity)] // a Bevy system's query
+/// Forward kinematics of every character's final pose, in parallel.
 pub(crate) fn forward_characters(
-    mut characters: Query<(
-        &CharacterPose,
-        &mut CharacterWorld,
-        &mut ForwardCache,
-        &SpawnedSkeleton,
-        Option<&ChainCache>,
-    )>,
+    mut characters: Query<(&CharacterPose, &mut CharacterWorld, &SpawnedSkeleton, Option<&ChainCache>)>,
     scratch: Local<Parallel<ForwardScratch>>,
 ) {
-    characters.par_iter_mut().for_each(|(pose, mut world, mut last, spawned, chains)| {
+    characters.par_iter_mut().for_each(|(pose, mut world, spawned, chains)| {
         let skeleton = &spawned.skeleton;
         if pose.values.len() != skeleton.dof_count() || pose.values.iter().any(|v| !v.is_finite()) {
             return;
         }
-        scratch.scope(|ForwardScratch { world: fk, trig, moved }| {
+        scratch.scope(|ForwardScratch { world: fk, trig }| {
+            let world = &mut *world;
             // The solve left each chain dof's sine and cosine; used while the value matches.
             trig.fit(pose.values.len());
             for entry in chains.iter().flat_map(|c| &c.entries) {
@@ -462,31 +452,15 @@ pub(crate) fn forward_characters(
                     trig.seed(d.index, v, sin_cos);
                 }
             }
-            let n = skeleton.bones().len();
-            // (Our own writes of the last pass do not count as changes here.)
-            let whole = world.is_changed()
-                || last.skeleton != Some(skeleton.uid())
-                || last.pose.len() != pose.values.len()
-                || [world.starts.len(), world.ends.len(), world.rotations.len()] != [n; 3];
-            if whole {
-                forward_kinematics_cached(skeleton, &pose.values, trig, fk);
-            } else if forward_kinematics_changed(skeleton, &pose.values, &last.pose, trig, fk, moved) == 0 {
-                return;
-            }
-            let world = &mut *world;
-            world.starts.resize(n, Vec3::ZERO);
-            world.ends.resize(n, Vec3::ZERO);
-            world.rotations.resize(n, Quat::IDENTITY);
+            forward_kinematics_cached(skeleton, &pose.values, trig, fk);
+            world.starts.resize(fk.len(), Vec3::ZERO);
+            world.ends.resize(fk.len(), Vec3::ZERO);
+            world.rotations.resize(fk.len(), Quat::IDENTITY);
             for (i, b) in fk.iter().enumerate() {
-                if whole || moved.contains(i) {
-                    world.starts[i] = b.start.as_vec3();
-                    world.ends[i] = b.end.as_vec3();
-                    world.rotations[i] = DQuat::from_mat3(&b.rotation).as_quat();
-                }
+                world.starts[i] = b.start.as_vec3();
+                world.ends[i] = b.end.as_vec3();
+                world.rotations[i] = DQuat::from_mat3(&b.rotation).as_quat();
             }
-            let last = &mut *last;
-            last.skeleton = Some(skeleton.uid());
-            last.pose.clone_from(&pose.values);
         });
     });
 }

@@ -10,7 +10,7 @@ mod skeleton;
 
 pub use channel::{AxisOrder, Channel};
 pub use cone::{ConeLimit, euler_zyx_near};
-pub use forward::{BoneWorld, MovedBones, TrigCache, forward_kinematics, forward_kinematics_cached, forward_kinematics_changed};
+pub use forward::{BoneWorld, TrigCache, forward_kinematics, forward_kinematics_cached};
 pub use pose::{Motion, Pose};
 pub use rotation::{axis_rotation, euler, euler_angles};
 pub use skeleton::{Bone, BoneSpec, Limit, LoadOptions, Skeleton, SkeletonBuilder, SkeletonError};
