@@ -100,6 +100,31 @@ fn the_weight_blends_from_the_animation() {
 }
 
 #[test]
+fn a_refused_solve_after_warm_frames_leaves_the_pose_as_it_came() {
+    let (s, m, chain) = walk();
+    let through = Chain::from_names(&s, "lfingers", "rfingers").unwrap();
+    let (mut solver, settings) = (IkSolver::new(), IkSettings::default());
+    for chain in [&chain, &through] {
+        let mut tracker = ChainTracker::new();
+        for f in 0..3 {
+            let mut pose = m.frame(f).to_vec();
+            let target = reachable(&s, m.frame(0));
+            tracker.solve(&mut solver, &s, chain, &target, &mut pose, &[], &settings, 1.0).unwrap();
+        }
+        // The warm start has moved the chain dofs (and the root) before the solver refuses.
+        let anim = m.frame(3).to_vec();
+        let mut pose = anim.clone();
+        let nan = Target::at(DVec3::NAN);
+        assert!(tracker.solve(&mut solver, &s, chain, &nan, &mut pose, &[], &settings, 1.0).is_err());
+        assert_eq!(pose, anim);
+        // And the next good solve starts afresh from the animation.
+        let target = reachable(&s, &anim);
+        let status = tracker.solve(&mut solver, &s, chain, &target, &mut pose, &[], &settings, 1.0).unwrap();
+        assert!(status.converged, "{status:?}");
+    }
+}
+
+#[test]
 fn each_frame_starts_from_the_last_answer() {
     let (s, m, chain) = walk();
     let (mut solver, settings) = (IkSolver::new(), IkSettings::default());

@@ -51,6 +51,17 @@ struct Anchor {
     position: DVec3,
 }
 
+/// The pose a solve pulls towards.
+#[derive(Debug, Clone, Copy)]
+enum Preferred<'a> {
+    /// The pose it starts from.
+    Start,
+    /// A whole pose.
+    Pose(&'a [f64]),
+    /// A value per dof of the (single) chain.
+    Chain(&'a [f64]),
+}
+
 #[derive(Debug, Clone, Copy)]
 struct Near {
     bone: usize,
@@ -142,7 +153,7 @@ impl IkSolver {
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
         let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
-        self.solve_inner(skeleton, chains, targets, pose, None, obstacles, settings)
+        self.solve_inner(skeleton, chains, targets, pose, Preferred::Start, obstacles, settings)
     }
 
     /// [`IkSolver::solve`] starting from `pose` (a warm start, say) while the redundant dofs
@@ -162,7 +173,27 @@ impl IkSolver {
             return Err(IkError::BadProblem("the preferred pose does not match the pose"));
         }
         let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
-        self.solve_inner(skeleton, chains, targets, pose, Some(preferred), obstacles, settings)
+        self.solve_inner(skeleton, chains, targets, pose, Preferred::Pose(preferred), obstacles, settings)
+    }
+
+    /// [`IkSolver::solve_towards`] with the preferred value of each of `chain`'s dofs only
+    /// (in `chain.dofs` order).
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn solve_towards_chain(
+        &mut self,
+        skeleton: &Skeleton,
+        chain: &Chain,
+        target: &Target,
+        pose: &mut [f64],
+        preferred: &[f64],
+        obstacles: &[Obstacle],
+        settings: &IkSettings,
+    ) -> Result<IkStatus, IkError> {
+        if preferred.len() != chain.dofs.len() || preferred.iter().any(|v| !v.is_finite()) {
+            return Err(IkError::BadProblem("the preferred values do not match the chain"));
+        }
+        let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
+        self.solve_inner(skeleton, chains, targets, pose, Preferred::Chain(preferred), obstacles, settings)
     }
 
     /// Solves several chains at once in one stacked Jacobian: `targets[i]` is for
@@ -176,7 +207,7 @@ impl IkSolver {
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
-        self.solve_inner(skeleton, chains, targets, pose, None, obstacles, settings)
+        self.solve_inner(skeleton, chains, targets, pose, Preferred::Start, obstacles, settings)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -186,15 +217,19 @@ impl IkSolver {
         chains: &[Chain],
         targets: &[Target],
         pose: &mut [f64],
-        preferred: Option<&[f64]>,
+        preferred: Preferred,
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
         self.validate(skeleton, chains, targets, pose, obstacles)?;
         self.prepare(skeleton, chains, targets, !obstacles.is_empty());
-        let preferred = preferred.unwrap_or(&*pose);
         self.preferred.clear();
-        self.preferred.extend(self.dofs.iter().map(|d| preferred[d.index]));
+        match preferred {
+            Preferred::Start => self.preferred.extend(self.dofs.iter().map(|d| pose[d.index])),
+            Preferred::Pose(p) => self.preferred.extend(self.dofs.iter().map(|d| p[d.index])),
+            // (One chain: the solver's dofs are the chain's, in its order.)
+            Preferred::Chain(p) => self.preferred.extend_from_slice(p),
+        }
         let first = self.solve_once(skeleton, chains, pose, obstacles, settings);
         // A stall short of the goal is often a local minimum against the limits: try once
         // more from the neutral pose (all chain dofs 0, clamped) and keep the better end.

@@ -31,8 +31,8 @@ pub struct ChainTracker {
     obstacles: Vec<Obstacle>,
     status: IkStatus,
     solves: u64,
-    /// The pose being solved (kept to save an allocation per frame).
-    work: Vec<f64>,
+    /// The root's animated values at a solve of a chain through the common ancestor.
+    root_from: Vec<f64>,
 }
 
 impl ChainTracker {
@@ -118,38 +118,54 @@ impl ChainTracker {
         }
         self.obstacles.clear();
         self.obstacles.extend_from_slice(obstacles);
-        self.work.clear();
-        self.work.extend_from_slice(pose);
-        if known && !chain.anchored {
-            for (k, d) in chain.dofs.iter().enumerate() {
-                self.work[d.index] = self.warm[k].0 + (pose[d.index] - self.warm_from[k]);
+        // The solve runs in `pose` itself: keep this frame's animated chain values (and the
+        // root's, which a chain through the common ancestor moves), and start each chain dof
+        // from its last solution moved on by the animation's change since.
+        let carry = known && !chain.anchored;
+        self.warm_from.resize(chain.dofs.len(), 0.0);
+        for (k, d) in chain.dofs.iter().enumerate() {
+            let animated = pose[d.index];
+            if carry {
+                pose[d.index] = self.warm[k].0 + (animated - self.warm_from[k]);
             }
+            self.warm_from[k] = animated;
         }
-        self.warm_from.clear();
-        self.warm_from.extend(chain.dofs.iter().map(|d| pose[d.index]));
+        let root = &skeleton.bones()[0];
+        let root = root.dof_offset..root.dof_offset + root.dofs.len();
+        self.root_from.clear();
+        if chain.anchored {
+            self.root_from.extend_from_slice(&pose[root.clone()]);
+        }
         self.solves += 1;
         // Pulled towards this frame's animation, not towards the warm start.
-        let status = match solver.solve_towards(skeleton, chain, target, &mut self.work, pose, obstacles, settings) {
+        let solved = solver.solve_towards_chain(skeleton, chain, target, pose, &self.warm_from, obstacles, settings);
+        let status = match solved {
             Ok(status) => status,
-            Err(e) => return failed(self, e),
+            Err(e) => {
+                // The pose as it came.
+                blend(chain, pose, self.warm_from.iter().copied(), 1.0);
+                if chain.anchored {
+                    pose[root].copy_from_slice(&self.root_from);
+                }
+                return failed(self, e);
+            }
         };
         self.warm.clear();
         let last = solver.chain_sin_cos();
         self.warm.extend(chain.dofs.iter().enumerate().map(|(k, d)| {
-            let v = self.work[d.index];
+            let v = pose[d.index];
             let known = last.get(k).filter(|e| e.0.to_bits() == v.to_bits()).map(|e| e.1);
             (v, known.unwrap_or_else(|| sin_cos_near(v)))
         }));
-        let work = std::mem::take(&mut self.work);
-        blend(chain, pose, chain.dofs.iter().map(|d| work[d.index]), weight);
-        if chain.anchored {
+        if weight != 1.0 {
+            for (d, &a) in chain.dofs.iter().zip(&self.warm_from) {
+                pose[d.index] = mix(a, pose[d.index], weight);
+            }
             // The root moved to hold the start bone: blend it too.
-            let root = &skeleton.bones()[0];
-            for i in root.dof_offset..root.dof_offset + root.dofs.len() {
-                pose[i] = mix(pose[i], work[i], weight);
+            for (v, &a) in pose[root].iter_mut().zip(&self.root_from) {
+                *v = mix(a, *v, weight);
             }
         }
-        self.work = work;
         self.status = status;
         Ok(status)
     }
