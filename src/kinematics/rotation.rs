@@ -30,8 +30,9 @@ pub(crate) fn mul_axis_rotation(m: DMat3, axis: usize, (s, c): (f64, f64)) -> DM
 /// comparison take `f64::sin_cos`). fdlibm's kernels on [−π/4, π/4] after a
 /// Cody–Waite reduction by π/2; outside |x| < 10⁵ (and for NaN) it is `f64::sin_cos`.
 #[inline]
+#[allow(clippy::excessive_precision)] // the constants as fdlibm publishes them
 pub(crate) fn sin_cos_near(x: f64) -> (f64, f64) {
-    if !(x.abs() < 1e5) {
+    if x.is_nan() || x.abs() >= 1e5 {
         return x.sin_cos();
     }
     // π/2 in three parts (fdlibm's pio2_1, pio2_2, pio2_2t): q·P1 and q·P2 are exact.

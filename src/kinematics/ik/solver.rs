@@ -441,10 +441,10 @@ impl IkSolver {
         for &b in &chain.bones {
             let w = &self.world[b];
             span += (w.end - w.start).length();
-            if b != chain.start {
-                if let Some(p) = skeleton.bones()[b].parent {
-                    span += (w.start - self.world[p].end).length();
-                }
+            if b != chain.start
+                && let Some(p) = skeleton.bones()[b].parent
+            {
+                span += (w.start - self.world[p].end).length();
             }
         }
         let base = self.world[chain.start].start;

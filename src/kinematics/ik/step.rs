@@ -218,7 +218,7 @@ fn damped_normal_solve(cols: &[DVec3], lambda2: f64, e: DVec3) -> Option<DVec3> 
     let l21 = (yz - l20 * l10) / l11;
     let d2 = zz - l20 * l20 - l21 * l21;
     let l22 = d2.sqrt();
-    if !(xx > 0.0 && d1 > 0.0 && d2 > 0.0) || !(l00 * l11 * l22).is_finite() {
+    if !(xx > 0.0 && d1 > 0.0 && d2 > 0.0 && (l00 * l11 * l22).is_finite()) {
         return None;
     }
     // L·y = e, then Lᵀ·w = y.
