@@ -1,7 +1,9 @@
 //! A chain followed frame after frame, without an App: warm start, skip, blend.
 
 use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
-use bevy_acclaim_ik::kinematics::ik::{Chain, ChainTracker, IkSettings, IkSolver, Obstacle, Shape, Target};
+use bevy_acclaim_ik::kinematics::ik::{
+    Chain, ChainTracker, IkError, IkSettings, IkSolver, Obstacle, Shape, Target,
+};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
 use glam::{DQuat, DVec3};
 
@@ -111,12 +113,23 @@ fn a_refused_solve_after_warm_frames_leaves_the_pose_as_it_came() {
             let target = reachable(&s, m.frame(0));
             tracker.solve(&mut solver, &s, chain, &target, &mut pose, &[], &settings, 1.0).unwrap();
         }
-        // The warm start has moved the chain dofs (and the root) before the solver refuses.
+        // The warm start moves the lowerback chain's dofs before the solver refuses (the chain
+        // through the common ancestor starts from the animation).
         let anim = m.frame(3).to_vec();
         let mut pose = anim.clone();
         let nan = Target::at(DVec3::NAN);
         assert!(tracker.solve(&mut solver, &s, chain, &nan, &mut pose, &[], &settings, 1.0).is_err());
         assert_eq!(pose, anim);
+        // A NaN in one of the chain's own dofs is named as a pose that is not finite.
+        let mut broken = anim.clone();
+        broken[chain.dofs[0].index] = f64::NAN;
+        let mut pose = broken.clone();
+        let target = reachable(&s, &anim);
+        let refused = tracker.solve(&mut solver, &s, chain, &target, &mut pose, &[], &settings, 1.0);
+        assert_eq!(refused.unwrap_err(), IkError::NonFinitePose);
+        let bits = |p: &[f64]| p.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&pose), bits(&broken));
+        let mut pose = anim.clone();
         // And the next good solve starts afresh from the animation.
         let target = reachable(&s, &anim);
         let status = tracker.solve(&mut solver, &s, chain, &target, &mut pose, &[], &settings, 1.0).unwrap();

@@ -132,7 +132,8 @@ impl TrigCache {
         }
     }
 
-    /// `v.sin_cos()` for dof `k`, from the cache when `v` is unchanged.
+    /// `v.sin_cos()` (in [`TrigCache::near`] mode `sin_cos_near(v)`) for dof `k`, from the
+    /// cache when `v` is unchanged.
     #[inline]
     pub(crate) fn sin_cos(&mut self, k: usize, v: f64) -> (f64, f64) {
         let e = &mut self.entries[k];

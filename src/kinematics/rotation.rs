@@ -25,10 +25,11 @@ pub(crate) fn mul_axis_rotation(m: DMat3, axis: usize, (s, c): (f64, f64)) -> DM
     }
 }
 
-/// `(sin x, cos x)` within an ulp or so of [`f64::sin_cos`], inlined and without its
-/// calls: the solver's own passes take it (results that feed a pose or a reference
-/// comparison take `f64::sin_cos`). fdlibm's kernels on [−π/4, π/4] after a
-/// Cody–Waite reduction by π/2; outside |x| < 10⁵ (and for NaN) it is `f64::sin_cos`.
+/// `(sin x, cos x)` within 2 ulps of [`f64::sin_cos`], inlined and without its calls: the
+/// solver's passes and the ECS Forward pass (whose output is `f32`) take it, while
+/// `forward_kinematics`, which the FK references check, keeps `f64::sin_cos`. fdlibm's
+/// kernels on [−π/4, π/4] after a Cody–Waite reduction by π/2; outside |x| < 10⁵ (and for
+/// NaN) it is `f64::sin_cos`.
 #[inline]
 #[allow(clippy::excessive_precision)] // the constants as fdlibm publishes them
 pub(crate) fn sin_cos_near(x: f64) -> (f64, f64) {

@@ -133,7 +133,9 @@ impl IkSolver {
         &self.chain_trig
     }
 
-    /// World placement of every bone after the last solve.
+    /// World placement of every bone after the last solve (the chain's bones from sines
+    /// within 2 ulps of libm's, so within about 1e-15 of
+    /// [`forward_kinematics`](crate::kinematics::forward_kinematics) of the pose).
     pub fn world(&self) -> &[BoneWorld] {
         &self.world
     }
@@ -189,8 +191,12 @@ impl IkSolver {
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
-        if preferred.len() != chain.dofs.len() || preferred.iter().any(|v| !v.is_finite()) {
+        if preferred.len() != chain.dofs.len() {
             return Err(IkError::BadProblem("the preferred values do not match the chain"));
+        }
+        // (The tracker's preferred values are the pose's own.)
+        if preferred.iter().any(|v| !v.is_finite()) {
+            return Err(IkError::NonFinitePose);
         }
         let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
         self.solve_inner(skeleton, chains, targets, pose, Preferred::Chain(preferred), obstacles, settings)
@@ -430,7 +436,7 @@ impl IkSolver {
 
     /// A lower bound on the position error of `chain` (the only chain of `count`), from the
     /// current world: how far its target lies beyond the longest reach of its joints about
-    /// the start bone's fixed joint (0 for a stacked, anchored or oriented goal).
+    /// the start bone's fixed joint (0 for a stacked, anchored, oriented or weighted goal).
     fn unreachable_by(&self, skeleton: &Skeleton, count: usize, chain: &Chain) -> f64 {
         let e = &self.effectors[0];
         if count != 1 || chain.anchored || e.target.orientation.is_some() || e.target.weight != 1.0 {

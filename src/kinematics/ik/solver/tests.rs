@@ -142,13 +142,19 @@ fn solver_fk_matches_forward_kinematics() {
     let (s, m) = load("assets/mannequin/mannequin.asf", "assets/mannequin/walk.amc");
     let chain = Chain::from_names(&s, "root", "lfingers").unwrap();
     let mut solver = IkSolver::new();
-    let mut pose = m.frame(40).to_vec();
     let settings = IkSettings { max_iterations: 0, ..IkSettings::default() };
-    solver.solve(&s, &chain, &Target::at(DVec3::ZERO), &mut pose, &[], &settings).unwrap();
     let mut world = Vec::new();
-    forward_kinematics(&s, &pose, &mut world);
-    // Bit for bit: the solver's placements are the forward pass's.
-    for &b in &chain.bones {
-        assert_eq!(world[b], solver.world()[b], "{}", s.bones()[b].name);
+    // Every frame of the walk: the solver's placements are the forward pass's, to the
+    // rounding of its sines (within 2 ulps of libm's).
+    for f in 0..m.frame_count() {
+        let mut pose = m.frame(f).to_vec();
+        solver.solve(&s, &chain, &Target::at(DVec3::ZERO), &mut pose, &[], &settings).unwrap();
+        forward_kinematics(&s, &pose, &mut world);
+        for &b in &chain.bones {
+            let (a, o) = (world[b], solver.world()[b]);
+            let off = (a.start - o.start).length().max((a.end - o.end).length());
+            let turn = (a.rotation - o.rotation).abs().to_cols_array().into_iter().fold(0.0, f64::max);
+            assert!(off <= 1e-12 && turn <= 1e-12, "frame {f}, {}: {off:e} {turn:e}", s.bones()[b].name);
+        }
     }
 }
