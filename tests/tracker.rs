@@ -1,9 +1,7 @@
 //! A chain followed frame after frame, without an App: warm start, skip, blend.
 
 use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
-use bevy_acclaim_ik::kinematics::ik::{
-    Chain, ChainTracker, IkError, IkSettings, IkSolver, Obstacle, Shape, Target,
-};
+use bevy_acclaim_ik::kinematics::ik::{Chain, ChainTracker, IkError, IkSettings, IkSolver, Obstacle, Shape, Target};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
 use glam::{DQuat, DVec3};
 
