@@ -53,7 +53,7 @@ struct Anchor {
 
 /// The pose a solve pulls towards.
 #[derive(Debug, Clone, Copy)]
-enum Preferred<'a> {
+pub(crate) enum Preferred<'a> {
     /// The pose it starts from.
     Start,
     /// A whole pose.
@@ -154,8 +154,7 @@ impl IkSolver {
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
-        let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
-        self.solve_inner(skeleton, chains, targets, pose, Preferred::Start, obstacles, settings)
+        self.solve_chain(skeleton, chain, target, pose, Preferred::Start, obstacles, settings)
     }
 
     /// [`IkSolver::solve`] starting from `pose` (a warm start, say) while the redundant dofs
@@ -171,35 +170,23 @@ impl IkSolver {
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
-        if preferred.len() != pose.len() || preferred.iter().any(|v| !v.is_finite()) {
-            return Err(IkError::BadProblem("the preferred pose does not match the pose"));
-        }
-        let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
-        self.solve_inner(skeleton, chains, targets, pose, Preferred::Pose(preferred), obstacles, settings)
+        self.solve_chain(skeleton, chain, target, pose, Preferred::Pose(preferred), obstacles, settings)
     }
 
-    /// [`IkSolver::solve_towards`] with the preferred value of each of `chain`'s dofs only
-    /// (in `chain.dofs` order).
+    /// One chain's solve, pulled towards `preferred`.
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn solve_towards_chain(
+    pub(crate) fn solve_chain(
         &mut self,
         skeleton: &Skeleton,
         chain: &Chain,
         target: &Target,
         pose: &mut [f64],
-        preferred: &[f64],
+        preferred: Preferred,
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
-        if preferred.len() != chain.dofs.len() {
-            return Err(IkError::BadProblem("the preferred values do not match the chain"));
-        }
-        // (The tracker's preferred values are the pose's own.)
-        if preferred.iter().any(|v| !v.is_finite()) {
-            return Err(IkError::NonFinitePose);
-        }
         let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
-        self.solve_inner(skeleton, chains, targets, pose, Preferred::Chain(preferred), obstacles, settings)
+        self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, settings)
     }
 
     /// Solves several chains at once in one stacked Jacobian: `targets[i]` is for
@@ -227,6 +214,19 @@ impl IkSolver {
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
+        match preferred {
+            Preferred::Start => {}
+            Preferred::Pose(p) if p.len() != pose.len() || p.iter().any(|v| !v.is_finite()) => {
+                return Err(IkError::BadProblem("the preferred pose does not match the pose"));
+            }
+            Preferred::Pose(_) => {}
+            Preferred::Chain(p) if chains.len() != 1 || p.len() != chains[0].dofs.len() => {
+                return Err(IkError::BadProblem("the preferred values do not match the chain"));
+            }
+            // (The tracker's preferred values are the pose's own.)
+            Preferred::Chain(p) if p.iter().any(|v| !v.is_finite()) => return Err(IkError::NonFinitePose),
+            Preferred::Chain(_) => {}
+        }
         self.validate(skeleton, chains, targets, pose, obstacles)?;
         self.prepare(skeleton, chains, targets, !obstacles.is_empty());
         self.preferred.clear();

@@ -4,7 +4,7 @@ use super::IkError;
 use super::chain::Chain;
 use super::obstacle::Obstacle;
 use super::settings::{IkSettings, IkStatus, StopReason, Target};
-use super::solver::IkSolver;
+use super::solver::{IkSolver, Preferred};
 use crate::kinematics::Skeleton;
 use crate::kinematics::rotation::sin_cos_near;
 
@@ -138,7 +138,8 @@ impl ChainTracker {
         }
         self.solves += 1;
         // Pulled towards this frame's animation, not towards the warm start.
-        let solved = solver.solve_towards_chain(skeleton, chain, target, pose, &self.warm_from, obstacles, settings);
+        let preferred = Preferred::Chain(&self.warm_from);
+        let solved = solver.solve_chain(skeleton, chain, target, pose, preferred, obstacles, settings);
         let status = match solved {
             Ok(status) => status,
             Err(e) => {
