@@ -88,6 +88,19 @@ fn reaching(chain: impl FnOnce(IkChain) -> IkChain) -> (App, Entity, std::sync::
 fn converged_reach() -> (App, Entity, std::sync::Arc<Skeleton>, Vec3) {
     let (mut app, character, skeleton, goal) = reaching(|c| c);
     run_until(&mut app, |a| chain_status(a, character).converged);
+    // A still scene goes on solving while the pull settles the pose (a few frames).
+    let pose = |a: &App| a.world().get::<CharacterPose>(character).unwrap().values.clone();
+    let mut settled = false;
+    for _ in 0..60 {
+        let before = pose(&app);
+        app.update();
+        if pose(&app) == before {
+            settled = true;
+            break;
+        }
+    }
+    assert!(settled, "the pose still moves after 60 still frames");
+    assert!(chain_status(&app, character).converged);
     (app, character, skeleton, goal)
 }
 

@@ -27,18 +27,41 @@ fn hand(s: &Skeleton, pose: &[f64]) -> DVec3 {
     world[s.bone_index("rfingers").unwrap()].end
 }
 
+/// Solves `pose` (a still frame) for `target` frame after frame until the tracker skips
+/// (the pose has settled); the settled pose and the frames it took.
+fn settle(
+    tracker: &mut ChainTracker,
+    solver: &mut IkSolver,
+    (s, chain): (&Skeleton, &Chain),
+    target: &Target,
+    pose: &[f64],
+    settings: &IkSettings,
+) -> (Vec<f64>, u64) {
+    for frame in 0..200 {
+        let before = tracker.solve_count();
+        let mut p = pose.to_vec();
+        let status = tracker.solve(solver, s, chain, target, &mut p, &[], settings, 1.0).unwrap();
+        assert!(status.converged, "frame {frame}: {status:?}");
+        assert!((hand(s, &p) - target.position).length() <= settings.tolerance * (1.0 + 1e-9), "frame {frame}");
+        if tracker.solve_count() == before {
+            return (p, frame);
+        }
+    }
+    panic!("still solving after 200 still frames");
+}
+
 #[test]
 fn an_unchanged_problem_is_not_solved_again() {
     let (s, m, chain) = walk();
     let (mut tracker, mut solver, settings) = (ChainTracker::new(), IkSolver::new(), IkSettings::default());
     let target = reachable(&s, m.frame(0));
-    let mut first = m.frame(0).to_vec();
-    let a = tracker.solve(&mut solver, &s, &chain, &target, &mut first, &[], &settings, 1.0).unwrap();
+    // Solved until the pull has nothing more to do (see the next test), then skipped.
+    let (first, _) = settle(&mut tracker, &mut solver, (&s, &chain), &target, m.frame(0), &settings);
+    let (solves, a) = (tracker.solve_count(), tracker.status());
     assert!(a.converged, "{a:?}");
-    assert_eq!(tracker.solve_count(), 1);
     let mut again = m.frame(0).to_vec();
     let b = tracker.solve(&mut solver, &s, &chain, &target, &mut again, &[], &settings, 1.0).unwrap();
-    assert_eq!(tracker.solve_count(), 1, "skipped");
+    assert_eq!(tracker.solve_count(), solves, "skipped");
     assert_eq!(first, again, "the same answer");
     assert!(a.same_as(&b));
     // A dof the chain does not read (the left knee) changes nothing either.
@@ -46,29 +69,68 @@ fn an_unchanged_problem_is_not_solved_again() {
     let mut other = m.frame(0).to_vec();
     other[knee] += 0.3;
     tracker.solve(&mut solver, &s, &chain, &target, &mut other, &[], &settings, 1.0).unwrap();
-    assert_eq!(tracker.solve_count(), 1, "a dof outside the chain's reads");
+    assert_eq!(tracker.solve_count(), solves, "a dof outside the chain's reads");
     // Each of these does.
     let mut moved = m.frame(0).to_vec();
     let spine = chain.dofs[chain.dofs.len() - 1].index;
     moved[spine] += 0.01;
     tracker.solve(&mut solver, &s, &chain, &target, &mut moved, &[], &settings, 1.0).unwrap();
-    assert_eq!(tracker.solve_count(), 2, "the animation moved a chain dof");
+    assert_eq!(tracker.solve_count(), solves + 1, "the animation moved a chain dof");
     let far = Target::at(target.position + DVec3::X * 0.01);
     tracker.solve(&mut solver, &s, &chain, &far, &mut m.frame(0).to_vec(), &[], &settings, 1.0).unwrap();
-    assert_eq!(tracker.solve_count(), 3, "the target moved");
+    assert_eq!(tracker.solve_count(), solves + 2, "the target moved");
     let tighter = IkSettings { tolerance: settings.tolerance / 2.0, ..settings };
     tracker.solve(&mut solver, &s, &chain, &far, &mut m.frame(0).to_vec(), &[], &tighter, 1.0).unwrap();
-    assert_eq!(tracker.solve_count(), 4, "the settings changed");
+    assert_eq!(tracker.solve_count(), solves + 3, "the settings changed");
     let ball = [Obstacle {
         shape: Shape::Sphere { radius: 0.05 },
         center: DVec3::new(0.0, -5.0, 0.0),
         rotation: DQuat::IDENTITY,
     }];
     tracker.solve(&mut solver, &s, &chain, &far, &mut m.frame(0).to_vec(), &ball, &tighter, 1.0).unwrap();
-    assert_eq!(tracker.solve_count(), 5, "an obstacle appeared");
+    assert_eq!(tracker.solve_count(), solves + 4, "an obstacle appeared");
     tracker.reset();
     tracker.solve(&mut solver, &s, &chain, &far, &mut m.frame(0).to_vec(), &ball, &tighter, 1.0).unwrap();
-    assert_eq!(tracker.solve_count(), 6, "reset");
+    assert_eq!(tracker.solve_count(), solves + 5, "reset");
+}
+
+/// How far the spine (lower back to thorax) is from `start`: the sum of its dofs' changes.
+fn spine_bend(s: &Skeleton, chain: &Chain, start: &[f64], pose: &[f64]) -> f64 {
+    let spine = ["lowerback", "upperback", "thorax"].map(|n| s.bone_index(n).unwrap());
+    chain.dofs.iter().filter(|d| spine.contains(&d.bone)).map(|d| (pose[d.index] - start[d.index]).abs()).sum()
+}
+
+#[test]
+fn a_still_scene_settles_into_the_preferred_pose() {
+    // The mannequin standing in its idle pose, reaching for reach_ball's ball.
+    let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
+    let amc = parse_amc(&std::fs::read("assets/mannequin/idle.amc").unwrap(), &asf).unwrap();
+    let o = LoadOptions::default();
+    let s = Skeleton::from_asf(&asf, &o).unwrap();
+    let idle = Motion::from_amc(&amc, &s, &o).frame(0).to_vec();
+    let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
+    let target = Target::at(DVec3::new(-0.45, 1.35, 0.35));
+    let (mut tracker, mut solver, settings) = (ChainTracker::new(), IkSolver::new(), IkSettings::default());
+    let mut cold = idle.clone();
+    tracker.solve(&mut solver, &s, &chain, &target, &mut cold, &[], &settings, 1.0).unwrap();
+    // The same frame again and again: each solve pulls the stiff spine back towards the
+    // animation while the hand stays within tolerance, until there is nothing to gain.
+    let (settled, frames) = settle(&mut tracker, &mut solver, (&s, &chain), &target, &idle, &settings);
+    let (bent, after) = (spine_bend(&s, &chain, &idle, &cold), spine_bend(&s, &chain, &idle, &settled));
+    println!("spine bend {bent:.3} rad cold, {after:.3} rad after {frames} still frames");
+    assert!(frames <= 30, "settled after {frames} frames");
+    assert!(after < 0.5 * bent, "the spine bent {bent} cold and {after} settled");
+    // The arm does the reaching: the spine moved far less than the chain as a whole.
+    let all: f64 = chain.dofs.iter().map(|d| (settled[d.index] - idle[d.index]).abs()).sum();
+    assert!(after < 0.05 * all, "spine {after} of {all}");
+    // Settled: skipped from now on, the pose as it was.
+    let solves = tracker.solve_count();
+    for _ in 0..5 {
+        let mut p = idle.clone();
+        tracker.solve(&mut solver, &s, &chain, &target, &mut p, &[], &settings, 1.0).unwrap();
+        assert_eq!(p, settled);
+    }
+    assert_eq!(tracker.solve_count(), solves);
 }
 
 #[test]

@@ -24,6 +24,9 @@ const RELAX_BELOW: f64 = 0.9;
 /// pulling towards the preferred pose.
 const POLISH_ITERATIONS: u32 = 1;
 
+/// A polish step that moves no dof by more than this (radians) leaves the pose settled.
+const SETTLED_STEP: f64 = 1e-6;
+
 /// Against a target out of reach, a step closing less than this fraction of the error above
 /// its lower bound counts towards a stall.
 const HOPELESS_PROGRESS: f64 = 0.02;
@@ -119,6 +122,8 @@ pub struct IkSolver {
     trig: TrigCache,
     /// See [`IkSolver::chain_sin_cos`].
     chain_trig: Vec<(f64, (f64, f64))>,
+    /// See [`IkSolver::unsettled`].
+    unsettled: bool,
 }
 
 impl IkSolver {
@@ -131,6 +136,14 @@ impl IkSolver {
     /// `sin_cos_near` of it, in the order of the chain's dofs.
     pub(crate) fn chain_sin_cos(&self) -> &[(f64, (f64, f64))] {
         &self.chain_trig
+    }
+
+    /// Whether the last solve reached its goal but another solve from its answer would
+    /// bring the pose closer to the preferred one: it converged by moving (with the
+    /// stiffness perhaps relaxed), or its polish step still moved a dof by more than
+    /// [`SETTLED_STEP`].
+    pub(crate) fn unsettled(&self) -> bool {
+        self.unsettled
     }
 
     /// World placement of every bone after the last solve (the chain's bones from sines
@@ -324,6 +337,7 @@ impl IkSolver {
         // bring the pose closer to it than `gap`, measured when the polish starts.
         let mut polish = 0;
         let mut gap = 0.0;
+        self.unsettled = false;
         loop {
             let reached = error <= settings.tolerance;
             if reached {
@@ -332,6 +346,8 @@ impl IkSolver {
                 // (Only a solve that starts within tolerance polishes.)
                 let polishing = pulling && iteration == polish && polish < POLISH_ITERATIONS;
                 if !polishing || iteration >= settings.max_iterations {
+                    // (A polished solve has said whether it settled.)
+                    self.unsettled |= pulling && polish == 0;
                     break;
                 }
                 gap = self.preference_gap(pose);
@@ -357,7 +373,7 @@ impl IkSolver {
                 self.clamped_error(clamp_len);
                 // The transpose's small steps would lose to the pull: it pulls only at the goal.
                 let pull = if method == IkMethod::Transpose && !reached { 0.0 } else { settings.pull };
-                self.set_pull(pose, pull);
+                self.set_pull(pose, pull, reached);
                 self.step_with_limits(pose, &IkSettings { method, ..*settings });
                 if !obstacles.is_empty() {
                     self.clearance(obstacles, margin, true);
@@ -403,6 +419,14 @@ impl IkSolver {
                         }
                         if method == settings.method {
                             first_scale = (2.0 * scale).min(1.0);
+                        }
+                        if reached {
+                            let moved = self
+                                .dofs
+                                .iter()
+                                .zip(&self.saved)
+                                .any(|(d, v)| (pose[d.index] - v).abs() > SETTLED_STEP);
+                            self.unsettled = moved;
                         }
                         (error, merit, clearance) = (e, m, c);
                         status.min_clearance = status.min_clearance.min(c);

@@ -15,8 +15,10 @@ use crate::kinematics::rotation::sin_cos_near;
 ///   chain dof since then (a chain through a common ancestor starts from the animation,
 ///   where its fixed start bone is);
 /// - skips the solve and reuses the last answer when the target, the settings, the
-///   obstacles and every pose value the chain reads are as they were (unless the last solve
-///   ran out of iterations, when another from its answer gets further);
+///   obstacles and every pose value the chain reads are as they were, unless another solve
+///   from the last answer gets further: it ran out of iterations, or it reached the goal
+///   with the pull towards the animation still moving the pose (a still scene settles
+///   over a few frames into the pose the stiffness and the pull ask for);
 /// - blends the answer into the pose by `weight` (0 = the pose as it came, 1 = the solve).
 #[derive(Debug, Clone, Default)]
 pub struct ChainTracker {
@@ -30,6 +32,9 @@ pub struct ChainTracker {
     input: Vec<f64>,
     obstacles: Vec<Obstacle>,
     status: IkStatus,
+    /// Whether the last solve left the pose short of the preferred one where another
+    /// solve would move it closer (see `IkSolver::unsettled`): the next frame solves again.
+    unsettled: bool,
     solves: u64,
     /// The root's animated values at a solve of a chain through the common ancestor.
     root_from: Vec<f64>,
@@ -101,6 +106,7 @@ impl ChainTracker {
         let unchanged = known
             && !chain.anchored
             && self.status.reason != StopReason::IterationCap
+            && !self.unsettled
             && self.goal.as_ref() == Some(target)
             && self.settings.as_ref() == Some(settings)
             && same_input
@@ -167,6 +173,7 @@ impl ChainTracker {
                 *v = mix(a, *v, weight);
             }
         }
+        self.unsettled = solver.unsettled();
         self.status = status;
         Ok(status)
     }

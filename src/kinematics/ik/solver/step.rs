@@ -110,8 +110,10 @@ impl IkSolver {
     }
 
     /// Sets the pull `z = pull·S⁻¹·(preferred − θ)` for this iteration, its length at most
-    /// [`PULL_STEP`] (so no dof moves more than that by it).
-    pub(super) fn set_pull(&mut self, pose: &[f64], pull: f64) {
+    /// [`PULL_STEP`]; with `each_dof` (a polish, at the goal), each dof's change `S·z` is
+    /// capped at [`PULL_STEP`] instead, so a dof far from its preferred value (an arm the
+    /// reach needs) does not hold back the others.
+    pub(super) fn set_pull(&mut self, pose: &[f64], pull: f64, each_dof: bool) {
         self.pulling = pull > 0.0;
         if !self.pulling {
             return;
@@ -119,12 +121,13 @@ impl IkSolver {
         let mut norm = 0.0;
         for k in 0..self.dofs.len() {
             let s = self.scale[k];
-            let gap = self.preferred[k] - pose[self.dofs[k].index];
-            self.pull[k] = if s > 0.0 { pull * gap / s } else { 0.0 };
+            let gap = pull * (self.preferred[k] - pose[self.dofs[k].index]);
+            let gap = if each_dof { gap.clamp(-PULL_STEP, PULL_STEP) } else { gap };
+            self.pull[k] = if s > 0.0 { gap / s } else { 0.0 };
             norm += self.pull[k] * self.pull[k];
         }
         let norm = norm.sqrt();
-        if norm > PULL_STEP {
+        if norm > PULL_STEP && !each_dof {
             self.pull.iter_mut().for_each(|z| *z *= PULL_STEP / norm);
         }
         if !norm.is_finite() {
