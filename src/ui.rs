@@ -225,7 +225,7 @@ fn control_panel(
             if ui.button("Reset skeleton").clicked() && panel.reset_pose.len() == pose.animated.len() {
                 pose.animated.clone_from(&panel.reset_pose);
                 pose.values.clone_from(&panel.reset_pose);
-                cache.entries.iter_mut().for_each(|e| e.tracker.reset());
+                cache.forget_warm_starts();
             }
             if let Some(entity) = panel.obstacle {
                 ui.separator();

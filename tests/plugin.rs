@@ -639,6 +639,37 @@ fn an_edit_of_bone_dofs_moves_the_pose() {
 }
 
 #[test]
+fn a_pose_set_by_the_user_is_the_animation_the_chains_start_from() {
+    let (mut app, character, skeleton, goal) = converged_reach();
+    // A frame whose solve moves the arm (the bones' dofs mirror it)...
+    let target = app.world().get::<IkChains>(character).unwrap().0[0].target.unwrap();
+    app.world_mut().get_mut::<Transform>(target).unwrap().translation = goal + Vec3::new(0.0, 0.03, 0.03);
+    app.update();
+    // ...then a new base pose, as a game sets one (the rest pose, the spine turned).
+    let mut base = vec![0.0; skeleton.dof_count()];
+    let spine = &skeleton.bones()[skeleton.bone_index("upperback").unwrap()];
+    base[spine.dof_offset] = 0.1;
+    let mut pose = app.world_mut().get_mut::<CharacterPose>(character).unwrap();
+    pose.animated.clone_from(&base);
+    pose.values.clone_from(&base);
+    app.update();
+    // The arm's last answer is no edit: the animation stays the pose that was set.
+    assert_eq!(app.world().get::<CharacterPose>(character).unwrap().animated, base);
+    // The bones' dofs still mirror the pose, and an edit of them still moves it.
+    let index = skeleton.bone_index("rhumerus").unwrap();
+    let bone = app.world().get::<SpawnedSkeleton>(character).unwrap().bones[index];
+    let b = &skeleton.bones()[index];
+    let values = app.world().get::<CharacterPose>(character).unwrap().values.clone();
+    assert_eq!(app.world().get::<BoneDofs>(bone).unwrap().values, values[b.dof_offset..b.dof_offset + 3]);
+    app.world_mut().get_mut::<BoneDofs>(bone).unwrap().values = vec![0.1, -0.2, 0.3];
+    app.update();
+    assert_eq!(
+        app.world().get::<CharacterPose>(character).unwrap().animated[b.dof_offset..b.dof_offset + 3],
+        [0.1, -0.2, 0.3]
+    );
+}
+
+#[test]
 fn a_motion_that_does_not_loop_holds_its_last_frame() {
     let mut app = app();
     let character = load_character(&mut app, MANNEQUIN);

@@ -335,13 +335,13 @@ pub struct Character {
 pub fn pose_from_first_frame(
     mut character: ResMut<Character>,
     motions: Res<Assets<MotionAsset>>,
-    mut poses: Query<(&mut CharacterPose, &SpawnedSkeleton)>,
+    mut poses: Query<(&mut CharacterPose, &SpawnedSkeleton, Option<&mut bevy_acclaim_ik::ecs::ChainCache>)>,
     mut panel: ResMut<bevy_acclaim_ik::ui::ControlPanel>,
 ) {
     if character.posed {
         return;
     }
-    let Ok((mut pose, spawned)) = poses.get_mut(character.entity) else { return };
+    let Ok((mut pose, spawned, cache)) = poses.get_mut(character.entity) else { return };
     let skeleton = &spawned.skeleton;
     let root = &skeleton.bones()[0];
     let slot =
@@ -373,6 +373,10 @@ pub fn pose_from_first_frame(
     };
     pose.animated.clone_from(&frame);
     pose.values.clone_from(&frame);
+    // Solves from before (from the rest pose) are no warm start for this one.
+    if let Some(mut cache) = cache {
+        cache.forget_warm_starts();
+    }
     panel.reset_pose = frame;
     character.posed = true;
 }

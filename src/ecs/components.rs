@@ -237,6 +237,14 @@ pub struct ChainCache {
     pub(crate) frame: Option<CharacterFrame>,
 }
 
+impl ChainCache {
+    /// Forgets every chain's last answer: the next solves start afresh from the pose, as
+    /// after a teleport or a new base pose (otherwise each starts from the last answer).
+    pub fn forget_warm_starts(&mut self) {
+        self.entries.iter_mut().for_each(|e| e.tracker.reset());
+    }
+}
+
 /// The character's `GlobalTransform` and what the solve derives from it.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct CharacterFrame {

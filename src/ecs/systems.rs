@@ -69,7 +69,8 @@ pub(crate) fn spawn_characters(
     }
 }
 
-/// Copies inspector edits of [`BoneDofs`] into the character's pose.
+/// Copies inspector edits of [`BoneDofs`] into the character's pose (`sync_bones` writes
+/// them without change detection, so a pose the user sets is not undone by last frame's).
 pub(crate) fn apply_bone_edits(
     bones: Query<(&Bone, &BoneDofs), Changed<BoneDofs>>,
     mut characters: Query<(&mut CharacterPose, &SpawnedSkeleton)>,
@@ -495,6 +496,8 @@ pub(crate) fn sync_bones(
         }
         let Some(values) = pose.values.get(b.dof_offset..b.dof_offset + b.dofs.len()) else { return };
         if dofs.values != values {
+            // A mirror of the pose, not an edit: `apply_bone_edits` sees only the user's.
+            let dofs = dofs.bypass_change_detection();
             dofs.values.clear();
             dofs.values.extend_from_slice(values);
         }
