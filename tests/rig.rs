@@ -7,7 +7,7 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_acclaim_ik::AcclaimIkPlugin;
 use bevy_acclaim_ik::ecs::*;
-use bevy_acclaim_ik::kinematics::ik::IkError;
+use bevy_acclaim_ik::kinematics::ik::{IkError, StopReason};
 use std::time::Duration;
 
 fn app() -> App {
@@ -89,6 +89,21 @@ fn reaching_rig(app: &mut App, goal: Vec3, rig: IkRig) -> (Entity, Vec<Entity>, 
     let (root, joints) = spawn_hierarchy(app.world_mut(), "rig");
     app.world_mut().entity_mut(root).insert((rig, IkChains(vec![IkChain::new("shoulder", "hand", target)])));
     (root, joints, target)
+}
+
+type Events = std::sync::Arc<std::sync::Mutex<Vec<ChainStabilityChanged>>>;
+
+/// A rig that has reached a target, and every `ChainStabilityChanged` it fired.
+fn converged_rig() -> (App, Entity, Vec<Entity>, Events) {
+    let mut app = app();
+    let goal = reachable_target(&mut app, &mut Lcg(21));
+    let (rig, joints, _) = reaching_rig(&mut app, goal, IkRig::default());
+    let events = Events::default();
+    let seen = events.clone();
+    app.world_mut().add_observer(move |e: On<ChainStabilityChanged>| seen.lock().unwrap().push(*e.event()));
+    app.update();
+    assert!(status(&app, rig).0.unwrap().converged);
+    (app, rig, joints, events)
 }
 
 fn status(app: &App, rig: Entity) -> (Option<bevy_acclaim_ik::kinematics::ik::IkStatus>, Option<IkError>) {
@@ -265,14 +280,7 @@ fn ik_layers_over_an_animation_clip() {
 
 #[test]
 fn rig_chains_steer_round_obstacles_and_report_stability() {
-    let mut app = app();
-    let goal = reachable_target(&mut app, &mut Lcg(21));
-    let (rig, joints, _) = reaching_rig(&mut app, goal, IkRig::default());
-    let events = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
-    let seen = events.clone();
-    app.world_mut().add_observer(move |e: On<ChainStabilityChanged>| seen.lock().unwrap().push(*e.event()));
-    app.update();
-    assert!(status(&app, rig).0.unwrap().converged);
+    let (mut app, rig, joints, events) = converged_rig();
     // A sphere on the wrist's path: the chain bends round it, or says it cannot.
     let wrist = app.world().get::<GlobalTransform>(joints[index("wrist")]).unwrap().translation();
     let elbow = app.world().get::<GlobalTransform>(joints[index("elbow")]).unwrap().translation();
@@ -331,4 +339,28 @@ fn rig_joints_keep_to_their_cones() {
         let (swing, twist) = cone.swing_twist(rest.inverse() * elbow);
         assert!(swing.to_axis_angle().1 <= 0.35 + 1e-5 && twist.abs() <= 0.2 + 1e-5, "{swing:?} {twist}");
     }
+}
+
+#[test]
+fn a_rig_that_stops_building_reports_its_stable_chains_unstable() {
+    use bevy_acclaim_ik::kinematics::ConeLimit;
+    let (mut app, rig, _, events) = converged_rig();
+    // A cone on a joint the hierarchy does not have: the rig cannot build.
+    let cone = ConeLimit::new(Vec3::X.as_dvec3(), 0.35, (-0.2, 0.2));
+    app.world_mut().get_mut::<IkRig>(rig).unwrap().cones.push(("knee".into(), cone));
+    app.update();
+    let (outcome, problem) = status(&app, rig);
+    assert_eq!(outcome.unwrap().reason, StopReason::InvalidInput);
+    assert!(matches!(problem, Some(IkError::BadProblem(_))), "{problem:?}");
+    let stable = |events: &std::sync::Mutex<Vec<ChainStabilityChanged>>| {
+        events.lock().unwrap().iter().map(|e| e.stable).collect::<Vec<_>>()
+    };
+    assert_eq!(stable(&events), [true, false]);
+    // Mended: it builds, reaches and says so.
+    app.world_mut().get_mut::<IkRig>(rig).unwrap().cones.clear();
+    for _ in 0..3 {
+        app.update();
+    }
+    assert!(status(&app, rig).0.unwrap().converged);
+    assert_eq!(stable(&events), [true, false, true]);
 }

@@ -5,7 +5,8 @@
 //! into the pose, the chains solve as for any character, and the chain joints' rotations
 //! are written back before transform propagation.
 
-use super::components::{CharacterPose, IkChainStatus, IkChains, SpawnedSkeleton};
+use super::components::{ChainCache, CharacterPose, IkChainStatus, IkChains, SpawnedSkeleton};
+use super::systems::invalidate_chains_now;
 use crate::kinematics::{BoneSpec, Channel, ConeLimit, Skeleton, SkeletonBuilder};
 use bevy::math::{DMat3, DQuat, EulerRot};
 use bevy::prelude::*;
@@ -195,11 +196,12 @@ pub(crate) fn build_rigs(
         &mut CharacterPose,
         &IkChains,
         &mut IkChainStatus,
+        &mut ChainCache,
     )>,
     joints: JointQuery,
     children: Query<Ref<Children>>,
 ) {
-    for (entity, mut rig, built, spawned, mut pose, chains, mut status) in &mut rigs {
+    for (entity, mut rig, built, spawned, mut pose, chains, mut status, mut cache) in &mut rigs {
         let why = match (&built, &spawned) {
             (None, _) => None,
             (Some(built), Some(_)) => match stale(built, &rig, &joints, &children) {
@@ -241,11 +243,9 @@ pub(crate) fn build_rigs(
                 if spawned.is_some() {
                     // No solve until it builds; the chains say why.
                     commands.entity(entity).remove::<SpawnedSkeleton>();
-                    let n = chains.0.len();
-                    status.outcomes = vec![crate::kinematics::ik::IkStatus::INVALID; n];
                     let why =
                         crate::kinematics::ik::IkError::BadProblem("the rig could not be built (see IkRig::problem)");
-                    status.problems = vec![Some(why); n];
+                    invalidate_chains_now(&mut commands, entity, chains.0.len(), &why, &mut status, &mut cache);
                 }
                 if rig.joint_count != 0 {
                     rig.joint_count = 0;

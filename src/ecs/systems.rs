@@ -318,11 +318,24 @@ fn unplaceable(
     s: &mut SolveScratch,
 ) {
     let why = IkError::BadProblem("the character's transform cannot be computed (an ancestor has no Transform)");
-    let n = chains.0.len();
-    cache.entries.resize_with(n, CachedChain::default);
-    if cache.entries.iter().any(|e| e.problem.as_ref() != Some(&why)) {
+    if invalidate_chains(entity, chains.0.len(), &why, statuses, cache, s) {
         warn!("character {entity}: {why}");
     }
+}
+
+/// Marks each of a character's `count` chains invalid for `why`: no warm start, the
+/// statuses written through [`publish`] (so a stable chain's event is queued); whether
+/// `why` is new to any chain.
+fn invalidate_chains(
+    entity: Entity,
+    count: usize,
+    why: &IkError,
+    statuses: &mut Mut<IkChainStatus>,
+    cache: &mut ChainCache,
+    s: &mut SolveScratch,
+) -> bool {
+    cache.entries.resize_with(count, CachedChain::default);
+    let new = cache.entries.iter().any(|e| e.problem.as_ref() != Some(why));
     s.outcomes.clear();
     for entry in cache.entries.iter_mut() {
         entry.tracker.reset();
@@ -330,6 +343,23 @@ fn unplaceable(
         s.outcomes.push(IkStatus::INVALID);
     }
     publish(entity, statuses, &mut cache.entries, s);
+    new
+}
+
+/// [`invalidate_chains`] outside the solve (a rig that cannot build): the events fire now.
+pub(crate) fn invalidate_chains_now(
+    commands: &mut Commands,
+    entity: Entity,
+    count: usize,
+    why: &IkError,
+    statuses: &mut Mut<IkChainStatus>,
+    cache: &mut ChainCache,
+) {
+    let mut s = SolveScratch::default();
+    invalidate_chains(entity, count, why, statuses, cache, &mut s);
+    for event in s.events.drain(..) {
+        commands.trigger(event);
+    }
 }
 
 /// Writes each chain's outcome in `s.outcomes` (and its entry's problem) where it changed,
