@@ -61,6 +61,11 @@ fn reachable_point(skeleton: &Skeleton) -> Vec3 {
     reachable_goal(skeleton, &["rhumerus", "rradius", "upperback"], "rfingers").0
 }
 
+/// Solves the character's first chain has run (skips not counted).
+fn solve_count(app: &App, character: Entity) -> u64 {
+    app.world().get::<ChainCache>(character).unwrap().solve_count(0)
+}
+
 fn chain_status(app: &App, character: Entity) -> IkStatus {
     app.world().get::<IkChainStatus>(character).and_then(|s| s.outcomes.first().copied()).unwrap_or_default()
 }
@@ -324,13 +329,13 @@ fn motion_errors_name_the_line() {
 fn unchanged_goal_is_not_solved_again() {
     let (mut app, character, skeleton, _) = converged_reach();
     let before = app.world().get::<CharacterPose>(character).unwrap().values.clone();
+    let solves = solve_count(&app, character);
     app.update();
     app.update();
-    // Same answer, bit for bit, and still reported converged. The status is the converging
-    // solve's (a new solve from the converged pose would report 0 iterations).
+    // Not solved again: the same answer, bit for bit, and still reported converged.
+    assert_eq!(solve_count(&app, character), solves);
     assert_eq!(app.world().get::<CharacterPose>(character).unwrap().values, before);
     assert!(chain_status(&app, character).converged);
-    assert!(chain_status(&app, character).iterations > 0);
     assert_eq!(chain_status(&app, character).min_clearance, f64::INFINITY);
     // An obstacle appearing next to the arm triggers a new solve (which now sees it).
     let w = app.world().get::<CharacterWorld>(character).unwrap();
@@ -356,12 +361,12 @@ fn a_change_the_chain_reads_solves_again_and_one_it_does_not_keeps_the_answer() 
         v[b.dof_offset..b.dof_offset + b.dofs.len()].to_vec()
     };
     // A leg dof: not read by the chain, so its answer stays bit for bit.
-    let before = chain_dofs(&app);
+    let (before, solves) = (chain_dofs(&app), solve_count(&app, character));
     let femur = &skeleton.bones()[skeleton.bone_index("lfemur").unwrap()];
     app.world_mut().get_mut::<CharacterPose>(character).unwrap().animated[femur.dof_offset] = 0.3;
     app.update();
     assert_eq!(chain_dofs(&app), before);
-    assert!(chain_status(&app, character).iterations > 0, "a leg change solved the arm again");
+    assert_eq!(solve_count(&app, character), solves, "a leg change solved the arm again");
     // A root rotation moves the whole chain: the solve runs again and the hand stays on the goal.
     let root = &skeleton.bones()[0];
     let rx = root.dofs.iter().position(|c| c.rotation_axis() == Some(0)).unwrap();

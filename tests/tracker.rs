@@ -33,14 +33,13 @@ fn settle(
     tracker: &mut ChainTracker,
     solver: &mut IkSolver,
     (s, chain): (&Skeleton, &Chain),
-    target: &Target,
-    pose: &[f64],
+    (target, pose, obstacles): (&Target, &[f64], &[Obstacle]),
     settings: &IkSettings,
 ) -> (Vec<f64>, u64) {
     for frame in 0..200 {
         let before = tracker.solve_count();
         let mut p = pose.to_vec();
-        let status = tracker.solve(solver, s, chain, target, &mut p, &[], settings, 1.0).unwrap();
+        let status = tracker.solve(solver, s, chain, target, &mut p, obstacles, settings, 1.0).unwrap();
         assert!(status.converged, "frame {frame}: {status:?}");
         assert!((hand(s, &p) - target.position).length() <= settings.tolerance * (1.0 + 1e-9), "frame {frame}");
         if tracker.solve_count() == before {
@@ -56,7 +55,7 @@ fn an_unchanged_problem_is_not_solved_again() {
     let (mut tracker, mut solver, settings) = (ChainTracker::new(), IkSolver::new(), IkSettings::default());
     let target = reachable(&s, m.frame(0));
     // Solved until the pull has nothing more to do (see the next test), then skipped.
-    let (first, _) = settle(&mut tracker, &mut solver, (&s, &chain), &target, m.frame(0), &settings);
+    let (first, _) = settle(&mut tracker, &mut solver, (&s, &chain), (&target, m.frame(0), &[]), &settings);
     let (solves, a) = (tracker.solve_count(), tracker.status());
     assert!(a.converged, "{a:?}");
     let mut again = m.frame(0).to_vec();
@@ -70,28 +69,33 @@ fn an_unchanged_problem_is_not_solved_again() {
     other[knee] += 0.3;
     tracker.solve(&mut solver, &s, &chain, &target, &mut other, &[], &settings, 1.0).unwrap();
     assert_eq!(tracker.solve_count(), solves, "a dof outside the chain's reads");
-    // Each of these does.
+    // Each of these does: from a settled answer, one change, one solve (then settled again).
     let mut moved = m.frame(0).to_vec();
     let spine = chain.dofs[chain.dofs.len() - 1].index;
     moved[spine] += 0.01;
-    tracker.solve(&mut solver, &s, &chain, &target, &mut moved, &[], &settings, 1.0).unwrap();
-    assert_eq!(tracker.solve_count(), solves + 1, "the animation moved a chain dof");
     let far = Target::at(target.position + DVec3::X * 0.01);
-    tracker.solve(&mut solver, &s, &chain, &far, &mut m.frame(0).to_vec(), &[], &settings, 1.0).unwrap();
-    assert_eq!(tracker.solve_count(), solves + 2, "the target moved");
     let tighter = IkSettings { tolerance: settings.tolerance / 2.0, ..settings };
-    tracker.solve(&mut solver, &s, &chain, &far, &mut m.frame(0).to_vec(), &[], &tighter, 1.0).unwrap();
-    assert_eq!(tracker.solve_count(), solves + 3, "the settings changed");
     let ball = [Obstacle {
         shape: Shape::Sphere { radius: 0.05 },
         center: DVec3::new(0.0, -5.0, 0.0),
         rotation: DQuat::IDENTITY,
     }];
-    tracker.solve(&mut solver, &s, &chain, &far, &mut m.frame(0).to_vec(), &ball, &tighter, 1.0).unwrap();
-    assert_eq!(tracker.solve_count(), solves + 4, "an obstacle appeared");
+    let changes: [(&str, &Target, &[Obstacle], &IkSettings); 4] = [
+        ("the animation moved a chain dof", &target, &[], &settings),
+        ("the target moved", &far, &[], &settings),
+        ("the settings changed", &far, &[], &tighter),
+        ("an obstacle appeared", &far, &ball, &tighter),
+    ];
+    for (why, goal, obstacles, settings) in changes {
+        let before = tracker.solve_count();
+        tracker.solve(&mut solver, &s, &chain, goal, &mut moved.clone(), obstacles, settings, 1.0).unwrap();
+        assert_eq!(tracker.solve_count(), before + 1, "{why}");
+        settle(&mut tracker, &mut solver, (&s, &chain), (goal, &moved, obstacles), settings);
+    }
+    let before = tracker.solve_count();
     tracker.reset();
-    tracker.solve(&mut solver, &s, &chain, &far, &mut m.frame(0).to_vec(), &ball, &tighter, 1.0).unwrap();
-    assert_eq!(tracker.solve_count(), solves + 5, "reset");
+    tracker.solve(&mut solver, &s, &chain, &far, &mut moved.clone(), &ball, &tighter, 1.0).unwrap();
+    assert_eq!(tracker.solve_count(), before + 1, "reset");
 }
 
 /// How far the spine (lower back to thorax) is from `start`: the sum of its dofs' changes.
@@ -115,7 +119,7 @@ fn a_still_scene_settles_into_the_preferred_pose() {
     tracker.solve(&mut solver, &s, &chain, &target, &mut cold, &[], &settings, 1.0).unwrap();
     // The same frame again and again: each solve pulls the stiff spine back towards the
     // animation while the hand stays within tolerance, until there is nothing to gain.
-    let (settled, frames) = settle(&mut tracker, &mut solver, (&s, &chain), &target, &idle, &settings);
+    let (settled, frames) = settle(&mut tracker, &mut solver, (&s, &chain), (&target, &idle, &[]), &settings);
     let (bent, after) = (spine_bend(&s, &chain, &idle, &cold), spine_bend(&s, &chain, &idle, &settled));
     println!("spine bend {bent:.3} rad cold, {after:.3} rad after {frames} still frames");
     assert!(frames <= 30, "settled after {frames} frames");

@@ -78,7 +78,10 @@ pub struct Bone {
     pub limits: Vec<(f64, f64)>,
 }
 
-/// A bone's dof values; editing them in the inspector moves the bone.
+/// A bone's dof values, mirroring the final pose; editing them (in the inspector, say)
+/// moves the bone. The mirror is written without change detection, so
+/// `Changed<BoneDofs>` means an edit; to follow the bone's motion, watch its `Transform`
+/// or [`BonePlacement`].
 #[derive(Component, Reflect, Debug, Clone, Default)]
 #[reflect(Component, Default)]
 pub struct BoneDofs {
@@ -242,6 +245,12 @@ impl ChainCache {
     /// after a teleport or a new base pose (otherwise each starts from the last answer).
     pub fn forget_warm_starts(&mut self) {
         self.entries.iter_mut().for_each(|e| e.tracker.reset());
+    }
+
+    /// How many solves chain `chain` (its index in `IkChains`) has run; frames whose
+    /// unchanged problem was skipped are not counted.
+    pub fn solve_count(&self, chain: usize) -> u64 {
+        self.entries.get(chain).map_or(0, |e| e.tracker.solve_count())
     }
 }
 

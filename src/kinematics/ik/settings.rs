@@ -82,7 +82,8 @@ pub struct IkSettings {
     /// Iterations of negligible progress before the solve reports a stall.
     pub stall_iterations: u32,
     /// Pull towards the preferred pose (the animation), in the task's null space: the
-    /// fraction of the way closed per iteration (0 = off), at most 0.01 rad a dof. It never
+    /// fraction of the way closed per iteration (0 = off), asking at most 0.01 rad of each
+    /// dof (the dofs that keep the goal may move further to make up for it). It never
     /// costs the goal: a step that would is cut back, and once the goal is reached only
     /// steps that stay within tolerance count.
     pub pull: f64,

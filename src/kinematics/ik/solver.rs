@@ -260,6 +260,7 @@ impl IkSolver {
         if !retry {
             return Ok(first);
         }
+        let first_unsettled = self.unsettled;
         self.best.clear();
         self.best.extend(self.dofs.iter().map(|d| pose[d.index]));
         for (d, l) in self.dofs.iter().zip(&self.limits) {
@@ -275,6 +276,7 @@ impl IkSolver {
             pose[d.index] = *v;
         }
         self.update_world(skeleton, pose);
+        self.unsettled = first_unsettled;
         Ok(IkStatus { iterations: second.iterations, ..first })
     }
 
@@ -346,8 +348,9 @@ impl IkSolver {
                 // (Only a solve that starts within tolerance polishes.)
                 let polishing = pulling && iteration == polish && polish < POLISH_ITERATIONS;
                 if !polishing || iteration >= settings.max_iterations {
-                    // (A polished solve has said whether it settled.)
-                    self.unsettled |= pulling && polish == 0;
+                    // (A polished solve has said whether it settled; one without iterations
+                    // to spare would end the same way again.)
+                    self.unsettled |= pulling && polish == 0 && iteration > 0;
                     break;
                 }
                 gap = self.preference_gap(pose);

@@ -110,9 +110,10 @@ impl IkSolver {
     }
 
     /// Sets the pull `z = pull·S⁻¹·(preferred − θ)` for this iteration, its length at most
-    /// [`PULL_STEP`]; with `each_dof` (a polish, at the goal), each dof's change `S·z` is
-    /// capped at [`PULL_STEP`] instead, so a dof far from its preferred value (an arm the
-    /// reach needs) does not hold back the others.
+    /// [`PULL_STEP`]; with `each_dof` (a polish, at the goal), what it asks of each dof,
+    /// `S·z`, is capped at [`PULL_STEP`] instead, so a dof far from its preferred value (an
+    /// arm the reach needs) does not hold back the others. (The task's part of the step may
+    /// move the dofs that keep the goal further.)
     pub(super) fn set_pull(&mut self, pose: &[f64], pull: f64, each_dof: bool) {
         self.pulling = pull > 0.0;
         if !self.pulling {
