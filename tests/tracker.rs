@@ -7,8 +7,13 @@ use glam::{DQuat, DVec3};
 
 /// The mannequin with its walk, and the chain lowerback → rfingers.
 fn walk() -> (Skeleton, Motion, Chain) {
+    mannequin("walk.amc")
+}
+
+/// The mannequin with one of its motions, and the chain lowerback → rfingers.
+fn mannequin(motion: &str) -> (Skeleton, Motion, Chain) {
     let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
-    let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
+    let amc = parse_amc(&std::fs::read(format!("assets/mannequin/{motion}")).unwrap(), &asf).unwrap();
     let o = LoadOptions::default();
     let s = Skeleton::from_asf(&asf, &o).unwrap();
     let m = Motion::from_amc(&amc, &s, &o);
@@ -107,12 +112,8 @@ fn spine_bend(s: &Skeleton, chain: &Chain, start: &[f64], pose: &[f64]) -> f64 {
 #[test]
 fn a_still_scene_settles_into_the_preferred_pose() {
     // The mannequin standing in its idle pose, reaching for reach_ball's ball.
-    let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
-    let amc = parse_amc(&std::fs::read("assets/mannequin/idle.amc").unwrap(), &asf).unwrap();
-    let o = LoadOptions::default();
-    let s = Skeleton::from_asf(&asf, &o).unwrap();
-    let idle = Motion::from_amc(&amc, &s, &o).frame(0).to_vec();
-    let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
+    let (s, m, chain) = mannequin("idle.amc");
+    let idle = m.frame(0).to_vec();
     let target = Target::at(DVec3::new(-0.45, 1.35, 0.35));
     let (mut tracker, mut solver, settings) = (ChainTracker::new(), IkSolver::new(), IkSettings::default());
     let mut cold = idle.clone();

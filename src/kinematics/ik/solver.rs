@@ -260,7 +260,6 @@ impl IkSolver {
         if !retry {
             return Ok(first);
         }
-        let first_unsettled = self.unsettled;
         self.best.clear();
         self.best.extend(self.dofs.iter().map(|d| pose[d.index]));
         for (d, l) in self.dofs.iter().zip(&self.limits) {
@@ -276,7 +275,8 @@ impl IkSolver {
             pose[d.index] = *v;
         }
         self.update_world(skeleton, pose);
-        self.unsettled = first_unsettled;
+        // The first run's answer, which stalled short of the goal: nothing to polish.
+        self.unsettled = false;
         Ok(IkStatus { iterations: second.iterations, ..first })
     }
 
