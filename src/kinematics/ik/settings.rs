@@ -16,7 +16,9 @@ pub enum IkMethod {
         threshold: f64,
     },
     /// Damped least squares with damping λ = `damping`·reach. With `adaptive`, the
-    /// damping fades to zero as the smallest singular value grows past `2λ`.
+    /// damping fades to zero as the smallest singular value grows past `2λ`. Against a
+    /// target provably out of reach, a step that fails raises λ tenfold for the steps that
+    /// follow, and a full step lowers it again (Levenberg–Marquardt).
     DampedLeastSquares {
         /// Damping as a fraction of the chain's reach.
         damping: f64,

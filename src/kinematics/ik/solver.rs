@@ -29,7 +29,18 @@ const SETTLED_STEP: f64 = 1e-6;
 
 /// Against a target out of reach, a step closing less than this fraction of the error above
 /// its lower bound counts towards a stall.
-const HOPELESS_PROGRESS: f64 = 0.02;
+const HOPELESS_PROGRESS: f64 = 0.04;
+
+/// Fractions of a step the line search tries (halving from the first) before it gives the
+/// step up; against a target out of reach, the method's step gets fewer.
+const LINE_SEARCH_TRIES: u32 = 8;
+const HOPELESS_TRIES: u32 = 4;
+
+/// Against a target out of reach, a DLS step that no fraction of helps multiplies the
+/// damping by this for the steps that follow, and a full step accepted divides it back
+/// (never below the set damping): the Levenberg–Marquardt rule, for the stretched poses
+/// whose linear model misleads. (On reachable goals it costs success: the fox's neck.)
+const DAMPING_BOOST: f64 = 10.0;
 
 #[derive(Debug, Clone, Copy)]
 struct Effector {
@@ -105,6 +116,8 @@ pub struct IkSolver {
     stiffness: Vec<f64>,
     scale: Vec<f64>,
     relax_factor: f64,
+    /// The factor on the DLS damping for this step (see [`DAMPING_BOOST`]).
+    damping_boost: f64,
     /// The Jacobian with its columns scaled by `scale`.
     jac_scaled: Vec<DVec3>,
     /// The pose the solve is pulled towards in the task's null space, per dof.
@@ -334,6 +347,7 @@ impl IkSolver {
         // The first fraction of a step the line search tries: twice the last accepted one.
         let mut first_scale = 1.0f64;
         self.relax(1.0);
+        self.damping_boost = 1.0;
         let pulling = settings.pull > 0.0;
         // Once within tolerance, steps that only pull towards the preferred pose: each must
         // bring the pose closer to it than `gap`, measured when the polish starts.
@@ -384,7 +398,8 @@ impl IkSolver {
                 }
                 limit_step(&mut self.delta, settings.max_angle_step);
                 let mut scale = if method == settings.method { first_scale } else { 1.0 };
-                for _ in 0..8 {
+                let tries = if hopeless && method == settings.method { HOPELESS_TRIES } else { LINE_SEARCH_TRIES };
+                for _ in 0..tries {
                     for (k, d) in self.dofs.iter().enumerate() {
                         let mut v = self.saved[k] + scale * self.delta[k];
                         if settings.respect_limits {
@@ -437,6 +452,13 @@ impl IkSolver {
                         break;
                     }
                     scale *= 0.5;
+                }
+                if method == settings.method && hopeless {
+                    if !accepted {
+                        self.damping_boost *= DAMPING_BOOST;
+                    } else if scale == 1.0 {
+                        self.damping_boost = (self.damping_boost / DAMPING_BOOST).max(1.0);
+                    }
                 }
                 if accepted {
                     break;

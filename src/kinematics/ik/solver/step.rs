@@ -95,7 +95,7 @@ impl IkSolver {
         match *method {
             IkMethod::Transpose => step::transpose(&j, e, delta),
             IkMethod::DampedLeastSquares { damping, adaptive } => {
-                step::damped_least_squares(&j, e, damping * self.reach, adaptive, scratch, delta)
+                step::damped_least_squares(&j, e, damping * self.reach * self.damping_boost, adaptive, scratch, delta)
             }
             IkMethod::PseudoInverse { threshold } => step::pseudo_inverse(&j, e, threshold, scratch, delta),
             IkMethod::SelectivelyDamped { max_angle } => step::selectively_damped(&j, e, max_angle, scratch, delta),
