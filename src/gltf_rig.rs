@@ -37,6 +37,13 @@ pub enum GltfError {
 /// A glTF node hierarchy as a skeleton, and the bone of each node (`None` for nodes outside
 /// the scene).
 pub fn skeleton_from_gltf(bytes: &[u8]) -> Result<(Skeleton, Vec<Option<usize>>), GltfError> {
+    // The reader subtracts the header from a GLB's length unchecked (a panic in debug builds).
+    if let Some(length) = bytes.strip_prefix(b"glTF").and_then(|b| b.get(4..8)) {
+        let length = u32::from_le_bytes(length.try_into().expect("four bytes"));
+        if length < 12 {
+            return Err(GltfError::Parse(format!("GLB length {length} is shorter than its 12-byte header")));
+        }
+    }
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| GltfError::Parse(e.to_string()))?;
     let count = gltf.nodes().count();
     let name_of = |n: &gltf::Node| match n.name() {

@@ -72,6 +72,15 @@ fn bad_files_name_the_node() {
     let e = skeleton_from_gltf(cycle.as_bytes()).unwrap_err();
     assert!(e.to_string().contains("upper"), "{e}");
     assert!(matches!(skeleton_from_gltf(b"not json"), Err(GltfError::Parse(_))));
+    // A GLB whose length field is shorter than its own header (found by the fuzzer: the
+    // glTF reader panicked in debug builds), and the shortest such files.
+    let short = [b"glTF".as_slice(), &2u32.to_le_bytes(), &5u32.to_le_bytes(), b"{}"].concat();
+    let e = skeleton_from_gltf(&short).unwrap_err();
+    assert!(matches!(e, GltfError::Parse(_)) && e.to_string().contains("GLB length 5"), "{e}");
+    for n in 0..12 {
+        let head = [b"glTF".as_slice(), &2u32.to_le_bytes(), &0u32.to_le_bytes()].concat();
+        assert!(matches!(skeleton_from_gltf(&head[..n]), Err(GltfError::Parse(_))), "{n} bytes");
+    }
 }
 
 /// Random hierarchies of our own: the reader and forward pass match the generator's own
