@@ -29,7 +29,7 @@ fn bone(skeleton: &Skeleton, name: &str) -> usize {
 #[test]
 fn committed_files_are_the_generators_output() {
     let first = mannequin::files();
-    assert_eq!(first.len(), 9);
+    assert_eq!(first.len(), 10);
     for ((path, text), (_, again)) in first.iter().zip(mannequin::files()) {
         assert_eq!(*text, again, "{path}: two runs of the generator differ");
         let committed = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
@@ -232,4 +232,21 @@ fn the_skinned_mannequin_is_the_generators_output_with_a_skin_a_mesh_and_animati
     // Tips below the leaf bones, for chains that reach with the fingertips.
     let (rig, _) = bevy_acclaim_ik::gltf_rig::skeleton_from_gltf(&glb).unwrap();
     bevy_acclaim_ik::kinematics::ik::Chain::from_names(&rig, "lowerback", "rfingers_end").unwrap();
+}
+
+#[cfg(feature = "gltf")]
+#[test]
+fn the_gltf_seed_is_the_mannequin_standing_on_the_ground() {
+    use bevy_acclaim_ik::gltf_rig::skeleton_from_gltf;
+    let (_, skeleton, _) = load("idle");
+    let (nodes, bone_of) = skeleton_from_gltf(&std::fs::read("fuzz/seeds/gltf/mannequin_nodes.gltf").unwrap()).unwrap();
+    let rest = world(&skeleton, &vec![0.0; skeleton.dof_count()]);
+    let seed = world(&nodes, &vec![0.0; nodes.dof_count()]);
+    // Node k of the seed is bone k of the mannequin (then the tips); the root stands raised.
+    let lift = seed[bone_of[0].unwrap()].start - rest[0].start;
+    assert!(lift.x.abs() < 1e-6 && lift.z.abs() < 1e-6 && lift.y > 0.5, "the root is raised by {lift}");
+    for (i, b) in skeleton.bones().iter().enumerate() {
+        let joint = seed[bone_of[i].unwrap()].start;
+        assert!((joint - rest[i].start - lift).length() < 1e-5, "{}: at {joint}", b.name);
+    }
 }

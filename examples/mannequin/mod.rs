@@ -443,6 +443,7 @@ pub fn files() -> Vec<(&'static str, String)> {
         ("fuzz/seeds/asf/features.asf", features::ASF.into()),
         ("fuzz/seeds/amc/walk_head.amc", head_frames(&walk_amc(), 3)),
         ("fuzz/seeds/amc/idle_head.amc", head_frames(&idle_amc(), 2)),
+        ("fuzz/seeds/gltf/mannequin_nodes.gltf", skinned::nodes_gltf(&asf())),
     ]
 }
 

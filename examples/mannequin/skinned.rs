@@ -118,6 +118,50 @@ fn locals(skeleton: &Skeleton, world: &[BoneWorld], lift: f64) -> Vec<(DVec3, DQ
         .collect()
 }
 
+/// The glTF nodes of the skeleton's bones (the first at index `first`, then one per bone),
+/// then of the tips of its leaf bones, standing on the ground.
+fn bone_nodes(skeleton: &Skeleton, rest: &[BoneWorld], first: usize) -> Vec<String> {
+    let bones = skeleton.bones();
+    // The rest pose stands on the ground; the motions hold the root's height themselves.
+    let rest_locals = locals(skeleton, rest, ROOT_HEIGHT);
+    let leaves: Vec<usize> =
+        (0..bones.len()).filter(|&i| bones[i].children.is_empty() && bones[i].length > 0.0).collect();
+    let mut nodes = Vec::new();
+    for (i, b) in bones.iter().enumerate() {
+        let (t, q) = rest_locals[i];
+        let mut children: Vec<usize> = b.children.iter().map(|&c| first + c).collect();
+        if let Some(k) = leaves.iter().position(|&l| l == i) {
+            children.push(first + bones.len() + k);
+        }
+        let children = if children.is_empty() { String::new() } else { format!(",\"children\":{children:?}") };
+        nodes.push(format!(
+            "{{\"name\":\"{}\",\"translation\":{:?},\"rotation\":{:?}{children}}}",
+            b.name,
+            f32s(t),
+            [q.x as f32, q.y as f32, q.z as f32, q.w as f32]
+        ));
+    }
+    for &l in &leaves {
+        // The tip in the bone's own frame: W⁻¹·(end − start).
+        let local = rest[l].rotation.transpose() * (rest[l].end - rest[l].start);
+        nodes.push(format!("{{\"name\":\"{}_end\",\"translation\":{:?}}}", bones[l].name, f32s(local)));
+    }
+    nodes
+}
+
+/// A `.gltf` (JSON, no buffers) of the mannequin's bare node hierarchy in its rest pose: a
+/// small seed for the glTF fuzzer.
+pub fn nodes_gltf(asf: &str) -> String {
+    let asf = parse_asf(asf.as_bytes()).expect("the mannequin's ASF");
+    let skeleton = Skeleton::from_asf(&asf, &LoadOptions::default()).expect("the mannequin's skeleton");
+    let mut rest = Vec::new();
+    forward_kinematics(&skeleton, &vec![0.0; skeleton.dof_count()], &mut rest);
+    format!(
+        "{{\"asset\":{{\"version\":\"2.0\"}},\"scene\":0,\"scenes\":[{{\"nodes\":[0]}}],\"nodes\":[{}]}}\n",
+        bone_nodes(&skeleton, &rest, 0).join(",")
+    )
+}
+
 /// The `mannequin.glb` bytes, from the mannequin's ASF and motions.
 pub fn glb(asf: &str, motions: &[(&str, &str)]) -> Vec<u8> {
     let asf = parse_asf(asf.as_bytes()).expect("the mannequin's ASF");
@@ -201,33 +245,11 @@ pub fn glb(asf: &str, motions: &[(&str, &str)]) -> Vec<u8> {
 
     // Nodes: 0 the character, 1 the mesh, then one per bone, then the tips.
     let bone_node = |i: usize| 2 + i;
-    // The rest pose stands on the ground; the motions hold the root's height themselves.
-    let rest_locals = locals(&skeleton, &rest, ROOT_HEIGHT);
-    let leaves: Vec<usize> =
-        (0..bones.len()).filter(|&i| bones[i].children.is_empty() && bones[i].length > 0.0).collect();
     let mut nodes = vec![
         format!("{{\"name\":\"mannequin\",\"children\":[1,{}]}}", bone_node(0)),
         "{\"name\":\"mannequin_mesh\",\"mesh\":0,\"skin\":0}".to_string(),
     ];
-    for (i, b) in bones.iter().enumerate() {
-        let (t, q) = rest_locals[i];
-        let mut children: Vec<usize> = b.children.iter().map(|&c| bone_node(c)).collect();
-        if let Some(k) = leaves.iter().position(|&l| l == i) {
-            children.push(2 + bones.len() + k);
-        }
-        let children = if children.is_empty() { String::new() } else { format!(",\"children\":{children:?}") };
-        nodes.push(format!(
-            "{{\"name\":\"{}\",\"translation\":{:?},\"rotation\":{:?}{children}}}",
-            b.name,
-            f32s(t),
-            [q.x as f32, q.y as f32, q.z as f32, q.w as f32]
-        ));
-    }
-    for &l in &leaves {
-        // The tip in the bone's own frame: W⁻¹·(end − start).
-        let local = rest[l].rotation.transpose() * (rest[l].end - rest[l].start);
-        nodes.push(format!("{{\"name\":\"{}_end\",\"translation\":{:?}}}", bones[l].name, f32s(local)));
-    }
+    nodes.extend(bone_nodes(&skeleton, &rest, 2));
     // Inverse bind matrices: the inverse of each joint's rest world transform.
     let inverse_binds: Vec<f32> = (0..bones.len())
         .flat_map(|i| {
