@@ -32,15 +32,22 @@ const SETTLED_STEP: f64 = 1e-6;
 const HOPELESS_PROGRESS: f64 = 0.04;
 
 /// Fractions of a step the line search tries (halving from the first) before it gives the
-/// step up; against a target out of reach, the method's step gets fewer.
+/// step up.
 const LINE_SEARCH_TRIES: u32 = 8;
+
+/// Against a target out of reach, the fractions of the method's own step (any method) the
+/// line search tries before the transpose step.
 const HOPELESS_TRIES: u32 = 4;
 
 /// Against a target out of reach, a DLS step that no fraction of helps multiplies the
 /// damping by this for the steps that follow, and a full step accepted divides it back
-/// (never below the set damping): the Levenberg–Marquardt rule, for the stretched poses
-/// whose linear model misleads. (On reachable goals it costs success: the fox's neck.)
+/// (never below the set damping, never above [`MAX_DAMPING_BOOST`] times it): the
+/// Levenberg–Marquardt rule, for the stretched poses whose linear model misleads. (On
+/// reachable goals it costs success: the fox's neck.)
 const DAMPING_BOOST: f64 = 10.0;
+
+/// The largest factor on the DLS damping (λ² stays far from overflow).
+const MAX_DAMPING_BOOST: f64 = 1e6;
 
 #[derive(Debug, Clone, Copy)]
 struct Effector {
@@ -453,9 +460,9 @@ impl IkSolver {
                     }
                     scale *= 0.5;
                 }
-                if method == settings.method && hopeless {
+                if method == settings.method && hopeless && matches!(method, IkMethod::DampedLeastSquares { .. }) {
                     if !accepted {
-                        self.damping_boost *= DAMPING_BOOST;
+                        self.damping_boost = (self.damping_boost * DAMPING_BOOST).min(MAX_DAMPING_BOOST);
                     } else if scale == 1.0 {
                         self.damping_boost = (self.damping_boost / DAMPING_BOOST).max(1.0);
                     }
