@@ -26,7 +26,8 @@ pub enum GltfError {
         /// Its scale.
         scale: [f32; 3],
     },
-    /// A node's translation or rotation is not finite.
+    /// A node's translation or rotation is not finite, or its offset (scaled by its
+    /// ancestors) is beyond 1e100.
     #[error("node `{0}`: its transform is not finite")]
     Transform(String),
     /// The model could not be built.
@@ -91,8 +92,14 @@ pub fn skeleton_from_gltf(bytes: &[u8]) -> Result<(Skeleton, Vec<Option<usize>>)
             name = format!("{name}#{i}");
             names.insert(name.clone());
         }
+        // Scales compound down the tree: an offset past 1e100 (finite, but two of them add to
+        // infinity) is refused, as the solver refuses such targets.
+        let offset = t * scale;
+        if !(offset.abs().max_element() <= 1e100) {
+            return Err(GltfError::Transform(name));
+        }
         let rest = DMat3::from_quat(q.normalize());
-        let bone = builder.add(parent_bone, BoneSpec::ball(name, t * scale, rest));
+        let bone = builder.add(parent_bone, BoneSpec::ball(name, offset, rest));
         bone_of[i] = Some(bone);
         let child_scale = scale * s[0] as f64;
         let children: Vec<usize> = node.children().map(|c| c.index()).collect();

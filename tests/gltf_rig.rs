@@ -77,10 +77,24 @@ fn bad_files_name_the_node() {
     let short = [b"glTF".as_slice(), &2u32.to_le_bytes(), &5u32.to_le_bytes(), b"{}"].concat();
     let e = skeleton_from_gltf(&short).unwrap_err();
     assert!(matches!(e, GltfError::Parse(_)) && e.to_string().contains("GLB length 5"), "{e}");
-    for n in 0..12 {
-        let head = [b"glTF".as_slice(), &2u32.to_le_bytes(), &0u32.to_le_bytes()].concat();
-        assert!(matches!(skeleton_from_gltf(&head[..n]), Err(GltfError::Parse(_))), "{n} bytes");
+    let head = [b"glTF".as_slice(), &2u32.to_le_bytes(), &0u32.to_le_bytes()].concat();
+    for n in 0..=12 {
+        let e = skeleton_from_gltf(&head[..n]).unwrap_err();
+        assert!(matches!(e, GltfError::Parse(_)), "{n} bytes: {e}");
+        // (Shorter ones end inside the reader's own header check.)
+        assert!(n < 12 || e.to_string().contains("GLB length 0"), "{e}");
     }
+    // Scales that compound to an offset beyond 1e100 (finite, but two such add to infinity):
+    // n3 is offset by 3e38³.
+    let mut huge = String::from(r#"{"asset":{"version":"2.0"},"scene":0,"scenes":[{"nodes":[0]}],"nodes":["#);
+    for k in 0..10 {
+        let child = if k < 9 { format!(r#","children":[{}]"#, k + 1) } else { String::new() };
+        let scale = if k < 8 { r#","scale":[3e38,3e38,3e38]"# } else { "" };
+        huge += &format!(r#"{}{{"name":"n{k}","translation":[1,0,0]{scale}{child}}}"#, if k > 0 { "," } else { "" });
+    }
+    huge += "]}";
+    let e = skeleton_from_gltf(huge.as_bytes()).unwrap_err();
+    assert!(matches!(&e, GltfError::Transform(node) if node == "n3"), "{e}");
 }
 
 /// Random hierarchies of our own: the reader and forward pass match the generator's own

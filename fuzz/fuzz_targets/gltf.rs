@@ -15,7 +15,8 @@ fuzz_target!(|data: &[u8]| {
     let mut world = Vec::new();
     forward_kinematics(&skeleton, &pose, &mut world);
     assert!(world.iter().all(|w| w.start.is_finite() && w.end.is_finite()));
-    // A chain from the last bone to its first ancestor with dofs, towards a point near it.
+    // A chain from the last bone to its nearest ancestor below the scene, towards a point
+    // near it.
     let n = skeleton.bones().len();
     let end = n - 1;
     let Some(start) = (1..end).rev().find(|&b| skeleton.is_ancestor_or_self(b, end)) else { return };
@@ -23,7 +24,7 @@ fuzz_target!(|data: &[u8]| {
     let goal = world[end].end + DVec3::new(0.1, -0.2, 0.3) * (1.0 + chain.reach);
     let mut solver = IkSolver::new();
     if let Ok(status) = solver.solve(&skeleton, &chain, &Target::at(goal), &mut pose, &[], &IkSettings::default()) {
-        assert!(status.error.is_finite() || !goal.is_finite());
+        assert!(status.error.is_finite());
         assert!(pose.iter().all(|v| v.is_finite()));
     }
 });
