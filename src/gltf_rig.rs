@@ -95,7 +95,7 @@ pub fn skeleton_from_gltf(bytes: &[u8]) -> Result<(Skeleton, Vec<Option<usize>>)
         // Scales compound down the tree: an offset past 1e100 (finite, but two of them add to
         // infinity) is refused, as the solver refuses such targets.
         let offset = t * scale;
-        if !(offset.abs().max_element() <= 1e100) {
+        if !offset.is_finite() || offset.abs().max_element() > 1e100 {
             return Err(GltfError::Transform(name));
         }
         let rest = DMat3::from_quat(q.normalize());
