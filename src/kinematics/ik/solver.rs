@@ -460,7 +460,8 @@ impl IkSolver {
                     }
                     scale *= 0.5;
                 }
-                if method == settings.method && hopeless && matches!(method, IkMethod::DampedLeastSquares { .. }) {
+                // (Only the method's own step can be DLS: the fallback is the transpose.)
+                if hopeless && matches!(method, IkMethod::DampedLeastSquares { .. }) {
                     if !accepted {
                         self.damping_boost = (self.damping_boost * DAMPING_BOOST).min(MAX_DAMPING_BOOST);
                     } else if scale == 1.0 {
