@@ -109,6 +109,8 @@ pub struct IkSolver {
     axes: Vec<DVec3>,
     joints: Vec<DVec3>,
     jac: Vec<DVec3>,
+    /// Whether dof `k` moves effector `e`'s bone, at `e * n + k`.
+    moves: Vec<bool>,
     err: Vec<DVec3>,
     residual: Vec<DVec3>,
     delta: Vec<f64>,
@@ -393,12 +395,12 @@ impl IkSolver {
             // First the method's step; if no fraction of it helps, a projected gradient step.
             let methods = [settings.method, IkMethod::Transpose];
             for &method in if reached { &methods[..1] } else { &methods[..] } {
-                self.build_jacobian(skeleton);
+                self.build_jacobian();
                 self.clamped_error(clamp_len);
                 // The transpose's small steps would lose to the pull: it pulls only at the goal.
                 let pull = if method == IkMethod::Transpose && !reached { 0.0 } else { settings.pull };
                 self.set_pull(pose, pull, reached);
-                self.step_with_limits(pose, &IkSettings { method, ..*settings });
+                self.step_with_limits(&IkSettings { method, ..*settings });
                 if !obstacles.is_empty() {
                     self.clearance(obstacles, margin, true);
                     self.avoid(skeleton, pose, settings);
@@ -407,12 +409,10 @@ impl IkSolver {
                 let mut scale = if method == settings.method { first_scale } else { 1.0 };
                 let tries = if hopeless && method == settings.method { HOPELESS_TRIES } else { LINE_SEARCH_TRIES };
                 for _ in 0..tries {
-                    for (k, d) in self.dofs.iter().enumerate() {
-                        let mut v = self.saved[k] + scale * self.delta[k];
-                        if settings.respect_limits {
-                            v = self.limits[k].clamp(v);
-                        }
-                        pose[d.index] = v;
+                    let trial = self.dofs.iter().zip(&self.saved).zip(&self.delta).zip(&self.limits);
+                    for (((d, saved), delta), limit) in trial {
+                        let v = saved + scale * delta;
+                        pose[d.index] = if settings.respect_limits { limit.clamp(v) } else { v };
                     }
                     if settings.respect_limits {
                         self.clamp_cones(pose);
@@ -669,6 +669,10 @@ impl IkSolver {
         self.axes.resize(n, DVec3::ZERO);
         self.joints.resize(n, DVec3::ZERO);
         self.jac.resize(blocks * n, DVec3::ZERO);
+        self.moves.clear();
+        for e in &self.effectors {
+            self.moves.extend(self.dofs.iter().map(|d| Chain::moves(skeleton, d, e.bone)));
+        }
         self.err.resize(blocks, DVec3::ZERO);
         self.residual.resize(blocks, DVec3::ZERO);
         self.delta.resize(n, 0.0);
@@ -786,22 +790,21 @@ impl IkSolver {
         (worst, merit.sqrt())
     }
 
-    fn build_jacobian(&mut self, skeleton: &Skeleton) {
+    fn build_jacobian(&mut self) {
         let n = self.dofs.len();
         let mut block = 0;
-        for e in &self.effectors {
+        for (e, moves) in self.effectors.iter().zip(self.moves.chunks_exact(n)) {
             let w = e.target.weight;
             let tip = self.world[e.bone].end;
-            for k in 0..n {
-                let moves = Chain::moves(skeleton, &self.dofs[k], e.bone);
-                self.jac[block * n + k] =
-                    if moves { self.axes[k].cross(tip - self.joints[k]) * w } else { DVec3::ZERO };
+            let position = &mut self.jac[block * n..(block + 1) * n];
+            for ((c, m), (a, j)) in position.iter_mut().zip(moves).zip(self.axes.iter().zip(&self.joints)) {
+                *c = if *m { a.cross(tip - *j) * w } else { DVec3::ZERO };
             }
             block += 1;
             if e.target.orientation.is_some() {
-                for k in 0..n {
-                    let moves = Chain::moves(skeleton, &self.dofs[k], e.bone);
-                    self.jac[block * n + k] = if moves { self.axes[k] * w } else { DVec3::ZERO };
+                let rotation = &mut self.jac[block * n..(block + 1) * n];
+                for ((c, m), a) in rotation.iter_mut().zip(moves).zip(&self.axes) {
+                    *c = if *m { *a * w } else { DVec3::ZERO };
                 }
                 block += 1;
             }

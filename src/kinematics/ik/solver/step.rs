@@ -24,44 +24,59 @@ impl IkSolver {
 
     /// Step for the residual with the clamping loop: a dof that would cross its
     /// limit moves to it, leaves the Jacobian, and the rest re-solve.
-    pub(super) fn step_with_limits(&mut self, pose: &[f64], settings: &IkSettings) {
+    pub(super) fn step_with_limits(&mut self, settings: &IkSettings) {
         let n = self.dofs.len();
-        self.pinned.iter_mut().for_each(|p| *p = false);
-        self.pinned_delta.iter_mut().for_each(|p| *p = 0.0);
-        let passes = if settings.respect_limits && settings.clamping_loop { n + 1 } else { 1 };
+        self.pinned.fill(false);
+        self.pinned_delta.fill(0.0);
+        // `J̃ = J·S` once per step: a pinned dof's column leaves both.
+        for (cols, scaled) in self.jac.chunks_exact(n).zip(self.jac_scaled.chunks_exact_mut(n)) {
+            for ((c, t), s) in cols.iter().zip(scaled.iter_mut()).zip(&self.scale) {
+                *t = *c * *s;
+            }
+        }
+        let clamping = settings.respect_limits && settings.clamping_loop;
+        let passes = if clamping { n + 1 } else { 1 };
         for _ in 0..passes {
             self.compute_step(&settings.method);
-            if !(settings.respect_limits && settings.clamping_loop) {
-                break;
-            }
-            let mut pinned_any = false;
-            for k in 0..n {
-                if self.pinned[k] {
-                    continue;
-                }
-                let (theta, d, l) = (pose[self.dofs[k].index], self.delta[k], self.limits[k]);
-                let v = theta + d;
-                if (v > l.max && d > 0.0) || (v < l.min && d < 0.0) {
-                    let moved = l.clamp(v) - theta;
-                    self.pinned[k] = true;
-                    self.pinned_delta[k] = moved;
-                    let blocks = self.err.len();
-                    for b in 0..blocks {
-                        self.residual[b] -= self.jac[b * n + k] * moved;
-                        self.jac[b * n + k] = DVec3::ZERO;
-                    }
-                    pinned_any = true;
-                }
-            }
-            if !pinned_any {
+            if !clamping || !self.pin_crossing() {
                 break;
             }
         }
+        for ((d, p), moved) in self.delta.iter_mut().zip(&self.pinned).zip(&self.pinned_delta) {
+            if *p {
+                *d = *moved;
+            }
+        }
+    }
+
+    /// Pins each free dof whose step would cross its limit: it moves to the limit, its
+    /// columns leave the Jacobian (and its pull the step), and the residual takes what its
+    /// move does. Whether any was pinned.
+    fn pin_crossing(&mut self) -> bool {
+        let n = self.dofs.len();
+        // (`saved` holds the pose's chain values while the step is made.)
+        let Self { saved, limits, delta, pinned, pinned_delta, pull, jac, jac_scaled, residual, .. } = self;
+        let mut pinned_any = false;
         for k in 0..n {
-            if self.pinned[k] {
-                self.delta[k] = self.pinned_delta[k];
+            if pinned[k] {
+                continue;
+            }
+            let (theta, d, l) = (saved[k], delta[k], limits[k]);
+            let v = theta + d;
+            if (v > l.max && d > 0.0) || (v < l.min && d < 0.0) {
+                let moved = l.clamp(v) - theta;
+                pinned[k] = true;
+                pinned_delta[k] = moved;
+                pull[k] = 0.0;
+                for (b, r) in residual.iter_mut().enumerate() {
+                    *r -= jac[b * n + k] * moved;
+                    jac[b * n + k] = DVec3::ZERO;
+                    jac_scaled[b * n + k] = DVec3::ZERO;
+                }
+                pinned_any = true;
             }
         }
+        pinned_any
     }
 
     /// Free-dof step for the current residual into `delta`, by the method's own function,
@@ -72,19 +87,10 @@ impl IkSolver {
     /// pseudo-inverse is `J̃⁺e + (I − J̃⁺J̃)z`, and for DLS the damped form of it.
     pub(super) fn compute_step(&mut self, method: &IkMethod) {
         let n = self.dofs.len();
-        for (b, cols) in self.jac_scaled.chunks_exact_mut(n).enumerate() {
-            for (k, c) in cols.iter_mut().enumerate() {
-                *c = self.jac[b * n + k] * self.scale[k];
-            }
-        }
         let j = Jacobian { n, blocks: self.err.len(), cols: &self.jac_scaled };
+        // (A pinned dof's pull is already 0.)
         let pulling = self.pulling;
         if pulling {
-            for k in 0..n {
-                if self.pinned[k] {
-                    self.pull[k] = 0.0;
-                }
-            }
             j.times(&self.pull, &mut self.pull_task);
             for (t, r) in self.pull_task.iter_mut().zip(&self.residual) {
                 *t = *r - *t;
@@ -100,12 +106,14 @@ impl IkSolver {
             IkMethod::PseudoInverse { threshold } => step::pseudo_inverse(&j, e, threshold, scratch, delta),
             IkMethod::SelectivelyDamped { max_angle } => step::selectively_damped(&j, e, max_angle, scratch, delta),
         }
-        for (k, d) in delta.iter_mut().enumerate() {
-            let z = if pulling { self.pull[k] } else { 0.0 };
-            *d = (*d + z) * self.scale[k];
+        let mut finite = true;
+        for ((d, z), s) in delta.iter_mut().zip(&self.pull).zip(&self.scale) {
+            let z = if pulling { *z } else { 0.0 };
+            *d = (*d + z) * s;
+            finite &= d.is_finite();
         }
-        if delta.iter().any(|d| !d.is_finite()) {
-            delta.iter_mut().for_each(|d| *d = 0.0);
+        if !finite {
+            delta.fill(0.0);
         }
     }
 

@@ -115,7 +115,7 @@ fn jacobian_matches_central_differences() {
                 });
                 let mut p = pose.clone();
                 solver.update_world(&s, &mut p);
-                solver.build_jacobian(&s);
+                solver.build_jacobian();
                 let n = solver.dofs.len();
                 let scale = chain.reach.max(1.0);
                 for k in 0..n {
