@@ -237,6 +237,34 @@ fn sampling_hits_frames_and_slerps_between() {
     assert!((m.frame_at(last / 120.0 + 0.5, true) - 60.0).abs() < 1e-6);
 }
 
+#[path = "support/random_acclaim.rs"]
+mod random_acclaim;
+
+/// The cached pass walks each skeleton's prepared plan (bones with rotations only
+/// unrolled); on random skeletons of our own (any axes, translation and length dofs, dof
+/// subsets) it must still give `forward_kinematics` bit for bit.
+#[test]
+fn trig_cached_fk_is_identical_on_random_skeletons() {
+    use bevy_acclaim_ik::kinematics::{TrigCache, forward_kinematics_cached};
+    let (mut cached, mut full) = (Vec::new(), Vec::new());
+    let mut frames = 0;
+    for seed in 0..100 {
+        let g = random_acclaim::generate(seed);
+        let asf = parse_asf(g.asf.as_bytes()).unwrap();
+        let amc = parse_amc(g.amc.as_bytes(), &asf).unwrap();
+        let s = Skeleton::from_asf(&asf, &LoadOptions::default()).unwrap();
+        let m = Motion::from_amc(&amc, &s, &LoadOptions::default());
+        let mut cache = TrigCache::default();
+        for f in 0..m.frame_count() {
+            forward_kinematics_cached(&s, m.frame(f), &mut cache, &mut cached);
+            forward_kinematics(&s, m.frame(f), &mut full);
+            assert_eq!(cached, full, "seed {seed} frame {f}");
+            frames += 1;
+        }
+    }
+    assert!(frames >= 100, "only {frames} frames");
+}
+
 #[test]
 fn trig_cached_fk_is_identical() {
     use bevy_acclaim_ik::kinematics::{TrigCache, forward_kinematics_cached};

@@ -2,7 +2,7 @@
 
 use super::channel::Channel;
 use super::rotation::{mul_axis_rotation, sin_cos_near};
-use super::skeleton::Skeleton;
+use super::skeleton::{Bone, Skeleton};
 use glam::{DMat3, DVec3};
 
 /// World placement of one bone.
@@ -94,6 +94,156 @@ pub(crate) fn bone_world(
     BoneWorld { start, end, rotation }
 }
 
+/// A bone's forward step laid out when its skeleton is built: [`bone_world`]'s steps with
+/// the bone's constants read once, bit for bit the same.
+// (Walked in order, bone by bone: a box would cost a load per bone.)
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum FkStep {
+    /// The root, or a bone with translation or length dofs: [`bone_world`] itself.
+    General(usize),
+    /// A bone with a parent and rotation dofs only.
+    Turns(Turns),
+}
+
+/// A bone with a parent and rotation dofs only, laid out for the pass.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Turns {
+    /// The bone.
+    pub bone: usize,
+    parent: usize,
+    /// The offset from the parent's end, if not zero.
+    offset: Option<DVec3>,
+    /// The frame `C`, if not the identity.
+    axis: Option<DMat3>,
+    /// `Cᵀ·R`, if not the identity.
+    post: Option<DMat3>,
+    /// `direction·length`, if the length is not zero.
+    tip: Option<DVec3>,
+    /// Its rotations' range in [`FkPlan::turns`].
+    range: (usize, usize),
+}
+
+/// One rotation dof of a [`Turns`] bone.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Turn {
+    /// Pose index of the value.
+    pub index: usize,
+    /// Its place among the bone's dofs.
+    pub channel: usize,
+    /// 0, 1 or 2: about x, y or z.
+    pub axis: usize,
+}
+
+/// A rotation of a [`Turns`] bone, as [`Turns::place`] reads it.
+pub(crate) trait TurnOf {
+    /// Pose index of the value.
+    fn index(&self) -> usize;
+    /// 0, 1 or 2: about x, y or z.
+    fn axis(&self) -> usize;
+}
+
+impl TurnOf for Turn {
+    #[inline(always)]
+    fn index(&self) -> usize {
+        self.index
+    }
+
+    #[inline(always)]
+    fn axis(&self) -> usize {
+        self.axis
+    }
+}
+
+/// Every bone's [`FkStep`], by bone index, and the rotations of the [`Turns`] ones in the
+/// order [`bone_world`] applies them (reverse channel order).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub(crate) struct FkPlan {
+    steps: Vec<FkStep>,
+    turns: Vec<Turn>,
+}
+
+impl FkPlan {
+    /// The plan of `bones` (indexed as in their skeleton).
+    pub(crate) fn new(bones: &[Bone]) -> Self {
+        let mut plan = Self::default();
+        for (i, bone) in bones.iter().enumerate() {
+            let step = match bone.parent {
+                Some(parent) if bone.dofs.iter().all(|c| c.rotation_axis().is_some()) => {
+                    let start = plan.turns.len();
+                    for (channel, c) in bone.dofs.iter().enumerate().rev() {
+                        let axis = c.rotation_axis().expect("rotations only");
+                        plan.turns.push(Turn { index: bone.dof_offset + channel, channel, axis });
+                    }
+                    // (`bone_world` adds the length dofs' sum, here 0.)
+                    let reach = bone.length + 0.0;
+                    FkStep::Turns(Turns {
+                        bone: i,
+                        parent,
+                        offset: (bone.offset != DVec3::ZERO).then_some(bone.offset),
+                        axis: (!bone.plain_axis()).then_some(bone.axis),
+                        post: bone.post(),
+                        tip: (reach != 0.0).then(|| bone.direction * reach),
+                        range: (start, plan.turns.len()),
+                    })
+                }
+                _ => FkStep::General(i),
+            };
+            plan.steps.push(step);
+        }
+        plan
+    }
+
+    /// Bone `i`'s step.
+    #[inline]
+    pub(crate) fn step(&self, i: usize) -> &FkStep {
+        &self.steps[i]
+    }
+
+    /// The rotations of `turns`, in the order they are applied.
+    #[inline]
+    pub(crate) fn turns(&self, turns: &Turns) -> &[Turn] {
+        &self.turns[turns.range.0..turns.range.1]
+    }
+}
+
+impl Turns {
+    /// [`bone_world`] for this bone, over its rotations `turns` (the plan's, or a copy with
+    /// more to say of each): `sincos(turn, value)` supplies each rotation's sine and cosine
+    /// and `axis(turn, world axis, joint)` receives its axis, as there.
+    #[inline(always)]
+    pub(crate) fn place<T: TurnOf>(
+        &self,
+        turns: &[T],
+        pose: &[f64],
+        out: &[BoneWorld],
+        sincos: &mut impl FnMut(&T, f64) -> (f64, f64),
+        axis: &mut impl FnMut(&T, DVec3, DVec3),
+    ) -> BoneWorld {
+        let (parent_rotation, parent_end) = (out[self.parent].rotation, out[self.parent].end);
+        let mut rotation = match &self.axis {
+            Some(c) => parent_rotation * *c,
+            None => parent_rotation,
+        };
+        let mut start = parent_end;
+        if let Some(o) = &self.offset {
+            start += parent_rotation * *o;
+        }
+        for t in turns {
+            axis(t, rotation.col(t.axis()), start);
+            rotation = mul_axis_rotation(rotation, t.axis(), sincos(t, pose[t.index()]));
+        }
+        if let Some(post) = &self.post {
+            rotation *= *post;
+        }
+        let end = match &self.tip {
+            Some(d) => start + rotation * *d,
+            None => start,
+        };
+        BoneWorld { start, end, rotation }
+    }
+}
+
 /// Sines and cosines of a pose's dofs, each kept with the value it belongs to.
 ///
 /// An entry is used only when its value matches bit for bit, so results are identical
@@ -155,7 +305,8 @@ pub fn forward_kinematics_cached(skeleton: &Skeleton, pose: &[f64], cache: &mut 
     }
 }
 
-/// [`bone_world`] with sines and cosines from `cache` (fitted to `pose`).
+/// [`bone_world`] with sines and cosines from `cache` (fitted to `pose`), by the
+/// skeleton's [`FkPlan`].
 #[inline(always)]
 pub(crate) fn bone_world_cached(
     skeleton: &Skeleton,
@@ -164,5 +315,11 @@ pub(crate) fn bone_world_cached(
     out: &[BoneWorld],
     cache: &mut TrigCache,
 ) -> BoneWorld {
-    bone_world(skeleton, pose, i, out, &mut |k, v| cache.sin_cos(k, v), &mut |_, _, _| {})
+    match skeleton.fk_plan().step(i) {
+        FkStep::Turns(turns) => {
+            let plan = skeleton.fk_plan();
+            turns.place(plan.turns(turns), pose, out, &mut |t, v| cache.sin_cos(t.index, v), &mut |_, _, _| {})
+        }
+        FkStep::General(_) => bone_world(skeleton, pose, i, out, &mut |k, v| cache.sin_cos(k, v), &mut |_, _, _| {}),
+    }
 }

@@ -2,6 +2,7 @@
 
 use super::channel::Channel;
 use super::cone::ConeLimit;
+use super::forward::FkPlan;
 use glam::{DMat3, DVec3};
 
 /// Options applied when turning file data into a model.
@@ -365,7 +366,8 @@ impl SkeletonBuilder {
                 stack.extend(bones[b].children.iter().rev().map(|&c| (c, false)));
             }
         }
-        Ok(Skeleton { name: self.name, bones, order, dof_count: offset, span, uid: next_uid() })
+        let fk_plan = FkPlan::new(&bones);
+        Ok(Skeleton { name: self.name, bones, order, dof_count: offset, span, fk_plan, uid: next_uid() })
     }
 }
 
@@ -390,6 +392,8 @@ pub struct Skeleton {
     dof_count: usize,
     /// Depth-first entry and exit numbers, for O(1) ancestor tests.
     span: Vec<(u32, u32)>,
+    /// Each bone's forward step, laid out once.
+    fk_plan: FkPlan,
     /// Identity of this model (clones share it), for caches keyed by skeleton.
     uid: u64,
 }
@@ -410,6 +414,12 @@ impl Skeleton {
     #[inline]
     pub fn order(&self) -> &[usize] {
         &self.order
+    }
+
+    /// Each bone's forward step, laid out when the skeleton was built.
+    #[inline]
+    pub(crate) fn fk_plan(&self) -> &FkPlan {
+        &self.fk_plan
     }
 
     /// Number of dofs in a pose.

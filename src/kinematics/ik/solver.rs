@@ -11,8 +11,10 @@ use crate::kinematics::{ConeLimit, Limit, Skeleton};
 use glam::{DMat3, DQuat, DVec3};
 
 mod avoid;
+mod chain_fk;
 mod step;
 use super::step::{StepScratch, limit_step};
+use chain_fk::{ChainTurn, Placement};
 #[cfg(test)]
 mod tests;
 
@@ -99,6 +101,9 @@ pub struct IkSolver {
     cones: Vec<(usize, ConeLimit)>,
     effectors: Vec<Effector>,
     fk_bones: Vec<usize>,
+    /// How [`IkSolver::fk`] places each of `fk_bones`, and the turns of those it unrolls.
+    placements: Vec<Placement>,
+    chain_turns: Vec<ChainTurn>,
     init_bones: Vec<usize>,
     group_of: Vec<u32>,
     mark: Vec<bool>,
@@ -664,6 +669,7 @@ impl IkSolver {
         for (k, d) in self.dofs.iter().enumerate().rev() {
             self.group_of[d.bone] = k as u32;
         }
+        self.prepare_fk(skeleton);
         let n = self.dofs.len();
         let blocks = self.effectors.iter().map(|e| 1 + e.target.orientation.is_some() as usize).sum::<usize>();
         self.axes.resize(n, DVec3::ZERO);
@@ -724,42 +730,6 @@ impl IkSolver {
         for (a, j) in self.axes.iter_mut().zip(self.joints.iter_mut()) {
             *a = r * *a;
             *j = map(*j);
-        }
-    }
-
-    /// FK of the moving bones; chain bones also get their dof axes and joints.
-    fn fk(&mut self, skeleton: &Skeleton, pose: &[f64]) {
-        self.trig.fit(pose.len());
-        for idx in 0..self.fk_bones.len() {
-            let i = self.fk_bones[idx];
-            let k0 = self.group_of[i];
-            if k0 == u32::MAX {
-                self.world[i] = bone_world_cached(skeleton, pose, i, &self.world, &mut self.trig);
-                continue;
-            }
-            let k0 = k0 as usize;
-            let (dofs, axes, joints) = (&self.dofs, &mut self.axes, &mut self.joints);
-            let trig = &mut self.chain_trig;
-            // The rotation being placed: `axis` names it just before `sincos` is asked.
-            let j = std::cell::Cell::new(0);
-            // Chain dofs change every trial: no cache, and the inlined sine and cosine.
-            self.world[i] = bone_world(
-                skeleton,
-                pose,
-                i,
-                &self.world,
-                &mut |_, v| {
-                    let sc = sin_cos_near(v);
-                    trig[k0 + j.get()] = (v, sc);
-                    sc
-                },
-                &mut |r, a, p| {
-                    j.set(r);
-                    let sign = if dofs[k0 + r].reversed { -1.0 } else { 1.0 };
-                    axes[k0 + r] = a * sign;
-                    joints[k0 + r] = p;
-                },
-            );
         }
     }
 

@@ -1,0 +1,120 @@
+//! The solver's forward pass over the bones its chains move, prepared once per set-up.
+
+use super::*;
+use crate::kinematics::forward::{FkStep, TurnOf, Turns};
+
+/// A rotation dof of a [`Placement::Turns`] bone, in the order the pass applies them.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct ChainTurn {
+    /// Pose index of the value.
+    index: usize,
+    /// 0, 1 or 2: about x, y or z.
+    axis: usize,
+    /// Its place among the solver's dofs.
+    dof: usize,
+    /// −1 for a dof turned from the far end (see `ChainDof::reversed`), else 1.
+    sign: f64,
+}
+
+impl TurnOf for ChainTurn {
+    #[inline(always)]
+    fn index(&self) -> usize {
+        self.index
+    }
+
+    #[inline(always)]
+    fn axis(&self) -> usize {
+        self.axis
+    }
+}
+
+/// How the pass places one moving bone.
+// (Walked in order, bone by bone: a box would cost a load per bone.)
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone, Copy)]
+pub(super) enum Placement {
+    /// A bone without chain dofs: [`bone_world_cached`].
+    Cached(usize),
+    /// A chain bone with translation or length dofs, or the root: [`bone_world`], whose
+    /// rotation dofs are the solver's from `first` on.
+    General { bone: usize, first: usize },
+    /// A chain bone with rotation dofs only: the skeleton's plan of it, with its turns at
+    /// `range` in `chain_turns`.
+    Turns { turns: Turns, range: (usize, usize) },
+}
+
+impl IkSolver {
+    /// Prepares [`IkSolver::fk`] for `fk_bones` (after `group_of` and `dofs`).
+    pub(super) fn prepare_fk(&mut self, skeleton: &Skeleton) {
+        self.placements.clear();
+        self.chain_turns.clear();
+        let plan = skeleton.fk_plan();
+        for &bone in &self.fk_bones {
+            let first = self.group_of[bone];
+            let placement = match plan.step(bone) {
+                _ if first == u32::MAX => Placement::Cached(bone),
+                FkStep::Turns(turns) => {
+                    let start = self.chain_turns.len();
+                    for t in plan.turns(turns) {
+                        let dof = first as usize + t.channel;
+                        let sign = if self.dofs[dof].reversed { -1.0 } else { 1.0 };
+                        self.chain_turns.push(ChainTurn { index: t.index, axis: t.axis, dof, sign });
+                    }
+                    Placement::Turns { turns: *turns, range: (start, self.chain_turns.len()) }
+                }
+                FkStep::General(_) => Placement::General { bone, first: first as usize },
+            };
+            self.placements.push(placement);
+        }
+    }
+
+    /// FK of the moving bones; chain bones also get their dof axes and joints, and each
+    /// chain dof's value with its `sin_cos_near` (see [`IkSolver::chain_sin_cos`]).
+    pub(super) fn fk(&mut self, skeleton: &Skeleton, pose: &[f64]) {
+        self.trig.fit(pose.len());
+        let Self { placements, chain_turns, world, trig, chain_trig, axes, joints, dofs, .. } = self;
+        for placement in placements.iter() {
+            match placement {
+                Placement::Cached(i) => world[*i] = bone_world_cached(skeleton, pose, *i, world, trig),
+                Placement::General { bone, first } => {
+                    let (bone, first) = (*bone, *first);
+                    // The rotation being placed: `axis` names it just before `sincos` is asked.
+                    let j = std::cell::Cell::new(0);
+                    world[bone] = bone_world(
+                        skeleton,
+                        pose,
+                        bone,
+                        world,
+                        &mut |_, v| {
+                            let sc = sin_cos_near(v);
+                            chain_trig[first + j.get()] = (v, sc);
+                            sc
+                        },
+                        &mut |r, a, p| {
+                            j.set(r);
+                            let sign = if dofs[first + r].reversed { -1.0 } else { 1.0 };
+                            axes[first + r] = a * sign;
+                            joints[first + r] = p;
+                        },
+                    );
+                }
+                Placement::Turns { turns, range } => {
+                    world[turns.bone] = turns.place(
+                        &chain_turns[range.0..range.1],
+                        pose,
+                        world,
+                        &mut |t, v| {
+                            let sc = sin_cos_near(v);
+                            chain_trig[t.dof] = (v, sc);
+                            sc
+                        },
+                        &mut |t, a, p| {
+                            axes[t.dof] = a * t.sign;
+                            joints[t.dof] = p;
+                        },
+                    );
+                }
+            }
+        }
+    }
+}
