@@ -38,8 +38,8 @@ impl Jacobian<'_> {
     /// `J·v` per block, into `out`.
     #[inline]
     pub fn times(&self, v: &[f64], out: &mut [DVec3]) {
-        for (b, o) in out.iter_mut().enumerate().take(self.blocks) {
-            *o = (0..self.n).map(|k| self.col(b, k) * v[k]).sum();
+        for (cols, o) in self.cols.chunks_exact(self.n).zip(out.iter_mut()).take(self.blocks) {
+            *o = cols.iter().zip(&v[..self.n]).map(|(c, v)| *c * *v).sum();
         }
     }
 }

@@ -57,16 +57,17 @@ impl IkSolver {
         // (`saved` holds the pose's chain values while the step is made.)
         let Self { saved, limits, delta, pinned, pinned_delta, pull, jac, jac_scaled, residual, .. } = self;
         let mut pinned_any = false;
-        for k in 0..n {
-            if pinned[k] {
+        let free =
+            pinned[..n].iter_mut().zip(&mut pinned_delta[..n]).zip(&saved[..n]).zip(&delta[..n]).zip(&limits[..n]);
+        for (k, ((((pinned, pinned_delta), &theta), &d), l)) in free.enumerate() {
+            if *pinned {
                 continue;
             }
-            let (theta, d, l) = (saved[k], delta[k], limits[k]);
             let v = theta + d;
             if (v > l.max && d > 0.0) || (v < l.min && d < 0.0) {
                 let moved = l.clamp(v) - theta;
-                pinned[k] = true;
-                pinned_delta[k] = moved;
+                *pinned = true;
+                *pinned_delta = moved;
                 pull[k] = 0.0;
                 for (b, r) in residual.iter_mut().enumerate() {
                     *r -= jac[b * n + k] * moved;
