@@ -6,7 +6,7 @@
 //! 0 is the scene, a root with no dofs, above the scene's root nodes. A non-uniform scale
 //! is refused, naming the node.
 
-use crate::kinematics::{BoneSpec, Skeleton, SkeletonBuilder};
+use crate::kinematics::{BoneSpec, COORDINATE_LIMIT, Skeleton, SkeletonBuilder};
 use glam::{DMat3, DQuat, DVec3};
 
 /// Why a glTF file cannot be read as a skeleton.
@@ -92,10 +92,10 @@ pub fn skeleton_from_gltf(bytes: &[u8]) -> Result<(Skeleton, Vec<Option<usize>>)
             name = format!("{name}#{i}");
             names.insert(name.clone());
         }
-        // Scales compound down the tree: an offset past 1e100 (finite, but two of them add to
-        // infinity) is refused, as the solver refuses such targets.
+        // Scales compound down the tree: an offset past the coordinate limit (finite, but two
+        // of them add to infinity) is refused here, naming the node, before the builder would.
         let offset = t * scale;
-        if !offset.is_finite() || offset.abs().max_element() > 1e100 {
+        if !offset.is_finite() || offset.abs().max_element() > COORDINATE_LIMIT {
             return Err(GltfError::Transform(name));
         }
         let rest = DMat3::from_quat(q.normalize());

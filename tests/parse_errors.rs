@@ -246,3 +246,17 @@ fn infinite_axis_orientation_position_and_direction_are_refused() {
     // Limits may still be infinite.
     assert!(asf_with(20, "    limits (-inf inf)").is_ok());
 }
+
+/// A length or root position past the coordinate limit is a number the reader takes, but
+/// the model refuses it, naming the bone (two such would add to infinity in FK).
+#[test]
+fn a_length_past_the_coordinate_limit_is_refused_by_the_model() {
+    use bevy_acclaim_ik::kinematics::{LoadOptions, Skeleton, SkeletonError};
+    let load = |line, text| Skeleton::from_asf(&asf_with(line, text).unwrap(), &LoadOptions::default());
+    assert!(load(17, "    length 1e100").is_ok(), "the limit itself is taken");
+    let e = load(17, "    length 1e200").unwrap_err();
+    assert!(matches!(e, SkeletonError::BadValue { what: "direction or length", .. }), "{e}");
+    assert!(e.to_string().contains("`hip`"), "{e}");
+    let e = load(10, "  position 0 -1e200 0").unwrap_err();
+    assert!(matches!(e, SkeletonError::BadValue { what: "offset", .. }), "{e}");
+}

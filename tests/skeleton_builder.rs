@@ -3,7 +3,8 @@
 
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Target};
 use bevy_acclaim_ik::kinematics::{
-    BoneSpec, Channel, Limit, Skeleton, SkeletonBuilder, SkeletonError, axis_rotation, forward_kinematics,
+    BoneSpec, COORDINATE_LIMIT, Channel, Limit, Skeleton, SkeletonBuilder, SkeletonError, axis_rotation,
+    forward_kinematics,
 };
 use glam::{DMat3, DVec3};
 
@@ -139,6 +140,26 @@ fn the_builder_refuses_bad_hierarchies_and_values() {
         b.add(0, far.clone());
     });
     assert!(e.to_string().contains("`a`"), "the error names the bone: {e}");
+    // Finite but past the coordinate limit: two such offsets would add to infinity in FK.
+    let huge = BoneSpec::new("a").with_offset(DVec3::new(0.0, 1e200, 0.0));
+    assert!(matches!(
+        build(&|b| {
+            b.add(0, huge.clone());
+        }),
+        SkeletonError::BadValue { what: "offset", .. }
+    ));
+    let long = BoneSpec::new("a").with_direction(DVec3::Y, -2.0 * COORDINATE_LIMIT);
+    assert!(matches!(
+        build(&|b| {
+            b.add(0, long.clone());
+        }),
+        SkeletonError::BadValue { what: "direction or length", .. }
+    ));
+    let edge =
+        BoneSpec::new("a").with_offset(DVec3::splat(COORDINATE_LIMIT)).with_direction(DVec3::Y, COORDINATE_LIMIT);
+    let mut b = SkeletonBuilder::new(root());
+    b.add(0, edge);
+    assert!(b.build().is_ok(), "the limit itself is taken");
     // A parent added after its child is fine: indices are kept.
     let mut b = SkeletonBuilder::new(root());
     b.add(2, BoneSpec::new("child"));

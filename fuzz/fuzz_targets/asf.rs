@@ -2,16 +2,21 @@
 //! ASF reader and skeleton model on arbitrary bytes.
 
 use bevy_acclaim_ik::acclaim::parse_asf;
-use bevy_acclaim_ik::kinematics::{LoadOptions, Pose, Skeleton, forward_kinematics};
+use bevy_acclaim_ik::kinematics::{LoadOptions, Pose, Skeleton, SkeletonError, forward_kinematics};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     match parse_asf(data) {
-        Ok(asf) => {
-            let skeleton = Skeleton::from_asf(&asf, &LoadOptions::default()).unwrap();
-            let mut world = Vec::new();
-            forward_kinematics(&skeleton, &Pose::rest(&skeleton).values, &mut world);
-        }
+        // What parses builds a model, unless a length or the root's position is past the
+        // coordinate limit.
+        Ok(asf) => match Skeleton::from_asf(&asf, &LoadOptions::default()) {
+            Ok(skeleton) => {
+                let mut world = Vec::new();
+                forward_kinematics(&skeleton, &Pose::rest(&skeleton).values, &mut world);
+                assert!(world.iter().all(|b| b.start.is_finite() && b.end.is_finite()), "a finite rest pose");
+            }
+            Err(e) => assert!(matches!(e, SkeletonError::BadValue { .. }), "{e}"),
+        },
         Err(e) => assert!(e.line >= 1),
     }
 });

@@ -20,6 +20,10 @@ impl Default for LoadOptions {
     }
 }
 
+/// The largest size of a coordinate the kinematics takes (a bone offset or length, an IK
+/// target): finite values beyond it could add up to infinity.
+pub const COORDINATE_LIMIT: f64 = 1e100;
+
 /// Range of a dof, in radians for rotations and scaled units for translations.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limit {
@@ -224,8 +228,9 @@ pub enum SkeletonError {
         "bone `{0}`: a cone limit needs rotations `rx ry rz`, a unit axis, a swing in [0, π] and an ordered twist range in [−π, π]"
     )]
     BadCone(String),
-    /// A value is infinite or NaN, or a rotation is not one.
-    #[error("bone `{bone}`: {what} is not finite, or not a rotation")]
+    /// A value is infinite or NaN (or an offset or length beyond [`COORDINATE_LIMIT`]), or a
+    /// rotation is not one.
+    #[error("bone `{bone}`: {what} is not finite (or is beyond 1e100), or not a rotation")]
     BadValue {
         /// The bone.
         bone: String,
@@ -295,10 +300,11 @@ impl SkeletonBuilder {
             if spec.dofs.iter().enumerate().any(|(k, c)| spec.dofs[..k].contains(c)) {
                 return Err(SkeletonError::RepeatedDof(spec.name));
             }
-            if !spec.offset.is_finite() {
+            // (Finite but huge, two of them add to infinity in FK.)
+            if !spec.offset.is_finite() || spec.offset.abs().max_element() > COORDINATE_LIMIT {
                 return Err(bad("offset"));
             }
-            if !spec.direction.is_finite() || !spec.length.is_finite() {
+            if !spec.direction.is_finite() || !spec.length.is_finite() || spec.length.abs() > COORDINATE_LIMIT {
                 return Err(bad("direction or length"));
             }
             if !is_rotation(spec.axis) {

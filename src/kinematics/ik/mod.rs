@@ -31,7 +31,7 @@ pub enum IkError {
     /// A chain through a common ancestor needs a root with all six channels.
     #[error("a chain through a common ancestor needs a root with six channels")]
     FixedRoot,
-    /// A target is NaN, infinite, or beyond 1e100.
+    /// A target is NaN, infinite, or beyond [`COORDINATE_LIMIT`](crate::kinematics::COORDINATE_LIMIT).
     #[error("target is not finite (or is beyond 1e100)")]
     NonFiniteTarget,
     /// The pose has a NaN or infinite value.

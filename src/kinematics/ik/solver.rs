@@ -7,7 +7,7 @@ use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
 use crate::kinematics::AxisOrder;
 use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world, bone_world_cached};
 use crate::kinematics::rotation::{euler_angles, sin_cos_near};
-use crate::kinematics::{ConeLimit, Limit, Skeleton};
+use crate::kinematics::{COORDINATE_LIMIT, ConeLimit, Limit, Skeleton};
 use glam::{DMat3, DQuat, DVec3};
 
 mod avoid;
@@ -554,7 +554,7 @@ impl IkSolver {
         for t in targets {
             let q_ok = t.orientation.is_none_or(|q| q.is_finite() && q.length_squared() > 1e-12);
             if !t.position.is_finite()
-                || t.position.abs().max_element() > 1e100
+                || t.position.abs().max_element() > COORDINATE_LIMIT
                 || !q_ok
                 || !t.weight.is_finite()
                 || t.weight < 0.0
