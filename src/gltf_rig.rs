@@ -27,7 +27,7 @@ pub enum GltfError {
         scale: [f32; 3],
     },
     /// A node's translation or rotation is not finite, or its offset (scaled by its
-    /// ancestors) is beyond 1e100.
+    /// ancestors) is beyond [`COORDINATE_LIMIT`].
     #[error("node `{0}`: its transform is not finite")]
     Transform(String),
     /// The model could not be built.

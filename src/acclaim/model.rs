@@ -7,8 +7,9 @@ use glam::DVec3;
 impl Skeleton {
     /// Builds the model of a parsed ASF: bone indices are the file's (0 is the root, then
     /// `:bonedata` order), each bone's `axis` is its `C`, and the root's is its
-    /// `orientation`. Fails only if a length or the root's position, scaled by
-    /// `options.scale`, is beyond [`COORDINATE_LIMIT`](crate::kinematics::COORDINATE_LIMIT).
+    /// `orientation`. Fails only if a length, the root's position or a limit, scaled by
+    /// `options.scale`, is not finite, or a length or the position is beyond
+    /// [`COORDINATE_LIMIT`](crate::kinematics::COORDINATE_LIMIT).
     pub fn from_asf(asf: &Asf, options: &LoadOptions) -> Result<Self, SkeletonError> {
         let angle = asf.units.angle.to_radians();
         let scale = options.scale;

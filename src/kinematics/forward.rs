@@ -101,7 +101,7 @@ pub(crate) fn bone_world(
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) enum FkStep {
     /// The root, or a bone with translation or length dofs: [`bone_world`] itself.
-    General(usize),
+    General,
     /// A bone with a parent and rotation dofs only.
     Turns(Turns),
 }
@@ -111,6 +111,7 @@ pub(crate) enum FkStep {
 pub(crate) struct Turns {
     /// The bone.
     pub bone: usize,
+    /// Its parent.
     parent: usize,
     /// The offset from the parent's end, if not zero.
     offset: Option<DVec3>,
@@ -187,7 +188,7 @@ impl FkPlan {
                         range: (start, plan.turns.len()),
                     })
                 }
-                _ => FkStep::General(i),
+                _ => FkStep::General,
             };
             plan.steps.push(step);
         }
@@ -320,6 +321,6 @@ pub(crate) fn bone_world_cached(
             let plan = skeleton.fk_plan();
             turns.place(plan.turns(turns), pose, out, &mut |t, v| cache.sin_cos(t.index, v), &mut |_, _, _| {})
         }
-        FkStep::General(_) => bone_world(skeleton, pose, i, out, &mut |k, v| cache.sin_cos(k, v), &mut |_, _, _| {}),
+        FkStep::General => bone_world(skeleton, pose, i, out, &mut |k, v| cache.sin_cos(k, v), &mut |_, _, _| {}),
     }
 }

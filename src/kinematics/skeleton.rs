@@ -389,7 +389,8 @@ fn next_uid() -> u64 {
 /// A skeleton: bones, hierarchy and rest data, in model units.
 ///
 /// Built by a [`SkeletonBuilder`] (or [`Skeleton::from_asf`]), and read-only after that
-/// except for limits, through [`Skeleton::set_limit`], so derived data never goes stale.
+/// except for limits, through [`Skeleton::set_limit`] and [`Skeleton::set_cone`], so derived
+/// data (the ancestor spans, the forward plan) never goes stale.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Skeleton {
     name: Option<String>,

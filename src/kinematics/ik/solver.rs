@@ -584,8 +584,10 @@ impl IkSolver {
         if key.is_some() && key == self.prepared {
             let t = targets[0];
             self.effectors[0].target = Target { orientation: t.orientation.map(|q| q.normalize()), ..t };
+            // (As below: a dof without a stiffness has none.)
+            let given = &chains[0].stiffness;
             self.stiffness.clear();
-            self.stiffness.extend(chains[0].stiffness.iter().map(|s| s.clamp(0.0, 1.0)));
+            self.stiffness.extend((0..self.dofs.len()).map(|k| given.get(k).copied().unwrap_or(0.0).clamp(0.0, 1.0)));
             return;
         }
         self.prepared = key;

@@ -38,7 +38,8 @@ impl Jacobian<'_> {
     /// `J·v` per block, into `out`.
     #[inline]
     pub fn times(&self, v: &[f64], out: &mut [DVec3]) {
-        for (cols, o) in self.cols.chunks_exact(self.n).zip(out.iter_mut()).take(self.blocks) {
+        for (b, o) in out.iter_mut().enumerate().take(self.blocks) {
+            let cols = &self.cols[b * self.n..(b + 1) * self.n];
             *o = cols.iter().zip(&v[..self.n]).map(|(c, v)| *c * *v).sum();
         }
     }

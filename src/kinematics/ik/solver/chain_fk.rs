@@ -56,13 +56,14 @@ impl IkSolver {
                 FkStep::Turns(turns) => {
                     let start = self.chain_turns.len();
                     for t in plan.turns(turns) {
+                        // (Rotations only: a channel is its rotation's place among the bone's.)
                         let dof = first as usize + t.channel;
                         let sign = if self.dofs[dof].reversed { -1.0 } else { 1.0 };
                         self.chain_turns.push(ChainTurn { index: t.index, axis: t.axis, dof, sign });
                     }
                     Placement::Turns { turns: *turns, range: (start, self.chain_turns.len()) }
                 }
-                FkStep::General(_) => Placement::General { bone, first: first as usize },
+                FkStep::General => Placement::General { bone, first: first as usize },
             };
             self.placements.push(placement);
         }

@@ -86,7 +86,8 @@ impl IkSolver {
     /// With a pull `z` towards the preferred pose (see [`IkSolver::set_pull`]), the method
     /// solves for what `z` leaves of the task: `Δφ = z + step(J̃, e − J̃z)`, which for the
     /// pseudo-inverse is `J̃⁺e + (I − J̃⁺J̃)z`, and for DLS the damped form of it.
-    pub(super) fn compute_step(&mut self, method: &IkMethod) {
+    /// `jac_scaled` holds `J̃` (see [`IkSolver::step_with_limits`]).
+    fn compute_step(&mut self, method: &IkMethod) {
         let n = self.dofs.len();
         let j = Jacobian { n, blocks: self.err.len(), cols: &self.jac_scaled };
         // (A pinned dof's pull is already 0.)

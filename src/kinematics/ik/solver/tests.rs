@@ -158,3 +158,101 @@ fn solver_fk_matches_forward_kinematics() {
         }
     }
 }
+
+/// The solver's pass (each bone with rotations only by the skeleton's plan) gives what the
+/// general step gives, bit for bit: placements, dof axes, joints and sines.
+#[test]
+fn chain_pass_matches_the_general_step() {
+    use crate::kinematics::forward::bone_world;
+    let generated: Vec<_> = (0..40).map(random_acclaim::generate).collect();
+    let mut rng = Lcg(11);
+    let mut checked = 0;
+    for g in &generated {
+        let (s, m) = load_bytes(g.asf.as_bytes(), g.amc.as_bytes());
+        let n = s.bones().len();
+        for _ in 0..6 {
+            let pick = |rng: &mut Lcg| ((rng.next() * n as f64) as usize).min(n - 1);
+            let (a, b, c) = (pick(&mut rng), pick(&mut rng), pick(&mut rng));
+            let (Ok(first), Ok(second)) = (Chain::new(&s, a, b), Chain::new(&s, a, c)) else { continue };
+            // One chain (perhaps through a common ancestor), and two stacked when they can be.
+            let mut sets = vec![vec![first.clone()]];
+            if !first.anchored && !second.anchored {
+                sets.push(vec![first, second]);
+            }
+            for chains in sets {
+                let targets = vec![Target::at(DVec3::ZERO); chains.len()];
+                let pose = random_pose(&s, m.frame(0), &mut rng);
+                let mut solver = IkSolver::new();
+                solver.prepare(&s, &chains, &targets, false);
+                solver.world.resize(n, BoneWorld::default());
+                forward_kinematics(&s, &pose, &mut solver.world);
+                let mut want = solver.clone();
+                solver.fk(&s, &pose);
+                // The general step, as the pass took it before the plan.
+                for &i in &want.fk_bones {
+                    let k0 = want.group_of[i];
+                    want.world[i] = if k0 == u32::MAX {
+                        bone_world(&s, &pose, i, &want.world, &mut |_, v| v.sin_cos(), &mut |_, _, _| {})
+                    } else {
+                        let k0 = k0 as usize;
+                        let (dofs, axes, joints, trig) =
+                            (&want.dofs, &mut want.axes, &mut want.joints, &mut want.chain_trig);
+                        let j = std::cell::Cell::new(0);
+                        bone_world(
+                            &s,
+                            &pose,
+                            i,
+                            &want.world,
+                            &mut |_, v| {
+                                let sc = sin_cos_near(v);
+                                trig[k0 + j.get()] = (v, sc);
+                                sc
+                            },
+                            &mut |r, a, p| {
+                                j.set(r);
+                                let sign = if dofs[k0 + r].reversed { -1.0 } else { 1.0 };
+                                axes[k0 + r] = a * sign;
+                                joints[k0 + r] = p;
+                            },
+                        )
+                    };
+                }
+                let bits = |v: &mut dyn Iterator<Item = f64>| v.map(f64::to_bits).collect::<Vec<_>>();
+                let world = |w: &[BoneWorld]| {
+                    bits(&mut w.iter().flat_map(|b| {
+                        [b.start.to_array(), b.end.to_array()].concat().into_iter().chain(b.rotation.to_cols_array())
+                    }))
+                };
+                let vectors = |v: &[DVec3]| bits(&mut v.iter().flat_map(|a| a.to_array()));
+                let sines = |v: &[(f64, (f64, f64))]| bits(&mut v.iter().flat_map(|e| [e.0, e.1.0, e.1.1]));
+                assert_eq!(world(&solver.world), world(&want.world), "{:?}: bone placements", s.name());
+                assert_eq!(vectors(&solver.axes), vectors(&want.axes), "{:?}: dof axes", s.name());
+                assert_eq!(vectors(&solver.joints), vectors(&want.joints), "{:?}: joints", s.name());
+                assert_eq!(sines(&solver.chain_trig), sines(&want.chain_trig), "{:?}: sines", s.name());
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 100, "only {checked} chains checked");
+}
+
+/// A chain whose stiffness list is shorter than its dofs: the rest have none, on the solve
+/// that sets up and on those that reuse the set-up alike.
+#[test]
+fn a_short_stiffness_list_leaves_the_rest_free() {
+    let (s, m) = load("assets/mannequin/mannequin.asf", "assets/mannequin/idle.amc");
+    let mut short = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
+    short.stiffness.truncate(2);
+    let mut padded = short.clone();
+    padded.stiffness.resize(padded.dofs.len(), 0.0);
+    let mut world = Vec::new();
+    forward_kinematics(&s, &random_pose(&s, m.frame(0), &mut Lcg(5)), &mut world);
+    let target = Target::at(world[short.end].end);
+    let mut reused = IkSolver::new();
+    for solve in 0..3 {
+        let (mut a, mut b) = (m.frame(0).to_vec(), m.frame(0).to_vec());
+        let got = reused.solve(&s, &short, &target, &mut a, &[], &IkSettings::default()).unwrap();
+        let want = IkSolver::new().solve(&s, &padded, &target, &mut b, &[], &IkSettings::default()).unwrap();
+        assert_eq!((a, got.iterations), (b, want.iterations), "solve {solve}");
+    }
+}
