@@ -136,23 +136,10 @@ pub(crate) struct Turn {
     pub axis: usize,
 }
 
-/// A rotation of a [`Turns`] bone, as [`Turns::place`] reads it.
-pub(crate) trait TurnOf {
-    /// Pose index of the value.
-    fn index(&self) -> usize;
-    /// 0, 1 or 2: about x, y or z.
-    fn axis(&self) -> usize;
-}
-
-impl TurnOf for Turn {
+impl AsRef<Turn> for Turn {
     #[inline(always)]
-    fn index(&self) -> usize {
-        self.index
-    }
-
-    #[inline(always)]
-    fn axis(&self) -> usize {
-        self.axis
+    fn as_ref(&self) -> &Turn {
+        self
     }
 }
 
@@ -213,7 +200,7 @@ impl Turns {
     /// more to say of each): `sincos(turn, value)` supplies each rotation's sine and cosine
     /// and `axis(turn, world axis, joint)` receives its axis, as there.
     #[inline(always)]
-    pub(crate) fn place<T: TurnOf>(
+    pub(crate) fn place<T: AsRef<Turn>>(
         &self,
         turns: &[T],
         pose: &[f64],
@@ -231,8 +218,9 @@ impl Turns {
             start += parent_rotation * *o;
         }
         for t in turns {
-            axis(t, rotation.col(t.axis()), start);
-            rotation = mul_axis_rotation(rotation, t.axis(), sincos(t, pose[t.index()]));
+            let Turn { index, axis: a, .. } = *t.as_ref();
+            axis(t, rotation.col(a), start);
+            rotation = mul_axis_rotation(rotation, a, sincos(t, pose[index]));
         }
         if let Some(post) = &self.post {
             rotation *= *post;

@@ -1,30 +1,23 @@
 //! The solver's forward pass over the bones its chains move, prepared once per set-up.
 
 use super::*;
-use crate::kinematics::forward::{FkStep, TurnOf, Turns};
+use crate::kinematics::forward::{FkStep, Turn, Turns};
 
 /// A rotation dof of a [`Placement::Turns`] bone, in the order the pass applies them.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct ChainTurn {
-    /// Pose index of the value.
-    index: usize,
-    /// 0, 1 or 2: about x, y or z.
-    axis: usize,
+    /// The skeleton plan's turn.
+    turn: Turn,
     /// Its place among the solver's dofs.
     dof: usize,
     /// −1 for a dof turned from the far end (see `ChainDof::reversed`), else 1.
     sign: f64,
 }
 
-impl TurnOf for ChainTurn {
+impl AsRef<Turn> for ChainTurn {
     #[inline(always)]
-    fn index(&self) -> usize {
-        self.index
-    }
-
-    #[inline(always)]
-    fn axis(&self) -> usize {
-        self.axis
+    fn as_ref(&self) -> &Turn {
+        &self.turn
     }
 }
 
@@ -59,7 +52,7 @@ impl IkSolver {
                         // (Rotations only: a channel is its rotation's place among the bone's.)
                         let dof = first as usize + t.channel;
                         let sign = if self.dofs[dof].reversed { -1.0 } else { 1.0 };
-                        self.chain_turns.push(ChainTurn { index: t.index, axis: t.axis, dof, sign });
+                        self.chain_turns.push(ChainTurn { turn: *t, dof, sign });
                     }
                     Placement::Turns { turns: *turns, range: (start, self.chain_turns.len()) }
                 }
@@ -78,26 +71,7 @@ impl IkSolver {
             match placement {
                 Placement::Cached(i) => world[*i] = bone_world_cached(skeleton, pose, *i, world, trig),
                 Placement::General { bone, first } => {
-                    let (bone, first) = (*bone, *first);
-                    // The rotation being placed: `axis` names it just before `sincos` is asked.
-                    let j = std::cell::Cell::new(0);
-                    world[bone] = bone_world(
-                        skeleton,
-                        pose,
-                        bone,
-                        world,
-                        &mut |_, v| {
-                            let sc = sin_cos_near(v);
-                            chain_trig[first + j.get()] = (v, sc);
-                            sc
-                        },
-                        &mut |r, a, p| {
-                            j.set(r);
-                            let sign = if dofs[first + r].reversed { -1.0 } else { 1.0 };
-                            axes[first + r] = a * sign;
-                            joints[first + r] = p;
-                        },
-                    );
+                    world[*bone] = general_step(skeleton, pose, *bone, *first, world, dofs, axes, joints, chain_trig);
                 }
                 Placement::Turns { turns, range } => {
                     world[turns.bone] = turns.place(
@@ -118,4 +92,41 @@ impl IkSolver {
             }
         }
     }
+}
+
+/// Chain bone `bone`'s placement by [`bone_world`], whose rotation dofs are the solver's
+/// from `first` on: their world axes (turned by `reversed`) and joints into `axes` and
+/// `joints`, their values with `sin_cos_near` into `trig`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(super) fn general_step(
+    skeleton: &Skeleton,
+    pose: &[f64],
+    bone: usize,
+    first: usize,
+    world: &[BoneWorld],
+    dofs: &[ChainDof],
+    axes: &mut [DVec3],
+    joints: &mut [DVec3],
+    trig: &mut [(f64, (f64, f64))],
+) -> BoneWorld {
+    // The rotation being placed: `axis` names it just before `sincos` is asked.
+    let j = std::cell::Cell::new(0);
+    bone_world(
+        skeleton,
+        pose,
+        bone,
+        world,
+        &mut |_, v| {
+            let sc = sin_cos_near(v);
+            trig[first + j.get()] = (v, sc);
+            sc
+        },
+        &mut |r, a, p| {
+            j.set(r);
+            let sign = if dofs[first + r].reversed { -1.0 } else { 1.0 };
+            axes[first + r] = a * sign;
+            joints[first + r] = p;
+        },
+    )
 }

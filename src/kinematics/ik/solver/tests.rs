@@ -188,33 +188,16 @@ fn chain_pass_matches_the_general_step() {
                 forward_kinematics(&s, &pose, &mut solver.world);
                 let mut want = solver.clone();
                 solver.fk(&s, &pose);
-                // The general step, as the pass took it before the plan.
+                // The general step, for every bone, as the pass took it before the plan.
                 for &i in &want.fk_bones {
                     let k0 = want.group_of[i];
                     want.world[i] = if k0 == u32::MAX {
                         bone_world(&s, &pose, i, &want.world, &mut |_, v| v.sin_cos(), &mut |_, _, _| {})
                     } else {
-                        let k0 = k0 as usize;
+                        let w = &want.world;
                         let (dofs, axes, joints, trig) =
                             (&want.dofs, &mut want.axes, &mut want.joints, &mut want.chain_trig);
-                        let j = std::cell::Cell::new(0);
-                        bone_world(
-                            &s,
-                            &pose,
-                            i,
-                            &want.world,
-                            &mut |_, v| {
-                                let sc = sin_cos_near(v);
-                                trig[k0 + j.get()] = (v, sc);
-                                sc
-                            },
-                            &mut |r, a, p| {
-                                j.set(r);
-                                let sign = if dofs[k0 + r].reversed { -1.0 } else { 1.0 };
-                                axes[k0 + r] = a * sign;
-                                joints[k0 + r] = p;
-                            },
-                        )
+                        chain_fk::general_step(&s, &pose, i, k0 as usize, w, dofs, axes, joints, trig)
                     };
                 }
                 let bits = |v: &mut dyn Iterator<Item = f64>| v.map(f64::to_bits).collect::<Vec<_>>();
