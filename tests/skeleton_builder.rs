@@ -142,12 +142,11 @@ fn the_builder_refuses_bad_hierarchies_and_values() {
     assert!(e.to_string().contains("`a`"), "the error names the bone: {e}");
     // Finite but past the coordinate limit: two such offsets would add to infinity in FK.
     let huge = BoneSpec::new("a").with_offset(DVec3::new(0.0, 1e200, 0.0));
-    assert!(matches!(
-        build(&|b| {
-            b.add(0, huge.clone());
-        }),
-        SkeletonError::BadValue { what: "offset", .. }
-    ));
+    let e = build(&|b| {
+        b.add(0, huge.clone());
+    });
+    assert!(matches!(e, SkeletonError::BadValue { what: "offset", .. }), "{e}");
+    assert!(e.to_string().contains("beyond 1e100"), "the error says the limit: {e}");
     let long = BoneSpec::new("a").with_direction(DVec3::Y, -2.0 * COORDINATE_LIMIT);
     assert!(matches!(
         build(&|b| {

@@ -230,7 +230,7 @@ pub enum SkeletonError {
     BadCone(String),
     /// A value is infinite or NaN (or an offset or length beyond [`COORDINATE_LIMIT`]), or a
     /// rotation is not one.
-    #[error("bone `{bone}`: {what} is not finite (or is beyond 1e100), or not a rotation")]
+    #[error("bone `{bone}`: {what} is not finite (or is beyond {:e}), or not a rotation", COORDINATE_LIMIT)]
     BadValue {
         /// The bone.
         bone: String,

@@ -32,7 +32,7 @@ pub enum IkError {
     #[error("a chain through a common ancestor needs a root with six channels")]
     FixedRoot,
     /// A target is NaN, infinite, or beyond [`COORDINATE_LIMIT`](crate::kinematics::COORDINATE_LIMIT).
-    #[error("target is not finite (or is beyond 1e100)")]
+    #[error("target is not finite (or is beyond {:e})", crate::kinematics::COORDINATE_LIMIT)]
     NonFiniteTarget,
     /// The pose has a NaN or infinite value.
     #[error("pose is not finite")]

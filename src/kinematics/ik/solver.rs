@@ -584,10 +584,7 @@ impl IkSolver {
         if key.is_some() && key == self.prepared {
             let t = targets[0];
             self.effectors[0].target = Target { orientation: t.orientation.map(|q| q.normalize()), ..t };
-            // (As below: a dof without a stiffness has none.)
-            let given = &chains[0].stiffness;
-            self.stiffness.clear();
-            self.stiffness.extend((0..self.dofs.len()).map(|k| given.get(k).copied().unwrap_or(0.0).clamp(0.0, 1.0)));
+            self.set_stiffness(chains);
             return;
         }
         self.prepared = key;
@@ -606,14 +603,8 @@ impl IkSolver {
         if chains.len() > 1 {
             self.dofs.sort_by_key(|d| (skeleton.bones()[d.bone].dof_offset, d.index));
         }
-        self.stiffness.clear();
-        self.stiffness.extend(self.dofs.iter().map(|d| {
-            let (c, k) = chains
-                .iter()
-                .find_map(|c| c.dofs.iter().position(|x| x.index == d.index).map(|k| (c, k)))
-                .expect("every dof comes from a chain");
-            c.stiffness.get(k).copied().unwrap_or(0.0).clamp(0.0, 1.0)
-        }));
+        self.set_stiffness(chains);
+
         self.limits.clear();
         self.limits.extend(self.dofs.iter().map(|d| {
             let bone = &skeleton.bones()[d.bone];
@@ -691,6 +682,25 @@ impl IkSolver {
         self.jac_scaled.resize(blocks * n, DVec3::ZERO);
         self.pull.resize(n, 0.0);
         self.pull_task.resize(blocks, DVec3::ZERO);
+    }
+
+    /// Each of the solver's dofs' stiffness, from its chain's list, clamped to [0, 1]; a dof
+    /// past the end of its chain's list has none.
+    fn set_stiffness(&mut self, chains: &[Chain]) {
+        let of = |c: &Chain, k: usize| c.stiffness.get(k).copied().unwrap_or(0.0).clamp(0.0, 1.0);
+        self.stiffness.clear();
+        if let [chain] = chains {
+            // (One chain: the solver's dofs are the chain's, in its order.)
+            self.stiffness.extend((0..chain.dofs.len()).map(|k| of(chain, k)));
+            return;
+        }
+        self.stiffness.extend(self.dofs.iter().map(|d| {
+            let (c, k) = chains
+                .iter()
+                .find_map(|c| c.dofs.iter().position(|x| x.index == d.index).map(|k| (c, k)))
+                .expect("every dof comes from a chain");
+            of(c, k)
+        }));
     }
 
     /// Scales the stiffness by `factor` (1 = as set, 0 = none) for the steps that follow.

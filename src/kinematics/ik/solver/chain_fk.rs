@@ -32,7 +32,8 @@ pub(super) enum Placement {
     /// rotation dofs are the solver's from `first` on.
     General { bone: usize, first: usize },
     /// A chain bone with rotation dofs only: the skeleton's plan of it, with its turns at
-    /// `range` in `chain_turns`.
+    /// `range` in `chain_turns`. (A copy: reading the plan through the skeleton on every
+    /// pass took 1 % more instructions on the benchmark.)
     Turns { turns: Turns, range: (usize, usize) },
 }
 
