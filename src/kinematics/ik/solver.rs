@@ -147,7 +147,8 @@ pub struct IkSolver {
     reach: f64,
     root_order: Option<AxisOrder>,
     trig: TrigCache,
-    /// See [`IkSolver::chain_sin_cos`].
+    /// See [`IkSolver::chain_sin_cos`]. Every entry is a value with its `sin_cos_near` (or
+    /// NaN with NaNs), so a pass may take any entry whose value matches.
     chain_trig: Vec<(f64, (f64, f64))>,
     /// See [`IkSolver::unsettled`].
     unsettled: bool,
@@ -163,6 +164,15 @@ impl IkSolver {
     /// `sin_cos_near` of it, in the order of the chain's dofs.
     pub(crate) fn chain_sin_cos(&self) -> &[(f64, (f64, f64))] {
         &self.chain_trig
+    }
+
+    /// Offers `known` (values with their `sin_cos_near`, as [`IkSolver::chain_sin_cos`]
+    /// gives them) to the next solve's forward passes, which take an entry while its dof's
+    /// value matches it bit for bit.
+    pub(crate) fn seed_chain_sin_cos(&mut self, known: &[(f64, (f64, f64))]) {
+        for (e, k) in self.chain_trig.iter_mut().zip(known) {
+            *e = *k;
+        }
     }
 
     /// Whether the last solve reached its goal but another solve from its answer would

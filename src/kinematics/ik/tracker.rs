@@ -145,6 +145,8 @@ impl ChainTracker {
         self.solves += 1;
         // Pulled towards this frame's animation, not towards the warm start.
         let preferred = Preferred::Chain(&self.warm_from);
+        // (A warm start's sines are the last solution's.)
+        solver.seed_chain_sin_cos(&self.warm);
         let solved = solver.solve_chain(skeleton, chain, target, pose, preferred, obstacles, settings);
         let status = match solved {
             Ok(status) => status,

@@ -239,3 +239,39 @@ fn a_short_stiffness_list_leaves_the_rest_free() {
         assert_eq!((a, got.iterations), (b, want.iterations), "solve {solve}");
     }
 }
+
+/// Sines offered to a solve (a warm start's) are taken only for a dof whose value they
+/// hold, bit for bit: a solve seeded with the right ones, or with wrong sines for values
+/// the pose does not have, ends exactly as an unseeded one.
+#[test]
+fn seeded_sines_are_taken_only_for_their_values() {
+    let (s, m) = load("assets/mannequin/mannequin.asf", "assets/mannequin/idle.amc");
+    let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
+    let start = m.frame(0).to_vec();
+    let mut rng = Lcg(7);
+    let goal = {
+        let mut w = Vec::new();
+        forward_kinematics(&s, &random_pose(&s, &start, &mut rng), &mut w);
+        w[chain.end].end
+    };
+    let target = Target { position: goal, orientation: None, weight: 1.0 };
+    let settings = IkSettings::default();
+    let solve = |seed: Option<Vec<(f64, (f64, f64))>>| {
+        let mut solver = IkSolver::new();
+        let mut pose = start.clone();
+        // (A first solve sizes the buffers the seed fills.)
+        solver.solve(&s, &chain, &target, &mut pose.clone(), &[], &settings).unwrap();
+        if let Some(seed) = seed {
+            solver.seed_chain_sin_cos(&seed);
+        }
+        let status = solver.solve(&s, &chain, &target, &mut pose, &[], &settings).unwrap();
+        (pose, status.iterations, solver.chain_sin_cos().to_vec())
+    };
+    let plain = solve(None);
+    let values: Vec<f64> = chain.dofs.iter().map(|d| start[d.index]).collect();
+    let right = values.iter().map(|&v| (v, sin_cos_near(v))).collect();
+    let wrong = values.iter().map(|&v| (v + 1e-3, (0.5, 0.5))).collect();
+    assert_eq!(solve(Some(right)), plain);
+    assert_eq!(solve(Some(wrong)), plain);
+    assert!(plain.1 > 0, "the solve moved");
+}
