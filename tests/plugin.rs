@@ -910,3 +910,55 @@ fn character_world_is_the_forward_pass_of_the_pose() {
     app.update();
     assert!(world_is_fk_of_pose(&app, character, &skeleton), "after an edit");
 }
+
+/// In a crowd of two skeletons, spawned interleaved, with a motion at a different speed
+/// each (so no two poses are alike), every character gets its own pose's pass (the Forward
+/// pass's per-thread buffers carry nothing from one character to the next).
+#[test]
+fn a_mixed_crowd_has_each_pose_placed() {
+    use bevy::math::{DMat3, DVec3};
+    use bevy_acclaim_ik::kinematics::{BoneSpec, SkeletonBuilder};
+    use std::sync::Arc;
+    let mut app = app();
+    let first = load_character(&mut app, MANNEQUIN);
+    let mannequin = app.world().get::<AcclaimCharacter>(first).unwrap().skeleton.clone();
+    let mut builder = SkeletonBuilder::new(BoneSpec::new("root"));
+    let arm = builder.add(0, BoneSpec::ball("arm", DVec3::ZERO, DMat3::IDENTITY).with_direction(DVec3::Y, 1.0));
+    builder.add(arm, BoneSpec::ball("forearm", DVec3::ZERO, DMat3::IDENTITY).with_direction(DVec3::X, 0.5));
+    let arm_skeleton = Arc::new(builder.build().unwrap());
+    let asset = SkeletonAsset { asf: None, skeleton: arm_skeleton.clone(), warnings: Vec::new() };
+    let arm_handle = app.world_mut().resource_mut::<Assets<SkeletonAsset>>().add(asset);
+    let walk = app.world().resource::<AssetServer>().load::<MotionAsset>(WALK);
+    let mut crowd = vec![first];
+    for k in 0..10 {
+        // (Runs of five and two of one skeleton.)
+        let handle = if matches!(k, 5 | 6 | 9) { arm_handle.clone() } else { mannequin.clone() };
+        let character = app.world_mut().spawn(AcclaimCharacter { skeleton: handle, spawn_bones: false }).id();
+        crowd.push(character);
+    }
+    run_until(&mut app, |a| crowd.iter().all(|&c| spawned(a, c)));
+    run_until(&mut app, |a| a.world().resource::<Assets<MotionAsset>>().get(&walk).is_some());
+    for (k, &c) in crowd.iter().enumerate() {
+        // (A player for all, so that all share one table in spawn order: the walk does not
+        // fit the other skeleton, which keeps the pose set here.)
+        let mut player = MotionPlayer::new(walk.clone());
+        player.speed = 0.5 + 0.25 * k as f64;
+        app.world_mut().entity_mut(c).insert(player);
+        if skeleton_of(&app, c).uid() == arm_skeleton.uid() {
+            let values: Vec<f64> = (0..arm_skeleton.dof_count()).map(|d| 0.1 * (k + d) as f64).collect();
+            app.world_mut().get_mut::<CharacterPose>(c).unwrap().animated = values;
+        }
+    }
+    let mut arms = 0;
+    for f in 0..4 {
+        app.update();
+        for &c in &crowd {
+            let skeleton = skeleton_of(&app, c);
+            arms += (skeleton.uid() == arm_skeleton.uid()) as usize;
+            assert!(world_is_fk_of_pose(&app, c, &skeleton), "frame {f}, character {c}");
+        }
+        let pose = |c: Entity| app.world().get::<CharacterPose>(c).unwrap().values.clone();
+        assert_ne!(pose(crowd[0]), pose(crowd[1]), "the poses differ");
+    }
+    assert_eq!(arms, 4 * 3, "three of the other skeleton");
+}
