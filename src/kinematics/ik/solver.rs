@@ -160,16 +160,19 @@ impl IkSolver {
         Self::default()
     }
 
-    /// Each chain dof's value in the last forward pass (the solved pose's), with the
-    /// `sin_cos_near` of it, in the order of the chain's dofs.
+    /// Each chain dof's value in the last forward pass (after a solve, the solved pose's),
+    /// with the `sin_cos_near` of it, in the order of the solver's dofs (one chain's: its
+    /// own order).
     pub(crate) fn chain_sin_cos(&self) -> &[(f64, (f64, f64))] {
         &self.chain_trig
     }
 
     /// Offers `known` (values with their `sin_cos_near`, as [`IkSolver::chain_sin_cos`]
-    /// gives them) to the next solve's forward passes, which take an entry while its dof's
-    /// value matches it bit for bit.
+    /// gives them; nothing else may be offered) to the next solve's forward passes, which
+    /// take an entry while its dof's value matches it bit for bit. Entries past the last
+    /// set-up's dof count are dropped: a seed only speeds a solve up.
     pub(crate) fn seed_chain_sin_cos(&mut self, known: &[(f64, (f64, f64))]) {
+        debug_assert!(known.iter().all(|&(v, sc)| v.is_nan() || sc == sin_cos_near(v)), "a seed of other sines");
         for (e, k) in self.chain_trig.iter_mut().zip(known) {
             *e = *k;
         }

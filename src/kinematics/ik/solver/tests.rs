@@ -241,8 +241,8 @@ fn a_short_stiffness_list_leaves_the_rest_free() {
 }
 
 /// Sines offered to a solve (a warm start's) are taken only for a dof whose value they
-/// hold, bit for bit: a solve seeded with the right ones, or with wrong sines for values
-/// the pose does not have, ends exactly as an unseeded one.
+/// hold, bit for bit: a solve seeded with its start's own, or with the sines of nearby
+/// values the pose does not have, ends exactly as an unseeded one.
 #[test]
 fn seeded_sines_are_taken_only_for_their_values() {
     let (s, m) = load("assets/mannequin/mannequin.asf", "assets/mannequin/idle.amc");
@@ -270,7 +270,7 @@ fn seeded_sines_are_taken_only_for_their_values() {
     let plain = solve(None);
     let values: Vec<f64> = chain.dofs.iter().map(|d| start[d.index]).collect();
     let right = values.iter().map(|&v| (v, sin_cos_near(v))).collect();
-    let wrong = values.iter().map(|&v| (v + 1e-3, (0.5, 0.5))).collect();
+    let wrong = values.iter().map(|&v| (v + 1e-3, sin_cos_near(v + 1e-3))).collect();
     assert_eq!(solve(Some(right)), plain);
     assert_eq!(solve(Some(wrong)), plain);
     assert!(plain.1 > 0, "the solve moved");
