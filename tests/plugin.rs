@@ -913,7 +913,8 @@ fn character_world_is_the_forward_pass_of_the_pose() {
 
 /// In a crowd of two skeletons, spawned interleaved, with a motion at a different speed
 /// each (so no two poses are alike), every character gets its own pose's pass (the Forward
-/// pass's per-thread buffers carry nothing from one character to the next).
+/// pass's per-thread buffers, shared from character to character, leak nothing into the
+/// next one's placements).
 #[test]
 fn a_mixed_crowd_has_each_pose_placed() {
     use bevy::math::{DMat3, DVec3};
@@ -931,7 +932,7 @@ fn a_mixed_crowd_has_each_pose_placed() {
     let walk = app.world().resource::<AssetServer>().load::<MotionAsset>(WALK);
     let mut crowd = vec![first];
     for k in 0..10 {
-        // (Runs of five and two of one skeleton.)
+        // (Runs of each skeleton: the pass switches skeletons mid-crowd.)
         let handle = if matches!(k, 5 | 6 | 9) { arm_handle.clone() } else { mannequin.clone() };
         let character = app.world_mut().spawn(AcclaimCharacter { skeleton: handle, spawn_bones: false }).id();
         crowd.push(character);

@@ -25,6 +25,17 @@ pub(crate) fn mul_axis_rotation(m: DMat3, axis: usize, (s, c): (f64, f64)) -> DM
     }
 }
 
+/// `sin_cos_near(v)` from `entry` when it holds `v` bit for bit, else computed into it.
+/// (An entry only ever holds a value with its own `sin_cos_near`, or NaN with NaNs, so
+/// whichever dof or character left it, a match is exact.)
+#[inline(always)]
+pub(crate) fn sin_cos_near_cached(entry: &mut (f64, (f64, f64)), v: f64) -> (f64, f64) {
+    if entry.0.to_bits() != v.to_bits() {
+        *entry = (v, sin_cos_near(v));
+    }
+    entry.1
+}
+
 /// `(sin x, cos x)` within 2 ulps of [`f64::sin_cos`], inlined and without its calls: the
 /// solver's passes and the ECS Forward pass (whose output is `f32`) take it, while
 /// `forward_kinematics`, which the FK references check, keeps `f64::sin_cos`. fdlibm's

@@ -6,7 +6,7 @@ use super::obstacle::{Contact, Obstacle};
 use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
 use crate::kinematics::AxisOrder;
 use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world, bone_world_cached};
-use crate::kinematics::rotation::{euler_angles, sin_cos_near};
+use crate::kinematics::rotation::{euler_angles, sin_cos_near, sin_cos_near_cached};
 use crate::kinematics::{COORDINATE_LIMIT, ConeLimit, Limit, Skeleton};
 use glam::{DMat3, DQuat, DVec3};
 

@@ -6,7 +6,7 @@ use super::obstacle::Obstacle;
 use super::settings::{IkSettings, IkStatus, StopReason, Target};
 use super::solver::{IkSolver, Preferred};
 use crate::kinematics::Skeleton;
-use crate::kinematics::rotation::sin_cos_near;
+use crate::kinematics::rotation::sin_cos_near_cached;
 
 /// One chain followed across frames, as a game solves it.
 ///
@@ -162,9 +162,9 @@ impl ChainTracker {
         self.warm.clear();
         let last = solver.chain_sin_cos();
         self.warm.extend(chain.dofs.iter().enumerate().map(|(k, d)| {
-            let v = pose[d.index];
-            let known = last.get(k).filter(|e| e.0.to_bits() == v.to_bits()).map(|e| e.1);
-            (v, known.unwrap_or_else(|| sin_cos_near(v)))
+            let mut entry = last.get(k).copied().unwrap_or((f64::NAN, (f64::NAN, f64::NAN)));
+            sin_cos_near_cached(&mut entry, pose[d.index]);
+            entry
         }));
         if weight != 1.0 {
             for (d, &a) in chain.dofs.iter().zip(&self.warm_from) {

@@ -80,7 +80,7 @@ impl IkSolver {
                         &chain_turns[range.0..range.1],
                         pose,
                         world,
-                        &mut |t, v| near_cached(&mut chain_trig[t.dof], v),
+                        &mut |t, v| sin_cos_near_cached(&mut chain_trig[t.dof], v),
                         &mut |t, a, p| {
                             axes[t.dof] = a * t.sign;
                             joints[t.dof] = p;
@@ -110,21 +110,17 @@ pub(super) fn general_step(
 ) -> BoneWorld {
     // The rotation being placed: `axis` names it just before `sincos` is asked.
     let j = std::cell::Cell::new(0);
-    bone_world(skeleton, pose, bone, world, &mut |_, v| near_cached(&mut trig[first + j.get()], v), &mut |r, a, p| {
-        j.set(r);
-        let sign = if dofs[first + r].reversed { -1.0 } else { 1.0 };
-        axes[first + r] = a * sign;
-        joints[first + r] = p;
-    })
-}
-
-/// `sin_cos_near(v)` from `entry` when it holds `v` bit for bit, else computed into it.
-/// (An entry only ever holds a value with its own `sin_cos_near`, so whichever dof or
-/// character left it, a match is exact.)
-#[inline(always)]
-fn near_cached(entry: &mut (f64, (f64, f64)), v: f64) -> (f64, f64) {
-    if entry.0.to_bits() != v.to_bits() {
-        *entry = (v, sin_cos_near(v));
-    }
-    entry.1
+    bone_world(
+        skeleton,
+        pose,
+        bone,
+        world,
+        &mut |_, v| sin_cos_near_cached(&mut trig[first + j.get()], v),
+        &mut |r, a, p| {
+            j.set(r);
+            let sign = if dofs[first + r].reversed { -1.0 } else { 1.0 };
+            axes[first + r] = a * sign;
+            joints[first + r] = p;
+        },
+    )
 }
