@@ -29,7 +29,7 @@ fn bone(skeleton: &Skeleton, name: &str) -> usize {
 #[test]
 fn committed_files_are_the_generators_output() {
     let first = mannequin::files();
-    assert_eq!(first.len(), 10);
+    assert_eq!(first.len(), 11);
     for ((path, text), (_, again)) in first.iter().zip(mannequin::files()) {
         assert_eq!(*text, again, "{path}: two runs of the generator differ");
         let committed = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
@@ -248,5 +248,27 @@ fn the_gltf_seed_is_the_mannequin_standing_on_the_ground() {
     for (i, b) in skeleton.bones().iter().enumerate() {
         let joint = seed[bone_of[i].unwrap()].start;
         assert!((joint - rest[i].start - lift).length() < 1e-5, "{}: at {joint}", b.name);
+    }
+}
+
+#[test]
+fn the_bvh_seed_is_the_head_of_the_walk() {
+    use bevy_acclaim_ik::bvh::parse_bvh;
+    let (_, skeleton, walk) = load("walk");
+    let bvh = parse_bvh(&std::fs::read("fuzz/seeds/bvh/walk_head.bvh").unwrap()).unwrap();
+    let (joints, motion) = (bvh.skeleton(&LoadOptions::default()).unwrap(), bvh.motion(&LoadOptions::default()));
+    assert_eq!(motion.frame_count(), 3);
+    for f in 0..3 {
+        let (ours, seed) = (world(&skeleton, walk.frame(f)), world(&joints, motion.frame(f)));
+        // Each bone's joint is where the BVH joint of its name is.
+        for (i, b) in skeleton.bones().iter().enumerate() {
+            let joint = seed[bone(&joints, &b.name)].start;
+            assert!(
+                (joint - ours[i].start).length() < 1e-9,
+                "frame {f}, {}: {joint} against {}",
+                b.name,
+                ours[i].start
+            );
+        }
     }
 }

@@ -444,7 +444,21 @@ pub fn files() -> Vec<(&'static str, String)> {
         ("fuzz/seeds/amc/walk_head.amc", head_frames(&walk_amc(), 3)),
         ("fuzz/seeds/amc/idle_head.amc", head_frames(&idle_amc(), 2)),
         ("fuzz/seeds/gltf/mannequin_nodes.gltf", skinned::nodes_gltf(&asf())),
+        ("fuzz/seeds/bvh/walk_head.bvh", bvh_head(&walk_amc(), 3)),
     ]
+}
+
+/// The mannequin with the first `n` frames of `amc` as BVH (the BVH reader's fuzz seed).
+pub fn bvh_head(amc: &str, n: usize) -> String {
+    use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+    use bevy_acclaim_ik::bvh::{Bvh, write_bvh};
+    use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
+    let asf = parse_asf(asf().as_bytes()).expect("the mannequin reads");
+    let amc = parse_amc(head_frames(amc, n).as_bytes(), &asf).expect("its motion reads");
+    let options = LoadOptions::default();
+    let skeleton = Skeleton::from_asf(&asf, &options).expect("the mannequin builds");
+    let motion = Motion::from_amc(&amc, &skeleton, &options);
+    write_bvh(&Bvh::from_model(&skeleton, &motion).expect("the mannequin exports to BVH"))
 }
 
 /// Where `make_mannequin` writes [`glb`].
