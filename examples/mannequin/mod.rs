@@ -449,15 +449,10 @@ pub fn files() -> Vec<(&'static str, String)> {
 }
 
 /// The mannequin with the first `n` frames of `amc` as BVH (the BVH reader's fuzz seed).
-pub fn bvh_head(amc: &str, n: usize) -> String {
-    use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+fn bvh_head(amc: &str, n: usize) -> String {
     use bevy_acclaim_ik::bvh::{Bvh, write_bvh};
-    use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
-    let asf = parse_asf(asf().as_bytes()).expect("the mannequin reads");
-    let amc = parse_amc(head_frames(amc, n).as_bytes(), &asf).expect("its motion reads");
-    let options = LoadOptions::default();
-    let skeleton = Skeleton::from_asf(&asf, &options).expect("the mannequin builds");
-    let motion = Motion::from_amc(&amc, &skeleton, &options);
+    let (asf, skeleton) = skinned::read_skeleton(&asf());
+    let motion = skinned::read_motion(&asf, &skeleton, &head_frames(amc, n));
     write_bvh(&Bvh::from_model(&skeleton, &motion).expect("the mannequin exports to BVH"))
 }
 

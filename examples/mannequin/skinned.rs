@@ -3,7 +3,7 @@
 //! mesh per bone skinned with weights blended across each joint, and the `idle` and
 //! `walk` motions as animations (30 fps, rotations of every joint and the root's translation).
 
-use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::acclaim::{Asf, parse_amc, parse_asf};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
 use glam::{DMat4, DQuat, DVec3};
 use std::fmt::Write;
@@ -149,11 +149,23 @@ fn bone_nodes(skeleton: &Skeleton, rest: &[BoneWorld], first: usize) -> Vec<Stri
     nodes
 }
 
+/// The mannequin's ASF text read, with its skeleton (default options).
+pub fn read_skeleton(asf: &str) -> (Asf, Skeleton) {
+    let asf = parse_asf(asf.as_bytes()).expect("the mannequin's ASF");
+    let skeleton = Skeleton::from_asf(&asf, &LoadOptions::default()).expect("the mannequin's skeleton");
+    (asf, skeleton)
+}
+
+/// A mannequin motion's AMC text read as a motion of `skeleton` (default options).
+pub fn read_motion(asf: &Asf, skeleton: &Skeleton, amc: &str) -> Motion {
+    let amc = parse_amc(amc.as_bytes(), asf).expect("a mannequin motion");
+    Motion::from_amc(&amc, skeleton, &LoadOptions::default())
+}
+
 /// A `.gltf` (JSON, no buffers) of the mannequin's bare node hierarchy in its rest pose: a
 /// small seed for the glTF fuzzer.
 pub fn nodes_gltf(asf: &str) -> String {
-    let asf = parse_asf(asf.as_bytes()).expect("the mannequin's ASF");
-    let skeleton = Skeleton::from_asf(&asf, &LoadOptions::default()).expect("the mannequin's skeleton");
+    let (_, skeleton) = read_skeleton(asf);
     let mut rest = Vec::new();
     forward_kinematics(&skeleton, &vec![0.0; skeleton.dof_count()], &mut rest);
     format!(
@@ -164,9 +176,7 @@ pub fn nodes_gltf(asf: &str) -> String {
 
 /// The `mannequin.glb` bytes, from the mannequin's ASF and motions.
 pub fn glb(asf: &str, motions: &[(&str, &str)]) -> Vec<u8> {
-    let asf = parse_asf(asf.as_bytes()).expect("the mannequin's ASF");
-    let options = LoadOptions::default();
-    let skeleton = Skeleton::from_asf(&asf, &options).expect("the mannequin's skeleton");
+    let (asf, skeleton) = read_skeleton(asf);
     let mut rest = Vec::new();
     forward_kinematics(&skeleton, &vec![0.0; skeleton.dof_count()], &mut rest);
     let bones = skeleton.bones();
@@ -265,8 +275,7 @@ pub fn glb(asf: &str, motions: &[(&str, &str)]) -> Vec<u8> {
     // Animations.
     let mut animations = Vec::new();
     for (name, amc) in motions {
-        let amc = parse_amc(amc.as_bytes(), &asf).expect("a mannequin motion");
-        let motion = Motion::from_amc(&amc, &skeleton, &options);
+        let motion = read_motion(&asf, &skeleton, amc);
         let frames: Vec<usize> = (0..motion.frame_count()).step_by(ANIMATION_STEP).collect();
         let times: Vec<f32> = frames.iter().map(|&f| (f as f64 / motion.frame_rate) as f32).collect();
         let input = blob.floats(&times, 1, "SCALAR", true, None);
