@@ -6,7 +6,7 @@
 //! 0 is the scene, a root with no dofs, above the scene's root nodes. A non-uniform scale
 //! is refused, naming the node.
 
-use crate::kinematics::{BoneSpec, COORDINATE_LIMIT, Skeleton, SkeletonBuilder};
+use crate::kinematics::{BoneSpec, COORDINATE_LIMIT, Skeleton, SkeletonBuilder, uniform_scale};
 use glam::{DMat3, DQuat, DVec3};
 
 /// Why a glTF file cannot be read as a skeleton.
@@ -79,10 +79,9 @@ pub fn skeleton_from_gltf(bytes: &[u8]) -> Result<(Skeleton, Vec<Option<usize>>)
             return Err(GltfError::Hierarchy(name));
         }
         let (t, r, s) = node.transform().decomposed();
-        let uniform = s[0] > 0.0 && s.iter().all(|v| v.is_finite() && (v - s[0]).abs() <= 1e-6 * s[0].abs());
-        if !uniform {
+        let Some(node_scale) = uniform_scale(s.map(f64::from)) else {
             return Err(GltfError::Scale { node: name, scale: s });
-        }
+        };
         let t = DVec3::new(t[0] as f64, t[1] as f64, t[2] as f64);
         let q = DQuat::from_xyzw(r[0] as f64, r[1] as f64, r[2] as f64, r[3] as f64);
         if !t.is_finite() || !q.is_finite() || q.length_squared() < 1e-12 {
@@ -101,7 +100,7 @@ pub fn skeleton_from_gltf(bytes: &[u8]) -> Result<(Skeleton, Vec<Option<usize>>)
         let rest = DMat3::from_quat(q.normalize());
         let bone = builder.add(parent_bone, BoneSpec::ball(name, offset, rest));
         bone_of[i] = Some(bone);
-        let child_scale = scale * s[0] as f64;
+        let child_scale = scale * node_scale;
         let children: Vec<usize> = node.children().map(|c| c.index()).collect();
         for &c in children.iter().rev() {
             stack.push((c, bone, child_scale, depth + 1));

@@ -59,15 +59,13 @@
 
 pub mod acclaim;
 pub mod bvh;
-#[cfg(feature = "render")]
-pub mod debug;
 #[cfg(feature = "bevy")]
 pub mod ecs;
 #[cfg(feature = "gltf")]
 pub mod gltf_rig;
 pub mod kinematics;
 #[cfg(feature = "render")]
-pub mod ui;
+pub mod render;
 
 #[cfg(feature = "bevy")]
 pub use ecs::{AcclaimIkPlugin, AcclaimIkSystems};

@@ -85,8 +85,8 @@ pub fn window_app(title: &str) -> App {
             ..default()
         }),
         AcclaimIkPlugin::default(),
-        bevy_acclaim_ik::debug::AcclaimDebugPlugin,
-        bevy_acclaim_ik::ui::AcclaimUiPlugin,
+        bevy_acclaim_ik::render::debug::AcclaimDebugPlugin,
+        bevy_acclaim_ik::render::ui::AcclaimUiPlugin,
         ExamplePlugin,
     ));
     app
@@ -95,7 +95,7 @@ pub fn window_app(title: &str) -> App {
 impl Plugin for ExamplePlugin {
     fn build(&self, app: &mut App) {
         let args = app.world().get_resource::<ExampleArgs>().cloned().unwrap_or_else(ExampleArgs::parse);
-        app.insert_resource(bevy_acclaim_ik::ui::InspectorOpen(args.inspector))
+        app.insert_resource(bevy_acclaim_ik::render::ui::InspectorOpen(args.inspector))
             .insert_resource(ScreenshotState { due: args.frames, ..default() })
             .insert_resource(args)
             .insert_resource(GlobalAmbientLight { brightness: 250.0, ..default() })
@@ -171,7 +171,7 @@ pub struct SceneSetup<'w, 's> {
     assets: Res<'w, AssetServer>,
     meshes: ResMut<'w, Assets<Mesh>>,
     materials: ResMut<'w, Assets<StandardMaterial>>,
-    pub panel: ResMut<'w, bevy_acclaim_ik::ui::ControlPanel>,
+    pub panel: ResMut<'w, bevy_acclaim_ik::render::ui::ControlPanel>,
     pub args: Res<'w, ExampleArgs>,
 }
 
@@ -219,7 +219,7 @@ impl SceneSetup<'_, '_> {
             perceptual_roughness: 0.6,
             ..default()
         });
-        (bevy_acclaim_ik::debug::BoneMeshes { radius: 0.03, material }, Visibility::default())
+        (bevy_acclaim_ik::render::debug::BoneMeshes { radius: 0.03, material }, Visibility::default())
     }
 
     /// Stands `character` at the origin in frame 0 of `motion` (or its rest pose on the
@@ -336,7 +336,7 @@ pub fn pose_from_first_frame(
     mut character: ResMut<Character>,
     motions: Res<Assets<MotionAsset>>,
     mut poses: Query<(&mut CharacterPose, &SpawnedSkeleton, Option<&mut bevy_acclaim_ik::ecs::ChainCache>)>,
-    mut panel: ResMut<bevy_acclaim_ik::ui::ControlPanel>,
+    mut panel: ResMut<bevy_acclaim_ik::render::ui::ControlPanel>,
 ) {
     if character.posed {
         return;

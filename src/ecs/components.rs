@@ -229,7 +229,9 @@ pub struct IkChainStatus {
     /// Each chain's last outcome.
     pub outcomes: Vec<IkStatus>,
     /// Why each chain was refused, if it was: an unknown bone name, a NaN target or weight,
-    /// a target entity without a transform. (Each problem is also logged once.)
+    /// settings out of range, a target entity without a transform, a rig joint that
+    /// cannot be placed. A chain that solved without a broken obstacle names it here too
+    /// ([`IkError::ObstacleLeftOut`]). (Each problem is also logged once.)
     pub problems: Vec<Option<IkError>>,
 }
 
@@ -245,6 +247,13 @@ impl ChainCache {
     /// after a teleport or a new base pose (otherwise each starts from the last answer).
     pub fn forget_warm_starts(&mut self) {
         self.entries.iter_mut().for_each(|e| e.tracker.reset());
+    }
+
+    /// Chain `chain` (its index in `IkChains`) as last resolved, if it was resolved on
+    /// `skeleton` (after a reload or a rig rebuild the cache may still hold one of the old
+    /// skeleton until the chain solves again).
+    pub fn resolved_chain(&self, chain: usize, skeleton: &Skeleton) -> Option<&Arc<Chain>> {
+        self.entries.get(chain).filter(|e| e.skeleton == skeleton.uid())?.chain.as_ref()
     }
 
     /// How many solves chain `chain` (its index in `IkChains`) has run; frames whose

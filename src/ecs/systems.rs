@@ -219,7 +219,8 @@ pub(crate) fn solve_chains(
     for (entity, o) in obstacles.iter().filter(|(_, o)| o.enabled) {
         let Ok(gt) = transforms.compute_global_transform(entity) else { continue };
         let world = o.to_world(&gt);
-        // A broken obstacle is left out (and named once), not allowed to stop every solve.
+        // A broken obstacle is left out (logged once, and named in the status of every
+        // chain that avoids obstacles), not allowed to stop every solve.
         let known = invalid_obstacles.contains(&entity);
         match (world.is_valid(), known) {
             (true, true) => invalid_obstacles.retain(|e| *e != entity),
@@ -234,6 +235,13 @@ pub(crate) fn solve_chains(
         current.push(world);
     }
     let world_obstacles = &*current;
+    // What chains that avoid obstacles report while one is left out.
+    let left_out = invalid_obstacles.first().map(|e| {
+        IkError::ObstacleLeftOut(format!(
+            "obstacle {e} has a size or transform that is not finite (or is negative): solved without it"
+        ))
+    });
+    let left_out = left_out.as_ref();
     characters.par_iter_mut().for_each(|(entity, mut pose, chains, mut statuses, mut cache, spawned, rig)| {
         let Ok(gt) = transforms.compute_global_transform(entity) else {
             // No solve this frame (and the next must not replay an old answer): say why.
@@ -276,16 +284,18 @@ pub(crate) fn solve_chains(
                         (p, spec.match_rotation.then(|| inv_rot * t.rotation().as_dquat()))
                     });
                     let names = bone_names(spec, rig);
-                    let solved = names.and_then(|n| solve_one(skeleton, spec, n, entry, goal, &mut pose, &library, s));
+                    let solved =
+                        names.and_then(|n| solve_one(skeleton, spec, n, entry, goal, &mut pose, rig, &library, s));
                     let (status, problem) = match solved {
-                        Ok(status) => (status, None),
+                        Ok(status) => (status, left_out.filter(|_| spec.avoid_obstacles).cloned()),
                         Err(problem) => {
                             entry.tracker.reset();
                             (IkStatus::INVALID, Some(problem))
                         }
                     };
-                    // Each new problem is logged once.
-                    if let Some(why) = problem.as_ref().filter(|_| problem != entry.problem) {
+                    // Each new problem is logged once (a broken obstacle once for all).
+                    let logged = |p: &IkError| matches!(p, IkError::ObstacleLeftOut(_));
+                    if let Some(why) = problem.as_ref().filter(|p| problem != entry.problem && !logged(p)) {
                         warn!("IK chain `{}` → `{}`: {why}", spec.start, spec.end);
                     }
                     entry.problem = problem;
@@ -405,6 +415,7 @@ fn solve_one(
     entry: &mut CachedChain,
     goal: Option<(DVec3, Option<DQuat>)>,
     pose: &mut CharacterPose,
+    rig: Option<&RigJoints>,
     library: &ChainLibrary,
     s: &mut SolveScratch,
 ) -> Result<IkStatus, IkError> {
@@ -422,6 +433,9 @@ fn solve_one(
     let Some(shared) = entry.chain.as_ref() else {
         return Err(entry.unresolved.clone().unwrap_or(IkError::BadProblem("the bones do not make a chain")));
     };
+    if let Some(why) = rig.and_then(|r| r.unsupported_above(skeleton, shared.end)) {
+        return Err(why);
+    }
     // Stiffness overrides: a chain of this character's own, rebuilt when they change.
     let chain = if spec.stiffness.is_empty() {
         entry.stiffened = None;
@@ -505,22 +519,22 @@ pub(crate) fn sync_bones(
         let Some(Ok((pose, world, spawned))) = bone.character.map(|c| characters.get(c)) else { return };
         let i = bone.index;
         let Some(b) = spawned.skeleton.bones().get(i) else { return };
-        if world.starts.len() <= i {
-            return;
-        }
-        let (start, rotation) = (world.starts[i], world.rotations[i]);
+        // (`CharacterWorld` is public: an edit may leave its lists of other lengths.)
+        let placed = |k: usize| Some((*world.starts.get(k)?, *world.ends.get(k)?, *world.rotations.get(k)?));
+        let Some((start, end, rotation)) = placed(i) else { return };
         let (local_t, local_r) = match b.parent {
             None => (start, rotation),
             Some(p) => {
-                let inv = world.rotations[p].inverse();
-                (inv * (start - world.starts[p]), inv * rotation)
+                let Some((parent_start, _, parent_rotation)) = placed(p) else { return };
+                let inv = parent_rotation.inverse();
+                (inv * (start - parent_start), inv * rotation)
             }
         };
         let t = Transform::from_translation(local_t).with_rotation(local_r.normalize());
         if t.translation.is_finite() && t.rotation.is_finite() && *transform != t {
             *transform = t;
         }
-        let p = BonePlacement { start, end: world.ends[i], rotation };
+        let p = BonePlacement { start, end, rotation };
         if placement.start != p.start || placement.end != p.end || placement.rotation != p.rotation {
             *placement = p;
         }

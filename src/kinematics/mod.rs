@@ -13,4 +13,7 @@ pub use cone::{ConeLimit, euler_zyx_near};
 pub use forward::{BoneWorld, TrigCache, forward_kinematics, forward_kinematics_cached};
 pub use pose::{Motion, Pose};
 pub use rotation::{axis_rotation, euler, euler_angles};
-pub use skeleton::{Bone, BoneSpec, COORDINATE_LIMIT, Limit, LoadOptions, Skeleton, SkeletonBuilder, SkeletonError};
+pub use skeleton::{
+    Bone, BoneSpec, COORDINATE_LIMIT, Limit, LoadOptions, Skeleton, SkeletonBuilder, SkeletonError, UNIFORM_SCALE_TOLERANCE,
+    uniform_scale,
+};

@@ -24,6 +24,18 @@ impl Default for LoadOptions {
 /// target): finite values beyond it could add up to infinity.
 pub const COORDINATE_LIMIT: f64 = 1e100;
 
+/// The relative spread within which a node's three scale factors count as one uniform
+/// scale: exporters write `[0.99999946, 1.0000005, 0.99999934]` for a scale of 1.
+pub const UNIFORM_SCALE_TOLERANCE: f64 = 1e-5;
+
+/// The uniform factor of scale `s` (the mean of its three), if its factors are finite,
+/// positive and within [`UNIFORM_SCALE_TOLERANCE`] of each other.
+pub fn uniform_scale(s: [f64; 3]) -> Option<f64> {
+    let mean = (s[0] + s[1] + s[2]) / 3.0;
+    let uniform = s.iter().all(|v| v.is_finite() && *v > 0.0 && (v - mean).abs() <= UNIFORM_SCALE_TOLERANCE * mean);
+    uniform.then_some(mean)
+}
+
 /// Range of a dof, in radians for rotations and scaled units for translations.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limit {

@@ -48,6 +48,17 @@ pub enum IkError {
         /// The value.
         stiffness: f64,
     },
+    /// A joint at or above the chain's end cannot be placed (an `IkRig` joint whose scale
+    /// is not uniform).
+    #[error("{0} (not supported)")]
+    UnsupportedJoint(String),
+    /// An obstacle of the scene was left out of the solve (the plugin's report of a
+    /// broken `Obstacle` entity; the chain solved without it).
+    #[error("{0}")]
+    ObstacleLeftOut(String),
+    /// A setting is out of its range (see [`IkSettings::validate`]).
+    #[error("settings: {0}")]
+    BadSettings(&'static str),
     /// Targets and chains do not pair up, or anchored chains were stacked.
     #[error("{0}")]
     BadProblem(&'static str),

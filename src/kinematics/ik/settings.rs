@@ -114,6 +114,46 @@ impl Default for IkSettings {
     }
 }
 
+impl IkSettings {
+    /// Whether every setting is in its range: a positive finite tolerance, angle step and
+    /// target clamp, a finite margin and method parameters of at least 0 (an SDLS angle
+    /// above 0), a pull in `[0, 1]`. A solve refuses settings that are not
+    /// ([`IkError::BadSettings`](super::IkError::BadSettings)): a NaN tolerance would
+    /// never converge, and a negative angle step would turn each step round.
+    pub fn validate(&self) -> Result<(), super::IkError> {
+        use super::IkError::BadSettings;
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let at_least_zero = |v: f64| v.is_finite() && v >= 0.0;
+        if !positive(self.tolerance) {
+            return Err(BadSettings("the tolerance must be finite and above 0"));
+        }
+        if !positive(self.max_angle_step) {
+            return Err(BadSettings("the largest angle step must be finite and above 0"));
+        }
+        if !positive(self.target_clamp) {
+            return Err(BadSettings("the target clamp must be finite and above 0"));
+        }
+        if !at_least_zero(self.obstacle_margin) {
+            return Err(BadSettings("the obstacle margin must be finite and at least 0"));
+        }
+        if !(0.0..=1.0).contains(&self.pull) {
+            return Err(BadSettings("the pull must be in [0, 1]"));
+        }
+        match self.method {
+            IkMethod::PseudoInverse { threshold } if !at_least_zero(threshold) => {
+                Err(BadSettings("the pseudo-inverse threshold must be finite and at least 0"))
+            }
+            IkMethod::DampedLeastSquares { damping, .. } if !at_least_zero(damping) => {
+                Err(BadSettings("the damping must be finite and at least 0"))
+            }
+            IkMethod::SelectivelyDamped { max_angle } if !positive(max_angle) => {
+                Err(BadSettings("the SDLS angle must be finite and above 0"))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
 /// A goal for a chain's end bone.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Target {

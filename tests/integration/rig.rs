@@ -285,12 +285,18 @@ fn rig_chains_steer_round_obstacles_and_report_stability() {
     let wrist = app.world().get::<GlobalTransform>(joints[index("wrist")]).unwrap().translation();
     let elbow = app.world().get::<GlobalTransform>(joints[index("elbow")]).unwrap().translation();
     let shape = bevy_acclaim_ik::kinematics::ik::Shape::Sphere { radius: 0.02 };
+    // Placed while the chain is off (the arm back at its animated pose), so the solve that
+    // follows starts outside it and must bend round it to where the arm was.
+    app.world_mut().get_mut::<IkChains>(rig).unwrap().0[0].enabled = false;
+    app.update();
     app.world_mut().spawn((Obstacle::new(shape), Transform::from_translation((wrist + elbow) / 2.0)));
+    app.world_mut().get_mut::<IkChains>(rig).unwrap().0[0].enabled = true;
     for _ in 0..5 {
         app.update();
     }
     let outcome = status(&app, rig).0.unwrap();
     assert!(outcome.min_clearance.is_finite() && outcome.min_clearance >= -1e-9, "{outcome:?}");
+    assert!(outcome.start_clearance >= 0.0, "{outcome:?}");
     let events = events.lock().unwrap();
     assert_eq!(events.first().map(|e| (e.entity, e.stable)), Some((rig, true)), "{events:?}");
 }
@@ -363,4 +369,208 @@ fn a_rig_that_stops_building_reports_its_stable_chains_unstable() {
     }
     assert!(status(&app, rig).0.unwrap().converged);
     assert_eq!(stable(&events), [true, false, true]);
+}
+
+/// The animated rotation dofs of joint `name` in the rig's pose.
+fn animated_rotation(app: &App, rig: Entity, name: &str) -> [f64; 3] {
+    let skeleton = &app.world().get::<SpawnedSkeleton>(rig).unwrap().skeleton;
+    let bone = &skeleton.bones()[skeleton.bone_index(name).unwrap()];
+    let pose = app.world().get::<CharacterPose>(rig).unwrap();
+    let v = &pose.animated[bone.dof_offset + 3..bone.dof_offset + 6];
+    [v[0], v[1], v[2]]
+}
+
+#[test]
+fn a_half_weight_on_a_still_rig_stays_half_way() {
+    let mut app = app();
+    let goal = reachable_target(&mut app, &mut Lcg(21));
+    let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
+    let (rig, joints) = spawn_hierarchy(app.world_mut(), "rig");
+    app.update();
+    let start = hand(&app, &joints).distance(goal);
+    // (Without the pull, whose polish would move the solved pose over many frames.)
+    let settings = bevy_acclaim_ik::kinematics::ik::IkSettings { pull: 0.0, ..default() };
+    let chain = IkChain::new("shoulder", "hand", target).with_weight(0.5).with_settings(settings);
+    app.world_mut().entity_mut(rig).insert((IkRig::default(), IkChains(vec![chain])));
+    app.update();
+    let half_way = hand(&app, &joints).distance(goal);
+    let mut at_100 = 0.0;
+    for frame in 0..200 {
+        app.update();
+        // Nothing animates the rig: its animated pose stays the rest, not IK's last answer.
+        for name in ["shoulder", "elbow", "wrist"] {
+            let a = animated_rotation(&app, rig, name);
+            assert!(a.iter().all(|v| v.abs() < 1e-6), "frame {frame}: {name}'s animated pose crept to {a:?}");
+        }
+        if frame == 100 {
+            at_100 = hand(&app, &joints).distance(goal);
+        }
+    }
+    let end = hand(&app, &joints).distance(goal);
+    assert!(half_way > 0.05 * start && half_way < 0.95 * start, "{start} → {half_way}");
+    assert!((end - half_way).abs() < 1e-6, "the hand crept from {half_way} to {end} from the target");
+    assert!((end - at_100).abs() < 1e-6, "the hand still moves: {at_100} → {end}");
+}
+
+#[test]
+fn a_chain_turned_off_gives_the_joints_back_to_the_animation() {
+    let (mut app, rig, joints, _) = converged_rig();
+    let moved = ["shoulder", "elbow", "wrist"]
+        .iter()
+        .filter(|n| *app.world().get::<Transform>(joints[index(n)]).unwrap() != layout()[index(n)].2)
+        .count();
+    assert!(moved > 0, "the chain moved no joint");
+    app.world_mut().get_mut::<IkChains>(rig).unwrap().0[0].enabled = false;
+    app.update();
+    app.update();
+    for (i, (name, _, rest)) in layout().iter().enumerate() {
+        let t = app.world().get::<Transform>(joints[i]).unwrap();
+        assert!(t.rotation.abs_diff_eq(rest.rotation, 1e-6), "{name}: {t:?}, not its animated {rest:?}");
+    }
+    // And on again: it reaches again.
+    app.world_mut().get_mut::<IkChains>(rig).unwrap().0[0].enabled = true;
+    app.update();
+    assert!(status(&app, rig).0.unwrap().converged);
+}
+
+#[test]
+fn under_a_clip_of_some_joints_the_others_keep_their_animated_pose() {
+    let mut app = app();
+    let goal = reachable_target(&mut app, &mut Lcg(9));
+    let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
+    // The clip turns the elbow and moves the hips; the shoulder and wrist are not animated.
+    let (half, half_joints) = animated(&mut app, "a");
+    let (off, off_joints) = animated(&mut app, "b");
+    let (_, plain_joints) = animated(&mut app, "c");
+    let chain = IkChain::new("shoulder", "hand", target);
+    app.world_mut().entity_mut(half).insert((IkRig::default(), IkChains(vec![chain.clone().with_weight(0.5)])));
+    app.world_mut().entity_mut(off).insert((IkRig::default(), IkChains(vec![chain])));
+    let t = |app: &App, joints: &[Entity], name: &str| *app.world().get::<Transform>(joints[index(name)]).unwrap();
+    for frame in 0..200 {
+        if frame == 100 {
+            app.world_mut().get_mut::<IkChains>(off).unwrap().0[0].enabled = false;
+        }
+        app.update();
+        if frame < 2 {
+            continue;
+        }
+        for name in ["shoulder", "wrist"] {
+            let a = animated_rotation(&app, half, name);
+            assert!(a.iter().all(|v| v.abs() < 1e-6), "frame {frame}: {name}'s animated pose crept to {a:?}");
+        }
+        // The elbow's animated pose is the clip's.
+        let elbow = t(&app, &plain_joints, "elbow").rotation;
+        let rest = layout()[index("elbow")].2.rotation;
+        let [x, y, z] = animated_rotation(&app, half, "elbow");
+        let read = rest.as_dquat() * bevy::math::DQuat::from_euler(EulerRot::ZYX, z, y, x);
+        assert!(read.as_quat().abs_diff_eq(elbow, 1e-5), "frame {frame}: elbow {read:?} vs the clip's {elbow:?}");
+        if frame > 101 {
+            // Turned off: every joint is the clip's again.
+            for name in ["hips", "shoulder", "elbow", "wrist", "hand"] {
+                let (a, b) = (t(&app, &off_joints, name), t(&app, &plain_joints, name));
+                assert!(a.rotation.abs_diff_eq(b.rotation, 1e-6), "frame {frame}, {name}: {a:?} vs {b:?}");
+            }
+        }
+    }
+    // Half way: the half-weight hand is off the target, and not where the clip has it.
+    let miss = hand(&app, &half_joints).distance(goal);
+    let plain = hand(&app, &plain_joints).distance(goal);
+    assert!(miss > 1e-3 && miss < 0.95 * plain, "half-weight hand {miss} from the target, the clip's {plain}");
+}
+
+/// Adds a finger (with a tip) below the hand, scaled by `scale`; returns the finger and tip.
+fn add_finger(app: &mut App, joints: &[Entity], scale: Vec3) -> (Entity, Entity) {
+    let finger =
+        app.world_mut().spawn((Name::new("finger"), Transform::from_xyz(0.05, 0.0, 0.0).with_scale(scale))).id();
+    app.world_mut().entity_mut(finger).insert(ChildOf(joints[index("hand")]));
+    let tip = app.world_mut().spawn((Name::new("finger_tip"), Transform::from_xyz(0.03, 0.0, 0.0), ChildOf(finger))).id();
+    (finger, tip)
+}
+
+#[test]
+fn a_rounded_finger_scale_builds_and_a_skewed_one_refuses_only_its_chains() {
+    let mut app = app();
+    let goal = reachable_target(&mut app, &mut Lcg(21));
+    let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
+    let tip_goal = app.world_mut().spawn(Transform::from_translation(goal)).id();
+    let (rig, joints) = spawn_hierarchy(app.world_mut(), "rig");
+    // As a Mixamo export writes a scale of 1 on a finger.
+    let (finger, _) = add_finger(&mut app, &joints, Vec3::new(0.99999946, 1.0000005, 0.99999934));
+    let chains = IkChains(vec![IkChain::new("shoulder", "hand", target), IkChain::new("hand", "finger_tip", tip_goal)]);
+    app.world_mut().entity_mut(rig).insert((IkRig::default(), chains));
+    app.update();
+    let built = app.world().get::<IkRig>(rig).unwrap();
+    assert_eq!((built.joint_count, built.problem.clone()), (9, None));
+    assert!(built.unsupported_joints.is_empty(), "{:?}", built.unsupported_joints);
+    assert!(status(&app, rig).0.unwrap().converged, "{:?}", status(&app, rig));
+    // Truly skewed: the finger's chain says why, the arm's still reaches.
+    app.world_mut().get_mut::<Transform>(finger).unwrap().scale = Vec3::new(1.0, 2.0, 1.0);
+    let near = goal + Vec3::new(0.01, -0.02, 0.0);
+    app.world_mut().get_mut::<Transform>(target).unwrap().translation = near;
+    app.update();
+    let s = app.world().get::<IkChainStatus>(rig).unwrap();
+    assert!(s.outcomes[0].converged, "{:?} {:?}", s.outcomes[0], s.problems[0]);
+    assert_eq!(s.problems[0], None);
+    assert!(
+        matches!(&s.problems[1], Some(IkError::UnsupportedJoint(why)) if why.contains("finger")),
+        "{:?}",
+        s.problems[1]
+    );
+    assert_eq!(app.world().get::<IkRig>(rig).unwrap().unsupported_joints.len(), 1);
+    assert!(hand(&app, &joints).distance(near) <= 0.5e-3 + 1e-5);
+}
+
+#[test]
+fn a_prop_parented_to_the_hand_keeps_the_rig_and_its_pose() {
+    let (mut app, rig, joints, _) = converged_rig();
+    // Without the pull's polish, a reached goal is not solved again.
+    app.world_mut().get_mut::<IkChains>(rig).unwrap().0[0].settings.pull = 0.0;
+    let count = |app: &App| app.world().get::<ChainCache>(rig).unwrap().solve_count(0);
+    for _ in 0..3 {
+        app.update();
+    }
+    let solves = count(&app);
+    app.update();
+    assert_eq!(count(&app), solves, "the still chain has not settled");
+    let uid = app.world().get::<SpawnedSkeleton>(rig).unwrap().skeleton.uid();
+    let before = hand(&app, &joints);
+    let prop = app.world_mut().spawn((Name::new("sword"), Transform::from_xyz(0.1, 0.0, 0.0))).id();
+    app.world_mut().entity_mut(prop).insert(ChildOf(joints[index("hand")]));
+    for _ in 0..3 {
+        app.update();
+    }
+    assert_eq!(app.world().get::<SpawnedSkeleton>(rig).unwrap().skeleton.uid(), uid, "the rig was rebuilt");
+    assert_eq!(app.world().get::<IkRig>(rig).unwrap().joint_count, 7);
+    assert_eq!(count(&app), solves, "the chain solved afresh");
+    assert_eq!(hand(&app, &joints), before);
+}
+
+#[test]
+fn a_chain_cached_on_a_rig_rebuilt_smaller_is_not_offered() {
+    let (mut app, rig, joints, _) = converged_rig();
+    let names = |app: &App| {
+        let skeleton = app.world().get::<SpawnedSkeleton>(rig).unwrap().skeleton.clone();
+        let cache = app.world().get::<ChainCache>(rig).unwrap();
+        cache.resolved_chain(0, &skeleton).map(|c| {
+            c.bones.iter().map(|&b| skeleton.bones().get(b).map(|b| b.name.clone())).collect::<Vec<_>>()
+        })
+    };
+    let arm = ["shoulder", "elbow", "wrist", "hand"].map(|n| Some(n.to_string()));
+    let mut before = names(&app).expect("the chain is resolved");
+    before.sort();
+    let mut want = arm.to_vec();
+    want.sort();
+    assert_eq!(before, want);
+    // Off, then the head (a bone before the arm in the rig's order) despawned: the rig
+    // rebuilds with fewer bones while the cached chain still holds the old indices.
+    app.world_mut().get_mut::<IkChains>(rig).unwrap().0[0].enabled = false;
+    app.update();
+    app.world_mut().entity_mut(joints[index("head")]).despawn();
+    app.update();
+    assert_eq!(app.world().get::<IkRig>(rig).unwrap().joint_count, 6);
+    // What the cache offers (a panel lists its bones) is a chain of this skeleton or nothing.
+    if let Some(mut now) = names(&app) {
+        now.sort();
+        assert_eq!(now, want);
+    }
 }

@@ -6,8 +6,7 @@ use bevy_acclaim_ik::kinematics::{LoadOptions, forward_kinematics};
 use glam::DVec3;
 use proptest::prelude::*;
 
-#[path = "support/random_bvh.rs"]
-mod random_bvh;
+use crate::random_bvh;
 use random_bvh::generate_bvh;
 
 /// World position of every joint and End Site, per frame, through the crate.
@@ -185,8 +184,7 @@ fn the_mannequin_converts_to_bvh_with_the_same_fk() {
     }
 }
 
-#[path = "support/random_acclaim.rs"]
-mod random_acclaim;
+use crate::random_acclaim;
 
 #[test]
 fn random_acclaim_files_convert_to_bvh_with_the_same_fk() {

@@ -1,8 +1,7 @@
 //! The project's own mannequin (`assets/mannequin/`): the committed files are the
 //! generator's output, and the skeleton and motions are what the README promises.
 
-#[path = "../examples/mannequin/mod.rs"]
-mod mannequin;
+use crate::mannequin;
 
 use bevy_acclaim_ik::acclaim::{Asf, parse_amc, parse_asf};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};

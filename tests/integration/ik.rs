@@ -7,8 +7,7 @@ use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forw
 use glam::{DQuat, DVec3};
 use proptest::prelude::*;
 
-#[path = "support/random_acclaim.rs"]
-mod random_acclaim;
+use crate::random_acclaim;
 
 fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
     load_bytes(&std::fs::read(asf).unwrap(), &std::fs::read(amc).unwrap())

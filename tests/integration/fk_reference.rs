@@ -1,8 +1,7 @@
 //! Forward kinematics against independent reference outputs (read from `../shared`, so
 //! those tests are ignored where it is absent), and on the project's own files.
 
-#[path = "../examples/mannequin/features.rs"]
-mod features;
+use crate::mannequin::features;
 
 use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
@@ -237,8 +236,7 @@ fn sampling_hits_frames_and_slerps_between() {
     assert!((m.frame_at(last / 120.0 + 0.5, true) - 60.0).abs() < 1e-6);
 }
 
-#[path = "support/random_acclaim.rs"]
-mod random_acclaim;
+use crate::random_acclaim;
 
 /// The cached pass walks each skeleton's prepared plan (bones with rotations only
 /// unrolled); on random skeletons of our own (any axes, translation and length dofs, dof

@@ -6,8 +6,7 @@ use bevy_acclaim_ik::kinematics::forward_kinematics;
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Target};
 use glam::{DMat4, DQuat, DVec3};
 
-#[path = "support/random_gltf.rs"]
-mod random_gltf;
+use crate::random_gltf;
 
 const ARM: &str = r#"{
   "asset": {"version": "2.0"},
@@ -59,6 +58,28 @@ fn a_hierarchy_written_by_hand_matches_fk_composed_by_hand() {
     let mut pose = rest.clone();
     let status = IkSolver::new().solve(&s, &chain, &Target::at(goal), &mut pose, &[], &IkSettings::default()).unwrap();
     assert!(status.converged, "{status:?}");
+}
+
+/// An exporter's rounding of a scale of 1 (a Mixamo finger's) is a uniform scale; a scale
+/// that is really not uniform is refused.
+#[test]
+fn exporter_rounding_of_a_scale_counts_as_uniform() {
+    let rounded = ARM.replace(
+        r#""name": "lower", "translation": [0, 0.4, 0.1]"#,
+        r#""name": "lower", "translation": [0, 0.4, 0.1], "scale": [0.99999946, 1.0000005, 0.99999934]"#,
+    );
+    let (s, bone_of) = skeleton_from_gltf(rounded.as_bytes()).expect("a rounded scale of 1 is uniform");
+    let (plain, _) = skeleton_from_gltf(ARM.as_bytes()).unwrap();
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    forward_kinematics(&s, &vec![0.0; s.dof_count()], &mut a);
+    forward_kinematics(&plain, &vec![0.0; plain.dof_count()], &mut b);
+    let hand = bone_of[3].unwrap();
+    assert!((a[hand].start - b[hand].start).length() < 1e-6, "{} vs {}", a[hand].start, b[hand].start);
+    let skewed = ARM.replace(
+        r#""name": "lower", "translation": [0, 0.4, 0.1]"#,
+        r#""name": "lower", "translation": [0, 0.4, 0.1], "scale": [0.9999, 1.0, 1.0]"#,
+    );
+    assert!(matches!(skeleton_from_gltf(skewed.as_bytes()), Err(GltfError::Scale { node, .. }) if node == "lower"));
 }
 
 #[test]

@@ -2,8 +2,7 @@
 //! variant of the format the reader takes, read without a warning, with forward kinematics
 //! equal to a reference computed by hand from the README's conventions.
 
-#[path = "support/random_acclaim.rs"]
-mod random_acclaim;
+use crate::random_acclaim;
 
 use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};

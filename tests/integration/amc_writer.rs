@@ -5,8 +5,7 @@ use bevy_acclaim_ik::acclaim::{Amc, parse_amc, parse_asf, write_amc};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
 use proptest::prelude::*;
 
-#[path = "support/random_acclaim.rs"]
-mod random_acclaim;
+use crate::random_acclaim;
 
 /// Parses, writes and parses again; the values match to 1e-12 (relative for large ones).
 fn round_trip(asf: &[u8], amc: &[u8], what: &str) {

@@ -197,10 +197,12 @@ fn control_panel(
             ui.add(egui::Slider::new(&mut settings.pull, 0.0..=1.0).text("pull to animation"));
             ui.checkbox(&mut settings.respect_limits, "joint limits");
             // Per-bone stiffness of the resolved chain, start bone first.
-            if let Some(resolved) = cache.entries.get(panel.chain).and_then(|e| e.chain.clone()) {
+            // (Only a chain resolved on this skeleton: a reload or a rebuilt rig may have left
+            // one of an older skeleton in the cache.)
+            if let Some(resolved) = cache.resolved_chain(panel.chain, &spawned.skeleton).cloned() {
                 egui::CollapsingHeader::new("stiffness (0 free, 1 locked)").show(ui, |ui| {
-                    for &b in resolved.bones.iter().rev() {
-                        let name = &spawned.skeleton.bones()[b].name;
+                    for b in resolved.bones.iter().rev().filter_map(|&b| spawned.skeleton.bones().get(b)) {
+                        let name = &b.name;
                         let Some(mut v) = chain.stiffness_of(name, &resolved, &spawned.skeleton) else { continue };
                         if ui.add(egui::Slider::new(&mut v, 0.0..=1.0).text(name.as_str())).changed() {
                             *chain = chain.clone().with_stiffness(name.clone(), v);

@@ -1,8 +1,7 @@
 //! Mutated files never make the readers panic, and every error names a line: the project's
 //! own files always, and real files from `../shared` where it is present.
 
-#[path = "../examples/mannequin/mod.rs"]
-mod mannequin;
+use crate::mannequin;
 
 use mannequin::features;
 

@@ -49,7 +49,9 @@ impl Plugin for AcclaimDebugPlugin {
         app.init_resource::<DebugGizmos>()
             .register_type::<DebugGizmos>()
             .register_type::<BoneMeshes>()
-            .add_systems(PostUpdate, (spawn_bone_meshes, draw_gizmos).after(AcclaimIkSystems::Sync));
+            .add_systems(PostUpdate, spawn_bone_meshes.after(AcclaimIkSystems::Sync))
+            // This frame's propagated transforms, not last frame's.
+            .add_systems(PostUpdate, draw_gizmos.after(bevy::transform::TransformSystems::Propagate));
     }
 }
 

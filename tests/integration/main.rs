@@ -1,0 +1,36 @@
+//! The integration tests, in one binary (each test file of its own would link Bevy again):
+//! a module per topic. `tests/alloc.rs` stays apart (its counting allocator sees the whole
+//! process), and so does the window test, `tests/screenshot.rs`.
+//!
+//! Tests that read `../shared` are `#[ignore]`d; `cargo test -- --include-ignored` runs them.
+
+#[path = "../support/random_acclaim.rs"]
+mod random_acclaim;
+#[path = "../support/random_bvh.rs"]
+mod random_bvh;
+#[cfg(feature = "gltf")]
+#[path = "../support/random_gltf.rs"]
+mod random_gltf;
+#[path = "../../examples/mannequin/mod.rs"]
+mod mannequin;
+
+mod amc_writer;
+mod bvh;
+mod cone;
+mod fk_reference;
+#[cfg(feature = "gltf")]
+mod gltf_rig;
+#[cfg(all(feature = "bevy", feature = "gltf"))]
+mod gltf_scene;
+mod ik;
+mod mannequin_files;
+mod natural_reach;
+mod parse_errors;
+mod parse_mutations;
+#[cfg(feature = "bevy")]
+mod plugin;
+mod random_files;
+#[cfg(feature = "bevy")]
+mod rig;
+mod skeleton_builder;
+mod tracker;
