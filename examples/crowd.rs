@@ -18,6 +18,7 @@ use common::files;
 
 use bevy::app::TaskPoolThreadAssignmentPolicy;
 use bevy::prelude::*;
+use bevy_acclaim_ik::ecs::SpawnedSkeleton;
 use bevy_acclaim_ik::prelude::*;
 use std::time::{Duration, Instant};
 
@@ -154,7 +155,7 @@ fn percentile(v: &mut [f64], q: f64) -> f64 {
 #[cfg(feature = "render")]
 fn draw(
     mut gizmos: Gizmos,
-    characters: Query<(&GlobalTransform, &CharacterWorld)>,
+    characters: Query<(&GlobalTransform, &BonePlacements)>,
     balls: Query<&Transform, With<Ball>>,
 ) {
     for (gt, world) in &characters {

@@ -31,10 +31,10 @@ fn main() {
 
 fn setup(mut scene: SceneSetup, mut graphs: ResMut<Assets<AnimationGraph>>, assets: Res<AssetServer>) {
     let ball = scene.ball(Vec3::new(-0.45, 1.35, 0.35));
-    let shape = Shape::Cuboid { half_extents: bevy::math::DVec3::splat(0.08) };
+    let shape = ObstacleShape::Cuboid { half_extents: Vec3::splat(0.08) };
     let look = scene.see_through(&shape);
     let obstacle =
-        scene.commands.spawn((Obstacle { shape, enabled: false }, Transform::from_xyz(-0.5, 1.2, 0.12), look)).id();
+        scene.commands.spawn((IkObstacle { shape, enabled: false }, Transform::from_xyz(-0.5, 1.2, 0.12), look)).id();
     // The glTF's first animation is `idle`.
     let (graph, node) = AnimationGraph::from_clip(assets.load(GltfAssetLabel::Animation(0).from_asset(MANNEQUIN)));
     let rig = scene
@@ -50,7 +50,7 @@ fn setup(mut scene: SceneSetup, mut graphs: ResMut<Assets<AnimationGraph>>, asse
         .id();
     scene.panel.character = Some(rig);
     scene.panel.obstacle = Some(obstacle);
-    scene.panel.show_weight = true;
+    scene.panel.show_blend = true;
     scene.panel.show_clearance = true;
 }
 

@@ -44,5 +44,5 @@ fn setup(mut scene: SceneSetup) {
         None => eprintln!("mocap_reach: no motion to play (give --amc PATH with --asf)"),
     }
     scene.stand(character, motion);
-    scene.panel.show_weight = true;
+    scene.panel.show_blend = true;
 }

@@ -5,7 +5,6 @@
 
 mod common;
 
-use bevy::math::DVec3;
 use bevy::prelude::*;
 use bevy_acclaim_ik::prelude::*;
 use common::*;
@@ -18,15 +17,15 @@ fn setup(mut scene: SceneSetup) {
     let ball = scene.ball(Vec3::new(-0.35, 1.1, 0.45));
     // A post, a ball and a tilted bar between the hand and the ball. An obstacle's entity
     // places it; its `Transform` scale would multiply the sizes.
-    let mut obstacle = |shape: Shape, at: Transform| {
+    let mut obstacle = |shape: ObstacleShape, at: Transform| {
         let look = scene.see_through(&shape);
-        scene.commands.spawn((Obstacle::new(shape), at, look)).id()
+        scene.commands.spawn((IkObstacle::new(shape), at, look)).id()
     };
     let post =
-        obstacle(Shape::Cuboid { half_extents: DVec3::new(0.06, 0.2, 0.06) }, Transform::from_xyz(-0.55, 1.15, 0.2));
-    obstacle(Shape::Sphere { radius: 0.08 }, Transform::from_xyz(-0.3, 1.35, 0.25));
+        obstacle(ObstacleShape::Cuboid { half_extents: Vec3::new(0.06, 0.2, 0.06) }, Transform::from_xyz(-0.55, 1.15, 0.2));
+    obstacle(ObstacleShape::Sphere { radius: 0.08 }, Transform::from_xyz(-0.3, 1.35, 0.25));
     let bar = Transform::from_xyz(-0.45, 0.9, 0.3).with_rotation(Quat::from_rotation_z(1.2));
-    obstacle(Shape::Capsule { half_length: 0.15, radius: 0.04 }, bar);
+    obstacle(ObstacleShape::Capsule { half_length: 0.15, radius: 0.04 }, bar);
     let (skeleton, motion) = scene.character_files("idle.amc");
     let bones = scene.bone_meshes();
     let character = scene

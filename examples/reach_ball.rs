@@ -20,10 +20,10 @@ fn setup(mut scene: SceneSetup) {
     // The ball: any entity with a `Transform` can be a chain's target.
     let ball = scene.ball(Vec3::new(-0.45, 1.35, 0.35));
     // A box between the hand and the ball, off until the panel turns it on.
-    let shape = Shape::Cuboid { half_extents: bevy::math::DVec3::splat(0.08) };
+    let shape = ObstacleShape::Cuboid { half_extents: Vec3::splat(0.08) };
     let look = scene.see_through(&shape);
     let obstacle =
-        scene.commands.spawn((Obstacle { shape, enabled: false }, Transform::from_xyz(-0.5, 1.2, 0.12), look)).id();
+        scene.commands.spawn((IkObstacle { shape, enabled: false }, Transform::from_xyz(-0.5, 1.2, 0.12), look)).id();
     // The character (the mannequin, or `--asf`): its right arm reaches from the lower back.
     let (skeleton, motion) = scene.character_files("idle.amc");
     let bones = scene.bone_meshes();

@@ -70,14 +70,16 @@ pub mod render;
 #[cfg(feature = "bevy")]
 pub use ecs::{AcclaimIkPlugin, AcclaimIkSystems};
 
-/// The plugin and its components, for `use bevy_acclaim_ik::prelude::*`.
+/// What an app uses, for `use bevy_acclaim_ik::prelude::*`: the plugin, its components and
+/// assets, and the core's settings, goals, limits, shapes and outcomes the components hold.
 #[cfg(feature = "bevy")]
 pub mod prelude {
     pub use crate::ecs::{
-        AcclaimCharacter, AcclaimIkPlugin, AcclaimIkSystems, AmcSettings, AsfSettings, Bone, BoneDofs, BonePlacement,
-        BoneStiffness, BvhSettings, ChainStabilityChanged, CharacterPose, CharacterWorld, IkChain, IkChainStatus,
-        IkChains, IkRig, MotionAsset, MotionPlayer, Obstacle, RigJoints, SkeletonAsset, SpawnedSkeleton,
+        AcclaimCharacter, AcclaimIkPlugin, AcclaimIkSystems, AmcSettings, AsfSettings, BoneDofs, BonePlacement,
+        BonePlacements, BoneStiffness, BvhSettings, ChainCache, ChainEnds, ChainStabilityChanged, CharacterBone,
+        CharacterPose, IkChain, IkChainStatus, IkChains, IkObstacle, IkRig, MotionAsset, MotionPlayer, ObstacleShape,
+        SkeletonAsset,
     };
-    // The core's settings, outcome and shapes, the same types the components hold.
-    pub use crate::kinematics::ik::{IkMethod, IkSettings, IkStatus, Shape, StopReason};
+    pub use crate::kinematics::ConeLimit;
+    pub use crate::kinematics::ik::{IkError, IkMethod, IkSettings, IkStatus, StopReason, Target};
 }

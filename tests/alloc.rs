@@ -5,6 +5,7 @@ use bevy::prelude::*;
 use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Obstacle, Target};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
+use bevy_acclaim_ik::ecs::SpawnedSkeleton;
 use bevy_acclaim_ik::prelude::*;
 use glam::DVec3;
 use std::alloc::{GlobalAlloc, Layout, System};

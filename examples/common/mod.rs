@@ -193,7 +193,7 @@ impl SceneSetup<'_, '_> {
     }
 
     /// A see-through mesh of `shape`, for an obstacle entity.
-    pub fn see_through(&mut self, shape: &Shape) -> impl Bundle {
+    pub fn see_through(&mut self, shape: &ObstacleShape) -> impl Bundle {
         (
             Mesh3d(self.meshes.add(obstacle_mesh(shape))),
             MeshMaterial3d(self.materials.add(StandardMaterial {
@@ -303,7 +303,7 @@ fn screenshot_when_due(mut commands: Commands, args: Res<ExampleArgs>, mut state
 /// Keeps an obstacle's mesh matching its shape, and hides it when disabled.
 pub fn sync_obstacle_mesh(
     mut meshes: ResMut<Assets<Mesh>>,
-    mut obstacles: Query<(&Obstacle, &mut Mesh3d, &mut Visibility), Changed<Obstacle>>,
+    mut obstacles: Query<(&IkObstacle, &mut Mesh3d, &mut Visibility), Changed<IkObstacle>>,
 ) {
     for (o, mut mesh, mut vis) in &mut obstacles {
         *mesh = Mesh3d(meshes.add(obstacle_mesh(&o.shape)));
@@ -311,12 +311,12 @@ pub fn sync_obstacle_mesh(
     }
 }
 
-pub fn obstacle_mesh(shape: &Shape) -> Mesh {
+pub fn obstacle_mesh(shape: &ObstacleShape) -> Mesh {
     match *shape {
-        Shape::Sphere { radius } => Sphere::new(radius as f32).mesh().uv(32, 16),
-        Shape::Cuboid { half_extents } => Cuboid::from_size(half_extents.as_vec3() * 2.0).mesh().build(),
-        Shape::Capsule { half_length, radius } => {
-            Capsule3d::new(radius as f32, 2.0 * half_length as f32).mesh().build()
+        ObstacleShape::Sphere { radius } => Sphere::new(radius).mesh().uv(32, 16),
+        ObstacleShape::Cuboid { half_extents } => Cuboid::from_size(half_extents * 2.0).mesh().build(),
+        ObstacleShape::Capsule { half_length, radius } => {
+            Capsule3d::new(radius, 2.0 * half_length).mesh().build()
         }
     }
 }

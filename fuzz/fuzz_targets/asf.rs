@@ -2,7 +2,7 @@
 //! ASF reader and skeleton model on arbitrary bytes.
 
 use bevy_acclaim_ik::acclaim::parse_asf;
-use bevy_acclaim_ik::kinematics::{LoadOptions, Pose, Skeleton, SkeletonError, forward_kinematics};
+use bevy_acclaim_ik::kinematics::{LoadOptions, Skeleton, SkeletonError, forward_kinematics};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
@@ -12,7 +12,7 @@ fuzz_target!(|data: &[u8]| {
         Ok(asf) => match Skeleton::from_asf(&asf, &LoadOptions::default()) {
             Ok(skeleton) => {
                 let mut world = Vec::new();
-                forward_kinematics(&skeleton, &Pose::rest(&skeleton).values, &mut world);
+                forward_kinematics(&skeleton, &vec![0.0; skeleton.dof_count()], &mut world);
                 assert!(world.iter().all(|b| b.start.is_finite() && b.end.is_finite()), "a finite rest pose");
             }
             Err(e) => assert!(matches!(e, SkeletonError::BadValue { .. }), "{e}"),

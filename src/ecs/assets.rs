@@ -9,7 +9,7 @@ use bevy::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
-/// A skeleton loaded from an `.asf` file.
+/// A skeleton loaded from an `.asf` or a `.bvh` file.
 #[derive(Asset, TypePath, Debug, Clone)]
 pub struct SkeletonAsset {
     /// The ASF as parsed, which `.amc` motions are read against (`None` for a `.bvh`,
@@ -21,7 +21,8 @@ pub struct SkeletonAsset {
     pub warnings: Vec<Warning>,
 }
 
-/// A motion loaded from an `.amc` file.
+/// A motion: an `.amc` file read against its `.asf`, or the motion of a `.bvh` file (the
+/// sub-asset `FILE.bvh#motion`).
 #[derive(Asset, TypePath, Debug, Clone)]
 pub struct MotionAsset {
     /// Frames in model units.

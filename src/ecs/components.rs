@@ -10,7 +10,7 @@ use std::sync::Arc;
 /// A character: spawns its bones once its skeleton asset is loaded.
 #[derive(Component, Reflect, Debug, Clone)]
 #[reflect(Component)]
-#[require(Transform, CharacterPose, CharacterWorld, IkChains)]
+#[require(Transform, CharacterPose, BonePlacements, IkChains)]
 pub struct AcclaimCharacter {
     /// The `.asf` asset.
     pub skeleton: Handle<SkeletonAsset>,
@@ -35,19 +35,20 @@ pub struct CharacterPose {
     pub values: Vec<f64>,
 }
 
-/// World placement of every bone, in the character's own space.
+/// Every bone's placement in the character's own space (its entity's local frame, not the
+/// world: the character's `GlobalTransform` places it in the world), in skeleton order.
 ///
 /// In `f32`, like `Transform`: it is what rendering and gameplay read, and half the size
 /// to write each frame. The forward pass behind it runs in `f64`; for full precision call
 /// [`forward_kinematics`](crate::kinematics::forward_kinematics) on the [`CharacterPose`].
 #[derive(Component, Reflect, Debug, Clone, Default)]
 #[reflect(Component, Default)]
-pub struct CharacterWorld {
+pub struct BonePlacements {
     /// Bone starts (joints).
     pub starts: Vec<Vec3>,
     /// Bone ends (tips).
     pub ends: Vec<Vec3>,
-    /// Bone world rotations `W`.
+    /// Bone rotations `W`, in the character's space.
     pub rotations: Vec<Quat>,
 }
 
@@ -61,21 +62,16 @@ pub struct SpawnedSkeleton {
     pub(crate) asset: AssetId<SkeletonAsset>,
 }
 
-/// One bone of a character.
+/// One bone entity of a character. Its name is the entity's `Name`; its dofs and limits are
+/// the skeleton's (`SpawnedSkeleton::skeleton.bones()[index]`), the one place they live.
 #[derive(Component, Reflect, Debug, Clone, Default)]
 #[reflect(Component, Default)]
 #[require(Transform, BoneDofs, BonePlacement)]
-pub struct Bone {
+pub struct CharacterBone {
     /// The character entity.
     pub character: Option<Entity>,
     /// Index in the skeleton (0 is the root).
     pub index: usize,
-    /// Name in the ASF.
-    pub name: String,
-    /// Dof channel names, in order.
-    pub dofs: Vec<String>,
-    /// One `(min, max)` per dof (radians or model units).
-    pub limits: Vec<(f64, f64)>,
 }
 
 /// A bone's dof values, mirroring the final pose; editing them (in the inspector, say)
@@ -89,7 +85,7 @@ pub struct BoneDofs {
     pub values: Vec<f64>,
 }
 
-/// A bone's placement in the character's space (from [`CharacterWorld`]).
+/// A bone's placement in the character's space (its entry of [`BonePlacements`]).
 #[derive(Component, Reflect, Debug, Clone, Copy, Default)]
 #[reflect(Component, Default)]
 pub struct BonePlacement {
@@ -97,7 +93,7 @@ pub struct BonePlacement {
     pub start: Vec3,
     /// Tip position.
     pub end: Vec3,
-    /// World rotation `W`.
+    /// Rotation `W`, in the character's space.
     pub rotation: Quat,
 }
 
@@ -108,15 +104,13 @@ pub struct BonePlacement {
 /// # use bevy_acclaim_ik::prelude::*;
 /// # let ball = Entity::PLACEHOLDER;
 /// let settings = IkSettings { method: IkMethod::SELECTIVELY_DAMPED, ..default() };
-/// let chain = IkChain::new("lowerback", "rfingers", ball).with_weight(0.8).with_settings(settings);
+/// let chain = IkChain::new("lowerback", "rfingers", ball).with_blend(0.8).with_settings(settings);
 /// ```
 #[derive(Reflect, Debug, Clone, PartialEq)]
 #[reflect(Default)]
 pub struct IkChain {
-    /// The last bone allowed to move.
-    pub start: String,
-    /// The effector bone.
-    pub end: String,
+    /// Its first and last bone: by name, or (on an [`IkRig`](super::IkRig)) as joint entities.
+    pub ends: ChainEnds,
     /// The entity whose transform is the goal.
     pub target: Option<Entity>,
     /// Also match the target's rotation.
@@ -124,18 +118,51 @@ pub struct IkChain {
     /// How the chain solves: the step method with its own parameters, the tolerance, the
     /// iteration cap per frame, the limits.
     pub settings: IkSettings,
-    /// Steer around `Obstacle` entities.
+    /// Steer around [`IkObstacle`] entities.
     pub avoid_obstacles: bool,
     /// Solve this chain.
     pub enabled: bool,
-    /// Blend over the animation: 0 is pure animation, 1 pure IK.
-    pub weight: f64,
+    /// How much of the solve is laid over the animation, in `[0, 1]`: 0 is pure
+    /// animation, 1 pure IK.
+    pub blend: f32,
     /// Stiffness of named bones of the chain, over the defaults by body region
     /// ([`BodyRegion`](crate::kinematics::ik::BodyRegion)): 0 moves freely, 1 not at all.
     pub stiffness: Vec<BoneStiffness>,
-    /// On an [`IkRig`](super::IkRig): the start and end joint entities, used instead of
-    /// `start` and `end`.
-    pub joints: Option<[Entity; 2]>,
+}
+
+/// The first and last bone of an [`IkChain`].
+#[derive(Reflect, Debug, Clone, PartialEq, Eq)]
+pub enum ChainEnds {
+    /// Bones by name: a skeleton's bone, or an [`IkRig`](super::IkRig) joint's `Name`.
+    Named {
+        /// The last bone allowed to move.
+        start: String,
+        /// The effector bone.
+        end: String,
+    },
+    /// Joint entities of an [`IkRig`](super::IkRig).
+    Joints {
+        /// The last joint allowed to move.
+        start: Entity,
+        /// The effector joint.
+        end: Entity,
+    },
+}
+
+impl ChainEnds {
+    /// Bones `start` to `end` by name.
+    pub fn named(start: impl Into<String>, end: impl Into<String>) -> Self {
+        Self::Named { start: start.into(), end: end.into() }
+    }
+}
+
+impl std::fmt::Display for ChainEnds {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Named { start, end } => write!(f, "`{start}` → `{end}`"),
+            Self::Joints { start, end } => write!(f, "joint {start} → joint {end}"),
+        }
+    }
 }
 
 /// A bone's stiffness in a chain, in `[0, 1]`.
@@ -144,42 +171,40 @@ pub struct BoneStiffness {
     /// The bone's name.
     pub bone: String,
     /// 0 moves freely, 1 not at all.
-    pub stiffness: f64,
+    pub stiffness: f32,
 }
 
 impl Default for IkChain {
     /// `lowerback` → `rfingers` with no target yet.
     fn default() -> Self {
         Self {
-            start: "lowerback".into(),
-            end: "rfingers".into(),
+            ends: ChainEnds::named("lowerback", "rfingers"),
             target: None,
             match_rotation: false,
             settings: IkSettings::default(),
             avoid_obstacles: true,
             enabled: true,
-            weight: 1.0,
+            blend: 1.0,
             stiffness: Vec::new(),
-            joints: None,
         }
     }
 }
 
 impl IkChain {
-    /// A chain from `start` to `end` reaching for `target`, with default settings.
+    /// A chain from bone `start` to bone `end` reaching for `target`, with default settings.
     pub fn new(start: impl Into<String>, end: impl Into<String>, target: Entity) -> Self {
-        Self { start: start.into(), end: end.into(), target: Some(target), ..Self::default() }
+        Self { ends: ChainEnds::named(start, end), target: Some(target), ..Self::default() }
     }
 
     /// A chain of an [`IkRig`](super::IkRig) from joint entity `start` to joint entity `end`
     /// reaching for `target`.
     pub fn between(start: Entity, end: Entity, target: Entity) -> Self {
-        Self { joints: Some([start, end]), ..Self::new("", "", target) }
+        Self { ends: ChainEnds::Joints { start, end }, target: Some(target), ..Self::default() }
     }
 
-    /// The chain blended over the animation by `weight` (0 is pure animation).
-    pub fn with_weight(self, weight: f64) -> Self {
-        Self { weight, ..self }
+    /// The chain laid over the animation by `blend` (0 is pure animation, 1 pure IK).
+    pub fn with_blend(self, blend: f32) -> Self {
+        Self { blend, ..self }
     }
 
     /// The chain solved with `settings`.
@@ -193,7 +218,7 @@ impl IkChain {
     }
 
     /// The chain with bone `bone` at `stiffness` (0 moves freely, 1 not at all).
-    pub fn with_stiffness(mut self, bone: impl Into<String>, stiffness: f64) -> Self {
+    pub fn with_stiffness(mut self, bone: impl Into<String>, stiffness: f32) -> Self {
         let bone = bone.into();
         self.stiffness.retain(|s| s.bone != bone);
         self.stiffness.push(BoneStiffness { bone, stiffness });
@@ -201,12 +226,12 @@ impl IkChain {
     }
 
     /// The stiffness of bone `bone` in `chain`: its override, else the chain's default.
-    pub fn stiffness_of(&self, bone: &str, chain: &Chain, skeleton: &Skeleton) -> Option<f64> {
+    pub fn stiffness_of(&self, bone: &str, chain: &Chain, skeleton: &Skeleton) -> Option<f32> {
         if let Some(s) = self.stiffness.iter().find(|s| s.bone == bone) {
             return Some(s.stiffness);
         }
         let index = skeleton.bone_index(bone)?;
-        chain.dofs.iter().position(|d| d.bone == index).map(|k| chain.stiffness[k])
+        chain.dofs.iter().position(|d| d.bone == index).map(|k| chain.stiffness[k] as f32)
     }
 
     /// The chain passing through obstacles.
@@ -294,23 +319,74 @@ pub(crate) struct CachedChain {
 #[derive(Component, Reflect, Debug, Clone, Copy)]
 #[reflect(Component)]
 #[require(Transform)]
-pub struct Obstacle {
+pub struct IkObstacle {
     /// Shape in the entity's local frame; the entity's scale multiplies its sizes.
-    pub shape: Shape,
+    pub shape: ObstacleShape,
     /// Whether chains avoid it.
     pub enabled: bool,
 }
 
-impl Obstacle {
+/// The shape of an [`IkObstacle`], in its entity's frame (the core's
+/// [`Shape`](crate::kinematics::ik::Shape) in `f32`).
+#[derive(Reflect, Debug, Clone, Copy, PartialEq)]
+pub enum ObstacleShape {
+    /// A ball.
+    Sphere {
+        /// Radius.
+        radius: f32,
+    },
+    /// A box.
+    Cuboid {
+        /// Half size along local x, y, z.
+        half_extents: Vec3,
+    },
+    /// A capsule along local y.
+    Capsule {
+        /// Half the length of the core segment.
+        half_length: f32,
+        /// Radius.
+        radius: f32,
+    },
+}
+
+impl ObstacleShape {
+    /// The core's shape, in `f64`.
+    pub fn to_core(self) -> Shape {
+        match self {
+            Self::Sphere { radius } => Shape::Sphere { radius: radius.into() },
+            Self::Cuboid { half_extents } => Shape::Cuboid { half_extents: half_extents.as_dvec3() },
+            Self::Capsule { half_length, radius } => {
+                Shape::Capsule { half_length: half_length.into(), radius: radius.into() }
+            }
+        }
+    }
+}
+
+impl IkObstacle {
     /// An enabled obstacle of `shape`.
-    pub fn new(shape: Shape) -> Self {
+    pub fn new(shape: ObstacleShape) -> Self {
         Self { shape, enabled: true }
+    }
+
+    /// An enabled ball of `radius`.
+    pub fn sphere(radius: f32) -> Self {
+        Self::new(ObstacleShape::Sphere { radius })
+    }
+
+    /// An enabled box of half size `half_extents`.
+    pub fn cuboid(half_extents: Vec3) -> Self {
+        Self::new(ObstacleShape::Cuboid { half_extents })
+    }
+
+    /// An enabled capsule along local y.
+    pub fn capsule(half_length: f32, radius: f32) -> Self {
+        Self::new(ObstacleShape::Capsule { half_length, radius })
     }
 
     /// The core obstacle placed by `gt` (its scale multiplies the sizes).
     pub fn to_world(&self, gt: &GlobalTransform) -> crate::kinematics::ik::Obstacle {
         let (scale, rotation, center) = gt.to_scale_rotation_translation();
-        let shape = self.shape.scaled(scale.as_dvec3());
+        let shape = self.shape.to_core().scaled(scale.as_dvec3());
         crate::kinematics::ik::Obstacle { shape, center: center.as_dvec3(), rotation: rotation.as_dquat() }
     }
 }
@@ -321,10 +397,11 @@ impl Obstacle {
 pub struct MotionPlayer {
     /// The `.amc` asset.
     pub motion: Handle<MotionAsset>,
-    /// Seconds into the motion.
+    /// Seconds into the motion (`f64`: a looping motion's clock runs on for hours, past
+    /// where `f32` seconds would step by more than a frame).
     pub time: f64,
     /// Playback rate (1 is real time).
-    pub speed: f64,
+    pub speed: f32,
     /// Wrap at the end. The root's ground travel (x, z) carries on from lap to lap by the
     /// motion's last frame minus its first, so a looping walk walks on.
     pub looping: bool,

@@ -14,8 +14,9 @@ pub use assets::{
     SkeletonAsset,
 };
 pub use components::{
-    AcclaimCharacter, Bone, BoneDofs, BonePlacement, BoneStiffness, ChainCache, ChainStabilityChanged, CharacterPose,
-    CharacterWorld, IkChain, IkChainStatus, IkChains, MotionPlayer, Obstacle, SpawnedSkeleton,
+    AcclaimCharacter, BoneDofs, BonePlacement, BonePlacements, BoneStiffness, ChainCache, ChainEnds,
+    ChainStabilityChanged, CharacterBone, CharacterPose, IkChain, IkChainStatus, IkChains, IkObstacle, MotionPlayer,
+    ObstacleShape, SpawnedSkeleton,
 };
 pub use rig::{IkRig, RigJoints};
 
@@ -65,13 +66,13 @@ impl Plugin for AcclaimIkPlugin {
             .register_asset_loader(BvhLoader)
             .register_type::<AcclaimCharacter>()
             .register_type::<CharacterPose>()
-            .register_type::<CharacterWorld>()
-            .register_type::<Bone>()
+            .register_type::<BonePlacements>()
+            .register_type::<CharacterBone>()
             .register_type::<BoneDofs>()
             .register_type::<BonePlacement>()
             .register_type::<IkChains>()
             .register_type::<IkChainStatus>()
-            .register_type::<Obstacle>()
+            .register_type::<IkObstacle>()
             .register_type::<MotionPlayer>()
             .register_type::<IkRig>()
             .configure_sets(

@@ -38,7 +38,7 @@ use std::sync::Arc;
 /// so in [`IkChainStatus`](super::IkChainStatus), and the others solve.
 #[derive(Component, Reflect, Debug, Clone, Default)]
 #[reflect(Component, Default)]
-#[require(Transform, CharacterPose, super::CharacterWorld, IkChains, IkChainStatus)]
+#[require(Transform, CharacterPose, super::BonePlacements, IkChains, IkChainStatus)]
 pub struct IkRig {
     /// Joints in the built rig (0 until it is built; an output).
     pub joint_count: usize,

@@ -5,7 +5,7 @@
 use super::assets::{MotionAsset, SkeletonAsset};
 use super::components::*;
 use super::rig::RigJoints;
-use crate::kinematics::ik::{Chain, IkError, IkSolver, IkStatus, Obstacle as CoreObstacle, Target};
+use crate::kinematics::ik::{Chain, IkError, IkSolver, IkStatus, Obstacle, Target};
 use crate::kinematics::{BoneWorld, Skeleton, TrigCache, forward_kinematics_cached};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
@@ -53,13 +53,7 @@ pub(crate) fn spawn_characters(
                 let parent = b.parent.map_or(entity, |p| bones[p]);
                 commands.entity(bones[i]).insert((
                     Name::new(b.name.clone()),
-                    Bone {
-                        character: Some(entity),
-                        index: i,
-                        name: b.name.clone(),
-                        dofs: b.dofs.iter().map(|c| c.name().to_string()).collect(),
-                        limits: b.limits.iter().map(|l| (l.min, l.max)).collect(),
-                    },
+                    CharacterBone { character: Some(entity), index: i },
                     BoneDofs { values: pose.values[b.dof_offset..b.dof_offset + b.dofs.len()].to_vec() },
                     ChildOf(parent),
                 ));
@@ -72,7 +66,7 @@ pub(crate) fn spawn_characters(
 /// Copies inspector edits of [`BoneDofs`] into the character's pose (`sync_bones` writes
 /// them without change detection, so a pose the user sets is not undone by last frame's).
 pub(crate) fn apply_bone_edits(
-    bones: Query<(&Bone, &BoneDofs), Changed<BoneDofs>>,
+    bones: Query<(&CharacterBone, &BoneDofs), Changed<BoneDofs>>,
     mut characters: Query<(&mut CharacterPose, &SpawnedSkeleton)>,
 ) {
     for (bone, dofs) in &bones {
@@ -106,7 +100,7 @@ pub(crate) fn play_motions(
             player.time = 0.0;
         }
         if player.playing && player.speed.is_finite() {
-            let speed = player.speed;
+            let speed = f64::from(player.speed);
             player.time += dt * speed;
             if !player.looping {
                 // (`max`/`min`, not `clamp`: no panic on a motion without a valid duration.)
@@ -160,7 +154,7 @@ pub(crate) fn reset_to_animation(mut poses: Query<(&mut CharacterPose, &SpawnedS
 #[derive(Default)]
 pub(crate) struct SolveScratch {
     solver: IkSolver,
-    obstacles: Vec<CoreObstacle>,
+    obstacles: Vec<Obstacle>,
     /// Stability changes found this frame, fired after the parallel loop.
     events: Vec<ChainStabilityChanged>,
     /// This character's outcomes, one per chain, before they are published.
@@ -206,8 +200,8 @@ pub(crate) fn solve_chains(
     )>,
     // This frame's transforms (propagation runs after these sets), from `Transform`s and parents.
     transforms: TransformHelper,
-    obstacles: Query<(Entity, &Obstacle)>,
-    mut world_obstacles: Local<Vec<CoreObstacle>>,
+    obstacles: Query<(Entity, &IkObstacle)>,
+    mut world_obstacles: Local<Vec<Obstacle>>,
     mut invalid_obstacles: Local<Vec<Entity>>,
     mut scratch: Local<Parallel<SolveScratch>>,
     library: Local<ChainLibrary>,
@@ -271,7 +265,7 @@ pub(crate) fn solve_chains(
             for o in world_obstacles {
                 let c = to_local.transform_point3(o.center.as_vec3()).as_dvec3();
                 let shape = o.shape.scaled(DVec3::splat(k));
-                s.obstacles.push(CoreObstacle { shape, center: c, rotation: inv_rot * o.rotation });
+                s.obstacles.push(Obstacle { shape, center: c, rotation: inv_rot * o.rotation });
             }
             let skeleton = &spawned.skeleton;
             cache.entries.resize_with(chains.0.len(), CachedChain::default);
@@ -296,7 +290,7 @@ pub(crate) fn solve_chains(
                     // Each new problem is logged once (a broken obstacle once for all).
                     let logged = |p: &IkError| matches!(p, IkError::ObstacleLeftOut(_));
                     if let Some(why) = problem.as_ref().filter(|p| problem != entry.problem && !logged(p)) {
-                        warn!("IK chain `{}` → `{}`: {why}", spec.start, spec.end);
+                        warn!("IK chain {}: {why}", spec.ends);
                     }
                     entry.problem = problem;
                     status
@@ -398,12 +392,15 @@ fn publish(entity: Entity, statuses: &mut Mut<IkChainStatus>, entries: &mut [Cac
 
 /// The chain's start and end bone names: its own, or those of its joint entities on a rig.
 fn bone_names<'a>(spec: &'a IkChain, rig: Option<&'a RigJoints>) -> Result<(&'a str, &'a str), IkError> {
-    let Some(joints) = spec.joints else { return Ok((&spec.start, &spec.end)) };
+    let (start, end) = match &spec.ends {
+        ChainEnds::Named { start, end } => return Ok((start, end)),
+        ChainEnds::Joints { start, end } => (*start, *end),
+    };
     let name = |e: Entity| {
         rig.and_then(|r| r.name_of(e))
             .ok_or_else(|| IkError::UnknownBone(format!("entity {e} (not a joint of this rig)")))
     };
-    Ok((name(joints[0])?, name(joints[1])?))
+    Ok((name(start)?, name(end)?))
 }
 
 /// Solves one chain over the pose, or says why it cannot.
@@ -444,7 +441,7 @@ fn solve_one(
         if entry.stiffened.as_ref().is_none_or(|(s, _)| *s != spec.stiffness) {
             let mut chain = (**shared).clone();
             for s in &spec.stiffness {
-                chain = chain.with_stiffness(skeleton, &s.bone, s.stiffness)?;
+                chain = chain.with_stiffness(skeleton, &s.bone, f64::from(s.stiffness))?;
             }
             entry.stiffened = Some((spec.stiffness.clone(), Arc::new(chain)));
             entry.tracker.reset();
@@ -459,8 +456,9 @@ fn solve_one(
         }));
     };
     let target = Target { position, orientation, weight: 1.0 };
-    let obstacles: &[CoreObstacle] = if spec.avoid_obstacles { &s.obstacles } else { &[] };
-    let weight = if spec.weight.is_nan() { spec.weight } else { spec.weight.clamp(0.0, 1.0) };
+    let obstacles: &[Obstacle] = if spec.avoid_obstacles { &s.obstacles } else { &[] };
+    let blend = f64::from(spec.blend);
+    let weight = if blend.is_nan() { blend } else { blend.clamp(0.0, 1.0) };
     entry.tracker.solve(&mut s.solver, skeleton, chain, &target, &mut pose.values, obstacles, &spec.settings, weight)
 }
 
@@ -479,7 +477,7 @@ impl Default for ForwardScratch {
 
 /// Forward kinematics of every character's final pose, in parallel.
 pub(crate) fn forward_characters(
-    mut characters: Query<(&CharacterPose, &mut CharacterWorld, &SpawnedSkeleton, Option<&ChainCache>)>,
+    mut characters: Query<(&CharacterPose, &mut BonePlacements, &SpawnedSkeleton, Option<&ChainCache>)>,
     scratch: Local<Parallel<ForwardScratch>>,
 ) {
     characters.par_iter_mut().for_each(|(pose, mut world, spawned, chains)| {
@@ -512,14 +510,14 @@ pub(crate) fn forward_characters(
 
 /// Writes each bone's `Transform` (relative to its parent bone), dofs and placement.
 pub(crate) fn sync_bones(
-    mut bones: Query<(&Bone, &mut Transform, &mut BoneDofs, &mut BonePlacement)>,
-    characters: Query<(&CharacterPose, &CharacterWorld, &SpawnedSkeleton)>,
+    mut bones: Query<(&CharacterBone, &mut Transform, &mut BoneDofs, &mut BonePlacement)>,
+    characters: Query<(&CharacterPose, &BonePlacements, &SpawnedSkeleton)>,
 ) {
     bones.par_iter_mut().for_each(|(bone, mut transform, mut dofs, mut placement)| {
         let Some(Ok((pose, world, spawned))) = bone.character.map(|c| characters.get(c)) else { return };
         let i = bone.index;
         let Some(b) = spawned.skeleton.bones().get(i) else { return };
-        // (`CharacterWorld` is public: an edit may leave its lists of other lengths.)
+        // (`BonePlacements` is public: an edit may leave its lists of other lengths.)
         let placed = |k: usize| Some((*world.starts.get(k)?, *world.ends.get(k)?, *world.rotations.get(k)?));
         let Some((start, end, rotation)) = placed(i) else { return };
         let (local_t, local_r) = match b.parent {

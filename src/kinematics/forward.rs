@@ -241,7 +241,7 @@ impl Turns {
 pub struct TrigCache {
     entries: Vec<(u64, f64, f64)>,
     /// Computes with `sin_cos_near` (within 2 ulps) instead of `f64::sin_cos`: for passes
-    /// whose output is `f32` (the ECS's `CharacterWorld`).
+    /// whose output is `f32` (the ECS's `BonePlacements`).
     near: bool,
 }
 

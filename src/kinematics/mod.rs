@@ -11,7 +11,7 @@ mod skeleton;
 pub use channel::{AxisOrder, Channel};
 pub use cone::{ConeLimit, euler_zyx_near};
 pub use forward::{BoneWorld, TrigCache, forward_kinematics, forward_kinematics_cached};
-pub use pose::{Motion, Pose};
+pub use pose::Motion;
 pub use rotation::{axis_rotation, euler, euler_angles};
 pub use skeleton::{
     Bone, BoneSpec, COORDINATE_LIMIT, Limit, LoadOptions, Skeleton, SkeletonBuilder, SkeletonError, UNIFORM_SCALE_TOLERANCE,

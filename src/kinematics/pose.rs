@@ -1,23 +1,10 @@
-//! Poses (one frame of dof values) and motions (many frames).
+//! Motions: frames of dof values (a pose is one frame, a `[f64]` in the skeleton's dof
+//! order: radians for rotations, scaled units for translations).
 
 use super::channel::AxisOrder;
 use super::rotation::{euler, euler_angles};
 use super::skeleton::Skeleton;
 use glam::DQuat;
-
-/// One frame of dof values: radians for rotations, scaled units for translations.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct Pose {
-    /// Values in the skeleton's dof order.
-    pub values: Vec<f64>,
-}
-
-impl Pose {
-    /// The all-zero pose of `skeleton`.
-    pub fn rest(skeleton: &Skeleton) -> Self {
-        Self { values: vec![0.0; skeleton.dof_count()] }
-    }
-}
 
 /// A motion: frames of dof values, flat and frame-major, in model units.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,11 +37,6 @@ impl Motion {
     /// Values of frame index `f`, if the motion has it.
     pub fn get(&self, f: usize) -> Option<&[f64]> {
         (f < self.frame_count()).then(|| &self.values[f * self.dofs_per_frame..(f + 1) * self.dofs_per_frame])
-    }
-
-    /// Frame index `f` as a pose.
-    pub fn pose(&self, f: usize) -> Pose {
-        Pose { values: self.frame(f).to_vec() }
     }
 
     /// Duration in seconds (the time of the last frame).

@@ -1,9 +1,9 @@
 //! Gizmos and bone meshes for seeing what the solver does (feature `render`).
 
 use crate::ecs::{
-    AcclaimIkSystems, Bone, ChainCache, CharacterWorld, IkChainStatus, IkChains, Obstacle, SpawnedSkeleton,
+    AcclaimIkSystems, CharacterBone, ChainCache, BonePlacements, IkChainStatus, IkChains, IkObstacle, SpawnedSkeleton,
 };
-use crate::kinematics::ik::{Obstacle as CoreObstacle, Shape};
+use crate::kinematics::ik::{Obstacle, Shape};
 use bevy::prelude::*;
 
 /// What the debug gizmos show.
@@ -59,7 +59,7 @@ fn spawn_bone_meshes(
     mut commands: Commands,
     mut meshes: ResMut<Assets<Mesh>>,
     characters: Query<(&BoneMeshes, &SpawnedSkeleton)>,
-    bones: Query<&Bone, Without<HasBoneMesh>>,
+    bones: Query<&CharacterBone, Without<HasBoneMesh>>,
 ) {
     for (visual, spawned) in &characters {
         for (i, &entity) in spawned.bones.iter().enumerate() {
@@ -98,11 +98,11 @@ fn spawn_bone_meshes(
 fn draw_gizmos(
     settings: Res<DebugGizmos>,
     mut gizmos: Gizmos,
-    characters: Query<(&GlobalTransform, &CharacterWorld, &IkChains, &IkChainStatus, &ChainCache)>,
+    characters: Query<(&GlobalTransform, &BonePlacements, &IkChains, &IkChainStatus, &ChainCache)>,
     targets: Query<&GlobalTransform>,
-    obstacles: Query<(&Obstacle, &GlobalTransform)>,
+    obstacles: Query<(&IkObstacle, &GlobalTransform)>,
 ) {
-    let world_obstacles: Vec<CoreObstacle> =
+    let world_obstacles: Vec<Obstacle> =
         obstacles.iter().filter(|(o, _)| o.enabled).map(|(o, gt)| o.to_world(gt)).collect();
     if settings.obstacles {
         for o in &world_obstacles {

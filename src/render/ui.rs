@@ -1,11 +1,11 @@
 //! The egui control panel and the world inspector (features `render`, `inspector`).
 
 use crate::ecs::{
-    AcclaimCharacter, AcclaimIkSystems, ChainCache, CharacterPose, IkChainStatus, IkChains, MotionPlayer, Obstacle,
+    AcclaimCharacter, AcclaimIkSystems, ChainCache, CharacterPose, IkChainStatus, IkChains, IkObstacle, MotionPlayer, ObstacleShape,
     SpawnedSkeleton,
 };
-use crate::kinematics::ik::{IkMethod, Shape};
-use bevy::math::DVec3;
+use crate::ecs::ChainEnds;
+use crate::kinematics::ik::IkMethod;
 use bevy::prelude::*;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 
@@ -18,8 +18,8 @@ pub struct ControlPanel {
     pub chain: usize,
     /// The obstacle entity the panel edits.
     pub obstacle: Option<Entity>,
-    /// Show the blend-weight slider.
-    pub show_weight: bool,
+    /// Show the blend slider.
+    pub show_blend: bool,
     /// Show the smallest obstacle clearance.
     pub show_clearance: bool,
     /// The pose "Reset skeleton" restores (taken when the character spawns).
@@ -91,7 +91,7 @@ fn control_panel(
         Option<&mut MotionPlayer>,
     )>,
     mut transforms: Query<&mut Transform>,
-    mut obstacles: Query<&mut Obstacle>,
+    mut obstacles: Query<&mut IkObstacle>,
     open: Res<InspectorOpen>,
     (loading, assets): (Query<&AcclaimCharacter>, Res<AssetServer>),
 ) -> Result {
@@ -157,12 +157,15 @@ fn control_panel(
                     t.translation = p;
                 }
             }
-            for (label, value) in [("start", &mut chain.start), ("end", &mut chain.end)] {
-                egui::ComboBox::from_label(label).selected_text(value.as_str()).show_ui(ui, |ui| {
-                    for n in &names {
-                        ui.selectable_value(value, n.clone(), n);
-                    }
-                });
+            // (A chain of joint entities is edited in the inspector.)
+            if let ChainEnds::Named { start, end } = &mut chain.ends {
+                for (label, value) in [("start", start), ("end", end)] {
+                    egui::ComboBox::from_label(label).selected_text(value.as_str()).show_ui(ui, |ui| {
+                        for n in &names {
+                            ui.selectable_value(value, n.clone(), n);
+                        }
+                    });
+                }
             }
             let settings = &mut chain.settings;
             let method = settings.method;
@@ -212,8 +215,8 @@ fn control_panel(
             }
             ui.checkbox(&mut chain.avoid_obstacles, "avoid obstacles");
             ui.checkbox(&mut chain.enabled, "IK enabled");
-            if panel.show_weight {
-                ui.add(egui::Slider::new(&mut chain.weight, 0.0..=1.0).text("IK weight (0 = animation)"));
+            if panel.show_blend {
+                ui.add(egui::Slider::new(&mut chain.blend, 0.0..=1.0).text("IK blend (0 = animation)"));
             }
             if chains.0[panel.chain] != *chain {
                 chains.0[panel.chain] = chain.clone();
@@ -237,9 +240,9 @@ fn control_panel(
                     egui::ComboBox::from_label("shape").selected_text(shape_name(&current)).show_ui(ui, |ui| {
                         let size = shape_size(&current);
                         for s in [
-                            Shape::Sphere { radius: size },
-                            Shape::Cuboid { half_extents: DVec3::splat(size) },
-                            Shape::Capsule { half_length: size, radius: size * 0.5 },
+                            ObstacleShape::Sphere { radius: size },
+                            ObstacleShape::Cuboid { half_extents: Vec3::splat(size) },
+                            ObstacleShape::Capsule { half_length: size, radius: size * 0.5 },
                         ] {
                             if ui.selectable_label(shape_name(&current) == shape_name(&s), shape_name(&s)).clicked() {
                                 o.shape = s;
@@ -249,9 +252,9 @@ fn control_panel(
                     let mut size = shape_size(&o.shape);
                     if ui.add(egui::Slider::new(&mut size, 0.01..=2.0).text("size")).changed() {
                         o.shape = match o.shape {
-                            Shape::Sphere { .. } => Shape::Sphere { radius: size },
-                            Shape::Cuboid { .. } => Shape::Cuboid { half_extents: DVec3::splat(size) },
-                            Shape::Capsule { .. } => Shape::Capsule { half_length: size, radius: size * 0.5 },
+                            ObstacleShape::Sphere { .. } => ObstacleShape::Sphere { radius: size },
+                            ObstacleShape::Cuboid { .. } => ObstacleShape::Cuboid { half_extents: Vec3::splat(size) },
+                            ObstacleShape::Capsule { .. } => ObstacleShape::Capsule { half_length: size, radius: size * 0.5 },
                         };
                     }
                 }
@@ -276,18 +279,18 @@ fn method_label(m: &IkMethod) -> &'static str {
     }
 }
 
-fn shape_name(s: &Shape) -> &'static str {
+fn shape_name(s: &ObstacleShape) -> &'static str {
     match s {
-        Shape::Sphere { .. } => "sphere",
-        Shape::Cuboid { .. } => "box",
-        Shape::Capsule { .. } => "capsule",
+        ObstacleShape::Sphere { .. } => "sphere",
+        ObstacleShape::Cuboid { .. } => "box",
+        ObstacleShape::Capsule { .. } => "capsule",
     }
 }
 
-fn shape_size(s: &Shape) -> f64 {
+fn shape_size(s: &ObstacleShape) -> f32 {
     match *s {
-        Shape::Sphere { radius } => radius,
-        Shape::Cuboid { half_extents } => half_extents.max_element(),
-        Shape::Capsule { half_length, .. } => half_length,
+        ObstacleShape::Sphere { radius } => radius,
+        ObstacleShape::Cuboid { half_extents } => half_extents.max_element(),
+        ObstacleShape::Capsule { half_length, .. } => half_length,
     }
 }

@@ -253,7 +253,7 @@ fn ik_layers_over_an_animation_clip() {
         .insert((IkRig::default(), IkChains(vec![IkChain::new("shoulder", "hand", target)])));
     app.world_mut()
         .entity_mut(weightless)
-        .insert((IkRig::default(), IkChains(vec![IkChain::new("shoulder", "hand", target).with_weight(0.0)])));
+        .insert((IkRig::default(), IkChains(vec![IkChain::new("shoulder", "hand", target).with_blend(0.0)])));
     let mut hips_moved = 0.0f32;
     for frame in 0..150 {
         app.update();
@@ -284,12 +284,11 @@ fn rig_chains_steer_round_obstacles_and_report_stability() {
     // A sphere on the wrist's path: the chain bends round it, or says it cannot.
     let wrist = app.world().get::<GlobalTransform>(joints[index("wrist")]).unwrap().translation();
     let elbow = app.world().get::<GlobalTransform>(joints[index("elbow")]).unwrap().translation();
-    let shape = bevy_acclaim_ik::kinematics::ik::Shape::Sphere { radius: 0.02 };
     // Placed while the chain is off (the arm back at its animated pose), so the solve that
     // follows starts outside it and must bend round it to where the arm was.
     app.world_mut().get_mut::<IkChains>(rig).unwrap().0[0].enabled = false;
     app.update();
-    app.world_mut().spawn((Obstacle::new(shape), Transform::from_translation((wrist + elbow) / 2.0)));
+    app.world_mut().spawn((IkObstacle::sphere(0.02), Transform::from_translation((wrist + elbow) / 2.0)));
     app.world_mut().get_mut::<IkChains>(rig).unwrap().0[0].enabled = true;
     for _ in 0..5 {
         app.update();
@@ -390,7 +389,7 @@ fn a_half_weight_on_a_still_rig_stays_half_way() {
     let start = hand(&app, &joints).distance(goal);
     // (Without the pull, whose polish would move the solved pose over many frames.)
     let settings = bevy_acclaim_ik::kinematics::ik::IkSettings { pull: 0.0, ..default() };
-    let chain = IkChain::new("shoulder", "hand", target).with_weight(0.5).with_settings(settings);
+    let chain = IkChain::new("shoulder", "hand", target).with_blend(0.5).with_settings(settings);
     app.world_mut().entity_mut(rig).insert((IkRig::default(), IkChains(vec![chain])));
     app.update();
     let half_way = hand(&app, &joints).distance(goal);
@@ -443,7 +442,7 @@ fn under_a_clip_of_some_joints_the_others_keep_their_animated_pose() {
     let (off, off_joints) = animated(&mut app, "b");
     let (_, plain_joints) = animated(&mut app, "c");
     let chain = IkChain::new("shoulder", "hand", target);
-    app.world_mut().entity_mut(half).insert((IkRig::default(), IkChains(vec![chain.clone().with_weight(0.5)])));
+    app.world_mut().entity_mut(half).insert((IkRig::default(), IkChains(vec![chain.clone().with_blend(0.5)])));
     app.world_mut().entity_mut(off).insert((IkRig::default(), IkChains(vec![chain])));
     let t = |app: &App, joints: &[Entity], name: &str| *app.world().get::<Transform>(joints[index(name)]).unwrap();
     for frame in 0..200 {

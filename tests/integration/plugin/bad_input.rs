@@ -16,7 +16,7 @@ fn nan_target_is_invalid_and_never_reaches_a_transform() {
     let pose = app.world().get::<CharacterPose>(character).unwrap();
     assert!(pose.values.iter().all(|v| v.is_finite()));
     // Unknown bone names are invalid too, not a panic.
-    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].end = "tail".into();
+    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].ends = ChainEnds::named("lowerback", "tail");
     app.update();
     assert_eq!(chain_status(&app, character).reason, StopReason::InvalidInput);
 }
@@ -35,7 +35,7 @@ fn despawning_targets_and_characters_mid_run() {
     app.update();
     app.update();
     let world = app.world_mut();
-    assert_eq!(world.query::<&Bone>().iter(world).count(), 0, "bones go with their character");
+    assert_eq!(world.query::<&CharacterBone>().iter(world).count(), 0, "bones go with their character");
 }
 
 #[test]
@@ -140,23 +140,23 @@ fn a_bad_frame_rate_fails_the_load_and_an_empty_motion_plays_nothing() {
 #[test]
 fn a_nan_weight_is_invalid_and_a_broken_obstacle_is_left_out() {
     let (mut app, character, _, _) = reaching(|c| c);
-    let broken = app.world_mut().spawn((Obstacle::new(Shape::Sphere { radius: f64::NAN }), Transform::default())).id();
+    let broken = app.world_mut().spawn((IkObstacle::sphere(f32::NAN), Transform::default())).id();
     run_until(&mut app, |a| chain_status(a, character).converged);
     // The chain solved without it, and its status names it.
     let problem = |a: &App| a.world().get::<IkChainStatus>(character).unwrap().problems[0].clone();
     let named = format!("{broken}");
     assert!(matches!(problem(&app), Some(IkError::ObstacleLeftOut(why)) if why.contains(&named)), "{:?}", problem(&app));
-    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].weight = f64::NAN;
+    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].blend = f32::NAN;
     app.update();
     assert_eq!(chain_status(&app, character).reason, StopReason::InvalidInput);
-    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].weight = 1.0;
+    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].blend = 1.0;
     app.update();
     assert!(chain_status(&app, character).converged);
 }
 
 #[test]
 fn a_refused_chain_says_why() {
-    let (mut app, character, _, _) = reaching(|c| IkChain { end: "rfinger".into(), ..c });
+    let (mut app, character, _, _) = reaching(|c| IkChain { ends: ChainEnds::named("lowerback", "rfinger"), ..c });
     for _ in 0..3 {
         app.update();
     }
@@ -164,7 +164,7 @@ fn a_refused_chain_says_why() {
     assert_eq!(problem(&app), Some(IkError::UnknownBone("rfinger".into())));
     assert_eq!(chain_status(&app, character).reason, StopReason::InvalidInput);
     // Fixed: the problem goes, the chain reaches.
-    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].end = "rfingers".into();
+    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].ends = ChainEnds::named("lowerback", "rfingers");
     run_until(&mut app, |a| chain_status(a, character).converged);
     assert_eq!(problem(&app), None);
 }
@@ -208,9 +208,9 @@ fn settings_out_of_range_are_a_problem_not_a_burnt_frame() {
     assert!(chain_status(&app, character).converged);
 }
 
-/// Cuts every list of `CharacterWorld` to `len`s, between the forward pass and the sync.
-fn cut_world(lens: [usize; 3]) -> impl FnMut(Query<&mut CharacterWorld>) {
-    move |mut worlds: Query<&mut CharacterWorld>| {
+/// Cuts every list of `BonePlacements` to `len`s, between the forward pass and the sync.
+fn cut_world(lens: [usize; 3]) -> impl FnMut(Query<&mut BonePlacements>) {
+    move |mut worlds: Query<&mut BonePlacements>| {
         for mut w in &mut worlds {
             w.starts.truncate(lens[0]);
             w.ends.truncate(lens[1]);

@@ -6,7 +6,7 @@ use bevy::prelude::*;
 use bevy::time::TimeUpdateStrategy;
 use bevy_acclaim_ik::AcclaimIkPlugin;
 use bevy_acclaim_ik::ecs::*;
-use bevy_acclaim_ik::kinematics::ik::{IkError, IkSettings, IkStatus, Shape, StopReason};
+use bevy_acclaim_ik::kinematics::ik::{IkError, IkSettings, IkStatus, StopReason};
 use bevy_acclaim_ik::kinematics::{BoneWorld, Skeleton, forward_kinematics};
 use std::time::Duration;
 
@@ -80,7 +80,7 @@ fn chain_status(app: &App, character: Entity) -> IkStatus {
 
 fn all_bone_transforms_finite(app: &mut App) -> bool {
     let world = app.world_mut();
-    let mut q = world.query_filtered::<(&Transform, &GlobalTransform), With<Bone>>();
+    let mut q = world.query_filtered::<(&Transform, &GlobalTransform), With<CharacterBone>>();
     q.iter(world).all(|(t, g)| t.translation.is_finite() && t.rotation.is_finite() && g.translation().is_finite())
 }
 
@@ -118,7 +118,7 @@ fn converged_reach() -> (App, Entity, std::sync::Arc<Skeleton>, Vec3) {
 }
 
 /// A direction from the right elbow square to the forearm and away from the chest.
-fn away_from_body(w: &CharacterWorld, skeleton: &Skeleton) -> Vec3 {
+fn away_from_body(w: &BonePlacements, skeleton: &Skeleton) -> Vec3 {
     let (upper, fore) = (skeleton.bone_index("rhumerus").unwrap(), skeleton.bone_index("rradius").unwrap());
     let out = w.ends[upper] - w.ends[skeleton.bone_index("thorax").unwrap()];
     let along = (w.ends[fore] - w.starts[fore]).normalize();

@@ -43,7 +43,7 @@ fn weight_zero_leaves_the_animation_alone() {
     run_until(&mut app, |a| a.world().resource::<Assets<MotionAsset>>().get(&motion).is_some());
     let target = app.world_mut().spawn(Transform::from_xyz(-0.3, 1.2, 0.4)).id();
     let mut chain = IkChain::new("lowerback", "rfingers", target);
-    chain.weight = 0.0;
+    chain.blend = 0.0;
     app.world_mut().entity_mut(character).insert((MotionPlayer::new(motion), IkChains(vec![chain])));
     for _ in 0..4 {
         app.update();
@@ -52,7 +52,7 @@ fn weight_zero_leaves_the_animation_alone() {
     assert_eq!(pose.values, pose.animated);
     assert_ne!(chain_status(&app, character).reason, StopReason::NotSolved);
     // Weight 1 moves the chain.
-    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].weight = 1.0;
+    app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].blend = 1.0;
     app.update();
     let pose = app.world().get::<CharacterPose>(character).unwrap();
     assert_ne!(pose.values, pose.animated);
@@ -179,12 +179,12 @@ fn a_reloaded_motion_replaces_the_frames() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// `CharacterWorld` as the whole forward pass of the final pose gives it, to `f32`
+/// `BonePlacements` as the whole forward pass of the final pose gives it, to `f32`
 /// rounding (the pass takes sines within 2 ulps; a stale bone is off by far more).
 fn world_is_fk_of_pose(app: &App, character: Entity, skeleton: &Skeleton) -> bool {
     let mut fk: Vec<BoneWorld> = Vec::new();
     forward_kinematics(skeleton, &app.world().get::<CharacterPose>(character).unwrap().values, &mut fk);
-    let w = app.world().get::<CharacterWorld>(character).unwrap();
+    let w = app.world().get::<BonePlacements>(character).unwrap();
     fk.iter().enumerate().all(|(i, b)| {
         let q = bevy::math::DQuat::from_mat3(&b.rotation).as_quat();
         w.starts[i].abs_diff_eq(b.start.as_vec3(), 1e-6)
@@ -212,16 +212,16 @@ fn character_world_is_the_forward_pass_of_the_pose() {
     app.world_mut().entity_mut(character).insert(MotionPlayer::new(motion.clone()));
     run_until(&mut app, |a| a.world().resource::<Assets<MotionAsset>>().get(&motion).is_some());
     let left_foot = skeleton.bone_index("lfoot").unwrap();
-    let foot = app.world().get::<CharacterWorld>(character).unwrap().ends[left_foot];
+    let foot = app.world().get::<BonePlacements>(character).unwrap().ends[left_foot];
     for f in 0..6 {
         app.update();
         assert!(world_is_fk_of_pose(&app, character, &skeleton), "walk frame {f}");
     }
-    assert_ne!(app.world().get::<CharacterWorld>(character).unwrap().ends[left_foot], foot, "the legs walk");
-    // An edit of `CharacterWorld` from elsewhere lasts a frame: the next pass writes over it.
+    assert_ne!(app.world().get::<BonePlacements>(character).unwrap().ends[left_foot], foot, "the legs walk");
+    // An edit of `BonePlacements` from elsewhere lasts a frame: the next pass writes over it.
     app.world_mut().get_mut::<MotionPlayer>(character).unwrap().speed = 0.0;
     app.update();
-    app.world_mut().get_mut::<CharacterWorld>(character).unwrap().ends[left_foot] = Vec3::splat(9.0);
+    app.world_mut().get_mut::<BonePlacements>(character).unwrap().ends[left_foot] = Vec3::splat(9.0);
     app.update();
     assert!(world_is_fk_of_pose(&app, character, &skeleton), "after an edit");
 }
@@ -258,7 +258,7 @@ fn a_mixed_crowd_has_each_pose_placed() {
         // (A player for all, so that all share one table in spawn order: the walk does not
         // fit the other skeleton, which keeps the pose set here.)
         let mut player = MotionPlayer::new(walk.clone());
-        player.speed = 0.5 + 0.25 * k as f64;
+        player.speed = 0.5 + 0.25 * k as f32;
         app.world_mut().entity_mut(c).insert(player);
         if skeleton_of(&app, c).uid() == arm_skeleton.uid() {
             let values: Vec<f64> = (0..arm_skeleton.dof_count()).map(|d| 0.1 * (k + d) as f64).collect();

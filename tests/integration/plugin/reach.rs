@@ -46,7 +46,7 @@ fn obstacle_entity_is_not_entered() {
     let mid = hand.lerp(goal, 0.5);
     let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
     let obstacle =
-        app.world_mut().spawn((Obstacle::new(Shape::Sphere { radius: 0.06 }), Transform::from_translation(mid))).id();
+        app.world_mut().spawn((IkObstacle::sphere(0.06), Transform::from_translation(mid))).id();
     app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
     for _ in 0..5 {
         app.update();
@@ -78,7 +78,7 @@ fn a_target_moved_in_update_is_reached_the_same_frame() {
     let goal2 = goal + Vec3::new(0.03, -0.03, 0.02);
     move_in_update(&mut app, target, goal2);
     app.update();
-    let hand = app.world().get::<CharacterWorld>(character).unwrap().ends[skeleton.bone_index("rfingers").unwrap()];
+    let hand = app.world().get::<BonePlacements>(character).unwrap().ends[skeleton.bone_index("rfingers").unwrap()];
     assert!((hand - goal2).length() <= 2e-3, "hand at {hand}, the target moved to {goal2} this frame");
 }
 
@@ -89,9 +89,9 @@ fn a_character_moved_with_its_goal_sees_the_obstacles_move() {
     run_until(&mut app, |a| chain_status(a, character).converged);
     // An obstacle 2 m to the side of the elbow: far from everything, then on the elbow once
     // the character and its goal move 2 m towards it.
-    let elbow = app.world().get::<CharacterWorld>(character).unwrap().ends[skeleton.bone_index("rhumerus").unwrap()];
+    let elbow = app.world().get::<BonePlacements>(character).unwrap().ends[skeleton.bone_index("rhumerus").unwrap()];
     let shift = Vec3::new(2.0, 0.0, 0.0);
-    app.world_mut().spawn((Obstacle::new(Shape::Sphere { radius: 0.03 }), Transform::from_translation(elbow + shift)));
+    app.world_mut().spawn((IkObstacle::sphere(0.03), Transform::from_translation(elbow + shift)));
     app.update();
     app.update();
     let far = chain_status(&app, character);
@@ -122,7 +122,7 @@ fn a_rotated_and_scaled_character_reaches_in_world_space() {
     // In the character's space the hand is on the goal; in the world, its bone entity is where
     // the character's transform puts it.
     let hand_index = skeleton.bone_index("rfingers").unwrap();
-    let hand = app.world().get::<CharacterWorld>(character).unwrap().ends[hand_index];
+    let hand = app.world().get::<BonePlacements>(character).unwrap().ends[hand_index];
     assert!((hand - local_goal).length() <= 2e-3, "hand {hand}, goal {local_goal}");
     let bone = app.world().get::<SpawnedSkeleton>(character).unwrap().bones[hand_index];
     let start = app.world().get::<BonePlacement>(bone).unwrap().start;
@@ -142,7 +142,7 @@ fn match_rotation_turns_the_hand_to_the_target() {
     app.world_mut().entity_mut(character).insert(IkChains(vec![chain]));
     run_until(&mut app, |a| chain_status(a, character).converged);
     app.update();
-    let w = app.world().get::<CharacterWorld>(character).unwrap();
+    let w = app.world().get::<BonePlacements>(character).unwrap();
     let hand = skeleton.bone_index("rfingers").unwrap();
     assert!((w.ends[hand] - goal).length() <= 2e-3);
     assert!(w.rotations[hand].angle_between(rotation) <= 2e-3, "{}", w.rotations[hand].angle_between(rotation));
@@ -166,7 +166,7 @@ fn several_chains_on_one_character_and_one_through_the_common_ancestor() {
     };
     run_until(&mut app, both);
     app.update();
-    let w = app.world().get::<CharacterWorld>(character).unwrap();
+    let w = app.world().get::<BonePlacements>(character).unwrap();
     assert!((w.ends[skeleton.bone_index("rfingers").unwrap()] - arm_goal).length() <= 2e-3);
     assert!((w.ends[skeleton.bone_index("ltoes").unwrap()] - leg_goal).length() <= 2e-3);
 
@@ -181,7 +181,7 @@ fn several_chains_on_one_character_and_one_through_the_common_ancestor() {
     app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lfingers", "rfingers", target)]));
     run_until(&mut app, |a| chain_status(a, character).converged);
     app.update();
-    let w = app.world().get::<CharacterWorld>(character).unwrap();
+    let w = app.world().get::<BonePlacements>(character).unwrap();
     assert!((w.ends[skeleton.bone_index("rfingers").unwrap()] - goal).length() <= 2e-3);
     assert!((w.ends[left] - held).length() <= 1e-4, "the held hand moved to {}", w.ends[left]);
 }
@@ -197,7 +197,7 @@ fn a_locked_spine_stays_with_the_animation_and_a_bad_stiffness_says_so() {
         let r = bone.dof_offset..bone.dof_offset + bone.dofs.len();
         assert_eq!(pose.values[r.clone()], pose.animated[r], "{b} is locked");
     }
-    let hand = app.world().get::<CharacterWorld>(character).unwrap().ends[skeleton.bone_index("rfingers").unwrap()];
+    let hand = app.world().get::<BonePlacements>(character).unwrap().ends[skeleton.bone_index("rfingers").unwrap()];
     assert!((hand - goal).length() <= 2e-3, "the arm alone reaches: {hand} vs {goal}");
     app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].stiffness[0].stiffness = 1.5;
     app.update();
@@ -233,7 +233,7 @@ fn a_bvh_character_plays_its_motion_and_reaches() {
     assert!((m.frame_rate - 120.0).abs() < 1e-9, "the frame time sets the rate: {}", m.frame_rate);
     let skeleton = skeleton_of(&app, character);
     let hand =
-        app.world().get::<CharacterWorld>(character).unwrap().starts[skeleton.bone_index("rfingers_end").unwrap()];
+        app.world().get::<BonePlacements>(character).unwrap().starts[skeleton.bone_index("rfingers_end").unwrap()];
     assert!((hand - Vec3::new(-0.35, 0.45, 0.3)).length() <= 2e-3, "{hand}");
     let _ = std::fs::remove_dir_all(&dir);
 }

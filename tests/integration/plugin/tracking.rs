@@ -15,13 +15,13 @@ fn unchanged_goal_is_not_solved_again() {
     assert!(chain_status(&app, character).converged);
     assert_eq!(chain_status(&app, character).min_clearance, f64::INFINITY);
     // An obstacle appearing next to the arm triggers a new solve (which now sees it).
-    let w = app.world().get::<CharacterWorld>(character).unwrap();
+    let w = app.world().get::<BonePlacements>(character).unwrap();
     let upper = skeleton.bone_index("rhumerus").unwrap();
     let elbow = w.ends[upper];
     // Beside the elbow, off the plane of the upper arm and forearm.
     let side = away_from_body(w, &skeleton);
     app.world_mut()
-        .spawn((Obstacle::new(Shape::Sphere { radius: 0.03 }), Transform::from_translation(elbow + side * 0.035)));
+        .spawn((IkObstacle::sphere(0.03), Transform::from_translation(elbow + side * 0.035)));
     app.update();
     app.update();
     let status = chain_status(&app, character);
@@ -50,7 +50,7 @@ fn a_change_the_chain_reads_solves_again_and_one_it_does_not_keeps_the_answer() 
     app.world_mut().get_mut::<CharacterPose>(character).unwrap().animated[root.dof_offset + rx] = 0.2;
     app.update();
     app.update();
-    let end = app.world().get::<CharacterWorld>(character).unwrap().ends[hand];
+    let end = app.world().get::<BonePlacements>(character).unwrap().ends[hand];
     assert!((end - goal).length() <= 2e-3, "hand at {end}, goal {goal}");
     assert_ne!(chain_dofs(&app), before);
 }
@@ -107,10 +107,10 @@ fn the_status_changes_only_when_an_outcome_does() {
 fn a_chain_turned_back_on_solves_afresh() {
     let (mut app, character, skeleton, _) = converged_reach();
     // A far obstacle: the solves see obstacles from here on.
-    app.world_mut().spawn((Obstacle::new(Shape::Sphere { radius: 0.03 }), Transform::from_xyz(5.0, 5.0, 5.0)));
+    app.world_mut().spawn((IkObstacle::sphere(0.03), Transform::from_xyz(5.0, 5.0, 5.0)));
     run_until(&mut app, |a| chain_status(a, character).min_clearance.is_finite());
     run_until(&mut app, |a| chain_status(a, character).converged);
-    let w = app.world().get::<CharacterWorld>(character).unwrap().clone();
+    let w = app.world().get::<BonePlacements>(character).unwrap().clone();
     let upper = skeleton.bone_index("rhumerus").unwrap();
     let side = away_from_body(&w, &skeleton);
     // Off: pure animation, and not converged.
@@ -120,7 +120,7 @@ fn a_chain_turned_back_on_solves_afresh() {
     assert_eq!((off.reason, off.converged), (StopReason::NotSolved, false));
     // An obstacle appears next to the elbow while the chain is off, and stays.
     let at = w.ends[upper] + side * 0.035;
-    app.world_mut().spawn((Obstacle::new(Shape::Sphere { radius: 0.03 }), Transform::from_translation(at)));
+    app.world_mut().spawn((IkObstacle::sphere(0.03), Transform::from_translation(at)));
     app.update();
     app.update();
     app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].enabled = true;
