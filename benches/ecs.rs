@@ -27,7 +27,7 @@ fn frame(c: &mut Criterion) {
     for _ in 0..10_000 {
         app.update();
         let world = app.world_mut();
-        if world.query::<&SpawnedSkeleton>().iter(world).count() == n {
+        if world.query::<&bevy_acclaim_ik::ecs::SpawnedSkeleton>().iter(world).count() == n {
             break;
         }
         std::thread::sleep(Duration::from_millis(1));

@@ -4,9 +4,9 @@
 //! `../shared` when present (scale 0.2, `IK.amc` frame 0, lowerback → rfingers),
 //! else the mannequin (31 bones, 62 dofs, as a CMU subject) with targets from its walk.
 
-use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Target};
-use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
+use bevy_acclaim_ik::kinematics::{LoadOptions, Skeleton, forward_kinematics};
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::DVec3;
 use std::hint::black_box;
@@ -15,8 +15,8 @@ fn fk(c: &mut Criterion) {
     let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
     let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
     let options = LoadOptions::default();
-    let skeleton = Skeleton::from_asf(&asf, &options).unwrap();
-    let motion = Motion::from_amc(&amc, &skeleton, &options);
+    let skeleton = skeleton_from_asf(&asf, &options).unwrap();
+    let motion = motion_from_amc(&amc, &skeleton, &options);
     let mut world = Vec::new();
     let mut f = 0;
     c.bench_function("fk_mannequin_31_bones", |b| {
@@ -33,8 +33,8 @@ fn ik_setup() -> (Skeleton, Vec<f64>, Chain, Vec<Target>) {
         let options = LoadOptions { scale: 0.2, ..LoadOptions::default() };
         let asf = parse_asf(&std::fs::read(shared).unwrap()).unwrap();
         let amc = parse_amc(&std::fs::read("../shared/acclaim/framework/IK.amc").unwrap(), &asf).unwrap();
-        let skeleton = Skeleton::from_asf(&asf, &options).unwrap();
-        let pose = Motion::from_amc(&amc, &skeleton, &options).frame(0).to_vec();
+        let skeleton = skeleton_from_asf(&asf, &options).unwrap();
+        let pose = motion_from_amc(&amc, &skeleton, &options).frame(0).to_vec();
         let chain = Chain::from_names(&skeleton, "lowerback", "rfingers").unwrap();
         let csv = std::fs::read_to_string("../shared/reference/ik/targets.csv").unwrap();
         let targets = csv
@@ -50,8 +50,8 @@ fn ik_setup() -> (Skeleton, Vec<f64>, Chain, Vec<Target>) {
     let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
     let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
     let options = LoadOptions::default();
-    let skeleton = Skeleton::from_asf(&asf, &options).unwrap();
-    let motion = Motion::from_amc(&amc, &skeleton, &options);
+    let skeleton = skeleton_from_asf(&asf, &options).unwrap();
+    let motion = motion_from_amc(&amc, &skeleton, &options);
     let chain = Chain::from_names(&skeleton, "lowerback", "rfingers").unwrap();
     let mut world = Vec::new();
     let targets = (0..100)

@@ -12,10 +12,10 @@
 //! beyond the animation's own (the animation held to the dof's limits, and as written); `--verbose` prints `frame,converged,iterations,error,jump_deg`
 //! for every frame first.
 
-use bevy_acclaim_ik::acclaim::{Amc, parse_amc, parse_asf, write_amc};
+use bevy_acclaim_ik::acclaim::{Amc, motion_from_amc, parse_amc, parse_asf, skeleton_from_asf, write_amc};
 use bevy_acclaim_ik::bvh::{Bvh, write_bvh};
 use bevy_acclaim_ik::kinematics::ik::{Chain, ChainTracker, IkSettings, IkSolver, Target};
-use bevy_acclaim_ik::kinematics::{Channel, LoadOptions, Motion, Skeleton, forward_kinematics};
+use bevy_acclaim_ik::kinematics::{Channel, LoadOptions, forward_kinematics};
 use glam::DVec3;
 use std::process::ExitCode;
 
@@ -116,8 +116,8 @@ fn run() -> Result<(), String> {
     let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
     let asf = parse_asf(&read(&a.asf)?).map_err(|e| format!("{}: {e}", a.asf))?;
     let amc = parse_amc(&read(&a.amc)?, &asf).map_err(|e| format!("{}: {e}", a.amc))?;
-    let skeleton = Skeleton::from_asf(&asf, &a.options).map_err(|e| format!("{}: {e}", a.asf))?;
-    let mut motion = Motion::from_amc(&amc, &skeleton, &a.options);
+    let skeleton = skeleton_from_asf(&asf, &a.options).map_err(|e| format!("{}: {e}", a.asf))?;
+    let mut motion = motion_from_amc(&amc, &skeleton, &a.options);
     let chain = Chain::from_names(&skeleton, &a.start, &a.end).map_err(|e| e.to_string())?;
     let target = Target::at(a.target.expect("checked"));
     let settings = IkSettings::default();

@@ -2,9 +2,9 @@
 //!
 //! `cargo run --release --example convert -- IN.asf IN.amc OUT.bvh [--scale S]`
 
-use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::bvh::{Bvh, write_bvh};
-use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
+use bevy_acclaim_ik::kinematics::LoadOptions;
 use std::process::ExitCode;
 
 fn run() -> Result<(), String> {
@@ -27,8 +27,8 @@ fn run() -> Result<(), String> {
     let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
     let asf = parse_asf(&read(asf_path)?).map_err(|e| format!("{asf_path}: {e}"))?;
     let amc = parse_amc(&read(amc_path)?, &asf).map_err(|e| format!("{amc_path}: {e}"))?;
-    let skeleton = Skeleton::from_asf(&asf, &options).map_err(|e| format!("{asf_path}: {e}"))?;
-    let motion = Motion::from_amc(&amc, &skeleton, &options);
+    let skeleton = skeleton_from_asf(&asf, &options).map_err(|e| format!("{asf_path}: {e}"))?;
+    let motion = motion_from_amc(&amc, &skeleton, &options);
     let bvh = Bvh::from_model(&skeleton, &motion).map_err(|e| e.to_string())?;
     std::fs::write(out, write_bvh(&bvh)).map_err(|e| format!("{out}: {e}"))?;
     println!("convert joints={} frames={} out={out}", bvh.joints.len(), bvh.frames);

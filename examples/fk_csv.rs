@@ -4,9 +4,9 @@
 //! `fk_csv FILE.bvh [--scale S]`: one row per joint and End Site in file order, `start` the
 //! parent's world position (the root's own for the root) and `end` the joint's.
 
-use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
-use bevy_acclaim_ik::bvh::parse_bvh;
-use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
+use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use bevy_acclaim_ik::bvh::{motion_from_bvh, parse_bvh, skeleton_from_bvh};
+use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, forward_kinematics};
 use std::io::{BufWriter, Write};
 use std::process::ExitCode;
 
@@ -27,15 +27,15 @@ fn run() -> Result<(), String> {
     let (skeleton, motion, bvh) = match files.as_slice() {
         [bvh_path] if bvh_path.to_ascii_lowercase().ends_with(".bvh") => {
             let bvh = parse_bvh(&read(bvh_path)?).map_err(|e| format!("{bvh_path}: {e}"))?;
-            let skeleton = bvh.skeleton(&options).map_err(|e| format!("{bvh_path}: {e}"))?;
-            let motion = bvh.motion(&options);
+            let skeleton = skeleton_from_bvh(&bvh, &options).map_err(|e| format!("{bvh_path}: {e}"))?;
+            let motion = motion_from_bvh(&bvh, &options);
             (skeleton, motion, true)
         }
         [asf_path, amc_path] => {
             let asf = parse_asf(&read(asf_path)?).map_err(|e| format!("{asf_path}: {e}"))?;
             let amc = parse_amc(&read(amc_path)?, &asf).map_err(|e| format!("{amc_path}: {e}"))?;
-            let skeleton = Skeleton::from_asf(&asf, &options).map_err(|e| format!("{asf_path}: {e}"))?;
-            let motion = Motion::from_amc(&amc, &skeleton, &options);
+            let skeleton = skeleton_from_asf(&asf, &options).map_err(|e| format!("{asf_path}: {e}"))?;
+            let motion = motion_from_amc(&amc, &skeleton, &options);
             (skeleton, motion, false)
         }
         _ => return Err("usage: fk_csv SKELETON.asf MOTION.amc [--scale S], or fk_csv FILE.bvh [--scale S]".into()),

@@ -35,7 +35,7 @@ fn run() -> Result<String, String> {
     }
     let mut solver = IkSolver::new();
     let (mut reachable, mut solved, mut unreachable, mut false_converged, mut nonfinite) = (0, 0, 0, 0, 0);
-    let mut micros = Vec::new();
+    let (mut micros, mut iterations) = (Vec::new(), Vec::new());
     for seed in 0..hierarchies as u64 {
         let g = random_gltf::generate(seed, per);
         let (skeleton, _) = skeleton_from_gltf(g.json.as_bytes()).map_err(|e| format!("hierarchy {seed}: {e}"))?;
@@ -59,6 +59,7 @@ fn run() -> Result<String, String> {
                     reachable += 1;
                     solved += s.converged as usize;
                     micros.push(times[2]);
+                    iterations.push(s.iterations);
                 } else {
                     unreachable += 1;
                     false_converged += s.converged as usize;
@@ -67,13 +68,16 @@ fn run() -> Result<String, String> {
         }
     }
     micros.sort_by(f64::total_cmp);
+    iterations.sort_unstable();
     let pick = |q: f64| micros.get(((micros.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN);
     Ok(format!(
         "gltf_bench hierarchies={hierarchies} reachable={reachable} solved={solved} rate={:.2}% median_us={:.2} \
-         p95_us={:.2} unreachable={unreachable} reported_converged={false_converged} nonfinite={nonfinite}",
+         p95_us={:.2} iterations_median={} unreachable={unreachable} reported_converged={false_converged} \
+         nonfinite={nonfinite}",
         100.0 * solved as f64 / reachable.max(1) as f64,
         pick(0.5),
-        pick(0.95)
+        pick(0.95),
+        iterations.get(iterations.len() / 2).copied().unwrap_or(0),
     ))
 }
 

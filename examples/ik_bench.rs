@@ -12,10 +12,10 @@
 //! column per dof named `bone:channel`, values as an AMC line holds them. With `--gltf`, the
 //! chain is a node tree's (`--start` an ancestor of `--end`) from the file's rest pose.
 
-use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::gltf_rig::skeleton_from_gltf;
+use bevy_acclaim_ik::kinematics::LoadOptions;
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkMethod, IkSettings, IkSolver, Obstacle, Target};
-use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
 use glam::DVec3;
 use std::io::Write;
 use std::process::ExitCode;
@@ -165,8 +165,8 @@ fn run() -> Result<(), String> {
         None => {
             let asf = parse_asf(&read(&a.asf)?).map_err(|e| format!("{}: {e}", a.asf))?;
             let amc = parse_amc(&read(&a.amc)?, &asf).map_err(|e| format!("{}: {e}", a.amc))?;
-            let skeleton = Skeleton::from_asf(&asf, &a.options).map_err(|e| format!("{}: {e}", a.asf))?;
-            let motion = Motion::from_amc(&amc, &skeleton, &a.options);
+            let skeleton = skeleton_from_asf(&asf, &a.options).map_err(|e| format!("{}: {e}", a.asf))?;
+            let motion = motion_from_amc(&amc, &skeleton, &a.options);
             if a.frame >= motion.frame_count() {
                 return Err(format!("--frame {} but the motion has {} frames", a.frame, motion.frame_count()));
             }

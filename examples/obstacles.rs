@@ -21,8 +21,10 @@ fn setup(mut scene: SceneSetup) {
         let look = scene.see_through(&shape);
         scene.commands.spawn((IkObstacle::new(shape), at, look)).id()
     };
-    let post =
-        obstacle(ObstacleShape::Cuboid { half_extents: Vec3::new(0.06, 0.2, 0.06) }, Transform::from_xyz(-0.55, 1.15, 0.2));
+    let post = obstacle(
+        ObstacleShape::Cuboid { half_extents: Vec3::new(0.06, 0.2, 0.06) },
+        Transform::from_xyz(-0.55, 1.15, 0.2),
+    );
     obstacle(ObstacleShape::Sphere { radius: 0.08 }, Transform::from_xyz(-0.3, 1.35, 0.25));
     let bar = Transform::from_xyz(-0.45, 0.9, 0.3).with_rotation(Quat::from_rotation_z(1.2));
     obstacle(ObstacleShape::Capsule { half_length: 0.15, radius: 0.04 }, bar);

@@ -39,15 +39,15 @@
 //! The core works without Bevy's ECS too:
 //!
 //! ```
-//! use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+//! use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 //! use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Target};
 //! use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
 //!
 //! let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf")?)?;
 //! let amc = parse_amc(&std::fs::read("assets/mannequin/idle.amc")?, &asf)?;
 //! let options = LoadOptions::default();
-//! let skeleton = Skeleton::from_asf(&asf, &options)?;
-//! let mut pose = Motion::from_amc(&amc, &skeleton, &options).frame(0).to_vec();
+//! let skeleton = skeleton_from_asf(&asf, &options)?;
+//! let mut pose = motion_from_amc(&amc, &skeleton, &options).frame(0).to_vec();
 //! let chain = Chain::from_names(&skeleton, "lowerback", "rfingers")?;
 //! let target = Target::at(glam::DVec3::new(-0.4, 1.3, 0.3));
 //! let status = IkSolver::new().solve(&skeleton, &chain, &target, &mut pose, &[], &IkSettings::default())?;

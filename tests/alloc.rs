@@ -2,10 +2,10 @@
 //! sets in a steady frame, and an ECS frame's count does not grow with the number of characters.
 
 use bevy::prelude::*;
-use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
-use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Obstacle, Target};
-use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
+use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::ecs::SpawnedSkeleton;
+use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Obstacle, Target};
+use bevy_acclaim_ik::kinematics::{LoadOptions, forward_kinematics};
 use bevy_acclaim_ik::prelude::*;
 use glam::DVec3;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -41,8 +41,8 @@ fn solver_allocations() -> usize {
     let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
     // At CMU 02's size (its femur length), so the offsets below are in those units.
     let o = LoadOptions { scale: 18.0, ..LoadOptions::default() };
-    let s = Skeleton::from_asf(&asf, &o).unwrap();
-    let m = Motion::from_amc(&amc, &s, &o);
+    let s = skeleton_from_asf(&asf, &o).unwrap();
+    let m = motion_from_amc(&amc, &s, &o);
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     let mut w = Vec::new();
     let targets: Vec<Target> = (0..100)

@@ -315,9 +315,7 @@ pub fn obstacle_mesh(shape: &ObstacleShape) -> Mesh {
     match *shape {
         ObstacleShape::Sphere { radius } => Sphere::new(radius).mesh().uv(32, 16),
         ObstacleShape::Cuboid { half_extents } => Cuboid::from_size(half_extents * 2.0).mesh().build(),
-        ObstacleShape::Capsule { half_length, radius } => {
-            Capsule3d::new(radius, 2.0 * half_length).mesh().build()
-        }
+        ObstacleShape::Capsule { half_length, radius } => Capsule3d::new(radius, 2.0 * half_length).mesh().build(),
     }
 }
 
@@ -335,7 +333,7 @@ pub struct Character {
 pub fn pose_from_first_frame(
     mut character: ResMut<Character>,
     motions: Res<Assets<MotionAsset>>,
-    mut poses: Query<(&mut CharacterPose, &SpawnedSkeleton, Option<&mut bevy_acclaim_ik::ecs::ChainCache>)>,
+    mut poses: Query<(&mut CharacterPose, &bevy_acclaim_ik::ecs::SpawnedSkeleton, Option<&mut ChainCache>)>,
     mut panel: ResMut<bevy_acclaim_ik::render::ui::ControlPanel>,
 ) {
     if character.posed {

@@ -3,7 +3,7 @@
 //! mesh per bone skinned with weights blended across each joint, and the `idle` and
 //! `walk` motions as animations (30 fps, rotations of every joint and the root's translation).
 
-use bevy_acclaim_ik::acclaim::{Asf, parse_amc, parse_asf};
+use bevy_acclaim_ik::acclaim::{Asf, motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
 use glam::{DMat4, DQuat, DVec3};
 use std::fmt::Write;
@@ -152,14 +152,14 @@ fn bone_nodes(skeleton: &Skeleton, rest: &[BoneWorld], first: usize) -> Vec<Stri
 /// The mannequin's ASF text read, with its skeleton (default options).
 pub fn read_skeleton(asf: &str) -> (Asf, Skeleton) {
     let asf = parse_asf(asf.as_bytes()).expect("the mannequin's ASF");
-    let skeleton = Skeleton::from_asf(&asf, &LoadOptions::default()).expect("the mannequin's skeleton");
+    let skeleton = skeleton_from_asf(&asf, &LoadOptions::default()).expect("the mannequin's skeleton");
     (asf, skeleton)
 }
 
 /// A mannequin motion's AMC text read as a motion of `skeleton` (default options).
 pub fn read_motion(asf: &Asf, skeleton: &Skeleton, amc: &str) -> Motion {
     let amc = parse_amc(amc.as_bytes(), asf).expect("a mannequin motion");
-    Motion::from_amc(&amc, skeleton, &LoadOptions::default())
+    motion_from_amc(&amc, skeleton, &LoadOptions::default())
 }
 
 /// A `.gltf` (JSON, no buffers) of the mannequin's bare node hierarchy in its rest pose: a

@@ -1,7 +1,7 @@
 #![no_main]
 //! AMC reader, motion model and FK on arbitrary bytes, against the mannequin skeleton.
 
-use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
 use libfuzzer_sys::fuzz_target;
 use std::sync::OnceLock;
@@ -14,8 +14,8 @@ fuzz_target!(|data: &[u8]| {
     match parse_amc(data, asf) {
         Ok(amc) => {
             let options = LoadOptions::default();
-            let skeleton = Skeleton::from_asf(asf, &options).unwrap();
-            let motion = Motion::from_amc(&amc, &skeleton, &options);
+            let skeleton = skeleton_from_asf(asf, &options).unwrap();
+            let motion = motion_from_amc(&amc, &skeleton, &options);
             let mut world = Vec::new();
             for f in 0..motion.frame_count().min(4) {
                 forward_kinematics(&skeleton, motion.frame(f), &mut world);

@@ -1,7 +1,7 @@
 #![no_main]
 //! ASF reader and skeleton model on arbitrary bytes.
 
-use bevy_acclaim_ik::acclaim::parse_asf;
+use bevy_acclaim_ik::acclaim::{parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Skeleton, SkeletonError, forward_kinematics};
 use libfuzzer_sys::fuzz_target;
 
@@ -9,7 +9,7 @@ fuzz_target!(|data: &[u8]| {
     match parse_asf(data) {
         // What parses builds a model, unless a length or the root's position is past the
         // coordinate limit.
-        Ok(asf) => match Skeleton::from_asf(&asf, &LoadOptions::default()) {
+        Ok(asf) => match skeleton_from_asf(&asf, &LoadOptions::default()) {
             Ok(skeleton) => {
                 let mut world = Vec::new();
                 forward_kinematics(&skeleton, &vec![0.0; skeleton.dof_count()], &mut world);

@@ -7,7 +7,7 @@ use std::fmt::Write;
 
 impl Amc {
     /// The file values of `motion` (model units, as read by
-    /// [`Motion::from_amc`](crate::kinematics::Motion::from_amc) with `options`) for `asf`:
+    /// [`motion_from_amc`](super::motion_from_amc) with `options`) for `asf`:
     /// angles back in the ASF's unit, translations divided by the scale.
     pub fn from_motion(motion: &Motion, asf: &Asf, options: &LoadOptions) -> Self {
         let angle = asf.units.angle.to_radians();

@@ -15,7 +15,7 @@ mod model;
 mod parse;
 mod write;
 
-pub use model::ExportError;
+pub use model::{ExportError, motion_from_bvh, skeleton_from_bvh};
 pub use parse::parse_bvh;
 pub use write::write_bvh;
 

@@ -22,40 +22,7 @@ impl Bvh {
         out
     }
 
-    /// The model of the hierarchy: one bone per joint and End Site, in file order.
-    pub fn skeleton(&self, options: &LoadOptions) -> Result<Skeleton, SkeletonError> {
-        let spec = |j: &super::BvhJoint| {
-            let dofs: Vec<Channel> = j.channels.iter().rev().map(|c| c.channel()).collect();
-            BoneSpec::new(j.name.clone()).with_offset(DVec3::from_array(j.offset) * options.scale).with_dofs(&dofs)
-        };
-        let mut builder = SkeletonBuilder::new(spec(&self.joints[0]));
-        for j in &self.joints[1..] {
-            builder.add(j.parent.unwrap_or(0), spec(j));
-        }
-        builder.build()
-    }
-
-    /// The frames in model units (radians, scaled translations), at `1 / Frame Time` fps.
-    pub fn motion(&self, options: &LoadOptions) -> Motion {
-        let columns = self.columns(options.scale);
-        let per = self.channels_per_frame;
-        let mut values = vec![0.0; self.values.len()];
-        if per > 0 {
-            for (src, dst) in self.values.chunks_exact(per).zip(values.chunks_exact_mut(per)) {
-                for (v, &(i, factor)) in src.iter().zip(&columns) {
-                    dst[i] = v * factor;
-                }
-            }
-        }
-        Motion {
-            values,
-            dofs_per_frame: per,
-            frame_numbers: (1..=self.frames as i64).collect(),
-            frame_rate: 1.0 / self.frame_time,
-        }
-    }
-
-    /// This hierarchy with the frames of `motion` (model units, as [`Bvh::motion`] gives them
+    /// This hierarchy with the frames of `motion` (model units, as [`motion_from_bvh`] gives them
     /// with `options`), at the motion's frame rate.
     pub fn with_motion(&self, motion: &Motion, options: &LoadOptions) -> Self {
         let columns = self.columns(options.scale);
@@ -187,5 +154,39 @@ impl Bvh {
             channels_per_frame: per,
             values,
         })
+    }
+}
+
+/// The model of a BVH hierarchy (as [`skeleton_from_asf`](crate::acclaim::skeleton_from_asf)
+/// does for an ASF): one bone per joint and End Site, in file order.
+pub fn skeleton_from_bvh(bvh: &Bvh, options: &LoadOptions) -> Result<Skeleton, SkeletonError> {
+    let spec = |j: &super::BvhJoint| {
+        let dofs: Vec<Channel> = j.channels.iter().rev().map(|c| c.channel()).collect();
+        BoneSpec::new(j.name.clone()).with_offset(DVec3::from_array(j.offset) * options.scale).with_dofs(&dofs)
+    };
+    let mut builder = SkeletonBuilder::new(spec(&bvh.joints[0]));
+    for j in &bvh.joints[1..] {
+        builder.add(j.parent.unwrap_or(0), spec(j));
+    }
+    builder.build()
+}
+
+/// A BVH file's frames in model units (radians, scaled translations), at `1 / Frame Time` fps.
+pub fn motion_from_bvh(bvh: &Bvh, options: &LoadOptions) -> Motion {
+    let columns = bvh.columns(options.scale);
+    let per = bvh.channels_per_frame;
+    let mut values = vec![0.0; bvh.values.len()];
+    if per > 0 {
+        for (src, dst) in bvh.values.chunks_exact(per).zip(values.chunks_exact_mut(per)) {
+            for (v, &(i, factor)) in src.iter().zip(&columns) {
+                dst[i] = v * factor;
+            }
+        }
+    }
+    Motion {
+        values,
+        dofs_per_frame: per,
+        frame_numbers: (1..=bvh.frames as i64).collect(),
+        frame_rate: 1.0 / bvh.frame_time,
     }
 }

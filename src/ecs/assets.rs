@@ -1,7 +1,7 @@
 //! Bevy assets and loaders for `.asf` skeletons and `.amc` motions.
 
-use crate::acclaim::{Asf, ParseError, Warning, parse_amc, parse_asf};
-use crate::bvh::{BvhError, parse_bvh};
+use crate::acclaim::{Asf, ParseError, Warning, motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use crate::bvh::{BvhError, motion_from_bvh, parse_bvh, skeleton_from_bvh};
 use crate::kinematics::{LoadOptions, Motion, Skeleton, SkeletonError};
 use bevy::asset::io::Reader;
 use bevy::asset::{AssetLoader, LoadContext, LoadDirectError};
@@ -133,7 +133,7 @@ impl AssetLoader for AsfLoader {
         log_warnings(&path, &asf.warnings);
         let options = LoadOptions { scale: settings.scale, ..LoadOptions::default() };
         let skeleton = Arc::new(
-            Skeleton::from_asf(&asf, &options)
+            skeleton_from_asf(&asf, &options)
                 .map_err(|error| AcclaimAssetError::Model { path: path.clone(), error })?,
         );
         Ok(SkeletonAsset { warnings: asf.warnings.clone(), asf: Some(Arc::new(asf)), skeleton })
@@ -179,9 +179,9 @@ impl AssetLoader for BvhLoader {
         reader.read_to_end(&mut bytes).await?;
         let bvh = parse_bvh(&bytes).map_err(|error| AcclaimAssetError::Bvh { path: path.clone(), error })?;
         let options = LoadOptions { scale: settings.scale, ..LoadOptions::default() };
-        let skeleton =
-            bvh.skeleton(&options).map_err(|error| AcclaimAssetError::Model { path: path.clone(), error })?;
-        let motion = MotionAsset { motion: Arc::new(bvh.motion(&options)), warnings: Vec::new() };
+        let skeleton = skeleton_from_bvh(&bvh, &options)
+            .map_err(|error| AcclaimAssetError::Model { path: path.clone(), error })?;
+        let motion = MotionAsset { motion: Arc::new(motion_from_bvh(&bvh, &options)), warnings: Vec::new() };
         load_context.add_labeled_asset("motion", motion);
         Ok(SkeletonAsset { asf: None, skeleton: Arc::new(skeleton), warnings: Vec::new() })
     }
@@ -265,7 +265,7 @@ impl AssetLoader for AmcLoader {
         let amc = parse_amc(&bytes, asf).map_err(|error| AcclaimAssetError::Parse { path: path.clone(), error })?;
         log_warnings(&path, &amc.warnings);
         let options = LoadOptions { scale, frame_rate: settings.frame_rate };
-        Ok(MotionAsset { motion: Arc::new(Motion::from_amc(&amc, skeleton, &options)), warnings: amc.warnings })
+        Ok(MotionAsset { motion: Arc::new(motion_from_amc(&amc, skeleton, &options)), warnings: amc.warnings })
     }
 
     fn extensions(&self) -> &[&str] {

@@ -356,8 +356,7 @@ pub(crate) fn build_rigs(
                 if spawned.is_some() {
                     // No solve until it builds; the chains say why.
                     commands.entity(entity).remove::<SpawnedSkeleton>();
-                    let why =
-                        IkError::BadProblem("the rig could not be built (see IkRig::problem)");
+                    let why = IkError::BadProblem("the rig could not be built (see IkRig::problem)");
                     invalidate_chains_now(&mut commands, entity, chains.0.len(), &why, &mut status, &mut cache);
                 }
                 if rig.joint_count != 0 {

@@ -14,6 +14,6 @@ pub use forward::{BoneWorld, TrigCache, forward_kinematics, forward_kinematics_c
 pub use pose::Motion;
 pub use rotation::{axis_rotation, euler, euler_angles};
 pub use skeleton::{
-    Bone, BoneSpec, COORDINATE_LIMIT, Limit, LoadOptions, Skeleton, SkeletonBuilder, SkeletonError, UNIFORM_SCALE_TOLERANCE,
-    uniform_scale,
+    Bone, BoneSpec, COORDINATE_LIMIT, Limit, LoadOptions, Skeleton, SkeletonBuilder, SkeletonError,
+    UNIFORM_SCALE_TOLERANCE, uniform_scale,
 };

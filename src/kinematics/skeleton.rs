@@ -95,6 +95,12 @@ pub struct Bone {
     /// rest frame of a glTF or BVH joint), for bones whose rotations are `rx ry rz`. The
     /// solver applies it after the per-dof limits: where both hold a dof, the cone wins.
     pub cone: Option<ConeLimit>,
+    /// A ball joint ([`BoneSpec::ball`]: a glTF node, an `IkRig` joint): where its `rx ry rz`
+    /// have no per-axis limits, the solver steps them as one rotation about the current pose
+    /// (an angular velocity, composed on the right of `M`), so the triple's singularity at
+    /// `ry = ±90°` does not stall it. Other bones step their dofs one by one, as their
+    /// files define them.
+    pub ball: bool,
     /// `Cᵀ·R`, or `None` when it is the identity (`C = R`).
     post: Option<DMat3>,
     /// Whether `C` is the identity (FK then skips the product by it).
@@ -136,6 +142,8 @@ pub struct BoneSpec {
     pub limits: Vec<Limit>,
     /// See [`Bone::cone`].
     pub cone: Option<ConeLimit>,
+    /// See [`Bone::ball`].
+    pub ball: bool,
 }
 
 impl BoneSpec {
@@ -151,17 +159,16 @@ impl BoneSpec {
             dofs: Vec::new(),
             limits: Vec::new(),
             cone: None,
+            ball: false,
         }
     }
 
     /// A ball joint at `offset` with rest rotation `rest`: dofs `rx ry rz` about the rest
-    /// frame's axes, so its local rotation is `rest·Rz·Ry·Rx` (singular only at `ry = ±90°`).
+    /// frame's axes, so its local rotation is `rest·Rz·Ry·Rx` (the triple is singular at
+    /// `ry = ±90°`; the solver steps it as one rotation, see [`Bone::ball`]).
     pub fn ball(name: impl Into<String>, offset: DVec3, rest: DMat3) -> Self {
-        Self::new(name).with_offset(offset).with_axis(rest).with_rest(rest).with_dofs(&[
-            Channel::Rx,
-            Channel::Ry,
-            Channel::Rz,
-        ])
+        let spec = Self::new(name).with_offset(offset).with_axis(rest).with_rest(rest);
+        Self { ball: true, ..spec.with_dofs(&[Channel::Rx, Channel::Ry, Channel::Rz]) }
     }
 
     /// Sets [`BoneSpec::offset`].
@@ -349,6 +356,7 @@ impl SkeletonBuilder {
                 dof_offset: offset,
                 limits,
                 cone: spec.cone,
+                ball: spec.ball,
             });
             offset += n;
         }
@@ -400,7 +408,7 @@ fn next_uid() -> u64 {
 
 /// A skeleton: bones, hierarchy and rest data, in model units.
 ///
-/// Built by a [`SkeletonBuilder`] (or [`Skeleton::from_asf`]), and read-only after that
+/// Built by a [`SkeletonBuilder`] (or a format's reader: [`skeleton_from_asf`](crate::acclaim::skeleton_from_asf), [`skeleton_from_bvh`](crate::bvh::skeleton_from_bvh), `gltf_rig::skeleton_from_gltf`), and read-only after that
 /// except for limits, through [`Skeleton::set_limit`] and [`Skeleton::set_cone`], so derived
 /// data (the ancestor spans, the forward plan) never goes stale.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,7 +1,7 @@
 //! Gizmos and bone meshes for seeing what the solver does (feature `render`).
 
 use crate::ecs::{
-    AcclaimIkSystems, CharacterBone, ChainCache, BonePlacements, IkChainStatus, IkChains, IkObstacle, SpawnedSkeleton,
+    AcclaimIkSystems, BonePlacements, ChainCache, CharacterBone, IkChainStatus, IkChains, IkObstacle, SpawnedSkeleton,
 };
 use crate::kinematics::ik::{Obstacle, Shape};
 use bevy::prelude::*;

@@ -1,10 +1,10 @@
 //! The egui control panel and the world inspector (features `render`, `inspector`).
 
-use crate::ecs::{
-    AcclaimCharacter, AcclaimIkSystems, ChainCache, CharacterPose, IkChainStatus, IkChains, IkObstacle, MotionPlayer, ObstacleShape,
-    SpawnedSkeleton,
-};
 use crate::ecs::ChainEnds;
+use crate::ecs::{
+    AcclaimCharacter, AcclaimIkSystems, ChainCache, CharacterPose, IkChainStatus, IkChains, IkObstacle, MotionPlayer,
+    ObstacleShape, SpawnedSkeleton,
+};
 use crate::kinematics::ik::IkMethod;
 use bevy::prelude::*;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
@@ -254,7 +254,9 @@ fn control_panel(
                         o.shape = match o.shape {
                             ObstacleShape::Sphere { .. } => ObstacleShape::Sphere { radius: size },
                             ObstacleShape::Cuboid { .. } => ObstacleShape::Cuboid { half_extents: Vec3::splat(size) },
-                            ObstacleShape::Capsule { .. } => ObstacleShape::Capsule { half_length: size, radius: size * 0.5 },
+                            ObstacleShape::Capsule { .. } => {
+                                ObstacleShape::Capsule { half_length: size, radius: size * 0.5 }
+                            }
                         };
                     }
                 }

@@ -1,8 +1,8 @@
 //! AMC out: read → write → read gives the same values, on our files, random ones and,
 //! where `../shared` is beside the repository, CMU's.
 
-use bevy_acclaim_ik::acclaim::{Amc, parse_amc, parse_asf, write_amc};
-use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
+use bevy_acclaim_ik::acclaim::{Amc, motion_from_amc, parse_amc, parse_asf, skeleton_from_asf, write_amc};
+use bevy_acclaim_ik::kinematics::LoadOptions;
 use proptest::prelude::*;
 
 use crate::random_acclaim;
@@ -22,15 +22,15 @@ fn round_trip(asf: &[u8], amc: &[u8], what: &str) {
     // Through the model: file → motion → file.
     for scale in [1.0, 0.2] {
         let o = LoadOptions { scale, ..LoadOptions::default() };
-        let s = Skeleton::from_asf(&asf, &o).unwrap();
-        let motion = Motion::from_amc(&first, &s, &o);
+        let s = skeleton_from_asf(&asf, &o).unwrap();
+        let motion = motion_from_amc(&first, &s, &o);
         let back = Amc::from_motion(&motion, &asf, &o);
         assert_eq!(back.frame_numbers, first.frame_numbers);
         for (a, b) in first.values.iter().zip(&back.values) {
             assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0), "{what} at scale {scale}: {a} came back as {b}");
         }
         let third = parse_amc(write_amc(&back, &asf).as_bytes(), &asf).unwrap();
-        assert_eq!(Motion::from_amc(&third, &s, &o).frame_count(), motion.frame_count());
+        assert_eq!(motion_from_amc(&third, &s, &o).frame_count(), motion.frame_count());
     }
 }
 

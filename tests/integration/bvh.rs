@@ -1,7 +1,7 @@
 //! BVH in and out: random files in every variant against an independent FK, a file written
 //! by hand, malformed files, and read → write → read.
 
-use bevy_acclaim_ik::bvh::{parse_bvh, write_bvh};
+use bevy_acclaim_ik::bvh::{motion_from_bvh, parse_bvh, skeleton_from_bvh, write_bvh};
 use bevy_acclaim_ik::kinematics::{LoadOptions, forward_kinematics};
 use glam::DVec3;
 use proptest::prelude::*;
@@ -13,8 +13,8 @@ use random_bvh::generate_bvh;
 fn crate_positions(text: &[u8], scale: f64) -> Vec<Vec<DVec3>> {
     let bvh = parse_bvh(text).unwrap();
     let o = LoadOptions { scale, ..LoadOptions::default() };
-    let s = bvh.skeleton(&o).unwrap();
-    let m = bvh.motion(&o);
+    let s = skeleton_from_bvh(&bvh, &o).unwrap();
+    let m = motion_from_bvh(&bvh, &o);
     let mut world = Vec::new();
     (0..m.frame_count())
         .map(|f| {
@@ -40,7 +40,7 @@ fn a_file_written_by_hand() {
     close(p[1], DVec3::new(1.0, 3.5, 3.0));
     // End: child + Rz(90)·Rx(90)·(0, 2, 0): Rx(90) takes +y to +z, Rz keeps z.
     close(p[2], DVec3::new(1.0, 3.5, 5.0));
-    let m = bvh.motion(&LoadOptions::default());
+    let m = motion_from_bvh(&bvh, &LoadOptions::default());
     assert!((m.frame_rate - 1.0 / 0.0333333).abs() < 1e-9);
 }
 
@@ -69,7 +69,7 @@ proptest! {
         prop_assert_eq!(&second, &first);
         // Through the model and back.
         let o = LoadOptions { scale: 0.3, ..LoadOptions::default() };
-        let back = first.with_motion(&first.motion(&o), &o);
+        let back = first.with_motion(&motion_from_bvh(&first, &o), &o);
         for (a, b) in first.values.iter().zip(&back.values) {
             prop_assert!((a - b).abs() <= 1e-12 * a.abs().max(1.0));
         }
@@ -97,8 +97,8 @@ proptest! {
             prop_assert!(e.line >= 1 && e.line <= lines, "line {} of {}: {}", e.line, lines, e);
         } else if let Ok(bvh) = parse_bvh(&bytes) {
             // What parses builds a model (or says why), and plays.
-            if let Ok(s) = bvh.skeleton(&LoadOptions::default()) {
-                let m = bvh.motion(&LoadOptions::default());
+            if let Ok(s) = skeleton_from_bvh(&bvh, &LoadOptions::default()) {
+                let m = motion_from_bvh(&bvh, &LoadOptions::default());
                 let mut world = Vec::new();
                 for f in 0..m.frame_count() {
                     forward_kinematics(&s, m.frame(f), &mut world);
@@ -136,18 +136,18 @@ fn malformed_files_name_the_line() {
 /// ASF/AMC → BVH → read back: every joint where the ASF bone starts, every End Site where
 /// its leaf ends, to 1e-9.
 fn converts_with_the_same_fk(asf: &[u8], amc: &[u8], scale: f64, what: &str) -> Result<(), String> {
-    use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+    use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
     use bevy_acclaim_ik::bvh::Bvh;
-    use bevy_acclaim_ik::kinematics::{Motion, Skeleton};
+
     let a = parse_asf(asf).unwrap();
     let m = parse_amc(amc, &a).unwrap();
     let o = LoadOptions { scale, ..LoadOptions::default() };
-    let s = Skeleton::from_asf(&a, &o).unwrap();
-    let motion = Motion::from_amc(&m, &s, &o);
+    let s = skeleton_from_asf(&a, &o).unwrap();
+    let motion = motion_from_amc(&m, &s, &o);
     let bvh = Bvh::from_model(&s, &motion).map_err(|e| e.to_string())?;
     let back = parse_bvh(write_bvh(&bvh).as_bytes()).unwrap();
     let one = LoadOptions::default();
-    let (bs, bm) = (back.skeleton(&one).unwrap(), back.motion(&one));
+    let (bs, bm) = (skeleton_from_bvh(&back, &one).unwrap(), motion_from_bvh(&back, &one));
     assert_eq!(bm.frame_count(), motion.frame_count());
     let (mut wa, mut wb) = (Vec::new(), Vec::new());
     for f in 0..motion.frame_count() {

@@ -3,7 +3,7 @@
 
 use crate::mannequin::features;
 
-use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
 
 const CASES: &[(&str, &str, &str)] = &[
@@ -42,8 +42,8 @@ fn load_scaled(asf: &str, amc: &str, scale: f64) -> (Skeleton, Motion) {
     let asf = parse_asf(&std::fs::read(asf).unwrap()).unwrap();
     let amc_doc = parse_amc(&std::fs::read(amc).unwrap(), &asf).unwrap();
     let options = LoadOptions { scale, ..LoadOptions::default() };
-    let skeleton = Skeleton::from_asf(&asf, &options).unwrap();
-    let motion = Motion::from_amc(&amc_doc, &skeleton, &options);
+    let skeleton = skeleton_from_asf(&asf, &options).unwrap();
+    let motion = motion_from_amc(&amc_doc, &skeleton, &options);
     (skeleton, motion)
 }
 
@@ -103,8 +103,8 @@ fn scale_multiplies_lengths_and_translations() {
     let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
     let one = LoadOptions::default();
     let fifth = LoadOptions { scale: 0.2, ..one };
-    let (s1, s2) = (Skeleton::from_asf(&asf, &one).unwrap(), Skeleton::from_asf(&asf, &fifth).unwrap());
-    let (m1, m2) = (Motion::from_amc(&amc, &s1, &one), Motion::from_amc(&amc, &s2, &fifth));
+    let (s1, s2) = (skeleton_from_asf(&asf, &one).unwrap(), skeleton_from_asf(&asf, &fifth).unwrap());
+    let (m1, m2) = (motion_from_amc(&amc, &s1, &one), motion_from_amc(&amc, &s2, &fifth));
     let (mut a, mut b) = (Vec::new(), Vec::new());
     forward_kinematics(&s1, m1.frame(3), &mut a);
     forward_kinematics(&s2, m2.frame(3), &mut b);
@@ -183,8 +183,8 @@ fn own_spec_features() {
     assert_eq!((waist.bodymass, waist.cofmass), (Some(10.0), Some(0.15)));
     let amc = parse_amc(features::AMC.as_bytes(), &asf).unwrap();
     let o = LoadOptions::default();
-    let s = Skeleton::from_asf(&asf, &o).unwrap();
-    let m = Motion::from_amc(&amc, &s, &o);
+    let s = skeleton_from_asf(&asf, &o).unwrap();
+    let m = motion_from_amc(&amc, &s, &o);
     assert_eq!(m.frame_count(), 2);
     let mut w = Vec::new();
     forward_kinematics(&s, m.frame(0), &mut w);
@@ -250,8 +250,8 @@ fn trig_cached_fk_is_identical_on_random_skeletons() {
         let g = random_acclaim::generate(seed);
         let asf = parse_asf(g.asf.as_bytes()).unwrap();
         let amc = parse_amc(g.amc.as_bytes(), &asf).unwrap();
-        let s = Skeleton::from_asf(&asf, &LoadOptions::default()).unwrap();
-        let m = Motion::from_amc(&amc, &s, &LoadOptions::default());
+        let s = skeleton_from_asf(&asf, &LoadOptions::default()).unwrap();
+        let m = motion_from_amc(&amc, &s, &LoadOptions::default());
         let mut cache = TrigCache::default();
         for f in 0..m.frame_count() {
             forward_kinematics_cached(&s, m.frame(f), &mut cache, &mut cached);

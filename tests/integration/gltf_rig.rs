@@ -178,7 +178,8 @@ fn random_hierarchies_match_their_matrices_and_solve() {
             }
         }
     }
-    assert!(solved as f64 >= 0.99 * reachable as f64, "{solved} of {reachable}");
+    println!("random hierarchies: {solved} of {reachable} reachable targets");
+    assert!(solved as f64 >= 0.995 * reachable as f64, "{solved} of {reachable}");
 }
 
 /// Reachable targets for `chain`: where its end is with the chain's joints turned at random.
@@ -201,20 +202,94 @@ fn bent_targets(s: &bevy_acclaim_ik::kinematics::Skeleton, chain: &Chain, count:
         .collect()
 }
 
+/// Random poses of `chain`, each with the end's position: every joint of the chain turned by
+/// a uniformly random rotation (Shoemake's), as its Euler triple nearest zero, so that many
+/// poses lie near `ry = ±90°`, where the triple is singular.
+fn rotated_poses(
+    s: &bevy_acclaim_ik::kinematics::Skeleton,
+    chain: &Chain,
+    count: usize,
+    seed: u64,
+) -> Vec<(Vec<f64>, DVec3)> {
+    let mut state = seed;
+    let mut next = || {
+        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let tau = std::f64::consts::TAU;
+    let mut world = Vec::new();
+    (0..count)
+        .map(|_| {
+            let mut pose = vec![0.0; s.dof_count()];
+            for d in chain.dofs.iter().step_by(3) {
+                let (u1, u2, u3) = (next(), next(), next());
+                let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+                let q = DQuat::from_xyzw(
+                    a * (tau * u2).sin(),
+                    a * (tau * u2).cos(),
+                    b * (tau * u3).sin(),
+                    b * (tau * u3).cos(),
+                );
+                let angles = bevy_acclaim_ik::kinematics::euler_zyx_near(q, [0.0; 3]);
+                pose[d.index..d.index + 3].copy_from_slice(&angles);
+            }
+            forward_kinematics(s, &pose, &mut world);
+            let end = world[chain.end].start;
+            (pose, end)
+        })
+        .collect()
+}
+
+/// The fox's chains (`start`, `end`), as the sample's bone names go.
+const FOX_CHAINS: [(&str, &str); 5] = [
+    ("b_Spine01_02", "b_Head_05"),
+    ("b_RightLeg01_019", "b_RightFoot02_022"),
+    ("b_LeftUpperArm_09", "b_LeftHand_011"),
+    ("b_Tail01_012", "b_Tail03_014"),
+    ("b_Hip_01", "b_RightHand_08"),
+];
+
+/// Whole random rotations of every joint (a ball joint's triple near gimbal lock included):
+/// at least 99.5 % reached over the fox's chains.
+#[test]
+#[ignore = "needs ../shared (the glTF sample fox)"]
+fn the_fox_chains_reach_random_whole_rotations() {
+    let (s, _) = skeleton_from_gltf(&std::fs::read("../shared/gltf/Fox.glb").unwrap()).unwrap();
+    let mut solver = IkSolver::new();
+    let settings = IkSettings::default();
+    let (mut solved, mut total) = (0, 0);
+    for (k, (start, end)) in FOX_CHAINS.into_iter().enumerate() {
+        let chain = Chain::from_names(&s, start, end).unwrap();
+        // (Each chain dof triple is a ball joint's rx ry rz.)
+        assert!(chain.dofs.chunks(3).all(|d| d[1].index == d[0].index + 1 && d[2].index == d[0].index + 2));
+        // Each target solved from the rest pose and from another random pose (a pose near the
+        // singularity, as an animation may hold).
+        let targets = rotated_poses(&s, &chain, 400, 100 + k as u64);
+        let starts = rotated_poses(&s, &chain, 400, 200 + k as u64);
+        let mut reached = 0;
+        for ((_, p), (from_pose, _)) in targets.iter().zip(&starts) {
+            for from in [vec![0.0; s.dof_count()], from_pose.clone()] {
+                let mut pose = from;
+                let status = solver.solve(&s, &chain, &Target::at(*p), &mut pose, &[], &settings).unwrap();
+                reached += status.converged as usize;
+            }
+        }
+        let targets = vec![(); 2 * targets.len()];
+        println!("fox {start} → {end}: {reached} of {} whole random rotations", targets.len());
+        solved += reached;
+        total += targets.len();
+    }
+    println!("fox, whole random rotations: {solved} of {total}");
+    assert!(solved as f64 >= 0.995 * total as f64, "{solved} of {total}");
+}
+
 #[test]
 #[ignore = "needs ../shared (the glTF sample fox)"]
 fn the_fox_chains_reach_99_percent_of_reachable_targets() {
     let (s, _) = skeleton_from_gltf(&std::fs::read("../shared/gltf/Fox.glb").unwrap()).unwrap();
-    let chains = [
-        ("b_Spine01_02", "b_Head_05"),
-        ("b_RightLeg01_019", "b_RightFoot02_022"),
-        ("b_LeftUpperArm_09", "b_LeftHand_011"),
-        ("b_Tail01_012", "b_Tail03_014"),
-        ("b_Hip_01", "b_RightHand_08"),
-    ];
     let mut solver = IkSolver::new();
     let settings = IkSettings::default();
-    for (k, (start, end)) in chains.into_iter().enumerate() {
+    for (k, (start, end)) in FOX_CHAINS.into_iter().enumerate() {
         let chain = Chain::from_names(&s, start, end).unwrap_or_else(|e| panic!("{start} → {end}: {e}"));
         let targets = bent_targets(&s, &chain, 300, k as u64 + 1);
         let mut solved = 0;

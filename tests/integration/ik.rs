@@ -1,7 +1,7 @@
 //! Inverse kinematics through the public API: each test runs on the project's mannequin and,
 //! ignored unless `../shared` is beside the repository, on CMU subject 02.
 
-use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkError, IkSettings, IkSolver, Obstacle, StopReason, Target};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
 use glam::{DQuat, DVec3};
@@ -21,8 +21,8 @@ fn load_scaled(asf: &[u8], amc: &[u8], scale: f64) -> (Skeleton, Motion) {
     let a = parse_asf(asf).unwrap();
     let m = parse_amc(amc, &a).unwrap();
     let o = LoadOptions { scale, ..LoadOptions::default() };
-    let s = Skeleton::from_asf(&a, &o).unwrap();
-    let motion = Motion::from_amc(&m, &s, &o);
+    let s = skeleton_from_asf(&a, &o).unwrap();
+    let motion = motion_from_amc(&m, &s, &o);
     (s, motion)
 }
 

@@ -4,6 +4,8 @@
 //!
 //! Tests that read `../shared` are `#[ignore]`d; `cargo test -- --include-ignored` runs them.
 
+#[path = "../../examples/mannequin/mod.rs"]
+mod mannequin;
 #[path = "../support/random_acclaim.rs"]
 mod random_acclaim;
 #[path = "../support/random_bvh.rs"]
@@ -11,8 +13,6 @@ mod random_bvh;
 #[cfg(feature = "gltf")]
 #[path = "../support/random_gltf.rs"]
 mod random_gltf;
-#[path = "../../examples/mannequin/mod.rs"]
-mod mannequin;
 
 mod amc_writer;
 mod bvh;

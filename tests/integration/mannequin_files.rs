@@ -3,15 +3,15 @@
 
 use crate::mannequin;
 
-use bevy_acclaim_ik::acclaim::{Asf, parse_amc, parse_asf};
+use bevy_acclaim_ik::acclaim::{Asf, motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
 use glam::DVec3;
 
 fn load(motion: &str) -> (Asf, Skeleton, Motion) {
     let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
     let amc = parse_amc(&std::fs::read(format!("assets/mannequin/{motion}.amc")).unwrap(), &asf).unwrap();
-    let skeleton = Skeleton::from_asf(&asf, &LoadOptions::default()).unwrap();
-    let motion = Motion::from_amc(&amc, &skeleton, &LoadOptions::default());
+    let skeleton = skeleton_from_asf(&asf, &LoadOptions::default()).unwrap();
+    let motion = motion_from_amc(&amc, &skeleton, &LoadOptions::default());
     (asf, skeleton, motion)
 }
 
@@ -252,10 +252,11 @@ fn the_gltf_seed_is_the_mannequin_standing_on_the_ground() {
 
 #[test]
 fn the_bvh_seed_is_the_head_of_the_walk() {
-    use bevy_acclaim_ik::bvh::parse_bvh;
+    use bevy_acclaim_ik::bvh::{motion_from_bvh, parse_bvh, skeleton_from_bvh};
     let (_, skeleton, walk) = load("walk");
     let bvh = parse_bvh(&std::fs::read("fuzz/seeds/bvh/walk_head.bvh").unwrap()).unwrap();
-    let (joints, motion) = (bvh.skeleton(&LoadOptions::default()).unwrap(), bvh.motion(&LoadOptions::default()));
+    let (joints, motion) =
+        (skeleton_from_bvh(&bvh, &LoadOptions::default()).unwrap(), motion_from_bvh(&bvh, &LoadOptions::default()));
     assert_eq!(motion.frame_count(), 3);
     for f in 0..3 {
         let (ours, seed) = (world(&skeleton, walk.frame(f)), world(&joints, motion.frame(f)));

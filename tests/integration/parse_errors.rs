@@ -1,6 +1,6 @@
 //! Each parse error is triggered by a small file and names the right line.
 
-use bevy_acclaim_ik::acclaim::{Asf, ParseError, ParseErrorKind as K, parse_amc, parse_asf};
+use bevy_acclaim_ik::acclaim::{Asf, ParseError, ParseErrorKind as K, parse_amc, parse_asf, skeleton_from_asf};
 
 const ASF: &str = "\
 :version 1.10
@@ -251,8 +251,8 @@ fn infinite_axis_orientation_position_and_direction_are_refused() {
 /// the model refuses it, naming the bone (two such would add to infinity in FK).
 #[test]
 fn a_length_past_the_coordinate_limit_is_refused_by_the_model() {
-    use bevy_acclaim_ik::kinematics::{LoadOptions, Skeleton, SkeletonError};
-    let load = |line, text| Skeleton::from_asf(&asf_with(line, text).unwrap(), &LoadOptions::default());
+    use bevy_acclaim_ik::kinematics::{LoadOptions, SkeletonError};
+    let load = |line, text| skeleton_from_asf(&asf_with(line, text).unwrap(), &LoadOptions::default());
     assert!(load(17, "    length 1e100").is_ok(), "the limit itself is taken");
     let e = load(17, "    length 1e200").unwrap_err();
     assert!(matches!(e, SkeletonError::BadValue { what: "direction or length", .. }), "{e}");

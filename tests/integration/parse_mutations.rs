@@ -5,8 +5,8 @@ use crate::mannequin;
 
 use mannequin::features;
 
-use bevy_acclaim_ik::acclaim::{ParseError, parse_amc, parse_asf};
-use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
+use bevy_acclaim_ik::acclaim::{ParseError, motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use bevy_acclaim_ik::kinematics::{LoadOptions, forward_kinematics};
 use proptest::prelude::*;
 
 fn read(p: &str) -> Vec<u8> {
@@ -130,10 +130,10 @@ fn exercise(asf_bytes: &[u8], amc_bytes: &[u8]) {
         Err(e) => return check_error(&e, asf_bytes),
     };
     let options = LoadOptions::default();
-    let skeleton = Skeleton::from_asf(&asf, &options).unwrap();
+    let skeleton = skeleton_from_asf(&asf, &options).unwrap();
     match parse_amc(amc_bytes, &asf) {
         Ok(amc) => {
-            let motion = Motion::from_amc(&amc, &skeleton, &options);
+            let motion = motion_from_amc(&amc, &skeleton, &options);
             let mut world = Vec::new();
             for f in 0..motion.frame_count().min(3) {
                 forward_kinematics(&skeleton, motion.frame(f), &mut world);

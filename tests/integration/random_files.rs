@@ -4,8 +4,8 @@
 
 use crate::random_acclaim;
 
-use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
-use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
+use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use bevy_acclaim_ik::kinematics::{LoadOptions, forward_kinematics};
 use proptest::prelude::*;
 use random_acclaim::{Generated, acclaim_files, generate, reference_fk};
 
@@ -16,8 +16,8 @@ fn worst_fk_error(g: &Generated) -> f64 {
     let amc = parse_amc(g.amc.as_bytes(), &asf).unwrap_or_else(|e| panic!("amc: {e}\n{}", g.amc));
     assert!(amc.warnings.is_empty(), "amc warnings: {:?}", amc.warnings);
     let options = LoadOptions::default();
-    let skeleton = Skeleton::from_asf(&asf, &options).unwrap();
-    let motion = Motion::from_amc(&amc, &skeleton, &options);
+    let skeleton = skeleton_from_asf(&asf, &options).unwrap();
+    let motion = motion_from_amc(&amc, &skeleton, &options);
     assert_eq!(skeleton.bones().len(), g.bones + 1);
     assert_eq!(motion.frame_count(), g.frames);
     let reference = reference_fk(g);

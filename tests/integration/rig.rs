@@ -482,7 +482,8 @@ fn add_finger(app: &mut App, joints: &[Entity], scale: Vec3) -> (Entity, Entity)
     let finger =
         app.world_mut().spawn((Name::new("finger"), Transform::from_xyz(0.05, 0.0, 0.0).with_scale(scale))).id();
     app.world_mut().entity_mut(finger).insert(ChildOf(joints[index("hand")]));
-    let tip = app.world_mut().spawn((Name::new("finger_tip"), Transform::from_xyz(0.03, 0.0, 0.0), ChildOf(finger))).id();
+    let tip =
+        app.world_mut().spawn((Name::new("finger_tip"), Transform::from_xyz(0.03, 0.0, 0.0), ChildOf(finger))).id();
     (finger, tip)
 }
 
@@ -550,9 +551,9 @@ fn a_chain_cached_on_a_rig_rebuilt_smaller_is_not_offered() {
     let names = |app: &App| {
         let skeleton = app.world().get::<SpawnedSkeleton>(rig).unwrap().skeleton.clone();
         let cache = app.world().get::<ChainCache>(rig).unwrap();
-        cache.resolved_chain(0, &skeleton).map(|c| {
-            c.bones.iter().map(|&b| skeleton.bones().get(b).map(|b| b.name.clone())).collect::<Vec<_>>()
-        })
+        cache
+            .resolved_chain(0, &skeleton)
+            .map(|c| c.bones.iter().map(|&b| skeleton.bones().get(b).map(|b| b.name.clone())).collect::<Vec<_>>())
     };
     let arm = ["shoulder", "elbow", "wrist", "hand"].map(|n| Some(n.to_string()));
     let mut before = names(&app).expect("the chain is resolved");

@@ -167,3 +167,40 @@ fn the_builder_refuses_bad_hierarchies_and_values() {
     assert_eq!(s.bones()[1].parent, Some(2));
     assert_eq!(s.order(), &[0, 2, 1]);
 }
+
+/// A ball joint held at the triple's singularity (`ry` at 90°, where `rx` and `rz` turn
+/// about one axis) still turns about the lost axis: the solver steps it as one rotation.
+#[test]
+fn a_ball_joint_at_gimbal_lock_turns_every_way() {
+    let s = arm();
+    let chain = Chain::from_names(&s, "wrist", "hand").unwrap();
+    let wrist = &s.bones()[s.bone_index("wrist").unwrap()];
+    let settings = IkSettings { pull: 0.0, max_iterations: 30, ..IkSettings::default() };
+    let mut solver = IkSolver::new();
+    let mut worst = 0;
+    for k in 0..24 {
+        // Goals: the wrist turned from the locked pose about random axes by up to 0.6 rad.
+        let mut locked = vec![0.0; s.dof_count()];
+        locked[wrist.dof_offset + 1] = std::f64::consts::FRAC_PI_2;
+        let mut world = Vec::new();
+        forward_kinematics(&s, &locked, &mut world);
+        let f = k as f64;
+        let axis = DVec3::new((f * 1.3).sin(), (f * 0.7).cos(), (f * 2.1).sin()).normalize();
+        let turn = glam::DQuat::from_axis_angle(axis, 0.2 + 0.4 * (f * 0.37).sin().abs());
+        let w = &world[wrist_index(&s)];
+        let goal_rotation = glam::DQuat::from_mat3(&w.rotation) * turn;
+        let tip = w.start
+            + goal_rotation * (glam::DQuat::from_mat3(&w.rotation).inverse() * (world[chain.end].start - w.start));
+        let target = Target::at(tip).with_orientation(goal_rotation);
+        let mut pose = locked.clone();
+        let status = solver.solve(&s, &chain, &target, &mut pose, &[], &settings).unwrap();
+        assert!(status.converged, "goal {k}: {status:?}");
+        worst = worst.max(status.iterations);
+    }
+    // (Angle by angle, the lost axis costs 7 iterations; as one rotation, 2.)
+    assert!(worst <= 4, "a goal took {worst} iterations from the locked pose");
+}
+
+fn wrist_index(s: &Skeleton) -> usize {
+    s.bone_index("wrist").unwrap()
+}

@@ -1,6 +1,6 @@
 //! A chain followed frame after frame, without an App: warm start, skip, blend.
 
-use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::ik::{Chain, ChainTracker, IkError, IkSettings, IkSolver, Obstacle, Shape, Target};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
 use glam::{DQuat, DVec3};
@@ -15,8 +15,8 @@ fn mannequin(motion: &str) -> (Skeleton, Motion, Chain) {
     let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
     let amc = parse_amc(&std::fs::read(format!("assets/mannequin/{motion}")).unwrap(), &asf).unwrap();
     let o = LoadOptions::default();
-    let s = Skeleton::from_asf(&asf, &o).unwrap();
-    let m = Motion::from_amc(&amc, &s, &o);
+    let s = skeleton_from_asf(&asf, &o).unwrap();
+    let m = motion_from_amc(&amc, &s, &o);
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     (s, m, chain)
 }
@@ -293,8 +293,8 @@ fn a_fixed_target_over_a_cmu_walk_holds_the_hand_without_pops() {
     let asf = parse_asf(&std::fs::read("../shared/acclaim/cmu/02/02.asf").unwrap()).unwrap();
     let amc = parse_amc(&std::fs::read("../shared/acclaim/cmu/02/02_01.amc").unwrap(), &asf).unwrap();
     let o = LoadOptions::default();
-    let s = Skeleton::from_asf(&asf, &o).unwrap();
-    let m = Motion::from_amc(&amc, &s, &o);
+    let s = skeleton_from_asf(&asf, &o).unwrap();
+    let m = motion_from_amc(&amc, &s, &o);
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     // Ahead of the first frame's hand (the walk heads along +z) and a little up.
     let target = Target::at(hand(&s, m.frame(0)) + DVec3::new(0.0, 3.0, 1.5));

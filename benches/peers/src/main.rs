@@ -15,7 +15,7 @@
 //! `peers ours_us=A k_us=B speedup=C ours_success=D k_success=E` (medians over the reachable
 //! targets of each target's median time; successes as solved of reachable).
 
-use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Target};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
 use glam::{DMat3, DVec3};
@@ -160,8 +160,8 @@ fn run() -> Result<String, String> {
     let asf_file = parse_asf(&read(&asf)?).map_err(|e| format!("{asf}: {e}"))?;
     let amc_file = parse_amc(&read(&amc)?, &asf_file).map_err(|e| format!("{amc}: {e}"))?;
     let options = LoadOptions { scale, ..LoadOptions::default() };
-    let skeleton = Skeleton::from_asf(&asf_file, &options).map_err(|e| format!("{asf}: {e}"))?;
-    let motion = Motion::from_amc(&amc_file, &skeleton, &options);
+    let skeleton = skeleton_from_asf(&asf_file, &options).map_err(|e| format!("{asf}: {e}"))?;
+    let motion = motion_from_amc(&amc_file, &skeleton, &options);
     let start = motion.frame(0).to_vec();
     let chain = Chain::from_names(&skeleton, "lowerback", "rfingers").map_err(|e| e.to_string())?;
     // Our solver clamps the start pose into the limits; both start from that pose.

@@ -7,7 +7,7 @@ use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
 use crate::kinematics::AxisOrder;
 use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world, bone_world_cached};
 use crate::kinematics::rotation::{euler_angles, sin_cos_near, sin_cos_near_cached};
-use crate::kinematics::{COORDINATE_LIMIT, ConeLimit, Limit, Skeleton};
+use crate::kinematics::{COORDINATE_LIMIT, ConeLimit, Limit, Skeleton, euler_zyx_near};
 use glam::{DMat3, DQuat, DVec3};
 
 mod avoid;
@@ -86,6 +86,27 @@ pub(crate) enum Preferred<'a> {
     Chain(&'a [f64]),
 }
 
+/// A ball joint whose three dofs the solver steps as one rotation near the triple's
+/// singularity (see [`Bone::ball`](crate::kinematics::Bone::ball)): there the step's `δ` for
+/// them is an angular velocity in the bone's own frame, composed as `M·exp(δ)`.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Ball {
+    /// Its `rx` among the solver's dofs (`ry` and `rz` follow).
+    pub first: usize,
+    /// Its bone.
+    pub bone: usize,
+    /// Whether the last forward pass found it near the singularity (`|cos ry|` below
+    /// [`NEAR_LOCK`]), so that its axes there are its own frame's.
+    pub near_lock: bool,
+    /// `near_lock` as the current iteration started: how this iteration steps it.
+    pub turning: bool,
+}
+
+/// A ball joint steps as one rotation while `|cos ry|` is below this (`ry` within 60° of
+/// ±90°); elsewhere its three angles step one by one, as cheaply as any dof (the rotation
+/// costs about four sines and three arctangents a trial).
+pub(super) const NEAR_LOCK: f64 = 0.5;
+
 #[derive(Debug, Clone, Copy)]
 struct Near {
     bone: usize,
@@ -100,6 +121,10 @@ pub struct IkSolver {
     limits: Vec<Limit>,
     /// Cone limits of the chain's ball joints: the pose index of each one's `rx`.
     cones: Vec<(usize, ConeLimit)>,
+    /// The ball joints stepped as one rotation each.
+    balls: Vec<Ball>,
+    /// `preferred − θ` per dof (a ball joint's as a rotation vector), see `preference_offsets`.
+    offsets: Vec<f64>,
     effectors: Vec<Effector>,
     fk_bones: Vec<usize>,
     /// How [`IkSolver::fk`] places each of `fk_bones`, and the turns of those it unrolls.
@@ -396,6 +421,9 @@ impl IkSolver {
                     self.unsettled |= pulling && polish == 0 && iteration > 0;
                     break;
                 }
+                for b in &mut self.balls {
+                    b.turning = b.near_lock;
+                }
                 gap = self.preference_gap(pose);
                 if gap <= 1e-12 {
                     break;
@@ -408,6 +436,9 @@ impl IkSolver {
             iteration += 1;
             for (v, d) in self.saved.iter_mut().zip(&self.dofs) {
                 *v = pose[d.index];
+            }
+            for b in &mut self.balls {
+                b.turning = b.near_lock;
             }
             let root = skeleton.bones()[0].dof_offset..skeleton.bones()[0].dof_offset + skeleton.bones()[0].dofs.len();
             let saved_root: [f64; 6] = std::array::from_fn(|i| if i < root.len() { pose[root.start + i] } else { 0.0 });
@@ -434,6 +465,7 @@ impl IkSolver {
                         let v = saved + scale * delta;
                         pose[d.index] = if settings.respect_limits { limit.clamp(v) } else { v };
                     }
+                    self.compose_balls(pose, scale);
                     if settings.respect_limits {
                         self.clamp_cones(pose);
                     }
@@ -535,6 +567,19 @@ impl IkSolver {
     }
 
     /// Moves each cone-limited ball joint of the chain into its cone; whether any moved.
+    /// Each ball joint's triple after `scale` of the step from the saved pose: `M·exp(s·δ)`,
+    /// as the Euler triple nearest the saved one.
+    fn compose_balls(&self, pose: &mut [f64], scale: f64) {
+        for b in self.balls.iter().filter(|b| b.turning) {
+            let k = b.first;
+            let saved = [self.saved[k], self.saved[k + 1], self.saved[k + 2]];
+            let turn = DVec3::new(self.delta[k], self.delta[k + 1], self.delta[k + 2]) * scale;
+            let q = ball_rotation(saved) * DQuat::from_scaled_axis(turn);
+            let i = self.dofs[k].index;
+            pose[i..i + 3].copy_from_slice(&euler_zyx_near(q, saved));
+        }
+    }
+
     fn clamp_cones(&self, pose: &mut [f64]) -> bool {
         let mut changed = false;
         for &(rx, cone) in &self.cones {
@@ -643,3 +688,9 @@ mod random_acclaim;
 #[cfg(all(test, feature = "gltf"))]
 #[path = "../../../tests/support/random_gltf.rs"]
 mod random_gltf;
+
+/// A ball joint's `M = Rz·Ry·Rx` from its triple `[x, y, z]`.
+#[inline]
+pub(super) fn ball_rotation([x, y, z]: [f64; 3]) -> DQuat {
+    DQuat::from_euler(glam::EulerRot::ZYX, z, y, x)
+}

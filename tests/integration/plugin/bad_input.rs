@@ -145,7 +145,11 @@ fn a_nan_weight_is_invalid_and_a_broken_obstacle_is_left_out() {
     // The chain solved without it, and its status names it.
     let problem = |a: &App| a.world().get::<IkChainStatus>(character).unwrap().problems[0].clone();
     let named = format!("{broken}");
-    assert!(matches!(problem(&app), Some(IkError::ObstacleLeftOut(why)) if why.contains(&named)), "{:?}", problem(&app));
+    assert!(
+        matches!(problem(&app), Some(IkError::ObstacleLeftOut(why)) if why.contains(&named)),
+        "{:?}",
+        problem(&app)
+    );
     app.world_mut().get_mut::<IkChains>(character).unwrap().0[0].blend = f32::NAN;
     app.update();
     assert_eq!(chain_status(&app, character).reason, StopReason::InvalidInput);
@@ -223,10 +227,7 @@ fn cut_world(lens: [usize; 3]) -> impl FnMut(Query<&mut BonePlacements>) {
 fn a_character_world_of_unequal_lists_is_not_a_panic() {
     for lens in [[31, 31, 5], [31, 5, 31], [5, 31, 31], [0, 31, 31]] {
         let (mut app, character, _, _) = reaching(|c| c);
-        app.add_systems(
-            PostUpdate,
-            cut_world(lens).after(AcclaimIkSystems::Forward).before(AcclaimIkSystems::Sync),
-        );
+        app.add_systems(PostUpdate, cut_world(lens).after(AcclaimIkSystems::Forward).before(AcclaimIkSystems::Sync));
         for _ in 0..3 {
             app.update();
         }

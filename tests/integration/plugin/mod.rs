@@ -10,7 +10,6 @@ use bevy_acclaim_ik::kinematics::ik::{IkError, IkSettings, IkStatus, StopReason}
 use bevy_acclaim_ik::kinematics::{BoneWorld, Skeleton, forward_kinematics};
 use std::time::Duration;
 
-
 mod bad_input;
 mod playback;
 mod reach;

@@ -45,8 +45,7 @@ fn obstacle_entity_is_not_entered() {
     let goal = reachable_point(&skeleton);
     let mid = hand.lerp(goal, 0.5);
     let target = app.world_mut().spawn(Transform::from_translation(goal)).id();
-    let obstacle =
-        app.world_mut().spawn((IkObstacle::sphere(0.06), Transform::from_translation(mid))).id();
+    let obstacle = app.world_mut().spawn((IkObstacle::sphere(0.06), Transform::from_translation(mid))).id();
     app.world_mut().entity_mut(character).insert(IkChains(vec![IkChain::new("lowerback", "rfingers", target)]));
     for _ in 0..5 {
         app.update();
@@ -207,17 +206,17 @@ fn a_locked_spine_stays_with_the_animation_and_a_bad_stiffness_says_so() {
 
 #[test]
 fn a_bvh_character_plays_its_motion_and_reaches() {
-    use bevy_acclaim_ik::acclaim::{parse_amc, parse_asf};
+    use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
     use bevy_acclaim_ik::bvh::{Bvh, write_bvh};
-    use bevy_acclaim_ik::kinematics::{LoadOptions, Motion};
+    use bevy_acclaim_ik::kinematics::LoadOptions;
     // The mannequin's walk as BVH, in a folder of its own.
     let dir = std::env::temp_dir().join(format!("bevy_acclaim_ik_bvh_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
     let amc = parse_amc(&std::fs::read("assets/mannequin/walk.amc").unwrap(), &asf).unwrap();
     let o = LoadOptions::default();
-    let s = Skeleton::from_asf(&asf, &o).unwrap();
-    let bvh = Bvh::from_model(&s, &Motion::from_amc(&amc, &s, &o)).unwrap();
+    let s = skeleton_from_asf(&asf, &o).unwrap();
+    let bvh = Bvh::from_model(&s, &motion_from_amc(&amc, &s, &o)).unwrap();
     std::fs::write(dir.join("walk.bvh"), write_bvh(&bvh)).unwrap();
     let mut app = app_with_root(dir.to_str().unwrap());
     let server = app.world().resource::<AssetServer>().clone();

@@ -20,8 +20,7 @@ fn unchanged_goal_is_not_solved_again() {
     let elbow = w.ends[upper];
     // Beside the elbow, off the plane of the upper arm and forearm.
     let side = away_from_body(w, &skeleton);
-    app.world_mut()
-        .spawn((IkObstacle::sphere(0.03), Transform::from_translation(elbow + side * 0.035)));
+    app.world_mut().spawn((IkObstacle::sphere(0.03), Transform::from_translation(elbow + side * 0.035)));
     app.update();
     app.update();
     let status = chain_status(&app, character);

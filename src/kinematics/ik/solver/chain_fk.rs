@@ -68,7 +68,7 @@ impl IkSolver {
     /// the pass before while the value matches.
     pub(super) fn fk(&mut self, skeleton: &Skeleton, pose: &[f64]) {
         self.trig.fit(pose.len());
-        let Self { placements, chain_turns, world, trig, chain_trig, axes, joints, dofs, .. } = self;
+        let Self { placements, chain_turns, world, trig, chain_trig, axes, joints, dofs, balls, .. } = self;
         for placement in placements.iter() {
             match placement {
                 Placement::Cached(i) => world[*i] = bone_world_cached(skeleton, pose, *i, world, trig),
@@ -86,6 +86,18 @@ impl IkSolver {
                             joints[t.dof] = p;
                         },
                     );
+                }
+            }
+        }
+        // Near the singularity a ball joint turns by `M·exp(δ)`: about its own frame's axes,
+        // `W`'s columns. (The pass has just taken `ry`'s cosine.)
+        for b in balls.iter_mut() {
+            b.near_lock = chain_trig[b.first + 1].1.1.abs() < NEAR_LOCK;
+            if b.near_lock {
+                let w = &world[b.bone];
+                for i in 0..3 {
+                    axes[b.first + i] = w.rotation.col(i);
+                    joints[b.first + i] = w.start;
                 }
             }
         }

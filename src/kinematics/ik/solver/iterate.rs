@@ -129,10 +129,11 @@ impl IkSolver {
         if !self.pulling {
             return;
         }
+        self.preference_offsets(pose);
         let mut norm = 0.0;
         for k in 0..self.dofs.len() {
             let s = self.scale[k];
-            let gap = pull * (self.preferred[k] - pose[self.dofs[k].index]);
+            let gap = pull * self.offsets[k];
             let gap = if each_dof { gap.clamp(-PULL_STEP, PULL_STEP) } else { gap };
             self.pull[k] = if s > 0.0 { gap / s } else { 0.0 };
             norm += self.pull[k] * self.pull[k];
@@ -146,14 +147,33 @@ impl IkSolver {
         }
     }
 
+    /// `preferred − θ` of each dof into `offsets`; a ball joint turned as one rotation this
+    /// iteration has the rotation vector from its pose to its preferred one, in its own frame
+    /// (`log(M⁻¹·M_preferred)`, the short way round), the coordinates its steps are taken in.
+    fn preference_offsets(&mut self, pose: &[f64]) {
+        self.offsets.clear();
+        self.offsets.extend(self.dofs.iter().zip(&self.preferred).map(|(d, p)| p - pose[d.index]));
+        for b in self.balls.iter().filter(|b| b.turning) {
+            let (k, i) = (b.first, self.dofs[b.first].index);
+            let current = ball_rotation([pose[i], pose[i + 1], pose[i + 2]]);
+            let preferred = ball_rotation([self.preferred[k], self.preferred[k + 1], self.preferred[k + 2]]);
+            let mut turn = current.inverse() * preferred;
+            if turn.w < 0.0 {
+                turn = -turn;
+            }
+            let v = turn.to_scaled_axis();
+            self.offsets[k..k + 3].copy_from_slice(&v.to_array());
+        }
+    }
+
     /// `Σ ((θ − preferred)/s)²` over the dofs that can move: how far the pose is from the
     /// preferred one, stiff dofs counting more.
-    pub(super) fn preference_gap(&self, pose: &[f64]) -> f64 {
+    pub(super) fn preference_gap(&mut self, pose: &[f64]) -> f64 {
+        self.preference_offsets(pose);
         let mut g = 0.0;
-        for (k, d) in self.dofs.iter().enumerate() {
-            let s = self.scale[k];
-            if s > 0.0 {
-                g += ((pose[d.index] - self.preferred[k]) / s).powi(2);
+        for (o, s) in self.offsets.iter().zip(&self.scale) {
+            if *s > 0.0 {
+                g += (o / s).powi(2);
             }
         }
         g

@@ -97,6 +97,21 @@ impl IkSolver {
                 }
             }
         }
+        // Ball joints without per-axis limits, their dofs consecutive and turned from the
+        // near end, step as one rotation.
+        self.balls.clear();
+        for (k, d) in self.dofs.iter().enumerate() {
+            let bone = &skeleton.bones()[d.bone];
+            let Some(r) = crate::kinematics::skeleton::ball_rotations(&bone.dofs) else { continue };
+            let rx = bone.dof_offset + r;
+            let three = self.dofs.get(k..k + 3).is_some_and(|t| {
+                t.iter().enumerate().all(|(i, x)| x.index == rx + i && x.bone == d.bone && !x.reversed)
+            });
+            let free = self.limits.get(k..k + 3).is_some_and(|l| l.iter().all(|l| *l == Limit::FREE));
+            if bone.ball && bone.post().is_none() && d.index == rx && three && free {
+                self.balls.push(Ball { first: k, bone: d.bone, near_lock: false, turning: false });
+            }
+        }
         let anchored = chains[0].anchored;
         self.root_order = None;
         if anchored {

@@ -1,7 +1,7 @@
 //! The solver against central differences and the forward pass.
 
 use super::*;
-use crate::acclaim::{parse_amc, parse_asf};
+use crate::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use crate::kinematics::{LoadOptions, Motion, forward_kinematics};
 
 fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
@@ -13,8 +13,8 @@ fn load_bytes(asf: &[u8], amc: &[u8]) -> (Skeleton, Motion) {
     let a = parse_asf(asf).unwrap();
     let m = parse_amc(amc, &a).unwrap();
     let o = LoadOptions::default();
-    let s = Skeleton::from_asf(&a, &o).unwrap();
-    let motion = Motion::from_amc(&m, &s, &o);
+    let s = skeleton_from_asf(&a, &o).unwrap();
+    let motion = motion_from_amc(&m, &s, &o);
     (s, motion)
 }
 
@@ -65,7 +65,7 @@ fn jacobian_matches_central_differences() {
     // Random skeletons of our own: any tree, axis order, dof subset and unit.
     let generated: Vec<_> = [3, 11, 29, 47].map(random_acclaim::generate).into();
     let mut rng = Lcg(7);
-    let mut checked = 0;
+    let (mut checked, mut balls) = (0, 0);
     let files = cases
         .into_iter()
         .map(|(asf, amc, named)| {
@@ -101,8 +101,12 @@ fn jacobian_matches_central_differences() {
             let Ok(chain) = Chain::new(&s, start, end) else {
                 continue;
             };
-            for _ in 0..3 {
-                let pose = random_pose(&s, &base, &mut rng);
+            for trial in 0..3 {
+                let mut pose = random_pose(&s, &base, &mut rng);
+                // Ball joints near the triple's singularity too (stepped as one rotation).
+                for b in s.bones().iter().filter(|b| b.ball && trial > 0) {
+                    pose[b.dof_offset + 1] = if trial == 1 { 1.3 } else { -1.45 };
+                }
                 let mut solver = IkSolver::new();
                 let target = Target::at(DVec3::ZERO);
                 solver.prepare(&s, std::slice::from_ref(&chain), std::slice::from_ref(&target), false);
@@ -122,8 +126,25 @@ fn jacobian_matches_central_differences() {
                     let h = 1e-6;
                     let idx = solver.dofs[k].index;
                     let (mut a, mut b) = (pose.clone(), pose.clone());
-                    a[idx] += h;
-                    b[idx] -= h;
+                    match solver.balls.iter().find(|b| b.near_lock && (b.first..b.first + 3).contains(&k)) {
+                        // A ball joint's column is d(tip)/dδ for the turn M·exp(δ).
+                        Some(ball) => {
+                            let i = solver.dofs[ball.first].index;
+                            let t = [pose[i], pose[i + 1], pose[i + 2]];
+                            for (p, sign) in [(&mut a, h), (&mut b, -h)] {
+                                let turn = DVec3::from_array(std::array::from_fn(|j| {
+                                    if j == k - ball.first { sign } else { 0.0 }
+                                }));
+                                let q = ball_rotation(t) * DQuat::from_scaled_axis(turn);
+                                p[i..i + 3].copy_from_slice(&euler_zyx_near(q, t));
+                            }
+                            balls += 1;
+                        }
+                        None => {
+                            a[idx] += h;
+                            b[idx] -= h;
+                        }
+                    }
                     let mut probe = solver.clone();
                     let fd = (tip(&mut probe, &s, &a, end) - tip(&mut probe, &s, &b, end)) / (2.0 * h);
                     let col = solver.jac[k];
@@ -135,6 +156,7 @@ fn jacobian_matches_central_differences() {
         }
     }
     assert!(checked > 200, "only {checked} columns checked");
+    assert!(balls > 50 || cfg!(not(feature = "gltf")), "only {balls} ball joint columns checked");
 }
 
 #[test]
