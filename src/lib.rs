@@ -41,7 +41,7 @@
 //! ```
 //! use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 //! use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Target};
-//! use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
+//! use bevy_acclaim_ik::kinematics::LoadOptions;
 //!
 //! let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf")?)?;
 //! let amc = parse_amc(&std::fs::read("assets/mannequin/idle.amc")?, &asf)?;

@@ -1,13 +1,12 @@
 //! The Jacobian solve loop: SVD pseudo-inverse, DLS, SDLS and transpose.
 
 use super::IkError;
-use super::chain::{Chain, ChainDof};
+use super::chain::Chain;
 use super::obstacle::{Contact, Obstacle};
 use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
-use crate::kinematics::AxisOrder;
-use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world, bone_world_cached};
-use crate::kinematics::rotation::{euler_angles, sin_cos_near, sin_cos_near_cached};
-use crate::kinematics::{COORDINATE_LIMIT, ConeLimit, Limit, Skeleton, euler_zyx_near};
+use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world_cached};
+use crate::kinematics::rotation::{euler_angles, sin_cos_near};
+use crate::kinematics::{Skeleton, euler_zyx_near};
 use glam::{DMat3, DQuat, DVec3};
 
 mod avoid;
@@ -15,7 +14,7 @@ mod chain_fk;
 mod iterate;
 mod prepare;
 use super::step::{StepScratch, limit_step};
-use chain_fk::{ChainTurn, Placement};
+use prepare::Plan;
 #[cfg(test)]
 mod tests;
 
@@ -53,13 +52,13 @@ const DAMPING_BOOST: f64 = 10.0;
 const MAX_DAMPING_BOOST: f64 = 1e6;
 
 #[derive(Debug, Clone, Copy)]
-struct Effector {
+pub(super) struct Effector {
     bone: usize,
     target: Target,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-struct PreparedKey {
+pub(super) struct PreparedKey {
     skeleton: u64,
     start: usize,
     end: usize,
@@ -117,26 +116,10 @@ struct Near {
 #[derive(Debug, Default, Clone)]
 pub struct IkSolver {
     world: Vec<BoneWorld>,
-    dofs: Vec<ChainDof>,
-    limits: Vec<Limit>,
-    /// Cone limits of the chain's ball joints: the pose index of each one's `rx`.
-    cones: Vec<(usize, ConeLimit)>,
-    /// The ball joints stepped as one rotation each.
-    balls: Vec<Ball>,
+    /// What the set-up laid out for the solves of one problem.
+    plan: Plan,
     /// `preferred − θ` per dof (a ball joint's as a rotation vector), see `preference_offsets`.
     offsets: Vec<f64>,
-    effectors: Vec<Effector>,
-    fk_bones: Vec<usize>,
-    /// How [`IkSolver::fk`] places each of `fk_bones`, and the turns of those it unrolls.
-    placements: Vec<Placement>,
-    chain_turns: Vec<ChainTurn>,
-    init_bones: Vec<usize>,
-    group_of: Vec<u32>,
-    mark: Vec<bool>,
-    moved: Vec<usize>,
-    /// Joint offsets that move: `(p, q)` is the segment from bone `p`'s end to its child
-    /// `q`'s start, rigid with `p` (a glTF or BVH limb, whose bones have no length).
-    moved_offsets: Vec<(usize, usize)>,
     axes: Vec<DVec3>,
     joints: Vec<DVec3>,
     jac: Vec<DVec3>,
@@ -169,9 +152,7 @@ pub struct IkSolver {
     rows: Vec<f64>,
     rhs: Vec<f64>,
     anchor: Option<Anchor>,
-    prepared: Option<PreparedKey>,
     reach: f64,
-    root_order: Option<AxisOrder>,
     trig: TrigCache,
     /// See [`IkSolver::chain_sin_cos`]. Every entry is a value with its `sin_cos_near` (or
     /// NaN with NaNs), so a pass may take any entry whose value matches.
@@ -311,8 +292,8 @@ impl IkSolver {
         self.prepare(skeleton, chains, targets, !obstacles.is_empty());
         self.preferred.clear();
         match preferred {
-            Preferred::Start => self.preferred.extend(self.dofs.iter().map(|d| pose[d.index])),
-            Preferred::Pose(p) => self.preferred.extend(self.dofs.iter().map(|d| p[d.index])),
+            Preferred::Start => self.preferred.extend(self.plan.dofs.iter().map(|d| pose[d.index])),
+            Preferred::Pose(p) => self.preferred.extend(self.plan.dofs.iter().map(|d| p[d.index])),
             // (One chain: the solver's dofs are the chain's, in its order.)
             Preferred::Chain(p) => self.preferred.extend_from_slice(p),
         }
@@ -328,8 +309,8 @@ impl IkSolver {
             return Ok(first);
         }
         self.best.clear();
-        self.best.extend(self.dofs.iter().map(|d| pose[d.index]));
-        for (d, l) in self.dofs.iter().zip(&self.limits) {
+        self.best.extend(self.plan.dofs.iter().map(|d| pose[d.index]));
+        for (d, l) in self.plan.dofs.iter().zip(&self.plan.limits) {
             pose[d.index] = l.clamp(0.0);
         }
         let budget = IkSettings { max_iterations: settings.max_iterations - first.iterations, ..*settings };
@@ -338,7 +319,7 @@ impl IkSolver {
         if second.error < first.error {
             return Ok(second);
         }
-        for (d, v) in self.dofs.iter().zip(&self.best) {
+        for (d, v) in self.plan.dofs.iter().zip(&self.best) {
             pose[d.index] = *v;
         }
         self.update_world(skeleton, pose);
@@ -362,7 +343,7 @@ impl IkSolver {
 
         self.world.resize(skeleton.bones().len(), BoneWorld::default());
         self.trig.fit(pose.len());
-        for &i in &self.init_bones {
+        for &i in &self.plan.init_bones {
             self.world[i] = bone_world_cached(skeleton, pose, i, &self.world, &mut self.trig);
         }
         self.fk(skeleton, pose);
@@ -373,7 +354,7 @@ impl IkSolver {
         });
         if settings.respect_limits {
             let mut changed = false;
-            for (d, l) in self.dofs.iter().zip(&self.limits) {
+            for (d, l) in self.plan.dofs.iter().zip(&self.plan.limits) {
                 let v = l.clamp(pose[d.index]);
                 changed |= v != pose[d.index];
                 pose[d.index] = v;
@@ -421,7 +402,7 @@ impl IkSolver {
                     self.unsettled |= pulling && polish == 0 && iteration > 0;
                     break;
                 }
-                for b in &mut self.balls {
+                for b in &mut self.plan.balls {
                     b.turning = b.near_lock;
                 }
                 gap = self.preference_gap(pose);
@@ -434,10 +415,10 @@ impl IkSolver {
                 break;
             }
             iteration += 1;
-            for (v, d) in self.saved.iter_mut().zip(&self.dofs) {
+            for (v, d) in self.saved.iter_mut().zip(&self.plan.dofs) {
                 *v = pose[d.index];
             }
-            for b in &mut self.balls {
+            for b in &mut self.plan.balls {
                 b.turning = b.near_lock;
             }
             let root = skeleton.bones()[0].dof_offset..skeleton.bones()[0].dof_offset + skeleton.bones()[0].dofs.len();
@@ -460,7 +441,7 @@ impl IkSolver {
                 let mut scale = if method == settings.method { first_scale } else { 1.0 };
                 let tries = if hopeless && method == settings.method { HOPELESS_TRIES } else { LINE_SEARCH_TRIES };
                 for _ in 0..tries {
-                    let trial = self.dofs.iter().zip(&self.saved).zip(&self.delta).zip(&self.limits);
+                    let trial = self.plan.dofs.iter().zip(&self.saved).zip(&self.delta).zip(&self.plan.limits);
                     for (((d, saved), delta), limit) in trial {
                         let v = saved + scale * delta;
                         pose[d.index] = if settings.respect_limits { limit.clamp(v) } else { v };
@@ -499,6 +480,7 @@ impl IkSolver {
                         }
                         if reached {
                             let moved = self
+                                .plan
                                 .dofs
                                 .iter()
                                 .zip(&self.saved)
@@ -523,7 +505,7 @@ impl IkSolver {
                 if accepted {
                     break;
                 }
-                for (k, d) in self.dofs.iter().enumerate() {
+                for (k, d) in self.plan.dofs.iter().enumerate() {
                     pose[d.index] = self.saved[k];
                 }
                 pose[root.clone()].copy_from_slice(&saved_root[..root.len()]);
@@ -547,7 +529,7 @@ impl IkSolver {
     /// current world: how far its target lies beyond the longest reach of its joints about
     /// the start bone's fixed joint (0 for a stacked, anchored, oriented or weighted goal).
     fn unreachable_by(&self, skeleton: &Skeleton, count: usize, chain: &Chain) -> f64 {
-        let e = &self.effectors[0];
+        let e = &self.plan.effectors[0];
         if count != 1 || chain.anchored || e.target.orientation.is_some() || e.target.weight != 1.0 {
             return 0.0;
         }
@@ -570,19 +552,19 @@ impl IkSolver {
     /// Each ball joint's triple after `scale` of the step from the saved pose: `M·exp(s·δ)`,
     /// as the Euler triple nearest the saved one.
     fn compose_balls(&self, pose: &mut [f64], scale: f64) {
-        for b in self.balls.iter().filter(|b| b.turning) {
+        for b in self.plan.balls.iter().filter(|b| b.turning) {
             let k = b.first;
             let saved = [self.saved[k], self.saved[k + 1], self.saved[k + 2]];
             let turn = DVec3::new(self.delta[k], self.delta[k + 1], self.delta[k + 2]) * scale;
             let q = ball_rotation(saved) * DQuat::from_scaled_axis(turn);
-            let i = self.dofs[k].index;
+            let i = self.plan.dofs[k].index;
             pose[i..i + 3].copy_from_slice(&euler_zyx_near(q, saved));
         }
     }
 
     fn clamp_cones(&self, pose: &mut [f64]) -> bool {
         let mut changed = false;
-        for &(rx, cone) in &self.cones {
+        for &(rx, cone) in &self.plan.cones {
             changed |= cone.clamp_angles(&mut pose[rx..rx + 3]);
         }
         changed
@@ -598,7 +580,7 @@ impl IkSolver {
     /// Recomputes the bones the chain moves; re-anchors the start bone if needed.
     fn update_world(&mut self, skeleton: &Skeleton, pose: &mut [f64]) {
         self.fk(skeleton, pose);
-        let (Some(a), Some(order)) = (self.anchor, self.root_order) else {
+        let (Some(a), Some(order)) = (self.anchor, self.plan.root_order) else {
             return;
         };
         let cur = self.world[a.bone];
@@ -635,7 +617,7 @@ impl IkSolver {
         let mut worst = 0.0f64;
         let mut merit = 0.0;
         let mut b = 0;
-        for e in &self.effectors {
+        for e in &self.plan.effectors {
             let w = self.world[e.bone];
             let d = e.target.position - w.end;
             self.err[b] = d * e.target.weight;
@@ -658,9 +640,9 @@ impl IkSolver {
     }
 
     fn build_jacobian(&mut self) {
-        let n = self.dofs.len();
+        let n = self.plan.dofs.len();
         let mut block = 0;
-        for (e, moves) in self.effectors.iter().zip(self.moves.chunks_exact(n)) {
+        for (e, moves) in self.plan.effectors.iter().zip(self.moves.chunks_exact(n)) {
             let w = e.target.weight;
             let tip = self.world[e.bone].end;
             let position = &mut self.jac[block * n..(block + 1) * n];

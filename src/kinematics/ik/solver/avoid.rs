@@ -1,7 +1,12 @@
 //! Obstacle avoidance over the whole chain: clearances, and a step deflected so no
 //! near contact closes more than half its gap.
 
-use super::*;
+use super::{IkSolver, Near};
+use crate::kinematics::Skeleton;
+use crate::kinematics::ik::chain::Chain;
+use crate::kinematics::ik::obstacle::Obstacle;
+use crate::kinematics::ik::settings::IkSettings;
+use glam::DVec3;
 
 impl IkSolver {
     /// Smallest signed clearance between moved bones and obstacles; with
@@ -14,11 +19,11 @@ impl IkSolver {
         for o in obstacles {
             let r = o.bounding_radius();
             // Each moved bone, and each moved joint offset (rigid with the parent bone).
-            for &q in &self.moved {
+            for &q in &self.plan.moved {
                 let (a, b) = (self.world[q].start, self.world[q].end);
                 segment_clearance(o, r, q, a, b, margin, collect, &mut min, &mut self.near);
             }
-            for &(p, q) in &self.moved_offsets {
+            for &(p, q) in &self.plan.moved_offsets {
                 let (a, b) = (self.world[p].end, self.world[q].start);
                 segment_clearance(o, r, p, a, b, margin, collect, &mut min, &mut self.near);
             }
@@ -29,7 +34,7 @@ impl IkSolver {
     /// Deflects `delta` so no near contact closes more than half its gap
     /// (an inequality task above the goal), then re-applies the limits.
     pub(super) fn avoid(&mut self, skeleton: &Skeleton, pose: &[f64], settings: &IkSettings) {
-        let n = self.dofs.len();
+        let n = self.plan.dofs.len();
         if self.near.is_empty() {
             return;
         }
@@ -37,7 +42,7 @@ impl IkSolver {
         self.rhs.clear();
         for c in &self.near {
             for k in 0..n {
-                let moves = Chain::moves(skeleton, &self.dofs[k], c.bone);
+                let moves = Chain::moves(skeleton, &self.plan.dofs[k], c.bone);
                 let v = if moves {
                     c.contact.normal.dot(self.axes[k].cross(c.contact.point - self.joints[k]))
                 } else {
@@ -60,8 +65,8 @@ impl IkSolver {
             }
             if settings.respect_limits {
                 for k in 0..n {
-                    let theta = pose[self.dofs[k].index];
-                    self.delta[k] = self.limits[k].clamp(theta + self.delta[k]) - theta;
+                    let theta = pose[self.plan.dofs[k].index];
+                    self.delta[k] = self.plan.limits[k].clamp(theta + self.delta[k]) - theta;
                 }
             }
             if worst < 1e-12 {

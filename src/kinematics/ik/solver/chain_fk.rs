@@ -1,7 +1,12 @@
 //! The solver's forward pass over the bones its chains move, prepared once per set-up.
 
-use super::*;
+use super::{IkSolver, NEAR_LOCK, Plan};
+use crate::kinematics::Skeleton;
+use crate::kinematics::forward::{BoneWorld, bone_world, bone_world_cached};
 use crate::kinematics::forward::{FkStep, Turn, Turns};
+use crate::kinematics::ik::chain::ChainDof;
+use crate::kinematics::rotation::sin_cos_near_cached;
+use glam::DVec3;
 
 /// A rotation dof of a [`Placement::Turns`] bone, in the order the pass applies them.
 #[derive(Debug, Clone, Copy)]
@@ -40,26 +45,26 @@ pub(super) enum Placement {
 impl IkSolver {
     /// Prepares [`IkSolver::fk`] for `fk_bones` (after `group_of` and `dofs`).
     pub(super) fn prepare_fk(&mut self, skeleton: &Skeleton) {
-        self.placements.clear();
-        self.chain_turns.clear();
+        self.plan.placements.clear();
+        self.plan.chain_turns.clear();
         let plan = skeleton.fk_plan();
-        for &bone in &self.fk_bones {
-            let first = self.group_of[bone];
+        for &bone in &self.plan.fk_bones {
+            let first = self.plan.group_of[bone];
             let placement = match plan.step(bone) {
                 _ if first == u32::MAX => Placement::Cached(bone),
                 FkStep::Turns(turns) => {
-                    let start = self.chain_turns.len();
+                    let start = self.plan.chain_turns.len();
                     for t in plan.turns(turns) {
                         // (Rotations only: a channel is its rotation's place among the bone's.)
                         let dof = first as usize + t.channel;
-                        let sign = if self.dofs[dof].reversed { -1.0 } else { 1.0 };
-                        self.chain_turns.push(ChainTurn { turn: *t, dof, sign });
+                        let sign = if self.plan.dofs[dof].reversed { -1.0 } else { 1.0 };
+                        self.plan.chain_turns.push(ChainTurn { turn: *t, dof, sign });
                     }
-                    Placement::Turns { turns: *turns, range: (start, self.chain_turns.len()) }
+                    Placement::Turns { turns: *turns, range: (start, self.plan.chain_turns.len()) }
                 }
                 FkStep::General => Placement::General { bone, first: first as usize },
             };
-            self.placements.push(placement);
+            self.plan.placements.push(placement);
         }
     }
 
@@ -68,7 +73,8 @@ impl IkSolver {
     /// the pass before while the value matches.
     pub(super) fn fk(&mut self, skeleton: &Skeleton, pose: &[f64]) {
         self.trig.fit(pose.len());
-        let Self { placements, chain_turns, world, trig, chain_trig, axes, joints, dofs, balls, .. } = self;
+        let Self { plan, world, trig, chain_trig, axes, joints, .. } = self;
+        let Plan { placements, chain_turns, dofs, balls, .. } = plan;
         for placement in placements.iter() {
             match placement {
                 Placement::Cached(i) => world[*i] = bone_world_cached(skeleton, pose, *i, world, trig),

@@ -1,6 +1,8 @@
 //! One iteration's step: the clamped error, the limits' clamping loop, and the method.
 
-use super::*;
+use super::{IkSolver, ball_rotation};
+use crate::kinematics::ik::settings::{IkMethod, IkSettings};
+use glam::DVec3;
 
 /// Largest change of a dof per iteration from the pull towards the preferred pose (radians).
 pub(super) const PULL_STEP: f64 = 0.01;
@@ -10,7 +12,7 @@ impl IkSolver {
     /// Error per block, each position error clamped to `clamp_len` (Buss's target clamping).
     pub(super) fn clamped_error(&mut self, clamp_len: f64) {
         let mut b = 0;
-        for e in &self.effectors {
+        for e in &self.plan.effectors {
             let d = self.err[b];
             let max = clamp_len * e.target.weight;
             self.residual[b] = if d.length() > max { d * (max / d.length()) } else { d };
@@ -25,7 +27,7 @@ impl IkSolver {
     /// Step for the residual with the clamping loop: a dof that would cross its
     /// limit moves to it, leaves the Jacobian, and the rest re-solve.
     pub(super) fn step_with_limits(&mut self, settings: &IkSettings) {
-        let n = self.dofs.len();
+        let n = self.plan.dofs.len();
         self.pinned.fill(false);
         self.pinned_delta.fill(0.0);
         // `J̃ = J·S` once per step: a pinned dof's column leaves both.
@@ -53,9 +55,10 @@ impl IkSolver {
     /// columns leave the Jacobian (and its pull the step), and the residual takes what its
     /// move does. Whether any was pinned.
     fn pin_crossing(&mut self) -> bool {
-        let n = self.dofs.len();
+        let n = self.plan.dofs.len();
         // (`saved` holds the pose's chain values while the step is made.)
-        let Self { saved, limits, delta, pinned, pinned_delta, pull, jac, jac_scaled, residual, .. } = self;
+        let Self { saved, plan, delta, pinned, pinned_delta, pull, jac, jac_scaled, residual, .. } = self;
+        let limits = &plan.limits;
         let mut pinned_any = false;
         let free =
             pinned[..n].iter_mut().zip(&mut pinned_delta[..n]).zip(&saved[..n]).zip(&delta[..n]).zip(&limits[..n]);
@@ -88,7 +91,7 @@ impl IkSolver {
     /// pseudo-inverse is `J̃⁺e + (I − J̃⁺J̃)z`, and for DLS the damped form of it.
     /// `jac_scaled` holds `J̃` (see [`IkSolver::step_with_limits`]).
     fn compute_step(&mut self, method: &IkMethod) {
-        let n = self.dofs.len();
+        let n = self.plan.dofs.len();
         let j = Jacobian { n, blocks: self.err.len(), cols: &self.jac_scaled };
         // (A pinned dof's pull is already 0.)
         let pulling = self.pulling;
@@ -131,7 +134,7 @@ impl IkSolver {
         }
         self.preference_offsets(pose);
         let mut norm = 0.0;
-        for k in 0..self.dofs.len() {
+        for k in 0..self.plan.dofs.len() {
             let s = self.scale[k];
             let gap = pull * self.offsets[k];
             let gap = if each_dof { gap.clamp(-PULL_STEP, PULL_STEP) } else { gap };
@@ -152,9 +155,9 @@ impl IkSolver {
     /// (`log(M⁻¹·M_preferred)`, the short way round), the coordinates its steps are taken in.
     fn preference_offsets(&mut self, pose: &[f64]) {
         self.offsets.clear();
-        self.offsets.extend(self.dofs.iter().zip(&self.preferred).map(|(d, p)| p - pose[d.index]));
-        for b in self.balls.iter().filter(|b| b.turning) {
-            let (k, i) = (b.first, self.dofs[b.first].index);
+        self.offsets.extend(self.plan.dofs.iter().zip(&self.preferred).map(|(d, p)| p - pose[d.index]));
+        for b in self.plan.balls.iter().filter(|b| b.turning) {
+            let (k, i) = (b.first, self.plan.dofs[b.first].index);
             let current = ball_rotation([pose[i], pose[i + 1], pose[i + 2]]);
             let preferred = ball_rotation([self.preferred[k], self.preferred[k + 1], self.preferred[k + 2]]);
             let mut turn = current.inverse() * preferred;

@@ -1,7 +1,50 @@
 //! Set-up of a solve: the problem's checks, and the plan of dofs, limits, cones,
 //! effectors and forward passes that consecutive solves of one chain reuse.
 
-use super::*;
+use super::chain_fk::{ChainTurn, Placement};
+use super::{Ball, Effector, IkSolver, PreparedKey};
+use crate::kinematics::ConeLimit;
+use crate::kinematics::channel::AxisOrder;
+use crate::kinematics::ik::IkError;
+use crate::kinematics::ik::chain::Chain;
+use crate::kinematics::ik::chain::ChainDof;
+use crate::kinematics::ik::obstacle::Obstacle;
+use crate::kinematics::ik::settings::Target;
+use crate::kinematics::{COORDINATE_LIMIT, Limit, Skeleton};
+use glam::DVec3;
+
+/// The set-up of a problem, laid out once by `prepare` and kept while consecutive solves
+/// pose the same one (a chain solved every frame, a crowd).
+#[derive(Debug, Default, Clone)]
+pub(super) struct Plan {
+    /// The dofs the solve moves, and their limits.
+    pub(super) dofs: Vec<ChainDof>,
+    pub(super) limits: Vec<Limit>,
+    /// Cone limits of the chain's ball joints: the pose index of each one's `rx`.
+    pub(super) cones: Vec<(usize, ConeLimit)>,
+    /// The ball joints stepped as one rotation each near their singularity.
+    pub(super) balls: Vec<Ball>,
+    pub(super) effectors: Vec<Effector>,
+    /// The bones each forward pass places, and those placed once per solve (ancestors).
+    pub(super) fk_bones: Vec<usize>,
+    pub(super) init_bones: Vec<usize>,
+    /// How [`IkSolver::fk`] places each of `fk_bones`, and the turns of those it unrolls.
+    pub(super) placements: Vec<Placement>,
+    pub(super) chain_turns: Vec<ChainTurn>,
+    /// Each bone's first dof among `dofs` (`u32::MAX` for none).
+    pub(super) group_of: Vec<u32>,
+    /// Scratch of the set-up: the chains' bones.
+    pub(super) mark: Vec<bool>,
+    /// Bones the dofs move, for the obstacles' clearance.
+    pub(super) moved: Vec<usize>,
+    /// Joint offsets that move: `(p, q)` is the segment from bone `p`'s end to its child
+    /// `q`'s start, rigid with `p` (a glTF or BVH limb, whose bones have no length).
+    pub(super) moved_offsets: Vec<(usize, usize)>,
+    /// The problem this plan is for (one chain's), to reuse it.
+    pub(super) prepared: Option<PreparedKey>,
+    /// The root's rotation order, for a chain through the common ancestor.
+    pub(super) root_order: Option<AxisOrder>,
+}
 
 impl IkSolver {
     pub(super) fn validate(
@@ -57,111 +100,111 @@ impl IkSolver {
             with_obstacles,
             orientation: targets[0].orientation.is_some(),
         });
-        if key.is_some() && key == self.prepared {
+        if key.is_some() && key == self.plan.prepared {
             let t = targets[0];
-            self.effectors[0].target = Target { orientation: t.orientation.map(|q| q.normalize()), ..t };
+            self.plan.effectors[0].target = Target { orientation: t.orientation.map(|q| q.normalize()), ..t };
             self.set_stiffness(chains);
             return;
         }
-        self.prepared = key;
-        self.dofs.clear();
-        self.effectors.clear();
+        self.plan.prepared = key;
+        self.plan.dofs.clear();
+        self.plan.effectors.clear();
         for (c, t) in chains.iter().zip(targets) {
             for d in &c.dofs {
-                if chains.len() == 1 || !self.dofs.iter().any(|x| x.index == d.index) {
-                    self.dofs.push(*d);
+                if chains.len() == 1 || !self.plan.dofs.iter().any(|x| x.index == d.index) {
+                    self.plan.dofs.push(*d);
                 }
             }
             let orientation = t.orientation.map(|q| q.normalize());
-            self.effectors.push(Effector { bone: c.end, target: Target { orientation, ..*t } });
+            self.plan.effectors.push(Effector { bone: c.end, target: Target { orientation, ..*t } });
         }
         // Group dofs by bone, each bone's in channel order (the Jacobian walks them so).
         if chains.len() > 1 {
-            self.dofs.sort_by_key(|d| (skeleton.bones()[d.bone].dof_offset, d.index));
+            self.plan.dofs.sort_by_key(|d| (skeleton.bones()[d.bone].dof_offset, d.index));
         }
         self.set_stiffness(chains);
 
-        self.limits.clear();
-        self.limits.extend(self.dofs.iter().map(|d| {
+        self.plan.limits.clear();
+        self.plan.limits.extend(self.plan.dofs.iter().map(|d| {
             let bone = &skeleton.bones()[d.bone];
             bone.limits[d.index - bone.dof_offset]
         }));
-        self.cones.clear();
+        self.plan.cones.clear();
         for &b in chains.iter().flat_map(|c| &c.bones) {
             let bone = &skeleton.bones()[b];
             if let (Some(cone), Some(k)) = (bone.cone, crate::kinematics::skeleton::ball_rotations(&bone.dofs)) {
                 let rx = bone.dof_offset + k;
-                let all = (rx..rx + 3).all(|i| self.dofs.iter().any(|d| d.index == i));
-                if all && !self.cones.iter().any(|c| c.0 == rx) {
-                    self.cones.push((rx, cone));
+                let all = (rx..rx + 3).all(|i| self.plan.dofs.iter().any(|d| d.index == i));
+                if all && !self.plan.cones.iter().any(|c| c.0 == rx) {
+                    self.plan.cones.push((rx, cone));
                 }
             }
         }
         // Ball joints without per-axis limits, their dofs consecutive and turned from the
         // near end, step as one rotation.
-        self.balls.clear();
-        for (k, d) in self.dofs.iter().enumerate() {
+        self.plan.balls.clear();
+        for (k, d) in self.plan.dofs.iter().enumerate() {
             let bone = &skeleton.bones()[d.bone];
             let Some(r) = crate::kinematics::skeleton::ball_rotations(&bone.dofs) else { continue };
             let rx = bone.dof_offset + r;
-            let three = self.dofs.get(k..k + 3).is_some_and(|t| {
+            let three = self.plan.dofs.get(k..k + 3).is_some_and(|t| {
                 t.iter().enumerate().all(|(i, x)| x.index == rx + i && x.bone == d.bone && !x.reversed)
             });
-            let free = self.limits.get(k..k + 3).is_some_and(|l| l.iter().all(|l| *l == Limit::FREE));
+            let free = self.plan.limits.get(k..k + 3).is_some_and(|l| l.iter().all(|l| *l == Limit::FREE));
             if bone.ball && bone.post().is_none() && d.index == rx && three && free {
-                self.balls.push(Ball { first: k, bone: d.bone, near_lock: false, turning: false });
+                self.plan.balls.push(Ball { first: k, bone: d.bone, near_lock: false, turning: false });
             }
         }
         let anchored = chains[0].anchored;
-        self.root_order = None;
+        self.plan.root_order = None;
         if anchored {
             let rot: Vec<usize> = skeleton.bones()[0].dofs.iter().filter_map(|c| c.rotation_axis()).collect();
-            self.root_order = Some(AxisOrder([rot[0], rot[1], rot[2]]));
+            self.plan.root_order = Some(AxisOrder([rot[0], rot[1], rot[2]]));
         }
-        self.fk_bones.clear();
-        self.moved.clear();
-        self.moved_offsets.clear();
-        self.init_bones.clear();
-        self.mark.clear();
-        self.mark.resize(skeleton.bones().len(), false);
+        self.plan.fk_bones.clear();
+        self.plan.moved.clear();
+        self.plan.moved_offsets.clear();
+        self.plan.init_bones.clear();
+        self.plan.mark.clear();
+        self.plan.mark.resize(skeleton.bones().len(), false);
         for c in chains {
             for &b in &c.bones {
-                self.mark[b] = true;
+                self.plan.mark[b] = true;
             }
         }
         for &q in skeleton.order() {
-            let m = (anchored || with_obstacles) && self.dofs.iter().any(|d| Chain::moves(skeleton, d, q));
-            if anchored || self.mark[q] || (with_obstacles && m) {
-                self.fk_bones.push(q);
+            let m = (anchored || with_obstacles) && self.plan.dofs.iter().any(|d| Chain::moves(skeleton, d, q));
+            if anchored || self.plan.mark[q] || (with_obstacles && m) {
+                self.plan.fk_bones.push(q);
             } else if chains.iter().any(|c| skeleton.is_ancestor_or_self(q, c.bones[c.bones.len() - 1])) {
                 // Ancestors of the chain: computed once per solve.
-                self.init_bones.push(q);
+                self.plan.init_bones.push(q);
             }
             if with_obstacles && m && skeleton.bones()[q].length > 0.0 {
-                self.moved.push(q);
+                self.plan.moved.push(q);
             }
             let bone = &skeleton.bones()[q];
             let offset = bone.offset != DVec3::ZERO || bone.dofs.iter().any(|c| c.translation_axis().is_some());
             if let Some(p) = bone.parent.filter(|_| with_obstacles && offset)
-                && self.dofs.iter().any(|d| Chain::moves(skeleton, d, p))
+                && self.plan.dofs.iter().any(|d| Chain::moves(skeleton, d, p))
             {
-                self.moved_offsets.push((p, q));
+                self.plan.moved_offsets.push((p, q));
             }
         }
-        self.group_of.clear();
-        self.group_of.resize(skeleton.bones().len(), u32::MAX);
-        for (k, d) in self.dofs.iter().enumerate().rev() {
-            self.group_of[d.bone] = k as u32;
+        self.plan.group_of.clear();
+        self.plan.group_of.resize(skeleton.bones().len(), u32::MAX);
+        for (k, d) in self.plan.dofs.iter().enumerate().rev() {
+            self.plan.group_of[d.bone] = k as u32;
         }
         self.prepare_fk(skeleton);
-        let n = self.dofs.len();
-        let blocks = self.effectors.iter().map(|e| 1 + e.target.orientation.is_some() as usize).sum::<usize>();
+        let n = self.plan.dofs.len();
+        let blocks = self.plan.effectors.iter().map(|e| 1 + e.target.orientation.is_some() as usize).sum::<usize>();
         self.axes.resize(n, DVec3::ZERO);
         self.joints.resize(n, DVec3::ZERO);
         self.jac.resize(blocks * n, DVec3::ZERO);
         self.moves.clear();
-        for e in &self.effectors {
-            self.moves.extend(self.dofs.iter().map(|d| Chain::moves(skeleton, d, e.bone)));
+        for e in &self.plan.effectors {
+            self.moves.extend(self.plan.dofs.iter().map(|d| Chain::moves(skeleton, d, e.bone)));
         }
         self.err.resize(blocks, DVec3::ZERO);
         self.residual.resize(blocks, DVec3::ZERO);
@@ -185,7 +228,7 @@ impl IkSolver {
             self.stiffness.extend((0..chain.dofs.len()).map(|k| of(chain, k)));
             return;
         }
-        self.stiffness.extend(self.dofs.iter().map(|d| {
+        self.stiffness.extend(self.plan.dofs.iter().map(|d| {
             let (c, k) = chains
                 .iter()
                 .find_map(|c| c.dofs.iter().position(|x| x.index == d.index).map(|k| (c, k)))

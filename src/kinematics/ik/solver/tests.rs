@@ -120,16 +120,16 @@ fn jacobian_matches_central_differences() {
                 let mut p = pose.clone();
                 solver.update_world(&s, &mut p);
                 solver.build_jacobian();
-                let n = solver.dofs.len();
+                let n = solver.plan.dofs.len();
                 let scale = chain.reach.max(1.0);
                 for k in 0..n {
                     let h = 1e-6;
-                    let idx = solver.dofs[k].index;
+                    let idx = solver.plan.dofs[k].index;
                     let (mut a, mut b) = (pose.clone(), pose.clone());
-                    match solver.balls.iter().find(|b| b.near_lock && (b.first..b.first + 3).contains(&k)) {
+                    match solver.plan.balls.iter().find(|b| b.near_lock && (b.first..b.first + 3).contains(&k)) {
                         // A ball joint's column is d(tip)/dδ for the turn M·exp(δ).
                         Some(ball) => {
-                            let i = solver.dofs[ball.first].index;
+                            let i = solver.plan.dofs[ball.first].index;
                             let t = [pose[i], pose[i + 1], pose[i + 2]];
                             for (p, sign) in [(&mut a, h), (&mut b, -h)] {
                                 let turn = DVec3::from_array(std::array::from_fn(|j| {
@@ -211,14 +211,14 @@ fn chain_pass_matches_the_general_step() {
                 let mut want = solver.clone();
                 solver.fk(&s, &pose);
                 // The general step, for every bone, as the pass took it before the plan.
-                for &i in &want.fk_bones {
-                    let k0 = want.group_of[i];
+                for &i in &want.plan.fk_bones {
+                    let k0 = want.plan.group_of[i];
                     want.world[i] = if k0 == u32::MAX {
                         bone_world(&s, &pose, i, &want.world, &mut |_, v| v.sin_cos(), &mut |_, _, _| {})
                     } else {
                         let w = &want.world;
                         let (dofs, axes, joints, trig) =
-                            (&want.dofs, &mut want.axes, &mut want.joints, &mut want.chain_trig);
+                            (&want.plan.dofs, &mut want.axes, &mut want.joints, &mut want.chain_trig);
                         chain_fk::general_step(&s, &pose, i, k0 as usize, w, dofs, axes, joints, trig)
                     };
                 }
