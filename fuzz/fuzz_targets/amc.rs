@@ -2,7 +2,7 @@
 //! AMC reader, motion model and FK on arbitrary bytes, against the mannequin skeleton.
 
 use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
-use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
+use bevy_acclaim_ik::kinematics::{LoadOptions, forward_kinematics};
 use libfuzzer_sys::fuzz_target;
 use std::sync::OnceLock;
 

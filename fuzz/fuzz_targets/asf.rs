@@ -2,7 +2,7 @@
 //! ASF reader and skeleton model on arbitrary bytes.
 
 use bevy_acclaim_ik::acclaim::{parse_asf, skeleton_from_asf};
-use bevy_acclaim_ik::kinematics::{LoadOptions, Skeleton, SkeletonError, forward_kinematics};
+use bevy_acclaim_ik::kinematics::{LoadOptions, SkeletonError, forward_kinematics};
 use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {

@@ -17,7 +17,7 @@
 
 use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Target};
-use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
+use bevy_acclaim_ik::kinematics::{LoadOptions, Skeleton, forward_kinematics};
 use glam::{DMat3, DVec3};
 use k::nalgebra as na;
 use k::prelude::InverseKinematicsSolver;
