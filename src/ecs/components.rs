@@ -311,7 +311,8 @@ pub(crate) struct CachedChain {
     /// The chain with the component's stiffness overrides, and those overrides.
     pub stiffened: Option<(Vec<BoneStiffness>, Arc<Chain>)>,
     pub was_stable: bool,
-    /// Why the last solve was refused, if it was (logged when it first appears).
+    /// Why the last solve was refused, or what it left out (a broken obstacle), if
+    /// anything (logged when it first appears).
     pub problem: Option<IkError>,
 }
 

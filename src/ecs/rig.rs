@@ -27,8 +27,9 @@ use std::sync::Arc;
 /// them (childless nodes without a mesh, such as `_end` nodes; mesh nodes and props are
 /// not joints), or, in a tree without a skin, every descendant with a `Transform`. The rig builds once the descendants exist, and rebuilds when a joint is
 /// despawned, renamed or re-parented, a joint with children is rescaled, or a skin is
-/// added; entities added below a joint later (a prop in the hand) are not joints and
-/// rebuild nothing. Each joint is a ball joint about its rest: its `Transform` when the
+/// added; entities added below a joint later (a prop in the hand) rebuild nothing, and are
+/// not joints until the rig rebuilds for one of those reasons (in a tree without a skin,
+/// a rebuild then takes every descendant). Each joint is a ball joint about its rest: its `Transform` when the
 /// rig first sees it (kept across rebuilds). Joint translations may animate; the chains
 /// turn the rotations only.
 ///
@@ -374,6 +375,8 @@ pub(crate) fn read_rigs(mut rigs: Query<(&mut RigJoints, &SpawnedSkeleton, &mut 
     rigs.par_iter_mut().for_each(|(mut rig, spawned, mut pose)| {
         let skeleton = &spawned.skeleton;
         pose.animated.resize(skeleton.dof_count(), 0.0);
+        // (What the rig remembers is bookkeeping: `Changed<RigJoints>` means a rebuild.)
+        let rig = rig.bypass_change_detection();
         for (joint, bone) in rig.joints.iter_mut().zip(skeleton.bones()).skip(1) {
             let Ok((t, _, _)) = joints.get(joint.entity) else { continue };
             if joint.written != Some(t.rotation) {
@@ -402,6 +405,7 @@ pub(crate) fn write_rigs(
         if pose.values.len() != spawned.skeleton.dof_count() || pose.animated.len() != pose.values.len() {
             continue;
         }
+        let rig = rig.bypass_change_detection();
         for (joint, bone) in rig.joints.iter_mut().zip(spawned.skeleton.bones()).skip(1) {
             let range = bone.dof_offset + 3..bone.dof_offset + 6;
             let rotation = if pose.values[range.clone()] == pose.animated[range.clone()] {

@@ -96,10 +96,10 @@ pub struct Bone {
     /// solver applies it after the per-dof limits: where both hold a dof, the cone wins.
     pub cone: Option<ConeLimit>,
     /// A ball joint ([`BoneSpec::ball`]: a glTF node, an `IkRig` joint): where its `rx ry rz`
-    /// have no per-axis limits, the solver steps them as one rotation about the current pose
-    /// (an angular velocity, composed on the right of `M`), so the triple's singularity at
-    /// `ry = ±90°` does not stall it. Other bones step their dofs one by one, as their
-    /// files define them.
+    /// have no per-axis limits and `ry` is within 30° of ±90°, the solver steps them as one
+    /// rotation about the current pose (an angular velocity, composed on the right of `M`),
+    /// so the triple's singularity there does not slow it; elsewhere, and on other bones,
+    /// dofs step one by one, as their files define them.
     pub ball: bool,
     /// `Cᵀ·R`, or `None` when it is the identity (`C = R`).
     post: Option<DMat3>,

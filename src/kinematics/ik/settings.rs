@@ -115,23 +115,25 @@ impl Default for IkSettings {
 }
 
 impl IkSettings {
-    /// Whether every setting is in its range: a positive finite tolerance, angle step and
-    /// target clamp, a finite margin and method parameters of at least 0 (an SDLS angle
+    /// Whether every setting is in its range: a positive finite tolerance, an angle step and
+    /// target clamp above 0 (infinite for none), a finite margin and method parameters of at least 0 (an SDLS angle
     /// above 0), a pull in `[0, 1]`. A solve refuses settings that are not
     /// ([`IkError::BadSettings`](super::IkError::BadSettings)): a NaN tolerance would
     /// never converge, and a negative angle step would turn each step round.
     pub fn validate(&self) -> Result<(), super::IkError> {
         use super::IkError::BadSettings;
         let positive = |v: f64| v.is_finite() && v > 0.0;
+        // (An infinite angle step or target clamp is no clamp at all.)
+        let positive_or_none = |v: f64| v > 0.0 && !v.is_nan();
         let at_least_zero = |v: f64| v.is_finite() && v >= 0.0;
         if !positive(self.tolerance) {
             return Err(BadSettings("the tolerance must be finite and above 0"));
         }
-        if !positive(self.max_angle_step) {
-            return Err(BadSettings("the largest angle step must be finite and above 0"));
+        if !positive_or_none(self.max_angle_step) {
+            return Err(BadSettings("the largest angle step must be above 0"));
         }
-        if !positive(self.target_clamp) {
-            return Err(BadSettings("the target clamp must be finite and above 0"));
+        if !positive_or_none(self.target_clamp) {
+            return Err(BadSettings("the target clamp must be above 0"));
         }
         if !at_least_zero(self.obstacle_margin) {
             return Err(BadSettings("the obstacle margin must be finite and at least 0"));

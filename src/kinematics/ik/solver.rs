@@ -101,7 +101,7 @@ pub(super) struct Ball {
     pub turning: bool,
 }
 
-/// A ball joint steps as one rotation while `|cos ry|` is below this (`ry` within 60° of
+/// A ball joint steps as one rotation while `|cos ry|` is below this (`ry` within 30° of
 /// ±90°); elsewhere its three angles step one by one, as cheaply as any dof (the rotation
 /// costs about four sines and three arctangents a trial).
 pub(super) const NEAR_LOCK: f64 = 0.5;
@@ -548,7 +548,6 @@ impl IkSolver {
         ((e.target.position - base).length() - span).max(0.0)
     }
 
-    /// Moves each cone-limited ball joint of the chain into its cone; whether any moved.
     /// Each ball joint's triple after `scale` of the step from the saved pose: `M·exp(s·δ)`,
     /// as the Euler triple nearest the saved one.
     fn compose_balls(&self, pose: &mut [f64], scale: f64) {
@@ -562,6 +561,7 @@ impl IkSolver {
         }
     }
 
+    /// Moves each cone-limited ball joint of the chain into its cone; whether any moved.
     fn clamp_cones(&self, pose: &mut [f64]) -> bool {
         let mut changed = false;
         for &(rx, cone) in &self.plan.cones {
