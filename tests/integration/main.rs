@@ -2,7 +2,7 @@
 //! a module per topic. `tests/alloc.rs` stays apart (its counting allocator sees the whole
 //! process), and so does the window test, `tests/screenshot.rs`.
 //!
-//! Tests that read `../shared` are `#[ignore]`d; `cargo test -- --include-ignored` runs them.
+//! Tests that read `../shared` are ignored with a reason ("needs ../shared"); `cargo test -- --include-ignored` runs them.
 
 #[path = "../../examples/mannequin/mod.rs"]
 mod mannequin;
