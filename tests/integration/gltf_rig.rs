@@ -274,10 +274,10 @@ fn the_fox_chains_reach_random_whole_rotations() {
                 reached += status.converged as usize;
             }
         }
-        let targets = vec![(); 2 * targets.len()];
-        println!("fox {start} → {end}: {reached} of {} whole random rotations", targets.len());
+        let solves = 2 * targets.len();
+        println!("fox {start} → {end}: {reached} of {} whole random rotations", solves);
         solved += reached;
-        total += targets.len();
+        total += solves;
     }
     println!("fox, whole random rotations: {solved} of {total}");
     assert!(solved as f64 >= 0.995 * total as f64, "{solved} of {total}");
