@@ -275,7 +275,7 @@ fn the_fox_chains_reach_random_whole_rotations() {
             }
         }
         let solves = 2 * targets.len();
-        println!("fox {start} → {end}: {reached} of {} whole random rotations", solves);
+        println!("fox {start} → {end}: {reached} of {solves} whole random rotations");
         solved += reached;
         total += solves;
     }
