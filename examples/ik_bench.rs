@@ -12,12 +12,13 @@
 //! column per dof named `bone:channel`, values as an AMC line holds them. With `--gltf`, the
 //! chain is a node tree's (`--start` an ancestor of `--end`) from the file's rest pose.
 
-use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+#[path = "common/bench.rs"]
+mod bench;
+
 use bevy_acclaim_ik::gltf_rig::skeleton_from_gltf;
 use bevy_acclaim_ik::kinematics::LoadOptions;
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkMethod, IkSettings, IkSolver, Obstacle, Target};
 use glam::DVec3;
-use std::io::Write;
 use std::process::ExitCode;
 use std::time::Instant;
 
@@ -121,30 +122,6 @@ fn parse_args() -> Result<Args, String> {
     Ok(a)
 }
 
-fn read_targets(path: &str) -> Result<Vec<DVec3>, String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{path}: {e}"))?;
-    let mut out = Vec::new();
-    for (n, line) in text.lines().enumerate() {
-        let line = line.trim();
-        if line.is_empty() {
-            continue;
-        }
-        let cols: Vec<&str> = line.split(',').map(str::trim).collect();
-        let parsed: Option<Vec<f64>> = cols.iter().take(3).map(|c| c.parse().ok()).collect();
-        match parsed {
-            Some(v) if v.len() == 3 => out.push(DVec3::new(v[0], v[1], v[2])),
-            _ if n == 0 => continue, // header
-            _ => return Err(format!("{path}: line {}: expected x,y,z", n + 1)),
-        }
-    }
-    Ok(out)
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
-}
-
 fn run() -> Result<(), String> {
     let a = parse_args()?;
     let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
@@ -162,16 +139,7 @@ fn run() -> Result<(), String> {
             let rest = vec![0.0; skeleton.dof_count()];
             (skeleton, rest, 1.0)
         }
-        None => {
-            let asf = parse_asf(&read(&a.asf)?).map_err(|e| format!("{}: {e}", a.asf))?;
-            let amc = parse_amc(&read(&a.amc)?, &asf).map_err(|e| format!("{}: {e}", a.amc))?;
-            let skeleton = skeleton_from_asf(&asf, &a.options).map_err(|e| format!("{}: {e}", a.asf))?;
-            let motion = motion_from_amc(&amc, &skeleton, &a.options);
-            if a.frame >= motion.frame_count() {
-                return Err(format!("--frame {} but the motion has {} frames", a.frame, motion.frame_count()));
-            }
-            (skeleton, motion.frame(a.frame).to_vec(), asf.units.angle.to_radians())
-        }
+        None => bench::asf_frame(&a.asf, &a.amc, a.frame, &a.options)?,
     };
     let mut chain = Chain::from_names(&skeleton, &a.start, &a.end).map_err(|e| e.to_string())?;
     if !a.stiffness {
@@ -179,27 +147,10 @@ fn run() -> Result<(), String> {
     }
     // The pose file: a header of `bone:channel` names, and values in the AMC's units.
     let mut poses = match &a.poses {
+        Some(path) => Some(bench::PoseFile::create(path, &skeleton, angle, a.options.scale)?),
         None => None,
-        Some(path) => {
-            let file = std::fs::File::create(path).map_err(|e| format!("{path}: {e}"))?;
-            let mut w = std::io::BufWriter::new(file);
-            let names: Vec<String> = skeleton
-                .bones()
-                .iter()
-                .flat_map(|b| b.dofs.iter().map(move |c| format!("{}:{}", b.name, c.name())))
-                .collect();
-            writeln!(w, "id,{}", names.join(",")).map_err(|e| format!("{path}: {e}"))?;
-            Some((w, path.clone()))
-        }
     };
-    let to_file: Vec<f64> = skeleton
-        .bones()
-        .iter()
-        .flat_map(|b| {
-            b.dofs.iter().map(|c| if c.rotation_axis().is_some() { 1.0 / angle } else { 1.0 / a.options.scale })
-        })
-        .collect();
-    let targets = read_targets(&a.targets)?;
+    let targets = bench::read_targets(&a.targets)?;
 
     let mut solver = IkSolver::new();
     let mut pose = start_pose.clone();
@@ -219,25 +170,24 @@ fn run() -> Result<(), String> {
             status = Some(s);
         }
         let s = status.expect("repeats >= 5");
-        let us = median(&mut times);
+        let us = bench::median(&mut times);
         let clearance = if a.obstacles.is_empty() { String::new() } else { format!("{:.6e}", s.min_clearance) };
         println!("{id},{},{},{:.6e},{us:.2},{clearance}", s.converged as u8, s.iterations, s.error);
-        if let Some((w, path)) = poses.as_mut() {
-            let values: Vec<String> = pose.iter().zip(&to_file).map(|(v, k)| format!("{}", v * k)).collect();
-            writeln!(w, "{id},{}", values.join(",")).map_err(|e| format!("{path}: {e}"))?;
+        if let Some(file) = poses.as_mut() {
+            file.write(id, &pose)?;
         }
         converged += s.converged as usize;
         iters.push(s.iterations as f64);
         micros.push(us);
     }
-    if let Some((mut w, path)) = poses {
-        w.flush().map_err(|e| format!("{path}: {e}"))?;
+    if let Some(file) = poses {
+        file.finish()?;
     }
     eprintln!(
         "{} targets, {converged} converged; iterations median {}; solve median {:.2} us; solver {}",
         targets.len(),
-        median(&mut iters),
-        median(&mut micros),
+        bench::median(&mut iters),
+        bench::median(&mut micros),
         a.settings.method.name()
     );
     Ok(())

@@ -439,6 +439,7 @@ pub fn files() -> Vec<(&'static str, String)> {
         ("assets/mannequin/walk.amc", walk_amc()),
         ("assets/mannequin/idle.amc.meta", amc_meta()),
         ("assets/mannequin/walk.amc.meta", amc_meta()),
+        ("assets/mannequin/reach_targets.csv", reach_targets_csv()),
         ("fuzz/seeds/asf/mannequin.asf", asf()),
         ("fuzz/seeds/asf/features.asf", features::ASF.into()),
         ("fuzz/seeds/amc/walk_head.amc", head_frames(&walk_amc(), 3)),
@@ -446,6 +447,44 @@ pub fn files() -> Vec<(&'static str, String)> {
         ("fuzz/seeds/gltf/mannequin_nodes.gltf", skinned::nodes_gltf(&asf())),
         ("fuzz/seeds/bvh/walk_head.bvh", bvh_head(&walk_amc(), 3)),
     ]
+}
+
+/// Targets of the whole-body benchmark (`body_bench`), 500 of them: heights uniform from the
+/// floor (0.05 m) to overhead (2.0 m); across, uniform in a disc about the right shoulder of
+/// idle frame 0, 0.75 m wide above 0.5 m and 0.5 m below it.
+pub fn reach_targets() -> Vec<[f64; 3]> {
+    use bevy_acclaim_ik::kinematics::forward_kinematics;
+    let (asf, skeleton) = skinned::read_skeleton(&asf());
+    let motion = skinned::read_motion(&asf, &skeleton, &idle_amc());
+    let mut world = Vec::new();
+    forward_kinematics(&skeleton, motion.frame(0), &mut world);
+    let shoulder = world[skeleton.bone_index("rhumerus").expect("a mannequin bone")].start;
+    // SplitMix64: the same numbers on every machine.
+    let mut state = 0x5EED_0F_B0D1_u64;
+    let mut unit = move || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..500)
+        .map(|_| {
+            let y = 0.05 + 1.95 * unit();
+            let radius = if y > 0.5 { 0.75 } else { 0.5 } * unit().sqrt();
+            let angle = std::f64::consts::TAU * unit();
+            [shoulder.x + radius * angle.cos(), y, shoulder.z + radius * angle.sin()]
+        })
+        .collect()
+}
+
+/// `reach_targets.csv`: [`reach_targets`] as `x,y,z` rows, six decimals.
+fn reach_targets_csv() -> String {
+    let mut out = String::from("x,y,z\n");
+    for [x, y, z] in reach_targets() {
+        out.push_str(&format!("{},{},{}\n", num(x), num(y), num(z)));
+    }
+    out
 }
 
 /// The mannequin with the first `n` frames of `amc` as BVH (the BVH reader's fuzz seed).

@@ -3,6 +3,7 @@
 //! An [`IkSolver`] owns reusable buffers; a solve copies nothing from the ECS and
 //! allocates nothing per iteration once its buffers have grown.
 
+mod body;
 mod chain;
 mod obstacle;
 mod settings;
@@ -11,6 +12,7 @@ pub mod step;
 mod stiffness;
 mod tracker;
 
+pub use body::{Body, BodyDof, BodySolver, BodyStatus, Goal, Task};
 pub use chain::{Chain, ChainDof};
 pub use obstacle::{Contact, Obstacle, Shape};
 pub use settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};

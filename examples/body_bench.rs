@@ -1,0 +1,175 @@
+//! Solves a whole-body goal for each of a set of targets and prints one CSV row per target.
+//!
+//! ```text
+//! cargo run --release --example body_bench -- --asf A.asf --amc M.amc --frame F [--scale S] \
+//!   --targets T.csv --hand BONE [--pin BONE,BONE...] [--free-root] [--poses OUT.csv] \
+//!   [--tolerance 1e-3] [--max-iterations N] [--repeats N]
+//! ```
+//!
+//! `--hand` is a position goal for BONE's tip, turning the bones from the root down; each
+//! `--pin` holds a bone's tip where frame F has it; `--free-root` makes the root's
+//! translation and rotation dofs (without it, the root stays put). Rows are
+//! `id,converged,iterations,hand_error,max_pin_slip,micros`; a summary goes to stderr. The
+//! project's own targets are `assets/mannequin/reach_targets.csv` (see `make_mannequin`).
+
+#[path = "common/bench.rs"]
+mod bench;
+
+use bevy_acclaim_ik::kinematics::ik::{Body, BodySolver, Goal, IkSettings};
+use bevy_acclaim_ik::kinematics::{LoadOptions, forward_kinematics};
+use std::process::ExitCode;
+use std::time::Instant;
+
+struct Args {
+    asf: String,
+    amc: String,
+    frame: usize,
+    options: LoadOptions,
+    targets: String,
+    hand: String,
+    pins: Vec<String>,
+    free_root: bool,
+    poses: Option<String>,
+    settings: IkSettings,
+    repeats: usize,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let raw: Vec<String> = std::env::args().skip(1).collect();
+    let mut a = Args {
+        asf: String::new(),
+        amc: String::new(),
+        frame: 0,
+        options: LoadOptions::default(),
+        targets: String::new(),
+        hand: String::new(),
+        pins: Vec::new(),
+        free_root: false,
+        poses: None,
+        settings: IkSettings::default(),
+        repeats: 5,
+    };
+    let mut i = 0;
+    while i < raw.len() {
+        let flag = raw[i].as_str();
+        if flag == "--free-root" {
+            a.free_root = true;
+            i += 1;
+            continue;
+        }
+        let value = raw.get(i + 1).ok_or(format!("{flag} needs a value"))?.clone();
+        let num = |s: &str| s.parse::<f64>().map_err(|_| format!("bad number `{s}` for {flag}"));
+        match flag {
+            "--asf" => a.asf = value,
+            "--amc" => a.amc = value,
+            "--frame" => a.frame = value.parse().map_err(|_| "bad --frame")?,
+            "--scale" => a.options.scale = num(&value)?,
+            "--targets" => a.targets = value,
+            "--hand" => a.hand = value,
+            "--pin" => a.pins.extend(value.split(',').filter(|s| !s.is_empty()).map(String::from)),
+            "--poses" => a.poses = Some(value),
+            "--tolerance" => a.settings.tolerance = num(&value)?,
+            "--max-iterations" => a.settings.max_iterations = value.parse().map_err(|_| "bad --max-iterations")?,
+            "--repeats" => a.repeats = value.parse().map_err(|_| "bad --repeats")?,
+            other => return Err(format!("unknown argument `{other}`")),
+        }
+        i += 2;
+    }
+    if a.asf.is_empty() || a.amc.is_empty() || a.targets.is_empty() || a.hand.is_empty() {
+        return Err("--asf, --amc, --targets and --hand are required".into());
+    }
+    if a.repeats == 0 {
+        return Err("--repeats must be at least 1".into());
+    }
+    a.settings.validate().map_err(|e| e.to_string())?;
+    Ok(a)
+}
+
+fn run() -> Result<(), String> {
+    let a = parse_args()?;
+    let (skeleton, start, angle) = bench::asf_frame(&a.asf, &a.amc, a.frame, &a.options)?;
+    let bone = |name: &str| skeleton.bone_index(name).ok_or(format!("{}: no bone called `{name}`", a.asf));
+    let hand = bone(&a.hand)?;
+    let mut world = Vec::new();
+    forward_kinematics(&skeleton, &start, &mut world);
+    let mut goals = vec![Goal::position(hand, 0, world[hand].end)];
+    for p in &a.pins {
+        let b = bone(p)?;
+        goals.push(Goal::pin(b, world[b].end));
+    }
+    let mut body = Body::new(&skeleton, goals, a.free_root).map_err(|e| e.to_string())?;
+    let targets = bench::read_targets(&a.targets)?;
+    let mut poses = match &a.poses {
+        Some(path) => Some(bench::PoseFile::create(path, &skeleton, angle, a.options.scale)?),
+        None => None,
+    };
+    let root_height = world[0].start.y;
+
+    let mut solver = BodySolver::new();
+    let mut pose = start.clone();
+    println!("id,converged,iterations,hand_error,max_pin_slip,micros");
+    let (mut reached, mut worst_slip, mut outside) = (0, 0.0f64, 0);
+    let (mut iterations, mut micros, mut drops) = (Vec::new(), Vec::new(), Vec::new());
+    for (id, target) in targets.iter().enumerate() {
+        body.set_task(0, body.goals()[0].task.with_point(*target));
+        let mut times = Vec::with_capacity(a.repeats);
+        let mut status = None;
+        for _ in 0..a.repeats {
+            pose.copy_from_slice(&start);
+            let t0 = Instant::now();
+            let s = solver
+                .solve(&skeleton, &body, &mut pose, None, &[], &a.settings)
+                .map_err(|e| format!("target {id}: {e}"))?;
+            times.push(t0.elapsed().as_secs_f64() * 1e6);
+            status = Some(s);
+        }
+        let s = status.expect("at least one repeat");
+        let us = bench::median(&mut times);
+        let hand_error = solver.goal_errors()[0];
+        println!("{id},{},{},{hand_error:.6e},{:.6e},{us:.2}", s.status.converged as u8, s.status.iterations, s.slip);
+        if let Some(file) = poses.as_mut() {
+            file.write(id, &pose)?;
+        }
+        reached += (hand_error <= 1e-3) as usize;
+        worst_slip = worst_slip.max(s.slip);
+        outside += body
+            .dofs()
+            .iter()
+            .filter(|d| {
+                let bone = &skeleton.bones()[d.bone];
+                let l = bone.limits[d.index - bone.dof_offset];
+                pose[d.index] < l.min - 1e-12 || pose[d.index] > l.max + 1e-12
+            })
+            .count();
+        if target.y < 0.3 {
+            drops.push(root_height - solver.world()[0].start.y);
+        }
+        iterations.push(s.status.iterations as f64);
+        micros.push(us);
+    }
+    if let Some(file) = poses {
+        file.finish()?;
+    }
+    eprintln!(
+        "{} targets: hand within 1 mm {reached} ({:.1} %); largest pin slip {:.3} mm; dofs outside limits {outside}; \
+         root drop median {:.3} m over {} targets below 0.3 m; iterations median {}; solve median {:.1} us",
+        targets.len(),
+        100.0 * reached as f64 / targets.len().max(1) as f64,
+        worst_slip * 1e3,
+        bench::median(&mut drops),
+        drops.len(),
+        bench::median(&mut iterations),
+        bench::median(&mut micros),
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("body_bench: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,372 @@
+//! Whole-body problems: several goals on one skeleton, solved together over the union of
+//! their dofs, ranked so that pins hold while the hands reach and a look-at or a pole
+//! target takes only what is left.
+//!
+//! A [`Body`] lays out the goals once (their bones and dofs); a [`BodySolver`] solves it as
+//! often as the targets move.
+
+use super::IkError;
+use super::stiffness::BodyRegion;
+use crate::kinematics::{ConeLimit, Limit, Skeleton};
+use glam::{DQuat, DVec3};
+
+mod dense;
+mod solver;
+#[cfg(test)]
+mod tests;
+
+pub use solver::{BodySolver, BodyStatus};
+
+/// What a goal asks of its bone.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
+pub enum Task {
+    /// The bone's tip at a point (a hand reaching).
+    Position(DVec3),
+    /// The bone's world rotation.
+    Orientation(DQuat),
+    /// The bone's tip held at a point (a planted foot). Pins outrank every other goal: the
+    /// rest are solved in what the pins leave free.
+    Pin(DVec3),
+    /// The bone's `axis` (in the bone's own frame) pointing at a point from the bone's
+    /// joint: a head looking at what it reaches for.
+    Aim {
+        /// The axis, in the bone's frame (the head's forward, say).
+        axis: DVec3,
+        /// The point to look at.
+        at: DVec3,
+    },
+    /// The joint at the bone's start (an elbow, a knee) swung towards a point about the line
+    /// from the parent's joint to the bone's end. It turns only the parent (the upper arm or
+    /// thigh), in what the other goals leave free, so it costs no reach.
+    Pole(DVec3),
+}
+
+impl Task {
+    /// Its rank: 0 for pins, 1 for positions and orientations, 2 for aims and poles. A lower
+    /// rank is solved first, and a higher one only in what the lower ones leave free.
+    pub fn level(&self) -> usize {
+        match self {
+            Self::Pin(_) => 0,
+            Self::Position(_) | Self::Orientation(_) => 1,
+            Self::Aim { .. } | Self::Pole(_) => 2,
+        }
+    }
+
+    /// Whether the solve must meet it to converge (pins, positions, orientations); aims and
+    /// poles are met as far as the rest allows.
+    pub fn is_hard(&self) -> bool {
+        self.level() < 2
+    }
+
+    /// Its point, if it has one (an orientation has none).
+    pub fn point(&self) -> Option<DVec3> {
+        match *self {
+            Self::Position(p) | Self::Pin(p) | Self::Pole(p) | Self::Aim { at: p, .. } => Some(p),
+            Self::Orientation(_) => None,
+        }
+    }
+
+    /// The task with its point moved to `p` (an orientation is left as it is).
+    pub fn with_point(self, p: DVec3) -> Self {
+        match self {
+            Self::Position(_) => Self::Position(p),
+            Self::Pin(_) => Self::Pin(p),
+            Self::Pole(_) => Self::Pole(p),
+            Self::Aim { axis, .. } => Self::Aim { axis, at: p },
+            Self::Orientation(q) => Self::Orientation(q),
+        }
+    }
+}
+
+/// One goal of a [`Body`]: a task for a bone, met by turning the bones from `from` down to
+/// it (and the root, if the body's root is free).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Goal {
+    /// The bone the task is for.
+    pub bone: usize,
+    /// The highest bone that may move for it: an ancestor of `bone`, or `bone` itself. (For
+    /// a pole, the bone's parent, whatever is set.)
+    pub from: usize,
+    /// What is asked.
+    pub task: Task,
+    /// How much it counts against the other goals of its rank.
+    pub weight: f64,
+}
+
+impl Goal {
+    /// `bone`'s tip at `at`, turning the bones from `from` down.
+    pub fn position(bone: usize, from: usize, at: DVec3) -> Self {
+        Self { bone, from, task: Task::Position(at), weight: 1.0 }
+    }
+
+    /// `bone`'s world rotation `rotation`, turning the bones from `from` down.
+    pub fn orientation(bone: usize, from: usize, rotation: DQuat) -> Self {
+        Self { bone, from, task: Task::Orientation(rotation), weight: 1.0 }
+    }
+
+    /// `bone`'s tip held at `at`, by the bones from the root down (the root's own dofs only
+    /// if the body's root is free).
+    pub fn pin(bone: usize, at: DVec3) -> Self {
+        Self { bone, from: 0, task: Task::Pin(at), weight: 1.0 }
+    }
+
+    /// `bone`'s `axis` (in its own frame) pointing at `at`, turning the bones from `from` down.
+    pub fn aim(bone: usize, from: usize, axis: DVec3, at: DVec3) -> Self {
+        Self { bone, from, task: Task::Aim { axis, at }, weight: 1.0 }
+    }
+
+    /// The joint at `bone`'s start (an elbow: `bone` is the forearm) swung towards `at`.
+    pub fn pole(bone: usize, at: DVec3) -> Self {
+        Self { bone, from: bone, task: Task::Pole(at), weight: 1.0 }
+    }
+
+    /// The goal with `weight` against the others of its rank.
+    pub fn with_weight(self, weight: f64) -> Self {
+        Self { weight, ..self }
+    }
+}
+
+/// One dof of a [`Body`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BodyDof {
+    /// Index in the pose.
+    pub index: usize,
+    /// Bone that owns it.
+    pub bone: usize,
+    /// For the root's translation dofs, the world axis (0, 1, 2) it moves along.
+    pub translation: Option<usize>,
+}
+
+/// Goals on one skeleton laid out for a [`BodySolver`]: each goal's dofs, their union, and
+/// each dof's stiffness and limits. Move the targets with [`Body::set_task`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Body {
+    goals: Vec<Goal>,
+    free_root: bool,
+    skeleton: u64,
+    dofs: Vec<BodyDof>,
+    limits: Vec<Limit>,
+    stiffness: Vec<f64>,
+    /// Whether dof `k` serves goal `g`, at `g * n + k`.
+    columns: Vec<bool>,
+    /// Cone limits of ball joints whose three rotations are all dofs: the pose index of
+    /// each one's `rx`.
+    cones: Vec<(usize, ConeLimit)>,
+    /// For each goal, the bone whose joint ends a pole's limb when its own bone has no
+    /// length (a glTF forearm ends where the hand starts).
+    limb_ends: Vec<Option<usize>>,
+    reach: f64,
+}
+
+impl Body {
+    /// Lays out `goals` on `skeleton`. With `free_root`, the root's translation and rotation
+    /// dofs serve every goal (the pelvis may move); otherwise the root stays where the pose
+    /// has it.
+    ///
+    /// Refused: a bone out of range, a `from` that is not an ancestor of its bone (or the
+    /// bone), a pole on the root, a goal without dofs, a weight that is negative or not
+    /// finite.
+    pub fn new(skeleton: &Skeleton, goals: Vec<Goal>, free_root: bool) -> Result<Self, IkError> {
+        let bones = skeleton.bones();
+        let mut goals = goals;
+        for g in &mut goals {
+            if g.bone >= bones.len() || g.from >= bones.len() {
+                return Err(IkError::UnknownBone(format!("index {}", g.bone.max(g.from))));
+            }
+            if let Task::Pole(_) = g.task {
+                g.from = bones[g.bone].parent.ok_or(IkError::BadProblem("a pole needs a bone with a parent"))?;
+            }
+            if !skeleton.is_ancestor_or_self(g.from, g.bone) {
+                return Err(IkError::BadProblem("a goal's `from` must be an ancestor of its bone"));
+            }
+            if !(g.weight.is_finite() && g.weight >= 0.0) {
+                return Err(IkError::NonFiniteTarget);
+            }
+        }
+        // Each goal's bones: from its bone up to `from` (a pole: the parent alone).
+        let chain_bones = |g: &Goal| -> Vec<usize> {
+            if let Task::Pole(_) = g.task {
+                return vec![g.from];
+            }
+            let mut out = vec![g.bone];
+            let mut b = g.bone;
+            while b != g.from {
+                b = bones[b].parent.expect("from is an ancestor");
+                out.push(b);
+            }
+            out
+        };
+        let mut wanted = vec![false; skeleton.dof_count()];
+        let mut per_goal = Vec::with_capacity(goals.len());
+        for g in &goals {
+            let mut mine = Vec::new();
+            for b in chain_bones(g) {
+                let bone = &bones[b];
+                for (k, c) in bone.dofs.iter().enumerate() {
+                    let root_dof = b == 0;
+                    if (c.rotation_axis().is_some() && !root_dof) || (root_dof && free_root) {
+                        mine.push(bone.dof_offset + k);
+                    }
+                }
+            }
+            // (The root's moves carry the whole limb: they do not swing a pole.)
+            if free_root && !matches!(g.task, Task::Pole(_)) {
+                let root = &bones[0];
+                mine.extend(root.dof_offset..root.dof_offset + root.dofs.len());
+            }
+            mine.retain(|&i| {
+                let (b, k) = owner(skeleton, i);
+                let c = bones[b].dofs[k];
+                c.rotation_axis().is_some() || (b == 0 && c.translation_axis().is_some())
+            });
+            if mine.is_empty() {
+                return Err(IkError::NoDofs);
+            }
+            for &i in &mine {
+                wanted[i] = true;
+            }
+            per_goal.push(mine);
+        }
+        let mut dofs = Vec::new();
+        for (i, _) in wanted.iter().enumerate().filter(|(_, w)| **w) {
+            let (b, k) = owner(skeleton, i);
+            let translation = bones[b].dofs[k].translation_axis();
+            dofs.push(BodyDof { index: i, bone: b, translation });
+        }
+        let n = dofs.len();
+        let mut columns = vec![false; goals.len() * n];
+        for (g, mine) in per_goal.iter().enumerate() {
+            for (k, d) in dofs.iter().enumerate() {
+                columns[g * n + k] = mine.contains(&d.index);
+            }
+        }
+        let limits = dofs.iter().map(|d| bones[d.bone].limits[d.index - bones[d.bone].dof_offset]).collect();
+        let stiffness = dofs
+            .iter()
+            .map(|d| if d.translation.is_some() { 0.0 } else { BodyRegion::of(&bones[d.bone].name).stiffness() })
+            .collect();
+        let mut cones = Vec::new();
+        for (b, bone) in bones.iter().enumerate() {
+            if let (Some(cone), Some(k)) = (bone.cone, crate::kinematics::skeleton::ball_rotations(&bone.dofs)) {
+                let rx = bone.dof_offset + k;
+                if (rx..rx + 3).all(|i| wanted[i]) && b != 0 {
+                    cones.push((rx, cone));
+                }
+            }
+        }
+        // The longest reach of a goal: its bones' lengths and joint offsets.
+        let reach = goals
+            .iter()
+            .map(|g| {
+                chain_bones(g).iter().map(|&b| bones[b].length + bones[b].offset.length()).sum::<f64>()
+                    + if free_root { bones[0].length } else { 0.0 }
+            })
+            .fold(0.0, f64::max)
+            .max(1e-12);
+        let limb_ends = goals
+            .iter()
+            .map(|g| match g.task {
+                Task::Pole(_) if bones[g.bone].length == 0.0 => bones[g.bone].children.first().copied(),
+                _ => None,
+            })
+            .collect();
+        Ok(Self {
+            goals,
+            free_root,
+            skeleton: skeleton.uid(),
+            dofs,
+            limits,
+            stiffness,
+            columns,
+            cones,
+            limb_ends,
+            reach,
+        })
+    }
+
+    /// The goals, in the order given.
+    pub fn goals(&self) -> &[Goal] {
+        &self.goals
+    }
+
+    /// Sets goal `goal`'s task (its target moved, say); its bone and dofs stay. A task of
+    /// another rank is allowed (a position goal become a pin).
+    pub fn set_task(&mut self, goal: usize, task: Task) {
+        self.goals[goal].task = task;
+    }
+
+    /// Sets goal `goal`'s weight.
+    pub fn set_weight(&mut self, goal: usize, weight: f64) {
+        self.goals[goal].weight = weight;
+    }
+
+    /// Whether the root's translation and rotation are dofs.
+    pub fn free_root(&self) -> bool {
+        self.free_root
+    }
+
+    /// The dofs the goals move, in pose order.
+    pub fn dofs(&self) -> &[BodyDof] {
+        &self.dofs
+    }
+
+    /// Each dof's stiffness, in `[0, 1]`: from [`BodyRegion`] by bone name, 0 for the
+    /// root's translation.
+    pub fn stiffness(&self) -> &[f64] {
+        &self.stiffness
+    }
+
+    /// The longest reach of any goal's bones.
+    pub fn reach(&self) -> f64 {
+        self.reach
+    }
+
+    /// The body with every dof of bone `bone` at `stiffness` (in `[0, 1]`; the root's
+    /// translation counts as the root's).
+    pub fn with_stiffness(mut self, skeleton: &Skeleton, bone: &str, stiffness: f64) -> Result<Self, IkError> {
+        let index = skeleton.bone_index(bone);
+        let bad = || IkError::BadStiffness { bone: bone.to_string(), stiffness };
+        if !(0.0..=1.0).contains(&stiffness) || index.is_none_or(|b| !self.dofs.iter().any(|d| d.bone == b)) {
+            return Err(bad());
+        }
+        for (d, s) in self.dofs.iter().zip(&mut self.stiffness) {
+            if Some(d.bone) == index {
+                *s = stiffness;
+            }
+        }
+        Ok(self)
+    }
+
+    /// The body with the root's translation at stiffness `translation` and its rotation at
+    /// `rotation` (both in `[0, 1]`, for a free root).
+    pub fn with_root_stiffness(mut self, translation: f64, rotation: f64) -> Result<Self, IkError> {
+        for (s, name) in [(translation, "root translation"), (rotation, "root rotation")] {
+            if !(0.0..=1.0).contains(&s) {
+                return Err(IkError::BadStiffness { bone: name.into(), stiffness: s });
+            }
+        }
+        for (d, s) in self.dofs.iter().zip(&mut self.stiffness) {
+            if d.bone == 0 {
+                *s = if d.translation.is_some() { translation } else { rotation };
+            }
+        }
+        Ok(self)
+    }
+
+    /// Whether dof `k` serves goal `g`.
+    #[inline]
+    pub(crate) fn serves(&self, g: usize, k: usize) -> bool {
+        self.columns[g * self.dofs.len() + k]
+    }
+}
+
+/// The bone owning pose index `i`, and the dof's place among the bone's.
+fn owner(skeleton: &Skeleton, i: usize) -> (usize, usize) {
+    let b = skeleton
+        .bones()
+        .iter()
+        .rposition(|b| b.dof_offset <= i && !b.dofs.is_empty())
+        .expect("a pose index belongs to a bone");
+    (b, i - skeleton.bones()[b].dof_offset)
+}

@@ -1,0 +1,106 @@
+//! The small dense algebra of a ranked step, over row-major rows of length `n`, with no
+//! allocation once the buffers have grown.
+
+/// `out = (A·Aᵀ + λ²I)⁻¹·r` for the `m` rows of `a` (each of length `n`), by Cholesky;
+/// `false` if the matrix is not positive definite (the rows are all but zero). `gram` is
+/// scratch of `m²`.
+pub(super) fn damped_solve(a: &[f64], n: usize, r: &[f64], lambda2: f64, gram: &mut Vec<f64>, out: &mut [f64]) -> bool {
+    let m = r.len();
+    gram.clear();
+    gram.resize(m * m, 0.0);
+    for i in 0..m {
+        for j in 0..=i {
+            let dot: f64 = a[i * n..(i + 1) * n].iter().zip(&a[j * n..(j + 1) * n]).map(|(x, y)| x * y).sum();
+            gram[i * m + j] = dot + if i == j { lambda2 } else { 0.0 };
+        }
+    }
+    // In place: the lower triangle becomes L with A·Aᵀ + λ²I = L·Lᵀ.
+    for j in 0..m {
+        let mut d = gram[j * m + j];
+        for k in 0..j {
+            d -= gram[j * m + k] * gram[j * m + k];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let l = d.sqrt();
+        gram[j * m + j] = l;
+        for i in j + 1..m {
+            let mut s = gram[i * m + j];
+            for k in 0..j {
+                s -= gram[i * m + k] * gram[j * m + k];
+            }
+            gram[i * m + j] = s / l;
+        }
+    }
+    for i in 0..m {
+        let mut s = r[i];
+        for k in 0..i {
+            s -= gram[i * m + k] * out[k];
+        }
+        out[i] = s / gram[i * m + i];
+    }
+    for i in (0..m).rev() {
+        let mut s = out[i];
+        for k in i + 1..m {
+            s -= gram[k * m + i] * out[k];
+        }
+        out[i] = s / gram[i * m + i];
+    }
+    true
+}
+
+/// `v −= Q·Qᵀ·v` for the orthonormal rows of `q` (each of length `n`).
+pub(super) fn project_out(q: &[f64], n: usize, v: &mut [f64]) {
+    for row in q.chunks_exact(n) {
+        let d: f64 = row.iter().zip(v.iter()).map(|(a, b)| a * b).sum();
+        for (x, a) in v.iter_mut().zip(row) {
+            *x -= d * a;
+        }
+    }
+}
+
+/// Adds the directions of `rows` (each of length `n`) not yet spanned by the orthonormal
+/// rows of `q` to `q` (modified Gram–Schmidt); a direction shorter than `tiny` is dropped
+/// as numerical noise.
+pub(super) fn extend_basis(q: &mut Vec<f64>, n: usize, rows: &[f64], tiny: f64, scratch: &mut Vec<f64>) {
+    for row in rows.chunks_exact(n) {
+        scratch.clear();
+        scratch.extend_from_slice(row);
+        project_out(q, n, scratch);
+        let len = scratch.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if len > tiny {
+            q.extend(scratch.iter().map(|x| x / len));
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn damped_solve_inverts_the_gram_matrix() {
+        // Rows (1, 2, 0) and (0, 1, 1): A·Aᵀ = [[5, 2], [2, 2]].
+        let a = [1.0, 2.0, 0.0, 0.0, 1.0, 1.0];
+        let mut gram = Vec::new();
+        let mut w = [0.0; 2];
+        assert!(damped_solve(&a, 3, &[1.0, 0.0], 0.0, &mut gram, &mut w));
+        // [[5, 2], [2, 2]]⁻¹ = [[2, −2], [−2, 5]] / 6.
+        assert!((w[0] - 2.0 / 6.0).abs() < 1e-15 && (w[1] + 2.0 / 6.0).abs() < 1e-15, "{w:?}");
+        assert!(!damped_solve(&[0.0; 6], 3, &[1.0, 0.0], 0.0, &mut gram, &mut w));
+    }
+
+    #[test]
+    fn extended_basis_is_orthonormal_and_drops_dependent_rows() {
+        let rows = [1.0, 1.0, 0.0, 2.0, 2.0, 0.0, 0.0, 1.0, 1.0];
+        let (mut q, mut s) = (Vec::new(), Vec::new());
+        extend_basis(&mut q, 3, &rows, 1e-9, &mut s);
+        assert_eq!(q.len(), 6, "the second row is the first doubled");
+        let dot = |i: usize, j: usize| (0..3).map(|k| q[i * 3 + k] * q[j * 3 + k]).sum::<f64>();
+        assert!((dot(0, 0) - 1.0).abs() < 1e-15 && (dot(1, 1) - 1.0).abs() < 1e-15 && dot(0, 1).abs() < 1e-15);
+        let mut v = [0.0, 1.0, 1.0];
+        project_out(&q, 3, &mut v);
+        assert!(v.iter().all(|x| x.abs() < 1e-15), "{v:?}");
+    }
+}

@@ -1,0 +1,144 @@
+//! The body solver's Jacobian against central differences, and its ranks.
+
+use super::solver::BodySolver;
+use super::{Body, Goal, Task};
+use crate::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use crate::kinematics::ik::IkSettings;
+use crate::kinematics::{LoadOptions, Skeleton, forward_kinematics};
+use glam::{DQuat, DVec3};
+
+/// The project's mannequin and idle frame 0.
+fn mannequin() -> (Skeleton, Vec<f64>) {
+    let asf = parse_asf(include_bytes!("../../../../assets/mannequin/mannequin.asf")).unwrap();
+    let amc = parse_amc(include_bytes!("../../../../assets/mannequin/idle.amc"), &asf).unwrap();
+    let skeleton = skeleton_from_asf(&asf, &LoadOptions::default()).unwrap();
+    let pose = motion_from_amc(&amc, &skeleton, &LoadOptions::default()).frame(0).to_vec();
+    (skeleton, pose)
+}
+
+fn bone(s: &Skeleton, name: &str) -> usize {
+    s.bone_index(name).unwrap()
+}
+
+/// `m` turned by 0.01 rad.
+fn turned(m: glam::DMat3) -> DQuat {
+    DQuat::from_rotation_y(0.01) * DQuat::from_mat3(&m)
+}
+
+/// Every kind of goal, a free root, and targets a little off the current pose (so the
+/// aim's and the pole's linear models hold).
+fn all_goals(s: &Skeleton, pose: &[f64]) -> Body {
+    let mut w = Vec::new();
+    forward_kinematics(s, pose, &mut w);
+    let (hand, head, radius, foot) = (bone(s, "rfingers"), bone(s, "head"), bone(s, "rradius"), bone(s, "lfoot"));
+    let forward = w[head].rotation * DVec3::Z;
+    let look = w[head].start + (forward + DVec3::new(0.005, -0.0025, 0.0)) * 2.0;
+    // Beside the elbow, a few degrees round the arm's line from where it is.
+    let (shoulder, wrist) = (w[bone(s, "rhumerus")].start, w[radius].end);
+    let line = (wrist - shoulder).normalize();
+    let elbow_side = shoulder + DQuat::from_axis_angle(line, 0.005) * (w[radius].start - shoulder) * 1.5;
+    let goals = vec![
+        Goal::position(hand, bone(s, "lowerback"), w[hand].end + DVec3::new(0.1, 0.2, 0.3)),
+        Goal::pin(foot, w[foot].end + DVec3::new(0.0, 0.0, 0.01)),
+        Goal::orientation(bone(s, "lhand"), bone(s, "lhumerus"), turned(w[bone(s, "lhand")].rotation)).with_weight(0.5),
+        Goal::aim(head, bone(s, "lowerneck"), DVec3::Z, look),
+        Goal::pole(radius, elbow_side).with_weight(2.0),
+    ];
+    Body::new(s, goals, true).unwrap()
+}
+
+#[test]
+fn jacobian_columns_match_central_differences() {
+    let (s, mut pose) = mannequin();
+    // Off the rest of the idle pose, so no joint sits at a special angle.
+    for (i, v) in pose.iter_mut().enumerate() {
+        *v += 0.05 * ((i * 7 % 11) as f64 / 11.0 - 0.5);
+    }
+    let body = all_goals(&s, &pose);
+    let mut solver = BodySolver::new();
+    solver
+        .solve(&s, &body, &mut pose.clone(), None, &[], &IkSettings { max_iterations: 0, ..Default::default() })
+        .unwrap();
+    solver.fk(&s, &pose);
+    solver.evaluate(&body);
+    solver.jacobian(&body);
+    let (n, h) = (body.dofs().len(), 1e-6);
+    let jac = solver.jac.clone();
+    let mut worst = [0.0f64; 5];
+    for (k, d) in body.dofs().iter().enumerate() {
+        let mut at = |v: f64| {
+            let mut p = pose.clone();
+            p[d.index] += v;
+            solver.fk(&s, &p);
+            solver.evaluate(&body);
+            solver.err.clone()
+        };
+        let (plus, minus) = (at(h), at(-h));
+        for g in 0..body.goals().len() {
+            let analytic = jac[g * n + k] * body.goals()[g].weight;
+            if !body.serves(g, k) {
+                assert_eq!(analytic, DVec3::ZERO, "goal {g} has a column for dof {k}, which does not serve it");
+                continue;
+            }
+            // The error falls along the column: d(err)/dθ = −J (weighted).
+            let numeric = -(plus[g] - minus[g]) / (2.0 * h);
+            worst[g] = worst[g].max((numeric - analytic).length());
+        }
+    }
+    // Positions and pins exactly (to the differences' rounding); the orientation, the aim
+    // and the pole to their linear models, about their errors of 0.005 to 0.01 rad.
+    assert!(worst[0] < 1e-7 && worst[1] < 1e-7, "{worst:?}");
+    assert!(worst[2] < 5e-3 && worst[3] < 1e-2 && worst[4] < 2e-2, "{worst:?}");
+    // Every goal has columns, and the root's translation moves the hand but not its turn.
+    let t = body.dofs().iter().position(|d| d.translation == Some(1)).unwrap();
+    assert_eq!(jac[t], DVec3::Y);
+    assert_eq!(jac[2 * n + t], DVec3::ZERO);
+}
+
+#[test]
+fn pins_hold_while_the_hand_over_reaches() {
+    let (s, pose) = mannequin();
+    let mut w = Vec::new();
+    forward_kinematics(&s, &pose, &mut w);
+    let (hand, l, r) = (bone(&s, "rfingers"), bone(&s, "lfoot"), bone(&s, "rfoot"));
+    let goals = vec![
+        Goal::position(hand, 0, w[hand].end + DVec3::new(-3.0, 0.5, 2.0)),
+        Goal::pin(l, w[l].end),
+        Goal::pin(r, w[r].end),
+    ];
+    let body = Body::new(&s, goals, true).unwrap();
+    let mut p = pose.clone();
+    let status = BodySolver::new().solve(&s, &body, &mut p, None, &[], &IkSettings::default()).unwrap();
+    assert!(!status.status.converged, "3 m away is out of reach");
+    assert!(status.slip <= 1e-3, "the feet slid {} m", status.slip);
+    let mut after = Vec::new();
+    forward_kinematics(&s, &p, &mut after);
+    let before = (w[hand].end - body.goals()[0].task.point().unwrap()).length();
+    let now = (after[hand].end - body.goals()[0].task.point().unwrap()).length();
+    assert!(now < before - 0.3, "the hand came {} m closer", before - now);
+}
+
+#[test]
+fn bad_bodies_are_refused() {
+    let (s, pose) = mannequin();
+    let (hand, foot) = (bone(&s, "rfingers"), bone(&s, "lfoot"));
+    let err = |goals: Vec<Goal>| Body::new(&s, goals, false).unwrap_err().to_string();
+    assert!(err(vec![Goal::position(hand, foot, DVec3::ZERO)]).contains("ancestor"));
+    assert!(err(vec![Goal::pole(0, DVec3::ZERO)]).contains("parent"));
+    assert!(err(vec![Goal::position(hand, 0, DVec3::ZERO).with_weight(-1.0)]).contains("not finite"));
+    // A root without free dofs has none to hold a pin on a bone without rotations.
+    assert!(err(vec![Goal::pin(bone(&s, "lhipjoint"), DVec3::ZERO)]).contains("no rotational dofs"));
+    let mut body = Body::new(&s, vec![Goal::position(hand, 0, DVec3::ZERO)], false).unwrap();
+    body.set_task(0, Task::Position(DVec3::NAN));
+    let mut p = pose.clone();
+    let mut solver = BodySolver::new();
+    assert!(solver.solve(&s, &body, &mut p, None, &[], &IkSettings::default()).is_err());
+    assert_eq!(p, pose, "a refused solve leaves the pose alone");
+    let other = skeleton_from_asf(
+        &parse_asf(include_bytes!("../../../../assets/mannequin/mannequin.asf")).unwrap(),
+        &LoadOptions { scale: 2.0, ..Default::default() },
+    )
+    .unwrap();
+    body.set_task(0, Task::Position(DVec3::ZERO));
+    assert!(solver.solve(&other, &body, &mut p, None, &[], &IkSettings::default()).is_err(), "another skeleton");
+}
