@@ -15,6 +15,7 @@ mod random_bvh;
 mod random_gltf;
 
 mod amc_writer;
+mod body;
 mod bvh;
 mod cone;
 mod fk_reference;

@@ -1,0 +1,147 @@
+//! Whole-body goals on the mannequin (idle frame 0): a crouch to the floor on planted feet,
+//! two hands from one spine, a head that looks, an elbow that points.
+
+use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use bevy_acclaim_ik::kinematics::ik::{Body, BodySolver, Goal, IkSettings};
+use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Skeleton, forward_kinematics};
+use glam::DVec3;
+
+fn mannequin() -> (Skeleton, Vec<f64>, Vec<BoneWorld>) {
+    let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
+    let amc = parse_amc(&std::fs::read("assets/mannequin/idle.amc").unwrap(), &asf).unwrap();
+    let skeleton = skeleton_from_asf(&asf, &LoadOptions::default()).unwrap();
+    let pose = motion_from_amc(&amc, &skeleton, &LoadOptions::default()).frame(0).to_vec();
+    let mut world = Vec::new();
+    forward_kinematics(&skeleton, &pose, &mut world);
+    (skeleton, pose, world)
+}
+
+fn bone(s: &Skeleton, name: &str) -> usize {
+    s.bone_index(name).unwrap()
+}
+
+fn within_limits(s: &Skeleton, pose: &[f64]) -> bool {
+    pose.iter().zip(s.limits()).all(|(v, l)| *v >= l.min - 1e-12 && *v <= l.max + 1e-12)
+}
+
+/// The right hand's goal and both feet pinned where they stand, with a free root.
+fn standing(s: &Skeleton, w: &[BoneWorld], hand_at: DVec3) -> Body {
+    let (l, r) = (bone(s, "lfoot"), bone(s, "rfoot"));
+    let goals = vec![Goal::position(bone(s, "rfingers"), 0, hand_at), Goal::pin(l, w[l].end), Goal::pin(r, w[r].end)];
+    Body::new(s, goals, true).unwrap()
+}
+
+#[test]
+fn a_ball_on_the_floor_is_reached_by_crouching_on_planted_feet() {
+    let (s, start, w) = mannequin();
+    let ball = DVec3::new(-0.25, 0.08, 0.35);
+    let body = standing(&s, &w, ball);
+    let mut pose = start.clone();
+    let status = BodySolver::new().solve(&s, &body, &mut pose, None, &[], &IkSettings::default()).unwrap();
+    assert!(status.status.converged, "{status:?}");
+    assert!(status.slip <= 1e-3, "the feet slid {} m", status.slip);
+    assert!(within_limits(&s, &pose));
+    let mut after = Vec::new();
+    forward_kinematics(&s, &pose, &mut after);
+    assert!((after[bone(&s, "rfingers")].end - ball).length() <= 1e-3);
+    // The pelvis went down and both knees bent; the feet did not move.
+    let drop = w[0].start.y - after[0].start.y;
+    assert!(drop > 0.2, "the pelvis dropped {drop} m");
+    for knee in ["ltibia", "rtibia"] {
+        let i = s.bones()[bone(&s, knee)].dof_offset;
+        assert!(pose[i] > 0.5, "{knee} bent {} rad", pose[i]);
+    }
+    for foot in ["lfoot", "rfoot"] {
+        assert!((after[bone(&s, foot)].end - w[bone(&s, foot)].end).length() <= 1e-3);
+    }
+    // Without the free root, the same ball is out of reach of the back and arm.
+    let fixed = Body::new(&s, vec![Goal::position(bone(&s, "rfingers"), 0, ball)], false).unwrap();
+    let mut p = start.clone();
+    let status = BodySolver::new().solve(&s, &fixed, &mut p, None, &[], &IkSettings::default()).unwrap();
+    assert!(!status.status.converged && status.status.error > 0.1, "{status:?}");
+}
+
+#[test]
+fn two_hands_from_one_spine_both_arrive() {
+    let (s, start, w) = mannequin();
+    let chest = w[bone(&s, "thorax")].end;
+    let (a, b) = (chest + DVec3::new(-0.15, -0.05, 0.35), chest + DVec3::new(0.2, 0.05, 0.3));
+    let spine = bone(&s, "lowerback");
+    let goals = vec![Goal::position(bone(&s, "rfingers"), spine, a), Goal::position(bone(&s, "lfingers"), spine, b)];
+    let body = Body::new(&s, goals, false).unwrap();
+    let mut pose = start.clone();
+    let mut solver = BodySolver::new();
+    let status = solver.solve(&s, &body, &mut pose, None, &[], &IkSettings::default()).unwrap();
+    assert!(status.status.converged, "{status:?}");
+    assert!(solver.goal_errors().iter().all(|e| *e <= 1e-3), "{:?}", solver.goal_errors());
+    let mut after = Vec::new();
+    forward_kinematics(&s, &pose, &mut after);
+    assert!((after[bone(&s, "rfingers")].end - a).length() <= 1e-3);
+    assert!((after[bone(&s, "lfingers")].end - b).length() <= 1e-3);
+    // The root and legs were not part of it.
+    assert_eq!(pose[..6], start[..6]);
+}
+
+#[test]
+fn the_head_looks_at_what_the_hand_reaches_for() {
+    let (s, start, w) = mannequin();
+    let head = bone(&s, "head");
+    let ball = w[bone(&s, "rhumerus")].start + DVec3::new(-0.2, -0.3, 0.4);
+    let mut body = standing(&s, &w, ball);
+    let mut goals = body.goals().to_vec();
+    goals.push(Goal::aim(head, bone(&s, "lowerneck"), DVec3::Z, ball));
+    body = Body::new(&s, goals, true).unwrap();
+    let mut solver = BodySolver::new();
+    let mut pose = start.clone();
+    let status = solver.solve(&s, &body, &mut pose, None, &[], &IkSettings::default()).unwrap();
+    assert!(status.status.converged, "{status:?}");
+    let mut after = Vec::new();
+    forward_kinematics(&s, &pose, &mut after);
+    let forward = after[head].rotation * DVec3::Z;
+    let angle = forward.angle_between(ball - after[head].start);
+    assert!(angle.to_degrees() < 2.0, "the head looks {}° off the ball", angle.to_degrees());
+    assert!((solver.goal_errors()[3] - angle).abs() < 1e-9);
+    assert!(within_limits(&s, &pose));
+    // Behind the head is beyond the head's own limits (the neck and pelvis left out): the
+    // hand still arrives, and the aim says how far off it is.
+    let behind = after[head].start - DVec3::Z * 2.0;
+    let goals = vec![
+        Goal::position(bone(&s, "rfingers"), bone(&s, "rclavicle"), ball),
+        Goal::aim(head, head, DVec3::Z, behind),
+    ];
+    let body = Body::new(&s, goals, false).unwrap();
+    let mut p = start.clone();
+    let status = solver.solve(&s, &body, &mut p, None, &[], &IkSettings::default()).unwrap();
+    assert!(status.status.converged, "{status:?}");
+    let (hand_error, aim_error) = (solver.goal_errors()[0], solver.goal_errors()[1]);
+    assert!(hand_error <= 1e-3 && aim_error > 1.5 && aim_error < std::f64::consts::PI, "{hand_error} {aim_error}");
+    assert!(within_limits(&s, &p));
+}
+
+#[test]
+fn a_pole_swings_the_elbow_without_costing_the_reach() {
+    let (s, start, w) = mannequin();
+    let ball = w[bone(&s, "rhumerus")].start + DVec3::new(-0.25, -0.15, 0.35);
+    let (hand, radius) = (bone(&s, "rfingers"), bone(&s, "rradius"));
+    let spine = bone(&s, "rclavicle");
+    // The elbow's height above the shoulder–wrist line, solved with a pole above or below.
+    let elbow_height = |pole: Option<DVec3>| {
+        let mut goals = vec![Goal::position(hand, spine, ball)];
+        goals.extend(pole.map(|p| Goal::pole(radius, p)));
+        let body = Body::new(&s, goals, false).unwrap();
+        let mut pose = start.clone();
+        let status = BodySolver::new().solve(&s, &body, &mut pose, None, &[], &IkSettings::default()).unwrap();
+        assert!(status.status.converged, "{status:?}");
+        let mut after = Vec::new();
+        forward_kinematics(&s, &pose, &mut after);
+        assert!((after[hand].end - ball).length() <= 1e-3);
+        let (shoulder, elbow, wrist) = (after[radius - 1].start, after[radius].start, after[radius].end);
+        let u = (wrist - shoulder).normalize();
+        let off = (elbow - shoulder) - (elbow - shoulder).dot(u) * u;
+        off.y / off.length()
+    };
+    let free = elbow_height(None);
+    let up = elbow_height(Some(w[radius].start + DVec3::Y));
+    let down = elbow_height(Some(w[radius].start - DVec3::Y * 2.0));
+    assert!(up > free.max(0.5) && down < free.min(-0.5), "elbow direction: up {up}, free {free}, down {down}");
+}
