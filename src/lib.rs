@@ -77,8 +77,8 @@ pub mod prelude {
     pub use crate::ecs::{
         AcclaimCharacter, AcclaimIkPlugin, AcclaimIkSystems, AmcSettings, AsfSettings, BoneDofs, BonePlacement,
         BonePlacements, BoneStiffness, BvhSettings, ChainCache, ChainEnds, ChainStabilityChanged, CharacterBone,
-        CharacterPose, IkChain, IkChainStatus, IkChains, IkObstacle, IkRig, MotionAsset, MotionPlayer, ObstacleShape,
-        SkeletonAsset,
+        CharacterPose, GoalKind, GoalOutcome, IkBody, IkBodyStatus, IkChain, IkChainStatus, IkChains, IkGoal,
+        IkObstacle, IkRig, MotionAsset, MotionPlayer, ObstacleShape, SkeletonAsset,
     };
     pub use crate::kinematics::ConeLimit;
     pub use crate::kinematics::ik::{IkError, IkMethod, IkSettings, IkStatus, StopReason, Target};

@@ -2,7 +2,7 @@
 
 use super::assets::{MotionAsset, SkeletonAsset};
 use crate::kinematics::Skeleton;
-use crate::kinematics::ik::{Chain, ChainTracker, IkError, IkSettings, IkStatus, Shape};
+use crate::kinematics::ik::{Body, BodyTracker, Chain, ChainTracker, IkError, IkSettings, IkStatus, Shape};
 use bevy::math::DQuat;
 use bevy::prelude::*;
 use std::sync::Arc;
@@ -264,6 +264,8 @@ pub struct IkChainStatus {
 #[derive(Component, Debug, Clone, Default)]
 pub struct ChainCache {
     pub(crate) entries: Vec<CachedChain>,
+    /// Chains that share bones, solved together as one body.
+    pub(crate) groups: Vec<ChainGroup>,
     pub(crate) frame: Option<CharacterFrame>,
 }
 
@@ -272,6 +274,7 @@ impl ChainCache {
     /// after a teleport or a new base pose (otherwise each starts from the last answer).
     pub fn forget_warm_starts(&mut self) {
         self.entries.iter_mut().for_each(|e| e.tracker.reset());
+        self.groups.iter_mut().for_each(|g| g.tracker.reset());
     }
 
     /// Chain `chain` (its index in `IkChains`) as last resolved, if it was resolved on
@@ -286,6 +289,18 @@ impl ChainCache {
     pub fn solve_count(&self, chain: usize) -> u64 {
         self.entries.get(chain).map_or(0, |e| e.tracker.solve_count())
     }
+}
+
+/// Chains of one character that share bones, laid out as one body (internal).
+#[derive(Debug, Clone)]
+pub(crate) struct ChainGroup {
+    /// The chains' indices in `IkChains`, ascending.
+    pub members: Vec<usize>,
+    /// The chains the body was laid out from, and whether each matches its target's turn.
+    pub chains: Vec<Arc<Chain>>,
+    pub turns: Vec<bool>,
+    pub body: Body,
+    pub tracker: BodyTracker,
 }
 
 /// The character's `GlobalTransform` and what the solve derives from it.

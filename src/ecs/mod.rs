@@ -5,6 +5,7 @@
 //! kinematics, then `Transform` sync.
 
 mod assets;
+mod body;
 mod components;
 mod rig;
 mod systems;
@@ -13,6 +14,7 @@ pub use assets::{
     AcclaimAssetError, AmcLoader, AmcSettings, AsfLoader, AsfSettings, BvhLoader, BvhSettings, MotionAsset,
     SkeletonAsset,
 };
+pub use body::{BodyCache, GoalKind, GoalOutcome, IkBody, IkBodyStatus, IkGoal};
 pub use components::{
     AcclaimCharacter, BoneDofs, BonePlacement, BonePlacements, BoneStiffness, ChainCache, ChainEnds,
     ChainStabilityChanged, CharacterBone, CharacterPose, IkChain, IkChainStatus, IkChains, IkObstacle, MotionPlayer,
@@ -72,6 +74,8 @@ impl Plugin for AcclaimIkPlugin {
             .register_type::<BonePlacement>()
             .register_type::<IkChains>()
             .register_type::<IkChainStatus>()
+            .register_type::<IkBody>()
+            .register_type::<IkBodyStatus>()
             .register_type::<IkObstacle>()
             .register_type::<MotionPlayer>()
             .register_type::<IkRig>()
@@ -101,7 +105,7 @@ impl Plugin for AcclaimIkPlugin {
                     )
                         .chain()
                         .in_set(AcclaimIkSystems::Playback),
-                    systems::solve_chains.in_set(AcclaimIkSystems::Solve),
+                    (body::solve_bodies, systems::solve_chains).chain().in_set(AcclaimIkSystems::Solve),
                     systems::forward_characters.in_set(AcclaimIkSystems::Forward),
                     (systems::sync_bones, rig::write_rigs).in_set(AcclaimIkSystems::Sync),
                 ),

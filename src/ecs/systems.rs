@@ -5,7 +5,7 @@
 use super::assets::{MotionAsset, SkeletonAsset};
 use super::components::*;
 use super::rig::RigJoints;
-use crate::kinematics::ik::{Chain, IkError, IkSolver, IkStatus, Obstacle, Target};
+use crate::kinematics::ik::{Body, BodySolver, Chain, Goal, IkError, IkSolver, IkStatus, Obstacle, StopReason, Target};
 use crate::kinematics::{BoneWorld, Skeleton, TrigCache, forward_kinematics_cached};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
@@ -159,6 +159,12 @@ pub(crate) struct SolveScratch {
     events: Vec<ChainStabilityChanged>,
     /// This character's outcomes, one per chain, before they are published.
     outcomes: Vec<IkStatus>,
+    /// Each chain of this character resolved (`None`: disabled), with its goal.
+    resolved: Vec<(Option<Result<Arc<Chain>, IkError>>, Option<(DVec3, Option<DQuat>)>)>,
+    /// Each chain's group (see `share_groups`), and one group's members.
+    group_of: Vec<usize>,
+    members: Vec<usize>,
+    body_solver: BodySolver,
 }
 
 /// Chains by skeleton and bone names, built once and shared by every character.
@@ -270,16 +276,52 @@ pub(crate) fn solve_chains(
             let skeleton = &spawned.skeleton;
             cache.entries.resize_with(chains.0.len(), CachedChain::default);
             s.outcomes.clear();
+            s.outcomes.resize(chains.0.len(), IkStatus::default());
+            // Each enabled chain resolved (or why not), and its goal in character space.
+            s.resolved.clear();
             for (spec, entry) in chains.0.iter().zip(cache.entries.iter_mut()) {
-                let status = if spec.enabled {
-                    let goal = spec.target.and_then(|t| transforms.compute_global_transform(t).ok()).map(|t| {
-                        let p = to_local.transform_point3(t.translation()).as_dvec3();
-                        // The rotation is only decomposed when the chain matches it.
-                        (p, spec.match_rotation.then(|| inv_rot * t.rotation().as_dquat()))
-                    });
-                    let names = bone_names(spec, rig);
+                let resolved = spec.enabled.then(|| {
+                    let names = bone_names(spec, rig)?;
+                    resolve(skeleton, spec, names, entry, rig, &library).cloned()
+                });
+                let goal = spec.target.and_then(|t| transforms.compute_global_transform(t).ok()).map(|t| {
+                    let p = to_local.transform_point3(t.translation()).as_dvec3();
+                    // The rotation is only decomposed when the chain matches it.
+                    (p, spec.match_rotation.then(|| inv_rot * t.rotation().as_dquat()))
+                });
+                s.resolved.push((resolved, goal));
+            }
+            // Chains that share a dof are solved together, as one body.
+            share_groups(&chains.0, s);
+            let grouped = |s: &SolveScratch, i: usize| s.group_of.iter().filter(|r| **r == s.group_of[i]).count() > 1;
+            cache.groups.retain(|g| g.members.iter().all(|&i| s.group_of.get(i) == Some(&s.group_of[g.members[0]])));
+            let mut members = std::mem::take(&mut s.members);
+            for first in 0..chains.0.len() {
+                if s.group_of[first] != first || !grouped(s, first) {
+                    continue;
+                }
+                members.clear();
+                members.extend((0..chains.0.len()).filter(|&i| s.group_of[i] == first));
+                let problem = solve_group(skeleton, chains, &members, cache, &mut pose, s);
+                for &i in &members {
+                    let entry = &mut cache.entries[i];
+                    entry.tracker.reset();
+                    if let Some(why) = problem.as_ref().filter(|p| entry.problem.as_ref() != Some(*p)) {
+                        warn!("IK chain {}: {why}", chains.0[i].ends);
+                    }
+                    entry.problem =
+                        problem.clone().or_else(|| left_out.filter(|_| chains.0[i].avoid_obstacles).cloned());
+                }
+            }
+            s.members = members;
+            for (i, (spec, entry)) in chains.0.iter().zip(cache.entries.iter_mut()).enumerate() {
+                if grouped(s, i) {
+                    continue;
+                }
+                let (resolved, goal) = std::mem::take(&mut s.resolved[i]);
+                let status = if let Some(resolved) = resolved {
                     let solved =
-                        names.and_then(|n| solve_one(skeleton, spec, n, entry, goal, &mut pose, rig, &library, s));
+                        resolved.and_then(|chain| solve_one(skeleton, spec, &chain, entry, goal, &mut pose, s));
                     let (status, problem) = match solved {
                         Ok(status) => (status, left_out.filter(|_| spec.avoid_obstacles).cloned()),
                         Err(problem) => {
@@ -300,7 +342,7 @@ pub(crate) fn solve_chains(
                     entry.tracker.reset();
                     IkStatus::default()
                 };
-                s.outcomes.push(status);
+                s.outcomes[i] = status;
             }
             publish(entity, &mut statuses, &mut cache.entries, s);
         });
@@ -310,6 +352,150 @@ pub(crate) fn solve_chains(
             commands.trigger(event);
         }
     }
+}
+
+/// Each chain's group into `s.group_of` (the lowest index of the chains it shares a dof
+/// with, transitively; its own index when alone): enabled chains with targets that
+/// resolved and that run down from their start bone (a chain through a common ancestor
+/// solves alone).
+fn share_groups(specs: &[IkChain], s: &mut SolveScratch) {
+    let SolveScratch { resolved, group_of, .. } = s;
+    let chain = |i: usize| match &resolved[i] {
+        (Some(Ok(c)), Some(_)) if !c.anchored && specs[i].enabled => Some(c),
+        _ => None,
+    };
+    let n = resolved.len();
+    group_of.clear();
+    group_of.extend(0..n);
+    fn root(group: &mut [usize], mut i: usize) -> usize {
+        while group[i] != i {
+            group[i] = group[group[i]];
+            i = group[i];
+        }
+        i
+    }
+    for i in 0..n {
+        let Some(a) = chain(i) else { continue };
+        for j in i + 1..n {
+            let Some(b) = chain(j) else { continue };
+            if a.dofs.iter().any(|d| b.dofs.iter().any(|e| e.index == d.index)) {
+                let (ri, rj) = (root(group_of, i), root(group_of, j));
+                group_of[ri.max(rj)] = ri.min(rj);
+            }
+        }
+    }
+    for i in 0..n {
+        group_of[i] = root(group_of, i);
+    }
+}
+
+/// Solves chains `members` (a group of [`share_groups`]) together as one body, with the
+/// first member's settings, blend and obstacles; writes each member's outcome. The problem
+/// that stopped it, if one did.
+fn solve_group(
+    skeleton: &Skeleton,
+    chains: &IkChains,
+    members: &[usize],
+    cache: &mut ChainCache,
+    pose: &mut CharacterPose,
+    s: &mut SolveScratch,
+) -> Option<IkError> {
+    let member = |i: usize| match &s.resolved[i] {
+        (Some(Ok(c)), Some(goal)) => (c, *goal),
+        _ => unreachable!("a group's chains resolved, with targets"),
+    };
+    let at = cache.groups.iter().position(|g| {
+        g.members == members
+            && members.iter().zip(&g.chains).zip(&g.turns).all(|((&i, c), t)| {
+                let (chain, goal) = member(i);
+                Arc::ptr_eq(c, chain) && *t == goal.1.is_some()
+            })
+    });
+    let group = match at {
+        Some(at) => &mut cache.groups[at],
+        None => {
+            let mut goals = Vec::new();
+            for &i in members {
+                let (c, goal) = member(i);
+                goals.push(Goal::position(c.end, c.start, goal.0));
+                if let Some(q) = goal.1 {
+                    goals.push(Goal::orientation(c.end, c.start, q));
+                }
+            }
+            let mut body = match Body::new(skeleton, goals, false) {
+                Ok(body) => body,
+                Err(why) => return Some(fail_group(members, &why, s)),
+            };
+            for &i in members {
+                let c = member(i).0;
+                for (d, stiffness) in c.dofs.iter().zip(&c.stiffness) {
+                    body.set_dof_stiffness(d.index, *stiffness);
+                }
+            }
+            let chains = members.iter().map(|&i| member(i).0.clone()).collect();
+            let turns = members.iter().map(|&i| member(i).1.1.is_some()).collect();
+            cache.groups.push(ChainGroup {
+                members: members.to_vec(),
+                chains,
+                turns,
+                body,
+                tracker: Default::default(),
+            });
+            cache.groups.last_mut().expect("just pushed")
+        }
+    };
+    let mut at = 0;
+    for &i in members {
+        let goal = member(i).1;
+        group.body.set_task(at, crate::kinematics::ik::Task::Position(goal.0));
+        at += 1;
+        if let Some(q) = goal.1 {
+            group.body.set_task(at, crate::kinematics::ik::Task::Orientation(q));
+            at += 1;
+        }
+    }
+    let first = &chains.0[members[0]];
+    let obstacles: &[Obstacle] = if first.avoid_obstacles { &s.obstacles } else { &[] };
+    let blend = f64::from(first.blend);
+    let weight = if blend.is_nan() { blend } else { blend.clamp(0.0, 1.0) };
+    let solved = group.tracker.solve(
+        &mut s.body_solver,
+        skeleton,
+        &group.body,
+        &mut pose.values,
+        obstacles,
+        &first.settings,
+        weight,
+    );
+    let solved = match solved {
+        Ok(solved) => solved.status,
+        Err(why) => return Some(fail_group(members, &why, s)),
+    };
+    // Each member's own outcome: its goals' errors (a position and perhaps a turn).
+    let errors = group.tracker.goal_errors();
+    let mut at = 0;
+    for (&i, turn) in members.iter().zip(&group.turns) {
+        let error = if *turn { errors[at].max(errors[at + 1]) } else { errors[at] };
+        at += 1 + *turn as usize;
+        let converged = error <= first.settings.tolerance;
+        let reason = if converged {
+            StopReason::Converged
+        } else if solved.converged {
+            StopReason::Stalled
+        } else {
+            solved.reason
+        };
+        s.outcomes[i] = IkStatus { converged, reason, error, ..solved };
+    }
+    None
+}
+
+/// Marks a group's chains refused for `why`; returns it.
+fn fail_group(members: &[usize], why: &IkError, s: &mut SolveScratch) -> IkError {
+    for &i in members {
+        s.outcomes[i] = IkStatus::INVALID;
+    }
+    why.clone()
 }
 
 /// Marks every chain of a character whose transform cannot be computed (an ancestor has no
@@ -403,19 +589,16 @@ fn bone_names<'a>(spec: &'a IkChain, rig: Option<&'a RigJoints>) -> Result<(&'a 
     Ok((name(start)?, name(end)?))
 }
 
-/// Solves one chain over the pose, or says why it cannot.
-#[allow(clippy::too_many_arguments)]
-fn solve_one(
+/// The chain `spec` names, with its stiffness overrides (built when its names, skeleton or
+/// overrides change), or why it cannot be solved.
+fn resolve<'a>(
     skeleton: &Skeleton,
     spec: &IkChain,
     (start, end): (&str, &str),
-    entry: &mut CachedChain,
-    goal: Option<(DVec3, Option<DQuat>)>,
-    pose: &mut CharacterPose,
+    entry: &'a mut CachedChain,
     rig: Option<&RigJoints>,
     library: &ChainLibrary,
-    s: &mut SolveScratch,
-) -> Result<IkStatus, IkError> {
+) -> Result<&'a Arc<Chain>, IkError> {
     // (A chain that does not resolve stays `None` until its names or skeleton change.)
     if entry.skeleton != skeleton.uid() || entry.names.0 != start || entry.names.1 != end {
         entry.skeleton = skeleton.uid();
@@ -448,6 +631,19 @@ fn solve_one(
         }
         &entry.stiffened.as_ref().expect("just set").1
     };
+    Ok(chain)
+}
+
+/// Solves one resolved chain over the pose, or says why it cannot.
+fn solve_one(
+    skeleton: &Skeleton,
+    spec: &IkChain,
+    chain: &Chain,
+    entry: &mut CachedChain,
+    goal: Option<(DVec3, Option<DQuat>)>,
+    pose: &mut CharacterPose,
+    s: &mut SolveScratch,
+) -> Result<IkStatus, IkError> {
     let Some((position, orientation)) = goal else {
         return Err(IkError::BadProblem(if spec.target.is_some() {
             "the target entity has no transform"

@@ -28,7 +28,7 @@ fn bone(skeleton: &Skeleton, name: &str) -> usize {
 #[test]
 fn committed_files_are_the_generators_output() {
     let first = mannequin::files();
-    assert_eq!(first.len(), 11);
+    assert_eq!(first.len(), 12);
     for ((path, text), (_, again)) in first.iter().zip(mannequin::files()) {
         assert_eq!(*text, again, "{path}: two runs of the generator differ");
         let committed = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));

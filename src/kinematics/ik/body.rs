@@ -14,8 +14,10 @@ mod dense;
 mod solver;
 #[cfg(test)]
 mod tests;
+mod tracker;
 
 pub use solver::{BodySolver, BodyStatus};
+pub use tracker::BodyTracker;
 
 /// What a goal asks of its bone.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -352,6 +354,14 @@ impl Body {
             }
         }
         Ok(self)
+    }
+
+    /// Sets the stiffness of the dof at pose index `index` (clamped to `[0, 1]`), if it is
+    /// one of the body's.
+    pub fn set_dof_stiffness(&mut self, index: usize, stiffness: f64) {
+        if let Some(k) = self.dofs.iter().position(|d| d.index == index) {
+            self.stiffness[k] = stiffness.clamp(0.0, 1.0);
+        }
     }
 
     /// Whether dof `k` serves goal `g`.

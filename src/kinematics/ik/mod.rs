@@ -12,7 +12,7 @@ pub mod step;
 mod stiffness;
 mod tracker;
 
-pub use body::{Body, BodyDof, BodySolver, BodyStatus, Goal, Task};
+pub use body::{Body, BodyDof, BodySolver, BodyStatus, BodyTracker, Goal, Task};
 pub use chain::{Chain, ChainDof};
 pub use obstacle::{Contact, Obstacle, Shape};
 pub use settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};

@@ -11,6 +11,7 @@ use bevy_acclaim_ik::kinematics::{BoneWorld, Skeleton, forward_kinematics};
 use std::time::Duration;
 
 mod bad_input;
+mod body;
 mod playback;
 mod reach;
 mod tracking;
