@@ -11,7 +11,7 @@
 use super::components::{ChainCache, CharacterPose, IkChainStatus, IkChains, SpawnedSkeleton};
 use super::systems::invalidate_chains_now;
 use crate::kinematics::ik::IkError;
-use crate::kinematics::{BoneSpec, Channel, ConeLimit, Skeleton, SkeletonBuilder};
+use crate::kinematics::{BoneSpec, Channel, ConeLimit, Skeleton, SkeletonBuilder, forward_kinematics, humanoid_cones};
 use bevy::math::{DMat3, DQuat, EulerRot};
 use bevy::mesh::Mesh3d;
 use bevy::mesh::skinning::SkinnedMesh;
@@ -33,14 +33,24 @@ use std::sync::Arc;
 /// rig first sees it (kept across rebuilds). Joint translations may animate; the chains
 /// turn the rotations only.
 ///
+/// Joints with humanoid names (CMU, Mixamo, Unreal's mannequin, VRM; see
+/// [`HumanJoint::from_name`](crate::kinematics::HumanJoint::from_name)) get anatomical limits
+/// by default ([`humanoid_cones`](crate::kinematics::humanoid_cones): knees and elbows bend
+/// one way, the other joints swing and twist within a person's range); a joint's own cone
+/// in [`IkRig::cones`] replaces its default, and [`IkRig::humanoid_limits`] turns them off.
+/// Other names stay free.
+///
 /// Scale factors within [`UNIFORM_SCALE_TOLERANCE`](crate::kinematics::UNIFORM_SCALE_TOLERANCE)
 /// of each other count as uniform. A joint with children whose scale is not uniform cannot
 /// be placed by the rig's forward kinematics: the chains whose end lies at or below it say
 /// so in [`IkChainStatus`](super::IkChainStatus), and the others solve.
-#[derive(Component, Reflect, Debug, Clone, Default)]
+#[derive(Component, Reflect, Debug, Clone)]
 #[reflect(Component, Default)]
 #[require(Transform, CharacterPose, super::BonePlacements, IkChains, IkChainStatus)]
 pub struct IkRig {
+    /// Give joints with humanoid names anatomical limits when the rig builds (on by
+    /// default); a change rebuilds it.
+    pub humanoid_limits: bool,
     /// Joints in the built rig (0 until it is built; an output).
     pub joint_count: usize,
     /// Why the hierarchy could not be built into a rig, if it could not (also logged once).
@@ -54,7 +64,19 @@ pub struct IkRig {
     pub cones: Vec<(String, ConeLimit)>,
 }
 
+impl Default for IkRig {
+    /// A rig with humanoid limits and no cones of its own.
+    fn default() -> Self {
+        Self { humanoid_limits: true, joint_count: 0, problem: None, unsupported_joints: Vec::new(), cones: Vec::new() }
+    }
+}
+
 impl IkRig {
+    /// The rig without the default humanoid limits: every joint free but for its cones.
+    pub fn without_humanoid_limits(self) -> Self {
+        Self { humanoid_limits: false, ..self }
+    }
+
     /// The rig with joint `joint` held in `cone`.
     pub fn with_cone(mut self, joint: impl Into<String>, cone: ConeLimit) -> Self {
         self.cones.push((joint.into(), cone));
@@ -66,8 +88,9 @@ impl IkRig {
 #[derive(Component, Debug, Clone)]
 pub struct RigJoints {
     joints: Vec<RigJoint>,
-    /// The cones it was built with.
+    /// The cones it was built with, and whether humanoid limits were on.
     cones: Vec<(String, ConeLimit)>,
+    humanoid_limits: bool,
     /// Bones the rig cannot place, with why.
     unsupported: Vec<(usize, String)>,
     /// Whether the joints are those of skins (else every descendant).
@@ -124,7 +147,7 @@ impl RigJoints {
 
 /// Why a built rig no longer matches its hierarchy.
 fn stale(rig: &RigJoints, spec: &IkRig, joints: &JointQuery, skins: &SkinQuery, skins_changed: bool) -> Option<String> {
-    if rig.cones != spec.cones {
+    if rig.cones != spec.cones || rig.humanoid_limits != spec.humanoid_limits {
         return Some("its cone limits changed".into());
     }
     for j in rig.joints.iter().skip(1) {
@@ -195,7 +218,7 @@ type SkinQuery<'w, 's> = Query<'w, 's, (Entity, &'static SkinnedMesh)>;
 fn build(
     root: Entity,
     previous: Option<&RigJoints>,
-    cones: &[(String, ConeLimit)],
+    (cones, humanoid_limits): (&[(String, ConeLimit)], bool),
     joints: &JointQuery,
     children: &Query<Ref<Children>>,
     skins: &SkinQuery,
@@ -279,8 +302,18 @@ fn build(
     if let Some((joint, _)) = cones.iter().find(|(j, _)| !names.contains(j)) {
         return Err(format!("a cone limit names `{joint}`, which is not a joint of the rig"));
     }
-    let skeleton = builder.build().map_err(|e| e.to_string())?;
-    Ok((skeleton, RigJoints { joints: rig, cones: cones.to_vec(), unsupported, skinned: !skin.is_empty() }))
+    let mut skeleton = builder.build().map_err(|e| e.to_string())?;
+    if humanoid_limits {
+        let mut rest = Vec::new();
+        forward_kinematics(&skeleton, &vec![0.0; skeleton.dof_count()], &mut rest);
+        for (bone, cone) in humanoid_cones(&skeleton, &rest) {
+            if !cones.iter().any(|(j, _)| *j == skeleton.bones()[bone].name) {
+                skeleton.set_cone(bone, Some(cone));
+            }
+        }
+    }
+    let skinned = !skin.is_empty();
+    Ok((skeleton, RigJoints { joints: rig, cones: cones.to_vec(), humanoid_limits, unsupported, skinned }))
 }
 
 /// A rig joint's dofs: its translation from the rest (so animated translations place the
@@ -321,7 +354,8 @@ pub(crate) fn build_rigs(
         if children.get(entity).map_or(0, |c| c.len()) == 0 && built.is_none() {
             continue; // The scene has not spawned yet.
         }
-        match build(entity, built.as_deref(), &rig.cones, &joints, &children, &skins, &meshes) {
+        let limits = (&rig.cones[..], rig.humanoid_limits);
+        match build(entity, built.as_deref(), limits, &joints, &children, &skins, &meshes) {
             Ok((skeleton, joints)) => {
                 if let Some(why) = why {
                     info!("rig {entity}: {why}; rebuilt from the hierarchy");

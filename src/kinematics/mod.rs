@@ -3,6 +3,7 @@
 mod channel;
 mod cone;
 mod forward;
+mod humanoid;
 pub mod ik;
 mod pose;
 mod rotation;
@@ -11,6 +12,7 @@ mod skeleton;
 pub use channel::{AxisOrder, Channel};
 pub use cone::{ConeLimit, euler_zyx_near};
 pub use forward::{BoneWorld, TrigCache, forward_kinematics, forward_kinematics_cached};
+pub use humanoid::{HumanJoint, Side, humanoid_cones};
 pub use pose::Motion;
 pub use rotation::{axis_rotation, euler, euler_angles};
 pub use skeleton::{

@@ -23,6 +23,8 @@ mod fk_reference;
 mod gltf_rig;
 #[cfg(all(feature = "bevy", feature = "gltf"))]
 mod gltf_scene;
+#[cfg(feature = "bevy")]
+mod humanoid_rig;
 mod ik;
 mod mannequin_files;
 mod natural_reach;
