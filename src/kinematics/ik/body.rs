@@ -157,7 +157,7 @@ pub struct Body {
     cones: Vec<(usize, ConeLimit)>,
     /// For each goal, the bone whose joint ends a pole's limb when its own bone has no
     /// length (a glTF forearm ends where the hand starts).
-    limb_ends: Vec<Option<usize>>,
+    pub(super) limb_ends: Vec<Option<usize>>,
     reach: f64,
 }
 

@@ -1,6 +1,22 @@
 //! The small dense algebra of a ranked step, over row-major rows of length `n`, with no
 //! allocation once the buffers have grown.
 
+/// `a·b`, summed in four lanes (so the sum pipelines; the rounding differs from one lane's
+/// by a few ulps).
+#[inline(always)]
+pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    debug_assert_eq!(a.len(), b.len());
+    let ((ca, ra), (cb, rb)) = (a.as_chunks::<4>(), b[..a.len()].as_chunks::<4>());
+    let mut lanes = [0.0; 4];
+    for (x, y) in ca.iter().zip(cb) {
+        for i in 0..4 {
+            lanes[i] += x[i] * y[i];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (lanes[0] + lanes[1]) + (lanes[2] + lanes[3]) + tail
+}
+
 /// `out = (A·Aᵀ + λ²I)⁻¹·r` for the `m` rows of `a` (each of length `n`), by Cholesky;
 /// `false` if the matrix is not positive definite (the rows are all but zero). `gram` is
 /// scratch of `m²`.
@@ -10,8 +26,7 @@ pub(super) fn damped_solve(a: &[f64], n: usize, r: &[f64], lambda2: f64, gram: &
     gram.resize(m * m, 0.0);
     for i in 0..m {
         for j in 0..=i {
-            let dot: f64 = a[i * n..(i + 1) * n].iter().zip(&a[j * n..(j + 1) * n]).map(|(x, y)| x * y).sum();
-            gram[i * m + j] = dot + if i == j { lambda2 } else { 0.0 };
+            gram[i * m + j] = dot(&a[i * n..(i + 1) * n], &a[j * n..(j + 1) * n]) + if i == j { lambda2 } else { 0.0 };
         }
     }
     // In place: the lower triangle becomes L with A·Aᵀ + λ²I = L·Lᵀ.
@@ -53,7 +68,7 @@ pub(super) fn damped_solve(a: &[f64], n: usize, r: &[f64], lambda2: f64, gram: &
 /// `v −= Q·Qᵀ·v` for the orthonormal rows of `q` (each of length `n`).
 pub(super) fn project_out(q: &[f64], n: usize, v: &mut [f64]) {
     for row in q.chunks_exact(n) {
-        let d: f64 = row.iter().zip(v.iter()).map(|(a, b)| a * b).sum();
+        let d = dot(row, v);
         for (x, a) in v.iter_mut().zip(row) {
             *x -= d * a;
         }
@@ -68,7 +83,7 @@ pub(super) fn extend_basis(q: &mut Vec<f64>, n: usize, rows: &[f64], tiny: f64, 
         scratch.clear();
         scratch.extend_from_slice(row);
         project_out(q, n, scratch);
-        let len = scratch.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let len = dot(scratch, scratch).sqrt();
         if len > tiny {
             q.extend(scratch.iter().map(|x| x / len));
         }

@@ -2,9 +2,9 @@
 //! what the ranks above leave free, with limits, cones, stiffness, a pull towards a
 //! preferred pose and obstacles over every dof.
 
-use super::dense::{damped_solve, extend_basis, project_out};
+use super::dense::{damped_solve, dot, extend_basis, project_out};
 use super::{Body, Task};
-use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world, bone_world_cached};
+use crate::kinematics::forward::{BoneWorld, FkStep, TrigCache, bone_world, bone_world_cached};
 use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::obstacle::Obstacle;
 use crate::kinematics::ik::settings::{IkMethod, IkSettings, IkStatus, StopReason};
@@ -70,6 +70,14 @@ pub struct BodySolver {
     pull: Vec<f64>,
     fixed: Vec<bool>,
     fixed_delta: Vec<f64>,
+    /// This step's scaled Jacobian and errors, rank by rank (see `lay_out_ranks`).
+    scaled: Vec<f64>,
+    scaled_err: Vec<f64>,
+    ranks: Vec<usize>,
+    tiny: f64,
+    /// The pins' rank's part of the last pass's step, and its rows' basis.
+    pin_step: Vec<f64>,
+    pin_basis: Vec<f64>,
     rows: Vec<f64>,
     rhs: Vec<f64>,
     w: Vec<f64>,
@@ -77,6 +85,9 @@ pub struct BodySolver {
     gram: Vec<f64>,
     scratch: Vec<f64>,
     moved: Vec<usize>,
+    /// The bones the goals and obstacles read, and whether a pass places every bone.
+    needed: Vec<bool>,
+    place_all: bool,
     /// Each bone's rotation dofs' columns (`None`: a bone without body dofs).
     bone_columns: Vec<Option<[u32; 8]>>,
     trig: TrigCache,
@@ -161,6 +172,21 @@ impl BodySolver {
             let mine = (bone.dof_offset..bone.dof_offset + bone.dofs.len()).any(|i| self.column[i] != u32::MAX);
             self.bone_columns.push(mine.then_some(cols));
         }
+        // The bones the goals (and obstacles) read: the passes of the iterations place only
+        // these, and the last pass every bone.
+        self.needed.clear();
+        self.needed.resize(skeleton.bones().len(), !obstacles.is_empty());
+        for (g, goal) in body.goals.iter().enumerate() {
+            let mut b = body.limb_ends[g].unwrap_or(goal.bone);
+            loop {
+                self.needed[b] = true;
+                match skeleton.bones()[b].parent {
+                    Some(p) => b = p,
+                    None => break,
+                }
+            }
+        }
+        self.place_all = false;
         self.moved.clear();
         for (b, _) in skeleton.bones().iter().enumerate() {
             if body.dofs.iter().any(|d| skeleton.is_ancestor_or_self(d.bone, b)) {
@@ -190,6 +216,7 @@ impl BodySolver {
         self.set_relax(body, 1.0);
         let pulling = settings.pull > 0.0;
         let (mut iteration, mut stalls, mut soft_stalls, mut polished) = (0, 0, 0, false);
+        let mut first_scale = 1.0f64;
         let soft = body.goals.iter().any(|g| !g.task.is_hard());
         loop {
             let reached = now.worst <= settings.tolerance;
@@ -215,7 +242,9 @@ impl BodySolver {
             let gap = self.preference_gap(pose);
             self.set_pull(pose, if pulling { settings.pull } else { 0.0 }, polishing);
             self.step(body, settings, lambda, clamp_len, LEVELS - 1);
-            let mut scale = 1.0;
+            // The line search starts from twice the fraction last accepted (a full step at
+            // most): where the linear model misleads, it goes on misleading.
+            let mut scale = first_scale;
             let mut accepted = false;
             for _ in 0..LINE_SEARCH_TRIES {
                 let next = self.trial(skeleton, body, pose, scale, settings.respect_limits);
@@ -241,6 +270,7 @@ impl BodySolver {
                     now = next;
                     clearance = c;
                     status.min_clearance = status.min_clearance.min(c);
+                    first_scale = (2.0 * scale).min(1.0);
                     accepted = true;
                     break;
                 }
@@ -267,6 +297,8 @@ impl BodySolver {
             let obstacles = (obstacles, margin);
             now = self.repair_pins(skeleton, body, pose, settings, (lambda, clamp_len), obstacles, now);
         }
+        self.place_all = true;
+        self.fk(skeleton, pose);
         status.iterations = iteration;
         status.error = now.worst;
         status.converged = now.worst <= settings.tolerance;
@@ -393,19 +425,36 @@ impl BodySolver {
 
     /// FK of every bone, with each rotation dof's world axis and joint.
     pub(super) fn fk(&mut self, skeleton: &Skeleton, pose: &[f64]) {
-        let Self { world, bone_columns, axes, joints, trig, .. } = self;
+        let Self { world, bone_columns, column, axes, joints, trig, needed, place_all, .. } = self;
+        let plan = skeleton.fk_plan();
         for &i in skeleton.order() {
+            if !*place_all && !needed[i] {
+                continue;
+            }
             let Some(cols) = bone_columns[i] else {
                 world[i] = bone_world_cached(skeleton, pose, i, world, trig);
                 continue;
             };
-            let w = bone_world(skeleton, pose, i, world, &mut |k, v| trig.sin_cos(k, v), &mut |j, a, p| {
-                if let Some(&c) = cols.get(j).filter(|c| **c != u32::MAX) {
-                    axes[c as usize] = a;
-                    joints[c as usize] = p;
+            world[i] = match plan.step(i) {
+                // (The skeleton's plan of a bone of rotations only: its constants read once.)
+                FkStep::Turns(turns) => {
+                    turns.place(plan.turns(turns), pose, world, &mut |t, v| trig.sin_cos(t.index, v), &mut |t, a, p| {
+                        let c = column[t.index];
+                        if c != u32::MAX {
+                            axes[c as usize] = a;
+                            joints[c as usize] = p;
+                        }
+                    })
                 }
-            });
-            world[i] = w;
+                FkStep::General => {
+                    bone_world(skeleton, pose, i, world, &mut |k, v| trig.sin_cos(k, v), &mut |j, a, p| {
+                        if let Some(&c) = cols.get(j).filter(|c| **c != u32::MAX) {
+                            axes[c as usize] = a;
+                            joints[c as usize] = p;
+                        }
+                    })
+                }
+            };
         }
     }
 
@@ -561,12 +610,17 @@ impl BodySolver {
         let n = body.dofs.len();
         self.fixed.fill(false);
         self.fixed_delta.fill(0.0);
+        self.lay_out_ranks(body, clamp_len, top);
         let clamping = settings.respect_limits && settings.clamping_loop;
+        let mut reuse_pins = false;
         for _ in 0..if clamping { n + 1 } else { 1 } {
-            self.ranked_step(body, lambda, clamp_len, top);
-            if !clamping || !self.fix_crossing(body) {
+            self.ranked_step(n, lambda, reuse_pins);
+            let Some(pins_touched) = self.fix_crossing(body) else { break };
+            if !clamping {
                 break;
             }
+            // Dofs the pins do not use leave the pins' rank as it was.
+            reuse_pins = !pins_touched;
         }
         for k in 0..n {
             if self.fixed[k] {
@@ -586,82 +640,150 @@ impl BodySolver {
         }
     }
 
-    /// Fixes each free dof whose step crosses its limit at the limit; whether any was.
-    fn fix_crossing(&mut self, body: &Body) -> bool {
-        let mut any = false;
+    /// Fixes each free dof whose step crosses its limit at the limit. `None` if none did,
+    /// else whether any of them has a column in the pins' rank.
+    fn fix_crossing(&mut self, body: &Body) -> Option<bool> {
+        let n = body.dofs.len();
+        let pin_rows = &self.scaled[..self.ranks[1].min(self.ranks[self.ranks.len() - 1]) * n];
+        let mut any = None;
         for (k, l) in body.limits.iter().enumerate() {
             let (theta, d) = (self.saved[k], self.delta[k]);
             let v = theta + d;
             if !self.fixed[k] && ((v > l.max && d > 0.0) || (v < l.min && d < 0.0)) {
                 self.fixed[k] = true;
                 self.fixed_delta[k] = l.clamp(v) - theta;
-                any = true;
+                let touched = pin_rows.chunks_exact(n).any(|row| row[k] != 0.0);
+                any = Some(any.unwrap_or(false) || touched);
             }
         }
         any
+    }
+
+    /// Lays out this step's ranks for [`BodySolver::ranked_step`]: the scaled Jacobian
+    /// `J̃ = J·W·S` of the goals up to rank `top`, rank by rank, three rows each, into
+    /// `scaled`; their errors (position errors clamped, Buss) into `scaled_err`; where each
+    /// rank starts into `ranks`; and the rank cut-off `tiny`.
+    fn lay_out_ranks(&mut self, body: &Body, clamp_len: f64, top: usize) {
+        let n = body.dofs.len();
+        let Self { jac, err, scale, scaled, scaled_err, ranks, tiny, .. } = self;
+        scaled.clear();
+        scaled_err.clear();
+        ranks.clear();
+        let mut largest = 0.0f64;
+        for level in 0..=top.min(LEVELS - 1) {
+            ranks.push(scaled_err.len());
+            for (g, goal) in body.goals.iter().enumerate().filter(|(_, g)| g.task.level() == level) {
+                let cols = &jac[g * n..(g + 1) * n];
+                let mut e = err[g];
+                if matches!(goal.task, Task::Position(_) | Task::Pin(_)) && e.length() > clamp_len * goal.weight {
+                    e *= clamp_len * goal.weight / e.length();
+                }
+                for axis in 0..3 {
+                    for (c, s) in cols.iter().zip(scale.iter()) {
+                        let v = c[axis] * goal.weight * s;
+                        largest = largest.max(v.abs());
+                        scaled.push(v);
+                    }
+                    scaled_err.push(e[axis]);
+                }
+            }
+        }
+        ranks.push(scaled_err.len());
+        *tiny = 1e-9 * largest.max(1e-300);
     }
 
     /// One ranked step for the free dofs, in coordinates scaled by `scale`: from the pull
     /// `z`, each rank adds the damped least-squares step for what is left of its error, in
     /// the directions the ranks above leave free: `δ += Aᵀ(AAᵀ + λ²I)⁻¹(e − J̃δ)` with
     /// `A = J̃·N`, `N` projecting out the rows of the ranks above. Then `Δθ = S·δ`.
-    fn ranked_step(&mut self, body: &Body, lambda: f64, clamp_len: f64, top: usize) {
-        let n = body.dofs.len();
-        let Self { jac, err, scale, fixed, fixed_delta, pull, delta, rows, rhs, w, basis, gram, scratch, .. } = self;
+    ///
+    /// With `reuse_pins`, the pins' rank is as the last pass left it (no dof fixed since has a
+    /// column in it): its step and its rows' basis are taken from then.
+    fn ranked_step(&mut self, n: usize, lambda: f64, reuse_pins: bool) {
+        let Self {
+            scaled,
+            scaled_err,
+            ranks,
+            tiny,
+            scale,
+            fixed,
+            fixed_delta,
+            pull,
+            delta,
+            rows,
+            rhs,
+            w,
+            basis,
+            gram,
+            scratch,
+            pin_step,
+            pin_basis,
+            ..
+        } = self;
         for k in 0..n {
             delta[k] = if fixed[k] { 0.0 } else { pull[k] };
         }
         basis.clear();
-        let largest = jac.iter().zip((0..n).cycle()).map(|(c, k)| c.length_squared() * scale[k] * scale[k]);
-        let tiny = 1e-9 * largest.fold(0.0f64, f64::max).sqrt().max(1e-300);
-        let last = body.goals.iter().map(|g| g.task.level()).filter(|l| *l <= top).max().unwrap_or(0);
-        for level in 0..=last {
-            rows.clear();
-            rhs.clear();
-            for (g, goal) in body.goals.iter().enumerate().filter(|(_, g)| g.task.level() == level) {
-                let cols = &jac[g * n..(g + 1) * n];
-                // The error, clamped (Buss), less what the fixed dofs do.
-                let mut e = err[g];
-                if matches!(goal.task, Task::Position(_) | Task::Pin(_)) && e.length() > clamp_len * goal.weight {
-                    e *= clamp_len * goal.weight / e.length();
-                }
-                for k in 0..n {
-                    if fixed[k] {
-                        e -= cols[k] * goal.weight * fixed_delta[k];
-                    }
-                }
-                for axis in 0..3 {
-                    let mut done = 0.0;
-                    for k in 0..n {
-                        let v = if fixed[k] { 0.0 } else { cols[k][axis] * goal.weight * scale[k] };
-                        rows.push(v);
-                        done += v * delta[k];
-                    }
-                    rhs.push(e[axis] - done);
-                }
+        let levels = ranks.len() - 1;
+        let last = (0..levels).rev().find(|&l| ranks[l + 1] > ranks[l]).unwrap_or(0);
+        let first = if reuse_pins && last > 0 && ranks[1] > ranks[0] {
+            for ((d, p), f) in delta.iter_mut().zip(pin_step.iter()).zip(fixed.iter()) {
+                *d += if *f { 0.0 } else { *p };
             }
-            let m = rhs.len();
+            basis.extend_from_slice(pin_basis);
+            1
+        } else {
+            0
+        };
+        for level in first..=last {
+            let (from, to) = (ranks[level], ranks[level + 1]);
+            let m = to - from;
             if m == 0 {
                 continue;
             }
-            for r in rows.chunks_exact_mut(n) {
-                project_out(basis, n, r);
+            rows.clear();
+            rows.extend_from_slice(&scaled[from * n..to * n]);
+            rhs.clear();
+            rhs.extend_from_slice(&scaled_err[from..to]);
+            for (row, r) in rows.chunks_exact_mut(n).zip(rhs.iter_mut()) {
+                // What the fixed dofs do leaves the error; the rest is still to do.
+                for k in 0..n {
+                    if fixed[k] {
+                        if scale[k] > 0.0 {
+                            *r -= row[k] * fixed_delta[k] / scale[k];
+                        }
+                        row[k] = 0.0;
+                    }
+                }
+                // (A fixed dof's `delta` is 0.)
+                *r -= dot(row, delta);
+                project_out(basis, n, row);
             }
             let l = if level == 0 { PIN_DAMPING * lambda } else { lambda };
             w.resize(m, 0.0);
             if damped_solve(rows, n, rhs, l * l, gram, w) {
-                for (i, r) in rows.chunks_exact(n).enumerate() {
-                    for k in 0..n {
-                        delta[k] += r[k] * w[i];
+                for (row, wi) in rows.chunks_exact(n).zip(w.iter()) {
+                    for (d, r) in delta.iter_mut().zip(row) {
+                        *d += r * wi;
                     }
                 }
             }
             if level < last {
-                extend_basis(basis, n, rows, tiny, scratch);
+                extend_basis(basis, n, rows, *tiny, scratch);
+            }
+            if level == 0 && last > 0 {
+                // Kept for a pass that reuses the pins' rank: its own part of the step.
+                pin_step.clear();
+                pin_step.extend(delta.iter().zip(pull.iter()).zip(fixed.iter()).map(
+                    |((d, p), f)| {
+                        if *f { *d } else { d - p }
+                    },
+                ));
+                pin_basis.clone_from(basis);
             }
         }
-        for k in 0..n {
-            delta[k] *= scale[k];
+        for (d, s) in delta.iter_mut().zip(scale.iter()) {
+            *d *= s;
         }
     }
 
