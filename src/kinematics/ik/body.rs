@@ -136,7 +136,7 @@ pub struct BodyDof {
     pub index: usize,
     /// Bone that owns it.
     pub bone: usize,
-    /// For the root's translation dofs, the world axis (0, 1, 2) it moves along.
+    /// For the free root's translation dofs, the axis (0, 1, 2) of its frame it moves along.
     pub translation: Option<usize>,
 }
 
@@ -145,7 +145,8 @@ pub struct BodyDof {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Body {
     goals: Vec<Goal>,
-    free_root: bool,
+    /// The free root's bone, if the root is free.
+    free: Option<usize>,
     skeleton: u64,
     dofs: Vec<BodyDof>,
     limits: Vec<Limit>,
@@ -164,7 +165,8 @@ pub struct Body {
 impl Body {
     /// Lays out `goals` on `skeleton`. With `free_root`, the root's translation and rotation
     /// dofs serve every goal (the pelvis may move); otherwise the root stays where the pose
-    /// has it.
+    /// has it. The root is the goals' lowest common ancestor with translation dofs (a glTF
+    /// rig's hips), or else the skeleton's root.
     ///
     /// Refused: a bone out of range, a `from` that is not an ancestor of its bone (or the
     /// bone), a pole on the root, a goal without dofs, a weight that is negative or not
@@ -199,6 +201,24 @@ impl Body {
             }
             out
         };
+        // The free root: the goals' lowest common ancestor with translation dofs (a glTF
+        // rig's hips), or else the skeleton's root.
+        let free = free_root.then(|| {
+            let mut common = goals.first().map_or(0, |g| g.bone);
+            for g in &goals {
+                while !skeleton.is_ancestor_or_self(common, g.bone) {
+                    common = bones[common].parent.unwrap_or(0);
+                }
+            }
+            let mut b = Some(common);
+            while let Some(i) = b {
+                if bones[i].dofs.iter().any(|c| c.translation_axis().is_some()) {
+                    return i;
+                }
+                b = bones[i].parent;
+            }
+            0
+        });
         let mut wanted = vec![false; skeleton.dof_count()];
         let mut per_goal = Vec::with_capacity(goals.len());
         for g in &goals {
@@ -206,22 +226,26 @@ impl Body {
             for b in chain_bones(g) {
                 let bone = &bones[b];
                 for (k, c) in bone.dofs.iter().enumerate() {
-                    let root_dof = b == 0;
-                    if (c.rotation_axis().is_some() && !root_dof) || (root_dof && free_root) {
+                    // (The root's only with a free root: `from` the root holds it.)
+                    if c.rotation_axis().is_some() && b != 0 {
                         mine.push(bone.dof_offset + k);
                     }
                 }
             }
             // (The root's moves carry the whole limb: they do not swing a pole.)
-            if free_root && !matches!(g.task, Task::Pole(_)) {
-                let root = &bones[0];
+            if let Some(f) =
+                free.filter(|f| !matches!(g.task, Task::Pole(_)) && skeleton.is_ancestor_or_self(*f, g.bone))
+            {
+                let root = &bones[f];
                 mine.extend(root.dof_offset..root.dof_offset + root.dofs.len());
             }
             mine.retain(|&i| {
                 let (b, k) = owner(skeleton, i);
                 let c = bones[b].dofs[k];
-                c.rotation_axis().is_some() || (b == 0 && c.translation_axis().is_some())
+                c.rotation_axis().is_some() || (Some(b) == free && c.translation_axis().is_some())
             });
+            mine.sort_unstable();
+            mine.dedup();
             if mine.is_empty() {
                 return Err(IkError::NoDofs);
             }
@@ -262,7 +286,7 @@ impl Body {
             .iter()
             .map(|g| {
                 chain_bones(g).iter().map(|&b| bones[b].length + bones[b].offset.length()).sum::<f64>()
-                    + if free_root { bones[0].length } else { 0.0 }
+                    + free.map_or(0.0, |f| bones[f].length)
             })
             .fold(0.0, f64::max)
             .max(1e-12);
@@ -273,18 +297,7 @@ impl Body {
                 _ => None,
             })
             .collect();
-        Ok(Self {
-            goals,
-            free_root,
-            skeleton: skeleton.uid(),
-            dofs,
-            limits,
-            stiffness,
-            columns,
-            cones,
-            limb_ends,
-            reach,
-        })
+        Ok(Self { goals, free, skeleton: skeleton.uid(), dofs, limits, stiffness, columns, cones, limb_ends, reach })
     }
 
     /// The goals, in the order given.
@@ -305,7 +318,13 @@ impl Body {
 
     /// Whether the root's translation and rotation are dofs.
     pub fn free_root(&self) -> bool {
-        self.free_root
+        self.free.is_some()
+    }
+
+    /// The bone whose translation and rotation are free, if the root is free: the goals'
+    /// lowest common ancestor with translation dofs (a glTF rig's hips), or the root.
+    pub fn free_bone(&self) -> Option<usize> {
+        self.free
     }
 
     /// The dofs the goals move, in pose order.
@@ -349,7 +368,7 @@ impl Body {
             }
         }
         for (d, s) in self.dofs.iter().zip(&mut self.stiffness) {
-            if d.bone == 0 {
+            if Some(d.bone) == self.free {
                 *s = if d.translation.is_some() { translation } else { rotation };
             }
         }

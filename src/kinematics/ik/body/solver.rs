@@ -260,7 +260,7 @@ impl BodySolver {
                     let (before, after) = (hard(&now), hard(&next));
                     if !reached && !polishing {
                         stalls = if before - after < 0.1 * settings.tolerance { stalls + 1 } else { 0 };
-                        if after > RELAX_BELOW * before && !body.free_root {
+                        if after > RELAX_BELOW * before && body.free.is_none() {
                             self.set_relax(body, 0.5 * self.relax);
                         }
                     }
@@ -447,6 +447,20 @@ impl BodySolver {
                     })
                 }
                 FkStep::General => {
+                    // A translation dof moves the bone along its frame's axis (the root's: the
+                    // world's).
+                    let bone = &skeleton.bones()[i];
+                    let frame = match bone.parent {
+                        None => glam::DMat3::IDENTITY,
+                        Some(p) if bone.plain_axis() => world[p].rotation,
+                        Some(p) => world[p].rotation * bone.axis,
+                    };
+                    for (k, c) in bone.dofs.iter().enumerate() {
+                        let col = column[bone.dof_offset + k];
+                        if let Some(axis) = c.translation_axis().filter(|_| col != u32::MAX) {
+                            axes[col as usize] = frame.col(axis);
+                        }
+                    }
                     bone_world(skeleton, pose, i, world, &mut |k, v| trig.sin_cos(k, v), &mut |j, a, p| {
                         if let Some(&c) = cols.get(j).filter(|c| **c != u32::MAX) {
                             axes[c as usize] = a;
@@ -526,7 +540,8 @@ impl BodySolver {
                     continue;
                 }
                 let (a, j) = (self.axes[k], self.joints[k]);
-                let unit = d.translation.map(|i| DVec3::AXES[i]);
+                // (A translation's axis is its frame's, see `fk`.)
+                let unit = d.translation.map(|_| a);
                 // How dof k moves a point p rigid with the bone.
                 let velocity = |p: DVec3| unit.unwrap_or_else(|| a.cross(p - j));
                 *c = match goal.task {

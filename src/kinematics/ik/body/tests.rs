@@ -142,3 +142,52 @@ fn bad_bodies_are_refused() {
     body.set_task(0, Task::Position(DVec3::ZERO));
     assert!(solver.solve(&other, &body, &mut p, None, &[], &IkSettings::default()).is_err(), "another skeleton");
 }
+
+#[test]
+fn a_rigs_free_root_is_its_hips_and_moves_along_their_frame() {
+    use crate::kinematics::{BoneSpec, Channel, SkeletonBuilder};
+    use glam::DMat3;
+    // A glTF-like rig: a dof-less root, hips with a translation and a ball under a turned
+    // frame, and two legs.
+    let turned = DMat3::from_quat(DQuat::from_rotation_z(0.4) * DQuat::from_rotation_x(0.3));
+    let dofs = [Channel::Tx, Channel::Ty, Channel::Tz, Channel::Rx, Channel::Ry, Channel::Rz];
+    let mut b = SkeletonBuilder::new(BoneSpec::new("(rig)").with_rest(turned));
+    let hips = b.add(0, BoneSpec::ball("hips", DVec3::new(0.0, 1.0, 0.0), turned).with_dofs(&dofs));
+    let mut tips = Vec::new();
+    for (side, x) in [("l", 0.1), ("r", -0.1)] {
+        let thigh = b.add(hips, BoneSpec::ball(format!("{side}thigh"), DVec3::new(x, -0.1, 0.0), DMat3::IDENTITY));
+        let shin = b.add(thigh, BoneSpec::ball(format!("{side}shin"), DVec3::new(0.0, -0.45, 0.0), DMat3::IDENTITY));
+        let foot = BoneSpec::ball(format!("{side}foot"), DVec3::new(0.0, -0.45, 0.05), DMat3::IDENTITY);
+        tips.push(b.add(shin, foot));
+    }
+    let s = b.build().unwrap();
+    let pose: Vec<f64> = (0..s.dof_count()).map(|i| 0.05 * ((i * 5 % 7) as f64 - 3.0)).collect();
+    let goals = vec![Goal::position(tips[0], hips, DVec3::new(0.2, 0.1, 0.3)), Goal::pin(tips[1], DVec3::ZERO)];
+    let body = Body::new(&s, goals, true).unwrap();
+    assert_eq!(body.free_bone(), Some(hips));
+    assert_eq!(body.dofs().iter().filter(|d| d.translation.is_some()).count(), 3);
+    let mut solver = BodySolver::new();
+    solver
+        .solve(&s, &body, &mut pose.clone(), None, &[], &IkSettings { max_iterations: 0, ..Default::default() })
+        .unwrap();
+    solver.fk(&s, &pose);
+    solver.evaluate(&body);
+    solver.jacobian(&body);
+    let (n, h) = (body.dofs().len(), 1e-6);
+    let jac = solver.jac.clone();
+    for (k, d) in body.dofs().iter().enumerate() {
+        let mut at = |v: f64| {
+            let mut p = pose.clone();
+            p[d.index] += v;
+            solver.fk(&s, &p);
+            solver.evaluate(&body);
+            solver.err.clone()
+        };
+        let (plus, minus) = (at(h), at(-h));
+        for g in 0..2 {
+            let numeric = -(plus[g] - minus[g]) / (2.0 * h);
+            let analytic = jac[g * n + k];
+            assert!((numeric - analytic).length() < 1e-7, "goal {g} dof {}: {numeric} vs {analytic}", d.index);
+        }
+    }
+}
