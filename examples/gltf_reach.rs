@@ -11,18 +11,8 @@
 mod common;
 
 use bevy::prelude::*;
-use bevy::world_serialization::WorldInstanceReady;
 use bevy_acclaim_ik::prelude::*;
 use common::*;
-
-const MANNEQUIN: &str = "mannequin/mannequin.glb";
-
-/// The clip to start once the scene has spawned.
-#[derive(Component)]
-struct Idle {
-    graph: Handle<AnimationGraph>,
-    node: AnimationNodeIndex,
-}
 
 fn main() {
     let mut app = window_app("bevy_acclaim_ik: gltf_reach");
@@ -35,16 +25,14 @@ fn setup(mut scene: SceneSetup, mut graphs: ResMut<Assets<AnimationGraph>>, asse
     let look = scene.see_through(&shape);
     let obstacle =
         scene.commands.spawn((IkObstacle { shape, enabled: false }, Transform::from_xyz(-0.5, 1.2, 0.12), look)).id();
-    // The glTF's first animation is `idle`.
-    let (graph, node) = AnimationGraph::from_clip(assets.load(GltfAssetLabel::Animation(0).from_asset(MANNEQUIN)));
     let rig = scene
         .commands
         .spawn((
-            WorldAssetRoot(assets.load(GltfAssetLabel::Scene(0).from_asset(MANNEQUIN))),
+            WorldAssetRoot(assets.load(GltfAssetLabel::Scene(0).from_asset(MANNEQUIN_GLB))),
             // IK on the scene's joints: from the lower back to the right fingertips.
             IkRig::default(),
             IkChains(vec![IkChain::new("lowerback", "rfingers_end", ball)]),
-            Idle { graph: graphs.add(graph), node },
+            IdleClip::first_of(MANNEQUIN_GLB, &mut graphs, &assets),
         ))
         .observe(play_idle)
         .id();
@@ -52,21 +40,4 @@ fn setup(mut scene: SceneSetup, mut graphs: ResMut<Assets<AnimationGraph>>, asse
     scene.panel.obstacle = Some(obstacle);
     scene.panel.show_blend = true;
     scene.panel.show_clearance = true;
-}
-
-/// Starts the idle clip on the scene's animation player once the scene is spawned.
-fn play_idle(
-    ready: On<WorldInstanceReady>,
-    mut commands: Commands,
-    idle: Query<&Idle>,
-    children: Query<&Children>,
-    mut players: Query<&mut AnimationPlayer>,
-) {
-    let Ok(idle) = idle.get(ready.entity) else { return };
-    for entity in children.iter_descendants(ready.entity) {
-        if let Ok(mut player) = players.get_mut(entity) {
-            player.play(idle.node).repeat();
-            commands.entity(entity).insert(AnimationGraphHandle(idle.graph.clone()));
-        }
-    }
 }

@@ -192,6 +192,13 @@ impl SceneSetup<'_, '_> {
             .id()
     }
 
+    /// A small sphere of `color` at `at` (a target that is not dragged).
+    pub fn marker(&mut self, at: Vec3, color: Color) -> Entity {
+        let mesh = Mesh3d(self.meshes.add(Sphere::new(0.03).mesh().uv(16, 8)));
+        let material = MeshMaterial3d(self.materials.add(StandardMaterial { base_color: color, ..default() }));
+        self.commands.spawn((mesh, material, Transform::from_translation(at))).id()
+    }
+
     /// A see-through mesh of `shape`, for an obstacle entity.
     pub fn see_through(&mut self, shape: &ObstacleShape) -> impl Bundle {
         (
@@ -377,4 +384,40 @@ pub fn pose_from_first_frame(
     }
     panel.reset_pose = frame;
     character.posed = true;
+}
+
+/// The skinned mannequin's glTF (the project's own, see `make_mannequin`).
+pub const MANNEQUIN_GLB: &str = "mannequin/mannequin.glb";
+
+/// A glTF scene's clip to start once the scene has spawned (see [`play_idle`]).
+#[derive(Component)]
+pub struct IdleClip {
+    graph: Handle<AnimationGraph>,
+    node: AnimationNodeIndex,
+}
+
+impl IdleClip {
+    /// The first animation of the glTF at `path` (the mannequin's is `idle`).
+    pub fn first_of(path: &'static str, graphs: &mut Assets<AnimationGraph>, assets: &AssetServer) -> Self {
+        let (graph, node) = AnimationGraph::from_clip(assets.load(GltfAssetLabel::Animation(0).from_asset(path)));
+        Self { graph: graphs.add(graph), node }
+    }
+}
+
+/// Starts the [`IdleClip`] on the scene's animation player once the scene is spawned (an
+/// observer for the entity holding the scene).
+pub fn play_idle(
+    ready: On<bevy::world_serialization::WorldInstanceReady>,
+    mut commands: Commands,
+    idle: Query<&IdleClip>,
+    children: Query<&Children>,
+    mut players: Query<&mut AnimationPlayer>,
+) {
+    let Ok(idle) = idle.get(ready.entity) else { return };
+    for entity in children.iter_descendants(ready.entity) {
+        if let Ok(mut player) = players.get_mut(entity) {
+            player.play(idle.node).repeat();
+            commands.entity(entity).insert(AnimationGraphHandle(idle.graph.clone()));
+        }
+    }
 }

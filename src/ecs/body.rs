@@ -99,7 +99,7 @@ impl IkGoal {
 /// ])
 /// .with_free_root();
 /// ```
-#[derive(Component, Reflect, Debug, Clone)]
+#[derive(Component, Reflect, Debug, Clone, PartialEq)]
 #[reflect(Component, Default)]
 #[require(IkBodyStatus, BodyCache)]
 pub struct IkBody {

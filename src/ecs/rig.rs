@@ -12,7 +12,7 @@ use super::components::{ChainCache, CharacterPose, IkChainStatus, IkChains, Spaw
 use super::systems::invalidate_chains_now;
 use crate::kinematics::ik::IkError;
 use crate::kinematics::{BoneSpec, Channel, ConeLimit, Skeleton, SkeletonBuilder, forward_kinematics, humanoid_cones};
-use bevy::math::{DMat3, DQuat, EulerRot};
+use bevy::math::{DMat3, DQuat, DVec3, EulerRot};
 use bevy::mesh::Mesh3d;
 use bevy::mesh::skinning::SkinnedMesh;
 use bevy::prelude::*;
@@ -31,7 +31,7 @@ use std::sync::Arc;
 /// not joints until the rig rebuilds for one of those reasons (in a tree without a skin,
 /// a rebuild then takes every descendant). Each joint is a ball joint about its rest: its `Transform` when the
 /// rig first sees it (kept across rebuilds). Joint translations may animate; the chains
-/// turn the rotations only.
+/// turn the rotations only (an [`IkBody`](super::IkBody) with a free root also moves its hips).
 ///
 /// Joints with humanoid names (CMU, Mixamo, Unreal's mannequin, VRM; see
 /// [`HumanJoint::from_name`](crate::kinematics::HumanJoint::from_name)) get anatomical limits
@@ -115,6 +115,10 @@ struct RigJoint {
     animated: Quat,
     /// The rotation the rig last left in its `Transform`.
     written: Option<Quat>,
+    /// The translation the animation gave it last, and the one the rig last left (a free
+    /// root's, moved by a body).
+    animated_at: Vec3,
+    written_at: Option<Vec3>,
 }
 
 impl RigJoints {
@@ -244,6 +248,8 @@ fn build(
         has_children: has_joint_children(root),
         animated: Quat::IDENTITY,
         written: None,
+        animated_at: Vec3::ZERO,
+        written_at: None,
     }];
     let mut unsupported = Vec::new();
     let mut builder = SkeletonBuilder::new(BoneSpec::new("(rig)"));
@@ -295,6 +301,8 @@ fn build(
                 has_children,
                 animated: known.map_or(t.rotation, |j| j.animated),
                 written: known.and_then(|j| j.written),
+                animated_at: known.map_or(t.translation, |j| j.animated_at),
+                written_at: known.and_then(|j| j.written_at),
             });
             stack.push((child, index, scale * factor));
         }
@@ -416,12 +424,15 @@ pub(crate) fn read_rigs(mut rigs: Query<(&mut RigJoints, &SpawnedSkeleton, &mut 
             if joint.written != Some(t.rotation) {
                 joint.animated = t.rotation;
             }
+            if joint.written_at != Some(t.translation) {
+                joint.animated_at = t.translation;
+            }
             let rest = joint.rest.rotation.as_dquat().normalize();
             let local = rest.inverse() * joint.animated.as_dquat().normalize();
             // The angle triple nearest last frame's, so the animation's dofs do not jump.
             let values = &pose.animated[bone.dof_offset + 3..bone.dof_offset + 6];
             let [x, y, z] = crate::kinematics::euler_zyx_near(local, [values[0], values[1], values[2]]);
-            let moved = rest.inverse() * (t.translation - joint.rest.translation).as_dvec3() * joint.scale_above;
+            let moved = rest.inverse() * (joint.animated_at - joint.rest.translation).as_dvec3() * joint.scale_above;
             let values = &mut pose.animated[bone.dof_offset..bone.dof_offset + 6];
             values.copy_from_slice(&[moved.x, moved.y, moved.z, x, y, z]);
         }
@@ -430,7 +441,8 @@ pub(crate) fn read_rigs(mut rigs: Query<(&mut RigJoints, &SpawnedSkeleton, &mut 
 
 /// Writes each rig joint's final rotation into its `Transform`: the chains' answer where
 /// they moved it, else the animation's rotation (so a chain turned off or blended out
-/// gives the joint back to the animation).
+/// gives the joint back to the animation); likewise its translation, which only a body's
+/// free root moves.
 pub(crate) fn write_rigs(
     mut rigs: Query<(&mut RigJoints, &SpawnedSkeleton, &CharacterPose)>,
     mut joints: Query<&mut Transform>,
@@ -452,11 +464,28 @@ pub(crate) fn write_rigs(
                 }
                 r.as_quat().normalize()
             };
+            // A translation the solve moved (a body's free root), in the rest frame.
+            let moves = bone.dof_offset..bone.dof_offset + 3;
+            let translation = if pose.values[moves.clone()] == pose.animated[moves.clone()] {
+                joint.animated_at
+            } else {
+                let v = &pose.values[moves];
+                let local = joint.rest.rotation.as_dquat().normalize() * DVec3::new(v[0], v[1], v[2]);
+                let at = joint.rest.translation + (local / joint.scale_above).as_vec3();
+                if !at.is_finite() {
+                    continue;
+                }
+                at
+            };
             let Ok(mut t) = joints.get_mut(joint.entity) else { continue };
             if t.rotation != rotation {
                 t.rotation = rotation;
             }
+            if t.translation != translation {
+                t.translation = translation;
+            }
             joint.written = Some(rotation);
+            joint.written_at = Some(translation);
         }
     }
 }

@@ -5,7 +5,8 @@ use crate::ecs::{
     AcclaimCharacter, AcclaimIkSystems, ChainCache, CharacterPose, IkChainStatus, IkChains, IkObstacle, MotionPlayer,
     ObstacleShape, SpawnedSkeleton,
 };
-use crate::kinematics::ik::IkMethod;
+use crate::ecs::{GoalKind, IkBody, IkBodyStatus};
+use crate::kinematics::ik::{IkMethod, IkSettings};
 use bevy::prelude::*;
 use bevy_egui::{EguiContexts, EguiPlugin, EguiPrimaryContextPass, egui};
 
@@ -92,6 +93,7 @@ fn control_panel(
     )>,
     mut transforms: Query<&mut Transform>,
     mut obstacles: Query<&mut IkObstacle>,
+    mut bodies: Query<(&mut IkBody, &IkBodyStatus)>,
     open: Res<InspectorOpen>,
     (loading, assets): (Query<&AcclaimCharacter>, Res<AssetServer>),
 ) -> Result {
@@ -127,8 +129,14 @@ fn control_panel(
             let names: Vec<String> = spawned.skeleton.bones().iter().map(|b| b.name.clone()).collect();
             // Edit a copy, written back only when it changed, so change detection on
             // `IkChains` means something.
+            if let Some(Ok((mut body, status))) = panel.character.map(|c| bodies.get_mut(c)) {
+                body_section(ui, &mut body, status, panel.show_blend);
+                ui.separator();
+            }
             let Some(mut chain) = chains.0.get(panel.chain).cloned() else {
-                ui.label("no chain");
+                if let Some(mut player) = player {
+                    ui.checkbox(&mut player.playing, "play");
+                }
                 return;
             };
             let chain = &mut chain;
@@ -167,38 +175,7 @@ fn control_panel(
                     });
                 }
             }
-            let settings = &mut chain.settings;
-            let method = settings.method;
-            egui::ComboBox::from_label("solver").selected_text(method_label(&method)).show_ui(ui, |ui| {
-                // Each method with its own default parameters.
-                for m in IkMethod::ALL {
-                    if ui.selectable_label(m.name() == method.name(), method_label(&m)).clicked()
-                        && m.name() != method.name()
-                    {
-                        settings.method = m;
-                    }
-                }
-            });
-            match &mut settings.method {
-                IkMethod::DampedLeastSquares { damping, adaptive } => {
-                    ui.add(egui::Slider::new(damping, 1e-4..=1.0).logarithmic(true).text("damping (× reach)"));
-                    ui.checkbox(adaptive, "adaptive damping");
-                }
-                IkMethod::PseudoInverse { threshold } => {
-                    ui.add(egui::Slider::new(threshold, 1e-8..=1e-1).logarithmic(true).text("σ threshold"));
-                }
-                IkMethod::SelectivelyDamped { max_angle } => {
-                    ui.add(egui::Slider::new(max_angle, 1e-3..=3.0).logarithmic(true).text("γ max (rad)"));
-                }
-                IkMethod::Transpose => {}
-            }
-            ui.add(egui::Slider::new(&mut settings.tolerance, 1e-5..=1e-1).logarithmic(true).text("tolerance"));
-            ui.add(egui::Slider::new(&mut settings.max_iterations, 1..=1000).logarithmic(true).text("max iterations"));
-            ui.add(
-                egui::Slider::new(&mut settings.max_angle_step, 0.01..=3.0).logarithmic(true).text("angle clamp (rad)"),
-            );
-            ui.add(egui::Slider::new(&mut settings.pull, 0.0..=1.0).text("pull to animation"));
-            ui.checkbox(&mut settings.respect_limits, "joint limits");
+            settings_editor(ui, &mut chain.settings);
             // Per-bone stiffness of the resolved chain, start bone first.
             // (Only a chain resolved on this skeleton: a reload or a rebuilt rig may have left
             // one of an older skeleton in the cache.)
@@ -270,6 +247,85 @@ fn control_panel(
         },
     );
     Ok(())
+}
+
+/// The editor of a solve's settings: the method and its parameters, the tolerance, the
+/// iteration cap, the angle clamp, the pull and the limits.
+fn settings_editor(ui: &mut egui::Ui, settings: &mut IkSettings) {
+    let method = settings.method;
+    egui::ComboBox::from_label("solver").selected_text(method_label(&method)).show_ui(ui, |ui| {
+        // Each method with its own default parameters.
+        for m in IkMethod::ALL {
+            if ui.selectable_label(m.name() == method.name(), method_label(&m)).clicked() && m.name() != method.name() {
+                settings.method = m;
+            }
+        }
+    });
+    match &mut settings.method {
+        IkMethod::DampedLeastSquares { damping, adaptive } => {
+            ui.add(egui::Slider::new(damping, 1e-4..=1.0).logarithmic(true).text("damping (× reach)"));
+            ui.checkbox(adaptive, "adaptive damping");
+        }
+        IkMethod::PseudoInverse { threshold } => {
+            ui.add(egui::Slider::new(threshold, 1e-8..=1e-1).logarithmic(true).text("σ threshold"));
+        }
+        IkMethod::SelectivelyDamped { max_angle } => {
+            ui.add(egui::Slider::new(max_angle, 1e-3..=3.0).logarithmic(true).text("γ max (rad)"));
+        }
+        IkMethod::Transpose => {}
+    }
+    ui.add(egui::Slider::new(&mut settings.tolerance, 1e-5..=1e-1).logarithmic(true).text("tolerance"));
+    ui.add(egui::Slider::new(&mut settings.max_iterations, 1..=1000).logarithmic(true).text("max iterations"));
+    ui.add(egui::Slider::new(&mut settings.max_angle_step, 0.01..=3.0).logarithmic(true).text("angle clamp (rad)"));
+    ui.add(egui::Slider::new(&mut settings.pull, 0.0..=1.0).text("pull to animation"));
+    ui.checkbox(&mut settings.respect_limits, "joint limits");
+}
+
+/// The section of a character's [`IkBody`]: its outcome, each goal (on or off, its error),
+/// the free root, the blend and the settings. Edits a copy, written back only when it
+/// changed.
+fn body_section(ui: &mut egui::Ui, body: &mut Mut<IkBody>, status: &IkBodyStatus, show_blend: bool) {
+    let mut edited = (**body).clone();
+    let o = status.outcome;
+    let (text, color) = if o.converged {
+        ("STABLE", egui::Color32::from_rgb(60, 200, 90))
+    } else {
+        ("UNSTABLE", egui::Color32::from_rgb(230, 70, 60))
+    };
+    ui.horizontal(|ui| {
+        ui.colored_label(color, egui::RichText::new(text).strong());
+        ui.label(format!("body: error {:.2e}  iterations {}  slip {:.2e}", o.error, o.iterations, status.slip));
+    });
+    if let Some(problem) = &status.problem {
+        ui.colored_label(egui::Color32::from_rgb(230, 90, 80), problem.to_string());
+    }
+    for (i, goal) in edited.goals.iter_mut().enumerate() {
+        let outcome = status.goals.get(i).copied().unwrap_or_default();
+        let kind = match goal.kind {
+            GoalKind::Reach => "reach",
+            GoalKind::ReachAndTurn => "reach and turn",
+            GoalKind::Pin => "pin",
+            GoalKind::LookAt { .. } => "look at",
+            GoalKind::Pole => "pole",
+        };
+        ui.horizontal(|ui| {
+            ui.checkbox(&mut goal.enabled, format!("{kind} {}", goal.bone));
+            if goal.enabled && outcome.error.is_finite() {
+                let mark = if outcome.reached { "✓" } else { "·" };
+                ui.label(format!("{mark} {:.2e}", outcome.error));
+            }
+        });
+    }
+    ui.checkbox(&mut edited.free_root, "free root (the pelvis moves)");
+    ui.checkbox(&mut edited.avoid_obstacles, "avoid obstacles");
+    ui.checkbox(&mut edited.enabled, "body IK enabled");
+    if show_blend {
+        ui.add(egui::Slider::new(&mut edited.blend, 0.0..=1.0).text("IK blend (0 = animation)"));
+    }
+    egui::CollapsingHeader::new("body settings").show(ui, |ui| settings_editor(ui, &mut edited.settings));
+    if edited != **body {
+        **body = edited;
+    }
 }
 
 fn method_label(m: &IkMethod) -> &'static str {

@@ -67,12 +67,12 @@ fn named(app: &mut App, root: Entity, name: &str) -> Entity {
         .unwrap_or_else(|| panic!("no joint `{name}` under the scene"))
 }
 
-/// Spawns `file`'s scene twice, both playing animation `clip`: one with a rig reaching for
-/// where `end` is in a bent pose of the clip's first frames, one without. Runs `frames`
-/// frames and checks, every frame once the rig is built, that the chain holds the target
-/// and that joints outside the chain move exactly as the clip plays them.
-fn reach_over_clip(root: &str, file: &str, clip: usize, start: &str, end: &str, outside: &str) {
-    let mut app = app(root);
+/// Loads `file` and its first scene and clip `clip`, as a graph to play.
+fn load_scene(
+    app: &mut App,
+    file: &str,
+    clip: usize,
+) -> (Handle<WorldAsset>, Handle<AnimationGraph>, AnimationNodeIndex) {
     let assets = app.world().resource::<AssetServer>().clone();
     // The file once, and its scene and clip from it (two labelled loads may read it twice,
     // and the second read would replace the spawned instances).
@@ -88,6 +88,17 @@ fn reach_over_clip(root: &str, file: &str, clip: usize, start: &str, end: &str, 
     let (scene, clip) = (gltf.scenes[0].clone(), gltf.animations[clip].clone());
     let (graph, node) = AnimationGraph::from_clip(clip);
     let graph = app.world_mut().resource_mut::<Assets<AnimationGraph>>().add(graph);
+    (scene, graph, node)
+}
+
+/// Spawns `file`'s scene twice, both playing animation `clip`: one with a rig reaching for
+/// where `end` is in a bent pose of the clip's first frames, one without. Runs `frames`
+/// frames and checks, every frame once the rig is built, that the chain holds the target
+/// and that joints outside the chain move exactly as the clip plays them.
+fn reach_over_clip(root: &str, file: &str, clip: usize, start: &str, end: &str, outside: &str) {
+    let mut app = app(root);
+    let (scene, graph, node) = load_scene(&mut app, file, clip);
+    let mut waited = 0;
     let target = app.world_mut().spawn(Transform::default()).id();
     let spawn = |app: &mut App, rig: bool| {
         let mut e = app.world_mut().spawn((WorldAssetRoot(scene.clone()), Play(graph.clone(), node)));
@@ -145,6 +156,61 @@ fn reach_over_clip(root: &str, file: &str, clip: usize, start: &str, end: &str, 
 fn the_skinned_mannequin_loads_and_reaches_over_its_idle_clip() {
     let root = concat!(env!("CARGO_MANIFEST_DIR"), "/assets");
     reach_over_clip(root, "mannequin/mannequin.glb", 0, "lowerback", "rfingers_end", "lfemur");
+}
+
+#[test]
+fn the_skinned_mannequin_picks_a_ball_up_from_the_floor_on_planted_feet() {
+    let mut app = app(concat!(env!("CARGO_MANIFEST_DIR"), "/assets"));
+    let (scene, graph, node) = load_scene(&mut app, "mannequin/mannequin.glb", 0);
+    let ball = app.world_mut().spawn(Transform::from_xyz(-0.3, 0.07, 0.45)).id();
+    let body = IkBody::new(vec![
+        IkGoal::reach("rfingers_end", "root", ball),
+        IkGoal::pin("lfoot"),
+        IkGoal::pin("ltoes"),
+        IkGoal::pin("rfoot"),
+        IkGoal::pin("rtoes"),
+        IkGoal::look_at("head", "lowerneck", Vec3::Z, ball),
+    ])
+    .with_free_root();
+    let picking =
+        app.world_mut().spawn((WorldAssetRoot(scene.clone()), Play(graph.clone(), node), IkRig::default(), body)).id();
+    app.world_mut().entity_mut(picking).observe(play_when_ready);
+    let plain = app.world_mut().spawn((WorldAssetRoot(scene), Play(graph, node))).id();
+    app.world_mut().entity_mut(plain).observe(play_when_ready);
+    let mut waited = 0;
+    while app.world().get::<IkRig>(picking).unwrap().joint_count == 0 {
+        app.update();
+        std::thread::sleep(Duration::from_millis(2));
+        waited += 1;
+        assert!(waited < 10000, "the scene did not spawn");
+    }
+    let at = |app: &mut App, root: Entity, name: &str| {
+        let e = named(app, root, name);
+        app.world().get::<GlobalTransform>(e).unwrap().translation()
+    };
+    let mut reached = 0;
+    for frame in 0..90 {
+        app.update();
+        if frame < 30 {
+            continue;
+        }
+        let status = app.world().get::<IkBodyStatus>(picking).unwrap().clone();
+        assert_eq!(status.problem, None);
+        let hand = at(&mut app, picking, "rfingers_end");
+        let miss = hand.distance(Vec3::new(-0.3, 0.07, 0.45));
+        if status.outcome.converged {
+            reached += 1;
+            assert!(miss <= 2e-3, "frame {frame}: the hand is {miss} m off, {status:?}");
+        }
+        // The feet stay where the idle clip plants them; the pelvis goes down.
+        for foot in ["lfoot", "ltoes", "rfoot", "rtoes"] {
+            let slip = at(&mut app, picking, foot).distance(at(&mut app, plain, foot));
+            assert!(slip <= 2e-3, "frame {frame}: {foot} slid {slip} m");
+        }
+        let drop = at(&mut app, plain, "root").y - at(&mut app, picking, "root").y;
+        assert!(drop > 0.2, "frame {frame}: the pelvis dropped {drop} m");
+    }
+    assert!(reached >= 58, "the hand was at the ball on {reached} of 60 frames");
 }
 
 #[test]

@@ -155,7 +155,7 @@ pub struct Body {
     columns: Vec<bool>,
     /// Cone limits of ball joints whose three rotations are all dofs: the pose index of
     /// each one's `rx`.
-    cones: Vec<(usize, ConeLimit)>,
+    pub(super) cones: Vec<(usize, ConeLimit)>,
     /// For each goal, the bone whose joint ends a pole's limb when its own bone has no
     /// length (a glTF forearm ends where the hand starts).
     pub(super) limb_ends: Vec<Option<usize>>,

@@ -655,8 +655,9 @@ impl BodySolver {
         }
     }
 
-    /// Fixes each free dof whose step crosses its limit at the limit. `None` if none did,
-    /// else whether any of them has a column in the pins' rank.
+    /// Fixes each free dof whose step crosses its limit at the limit, and each ball joint
+    /// whose step leaves its cone at the cone's edge. `None` if none did, else whether any of
+    /// them has a column in the pins' rank.
     fn fix_crossing(&mut self, body: &Body) -> Option<bool> {
         let n = body.dofs.len();
         let pin_rows = &self.scaled[..self.ranks[1].min(self.ranks[self.ranks.len() - 1]) * n];
@@ -668,6 +669,23 @@ impl BodySolver {
                 self.fixed[k] = true;
                 self.fixed_delta[k] = l.clamp(v) - theta;
                 let touched = pin_rows.chunks_exact(n).any(|row| row[k] != 0.0);
+                any = Some(any.unwrap_or(false) || touched);
+            }
+        }
+        // A ball joint whose step leaves its cone moves to the cone's edge and is held there,
+        // its three dofs out of the Jacobian, as a dof at its limit.
+        for &(rx, cone) in &body.cones {
+            let k = self.column[rx] as usize;
+            if self.fixed[k..k + 3].iter().any(|f| *f) {
+                continue;
+            }
+            let mut v: [f64; 3] = std::array::from_fn(|i| self.saved[k + i] + self.delta[k + i]);
+            if cone.clamp_angles(&mut v) {
+                for i in 0..3 {
+                    self.fixed[k + i] = true;
+                    self.fixed_delta[k + i] = v[i] - self.saved[k + i];
+                }
+                let touched = pin_rows.chunks_exact(n).any(|row| row[k..k + 3].iter().any(|c| *c != 0.0));
                 any = Some(any.unwrap_or(false) || touched);
             }
         }
