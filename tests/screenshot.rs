@@ -1,4 +1,4 @@
-//! Window test (main thread, so `harness = false`): runs the `reach_ball` example in
+//! Window test (main thread, so `harness = false`): runs the window examples in
 //! screenshot mode and checks the PNG shows a real scene. Needs a display (CI uses xvfb-run).
 
 use std::collections::HashSet;
@@ -55,7 +55,7 @@ fn shot(name: &str) -> Result<String, String> {
 
 fn main() {
     let (mut passed, mut failed) = (0, 0);
-    for name in ["reach_ball", "gltf_reach"] {
+    for name in ["reach_ball", "gltf_reach", "pick_up"] {
         match shot(name) {
             Ok(msg) => {
                 println!("test {name} ... ok ({msg})");

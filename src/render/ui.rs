@@ -311,7 +311,7 @@ fn body_section(ui: &mut egui::Ui, body: &mut Mut<IkBody>, status: &IkBodyStatus
         ui.horizontal(|ui| {
             ui.checkbox(&mut goal.enabled, format!("{kind} {}", goal.bone));
             if goal.enabled && outcome.error.is_finite() {
-                let mark = if outcome.reached { "✓" } else { "·" };
+                let mark = if outcome.reached { "reached" } else { "off by" };
                 ui.label(format!("{mark} {:.2e}", outcome.error));
             }
         });

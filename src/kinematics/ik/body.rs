@@ -148,6 +148,8 @@ pub struct Body {
     /// The free root's bone, if the root is free.
     free: Option<usize>,
     skeleton: u64,
+    /// This layout's id (a clone shares it: same bones, dofs and goal order).
+    pub(super) layout: u64,
     dofs: Vec<BodyDof>,
     limits: Vec<Limit>,
     stiffness: Vec<f64>,
@@ -297,7 +299,11 @@ impl Body {
                 _ => None,
             })
             .collect();
-        Ok(Self { goals, free, skeleton: skeleton.uid(), dofs, limits, stiffness, columns, cones, limb_ends, reach })
+        // (Each layout its own id, so a solver keeps its set-up while one body is solved.)
+        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+        let layout = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let skeleton = skeleton.uid();
+        Ok(Self { goals, free, skeleton, layout, dofs, limits, stiffness, columns, cones, limb_ends, reach })
     }
 
     /// The goals, in the order given.

@@ -91,6 +91,8 @@ pub struct BodySolver {
     /// Each bone's rotation dofs' columns (`None`: a bone without body dofs).
     bone_columns: Vec<Option<[u32; 8]>>,
     trig: TrigCache,
+    /// The body layout ([`Body`]'s own id) and obstacle presence the buffers are laid out for.
+    laid_out: Option<(u64, bool)>,
 }
 
 /// What [`BodySolver::evaluate`] measures: each rank's merit, and the hard goals' worst error.
@@ -137,10 +139,11 @@ impl BodySolver {
         settings.validate()?;
         self.validate(skeleton, body, pose, preferred, obstacles)?;
         let n = body.dofs.len();
-        self.column.clear();
-        self.column.resize(pose.len(), u32::MAX);
-        for (k, d) in body.dofs.iter().enumerate() {
-            self.column[d.index] = k as u32;
+        // The layout of the body's dofs over the skeleton, kept while one body is solved.
+        let layout = (body.layout, !obstacles.is_empty());
+        if self.laid_out != Some(layout) {
+            self.lay_out(skeleton, body, pose.len(), layout.1);
+            self.laid_out = Some(layout);
         }
         self.preferred.clear();
         self.preferred.extend(body.dofs.iter().map(|d| preferred.map_or(pose[d.index], |p| p[d.index])));
@@ -150,49 +153,7 @@ impl BodySolver {
         }
         self.fixed.clear();
         self.fixed.resize(n, false);
-        self.axes.resize(n, DVec3::ZERO);
-        self.joints.resize(n, DVec3::ZERO);
-        let goals = body.goals.len();
-        self.errors.resize(goals, 0.0);
-        self.err.resize(goals, DVec3::ZERO);
-        self.jac.clear();
-        self.jac.resize(goals * n, DVec3::ZERO);
-        self.world.resize(skeleton.bones().len(), BoneWorld::default());
-        self.trig.fit(pose.len());
-        self.bone_columns.clear();
-        for bone in skeleton.bones() {
-            let mut cols = [u32::MAX; 8];
-            let mut r = 0;
-            for (k, c) in bone.dofs.iter().enumerate() {
-                if c.rotation_axis().is_some() && r < cols.len() {
-                    cols[r] = self.column[bone.dof_offset + k];
-                    r += 1;
-                }
-            }
-            let mine = (bone.dof_offset..bone.dof_offset + bone.dofs.len()).any(|i| self.column[i] != u32::MAX);
-            self.bone_columns.push(mine.then_some(cols));
-        }
-        // The bones the goals (and obstacles) read: the passes of the iterations place only
-        // these, and the last pass every bone.
-        self.needed.clear();
-        self.needed.resize(skeleton.bones().len(), !obstacles.is_empty());
-        for (g, goal) in body.goals.iter().enumerate() {
-            let mut b = body.limb_ends[g].unwrap_or(goal.bone);
-            loop {
-                self.needed[b] = true;
-                match skeleton.bones()[b].parent {
-                    Some(p) => b = p,
-                    None => break,
-                }
-            }
-        }
         self.place_all = false;
-        self.moved.clear();
-        for (b, _) in skeleton.bones().iter().enumerate() {
-            if body.dofs.iter().any(|d| skeleton.is_ancestor_or_self(d.bone, b)) {
-                self.moved.push(b);
-            }
-        }
         let damping = match settings.method {
             IkMethod::DampedLeastSquares { damping, .. } => damping,
             _ => 0.01,
@@ -355,6 +316,59 @@ impl BodySolver {
             }
         }
         now
+    }
+
+    /// Lays out the solver's buffers for `body` (with `obstacles` or without): each pose
+    /// index's column, each bone's, the bones the iterations place and those the dofs move.
+    fn lay_out(&mut self, skeleton: &Skeleton, body: &Body, dofs: usize, obstacles: bool) {
+        let n = body.dofs.len();
+        self.column.clear();
+        self.column.resize(dofs, u32::MAX);
+        for (k, d) in body.dofs.iter().enumerate() {
+            self.column[d.index] = k as u32;
+        }
+        self.axes.resize(n, DVec3::ZERO);
+        self.joints.resize(n, DVec3::ZERO);
+        let goals = body.goals.len();
+        self.errors.resize(goals, 0.0);
+        self.err.resize(goals, DVec3::ZERO);
+        self.jac.clear();
+        self.jac.resize(goals * n, DVec3::ZERO);
+        self.world.resize(skeleton.bones().len(), BoneWorld::default());
+        self.trig.fit(dofs);
+        self.bone_columns.clear();
+        for bone in skeleton.bones() {
+            let mut cols = [u32::MAX; 8];
+            let mut r = 0;
+            for (k, c) in bone.dofs.iter().enumerate() {
+                if c.rotation_axis().is_some() && r < cols.len() {
+                    cols[r] = self.column[bone.dof_offset + k];
+                    r += 1;
+                }
+            }
+            let mine = (bone.dof_offset..bone.dof_offset + bone.dofs.len()).any(|i| self.column[i] != u32::MAX);
+            self.bone_columns.push(mine.then_some(cols));
+        }
+        // The bones the goals (and obstacles) read: the passes of the iterations place only
+        // these, and the last pass every bone.
+        self.needed.clear();
+        self.needed.resize(skeleton.bones().len(), obstacles);
+        for (g, goal) in body.goals.iter().enumerate() {
+            let mut b = body.limb_ends[g].unwrap_or(goal.bone);
+            loop {
+                self.needed[b] = true;
+                match skeleton.bones()[b].parent {
+                    Some(p) => b = p,
+                    None => break,
+                }
+            }
+        }
+        self.moved.clear();
+        for (b, _) in skeleton.bones().iter().enumerate() {
+            if body.dofs.iter().any(|d| skeleton.is_ancestor_or_self(d.bone, b)) {
+                self.moved.push(b);
+            }
+        }
     }
 
     fn validate(
