@@ -3,12 +3,13 @@
 //! ```text
 //! cargo run --release --example body_bench -- --asf A.asf --amc M.amc --frame F [--scale S] \
 //!   --targets T.csv --hand BONE [--pin BONE,BONE...] [--free-root] [--poses OUT.csv] \
-//!   [--tolerance 1e-3] [--max-iterations N] [--repeats N]
+//!   [--look BONE,FROM] [--tolerance 1e-3] [--max-iterations N] [--repeats N]
 //! ```
 //!
 //! `--hand` is a position goal for BONE's tip, turning the bones from the root down; each
 //! `--pin` holds a bone's tip where frame F has it; `--free-root` makes the root's
-//! translation and rotation dofs (without it, the root stays put). Rows are
+//! translation and rotation dofs (without it, the root stays put); `--look` aims BONE's +Z
+//! at the target too, turning the bones from FROM down (`head,lowerneck`). Rows are
 //! `id,converged,iterations,hand_error,max_pin_slip,micros`; a summary goes to stderr. The
 //! project's own targets are `assets/mannequin/reach_targets.csv` (see `make_mannequin`).
 
@@ -29,6 +30,7 @@ struct Args {
     hand: String,
     pins: Vec<String>,
     free_root: bool,
+    look: Option<(String, String)>,
     poses: Option<String>,
     settings: IkSettings,
     repeats: usize,
@@ -45,6 +47,7 @@ fn parse_args() -> Result<Args, String> {
         hand: String::new(),
         pins: Vec::new(),
         free_root: false,
+        look: None,
         poses: None,
         settings: IkSettings::default(),
         repeats: 5,
@@ -68,6 +71,10 @@ fn parse_args() -> Result<Args, String> {
             "--hand" => a.hand = value,
             "--pin" => a.pins.extend(value.split(',').filter(|s| !s.is_empty()).map(String::from)),
             "--poses" => a.poses = Some(value),
+            "--look" => {
+                let (bone, from) = value.split_once(',').ok_or("--look needs BONE,FROM")?;
+                a.look = Some((bone.to_string(), from.to_string()));
+            }
             "--tolerance" => a.settings.tolerance = num(&value)?,
             "--max-iterations" => a.settings.max_iterations = value.parse().map_err(|_| "bad --max-iterations")?,
             "--repeats" => a.repeats = value.parse().map_err(|_| "bad --repeats")?,
@@ -97,6 +104,10 @@ fn run() -> Result<(), String> {
         let b = bone(p)?;
         goals.push(Goal::pin(b, world[b].end));
     }
+    let look = goals.len();
+    if let Some((bone_name, from)) = &a.look {
+        goals.push(Goal::aim(bone(bone_name)?, bone(from)?, glam::DVec3::Z, world[hand].end));
+    }
     let mut body = Body::new(&skeleton, goals, a.free_root).map_err(|e| e.to_string())?;
     let targets = bench::read_targets(&a.targets)?;
     let mut poses = match &a.poses {
@@ -109,9 +120,12 @@ fn run() -> Result<(), String> {
     let mut pose = start.clone();
     println!("id,converged,iterations,hand_error,max_pin_slip,micros");
     let (mut reached, mut worst_slip, mut outside) = (0, 0.0f64, 0);
-    let (mut iterations, mut micros, mut drops) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut iterations, mut micros, mut drops, mut looks) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for (id, target) in targets.iter().enumerate() {
         body.set_task(0, body.goals()[0].task.with_point(*target));
+        if a.look.is_some() {
+            body.set_task(look, body.goals()[look].task.with_point(*target));
+        }
         let mut times = Vec::with_capacity(a.repeats);
         let mut status = None;
         for _ in 0..a.repeats {
@@ -144,11 +158,23 @@ fn run() -> Result<(), String> {
         if target.y < 0.3 {
             drops.push(root_height - solver.world()[0].start.y);
         }
+        if a.look.is_some() {
+            looks.push(solver.goal_errors()[look].to_degrees());
+        }
         iterations.push(s.status.iterations as f64);
         micros.push(us);
     }
     if let Some(file) = poses {
         file.finish()?;
+    }
+    if !looks.is_empty() {
+        let within = looks.iter().filter(|d| **d <= 2.0).count();
+        eprintln!(
+            "look: within 2° {within} of {}; median {:.3}°, largest {:.1}°",
+            looks.len(),
+            bench::median(&mut looks),
+            looks.iter().fold(0.0f64, |m, d| m.max(*d))
+        );
     }
     eprintln!(
         "{} targets: hand within 1 mm {reached} ({:.1} %); largest pin slip {:.3} mm; dofs outside limits {outside}; \

@@ -38,7 +38,7 @@ pub struct IkGoal {
     /// The bone (an `IkRig` joint's name) it is for.
     pub bone: String,
     /// The highest bone that turns for it (its bone or an ancestor; ignored by pins and
-    /// poles). With [`IkBody::free_root`], the root moves for it too.
+    /// poles). With [`IkBody::free_root`], the root moves for reaches and pins too.
     pub from: String,
     /// The entity whose transform is the target (a pin without one holds the animation's).
     pub target: Option<Entity>,

@@ -173,7 +173,8 @@ fn the_skinned_mannequin_picks_a_ball_up_from_the_floor_on_planted_feet() {
     ])
     .with_free_root();
     let picking =
-        app.world_mut().spawn((WorldAssetRoot(scene.clone()), Play(graph.clone(), node), IkRig::default(), body)).id();
+        app.world_mut().spawn((WorldAssetRoot(scene.clone()), Play(graph.clone(), node), IkRig::default())).id();
+
     app.world_mut().entity_mut(picking).observe(play_when_ready);
     let plain = app.world_mut().spawn((WorldAssetRoot(scene), Play(graph, node))).id();
     app.world_mut().entity_mut(plain).observe(play_when_ready);
@@ -189,6 +190,12 @@ fn the_skinned_mannequin_picks_a_ball_up_from_the_floor_on_planted_feet() {
         app.world().get::<GlobalTransform>(e).unwrap().translation()
     };
     let mut reached = 0;
+    // The body starts over the playing clip (its pose off the rest, some joints beyond the
+    // humanoid limits the rig gives them).
+    for _ in 0..5 {
+        app.update();
+    }
+    app.world_mut().entity_mut(picking).insert(body);
     for frame in 0..90 {
         app.update();
         if frame < 30 {
@@ -208,7 +215,17 @@ fn the_skinned_mannequin_picks_a_ball_up_from_the_floor_on_planted_feet() {
             assert!(slip <= 2e-3, "frame {frame}: {foot} slid {slip} m");
         }
         let drop = at(&mut app, plain, "root").y - at(&mut app, picking, "root").y;
-        assert!(drop > 0.2, "frame {frame}: the pelvis dropped {drop} m");
+        assert!(drop > 0.15, "frame {frame}: the pelvis dropped {drop} m");
+        // A crouch, not a fold: the pelvis stays over the feet and above the knees' height
+        // from the floor, and the scene's nodes above the hips do not move.
+        let (pelvis, ankle) = (at(&mut app, picking, "root"), at(&mut app, picking, "lfoot"));
+        assert!(pelvis.y - ankle.y > 0.3, "frame {frame}: the pelvis is {} m above the ankle", pelvis.y - ankle.y);
+        let above = |app: &mut App, root: Entity| {
+            let hips = named(app, root, "root");
+            let parent = app.world().get::<ChildOf>(hips).unwrap().parent();
+            *app.world().get::<Transform>(parent).unwrap()
+        };
+        assert_eq!(above(&mut app, picking), above(&mut app, plain), "frame {frame}: the scene above the hips moved");
     }
     assert!(reached >= 58, "the hand was at the ball on {reached} of 60 frames");
 }

@@ -153,8 +153,10 @@ pub struct Body {
     dofs: Vec<BodyDof>,
     limits: Vec<Limit>,
     stiffness: Vec<f64>,
-    /// Whether dof `k` serves goal `g`, at `g * n + k`.
+    /// Whether dof `k` serves goal `g` (may move for it), at `g * n + k`.
     columns: Vec<bool>,
+    /// Whether dof `k` moves goal `g`'s bone (its Jacobian column is not zero), at `g * n + k`.
+    moves: Vec<bool>,
     /// Cone limits of ball joints whose three rotations are all dofs: the pose index of
     /// each one's `rx`.
     pub(super) cones: Vec<(usize, ConeLimit)>,
@@ -166,7 +168,7 @@ pub struct Body {
 
 impl Body {
     /// Lays out `goals` on `skeleton`. With `free_root`, the root's translation and rotation
-    /// dofs serve every goal (the pelvis may move); otherwise the root stays where the pose
+    /// dofs serve the pins, positions and orientations (the pelvis may move; a look or a pole is the limb's own); otherwise the root stays where the pose
     /// has it. The root is the goals' lowest common ancestor with translation dofs (a glTF
     /// rig's hips), or else the skeleton's root.
     ///
@@ -226,18 +228,26 @@ impl Body {
         for g in &goals {
             let mut mine = Vec::new();
             for b in chain_bones(g) {
+                // The root's dofs only with a free root (`from` the root holds it); with one,
+                // nothing above it moves (a glTF scene's nodes above the hips place the scene).
+                let held = match free {
+                    Some(f) => b == f || !skeleton.is_ancestor_or_self(f, b),
+                    None => b == 0,
+                };
+                if held {
+                    continue;
+                }
                 let bone = &bones[b];
                 for (k, c) in bone.dofs.iter().enumerate() {
-                    // (The root's only with a free root: `from` the root holds it.)
-                    if c.rotation_axis().is_some() && b != 0 {
+                    if c.rotation_axis().is_some() {
                         mine.push(bone.dof_offset + k);
                     }
                 }
             }
-            // (The root's moves carry the whole limb: they do not swing a pole.)
-            if let Some(f) =
-                free.filter(|f| !matches!(g.task, Task::Pole(_)) && skeleton.is_ancestor_or_self(*f, g.bone))
-            {
+            // The free root serves the hard goals only: its moves carry a whole limb, so they
+            // swing no pole, and a look is the neck's to make (a pelvis that moved for it
+            // would crouch for a glance).
+            if let Some(f) = free.filter(|f| g.task.is_hard() && skeleton.is_ancestor_or_self(*f, g.bone)) {
                 let root = &bones[f];
                 mine.extend(root.dof_offset..root.dof_offset + root.dofs.len());
             }
@@ -264,9 +274,12 @@ impl Body {
         }
         let n = dofs.len();
         let mut columns = vec![false; goals.len() * n];
+        let mut moves = vec![false; goals.len() * n];
         for (g, mine) in per_goal.iter().enumerate() {
             for (k, d) in dofs.iter().enumerate() {
                 columns[g * n + k] = mine.contains(&d.index);
+                // (A dof another goal brought in may move this one's bone too.)
+                moves[g * n + k] = skeleton.is_ancestor_or_self(d.bone, goals[g].bone);
             }
         }
         let limits = dofs.iter().map(|d| bones[d.bone].limits[d.index - bones[d.bone].dof_offset]).collect();
@@ -303,7 +316,7 @@ impl Body {
         static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         let layout = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let skeleton = skeleton.uid();
-        Ok(Self { goals, free, skeleton, layout, dofs, limits, stiffness, columns, cones, limb_ends, reach })
+        Ok(Self { goals, free, skeleton, layout, dofs, limits, stiffness, columns, moves, cones, limb_ends, reach })
     }
 
     /// The goals, in the order given.
@@ -387,6 +400,12 @@ impl Body {
         if let Some(k) = self.dofs.iter().position(|d| d.index == index) {
             self.stiffness[k] = stiffness.clamp(0.0, 1.0);
         }
+    }
+
+    /// Whether dof `k` moves goal `g`'s bone (a superset of the dofs that serve it).
+    #[inline]
+    pub(crate) fn moves(&self, g: usize, k: usize) -> bool {
+        self.moves[g * self.dofs.len() + k]
     }
 
     /// Whether dof `k` serves goal `g`.

@@ -35,6 +35,9 @@ const PIN_WEIGHT: f64 = 10.0;
 /// Steps a solve that ends short of its goals may take to put slipped pins back.
 const REPAIR_ITERATIONS: u32 = 10;
 
+/// Halvings that find where a step leaves a ball joint's cone.
+const CONE_BISECTIONS: u32 = 8;
+
 /// The pins' damping, as a fraction of the method's: they are held nearly exactly.
 const PIN_DAMPING: f64 = 0.1;
 
@@ -75,6 +78,12 @@ pub struct BodySolver {
     scaled_err: Vec<f64>,
     ranks: Vec<usize>,
     tiny: f64,
+    /// Whether each entry of `scaled` is a dof serving its goal, and whether each rank has a
+    /// goal with a column that does not serve it (then solved over `solve_rows` into `step`).
+    served: Vec<bool>,
+    masked: Vec<bool>,
+    solve_rows: Vec<f64>,
+    step: Vec<f64>,
     /// The pins' rank's part of the last pass's step, and its rows' basis.
     pin_step: Vec<f64>,
     pin_basis: Vec<f64>,
@@ -199,7 +208,7 @@ impl BodySolver {
             let polishing = reached && pulling && !polished && iteration == 1;
             polished |= polishing;
             self.saved.iter_mut().zip(&body.dofs).for_each(|(s, d)| *s = pose[d.index]);
-            self.jacobian(body);
+            self.jacobian(skeleton, body);
             let gap = self.preference_gap(pose);
             self.set_pull(pose, if pulling { settings.pull } else { 0.0 }, polishing);
             self.step(body, settings, lambda, clamp_len, LEVELS - 1);
@@ -296,7 +305,7 @@ impl BodySolver {
                 break;
             }
             self.saved.iter_mut().zip(&body.dofs).for_each(|(s, d)| *s = pose[d.index]);
-            self.jacobian(body);
+            self.jacobian(skeleton, body);
             self.step(body, settings, lambda, clamp_len, 0);
             let mut scale = 1.0;
             let mut accepted = false;
@@ -542,7 +551,7 @@ impl BodySolver {
     }
 
     /// The unscaled Jacobian, three rows per goal.
-    pub(super) fn jacobian(&mut self, body: &Body) {
+    pub(super) fn jacobian(&mut self, skeleton: &Skeleton, body: &Body) {
         let n = body.dofs.len();
         for (g, goal) in body.goals.iter().enumerate() {
             let w = self.world[goal.bone];
@@ -550,7 +559,7 @@ impl BodySolver {
             let cols = &mut self.jac[g * n..(g + 1) * n];
             for (k, (c, d)) in cols.iter_mut().zip(&body.dofs).enumerate() {
                 *c = DVec3::ZERO;
-                if !body.serves(g, k) {
+                if !body.moves(g, k) {
                     continue;
                 }
                 let (a, j) = (self.axes[k], self.joints[k]);
@@ -570,18 +579,32 @@ impl BodySolver {
                         turn + dir.cross(velocity(w.start)) / dist
                     }
                     Task::Pole(pole) => {
-                        // The swing's rate, by a central difference of the limb turned
-                        // rigidly about the dof's axis (a parent's dof carries the whole limb).
+                        // The swing's rate, by a central difference of the limb's points turned
+                        // (or moved) by the dof: the shoulder by the parent's ancestors, the
+                        // elbow by the parent and above, the wrist by the bone and above.
                         let (shoulder, elbow, wrist) = limb;
-                        let Some((_, tangent)) = swing(shoulder, elbow, wrist, pole) else { continue };
+                        if swing(shoulder, elbow, wrist, pole).is_none() {
+                            continue;
+                        }
+                        let (parent, bone) = (goal.from, goal.bone);
+                        let strictly_above = |x: usize| d.bone != x && skeleton.is_ancestor_or_self(d.bone, x);
+                        let moved = match unit {
+                            Some(_) => [true, true, true],
+                            None => [strictly_above(parent), strictly_above(bone), true],
+                        };
                         let h = 1e-5;
                         let angle_at = |t: f64| {
                             let q = DQuat::from_axis_angle(a, t);
-                            let turn = |p: DVec3| j + q * (p - j);
-                            swing(turn(shoulder), turn(elbow), turn(wrist), pole).map_or(0.0, |s| s.0)
+                            let shift = |p: DVec3, m: bool| match (m, unit) {
+                                (false, _) => p,
+                                (true, Some(u)) => p + u * t,
+                                (true, None) => j + q * (p - j),
+                            };
+                            let (s, e, w) = (shift(shoulder, moved[0]), shift(elbow, moved[1]), shift(wrist, moved[2]));
+                            swing(s, e, w, pole).map_or(0.0, |s| s.0)
                         };
-                        let rate = (angle_at(h) - angle_at(-h)) / (2.0 * h);
-                        if unit.is_some() { DVec3::ZERO } else { -tangent * rate }
+                        let Some((_, tangent)) = swing(shoulder, elbow, wrist, pole) else { continue };
+                        -tangent * (angle_at(h) - angle_at(-h)) / (2.0 * h)
                     }
                 };
             }
@@ -644,10 +667,10 @@ impl BodySolver {
         let mut reuse_pins = false;
         for _ in 0..if clamping { n + 1 } else { 1 } {
             self.ranked_step(n, lambda, reuse_pins);
-            let Some(pins_touched) = self.fix_crossing(body) else { break };
             if !clamping {
                 break;
             }
+            let Some(pins_touched) = self.fix_crossing(body) else { break };
             // Dofs the pins do not use leave the pins' rank as it was.
             reuse_pins = !pins_touched;
         }
@@ -686,18 +709,29 @@ impl BodySolver {
                 any = Some(any.unwrap_or(false) || touched);
             }
         }
-        // A ball joint whose step leaves its cone moves to the cone's edge and is held there,
-        // its three dofs out of the Jacobian, as a dof at its limit.
+        // A ball joint whose step leaves its cone moves along the step to the cone's edge and
+        // is held there, its three dofs out of the Jacobian, as a dof at its limit.
         for &(rx, cone) in &body.cones {
             let k = self.column[rx] as usize;
             if self.fixed[k..k + 3].iter().any(|f| *f) {
                 continue;
             }
-            let mut v: [f64; 3] = std::array::from_fn(|i| self.saved[k + i] + self.delta[k + i]);
-            if cone.clamp_angles(&mut v) {
+            let inside = |t: f64| {
+                let [x, y, z]: [f64; 3] = std::array::from_fn(|i| self.saved[k + i] + t * self.delta[k + i]);
+                cone.contains(DQuat::from_euler(glam::EulerRot::ZYX, z, y, x))
+            };
+            if !inside(1.0) {
+                // The last fraction of the step inside (bisection; 0 for a joint at the edge).
+                let (mut lo, mut hi) = (0.0, 1.0);
+                if inside(0.0) {
+                    for _ in 0..CONE_BISECTIONS {
+                        let mid = 0.5 * (lo + hi);
+                        if inside(mid) { lo = mid } else { hi = mid }
+                    }
+                }
                 for i in 0..3 {
                     self.fixed[k + i] = true;
-                    self.fixed_delta[k + i] = v[i] - self.saved[k + i];
+                    self.fixed_delta[k + i] = lo * self.delta[k + i];
                 }
                 let touched = pin_rows.chunks_exact(n).any(|row| row[k..k + 3].iter().any(|c| *c != 0.0));
                 any = Some(any.unwrap_or(false) || touched);
@@ -712,14 +746,23 @@ impl BodySolver {
     /// rank starts into `ranks`; and the rank cut-off `tiny`.
     fn lay_out_ranks(&mut self, body: &Body, clamp_len: f64, top: usize) {
         let n = body.dofs.len();
-        let Self { jac, err, scale, scaled, scaled_err, ranks, tiny, .. } = self;
+        let Self { jac, err, scale, scaled, scaled_err, ranks, tiny, served, masked, .. } = self;
         scaled.clear();
         scaled_err.clear();
         ranks.clear();
+        served.clear();
+        masked.clear();
         let mut largest = 0.0f64;
         for level in 0..=top.min(LEVELS - 1) {
             ranks.push(scaled_err.len());
+            masked.push(false);
             for (g, goal) in body.goals.iter().enumerate().filter(|(_, g)| g.task.level() == level) {
+                // The dofs that may move for it: a dof another goal brought in moves its bone
+                // (its row has the column) but takes no part in its own step.
+                for _ in 0..3 {
+                    served.extend((0..n).map(|k| body.serves(g, k)));
+                }
+                *masked.last_mut().expect("pushed") |= (0..n).any(|k| body.moves(g, k) && !body.serves(g, k));
                 let cols = &jac[g * n..(g + 1) * n];
                 let mut e = err[g];
                 if matches!(goal.task, Task::Position(_) | Task::Pin(_)) && e.length() > clamp_len * goal.weight {
@@ -765,6 +808,10 @@ impl BodySolver {
             scratch,
             pin_step,
             pin_basis,
+            served,
+            masked,
+            solve_rows,
+            step,
             ..
         } = self;
         for k in 0..n {
@@ -808,7 +855,25 @@ impl BodySolver {
             }
             let l = if level == 0 { PIN_DAMPING * lambda } else { lambda };
             w.resize(m, 0.0);
-            if damped_solve(rows, n, rhs, l * l, gram, w) {
+            if masked[level] {
+                // Only the dofs that serve each goal move for it: `A = J̃·N·S`, and the step
+                // `N·Aᵀw` stays in what the ranks above leave free.
+                solve_rows.clear();
+                solve_rows.extend(rows.iter().zip(&served[from * n..to * n]).map(|(r, s)| if *s { *r } else { 0.0 }));
+                if damped_solve(solve_rows, n, rhs, l * l, gram, w) {
+                    step.clear();
+                    step.resize(n, 0.0);
+                    for (row, wi) in solve_rows.chunks_exact(n).zip(w.iter()) {
+                        for (d, r) in step.iter_mut().zip(row) {
+                            *d += r * wi;
+                        }
+                    }
+                    project_out(basis, n, step);
+                    for (d, st) in delta.iter_mut().zip(step.iter()) {
+                        *d += st;
+                    }
+                }
+            } else if damped_solve(rows, n, rhs, l * l, gram, w) {
                 for (row, wi) in rows.chunks_exact(n).zip(w.iter()) {
                     for (d, r) in delta.iter_mut().zip(row) {
                         *d += r * wi;

@@ -61,7 +61,7 @@ fn jacobian_columns_match_central_differences() {
         .unwrap();
     solver.fk(&s, &pose);
     solver.evaluate(&body);
-    solver.jacobian(&body);
+    solver.jacobian(&s, &body);
     let (n, h) = (body.dofs().len(), 1e-6);
     let jac = solver.jac.clone();
     let mut worst = [0.0f64; 5];
@@ -76,8 +76,8 @@ fn jacobian_columns_match_central_differences() {
         let (plus, minus) = (at(h), at(-h));
         for g in 0..body.goals().len() {
             let analytic = jac[g * n + k] * body.goals()[g].weight;
-            if !body.serves(g, k) {
-                assert_eq!(analytic, DVec3::ZERO, "goal {g} has a column for dof {k}, which does not serve it");
+            if !body.moves(g, k) {
+                assert_eq!(analytic, DVec3::ZERO, "goal {g} has a column for dof {k}, which does not move it");
                 continue;
             }
             // The error falls along the column: d(err)/dθ = −J (weighted).
@@ -155,9 +155,11 @@ fn a_rigs_free_root_is_its_hips_and_moves_along_their_frame() {
     let hips = b.add(0, BoneSpec::ball("hips", DVec3::new(0.0, 1.0, 0.0), turned).with_dofs(&dofs));
     let mut tips = Vec::new();
     for (side, x) in [("l", 0.1), ("r", -0.1)] {
-        let thigh = b.add(hips, BoneSpec::ball(format!("{side}thigh"), DVec3::new(x, -0.1, 0.0), DMat3::IDENTITY));
-        let shin = b.add(thigh, BoneSpec::ball(format!("{side}shin"), DVec3::new(0.0, -0.45, 0.0), DMat3::IDENTITY));
-        let foot = BoneSpec::ball(format!("{side}foot"), DVec3::new(0.0, -0.45, 0.05), DMat3::IDENTITY);
+        // (Every joint translates too, as a glTF rig's do; only the free root's are dofs.)
+        let ball = |name: String, at: DVec3, rest: DMat3| BoneSpec::ball(name, at, rest).with_dofs(&dofs);
+        let thigh = b.add(hips, ball(format!("{side}thigh"), DVec3::new(x, -0.1, 0.0), turned));
+        let shin = b.add(thigh, ball(format!("{side}shin"), DVec3::new(0.0, -0.45, 0.0), DMat3::IDENTITY));
+        let foot = ball(format!("{side}foot"), DVec3::new(0.0, -0.45, 0.05), turned.transpose());
         tips.push(b.add(shin, foot));
     }
     let s = b.build().unwrap();
@@ -172,7 +174,7 @@ fn a_rigs_free_root_is_its_hips_and_moves_along_their_frame() {
         .unwrap();
     solver.fk(&s, &pose);
     solver.evaluate(&body);
-    solver.jacobian(&body);
+    solver.jacobian(&s, &body);
     let (n, h) = (body.dofs().len(), 1e-6);
     let jac = solver.jac.clone();
     for (k, d) in body.dofs().iter().enumerate() {
