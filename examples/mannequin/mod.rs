@@ -460,7 +460,7 @@ pub fn reach_targets() -> Vec<[f64; 3]> {
     forward_kinematics(&skeleton, motion.frame(0), &mut world);
     let shoulder = world[skeleton.bone_index("rhumerus").expect("a mannequin bone")].start;
     // SplitMix64: the same numbers on every machine.
-    let mut state = 0x5EED_0F_B0D1_u64;
+    let mut state = 0x005E_ED0F_B0D1_u64;
     let mut unit = move || {
         state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = state;

@@ -172,11 +172,15 @@ pub struct IkBodyStatus {
     pub problem: Option<IkError>,
 }
 
+/// What a body is laid out from: the skeleton's uid, each enabled goal's kind, bone and
+/// `from`, and whether the root is free.
+type BodyKey = (u64, Vec<(GoalKind, String, String)>, bool);
+
 /// The body laid out for the core and its tracker (internal).
 #[derive(Component, Debug, Clone, Default)]
 pub struct BodyCache {
     /// What `body` was built from: the skeleton, the goals' kinds and bones, the root.
-    key: Option<(u64, Vec<(GoalKind, String, String)>, bool)>,
+    key: Option<BodyKey>,
     body: Option<Result<Body, IkError>>,
     /// Each enabled goal's index in [`IkBody::goals`], in the core body's order.
     goals: Vec<usize>,

@@ -150,6 +150,9 @@ pub(crate) fn reset_to_animation(mut poses: Query<(&mut CharacterPose, &SpawnedS
     });
 }
 
+/// A chain resolved for this frame (`None`: disabled), with its goal in character space.
+type ResolvedChain = (Option<Result<Arc<Chain>, IkError>>, Option<(DVec3, Option<DQuat>)>);
+
 /// Per-thread solve buffers.
 #[derive(Default)]
 pub(crate) struct SolveScratch {
@@ -160,7 +163,7 @@ pub(crate) struct SolveScratch {
     /// This character's outcomes, one per chain, before they are published.
     outcomes: Vec<IkStatus>,
     /// Each chain of this character resolved (`None`: disabled), with its goal.
-    resolved: Vec<(Option<Result<Arc<Chain>, IkError>>, Option<(DVec3, Option<DQuat>)>)>,
+    resolved: Vec<ResolvedChain>,
     /// Each chain's group (see `share_groups`), and one group's members.
     group_of: Vec<usize>,
     members: Vec<usize>,

@@ -406,7 +406,7 @@ impl BodySolver {
                 Task::Aim { axis, .. } => axis.is_finite() && axis.length_squared() > 1e-24,
                 _ => true,
             };
-            if !point_ok || !task_ok || !(g.weight.is_finite() && g.weight >= 0.0) {
+            if !(point_ok && task_ok && g.weight.is_finite() && g.weight >= 0.0) {
                 return Err(IkError::NonFiniteTarget);
             }
         }
