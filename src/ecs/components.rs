@@ -240,7 +240,9 @@ impl IkChain {
     }
 }
 
-/// The IK chains of a character, solved in order each frame.
+/// The IK chains of a character, solved in order each frame. Chains that share a bone are
+/// solved together as one body (each with its own status; the group takes the first
+/// chain's settings, blend and obstacles); a chain through a common ancestor solves alone.
 #[derive(Component, Reflect, Debug, Clone, Default)]
 #[reflect(Component, Default)]
 #[require(ChainCache, IkChainStatus)]
