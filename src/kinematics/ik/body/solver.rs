@@ -247,9 +247,7 @@ impl BodySolver {
                 scale *= 0.5;
             }
             if !accepted {
-                body.dofs.iter().zip(&self.saved).for_each(|(d, s)| pose[d.index] = *s);
-                self.fk(skeleton, pose);
-                now = self.evaluate(body);
+                now = self.restore(skeleton, body, pose);
                 if polishing {
                     continue;
                 }
@@ -319,9 +317,7 @@ impl BodySolver {
                 scale *= 0.5;
             }
             if !accepted {
-                body.dofs.iter().zip(&self.saved).for_each(|(d, s)| pose[d.index] = *s);
-                self.fk(skeleton, pose);
-                return self.evaluate(body);
+                return self.restore(skeleton, body, pose);
             }
         }
         now
@@ -432,6 +428,13 @@ impl BodySolver {
         if respect_limits {
             self.clamp(body, pose);
         }
+        self.fk(skeleton, pose);
+        self.evaluate(body)
+    }
+
+    /// The saved pose put back (a step no fraction of which helped), placed and measured.
+    fn restore(&mut self, skeleton: &Skeleton, body: &Body, pose: &mut [f64]) -> Measure {
+        body.dofs.iter().zip(&self.saved).for_each(|(d, s)| pose[d.index] = *s);
         self.fk(skeleton, pose);
         self.evaluate(body)
     }

@@ -20,6 +20,34 @@ fn bone(s: &Skeleton, name: &str) -> usize {
     s.bone_index(name).unwrap()
 }
 
+/// The solver's Jacobian of `body` at `pose` (unweighted, goal-major) and the same by
+/// central differences of the weighted errors (`d(err)/dθ = −J·weight`).
+fn columns(s: &Skeleton, body: &Body, pose: &[f64]) -> (Vec<DVec3>, Vec<DVec3>) {
+    let mut solver = BodySolver::new();
+    let settings = IkSettings { max_iterations: 0, ..Default::default() };
+    solver.solve(s, body, &mut pose.to_vec(), None, &[], &settings).unwrap();
+    solver.fk(s, pose);
+    solver.evaluate(body);
+    solver.jacobian(s, body);
+    let (n, h) = (body.dofs().len(), 1e-6);
+    let jac = solver.jac.clone();
+    let mut numeric = vec![DVec3::ZERO; jac.len()];
+    for (k, d) in body.dofs().iter().enumerate() {
+        let mut at = |v: f64| {
+            let mut p = pose.to_vec();
+            p[d.index] += v;
+            solver.fk(s, &p);
+            solver.evaluate(body);
+            solver.err.clone()
+        };
+        let (plus, minus) = (at(h), at(-h));
+        for g in 0..body.goals().len() {
+            numeric[g * n + k] = -(plus[g] - minus[g]) / (2.0 * h);
+        }
+    }
+    (jac, numeric)
+}
+
 /// `m` turned by 0.01 rad.
 fn turned(m: glam::DMat3) -> DQuat {
     DQuat::from_rotation_y(0.01) * DQuat::from_mat3(&m)
@@ -55,34 +83,17 @@ fn jacobian_columns_match_central_differences() {
         *v += 0.05 * ((i * 7 % 11) as f64 / 11.0 - 0.5);
     }
     let body = all_goals(&s, &pose);
-    let mut solver = BodySolver::new();
-    solver
-        .solve(&s, &body, &mut pose.clone(), None, &[], &IkSettings { max_iterations: 0, ..Default::default() })
-        .unwrap();
-    solver.fk(&s, &pose);
-    solver.evaluate(&body);
-    solver.jacobian(&s, &body);
-    let (n, h) = (body.dofs().len(), 1e-6);
-    let jac = solver.jac.clone();
+    let (jac, numeric) = columns(&s, &body, &pose);
+    let n = body.dofs().len();
     let mut worst = [0.0f64; 5];
-    for (k, d) in body.dofs().iter().enumerate() {
-        let mut at = |v: f64| {
-            let mut p = pose.clone();
-            p[d.index] += v;
-            solver.fk(&s, &p);
-            solver.evaluate(&body);
-            solver.err.clone()
-        };
-        let (plus, minus) = (at(h), at(-h));
+    for k in 0..n {
         for g in 0..body.goals().len() {
             let analytic = jac[g * n + k] * body.goals()[g].weight;
             if !body.moves(g, k) {
                 assert_eq!(analytic, DVec3::ZERO, "goal {g} has a column for dof {k}, which does not move it");
                 continue;
             }
-            // The error falls along the column: d(err)/dθ = −J (weighted).
-            let numeric = -(plus[g] - minus[g]) / (2.0 * h);
-            worst[g] = worst[g].max((numeric - analytic).length());
+            worst[g] = worst[g].max((numeric[g * n + k] - analytic).length());
         }
     }
     // Positions and pins exactly (to the differences' rounding); the orientation, the aim
@@ -168,27 +179,11 @@ fn a_rigs_free_root_is_its_hips_and_moves_along_their_frame() {
     let body = Body::new(&s, goals, true).unwrap();
     assert_eq!(body.free_bone(), Some(hips));
     assert_eq!(body.dofs().iter().filter(|d| d.translation.is_some()).count(), 3);
-    let mut solver = BodySolver::new();
-    solver
-        .solve(&s, &body, &mut pose.clone(), None, &[], &IkSettings { max_iterations: 0, ..Default::default() })
-        .unwrap();
-    solver.fk(&s, &pose);
-    solver.evaluate(&body);
-    solver.jacobian(&s, &body);
-    let (n, h) = (body.dofs().len(), 1e-6);
-    let jac = solver.jac.clone();
+    let (jac, numeric) = columns(&s, &body, &pose);
+    let n = body.dofs().len();
     for (k, d) in body.dofs().iter().enumerate() {
-        let mut at = |v: f64| {
-            let mut p = pose.clone();
-            p[d.index] += v;
-            solver.fk(&s, &p);
-            solver.evaluate(&body);
-            solver.err.clone()
-        };
-        let (plus, minus) = (at(h), at(-h));
         for g in 0..2 {
-            let numeric = -(plus[g] - minus[g]) / (2.0 * h);
-            let analytic = jac[g * n + k];
+            let (numeric, analytic) = (numeric[g * n + k], jac[g * n + k]);
             assert!((numeric - analytic).length() < 1e-7, "goal {g} dof {}: {numeric} vs {analytic}", d.index);
         }
     }
