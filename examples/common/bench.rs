@@ -35,6 +35,22 @@ pub fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
 }
 
+/// An ASF skeleton and its AMC motion, in model units, with the factor from the AMC's
+/// angle unit to radians.
+pub fn asf_motion_units(asf: &str, amc: &str, options: &LoadOptions) -> Result<(Skeleton, Motion, f64), String> {
+    let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
+    let parsed = parse_asf(&read(asf)?).map_err(|e| format!("{asf}: {e}"))?;
+    let motion = parse_amc(&read(amc)?, &parsed).map_err(|e| format!("{amc}: {e}"))?;
+    let skeleton = skeleton_from_asf(&parsed, options).map_err(|e| format!("{asf}: {e}"))?;
+    let motion = motion_from_amc(&motion, &skeleton, options);
+    Ok((skeleton, motion, parsed.units.angle.to_radians()))
+}
+
+/// An ASF skeleton and its AMC motion, in model units.
+pub fn asf_motion(asf: &str, amc: &str, options: &LoadOptions) -> Result<(Skeleton, Motion), String> {
+    asf_motion_units(asf, amc, options).map(|(s, m, _)| (s, m))
+}
+
 /// An ASF skeleton and frame `frame` of its AMC motion, with the factor from the AMC's
 /// angle unit to radians.
 pub fn asf_frame(
@@ -43,15 +59,11 @@ pub fn asf_frame(
     frame: usize,
     options: &LoadOptions,
 ) -> Result<(Skeleton, Vec<f64>, f64), String> {
-    let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
-    let parsed = parse_asf(&read(asf)?).map_err(|e| format!("{asf}: {e}"))?;
-    let motion = parse_amc(&read(amc)?, &parsed).map_err(|e| format!("{amc}: {e}"))?;
-    let skeleton = skeleton_from_asf(&parsed, options).map_err(|e| format!("{asf}: {e}"))?;
-    let motion = motion_from_amc(&motion, &skeleton, options);
+    let (skeleton, motion, unit) = asf_motion_units(asf, amc, options)?;
     if frame >= motion.frame_count() {
         return Err(format!("--frame {frame} but the motion has {} frames", motion.frame_count()));
     }
-    Ok((skeleton, motion.frame(frame).to_vec(), parsed.units.angle.to_radians()))
+    Ok((skeleton, motion.frame(frame).to_vec(), unit))
 }
 
 /// A BVH file's skeleton and motion, in model units (radians, lengths times the scale).

@@ -3,6 +3,7 @@
 mod channel;
 mod cone;
 mod forward;
+pub mod ground;
 mod humanoid;
 pub mod ik;
 mod pose;

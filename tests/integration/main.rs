@@ -4,6 +4,8 @@
 //!
 //! Tests that read `../shared` are ignored with a reason ("needs ../shared"); `cargo test -- --include-ignored` runs them.
 
+#[path = "../../examples/common/ground_measure.rs"]
+mod ground_measure;
 #[path = "../../examples/mannequin/mod.rs"]
 mod mannequin;
 #[path = "../support/random_acclaim.rs"]
@@ -25,6 +27,7 @@ mod fk_reference;
 mod gltf_rig;
 #[cfg(all(feature = "bevy", feature = "gltf"))]
 mod gltf_scene;
+mod ground;
 mod human_reach;
 #[cfg(feature = "bevy")]
 mod humanoid_rig;

@@ -1,0 +1,504 @@
+//! Stance detection and the grounder: the legs solved each frame so that the feet stand on
+//! the ground under them.
+
+use super::GroundQuery;
+use crate::kinematics::ik::{Body, BodySolver, BodyStatus, BodyTracker, Goal, IkError, IkSettings, Task};
+use crate::kinematics::{BoneWorld, HumanJoint, Side, Skeleton, forward_kinematics};
+use glam::{DMat3, DQuat, DVec3};
+
+/// One leg's bones, hip to toes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
+pub struct Leg {
+    /// The thigh: its joint is the hip.
+    pub thigh: usize,
+    /// The shin: its joint is the knee.
+    pub shin: usize,
+    /// The foot: its joint is the ankle.
+    pub foot: usize,
+    /// The toes, if the skeleton has them: their joint is the ball of the foot.
+    pub toes: Option<usize>,
+}
+
+impl Leg {
+    /// The leg on `side`, found by its bones' names (see [`HumanJoint::from_name`]): CMU's
+    /// `lfemur`…`ltoes`, Mixamo's `LeftUpLeg`…`LeftToeBase`, and the like.
+    pub fn find(skeleton: &Skeleton, side: Side) -> Option<Self> {
+        let find = |j: HumanJoint| skeleton.bones().iter().position(|b| HumanJoint::from_name(&b.name) == Some(j));
+        let leg = Self {
+            thigh: find(HumanJoint::Thigh(side))?,
+            shin: find(HumanJoint::Shin(side))?,
+            foot: find(HumanJoint::Foot(side))?,
+            toes: find(HumanJoint::Toes(side)),
+        };
+        let below = |a: usize, b: usize| a != b && skeleton.is_ancestor_or_self(a, b);
+        let chain = below(leg.thigh, leg.shin) && below(leg.shin, leg.foot);
+        chain.then_some(Self { toes: leg.toes.filter(|&t| below(leg.foot, t)), ..leg })
+    }
+
+    /// The sole's three points in a posed skeleton: the heel (the ankle joint), the ball
+    /// (the toes' joint, or the foot's tip) and the tip of the toes.
+    pub fn sole(&self, world: &[BoneWorld]) -> [DVec3; 3] {
+        let ball = self.toes.map_or(world[self.foot].end, |t| world[t].start);
+        let tip = self.toes.map_or(ball, |t| world[t].end);
+        [world[self.foot].start, ball, tip]
+    }
+}
+
+/// How a [`Grounder`] tells planted feet, follows the ground and keeps its changes smooth.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
+pub struct GroundSettings {
+    /// A foot plants when its ball moves slower than this in the animation, in leg lengths
+    /// (hip to ankle) per second.
+    pub plant_speed: f64,
+    /// A planted foot lifts when its ball moves faster than this (leg lengths per second; at
+    /// least [`GroundSettings::plant_speed`]).
+    pub lift_speed: f64,
+    /// Only a ball at most this high above the animation's floor plants (leg lengths).
+    pub plant_height: f64,
+    /// Seconds a lifted foot takes to blend from its pin back to the animation.
+    pub blend_time: f64,
+    /// Time constant, in seconds, of the smoothing of the pelvis's move and of a swinging
+    /// foot's lift and sole normal (0 for none).
+    pub smoothing: f64,
+    /// Largest change per frame of any rotation dof beyond the animation's own (radians).
+    pub max_turn: f64,
+    /// How far the soles turn to the ground's normal: 0 keeps the animation's, 1 turns them
+    /// all the way.
+    pub align: f64,
+    /// The leg solve's settings.
+    pub ik: IkSettings,
+}
+
+impl Default for GroundSettings {
+    /// Plant below 0.25 leg lengths a second (0.21 m/s on a 0.85 m leg), lift above 0.5,
+    /// balls within 0.15 leg lengths of the floor; blend back over 0.2 s; smooth over
+    /// 0.05 s; at most 5° per frame beyond the animation; soles turned fully to the ground.
+    fn default() -> Self {
+        Self {
+            plant_speed: 0.25,
+            lift_speed: 0.5,
+            plant_height: 0.15,
+            blend_time: 0.2,
+            smoothing: 0.05,
+            max_turn: 5f64.to_radians(),
+            align: 1.0,
+            ik: IkSettings::default(),
+        }
+    }
+}
+
+impl GroundSettings {
+    /// Whether every setting is in its range: speeds, heights and times finite and at
+    /// least 0, a lift speed of at least the plant speed, a turn above 0, an alignment in
+    /// `[0, 1]`, and valid IK settings.
+    pub fn validate(&self) -> Result<(), IkError> {
+        let finite = |v: f64| v.is_finite() && v >= 0.0;
+        let ok = finite(self.plant_speed)
+            && finite(self.lift_speed)
+            && self.lift_speed >= self.plant_speed
+            && finite(self.plant_height)
+            && finite(self.blend_time)
+            && finite(self.smoothing)
+            && self.max_turn > 0.0
+            && (0.0..=1.0).contains(&self.align);
+        if !ok {
+            return Err(IkError::BadSettings("ground settings out of range"));
+        }
+        self.ik.validate()
+    }
+}
+
+/// Stance detection for one foot, from the animation alone: planted while its ball moves
+/// slowly near the floor.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
+pub struct Stance {
+    planted: bool,
+    last: Option<DVec3>,
+}
+
+impl Stance {
+    /// Whether the foot was planted at the last update.
+    pub fn planted(&self) -> bool {
+        self.planted
+    }
+
+    /// Forgets the last position: the next update cannot plant.
+    pub fn reset(&mut self) {
+        *self = Self::default();
+    }
+
+    /// Updates with the ball's animated position `ball` over a floor at `floor`, `dt`
+    /// seconds after the last update, for a leg `leg` long; returns whether it is planted.
+    /// Heights count from the floor, so a floor that follows the terrain leaves the stance
+    /// as the animation has it.
+    pub fn update(&mut self, ball: DVec3, floor: f64, dt: f64, leg: f64, settings: &GroundSettings) -> bool {
+        let at = ball - DVec3::Y * floor;
+        let speed = match self.last {
+            Some(p) if dt > 0.0 => (at - p).length() / dt / leg,
+            _ => f64::INFINITY,
+        };
+        self.last = Some(at);
+        let low = at.y <= settings.plant_height * leg;
+        let slow = speed <= if self.planted { settings.lift_speed } else { settings.plant_speed };
+        self.planted = low && slow;
+        self.planted
+    }
+}
+
+/// What a [`Grounder`] knows of one foot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
+pub struct FootState {
+    /// Its stance, as the animation shows it.
+    pub stance: Stance,
+    /// Where its ball is pinned, from its landing until it lifts.
+    pub pin: Option<DVec3>,
+    /// Where its ball was sent this frame.
+    pub target: DVec3,
+    /// The animation's height above its floor of the heel, ball and tip this frame.
+    pub clearance: [f64; 3],
+    /// The ground's normal under the ball, smoothed.
+    pub normal: DVec3,
+    /// How far the ankle ended from its target after the solve (before the smoothing of
+    /// [`GroundSettings::max_turn`]).
+    pub slip: f64,
+    /// How far the ball was raised above the animation's (smoothed while it swings).
+    lift: f64,
+    /// 0 while planted, up to 1 over the blend after a lift.
+    blend: f64,
+    /// The pin's offset from the animation when the foot lifted, faded out by the blend.
+    lag: DVec3,
+}
+
+impl Default for FootState {
+    fn default() -> Self {
+        Self {
+            stance: Stance::default(),
+            pin: None,
+            target: DVec3::ZERO,
+            clearance: [0.0; 3],
+            normal: DVec3::Y,
+            slip: 0.0,
+            lift: 0.0,
+            blend: 1.0,
+            lag: DVec3::ZERO,
+        }
+    }
+}
+
+/// Puts a character's feet on the ground, frame after frame, over the animation: a planted
+/// foot's ball stays where it landed, each sole keeps the animation's clearance above the
+/// ground under it and turns to the ground's normal, and the pelvis moves as the lower foot
+/// needs. The legs are solved as one [`Body`]: a pin on each ankle, and each foot's
+/// orientation (the animation's, tilted to the ground).
+#[derive(Debug, Clone)]
+pub struct Grounder {
+    legs: Vec<Leg>,
+    /// Each leg's length, hip to ankle, at rest.
+    lengths: Vec<f64>,
+    /// The pelvis's translation dofs, and how much of each one raises it by one unit.
+    raise: Vec<(usize, f64)>,
+    feet: Vec<FootState>,
+    pelvis: f64,
+    body: Body,
+    solver: BodySolver,
+    tracker: BodyTracker,
+    world: Vec<BoneWorld>,
+    animated: Vec<f64>,
+    /// The animated pose with the pelvis moved: the solve's preferred pose.
+    placed: Vec<f64>,
+    /// Last frame's change of each body dof beyond the animation.
+    offsets: Vec<f64>,
+    started: bool,
+}
+
+impl Grounder {
+    /// A grounder for `legs` (one or more). Refused: a leg whose ankle is not a bone's tip,
+    /// legs without a pelvis above them that has translation dofs, a leg without dofs.
+    pub fn new(skeleton: &Skeleton, legs: Vec<Leg>) -> Result<Self, IkError> {
+        let bones = skeleton.bones();
+        if legs.is_empty() {
+            return Err(IkError::BadProblem("a grounder needs a leg"));
+        }
+        for leg in &legs {
+            let toes = leg.toes.unwrap_or(leg.foot);
+            if [leg.thigh, leg.shin, leg.foot, toes].iter().any(|&b| b >= bones.len()) {
+                return Err(IkError::UnknownBone(format!("index {}", leg.thigh.max(leg.shin).max(leg.foot).max(toes))));
+            }
+        }
+        let rest = vec![0.0; skeleton.dof_count()];
+        let mut world = Vec::new();
+        forward_kinematics(skeleton, &rest, &mut world);
+        let mut ankles = Vec::new();
+        let mut lengths = Vec::new();
+        for leg in &legs {
+            let ankle = world[leg.foot].start;
+            let length = (world[leg.thigh].start - ankle).length();
+            // The bone whose tip is the ankle: an ASF shin, or a glTF rig's foot (its bones
+            // have no length).
+            let bone = if (world[leg.shin].end - ankle).length() <= 1e-9 * length.max(1.0) {
+                leg.shin
+            } else if bones[leg.foot].length == 0.0 {
+                leg.foot
+            } else {
+                return Err(IkError::UnsupportedJoint(format!(
+                    "the ankle of `{}` is not a bone's tip",
+                    bones[leg.foot].name
+                )));
+            };
+            ankles.push(bone);
+            lengths.push(length);
+        }
+        let raise = Self::pelvis_raise(skeleton, &legs, &rest, &world)?;
+        let mut goals = Vec::new();
+        for (leg, &ankle) in legs.iter().zip(&ankles) {
+            goals.push(Goal::pin(ankle, DVec3::ZERO));
+            goals.push(Goal::orientation(leg.foot, leg.thigh, DQuat::IDENTITY));
+        }
+        let body = Body::new(skeleton, goals, false)?;
+        Ok(Self {
+            feet: vec![FootState::default(); legs.len()],
+            legs,
+            lengths,
+            raise,
+            pelvis: 0.0,
+            body,
+            solver: BodySolver::new(),
+            tracker: BodyTracker::new(),
+            world,
+            animated: Vec::new(),
+            placed: Vec::new(),
+            offsets: Vec::new(),
+            started: false,
+        })
+    }
+
+    /// A grounder for a humanoid's two legs, found by name ([`Leg::find`]).
+    pub fn humanoid(skeleton: &Skeleton) -> Result<Self, IkError> {
+        let leg = |side| Leg::find(skeleton, side).ok_or_else(|| IkError::UnknownBone(format!("the {side:?} leg")));
+        Self::new(skeleton, vec![leg(Side::Left)?, leg(Side::Right)?])
+    }
+
+    /// The pelvis (the legs' nearest common ancestor with translation dofs): how much of
+    /// each translation dof raises it by one unit.
+    fn pelvis_raise(
+        skeleton: &Skeleton,
+        legs: &[Leg],
+        rest: &[f64],
+        world: &[BoneWorld],
+    ) -> Result<Vec<(usize, f64)>, IkError> {
+        let bones = skeleton.bones();
+        let translations = |b: usize| -> Vec<usize> {
+            let bone = &bones[b];
+            (0..bone.dofs.len())
+                .filter(|&k| bone.dofs[k].translation_axis().is_some())
+                .map(|k| bone.dof_offset + k)
+                .collect()
+        };
+        let mut at = Some(legs[0].thigh);
+        while let Some(b) = at {
+            let dofs = translations(b);
+            if dofs.len() == 3 && legs.iter().all(|l| skeleton.is_ancestor_or_self(b, l.thigh)) {
+                // The world move of the pelvis's joint per unit of each dof.
+                let mut pose = rest.to_vec();
+                let mut moved = Vec::new();
+                let mut columns = [DVec3::ZERO; 3];
+                for (c, &d) in columns.iter_mut().zip(&dofs) {
+                    pose[d] += 1.0;
+                    forward_kinematics(skeleton, &pose, &mut moved);
+                    *c = moved[b].start - world[b].start;
+                    pose[d] -= 1.0;
+                }
+                let m = DMat3::from_cols(columns[0], columns[1], columns[2]);
+                if m.determinant().abs() < 1e-12 {
+                    break;
+                }
+                let per = m.inverse() * DVec3::Y;
+                return Ok(dofs.into_iter().zip(per.to_array()).collect());
+            }
+            at = bones[b].parent;
+        }
+        Err(IkError::BadProblem("the legs need a pelvis above them with three translation dofs"))
+    }
+
+    /// The legs, in the order given.
+    pub fn legs(&self) -> &[Leg] {
+        &self.legs
+    }
+
+    /// Each leg's length from hip to ankle at rest: the unit of the speeds and heights of
+    /// [`GroundSettings`].
+    pub fn leg_lengths(&self) -> &[f64] {
+        &self.lengths
+    }
+
+    /// What it knows of each foot, in the legs' order.
+    pub fn feet(&self) -> &[FootState] {
+        &self.feet
+    }
+
+    /// How far the pelvis was raised (negative: lowered) at the last frame.
+    pub fn pelvis_offset(&self) -> f64 {
+        self.pelvis
+    }
+
+    /// Forgets the past frames: stances, pins and smoothing start afresh (after a cut or a
+    /// teleport).
+    pub fn reset(&mut self) {
+        self.feet.fill(FootState::default());
+        self.pelvis = 0.0;
+        self.tracker.reset();
+        self.offsets.clear();
+        self.started = false;
+    }
+
+    /// Grounds this frame's animated `pose` (changed in place), played on a flat floor at
+    /// height `floor`, `dt` seconds after the last frame, on `ground`.
+    ///
+    /// Each foot's stance comes from its ball's animated speed; a planting foot is pinned
+    /// where it lands on the ground, and a lifting one blends back to the animation. Each
+    /// sole is raised until its heel, ball and tip are as high above the ground under them
+    /// as the animation has them above its floor, and turned to the ground's normal; the
+    /// pelvis moves as much as the lower foot needs. No rotation dof changes by more than
+    /// [`GroundSettings::max_turn`] per frame beyond the animation's own change.
+    #[allow(clippy::too_many_arguments)]
+    pub fn ground(
+        &mut self,
+        skeleton: &Skeleton,
+        pose: &mut [f64],
+        floor: f64,
+        dt: f64,
+        ground: &impl GroundQuery,
+        settings: &GroundSettings,
+    ) -> Result<BodyStatus, IkError> {
+        settings.validate()?;
+        if pose.len() != skeleton.dof_count() {
+            return Err(IkError::BadProblem("the pose does not fit the skeleton"));
+        }
+        if !(dt.is_finite() && dt > 0.0 && floor.is_finite()) {
+            return Err(IkError::BadProblem("a frame needs a time step above 0 and a finite floor"));
+        }
+        if pose.iter().any(|v| !v.is_finite()) {
+            return Err(IkError::NonFinitePose);
+        }
+        self.animated.clear();
+        self.animated.extend_from_slice(pose);
+        forward_kinematics(skeleton, pose, &mut self.world);
+        let follow = if !self.started {
+            1.0
+        } else if settings.smoothing > 0.0 {
+            1.0 - (-dt / settings.smoothing).exp()
+        } else {
+            1.0
+        };
+        let mut need = f64::INFINITY;
+        for i in 0..self.legs.len() {
+            let (leg, len) = (self.legs[i], self.lengths[i]);
+            let [heel, ball, tip] = leg.sole(&self.world);
+            let foot = &mut self.feet[i];
+            let was_planted = foot.stance.planted();
+            let planted = foot.stance.update(ball, floor, dt, len, settings);
+            foot.clearance = [heel.y - floor, ball.y - floor, tip.y - floor];
+            let normal = ground.ground(ball).map_or(DVec3::Y, |h| h.normal);
+            foot.normal = foot.normal.lerp(normal, follow).try_normalize().unwrap_or(DVec3::Y);
+            let tilt = DQuat::IDENTITY.slerp(DQuat::from_rotation_arc(DVec3::Y, foot.normal), settings.align);
+            // The sole turned about the ball, then raised until no point is nearer the
+            // ground than the animation has it above the floor.
+            let sole = [tilt * (heel - ball), DVec3::ZERO, tilt * (tip - ball)];
+            let mut lift = f64::NEG_INFINITY;
+            for (r, c) in sole.iter().zip(foot.clearance) {
+                let p = ball + *r;
+                if let Some(h) = ground.ground(p) {
+                    lift = lift.max(h.height + c.max(0.0) / h.normal.y.max(0.1) - p.y);
+                }
+            }
+            let lift = if lift.is_finite() { lift } else { 0.0 };
+            let target = if planted {
+                let pin = match foot.pin {
+                    Some(p) if was_planted => p,
+                    _ => ball + DVec3::Y * lift,
+                };
+                foot.pin = Some(pin);
+                foot.blend = 0.0;
+                foot.lift = pin.y - ball.y;
+                pin
+            } else {
+                foot.lift += (lift - foot.lift) * follow;
+                let free = ball + DVec3::Y * foot.lift;
+                // A lifted foot keeps its pin's offset from the animation at the lift, fading.
+                if let Some(pin) = foot.pin.filter(|_| was_planted) {
+                    foot.blend = 0.0;
+                    foot.lag = pin - free;
+                    foot.pin = None;
+                }
+                if settings.blend_time > 0.0 && foot.blend < 1.0 {
+                    foot.blend = (foot.blend + dt / settings.blend_time).min(1.0);
+                }
+                let s = foot.blend * foot.blend * (3.0 - 2.0 * foot.blend);
+                free + foot.lag * (1.0 - s)
+            };
+            foot.target = target;
+            let ankle = target + sole[0];
+            // The pelvis's move that leaves this leg as extended as the animation has it (or
+            // a little short of straight): its hip at that distance above the ankle's target.
+            let hip = self.world[leg.thigh].start;
+            let reach = (hip - heel).length().min(0.995 * len);
+            let across = DVec3::new(hip.x - ankle.x, 0.0, hip.z - ankle.z).length_squared();
+            need = need.min(ankle.y - hip.y + (reach * reach - across).max(0.0).sqrt());
+            // The foot turned as animated, then tilted to the ground about the ball.
+            let turn = tilt * DQuat::from_mat3(&self.world[leg.foot].rotation);
+            self.body.set_task(2 * i, Task::Pin(ankle));
+            self.body.set_task(2 * i + 1, Task::Orientation(turn));
+        }
+        let need = if need.is_finite() { need } else { 0.0 };
+        // It rises smoothly, and drops at once as far as a leg needs to reach.
+        self.pelvis = (self.pelvis + (need - self.pelvis) * follow).min(need);
+        for &(d, per) in &self.raise {
+            pose[d] += per * self.pelvis;
+        }
+        self.placed.clear();
+        self.placed.extend_from_slice(pose);
+        let mut status = self.tracker.solve(&mut self.solver, skeleton, &self.body, pose, &[], &settings.ik, 1.0)?;
+        // A foot held short of the tilt by its limits may dip a point below the ground: it
+        // is raised by as much, and the legs solved again from there.
+        let mut raised = false;
+        for i in 0..self.legs.len() {
+            let sole = self.legs[i].sole(self.solver.world());
+            let foot = &self.feet[i];
+            let mut dip = 0.0f64;
+            for (p, c) in sole.iter().zip(foot.clearance) {
+                if let Some(h) = ground.ground(*p) {
+                    dip = dip.max((c.max(0.0) - h.clearance(*p)) / h.normal.y.max(0.1));
+                }
+            }
+            if let Task::Pin(ankle) = self.body.goals()[2 * i].task
+                && dip > 0.1 * settings.ik.tolerance
+            {
+                self.body.set_task(2 * i, Task::Pin(ankle + DVec3::Y * dip));
+                raised = true;
+            }
+        }
+        if raised {
+            status = self.solver.solve(skeleton, &self.body, pose, Some(&self.placed), &[], &settings.ik)?;
+        }
+        for (foot, e) in self.feet.iter_mut().zip(self.solver.goal_errors().iter().step_by(2)) {
+            foot.slip = *e;
+        }
+        // No rotation dof turns faster than `max_turn` beyond the animation.
+        let carry = self.started && self.offsets.len() == self.body.dofs().len();
+        self.offsets.resize(self.body.dofs().len(), 0.0);
+        for (k, d) in self.body.dofs().iter().enumerate() {
+            let mut change = pose[d.index] - self.animated[d.index];
+            if carry {
+                change = change.clamp(self.offsets[k] - settings.max_turn, self.offsets[k] + settings.max_turn);
+            }
+            pose[d.index] = self.animated[d.index] + change;
+            self.offsets[k] = change;
+        }
+        self.started = true;
+        Ok(status)
+    }
+}

@@ -1,0 +1,86 @@
+//! The ground shapes, and the grounder on the mannequin's walk.
+
+use super::*;
+use crate::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use crate::kinematics::{LoadOptions, Skeleton, forward_kinematics};
+
+#[test]
+fn a_profile_has_slopes_and_stairs() {
+    let p = Profile::new(DVec3::ZERO, DVec3::Z).flat(1.0).slope(0.25f64.atan(), 2.0).stairs(0.2, 0.3, 2);
+    let at = |z: f64| p.ground(DVec3::new(5.0, 9.0, z)).unwrap();
+    assert_eq!(at(-3.0), GroundHit::flat(0.0));
+    assert_eq!(at(0.5).height, 0.0);
+    assert!((at(2.0).height - 0.25).abs() < 1e-12);
+    let n = at(2.0).normal;
+    assert!((n - DVec3::new(0.0, 1.0, -0.25).normalize()).length() < 1e-12, "{n}");
+    // On a riser the upper step counts; past the end it stays flat.
+    assert!((at(3.0).height - 0.7).abs() < 1e-12);
+    assert!((at(3.1).height - 0.7).abs() < 1e-12);
+    assert!((at(3.3).height - 0.9).abs() < 1e-12);
+    assert!((at(50.0).height - 0.9).abs() < 1e-12);
+    assert_eq!(at(3.1).normal, DVec3::Y);
+}
+
+fn walk() -> (Skeleton, crate::kinematics::Motion) {
+    let asf = parse_asf(include_bytes!("../../../assets/mannequin/mannequin.asf")).unwrap();
+    let amc = parse_amc(include_bytes!("../../../assets/mannequin/walk.amc"), &asf).unwrap();
+    let skeleton = skeleton_from_asf(&asf, &LoadOptions::default()).unwrap();
+    let motion = motion_from_amc(&amc, &skeleton, &LoadOptions::default());
+    (skeleton, motion)
+}
+
+#[test]
+fn stance_comes_from_the_animation() {
+    let (skeleton, motion) = walk();
+    let mut grounder = Grounder::humanoid(&skeleton).unwrap();
+    let settings = GroundSettings::default();
+    let mut planted = [0usize; 2];
+    for f in 0..motion.frame_count() {
+        let mut pose = motion.frame(f).to_vec();
+        grounder.ground(&skeleton, &mut pose, 0.0, 1.0 / motion.frame_rate, &Profile::level(0.0), &settings).unwrap();
+        for (n, foot) in planted.iter_mut().zip(grounder.feet()) {
+            *n += foot.stance.planted() as usize;
+        }
+    }
+    // Each foot is planted for about the first 62 % of its cycle (until its toe leaves).
+    for n in planted {
+        assert!((55..=80).contains(&n), "{n} of 121 frames planted");
+    }
+}
+
+#[test]
+fn flat_ground_leaves_the_walk_as_it_is() {
+    let (skeleton, motion) = walk();
+    let mut grounder = Grounder::humanoid(&skeleton).unwrap();
+    let settings = GroundSettings::default();
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    let mut worst = 0.0f64;
+    for f in 0..motion.frame_count() {
+        let mut pose = motion.frame(f).to_vec();
+        grounder.ground(&skeleton, &mut pose, 0.0, 1.0 / motion.frame_rate, &Profile::level(0.0), &settings).unwrap();
+        forward_kinematics(&skeleton, motion.frame(f), &mut a);
+        forward_kinematics(&skeleton, &pose, &mut b);
+        for leg in grounder.legs() {
+            for (p, q) in leg.sole(&a).iter().zip(leg.sole(&b)) {
+                worst = worst.max((*p - q).length());
+            }
+        }
+    }
+    // Only the pins' mending of the walk's own slide (2.5 mm) and its blend move a sole.
+    assert!(worst < 5e-3, "a sole point moved {worst} m on the floor the walk was made on");
+}
+
+#[test]
+fn bad_frames_are_refused() {
+    let (skeleton, motion) = walk();
+    let mut grounder = Grounder::humanoid(&skeleton).unwrap();
+    let flat = Profile::level(0.0);
+    let settings = GroundSettings::default();
+    let mut pose = motion.frame(0).to_vec();
+    assert!(grounder.ground(&skeleton, &mut pose, 0.0, 0.0, &flat, &settings).is_err());
+    assert!(grounder.ground(&skeleton, &mut pose, f64::NAN, 0.01, &flat, &settings).is_err());
+    assert!(grounder.ground(&skeleton, &mut pose[1..], 0.0, 0.01, &flat, &settings).is_err());
+    let bad = GroundSettings { lift_speed: 0.1, plant_speed: 0.2, ..settings };
+    assert!(grounder.ground(&skeleton, &mut pose, 0.0, 0.01, &flat, &bad).is_err());
+    assert_eq!(pose, motion.frame(0), "a refused frame leaves the pose alone");
+}

@@ -1,0 +1,41 @@
+//! Feet on the ground (`ground_bench`'s measure): the mannequin's walk grounded on flat
+//! ground, on a 15° slope and on stairs.
+
+use crate::ground_measure::{flat, measure, slope, stairs};
+use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use bevy_acclaim_ik::kinematics::ground::GroundSettings;
+use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
+
+fn load(asf: &str, amc: &str, options: &LoadOptions) -> (Skeleton, Motion) {
+    let parsed = parse_asf(&std::fs::read(asf).unwrap()).unwrap();
+    let amc = parse_amc(&std::fs::read(amc).unwrap(), &parsed).unwrap();
+    let skeleton = skeleton_from_asf(&parsed, options).unwrap();
+    let motion = motion_from_amc(&amc, &skeleton, options);
+    (skeleton, motion)
+}
+
+#[test]
+fn grounding_holds_planted_feet_and_follows_the_ground() {
+    let (skeleton, motion) =
+        load("assets/mannequin/mannequin.asf", "assets/mannequin/walk.amc", &LoadOptions::default());
+    let frames = 2 * (motion.frame_count() - 1);
+    let settings = GroundSettings::default();
+    let run = |ground, on| measure(&skeleton, &motion, frames, &ground, on, &settings);
+    let (flat_raw, flat_grounded) = (run(flat(), false), run(flat(), true));
+    assert!(flat_grounded.planted > frames / 2, "{} planted foot-frames", flat_grounded.planted);
+    assert!(
+        flat_grounded.slide <= 1.0 && flat_grounded.slide < flat_raw.slide,
+        "{} against {}",
+        flat_grounded.summary(),
+        flat_raw.summary()
+    );
+    assert!(flat_grounded.penetration <= 1.0 && flat_grounded.float <= 1.0, "{}", flat_grounded.summary());
+    for ground in [slope(), stairs()] {
+        let (raw, grounded) = (run(ground.clone(), false), run(ground, true));
+        // Far nearer the ground than the walk made on a flat floor.
+        assert!(grounded.penetration < raw.penetration / 4.0, "{} against {}", grounded.summary(), raw.summary());
+        assert!(grounded.pop <= 5.0 + 1e-9, "a dof turned {}° in a frame beyond the animation", grounded.pop);
+    }
+    let slope = run(slope(), true);
+    assert!(slope.float <= 10.0, "{}", slope.summary());
+}
