@@ -36,6 +36,7 @@ fn grounding_holds_planted_feet_and_follows_the_ground() {
         assert!(grounded.penetration < raw.penetration / 4.0, "{} against {}", grounded.summary(), raw.summary());
         assert!(grounded.pop <= 5.0 + 1e-9, "a dof turned {}° in a frame beyond the animation", grounded.pop);
     }
+    // On the slope, the goals: at most 5 mm in, 1 cm above, 5 mm of slide.
     let slope = run(slope(), true);
-    assert!(slope.float <= 10.0, "{}", slope.summary());
+    assert!(slope.penetration <= 5.0 && slope.float <= 10.0 && slope.slide <= 5.0, "{}", slope.summary());
 }

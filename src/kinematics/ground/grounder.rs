@@ -6,6 +6,9 @@ use crate::kinematics::ik::{Body, BodySolver, BodyStatus, BodyTracker, Goal, IkE
 use crate::kinematics::{BoneWorld, HumanJoint, Side, Skeleton, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
 
+/// Solves again, after the first, that raise a foot whose sole dips below the ground.
+const RAISES: usize = 2;
+
 /// One leg's bones, hip to toes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
@@ -117,12 +120,18 @@ impl GroundSettings {
 pub struct Stance {
     planted: bool,
     last: Option<DVec3>,
+    velocity: DVec3,
 }
 
 impl Stance {
     /// Whether the foot was planted at the last update.
     pub fn planted(&self) -> bool {
         self.planted
+    }
+
+    /// The ball's animated velocity at the last update, over its floor (units per second).
+    pub fn velocity(&self) -> DVec3 {
+        self.velocity
     }
 
     /// Forgets the last position: the next update cannot plant.
@@ -136,10 +145,11 @@ impl Stance {
     /// as the animation has it.
     pub fn update(&mut self, ball: DVec3, floor: f64, dt: f64, leg: f64, settings: &GroundSettings) -> bool {
         let at = ball - DVec3::Y * floor;
-        let speed = match self.last {
-            Some(p) if dt > 0.0 => (at - p).length() / dt / leg,
-            _ => f64::INFINITY,
+        self.velocity = match self.last {
+            Some(p) if dt > 0.0 => (at - p) / dt,
+            _ => DVec3::ZERO,
         };
+        let speed = if self.last.is_some() && dt > 0.0 { self.velocity.length() / leg } else { f64::INFINITY };
         self.last = Some(at);
         let low = at.y <= settings.plant_height * leg;
         let slow = speed <= if self.planted { settings.lift_speed } else { settings.plant_speed };
@@ -162,7 +172,7 @@ pub struct FootState {
     pub clearance: [f64; 3],
     /// The ground's normal under the ball, smoothed.
     pub normal: DVec3,
-    /// How far the ankle ended from its target after the solve (before the smoothing of
+    /// How far the ball ended from its target after the solve (before the smoothing of
     /// [`GroundSettings::max_turn`]).
     pub slip: f64,
     /// How far the ball was raised above the animation's (smoothed while it swings).
@@ -192,8 +202,8 @@ impl Default for FootState {
 /// Puts a character's feet on the ground, frame after frame, over the animation: a planted
 /// foot's ball stays where it landed, each sole keeps the animation's clearance above the
 /// ground under it and turns to the ground's normal, and the pelvis moves as the lower foot
-/// needs. The legs are solved as one [`Body`]: a pin on each ankle, and each foot's
-/// orientation (the animation's, tilted to the ground).
+/// needs. The legs are solved as one [`Body`]: a pin on each ball, and each foot's
+/// orientation (the animation's, tilted to the ground) in what the pins leave free.
 #[derive(Debug, Clone)]
 pub struct Grounder {
     legs: Vec<Leg>,
@@ -216,7 +226,7 @@ pub struct Grounder {
 }
 
 impl Grounder {
-    /// A grounder for `legs` (one or more). Refused: a leg whose ankle is not a bone's tip,
+    /// A grounder for `legs` (one or more). Refused: a leg whose ball is not a bone's tip,
     /// legs without a pelvis above them that has translation dofs, a leg without dofs.
     pub fn new(skeleton: &Skeleton, legs: Vec<Leg>) -> Result<Self, IkError> {
         let bones = skeleton.bones();
@@ -232,30 +242,27 @@ impl Grounder {
         let rest = vec![0.0; skeleton.dof_count()];
         let mut world = Vec::new();
         forward_kinematics(skeleton, &rest, &mut world);
-        let mut ankles = Vec::new();
+        let mut balls = Vec::new();
         let mut lengths = Vec::new();
         for leg in &legs {
-            let ankle = world[leg.foot].start;
-            let length = (world[leg.thigh].start - ankle).length();
-            // The bone whose tip is the ankle: an ASF shin, or a glTF rig's foot (its bones
-            // have no length).
-            let bone = if (world[leg.shin].end - ankle).length() <= 1e-9 * length.max(1.0) {
-                leg.shin
-            } else if bones[leg.foot].length == 0.0 {
-                leg.foot
-            } else {
+            let [heel, ball, _] = leg.sole(&world);
+            let length = (world[leg.thigh].start - heel).length();
+            // The bone whose tip is the ball: an ASF foot, or a glTF rig's toes (its bones
+            // have no length, so a foot's tip is its ankle).
+            let tip = |b: usize| (world[b].end - ball).length() <= 1e-9 * length.max(1.0);
+            let Some(bone) = [Some(leg.foot), leg.toes].into_iter().flatten().find(|&b| tip(b)) else {
                 return Err(IkError::UnsupportedJoint(format!(
-                    "the ankle of `{}` is not a bone's tip",
+                    "the ball of `{}` is not a bone's tip",
                     bones[leg.foot].name
                 )));
             };
-            ankles.push(bone);
+            balls.push(bone);
             lengths.push(length);
         }
         let raise = Self::pelvis_raise(skeleton, &legs, &rest, &world)?;
         let mut goals = Vec::new();
-        for (leg, &ankle) in legs.iter().zip(&ankles) {
-            goals.push(Goal::pin(ankle, DVec3::ZERO));
+        for (leg, &ball) in legs.iter().zip(&balls) {
+            goals.push(Goal::pin(ball, DVec3::ZERO));
             goals.push(Goal::orientation(leg.foot, leg.thigh, DQuat::IDENTITY));
         }
         let body = Body::new(skeleton, goals, false)?;
@@ -450,7 +457,7 @@ impl Grounder {
             need = need.min(ankle.y - hip.y + (reach * reach - across).max(0.0).sqrt());
             // The foot turned as animated, then tilted to the ground about the ball.
             let turn = tilt * DQuat::from_mat3(&self.world[leg.foot].rotation);
-            self.body.set_task(2 * i, Task::Pin(ankle));
+            self.body.set_task(2 * i, Task::Pin(target));
             self.body.set_task(2 * i + 1, Task::Orientation(turn));
         }
         let need = if need.is_finite() { need } else { 0.0 };
@@ -462,26 +469,30 @@ impl Grounder {
         self.placed.clear();
         self.placed.extend_from_slice(pose);
         let mut status = self.tracker.solve(&mut self.solver, skeleton, &self.body, pose, &[], &settings.ik, 1.0)?;
-        // A foot held short of the tilt by its limits may dip a point below the ground: it
-        // is raised by as much, and the legs solved again from there.
-        let mut raised = false;
-        for i in 0..self.legs.len() {
-            let sole = self.legs[i].sole(self.solver.world());
-            let foot = &self.feet[i];
-            let mut dip = 0.0f64;
-            for (p, c) in sole.iter().zip(foot.clearance) {
-                if let Some(h) = ground.ground(*p) {
-                    dip = dip.max((c.max(0.0) - h.clearance(*p)) / h.normal.y.max(0.1));
+        // A foot held short of its tilt by its limits may dip a point below the ground: its
+        // ball is raised by as much and the legs solved again, at most `RAISES` times.
+        for pass in 0..=RAISES {
+            let mut raised = false;
+            forward_kinematics(skeleton, pose, &mut self.world);
+            for i in 0..self.legs.len() {
+                let sole = self.legs[i].sole(&self.world);
+                let foot = &self.feet[i];
+                let mut dip = 0.0f64;
+                for (p, c) in sole.iter().zip(foot.clearance) {
+                    if let Some(h) = ground.ground(*p) {
+                        dip = dip.max((c.max(0.0) - h.clearance(*p)) / h.normal.y.max(0.1));
+                    }
+                }
+                if let Task::Pin(ball) = self.body.goals()[2 * i].task
+                    && dip > 0.1 * settings.ik.tolerance
+                {
+                    self.body.set_task(2 * i, Task::Pin(ball + DVec3::Y * dip));
+                    raised = true;
                 }
             }
-            if let Task::Pin(ankle) = self.body.goals()[2 * i].task
-                && dip > 0.1 * settings.ik.tolerance
-            {
-                self.body.set_task(2 * i, Task::Pin(ankle + DVec3::Y * dip));
-                raised = true;
+            if !raised || pass == RAISES {
+                break;
             }
-        }
-        if raised {
             status = self.solver.solve(skeleton, &self.body, pose, Some(&self.placed), &[], &settings.ik)?;
         }
         for (foot, e) in self.feet.iter_mut().zip(self.solver.goal_errors().iter().step_by(2)) {
