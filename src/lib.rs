@@ -77,9 +77,10 @@ pub mod prelude {
     pub use crate::ecs::{
         AcclaimCharacter, AcclaimIkPlugin, AcclaimIkSystems, AmcSettings, AsfSettings, BoneDofs, BonePlacement,
         BonePlacements, BoneStiffness, BvhSettings, ChainCache, ChainEnds, ChainStabilityChanged, CharacterBone,
-        CharacterPose, GoalKind, GoalOutcome, IkBody, IkBodyStatus, IkChain, IkChainStatus, IkChains, IkGoal,
-        IkObstacle, IkRig, MotionAsset, MotionPlayer, ObstacleShape, SkeletonAsset,
+        CharacterPose, GoalKind, GoalOutcome, GroundSource, IkBody, IkBodyStatus, IkChain, IkChainStatus, IkChains,
+        IkGoal, IkGround, IkGroundStatus, IkObstacle, IkRig, MotionAsset, MotionPlayer, ObstacleShape, SkeletonAsset,
     };
     pub use crate::kinematics::ConeLimit;
+    pub use crate::kinematics::ground::{GroundSettings, Profile};
     pub use crate::kinematics::ik::{IkError, IkMethod, IkSettings, IkStatus, StopReason, Target};
 }

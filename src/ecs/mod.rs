@@ -7,6 +7,7 @@
 mod assets;
 mod body;
 mod components;
+mod ground;
 mod rig;
 mod systems;
 
@@ -20,6 +21,7 @@ pub use components::{
     ChainStabilityChanged, CharacterBone, CharacterPose, IkChain, IkChainStatus, IkChains, IkObstacle, MotionPlayer,
     ObstacleShape, SpawnedSkeleton,
 };
+pub use ground::{GroundCache, GroundSource, HeightFn, IkGround, IkGroundStatus};
 pub use rig::{IkRig, RigJoints};
 
 use bevy::ecs::intern::Interned;
@@ -32,7 +34,7 @@ use bevy::transform::TransformSystems;
 pub enum AcclaimIkSystems {
     /// Spawn characters, apply edits, play motions.
     Playback,
-    /// Solve the IK chains over the animation.
+    /// Ground the feet, then solve the bodies and the IK chains over the animation.
     Solve,
     /// Forward kinematics of the final poses.
     Forward,
@@ -76,6 +78,8 @@ impl Plugin for AcclaimIkPlugin {
             .register_type::<IkChainStatus>()
             .register_type::<IkBody>()
             .register_type::<IkBodyStatus>()
+            .register_type::<IkGround>()
+            .register_type::<IkGroundStatus>()
             .register_type::<IkObstacle>()
             .register_type::<MotionPlayer>()
             .register_type::<IkRig>()
@@ -105,7 +109,14 @@ impl Plugin for AcclaimIkPlugin {
                     )
                         .chain()
                         .in_set(AcclaimIkSystems::Playback),
-                    (body::solve_bodies, systems::solve_chains).chain().in_set(AcclaimIkSystems::Solve),
+                    (
+                        ground::ground_on_heights,
+                        ground::ground_on_meshes.run_if(resource_exists::<Assets<Mesh>>),
+                        body::solve_bodies,
+                        systems::solve_chains,
+                    )
+                        .chain()
+                        .in_set(AcclaimIkSystems::Solve),
                     systems::forward_characters.in_set(AcclaimIkSystems::Forward),
                     (systems::sync_bones, rig::write_rigs).in_set(AcclaimIkSystems::Sync),
                 ),

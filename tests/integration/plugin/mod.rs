@@ -12,6 +12,7 @@ use std::time::Duration;
 
 mod bad_input;
 mod body;
+mod ground;
 mod playback;
 mod reach;
 mod tracking;
