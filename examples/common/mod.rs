@@ -199,6 +199,11 @@ impl SceneSetup<'_, '_> {
         self.commands.spawn((mesh, material, Transform::from_translation(at))).id()
     }
 
+    /// `mesh` in `material`, for an entity of the scene.
+    pub fn solid(&mut self, mesh: Mesh, material: StandardMaterial) -> impl Bundle {
+        (Mesh3d(self.meshes.add(mesh)), MeshMaterial3d(self.materials.add(material)))
+    }
+
     /// A see-through mesh of `shape`, for an obstacle entity.
     pub fn see_through(&mut self, shape: &ObstacleShape) -> impl Bundle {
         (
