@@ -1,5 +1,5 @@
 //! The mannequin walks over a 15° slope, a landing and a flight of stairs, its feet on the
-//! ground: planted feet stay where they land, soles follow the slope, and the pelvis lowers
+//! ground: planted feet stay where they land, soles follow the slope, and the pelvis moves
 //! as the lower foot needs. The ground comes from Bevy's mesh ray casts against the course.
 //!
 //! `cargo run --release --features inspector --example walk_terrain`

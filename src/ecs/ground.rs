@@ -38,7 +38,7 @@ impl std::fmt::Debug for GroundSource {
 
 /// Puts a character's feet on the ground under them, each frame after the animation and
 /// before its [`IkBody`](super::IkBody) and [`IkChains`](super::IkChains): planted feet stay
-/// where they landed, soles follow the ground's height and slope, and the pelvis lowers as
+/// where they landed, soles follow the ground's height and slope, and the pelvis moves as
 /// the lower foot needs. Its legs are found by name (CMU's `lfemur`…, Mixamo's
 /// `LeftUpLeg`…). The character's up is the world's +Y.
 ///
@@ -120,6 +120,13 @@ impl<F: Fn(Vec3) -> Option<(f32, Vec3)>> GroundQuery for CharacterGround<'_, F> 
 }
 
 impl GroundCache {
+    /// Forgets the past frames (stances, pins, smoothing): grounding starts afresh.
+    pub fn forget(&mut self) {
+        if let Some((_, Ok(g))) = &mut self.grounder {
+            g.reset();
+        }
+    }
+
     /// The character's grounder, built for `skeleton` when it first comes or changes.
     fn grounder(&mut self, skeleton: &Skeleton) -> Result<&mut Grounder, IkError> {
         if self.grounder.as_ref().is_none_or(|(uid, _)| *uid != skeleton.uid()) {
@@ -160,9 +167,7 @@ fn report(entity: Entity, status: &mut IkGroundStatus, cache: &mut GroundCache, 
         if status.problem.as_ref() != Some(&why) {
             warn!("grounding of {entity}: {why}");
         }
-        if let Some((_, Ok(g))) = &mut cache.grounder {
-            g.reset();
-        }
+        cache.forget();
         *status = IkGroundStatus { problem: Some(why), ..IkGroundStatus::default() };
     }
 }
@@ -176,7 +181,11 @@ pub(crate) fn ground_on_heights(mut characters: Query<Grounded>, transforms: Tra
     let dt = time.delta_secs_f64();
     characters.par_iter_mut().for_each(|(entity, mut pose, spec, mut status, mut cache, spawned)| {
         let GroundSource::Height(height) = &spec.source else { return };
-        if !spec.enabled || dt <= 0.0 {
+        if !spec.enabled {
+            cache.forget();
+            return;
+        }
+        if dt <= 0.0 {
             return;
         }
         let result = match transforms.compute_global_transform(entity) {
@@ -200,7 +209,14 @@ pub(crate) fn ground_on_meshes(
     let dt = time.delta_secs_f64();
     let ray_cast = RefCell::new(ray_cast);
     for (entity, mut pose, spec, mut status, mut cache, spawned) in &mut characters {
-        if !matches!(spec.source, GroundSource::Meshes) || !spec.enabled || dt <= 0.0 {
+        if !matches!(spec.source, GroundSource::Meshes) {
+            continue;
+        }
+        if !spec.enabled {
+            cache.forget();
+            continue;
+        }
+        if dt <= 0.0 {
             continue;
         }
         let Ok(gt) = transforms.compute_global_transform(entity) else {

@@ -9,6 +9,11 @@ use glam::{DMat3, DQuat, DVec3};
 /// Solves again, after the first, that raise a foot whose sole dips below the ground.
 const RAISES: usize = 2;
 
+/// Smoothstep of `t` in `[0, 1]`.
+fn smooth(t: f64) -> f64 {
+    t * t * (3.0 - 2.0 * t)
+}
+
 /// One leg's bones, hip to toes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
@@ -206,6 +211,8 @@ impl Default for FootState {
 /// orientation (the animation's, tilted to the ground) in what the pins leave free.
 #[derive(Debug, Clone)]
 pub struct Grounder {
+    /// The skeleton it was made for ([`Skeleton::uid`]).
+    skeleton: u64,
     legs: Vec<Leg>,
     /// Each leg's length, hip to ankle, at rest.
     lengths: Vec<f64>,
@@ -238,6 +245,11 @@ impl Grounder {
             if [leg.thigh, leg.shin, leg.foot, toes].iter().any(|&b| b >= bones.len()) {
                 return Err(IkError::UnknownBone(format!("index {}", leg.thigh.max(leg.shin).max(leg.foot).max(toes))));
             }
+            let below = |a: usize, b: usize| a != b && skeleton.is_ancestor_or_self(a, b);
+            if !(below(leg.thigh, leg.shin) && below(leg.shin, leg.foot) && leg.toes.is_none_or(|t| below(leg.foot, t)))
+            {
+                return Err(IkError::BadProblem("a leg's bones must be a chain, thigh to toes"));
+            }
         }
         let rest = vec![0.0; skeleton.dof_count()];
         let mut world = Vec::new();
@@ -256,17 +268,22 @@ impl Grounder {
                     bones[leg.foot].name
                 )));
             };
+            if !(length > 0.0 && length.is_finite()) {
+                return Err(IkError::BadProblem("a leg has no length from hip to ankle"));
+            }
             balls.push(bone);
             lengths.push(length);
         }
         let raise = Self::pelvis_raise(skeleton, &legs, &rest, &world)?;
         let mut goals = Vec::new();
         for (leg, &ball) in legs.iter().zip(&balls) {
-            goals.push(Goal::pin(ball, DVec3::ZERO));
+            // Only the leg moves for its pin (a glTF rig's hips have rotation dofs too).
+            goals.push(Goal { from: leg.thigh, ..Goal::pin(ball, DVec3::ZERO) });
             goals.push(Goal::orientation(leg.foot, leg.thigh, DQuat::IDENTITY));
         }
         let body = Body::new(skeleton, goals, false)?;
         Ok(Self {
+            skeleton: skeleton.uid(),
             feet: vec![FootState::default(); legs.len()],
             legs,
             lengths,
@@ -305,7 +322,7 @@ impl Grounder {
                 .map(|k| bone.dof_offset + k)
                 .collect()
         };
-        let mut at = Some(legs[0].thigh);
+        let mut at = bones[legs[0].thigh].parent;
         while let Some(b) = at {
             let dofs = translations(b);
             if dofs.len() == 3 && legs.iter().all(|l| skeleton.is_ancestor_or_self(b, l.thigh)) {
@@ -382,6 +399,9 @@ impl Grounder {
         settings: &GroundSettings,
     ) -> Result<BodyStatus, IkError> {
         settings.validate()?;
+        if skeleton.uid() != self.skeleton {
+            return Err(IkError::BadProblem("the grounder was made for another skeleton"));
+        }
         if pose.len() != skeleton.dof_count() {
             return Err(IkError::BadProblem("the pose does not fit the skeleton"));
         }
@@ -394,6 +414,15 @@ impl Grounder {
         self.animated.clear();
         self.animated.extend_from_slice(pose);
         forward_kinematics(skeleton, pose, &mut self.world);
+        // A ball that moved more than its leg's length since the last frame was carried (a
+        // cut, a teleport, a motion started over): every foot starts afresh.
+        let jumped = self.legs.iter().zip(&self.feet).zip(&self.lengths).any(|((leg, foot), len)| {
+            let ball = leg.sole(&self.world)[1] - DVec3::Y * floor;
+            foot.stance.last.is_some_and(|last| (ball - last).length() > *len)
+        });
+        if jumped {
+            self.reset();
+        }
         let follow = if !self.started {
             1.0
         } else if settings.smoothing > 0.0 {
@@ -423,10 +452,12 @@ impl Grounder {
                 }
             }
             let lift = if lift.is_finite() { lift } else { 0.0 };
+            // What is left of the last lift's offset (a foot may plant again before it fades).
+            let fading = foot.lag * (1.0 - smooth(foot.blend));
             let target = if planted {
                 let pin = match foot.pin {
                     Some(p) if was_planted => p,
-                    _ => ball + DVec3::Y * lift,
+                    _ => ball + DVec3::Y * lift + fading,
                 };
                 foot.pin = Some(pin);
                 foot.blend = 0.0;
@@ -441,11 +472,9 @@ impl Grounder {
                     foot.lag = pin - free;
                     foot.pin = None;
                 }
-                if settings.blend_time > 0.0 && foot.blend < 1.0 {
-                    foot.blend = (foot.blend + dt / settings.blend_time).min(1.0);
-                }
-                let s = foot.blend * foot.blend * (3.0 - 2.0 * foot.blend);
-                free + foot.lag * (1.0 - s)
+                foot.blend =
+                    if settings.blend_time > 0.0 { (foot.blend + dt / settings.blend_time).min(1.0) } else { 1.0 };
+                free + foot.lag * (1.0 - smooth(foot.blend))
             };
             foot.target = target;
             let ankle = target + sole[0];
@@ -468,33 +497,14 @@ impl Grounder {
         }
         self.placed.clear();
         self.placed.extend_from_slice(pose);
-        let mut status = self.tracker.solve(&mut self.solver, skeleton, &self.body, pose, &[], &settings.ik, 1.0)?;
-        // A foot held short of its tilt by its limits may dip a point below the ground: its
-        // ball is raised by as much and the legs solved again, at most `RAISES` times.
-        for pass in 0..=RAISES {
-            let mut raised = false;
-            forward_kinematics(skeleton, pose, &mut self.world);
-            for i in 0..self.legs.len() {
-                let sole = self.legs[i].sole(&self.world);
-                let foot = &self.feet[i];
-                let mut dip = 0.0f64;
-                for (p, c) in sole.iter().zip(foot.clearance) {
-                    if let Some(h) = ground.ground(*p) {
-                        dip = dip.max((c.max(0.0) - h.clearance(*p)) / h.normal.y.max(0.1));
-                    }
-                }
-                if let Task::Pin(ball) = self.body.goals()[2 * i].task
-                    && dip > 0.1 * settings.ik.tolerance
-                {
-                    self.body.set_task(2 * i, Task::Pin(ball + DVec3::Y * dip));
-                    raised = true;
-                }
+        let status = match self.solve_legs(skeleton, pose, ground, settings) {
+            Ok(status) => status,
+            Err(why) => {
+                pose.copy_from_slice(&self.animated);
+                self.reset();
+                return Err(why);
             }
-            if !raised || pass == RAISES {
-                break;
-            }
-            status = self.solver.solve(skeleton, &self.body, pose, Some(&self.placed), &[], &settings.ik)?;
-        }
+        };
         for (foot, e) in self.feet.iter_mut().zip(self.solver.goal_errors().iter().step_by(2)) {
             foot.slip = *e;
         }
@@ -510,6 +520,45 @@ impl Grounder {
             self.offsets[k] = change;
         }
         self.started = true;
+        Ok(status)
+    }
+
+    /// Solves the legs over the placed pose; a foot held short of its tilt by its limits may
+    /// dip a point below the ground: its ball is raised by as much and the legs solved again,
+    /// at most [`RAISES`] times.
+    fn solve_legs(
+        &mut self,
+        skeleton: &Skeleton,
+        pose: &mut [f64],
+        ground: &impl GroundQuery,
+        settings: &GroundSettings,
+    ) -> Result<BodyStatus, IkError> {
+        let mut status = self.tracker.solve(&mut self.solver, skeleton, &self.body, pose, &[], &settings.ik, 1.0)?;
+        for _ in 0..RAISES {
+            forward_kinematics(skeleton, pose, &mut self.world);
+            let mut raised = false;
+            for i in 0..self.legs.len() {
+                let sole = self.legs[i].sole(&self.world);
+                let foot = &mut self.feet[i];
+                let mut dip = 0.0f64;
+                for (p, c) in sole.iter().zip(foot.clearance) {
+                    if let Some(h) = ground.ground(*p) {
+                        dip = dip.max((c.max(0.0) - h.clearance(*p)) / h.normal.y.max(0.1));
+                    }
+                }
+                if let Task::Pin(ball) = self.body.goals()[2 * i].task
+                    && dip > 0.1 * settings.ik.tolerance
+                {
+                    foot.target = ball + DVec3::Y * dip;
+                    self.body.set_task(2 * i, Task::Pin(foot.target));
+                    raised = true;
+                }
+            }
+            if !raised {
+                break;
+            }
+            status = self.solver.solve(skeleton, &self.body, pose, Some(&self.placed), &[], &settings.ik)?;
+        }
         Ok(status)
     }
 }

@@ -79,7 +79,7 @@ impl Profile {
         (p - self.origin).dot(self.along)
     }
 
-    /// Height and normal at distance `s`. On a riser the upper step counts.
+    /// Height and normal at distance `s`. Exactly on a riser, the step after it counts.
     pub fn at(&self, s: f64) -> GroundHit {
         let p = &self.points;
         // The last point at or before `s`: on a riser, its top.

@@ -84,3 +84,40 @@ fn bad_frames_are_refused() {
     assert!(grounder.ground(&skeleton, &mut pose, 0.0, 0.01, &flat, &bad).is_err());
     assert_eq!(pose, motion.frame(0), "a refused frame leaves the pose alone");
 }
+
+#[test]
+fn a_jump_starts_the_feet_afresh() {
+    let (skeleton, motion) = walk();
+    let mut grounder = Grounder::humanoid(&skeleton).unwrap();
+    let (flat, settings, dt) = (Profile::level(0.0), GroundSettings::default(), 1.0 / motion.frame_rate);
+    for f in 0..40 {
+        let mut pose = motion.frame(f).to_vec();
+        grounder.ground(&skeleton, &mut pose, 0.0, dt, &flat, &settings).unwrap();
+    }
+    assert!(grounder.feet().iter().any(|f| f.pin.is_some()), "a foot is planted before the jump");
+    // The walk carried 5 m on in one frame: no foot is held back where it was.
+    let mut pose = motion.frame(40).to_vec();
+    pose[2] += 5.0;
+    grounder.ground(&skeleton, &mut pose, 0.0, dt, &flat, &settings).unwrap();
+    let mut world = Vec::new();
+    forward_kinematics(&skeleton, &pose, &mut world);
+    for (leg, foot) in grounder.legs().iter().zip(grounder.feet()) {
+        let ball = leg.sole(&world)[1];
+        assert!(
+            (foot.target - ball).length() < 0.01,
+            "a ball sent {} m from where the walk has it",
+            (foot.target - ball).length()
+        );
+    }
+}
+
+#[test]
+fn a_grounder_serves_its_own_skeleton() {
+    let (skeleton, motion) = walk();
+    let (other, _) = walk();
+    let mut grounder = Grounder::humanoid(&skeleton).unwrap();
+    let mut pose = motion.frame(0).to_vec();
+    let flat = Profile::level(0.0);
+    assert!(grounder.ground(&other, &mut pose, 0.0, 0.01, &flat, &GroundSettings::default()).is_err());
+    assert_eq!(pose, motion.frame(0));
+}
