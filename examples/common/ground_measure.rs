@@ -44,6 +44,7 @@ pub fn course() -> Profile {
 /// Frame `f` of `motion` played in a loop: its root moved on by one cycle's travel (last
 /// frame minus first, across the ground) per lap. The last frame repeats the first.
 pub fn looped_frame(motion: &Motion, f: usize, out: &mut [f64]) {
+    assert!(motion.frame_count() >= 2, "a looped walk needs two frames or more");
     let n = motion.frame_count() - 1;
     let (lap, k) = (f / n, f % n);
     out.copy_from_slice(motion.frame(k));
@@ -137,7 +138,7 @@ pub fn measure(
         for (i, leg) in legs.iter().enumerate() {
             let raw = leg.sole(&raw_world);
             // The same stance the grounder sees (from the animation, over its floor).
-            let planted = stances[i].update(raw[1], floor, dt, lengths[i], settings);
+            let planted = stances[i].update(raw[1], raw[1].y - floor, dt, lengths[i], settings);
             if !planted {
                 landed[i] = None;
                 continue;

@@ -6,7 +6,7 @@ use super::components::{CharacterPose, SpawnedSkeleton};
 use crate::kinematics::Skeleton;
 use crate::kinematics::ground::{FootState, GroundHit, GroundQuery, GroundSettings, Grounder};
 use crate::kinematics::ik::IkError;
-use bevy::math::{Affine3A, DVec3};
+use bevy::math::{Affine3A, DVec3, Vec3A};
 use bevy::picking::mesh_picking::ray_cast::{MeshRayCast, MeshRayCastSettings, RayCastVisibility};
 use bevy::prelude::*;
 use bevy::transform::helper::TransformHelper;
@@ -38,7 +38,8 @@ impl std::fmt::Debug for GroundSource {
 
 /// Puts a character's feet on the ground under them, each frame after the animation and
 /// before its [`IkBody`](super::IkBody) and [`IkChains`](super::IkChains): planted feet stay
-/// where they landed, soles follow the ground's height and slope, and the pelvis moves as
+/// where they landed in the world (also when the character's transform carries it, as a
+/// character controller does with an in-place animation), soles follow the ground's height and slope, and the pelvis moves as
 /// the lower foot needs. Its legs are found by name (CMU's `lfemur`…, Mixamo's
 /// `LeftUpLeg`…). The character's up is the world's +Y.
 ///
@@ -114,7 +115,8 @@ impl<F: Fn(Vec3) -> Option<(f32, Vec3)>> GroundQuery for CharacterGround<'_, F> 
         let p = self.to_world.transform_point(at.as_vec3());
         let (height, normal) = (self.world)(p)?;
         let local = self.to_local.transform_point3(Vec3::new(p.x, height, p.z));
-        let normal = self.to_local.transform_vector3(normal).normalize_or(Vec3::Y);
+        // A normal goes back by the inverse transpose (the transform's own transpose).
+        let normal = (self.to_world.affine().matrix3.transpose() * Vec3A::from(normal)).normalize_or(Vec3A::Y);
         Some(GroundHit { height: f64::from(local.y), normal: normal.as_dvec3() })
     }
 }
@@ -153,7 +155,16 @@ fn ground_one(
 ) -> Result<(), IkError> {
     let grounder = cache.grounder(skeleton)?;
     let ground = CharacterGround { to_world: gt, to_local: gt.affine().inverse(), world };
-    grounder.ground(skeleton, &mut pose.values, f64::from(spec.floor), dt, &ground, &spec.settings)?;
+    let placement = gt.affine().as_daffine3();
+    grounder.ground_placed(
+        skeleton,
+        &mut pose.values,
+        placement,
+        f64::from(spec.floor),
+        dt,
+        &ground,
+        &spec.settings,
+    )?;
     status.feet.clear();
     status.feet.extend_from_slice(grounder.feet());
     status.pelvis_offset = grounder.pelvis_offset();
@@ -178,14 +189,12 @@ type Grounded<'a> =
 
 /// Grounds the characters whose ground is a height function, in parallel.
 pub(crate) fn ground_on_heights(mut characters: Query<Grounded>, transforms: TransformHelper, time: Res<Time>) {
-    let dt = time.delta_secs_f64();
+    // A paused frame (0) grounds the pose as the last one left the feet.
+    let dt = time.delta_secs_f64().max(0.0);
     characters.par_iter_mut().for_each(|(entity, mut pose, spec, mut status, mut cache, spawned)| {
         let GroundSource::Height(height) = &spec.source else { return };
         if !spec.enabled {
             cache.forget();
-            return;
-        }
-        if dt <= 0.0 {
             return;
         }
         let result = match transforms.compute_global_transform(entity) {
@@ -206,7 +215,8 @@ pub(crate) fn ground_on_meshes(
     parents: Query<&ChildOf>,
     skinned: Query<(), With<bevy::mesh::skinning::SkinnedMesh>>,
 ) {
-    let dt = time.delta_secs_f64();
+    // A paused frame (0) grounds the pose as the last one left the feet.
+    let dt = time.delta_secs_f64().max(0.0);
     let ray_cast = RefCell::new(ray_cast);
     for (entity, mut pose, spec, mut status, mut cache, spawned) in &mut characters {
         if !matches!(spec.source, GroundSource::Meshes) {
@@ -214,9 +224,6 @@ pub(crate) fn ground_on_meshes(
         }
         if !spec.enabled {
             cache.forget();
-            continue;
-        }
-        if dt <= 0.0 {
             continue;
         }
         let Ok(gt) = transforms.compute_global_transform(entity) else {

@@ -1,7 +1,7 @@
 //! Feet on the ground (`ground_bench`'s measure): the mannequin's walk grounded on flat
 //! ground, on a 15° slope and on stairs.
 
-use crate::ground_measure::{flat, measure, slope, stairs};
+use crate::ground_measure::{course, flat, measure, slope, stairs};
 use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::ground::GroundSettings;
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
@@ -36,7 +36,10 @@ fn grounding_holds_planted_feet_and_follows_the_ground() {
         assert!(grounded.penetration < raw.penetration / 4.0, "{} against {}", grounded.summary(), raw.summary());
         assert!(grounded.pop <= 5.0 + 1e-9, "a dof turned {}° in a frame beyond the animation", grounded.pop);
     }
-    // On the slope, the goals: at most 5 mm in, 1 cm above, 5 mm of slide.
-    let slope = run(slope(), true);
-    assert!(slope.penetration <= 5.0 && slope.float <= 10.0 && slope.slide <= 5.0, "{}", slope.summary());
+    // On the slope and up the stairs, the goals: at most 5 mm in, 1 cm above, 5 mm
+    // of slide.
+    for ground in [slope(), stairs(), course()] {
+        let on = run(ground, true);
+        assert!(on.penetration <= 5.0 && on.float <= 10.0 && on.slide <= 5.0, "{}", on.summary());
+    }
 }

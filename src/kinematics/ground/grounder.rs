@@ -4,10 +4,49 @@
 use super::GroundQuery;
 use crate::kinematics::ik::{Body, BodySolver, BodyStatus, BodyTracker, Goal, IkError, IkSettings, Task};
 use crate::kinematics::{BoneWorld, HumanJoint, Side, Skeleton, forward_kinematics};
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DAffine3, DMat3, DQuat, DVec3};
 
 /// Solves again, after the first, that raise a foot whose sole dips below the ground.
 const RAISES: usize = 2;
+
+/// A rise of the ground under the toe above what the heel and ball stand on, in leg
+/// lengths, that counts as a step's riser rather than the ground's slope.
+const RISER: f64 = 0.02;
+
+/// How far a sole whose ball is at `ball` (points `sole` from it) must rise for no point to
+/// be nearer the ground than its animated `clearance`; 0 where there is no ground.
+fn sole_lift(ground: &impl GroundQuery, ball: DVec3, sole: &[DVec3; 3], clearance: &[f64; 3]) -> f64 {
+    let mut lift = f64::NEG_INFINITY;
+    for (r, c) in sole.iter().zip(clearance) {
+        let p = ball + *r;
+        if let Some(h) = ground.ground(p) {
+            lift = lift.max(h.height + c.max(0.0) / h.normal.y.max(0.1) - p.y);
+        }
+    }
+    if lift.is_finite() { lift } else { 0.0 }
+}
+
+/// Where the ground under a sole rises more than `riser` above what its heel and ball need
+/// (a step's edge under the toes): the part of the toe past it, across the ground, and a
+/// margin of a quarter of `riser`; zero when it does not.
+fn riser_overhang(ground: &impl GroundQuery, ball: DVec3, sole: &[DVec3; 3], riser: f64) -> DVec3 {
+    let touch = |r: DVec3| ground.ground(ball + r).map(|h| h.height - (ball + r).y);
+    let Some(support) = [sole[0], sole[1]].into_iter().filter_map(touch).reduce(f64::max) else {
+        return DVec3::ZERO;
+    };
+    let clear = |t: f64| touch(sole[2] * t).is_none_or(|l| l <= support + riser);
+    if clear(1.0) {
+        return DVec3::ZERO;
+    }
+    // The edge, by bisection along ball → tip.
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..10 {
+        let mid = 0.5 * (lo + hi);
+        if clear(mid) { lo = mid } else { hi = mid }
+    }
+    let toe = DVec3::new(sole[2].x, 0.0, sole[2].z);
+    toe * (1.0 - lo) + toe.normalize_or_zero() * 0.25 * riser
+}
 
 /// Smoothstep of `t` in `[0, 1]`.
 fn smooth(t: f64) -> f64 {
@@ -70,6 +109,9 @@ pub struct GroundSettings {
     /// Time constant, in seconds, of the smoothing of the pelvis's move and of a swinging
     /// foot's lift and sole normal (0 for none).
     pub smoothing: f64,
+    /// Fastest the pelvis rises beyond the animation, in leg lengths per second (it drops
+    /// at once as far as a leg needs): a step up is climbed, not jumped.
+    pub pelvis_rise_speed: f64,
     /// Largest change per frame of any rotation dof beyond the animation's own (radians).
     pub max_turn: f64,
     /// How far the soles turn to the ground's normal: 0 keeps the animation's, 1 turns them
@@ -82,7 +124,8 @@ pub struct GroundSettings {
 impl Default for GroundSettings {
     /// Plant below 0.25 leg lengths a second (0.21 m/s on a 0.85 m leg), lift above 0.5,
     /// balls within 0.15 leg lengths of the floor; blend back over 0.2 s; smooth over
-    /// 0.05 s; at most 5° per frame beyond the animation; soles turned fully to the ground.
+    /// 0.05 s; the pelvis rising at most a leg length a second; at most 5° per frame beyond
+    /// the animation; soles turned fully to the ground.
     fn default() -> Self {
         Self {
             plant_speed: 0.25,
@@ -90,6 +133,7 @@ impl Default for GroundSettings {
             plant_height: 0.15,
             blend_time: 0.2,
             smoothing: 0.05,
+            pelvis_rise_speed: 1.0,
             max_turn: 5f64.to_radians(),
             align: 1.0,
             ik: IkSettings::default(),
@@ -109,6 +153,8 @@ impl GroundSettings {
             && finite(self.plant_height)
             && finite(self.blend_time)
             && finite(self.smoothing)
+            && self.pelvis_rise_speed > 0.0
+            && !self.pelvis_rise_speed.is_nan()
             && self.max_turn > 0.0
             && (0.0..=1.0).contains(&self.align);
         if !ok {
@@ -119,7 +165,7 @@ impl GroundSettings {
 }
 
 /// Stance detection for one foot, from the animation alone: planted while its ball moves
-/// slowly near the floor.
+/// slowly across the ground, near the floor.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
 pub struct Stance {
@@ -134,7 +180,8 @@ impl Stance {
         self.planted
     }
 
-    /// The ball's animated velocity at the last update, over its floor (units per second).
+    /// The ball's velocity at the last update, in units per second: across the ground as
+    /// it moves in the world, and up as its height above the floor changes.
     pub fn velocity(&self) -> DVec3 {
         self.velocity
     }
@@ -144,19 +191,28 @@ impl Stance {
         *self = Self::default();
     }
 
-    /// Updates with the ball's animated position `ball` over a floor at `floor`, `dt`
-    /// seconds after the last update, for a leg `leg` long; returns whether it is planted.
-    /// Heights count from the floor, so a floor that follows the terrain leaves the stance
-    /// as the animation has it.
-    pub fn update(&mut self, ball: DVec3, floor: f64, dt: f64, leg: f64, settings: &GroundSettings) -> bool {
-        let at = ball - DVec3::Y * floor;
+    /// The point whose motion is the ball's: across the ground in the world, up above the floor.
+    fn tracked(at: DVec3, height: f64) -> DVec3 {
+        DVec3::new(at.x, height, at.z)
+    }
+
+    /// Updates with the ball's place in the world `at` and its animated `height` above the
+    /// floor, `dt` seconds after the last update, for a leg `leg` long; returns whether it
+    /// is planted. Its speed is its world motion across the ground (+Y is up) and the
+    /// change of its height above the floor, so a character raised onto a step does not
+    /// lift its feet. A `dt` of 0 (a paused frame) keeps the stance as it was.
+    pub fn update(&mut self, at: DVec3, height: f64, dt: f64, leg: f64, settings: &GroundSettings) -> bool {
+        if dt == 0.0 && self.last.is_some() {
+            return self.planted;
+        }
+        let at = Self::tracked(at, height);
         self.velocity = match self.last {
             Some(p) if dt > 0.0 => (at - p) / dt,
             _ => DVec3::ZERO,
         };
         let speed = if self.last.is_some() && dt > 0.0 { self.velocity.length() / leg } else { f64::INFINITY };
         self.last = Some(at);
-        let low = at.y <= settings.plant_height * leg;
+        let low = height <= settings.plant_height * leg;
         let slow = speed <= if self.planted { settings.lift_speed } else { settings.plant_speed };
         self.planted = low && slow;
         self.planted
@@ -169,9 +225,10 @@ impl Stance {
 pub struct FootState {
     /// Its stance, as the animation shows it.
     pub stance: Stance,
-    /// Where its ball is pinned, from its landing until it lifts.
+    /// Where its ball is pinned, from its landing until it lifts, in the world (the space
+    /// of [`Grounder::ground_placed`]'s placement).
     pub pin: Option<DVec3>,
-    /// Where its ball was sent this frame.
+    /// Where its ball was sent this frame, in the character's space.
     pub target: DVec3,
     /// The animation's height above its floor of the heel, ball and tip this frame.
     pub clearance: [f64; 3],
@@ -182,6 +239,8 @@ pub struct FootState {
     pub slip: f64,
     /// How far the ball was raised above the animation's (smoothed while it swings).
     lift: f64,
+    /// How far a low foot was moved back, its toe short of a step's riser.
+    back: DVec3,
     /// 0 while planted, up to 1 over the blend after a lift.
     blend: f64,
     /// The pin's offset from the animation when the foot lifted, faded out by the blend.
@@ -198,6 +257,7 @@ impl Default for FootState {
             normal: DVec3::Y,
             slip: 0.0,
             lift: 0.0,
+            back: DVec3::ZERO,
             blend: 1.0,
             lag: DVec3::ZERO,
         }
@@ -220,6 +280,8 @@ pub struct Grounder {
     raise: Vec<(usize, f64)>,
     feet: Vec<FootState>,
     pelvis: f64,
+    /// The world height of the animation's floor at the last frame.
+    base: Option<f64>,
     body: Body,
     solver: BodySolver,
     tracker: BodyTracker,
@@ -289,6 +351,7 @@ impl Grounder {
             lengths,
             raise,
             pelvis: 0.0,
+            base: None,
             body,
             solver: BodySolver::new(),
             tracker: BodyTracker::new(),
@@ -374,13 +437,36 @@ impl Grounder {
     pub fn reset(&mut self) {
         self.feet.fill(FootState::default());
         self.pelvis = 0.0;
+        self.base = None;
         self.tracker.reset();
         self.offsets.clear();
         self.started = false;
     }
 
     /// Grounds this frame's animated `pose` (changed in place), played on a flat floor at
-    /// height `floor`, `dt` seconds after the last frame, on `ground`.
+    /// height `floor`, `dt` seconds after the last frame, on `ground`: as
+    /// [`Grounder::ground_placed`] for a character that stays where the world is.
+    pub fn ground(
+        &mut self,
+        skeleton: &Skeleton,
+        pose: &mut [f64],
+        floor: f64,
+        dt: f64,
+        ground: &impl GroundQuery,
+        settings: &GroundSettings,
+    ) -> Result<BodyStatus, IkError> {
+        self.ground_placed(skeleton, pose, DAffine3::IDENTITY, floor, dt, ground, settings)
+    }
+
+    /// Grounds this frame's animated `pose` (changed in place) of a character that
+    /// `placement` puts in the world (its transform, character space to world: +Y up),
+    /// played on a flat floor at height `floor` (character space), `dt` seconds after the
+    /// last frame, on `ground` (character space).
+    ///
+    /// Stances and pins are kept in the world, so a character carried by its transform (an
+    /// in-place animation under a character controller) keeps its planted feet where they
+    /// landed. A `dt` of 0 (a paused frame) grounds the pose as the last frame left things:
+    /// stances, pins and smoothing stay as they were.
     ///
     /// Each foot's stance comes from its ball's animated speed; a planting foot is pinned
     /// where it lands on the ground, and a lifting one blends back to the animation. Each
@@ -389,10 +475,11 @@ impl Grounder {
     /// pelvis moves as much as the lower foot needs. No rotation dof changes by more than
     /// [`GroundSettings::max_turn`] per frame beyond the animation's own change.
     #[allow(clippy::too_many_arguments)]
-    pub fn ground(
+    pub fn ground_placed(
         &mut self,
         skeleton: &Skeleton,
         pose: &mut [f64],
+        placement: DAffine3,
         floor: f64,
         dt: f64,
         ground: &impl GroundQuery,
@@ -405,8 +492,12 @@ impl Grounder {
         if pose.len() != skeleton.dof_count() {
             return Err(IkError::BadProblem("the pose does not fit the skeleton"));
         }
-        if !(dt.is_finite() && dt > 0.0 && floor.is_finite()) {
-            return Err(IkError::BadProblem("a frame needs a time step above 0 and a finite floor"));
+        if !(dt.is_finite() && dt >= 0.0 && floor.is_finite()) {
+            return Err(IkError::BadProblem("a frame needs a time step of at least 0 and a finite floor"));
+        }
+        let to_local = placement.inverse();
+        if !(placement.is_finite() && to_local.is_finite()) {
+            return Err(IkError::BadProblem("the placement must be finite and invertible"));
         }
         if pose.iter().any(|v| !v.is_finite()) {
             return Err(IkError::NonFinitePose);
@@ -416,15 +507,25 @@ impl Grounder {
         forward_kinematics(skeleton, pose, &mut self.world);
         // A ball that moved more than its leg's length since the last frame was carried (a
         // cut, a teleport, a motion started over): every foot starts afresh.
+        let scale = placement.matrix3.determinant().abs().cbrt();
         let jumped = self.legs.iter().zip(&self.feet).zip(&self.lengths).any(|((leg, foot), len)| {
-            let ball = leg.sole(&self.world)[1] - DVec3::Y * floor;
-            foot.stance.last.is_some_and(|last| (ball - last).length() > *len)
+            let ball = leg.sole(&self.world)[1];
+            let at = Stance::tracked(placement.transform_point3(ball), (ball.y - floor) * scale);
+            foot.stance.last.is_some_and(|last| (at - last).length() > *len * scale)
         });
         if jumped {
             self.reset();
         }
+        // The floor's rise since the last frame (a character controller's step, say), in the
+        // character's units: the smoothed pelvis and lifts stay where they were in the world.
+        let base = placement.transform_point3(DVec3::Y * floor).y;
+        let rise = self.base.filter(|_| self.started).map_or(0.0, |b| (base - b) / scale);
+        self.base = Some(base);
+        self.pelvis -= rise;
         let follow = if !self.started {
             1.0
+        } else if dt == 0.0 {
+            0.0
         } else if settings.smoothing > 0.0 {
             1.0 - (-dt / settings.smoothing).exp()
         } else {
@@ -436,7 +537,8 @@ impl Grounder {
             let [heel, ball, tip] = leg.sole(&self.world);
             let foot = &mut self.feet[i];
             let was_planted = foot.stance.planted();
-            let planted = foot.stance.update(ball, floor, dt, len, settings);
+            let at = placement.transform_point3(ball);
+            let planted = foot.stance.update(at, (ball.y - floor) * scale, dt, len * scale, settings);
             foot.clearance = [heel.y - floor, ball.y - floor, tip.y - floor];
             let normal = ground.ground(ball).map_or(DVec3::Y, |h| h.normal);
             foot.normal = foot.normal.lerp(normal, follow).try_normalize().unwrap_or(DVec3::Y);
@@ -444,32 +546,32 @@ impl Grounder {
             // The sole turned about the ball, then raised until no point is nearer the
             // ground than the animation has it above the floor.
             let sole = [tilt * (heel - ball), DVec3::ZERO, tilt * (tip - ball)];
-            let mut lift = f64::NEG_INFINITY;
-            for (r, c) in sole.iter().zip(foot.clearance) {
-                let p = ball + *r;
-                if let Some(h) = ground.ground(p) {
-                    lift = lift.max(h.height + c.max(0.0) / h.normal.y.max(0.1) - p.y);
-                }
-            }
-            let lift = if lift.is_finite() { lift } else { 0.0 };
+            // A low foot whose toe is over a step's riser lands back, its toe short of it.
+            let low = ball.y - floor <= settings.plant_height * len;
+            let back = if low { riser_overhang(ground, ball, &sole, RISER * len) } else { DVec3::ZERO };
+            let lift = sole_lift(ground, ball - back, &sole, &foot.clearance);
             // What is left of the last lift's offset (a foot may plant again before it fades).
             let fading = foot.lag * (1.0 - smooth(foot.blend));
             let target = if planted {
                 let pin = match foot.pin {
-                    Some(p) if was_planted => p,
-                    _ => ball + DVec3::Y * lift + fading,
+                    Some(p) if was_planted => to_local.transform_point3(p),
+                    _ => {
+                        foot.back = back;
+                        ball - back + DVec3::Y * lift + fading
+                    }
                 };
-                foot.pin = Some(pin);
+                foot.pin = Some(placement.transform_point3(pin));
                 foot.blend = 0.0;
                 foot.lift = pin.y - ball.y;
                 pin
             } else {
-                foot.lift += (lift - foot.lift) * follow;
-                let free = ball + DVec3::Y * foot.lift;
+                foot.lift += (lift - foot.lift + rise) * follow - rise;
+                foot.back = back;
+                let free = ball - foot.back + DVec3::Y * foot.lift;
                 // A lifted foot keeps its pin's offset from the animation at the lift, fading.
                 if let Some(pin) = foot.pin.filter(|_| was_planted) {
                     foot.blend = 0.0;
-                    foot.lag = pin - free;
+                    foot.lag = to_local.transform_point3(pin) - free;
                     foot.pin = None;
                 }
                 foot.blend =
@@ -479,9 +581,10 @@ impl Grounder {
             foot.target = target;
             let ankle = target + sole[0];
             // The pelvis's move that leaves this leg as extended as the animation has it (or
-            // a little short of straight): its hip at that distance above the ankle's target.
+            // 2 % short of straight, where a knee turns fastest for a little reach): its hip
+            // at that distance above the ankle's target.
             let hip = self.world[leg.thigh].start;
-            let reach = (hip - heel).length().min(0.995 * len);
+            let reach = (hip - heel).length().min(0.98 * len);
             let across = DVec3::new(hip.x - ankle.x, 0.0, hip.z - ankle.z).length_squared();
             need = need.min(ankle.y - hip.y + (reach * reach - across).max(0.0).sqrt());
             // The foot turned as animated, then tilted to the ground about the ball.
@@ -490,8 +593,11 @@ impl Grounder {
             self.body.set_task(2 * i + 1, Task::Orientation(turn));
         }
         let need = if need.is_finite() { need } else { 0.0 };
-        // It rises smoothly, and drops at once as far as a leg needs to reach.
-        self.pelvis = (self.pelvis + (need - self.pelvis) * follow).min(need);
+        // It rises smoothly, no faster than its speed, and drops at once as far as a leg
+        // needs to reach.
+        let unit = self.lengths.iter().sum::<f64>() / self.lengths.len() as f64;
+        let step = ((need - self.pelvis) * follow).min(settings.pelvis_rise_speed * unit * dt);
+        self.pelvis = if self.started { (self.pelvis + step).min(need) } else { need };
         for &(d, per) in &self.raise {
             pose[d] += per * self.pelvis;
         }

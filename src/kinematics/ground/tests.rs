@@ -3,6 +3,7 @@
 use super::*;
 use crate::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use crate::kinematics::{LoadOptions, Skeleton, forward_kinematics};
+use glam::DAffine3;
 
 #[test]
 fn a_profile_has_slopes_and_stairs() {
@@ -77,7 +78,9 @@ fn bad_frames_are_refused() {
     let flat = Profile::level(0.0);
     let settings = GroundSettings::default();
     let mut pose = motion.frame(0).to_vec();
-    assert!(grounder.ground(&skeleton, &mut pose, 0.0, 0.0, &flat, &settings).is_err());
+    assert!(grounder.ground(&skeleton, &mut pose, 0.0, -0.01, &flat, &settings).is_err());
+    let flattened = DAffine3::from_scale(DVec3::new(1.0, 0.0, 1.0));
+    assert!(grounder.ground_placed(&skeleton, &mut pose, flattened, 0.0, 0.01, &flat, &settings).is_err());
     assert!(grounder.ground(&skeleton, &mut pose, f64::NAN, 0.01, &flat, &settings).is_err());
     assert!(grounder.ground(&skeleton, &mut pose[1..], 0.0, 0.01, &flat, &settings).is_err());
     let bad = GroundSettings { lift_speed: 0.1, plant_speed: 0.2, ..settings };
@@ -120,4 +123,80 @@ fn a_grounder_serves_its_own_skeleton() {
     let flat = Profile::level(0.0);
     assert!(grounder.ground(&other, &mut pose, 0.0, 0.01, &flat, &GroundSettings::default()).is_err());
     assert_eq!(pose, motion.frame(0));
+}
+
+/// The walk over a 15° slope twice: as it is, and in place (its root held over the origin
+/// across the ground) with the character's placement carrying it.
+#[test]
+fn an_in_place_walk_carried_by_its_placement_is_grounded_alike() {
+    let (skeleton, motion) = walk();
+    let slope = Profile::new(DVec3::ZERO, DVec3::Z).flat(0.2).slope(15f64.to_radians(), 8.0);
+    let across: Vec<usize> = skeleton.bones()[0]
+        .dofs
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| matches!(c.translation_axis(), Some(0 | 2)))
+        .map(|(k, _)| skeleton.bones()[0].dof_offset + k)
+        .collect();
+    assert_eq!(across.len(), 2, "the root moves across the ground");
+    let (settings, dt) = (GroundSettings::default(), 1.0 / motion.frame_rate);
+    let (mut carried, mut placed) = (Grounder::humanoid(&skeleton).unwrap(), Grounder::humanoid(&skeleton).unwrap());
+    let (mut a, mut b, mut held) = (Vec::new(), Vec::new(), Vec::new());
+    let mut worst = 0.0f64;
+    let mut planted = 0;
+    for f in 0..motion.frame_count() {
+        let mut pose = motion.frame(f).to_vec();
+        carried.ground(&skeleton, &mut pose, 0.0, dt, &slope, &settings).unwrap();
+        forward_kinematics(&skeleton, &pose, &mut a);
+        let mut in_place = motion.frame(f).to_vec();
+        forward_kinematics(&skeleton, &in_place, &mut held);
+        let root = held[0].start;
+        for &d in &across {
+            in_place[d] = 0.0;
+        }
+        forward_kinematics(&skeleton, &in_place, &mut held);
+        let shift = root - held[0].start;
+        let placement = DAffine3::from_translation(shift);
+        let local = |p: DVec3| slope.ground(p + shift).map(|h| GroundHit { height: h.height - shift.y, ..h });
+        placed.ground_placed(&skeleton, &mut in_place, placement, 0.0, dt, &local, &settings).unwrap();
+        forward_kinematics(&skeleton, &in_place, &mut b);
+        for (x, y) in a.iter().zip(&b) {
+            worst = worst.max((x.end - (y.end + shift)).length());
+        }
+        for (p, q) in carried.feet().iter().zip(placed.feet()) {
+            assert_eq!(p.stance.planted(), q.stance.planted(), "frame {f}");
+            planted += p.stance.planted() as usize;
+            if let (Some(p), Some(q)) = (p.pin, q.pin) {
+                assert!((p - q).length() < 1e-6, "frame {f}: pins {p} and {q}");
+            }
+        }
+    }
+    assert!(planted > 100, "{planted} planted foot-frames");
+    assert!(worst < 1e-6, "the two differ by {worst}");
+}
+
+#[test]
+fn a_paused_frame_keeps_the_feet_as_they_were() {
+    let (skeleton, motion) = walk();
+    let mut grounder = Grounder::humanoid(&skeleton).unwrap();
+    let slope = Profile::new(DVec3::ZERO, DVec3::Z).flat(0.2).slope(15f64.to_radians(), 8.0);
+    let (settings, dt) = (GroundSettings::default(), 1.0 / motion.frame_rate);
+    let mut last = Vec::new();
+    for f in 0..30 {
+        last = motion.frame(f).to_vec();
+        grounder.ground(&skeleton, &mut last, 0.0, dt, &slope, &settings).unwrap();
+    }
+    let feet = grounder.feet().to_vec();
+    for _ in 0..3 {
+        let mut pose = motion.frame(29).to_vec();
+        grounder.ground(&skeleton, &mut pose, 0.0, 0.0, &slope, &settings).unwrap();
+        // Grounded still (the feet tilted to the slope), as the last frame was.
+        let apart = pose.iter().zip(&last).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+        assert!(apart < 0.5f64.to_radians(), "a paused frame moved a dof by {apart} rad");
+        let grounded = pose.iter().zip(motion.frame(29)).map(|(p, q)| (p - q).abs()).fold(0.0, f64::max);
+        assert!(grounded > 5f64.to_radians(), "the paused pose is {grounded} rad from the animation's");
+        for (p, q) in grounder.feet().iter().zip(&feet) {
+            assert_eq!((p.stance, p.pin), (q.stance, q.pin));
+        }
+    }
 }
