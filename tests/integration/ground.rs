@@ -43,3 +43,21 @@ fn grounding_holds_planted_feet_and_follows_the_ground() {
         assert!(on.penetration <= 5.0 && on.float <= 10.0 && on.slide <= 5.0, "{}", on.summary());
     }
 }
+
+/// CMU 02_01 (a walk, in metres) played once on flat ground: the planted feet hold where
+/// they landed, where the file's own slide by centimetres.
+#[test]
+#[ignore = "needs ../shared (CMU 02_01)"]
+fn cmu_walk_planted_feet_do_not_slide() {
+    let options = LoadOptions { scale: 0.0254 / 0.45, ..LoadOptions::default() };
+    let (skeleton, motion) = load("../shared/acclaim/cmu/02/02.asf", "../shared/acclaim/cmu/02/02_01.amc", &options);
+    let frames = motion.frame_count() - 1;
+    let settings = GroundSettings::default();
+    let raw = measure(&skeleton, &motion, frames, &flat(), false, &settings);
+    let grounded = measure(&skeleton, &motion, frames, &flat(), true, &settings);
+    println!("CMU 02_01 raw {} | grounded {}", raw.summary(), grounded.summary());
+    assert!(grounded.planted > frames / 2, "{} planted foot-frames", grounded.planted);
+    assert!(raw.slide > 20.0, "the file's own slide: {}", raw.summary());
+    assert!(grounded.slide <= 5.0 && grounded.penetration <= 5.0, "{}", grounded.summary());
+    assert!(grounded.pop <= 5.0 + 1e-9, "{}", grounded.summary());
+}
