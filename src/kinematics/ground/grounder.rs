@@ -647,13 +647,17 @@ impl Grounder {
                 let sole = self.legs[i].sole(&self.world);
                 let foot = &mut self.feet[i];
                 let mut dip = 0.0f64;
+                // A planted or landing sole keeps the animation's clearance; one high in its
+                // swing only stays out of the ground.
+                let low = foot.clearance[1] <= settings.plant_height * self.lengths[i];
                 for (p, c) in sole.iter().zip(foot.clearance) {
                     if let Some(h) = ground.ground(*p) {
-                        dip = dip.max((c.max(0.0) - h.clearance(*p)) / h.normal.y.max(0.1));
+                        let keep = if low { c.max(0.0) } else { 0.0 };
+                        dip = dip.max((keep - h.clearance(*p)) / h.normal.y.max(0.1));
                     }
                 }
                 if let Task::Pin(ball) = self.body.goals()[2 * i].task
-                    && dip > 0.1 * settings.ik.tolerance
+                    && dip > settings.ik.tolerance
                 {
                     foot.target = ball + DVec3::Y * dip;
                     self.body.set_task(2 * i, Task::Pin(foot.target));
