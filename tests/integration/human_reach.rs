@@ -1,7 +1,7 @@
 //! The IK against people's reaches (`human_reach`'s measure, on the seven raises of
 //! `../shared/bvh/bandai/`): every start frame is reached, the elbow lands within 4 cm of
-//! the person's (median), and the human-like defaults beat plain IK on both the elbow and
-//! the spine's share.
+//! the person's (median), the spine takes within 0.05 of the person's share, and the
+//! human-like defaults beat plain IK on both.
 
 use crate::reach_measure::{Reach, Setup, bvh_files, measure_file, medians};
 
@@ -25,9 +25,11 @@ fn reaches_end_near_the_persons_elbow() {
     assert!(defaults.iter().all(|r| r.converged), "every start frame is reached");
     assert!(elbow <= 4.0, "the elbow lands a median {elbow} cm from the person's");
     assert!(plain_elbow > elbow, "plain IK's elbow {plain_elbow} cm, the defaults' {elbow} cm");
-    // Plain IK bends the back far more than a person; the defaults are nearer the person.
+    // Plain IK bends the back far more than a person; the defaults take about a person's
+    // share (within 0.05 of the median).
     assert!(
         (share - person).abs() < (plain_share - person).abs(),
         "spine share {share}, plain {plain_share}, person {person}"
     );
+    assert!((share - person).abs() <= 0.05, "spine share {share} against the person's {person}");
 }

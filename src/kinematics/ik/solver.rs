@@ -427,7 +427,9 @@ impl IkSolver {
         let hopeless = floor > settings.tolerance;
         // The first fraction of a step the line search tries: twice the last accepted one.
         let mut first_scale = 1.0f64;
-        self.relax(1.0);
+        // A reach near the arm's full stretch brings the trunk in.
+        let stretch = chains.first().map_or(0.0, |c| self.arm_stretch(skeleton, chains.len(), c));
+        self.relax(trunk_factor(stretch));
         self.damping_boost = 1.0;
         let pulling = settings.pull > 0.0;
         // Once within tolerance, steps that only pull towards the preferred pose: each must
@@ -588,19 +590,38 @@ impl IkSolver {
         if count != 1 || chain.anchored || e.target.orientation.is_some() || e.target.weight != 1.0 {
             return 0.0;
         }
-        // Each bone's length and the offset to its joint are rigid under the chain's turns.
+        let span = self.span(skeleton, chain.bones.iter().copied(), chain.start);
+        let base = self.world[chain.start].start;
+        ((e.target.position - base).length() - span).max(0.0)
+    }
+
+    /// The length of `bones` (a chain's, from `first`) held straight: each bone's length, and
+    /// after the first the offset to its joint from its parent's end (rigid under the turns).
+    fn span(&self, skeleton: &Skeleton, bones: impl Iterator<Item = usize>, first: usize) -> f64 {
         let mut span = 0.0;
-        for &b in &chain.bones {
+        for b in bones {
             let w = &self.world[b];
             span += (w.end - w.start).length();
-            if b != chain.start
+            if b != first
                 && let Some(p) = skeleton.bones()[b].parent
             {
                 span += (w.start - self.world[p].end).length();
             }
         }
-        let base = self.world[chain.start].start;
-        ((e.target.position - base).length() - span).max(0.0)
+        span
+    }
+
+    /// How far a single chain's target is from its arm's shoulder, over the arm's span from
+    /// the shoulder to the chain's end (1: the arm straight at it); 0 without an arm.
+    fn arm_stretch(&self, skeleton: &Skeleton, count: usize, chain: &Chain) -> f64 {
+        let Some(arm) = chain.arm.filter(|_| count == 1) else {
+            return 0.0;
+        };
+        let arm_bones = chain.bones.iter().copied().filter(|&b| skeleton.is_ancestor_or_self(arm.upper, b));
+        let span = self.span(skeleton, arm_bones, arm.upper);
+        let shoulder = self.world[arm.upper].start;
+        let target = self.plan.effectors[0].target.position;
+        if span > 0.0 { (target - shoulder).length() / span } else { 0.0 }
     }
 
     /// Each ball joint's triple after `scale` of the step from the saved pose: `M·exp(s·δ)`,
@@ -625,11 +646,12 @@ impl IkSolver {
         changed
     }
 
-    /// Scales the stiffness by `factor` (1 = as set, 0 = none) for the steps that follow.
+    /// Scales the stiffness by `factor` (1 = as set, 0 = none) for the steps that follow; a
+    /// dof of stiffness 1 stays locked.
     fn relax(&mut self, factor: f64) {
         self.relax_factor = factor;
         self.scale.clear();
-        self.scale.extend(self.stiffness.iter().map(|s| 1.0 - s * factor));
+        self.scale.extend(self.stiffness.iter().map(|&s| if s >= 1.0 { 0.0 } else { 1.0 - s * factor }));
     }
 
     /// Recomputes the bones the chain moves; re-anchors the start bone if needed.
@@ -730,4 +752,24 @@ mod random_gltf;
 #[inline]
 pub(super) fn ball_rotation([x, y, z]: [f64; 3]) -> DQuat {
     DQuat::from_euler(glam::EulerRot::ZYX, z, y, x)
+}
+
+/// The share of the arm's span (shoulder to hand) beyond which a reach brings the trunk in:
+/// people reach with the arm alone well inside its span and bend the trunk as the target
+/// nears its end (the "preferred critical boundary" of reaching; Mark et al., 1997).
+const TRUNK_FROM: f64 = 0.7;
+
+/// The stiffness's factor at a full stretch of the arm (0.9 becomes 0.54). With
+/// [`TRUNK_FROM`], fitted to people's reaches (`human_reach`: the spine's share 0.051
+/// against the people's 0.081) under the natural-reach bound (at most 15 %: 14.2 %).
+const TRUNK_AT_FULL: f64 = 0.6;
+
+/// The stiffness's factor for a reach `stretch` of the arm's span: 1 up to [`TRUNK_FROM`],
+/// then easing linearly to [`TRUNK_AT_FULL`] at a full stretch and beyond.
+fn trunk_factor(stretch: f64) -> f64 {
+    if stretch <= TRUNK_FROM {
+        return 1.0;
+    }
+    let t = ((stretch - TRUNK_FROM) / (1.0 - TRUNK_FROM)).min(1.0);
+    1.0 - (1.0 - TRUNK_AT_FULL) * t
 }
