@@ -179,7 +179,7 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
         if a.rows {
             let arm = chain.arm.map_or(f64::NAN, |arm| {
                 let w = placed;
-                let (s, e) = (w[arm.upper].start, w[arm.forearm].start);
+                let (s, e) = (w[arm.upper].start, w[arm.lower].start);
                 (target - s).length() / ((e - s).length() + (w[hand].start - e).length())
             });
             println!(

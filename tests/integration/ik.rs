@@ -70,6 +70,7 @@ on_both_skeletons!(
     obstacle_in_the_way_is_never_entered,
     stacked_hands_and_orientation,
     the_arm_swivel_turns_the_elbow_towards_its_pole,
+    the_knee_swivel_turns_the_knee_where_the_feet_face,
 );
 
 /// The angle between the elbow's way off the shoulder–tip line and the swivel's pole
@@ -81,7 +82,7 @@ fn off_pole(s: &Skeleton, chain: &Chain, pose: &[f64]) -> f64 {
     let axis = (w[chain.end].end - shoulder).normalize();
     let off = |v: DVec3| (v - axis * v.dot(axis)).normalize();
     let out = (shoulder - w[s.bones()[arm.upper].parent.unwrap()].start).normalize();
-    off(w[arm.forearm].start - shoulder).angle_between(off(DVec3::NEG_Y + out * ARM_SWIVEL.tan()))
+    off(w[arm.lower].start - shoulder).angle_between(off(DVec3::NEG_Y + out * ARM_SWIVEL.tan()))
 }
 
 /// With the arm's swivel on (the default), a reach still ends on its target and inside the
@@ -90,7 +91,7 @@ fn off_pole(s: &Skeleton, chain: &Chain, pose: &[f64]) -> f64 {
 fn the_arm_swivel_turns_the_elbow_towards_its_pole((s, base): (Skeleton, Vec<f64>)) {
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     let arm = chain.arm.expect("rhumerus and rradius are an arm");
-    assert_eq!((s.bones()[arm.upper].name.as_str(), s.bones()[arm.forearm].name.as_str()), ("rhumerus", "rradius"));
+    assert_eq!((s.bones()[arm.upper].name.as_str(), s.bones()[arm.lower].name.as_str()), ("rhumerus", "rradius"));
     let (off, on) = (IkSettings { arm_swivel: None, ..IkSettings::default() }, IkSettings::default());
     assert_eq!(on.arm_swivel, Some(ARM_SWIVEL), "on by default");
     let mut rng = Lcg(11);
@@ -493,4 +494,56 @@ proptest! {
             }
         }
     }
+}
+
+/// With the knee's swivel on (the default), a leg's reach still ends on its target and
+/// inside the limits, with the knee far nearer where the feet face than without.
+fn the_knee_swivel_turns_the_knee_where_the_feet_face((s, base): (Skeleton, Vec<f64>)) {
+    let chain = Chain::from_names(&s, "lfemur", "ltoes").unwrap();
+    let leg = chain.leg.expect("lfemur and ltibia are a leg");
+    assert_eq!((s.bones()[leg.upper].name.as_str(), s.bones()[leg.lower].name.as_str()), ("lfemur", "ltibia"));
+    let (off, on) = (IkSettings { knee_swivel: false, ..IkSettings::default() }, IkSettings::default());
+    assert!(on.knee_swivel, "on by default");
+    let off_pole = |p: &[f64]| {
+        let w = world(&s, p);
+        // Off the line from the hip to the ankle.
+        let hip = w[leg.upper].start;
+        let axis = (w[leg.lower].end - hip).normalize();
+        let off = |v: DVec3| (v - axis * v.dot(axis)).normalize();
+        off(w[leg.lower].start - hip).angle_between(off(leg.pole(&w, 0.0)))
+    };
+    let mut rng = Lcg(5);
+    let mut solver = IkSolver::new();
+    let (mut without, mut with) = (Vec::new(), Vec::new());
+    // Foot placements: the toes moved about their place in the pose, up to a third of the
+    // leg's length across the ground and a quarter up.
+    let rest = world(&s, &base);
+    let length = (rest[leg.upper].start - rest[chain.end].end).length();
+    for _ in 0..60 {
+        let mut at = |k: f64| (rng.next() * 2.0 - 1.0) * k * length;
+        let shift = DVec3::new(at(0.33), at(0.125).abs(), at(0.33));
+        let target = Target::at(rest[chain.end].end + shift);
+        let (mut plain, mut turned) = (base.clone(), base.clone());
+        let a = solver.solve(&s, &chain, &target, &mut plain, &[], &off).unwrap();
+        let b = solver.solve(&s, &chain, &target, &mut turned, &[], &on).unwrap();
+        if !(a.converged && b.converged) {
+            continue;
+        }
+        let tip = (world(&s, &turned)[chain.end].end - target.position).length();
+        assert!(tip <= on.tolerance * (1.0 + 1e-9), "the swivel moved the foot: {tip}");
+        assert_in_limits(&s, &chain, &turned);
+        without.push(off_pole(&plain));
+        with.push(off_pole(&turned));
+    }
+    assert!(with.len() >= 40, "{} of 60 reached", with.len());
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (m_without, m_with) = (median(&mut without), median(&mut with));
+    println!("knee off its pole: median {m_with:.3} rad with the swivel, {m_without:.3} without");
+    assert!(
+        m_with < 0.5 * m_without,
+        "the knee is a median {m_with} rad off its pole with the swivel, {m_without} without"
+    );
 }

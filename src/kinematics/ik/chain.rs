@@ -2,7 +2,7 @@
 
 use super::IkError;
 use super::stiffness::BodyRegion;
-use super::swivel::ArmLimb;
+use super::swivel::{ArmLimb, Limb};
 use crate::kinematics::Skeleton;
 
 /// One rotational dof of a chain.
@@ -49,6 +49,9 @@ pub struct Chain {
     /// The arm among the chain's bones, if it has one: a converged reach turns it to its
     /// default swivel ([`IkSettings::arm_swivel`](super::IkSettings::arm_swivel)).
     pub arm: Option<ArmLimb>,
+    /// The leg among the chain's bones, if it has one (and no arm): a converged reach turns
+    /// it so the knee points where the feet face ([`IkSettings::knee_swivel`](super::IkSettings::knee_swivel)).
+    pub leg: Option<Limb>,
 }
 
 impl Chain {
@@ -125,7 +128,8 @@ impl Chain {
         let stiffness = dofs.iter().map(|d| BodyRegion::of(&skeleton.bones()[d.bone].name).stiffness()).collect();
         // (Not through a common ancestor: there the turn would move the anchored side.)
         let arm = if anchored { None } else { ArmLimb::find(skeleton, &bones) };
-        Ok(Self { start, end, common_ancestor, bones, dofs, anchored, stiffness, reach, reads, arm })
+        let leg = if anchored || arm.is_some() { None } else { Limb::find_leg(skeleton, &bones) };
+        Ok(Self { start, end, common_ancestor, bones, dofs, anchored, stiffness, reach, reads, arm, leg })
     }
 
     /// The chain with every dof of bone `bone` at `stiffness` (in `[0, 1]`).

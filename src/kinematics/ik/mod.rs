@@ -19,7 +19,7 @@ pub use obstacle::{Contact, Obstacle, Shape};
 pub use settings::{ARM_SWIVEL, IkMethod, IkSettings, IkStatus, StopReason, Target};
 pub use solver::IkSolver;
 pub use stiffness::BodyRegion;
-pub use swivel::ArmLimb;
+pub use swivel::{ArmLimb, Limb, LimbKind};
 pub use tracker::ChainTracker;
 
 /// Largest change of a dof per iteration from the pull towards the preferred pose (radians;

@@ -96,10 +96,15 @@ pub struct IkSettings {
     /// The arm's default swivel: after a reach converges, a chain's arm ([`Chain::arm`](super::Chain::arm))
     /// turns about the line from its shoulder to the chain's tip, which stays where it is,
     /// until the elbow points down and this far out (radians, in `[0, π/2)`) from the body,
-    /// as far as its limits allow (see [`ArmLimb::swivel`](super::ArmLimb::swivel)). Not
+    /// as far as its limits allow (see [`Limb::swivel`](super::Limb::swivel)). Not
     /// for targets with an orientation or solves with obstacles. While it is on, the pull
     /// towards the animation leaves that turn alone. `None`: off. Default [`ARM_SWIVEL`].
     pub arm_swivel: Option<f64>,
+    /// The knee's default swivel: after a reach converges, a chain's leg ([`Chain::leg`](super::Chain::leg))
+    /// turns about the line from its hip to the chain's tip until the knee points where the
+    /// feet face (their way at rest, carried by the pelvis), as far as its limits allow; as
+    /// [`IkSettings::arm_swivel`] otherwise. Default on.
+    pub knee_swivel: bool,
 }
 
 impl Default for IkSettings {
@@ -123,6 +128,7 @@ impl Default for IkSettings {
             stall_iterations: 6,
             pull: 0.5,
             arm_swivel: Some(ARM_SWIVEL),
+            knee_swivel: true,
         }
     }
 }

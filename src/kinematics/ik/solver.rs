@@ -4,7 +4,7 @@ use super::IkError;
 use super::chain::Chain;
 use super::obstacle::{Contact, Obstacle};
 use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
-use super::swivel::ArmLimb;
+use super::swivel::{Limb, LimbKind};
 use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world_cached};
 use crate::kinematics::rotation::{euler_angles, sin_cos_near};
 use crate::kinematics::{Skeleton, euler_zyx_near};
@@ -124,7 +124,7 @@ pub struct IkSolver {
     world: Vec<BoneWorld>,
     /// The arm whose turn the pull leaves alone, during a single chain's solve with the
     /// swivel on.
-    swivel_arm: Option<ArmLimb>,
+    swivel_arm: Option<Limb>,
     /// What the set-up laid out for the solves of one problem.
     plan: Plan,
     /// `preferred − θ` per dof (a ball joint's as a rotation vector), see `preference_offsets`.
@@ -256,14 +256,21 @@ impl IkSolver {
     ) -> Result<IkStatus, IkError> {
         let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
         // With the swivel on, the pull leaves the arm's turn about its shoulder–tip line to it.
-        let swivel = settings.arm_swivel.filter(|_| obstacles.is_empty() && target.orientation.is_none());
-        self.swivel_arm = chain.arm.filter(|_| swivel.is_some());
+        let free = obstacles.is_empty() && target.orientation.is_none();
+        let limb = match (chain.arm, chain.leg) {
+            (Some(arm), _) => settings.arm_swivel.map(|alpha| (arm, alpha)),
+            (None, Some(leg)) => settings.knee_swivel.then_some((leg, 0.0)),
+            (None, None) => None,
+        };
+        let limb = limb.filter(|_| free);
+        // (The pull leaves an arm's turn alone; a leg's it may take back until the swivel.)
+        self.swivel_arm = limb.map(|(l, _)| l).filter(|l| l.kind == LimbKind::Arm);
         let status = self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, settings);
         self.swivel_arm = None;
         let status = status?;
-        if let (Some(arm), Some(alpha)) = (&chain.arm, swivel)
+        if let Some((limb, alpha)) = limb
             && status.converged
-            && arm.swivel_placed(skeleton, &self.world, self.world[chain.end].end, pose, alpha) != 0.0
+            && limb.swivel_placed(skeleton, &self.world, self.world[chain.end].end, pose, alpha) != 0.0
         {
             self.update_world(skeleton, pose);
         }

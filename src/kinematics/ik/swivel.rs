@@ -1,4 +1,5 @@
-//! The default swivel of an arm: where the elbow points when the reach leaves it free.
+//! The default swivel of an arm or a leg: where the elbow or the knee points when the reach
+//! leaves it free.
 //!
 //! A reach fixes the shoulder and the hand; the elbow may still swing on a circle about the
 //! line between them (the swivel, or elbow elevation angle, of Kim, Kim & Park, "Human-like
@@ -6,22 +7,28 @@
 //! People keep the elbow low and a little out from the body. So after a reach, the arm turns
 //! about the line from its shoulder to the chain's tip, which the turn leaves where it is,
 //! until the elbow points along the pole `down + tan(α)·out` (as far as that pole is off the
-//! line), `out` being the way from the clavicle's inner end to the shoulder. Only the upper
-//! arm's three rotation dofs change, and only as far as their limits allow.
+//! line), `out` being the way from the clavicle's inner end to the shoulder. A leg turns
+//! likewise about the line from its hip, until the knee points where the feet face: the
+//! foot's way at rest, carried by the pelvis (the knee's flexion follows the foot's long
+//! axis). Only the upper bone's three rotation dofs change, and only as far as their limits
+//! allow.
 
 use super::Chain;
 use crate::kinematics::{AxisOrder, BoneWorld, HumanJoint, Skeleton, euler, euler_angles, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
 
-/// An arm in a chain: an upper arm with three rotation dofs about different axes, and its
-/// forearm, told from their names ([`HumanJoint`]).
+/// An arm or a leg in a chain: an upper bone (upper arm, thigh) with three rotation dofs
+/// about different axes, and its lower bone (forearm, shin), told from their names
+/// ([`HumanJoint`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ArmLimb {
-    /// The upper arm, whose joint is the shoulder.
+pub struct Limb {
+    /// The upper arm or the thigh, whose joint is the shoulder or the hip.
     pub upper: usize,
-    /// The forearm, whose joint is the elbow.
-    pub forearm: usize,
-    /// The upper arm's parent (its clavicle, or whatever carries it).
+    /// The forearm or the shin, whose joint is the elbow or the knee.
+    pub lower: usize,
+    /// An arm or a leg.
+    pub kind: LimbKind,
+    /// The upper bone's parent (its clavicle, or the pelvis).
     parent: usize,
     /// The upper arm's rotation dofs' pose indices, in channel order.
     pub(crate) dofs: [usize; 3],
@@ -31,19 +38,72 @@ pub struct ArmLimb {
     axis: DMat3,
 }
 
+/// What a [`Limb`] is, and where its middle joint points by default.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LimbKind {
+    /// An arm: the elbow down and out by [`IkSettings::arm_swivel`](super::IkSettings::arm_swivel).
+    Arm,
+    /// A leg: the knee where the feet face, `forward` in the pelvis's frame (the foot's way
+    /// at rest, across the ground).
+    Leg {
+        /// The way the feet face at rest, in the frame of the thigh's parent.
+        forward: DVec3,
+    },
+}
+
+/// The arm of a chain (kept under its old name).
+pub type ArmLimb = Limb;
+
 /// Bisections of the largest turn inside the limits.
 const LIMIT_BISECTIONS: u32 = 8;
 
-impl ArmLimb {
+impl Limb {
     /// The arm of a chain's bones (from its end towards its start), if it has one whose
     /// forearm's parent is the upper arm.
     pub fn find(skeleton: &Skeleton, bones: &[usize]) -> Option<Self> {
+        let lower = |j| matches!(j, HumanJoint::Forearm(_));
+        let upper = |j| matches!(j, HumanJoint::UpperArm(_));
+        Self::of(skeleton, bones, lower, upper, LimbKind::Arm)
+    }
+
+    /// The leg of a chain's bones, if it has one whose shin's parent is the thigh and whose
+    /// skeleton has a foot below the shin (its way at rest is where the knee points).
+    pub fn find_leg(skeleton: &Skeleton, bones: &[usize]) -> Option<Self> {
         let bone = |b: usize| &skeleton.bones()[b];
-        let forearm =
-            *bones.iter().find(|&&b| matches!(HumanJoint::from_name(&bone(b).name), Some(HumanJoint::Forearm(_))))?;
-        let upper = bone(forearm).parent?;
-        if !bones.contains(&upper) || !matches!(HumanJoint::from_name(&bone(upper).name), Some(HumanJoint::UpperArm(_)))
-        {
+        let is_shin = |b: usize| matches!(HumanJoint::from_name(&bone(b).name), Some(HumanJoint::Shin(_)));
+        let shin = *bones.iter().find(|&&b| is_shin(b))?;
+        let foot = (0..skeleton.bones().len()).find(|&b| {
+            bone(b).parent == Some(shin) && matches!(HumanJoint::from_name(&bone(b).name), Some(HumanJoint::Foot(_)))
+        })?;
+        let pelvis = bone(bone(shin).parent?).parent?;
+        let mut rest = Vec::new();
+        forward_kinematics(skeleton, &vec![0.0; skeleton.dof_count()], &mut rest);
+        // The foot's way, or its toes' where the foot has no length (a glTF rig's).
+        let toes = (0..skeleton.bones().len()).find(|&b| bone(b).parent == Some(foot));
+        let tip = if (rest[foot].end - rest[foot].start).length() > 0.0 {
+            rest[foot].end
+        } else {
+            toes.map(|t| rest[t].end)?
+        };
+        let way = tip - rest[foot].start;
+        let forward = rest[pelvis].rotation.transpose() * DVec3::new(way.x, 0.0, way.z).try_normalize()?;
+        let lower = |j| matches!(j, HumanJoint::Shin(_));
+        let upper = |j| matches!(j, HumanJoint::Thigh(_));
+        Self::of(skeleton, bones, lower, upper, LimbKind::Leg { forward })
+    }
+
+    fn of(
+        skeleton: &Skeleton,
+        bones: &[usize],
+        is_lower: impl Fn(HumanJoint) -> bool,
+        is_upper: impl Fn(HumanJoint) -> bool,
+        kind: LimbKind,
+    ) -> Option<Self> {
+        let bone = |b: usize| &skeleton.bones()[b];
+        let joint = |b: usize| HumanJoint::from_name(&bone(b).name);
+        let lower = *bones.iter().find(|&&b| joint(b).is_some_and(&is_lower))?;
+        let upper = bone(lower).parent?;
+        if !bones.contains(&upper) || !joint(upper).is_some_and(&is_upper) {
             return None;
         }
         let b = bone(upper);
@@ -54,20 +114,63 @@ impl ArmLimb {
             return None;
         }
         let parent = b.parent?;
-        Some(Self { upper, forearm, parent, dofs: [i0, i1, i2], order: AxisOrder([a0, a1, a2]), axis: b.axis })
+        Some(Self { upper, lower, kind, parent, dofs: [i0, i1, i2], order: AxisOrder([a0, a1, a2]), axis: b.axis })
     }
 
-    /// The unit direction of the line the arm turns about (through the shoulder, towards
-    /// `tip`) and the turn, radians about it, that brings the elbow to its pole; `None` where
-    /// there is no swivel to choose (an arm held straight, a pole along the line).
+    /// Where the middle joint points by default, in the world: an arm's elbow down and
+    /// `alpha` out, a leg's knee where the feet face.
+    pub fn pole(&self, world: &[BoneWorld], alpha: f64) -> DVec3 {
+        match self.kind {
+            LimbKind::Arm => {
+                let out = (world[self.upper].start - world[self.parent].start).try_normalize().unwrap_or(DVec3::ZERO);
+                DVec3::NEG_Y + out * alpha.tan()
+            }
+            LimbKind::Leg { forward } => world[self.parent].rotation * forward,
+        }
+    }
+
+    /// The unit direction of the line the limb turns about (through its upper joint, towards
+    /// `tip`) and the turn, radians about it, that brings the middle joint to its pole; `None`
+    /// where there is no swivel to choose (a limb held straight, a pole along the line).
     fn turn_to_pole(&self, world: &[BoneWorld], tip: DVec3, alpha: f64) -> Option<(DVec3, f64)> {
-        let (shoulder, elbow) = (world[self.upper].start, world[self.forearm].start);
+        let (shoulder, elbow) = (world[self.upper].start, world[self.lower].start);
         let axis = (tip - shoulder).try_normalize()?;
+        let pole = self.pole(world, alpha);
+        if let LimbKind::Leg { .. } = self.kind {
+            return Some((axis, Self::knee_turn(axis, shoulder, elbow, world[self.lower].end, pole)?));
+        }
         let off_axis = |v: DVec3| v - axis * v.dot(axis);
         let now = off_axis(elbow - shoulder).try_normalize()?;
-        let out = (shoulder - world[self.parent].start).try_normalize().unwrap_or(DVec3::ZERO);
-        let want = off_axis(DVec3::NEG_Y + out * alpha.tan()).try_normalize()?;
+        let want = off_axis(pole).try_normalize()?;
         Some((axis, axis.dot(now.cross(want)).atan2(now.dot(want))))
+    }
+
+    /// The turn about the unit `axis` through the `hip` that points the knee most along the
+    /// `pole`, off the line from the hip to the ankle (which the turn moves too, as the line
+    /// runs to the toes); `None` for a leg held straight.
+    fn knee_turn(axis: DVec3, hip: DVec3, knee: DVec3, ankle: DVec3, pole: DVec3) -> Option<f64> {
+        let along = |phi: f64| {
+            let r = DQuat::from_axis_angle(axis, phi);
+            let line = (r * (ankle - hip)).try_normalize()?;
+            let off = |v: DVec3| (v - line * v.dot(line)).try_normalize();
+            Some(off(r * (knee - hip))?.dot(off(pole)?))
+        };
+        along(0.0)?;
+        // Sampled round the circle, then narrowed about the best sample.
+        let step = std::f64::consts::TAU / 36.0;
+        let mut best = (0.0, f64::NEG_INFINITY);
+        for k in -18..18 {
+            let phi = f64::from(k) * step;
+            if let Some(v) = along(phi).filter(|v| *v > best.1) {
+                best = (phi, v);
+            }
+        }
+        let (mut lo, mut hi) = (best.0 - step, best.0 + step);
+        for _ in 0..30 {
+            let (a, b) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
+            if along(a).unwrap_or(f64::NEG_INFINITY) < along(b).unwrap_or(f64::NEG_INFINITY) { lo = a } else { hi = b }
+        }
+        Some(0.5 * (lo + hi))
     }
 
     /// The upper arm's angles after turning the arm by `turn` radians about the unit `axis`
@@ -93,9 +196,9 @@ impl ArmLimb {
         Some((m.inverse() * line).to_array())
     }
 
-    /// Turns the arm of `pose` about the line from its shoulder to the tip of `chain`'s end
-    /// bone so that the elbow points along the pole `down + tan(alpha)·out` (see the module),
-    /// as far as the upper arm's limits and cone allow. `world` is scratch for the FK. The
+    /// Turns the limb of `pose` about the line from its upper joint to the tip of `chain`'s
+    /// end bone so that the middle joint points along its pole ([`Limb::pole`]; `alpha` is
+    /// the arm's, unused by a leg), as far as the upper bone's limits and cone allow. `world` is scratch for the FK. The
     /// angle turned (radians; 0, and `pose` untouched, for less than a nanoradian).
     pub fn swivel(
         &self,
@@ -109,7 +212,7 @@ impl ArmLimb {
         self.swivel_placed(skeleton, world, world[chain.end].end, pose, alpha)
     }
 
-    /// [`ArmLimb::swivel`] with `world` the pose's FK (at least the arm, its parent and the
+    /// [`Limb::swivel`] with `world` the pose's FK (at least the arm, its parent and the
     /// tip's bone), and the tip given.
     pub(crate) fn swivel_placed(
         &self,
