@@ -131,10 +131,10 @@ fn the_arm_swivel_turns_the_elbow_towards_its_pole((s, base): (Skeleton, Vec<f64
 }
 
 /// Targets a limb can reach inside its limits (the tip of a random pose inside them) are
-/// reached: a solve that stalls against a limit short of a target within reach restarts
-/// from other seeds, and so does one that crawls. (Of these 1,200, three end 1.2–1.5 mm
-/// short, at the edge of the limb's reach with the elbow or knee all but straight, where the
-/// Jacobian is singular: closed-form limbs are the next step.)
+/// all reached: a limb alone is solved in closed form, and where that cannot keep inside
+/// the limits the iterations take over (a stall against a limit restarts from other seeds).
+/// Before the closed form, three of these 1,200 ended 1.2–1.5 mm short, the elbow or knee
+/// all but straight, where the Jacobian is singular.
 #[test]
 fn limbs_reach_targets_inside_their_limits() {
     let (s, base) = mannequin();
@@ -153,7 +153,7 @@ fn limbs_reach_targets_inside_their_limits() {
             }
         }
     }
-    assert!(missed.len() <= 3, "{} of 1200 missed: {missed:?}", missed.len());
+    assert!(missed.is_empty(), "{} of 1200 missed: {missed:?}", missed.len());
 }
 
 struct Lcg(u64);
@@ -546,4 +546,40 @@ fn the_knee_swivel_turns_the_knee_where_the_feet_face((s, base): (Skeleton, Vec<
         m_with < 0.5 * m_without,
         "the knee is a median {m_with} rad off its pole with the swivel, {m_without} without"
     );
+}
+
+/// A chain that is a limb alone (an upper bone with three rotation dofs, a hinge below) is
+/// solved in closed form: no iteration, the end on the target to rounding, inside the
+/// limits, and the elbow or knee at its pole wherever the limits leave it there.
+#[test]
+fn a_limb_alone_is_solved_in_closed_form() {
+    let (s, base) = mannequin();
+    let mut solver = IkSolver::new();
+    for (start, end) in [("rhumerus", "rradius"), ("lfemur", "ltibia")] {
+        let chain = Chain::from_names(&s, start, end).unwrap();
+        let limb = chain.arm.or(chain.leg).expect("a limb");
+        let mut rng = Lcg(9);
+        let (mut closed, mut at_pole) = (0, 0);
+        for _ in 0..200 {
+            let target = Target::at(world(&s, &random_chain_pose(&s, &chain, &base, &mut rng))[chain.end].end);
+            let mut pose = base.clone();
+            let status = solver.solve(&s, &chain, &target, &mut pose, &[], &IkSettings::default()).unwrap();
+            assert!(status.converged, "{start}: {status:?}");
+            assert_in_limits(&s, &chain, &pose);
+            let w = world(&s, &pose);
+            assert!(((w[chain.end].end - target.position).length() - status.error).abs() < 1e-12);
+            if status.iterations == 0 {
+                closed += 1;
+                assert!(status.error < 1e-9, "{start}: a closed form {} off", status.error);
+                let upper = w[limb.upper].start;
+                let line = (target.position - upper).normalize();
+                let off = |v: DVec3| (v - line * v.dot(line)).normalize();
+                let angle = off(w[limb.lower].start - upper).angle_between(off(limb.pole(&w, ARM_SWIVEL)));
+                at_pole += (angle < 1e-6) as usize;
+            }
+        }
+        println!("{start}: {closed} of 200 in closed form, {at_pole} with the middle joint at its pole");
+        assert!(closed >= 190, "{start}: {closed} of 200 in closed form");
+        assert!(at_pole >= 100, "{start}: {at_pole} of {closed} at the pole");
+    }
 }

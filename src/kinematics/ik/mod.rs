@@ -5,6 +5,7 @@
 
 mod body;
 mod chain;
+mod limb;
 mod obstacle;
 mod settings;
 mod solver;

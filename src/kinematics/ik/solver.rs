@@ -2,6 +2,7 @@
 
 use super::IkError;
 use super::chain::Chain;
+use super::limb::TwoBone;
 use super::obstacle::{Contact, Obstacle};
 use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
 use super::swivel::{Limb, LimbKind};
@@ -125,6 +126,8 @@ pub struct IkSolver {
     /// The arm whose turn the pull leaves alone, during a single chain's solve with the
     /// swivel on.
     swivel_arm: Option<Limb>,
+    /// Scratch FK for the closed-form limbs.
+    limb_world: Vec<BoneWorld>,
     /// What the set-up laid out for the solves of one problem.
     plan: Plan,
     /// `preferred − θ` per dof (a ball joint's as a rotation vector), see `preference_offsets`.
@@ -257,6 +260,24 @@ impl IkSolver {
         let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
         // With the swivel on, the pull leaves the arm's turn about its shoulder–tip line to it.
         let free = obstacles.is_empty() && target.orientation.is_none();
+        // A limb alone is solved in closed form (the iterations are for what it cannot reach).
+        let sound = target.weight == 1.0
+            && target.position.is_finite()
+            && pose.len() == skeleton.dof_count()
+            && chain.stiffness.iter().all(|&s| s < 1.0);
+        if let Some(two) = TwoBone::of(skeleton, chain).filter(|_| free && sound && pose.iter().all(|v| v.is_finite()))
+        {
+            let alpha = match two.kind() {
+                LimbKind::Arm => settings.arm_swivel,
+                LimbKind::Leg { .. } => settings.knee_swivel.then_some(0.0),
+            };
+            if let Some(error) =
+                two.solve(skeleton, target.position, pose, alpha, settings.respect_limits, &mut self.limb_world)
+                && error <= settings.tolerance
+            {
+                return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });
+            }
+        }
         let limb = match (chain.arm, chain.leg) {
             (Some(arm), _) => settings.arm_swivel.map(|alpha| (arm, alpha)),
             (None, Some(leg)) => settings.knee_swivel.then_some((leg, 0.0)),

@@ -29,13 +29,13 @@ pub struct Limb {
     /// An arm or a leg.
     pub kind: LimbKind,
     /// The upper bone's parent (its clavicle, or the pelvis).
-    parent: usize,
+    pub(super) parent: usize,
     /// The upper arm's rotation dofs' pose indices, in channel order.
     pub(crate) dofs: [usize; 3],
     /// Their axes, in the order they are applied.
-    order: AxisOrder,
+    pub(super) order: AxisOrder,
     /// The upper arm's axis frame `C`.
-    axis: DMat3,
+    pub(super) axis: DMat3,
 }
 
 /// What a [`Limb`] is, and where its middle joint points by default.
@@ -177,10 +177,22 @@ impl Limb {
     /// through the shoulder, nearest the current ones: `M' = frameᵀ·R·frame·M` turns
     /// `W = frame·M·post` by `R`.
     fn turned(&self, world: &[BoneWorld], pose: &[f64], axis: DVec3, turn: f64) -> [f64; 3] {
+        self.rotated(world, pose, DMat3::from_axis_angle(axis, turn))
+    }
+
+    /// The upper bone's angles after the world rotation `r` about its joint, nearest the
+    /// current ones.
+    pub(super) fn rotated(&self, world: &[BoneWorld], pose: &[f64], r: DMat3) -> [f64; 3] {
         let frame = world[self.parent].rotation * self.axis;
         let current = self.dofs.map(|i| pose[i]);
-        let r = DMat3::from_axis_angle(axis, turn);
         nearest(self.order, frame.transpose() * r * frame * euler(self.order, current), current)
+    }
+
+    /// Whether the upper bone's angles `a` are inside its limits and cone.
+    pub(super) fn upper_inside(&self, skeleton: &Skeleton, a: &[f64; 3]) -> bool {
+        let upper = &skeleton.bones()[self.upper];
+        let limits = self.dofs.iter().zip(a).all(|(&i, v)| upper.limits[i - upper.dof_offset].clamp(*v) == *v);
+        limits && upper.cone.as_ref().is_none_or(|c| c.contains(DQuat::from_mat3(&euler(self.order, *a))))
     }
 
     /// How fast the upper arm's dofs change as the arm turns about the line from its
@@ -226,11 +238,7 @@ impl Limb {
         if turn.abs() < 1e-9 {
             return 0.0;
         }
-        let upper = &skeleton.bones()[self.upper];
-        let inside = |a: &[f64; 3]| {
-            let limits = self.dofs.iter().zip(a).all(|(&i, v)| upper.limits[i - upper.dof_offset].clamp(*v) == *v);
-            limits && upper.cone.as_ref().is_none_or(|c| c.contains(DQuat::from_mat3(&euler(self.order, *a))))
-        };
+        let inside = |a: &[f64; 3]| self.upper_inside(skeleton, a);
         let current = self.dofs.map(|i| pose[i]);
         let mut t = 1.0;
         if !inside(&self.turned(world, pose, axis, turn)) {
