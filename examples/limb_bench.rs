@@ -3,11 +3,11 @@
 //!
 //! ```text
 //! cargo run --release --example limb_bench -- --asf A.asf --amc M.amc [--frame 0] [--scale S] \
-//!   [--start rhumerus] [--end rradius] [--count 300] [--seed 1] [--repeats 5]
+//!   [--start rhumerus] [--end rradius] [--count 300] [--seed 1] [--repeats 5] [--iterate]
 //! ```
 //!
 //! Every target is reachable inside the limits (a pose reaches it), so each one not reached
-//! is a failure of the solver. It prints a row for each (`id,reason,iterations,error`) and
+//! is a failure of the solver. `--iterate` solves without the closed form of a limb. It prints a row for each (`id,reason,iterations,error`) and
 //! last `limb reached=R of=N median_us=U`.
 
 #[path = "common/bench.rs"]
@@ -28,6 +28,8 @@ struct Args {
     count: usize,
     seed: u64,
     repeats: usize,
+    /// Iterate even where the closed form would solve the limb.
+    iterate: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -42,6 +44,7 @@ fn parse_args() -> Result<Args, String> {
         count: 300,
         seed: 1,
         repeats: 5,
+        iterate: false,
     };
     let mut it = raw.iter();
     while let Some(flag) = it.next() {
@@ -57,6 +60,7 @@ fn parse_args() -> Result<Args, String> {
             "--count" => a.count = value()?.parse().map_err(|_| "bad --count")?,
             "--seed" => a.seed = value()?.parse().map_err(|_| "bad --seed")?,
             "--repeats" => a.repeats = value()?.parse().map_err(|_| "bad --repeats")?,
+            "--iterate" => a.iterate = true,
             other => return Err(format!("unknown argument `{other}`")),
         }
     }
@@ -73,7 +77,7 @@ fn run() -> Result<(), String> {
     let a = parse_args()?;
     let (skeleton, start, _) = bench::asf_frame(&a.asf, &a.amc, a.frame, &a.options)?;
     let chain = Chain::from_names(&skeleton, &a.start, &a.end).map_err(|e| e.to_string())?;
-    let settings = IkSettings::default();
+    let settings = IkSettings { closed_form_limbs: !a.iterate, ..IkSettings::default() };
     let mut x = a.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
     let mut next = || {
         x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);

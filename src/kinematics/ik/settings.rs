@@ -105,6 +105,11 @@ pub struct IkSettings {
     /// feet face (their way at rest, carried by the pelvis), as far as its limits allow; as
     /// [`IkSettings::arm_swivel`] otherwise. Default on.
     pub knee_swivel: bool,
+    /// Solve a chain that is a limb alone (an upper bone with three rotation dofs, then a
+    /// one-dof hinge: upper arm and forearm, thigh and shin) in closed form, by the law of
+    /// cosines and the swivel to the limb's pole (or the nearest inside the limits), before
+    /// any iteration; the iterations take over where it finds no pose. Default on.
+    pub closed_form_limbs: bool,
 }
 
 impl Default for IkSettings {
@@ -129,6 +134,7 @@ impl Default for IkSettings {
             pull: 0.5,
             arm_swivel: Some(ARM_SWIVEL),
             knee_swivel: true,
+            closed_form_limbs: true,
         }
     }
 }

@@ -261,7 +261,8 @@ impl IkSolver {
         // With the swivel on, the pull leaves the arm's turn about its shoulder–tip line to it.
         let free = obstacles.is_empty() && target.orientation.is_none();
         // A limb alone is solved in closed form (the iterations are for what it cannot reach).
-        let sound = target.weight == 1.0
+        let sound = settings.closed_form_limbs
+            && target.weight == 1.0
             && target.position.is_finite()
             && pose.len() == skeleton.dof_count()
             && chain.stiffness.iter().all(|&s| s < 1.0);
