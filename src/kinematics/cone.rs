@@ -104,11 +104,7 @@ impl ConeLimit {
 /// of a rotation, each angle turned by whole turns towards its own in `near`.
 pub fn euler_zyx_near(q: DQuat, near: [f64; 3]) -> [f64; 3] {
     let (z, y, x) = q.to_euler(EulerRot::ZYX);
-    let (pi, tau) = (std::f64::consts::PI, std::f64::consts::TAU);
-    let turn = |v: f64, to: f64| v + tau * ((to - v) / tau).round();
-    let candidates = [[x, y, z], [x + pi, pi - y, z + pi]].map(|c| [0, 1, 2].map(|k| turn(c[k], near[k])));
-    let gap = |c: &[f64; 3]| (0..3).map(|k| (c[k] - near[k]).powi(2)).sum::<f64>();
-    if gap(&candidates[0]) <= gap(&candidates[1]) { candidates[0] } else { candidates[1] }
+    super::rotation::nearest_twin([x, y, z], near)
 }
 
 /// `a` turned into `(−π, π]`.

@@ -99,6 +99,17 @@ pub fn euler(order: AxisOrder, angles: [f64; 3]) -> DMat3 {
     axis_rotation(c, angles[2]) * axis_rotation(b, angles[1]) * axis_rotation(a, angles[0])
 }
 
+/// Of the two Euler triples of one rotation, `t` and `(a + π, π − b, c + π)`, the one
+/// nearest `near`, each angle turned by whole turns towards its own in `near`.
+pub(crate) fn nearest_twin(t: [f64; 3], near: [f64; 3]) -> [f64; 3] {
+    let (pi, tau) = (std::f64::consts::PI, std::f64::consts::TAU);
+    let turn = |v: f64, to: f64| v + tau * ((to - v) / tau).round();
+    let [a, b, c] = t;
+    let candidates = [[a, b, c], [a + pi, pi - b, c + pi]].map(|t| [0, 1, 2].map(|k| turn(t[k], near[k])));
+    let gap = |t: &[f64; 3]| (0..3).map(|k| (t[k] - near[k]).powi(2)).sum::<f64>();
+    if gap(&candidates[1]) < gap(&candidates[0]) { candidates[1] } else { candidates[0] }
+}
+
 /// Inverse of [`euler`]: the angles, in `order`'s positions, that rebuild `m`.
 ///
 /// The middle angle lies in [-π/2, π/2]; at gimbal lock the first angle is 0.

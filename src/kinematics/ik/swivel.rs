@@ -266,12 +266,7 @@ impl Limb {
 /// The angles of `m` in `order` nearest `near`: of a rotation's two triples, each angle
 /// turned by whole turns towards its own in `near`.
 fn nearest(order: AxisOrder, m: DMat3, near: [f64; 3]) -> [f64; 3] {
-    let [a, b, c] = euler_angles(order, m);
-    let (pi, tau) = (std::f64::consts::PI, std::f64::consts::TAU);
-    let turn = |v: f64, to: f64| v + tau * ((to - v) / tau).round();
-    let candidates = [[a, b, c], [a + pi, pi - b, c + pi]].map(|t| [0, 1, 2].map(|k| turn(t[k], near[k])));
-    let gap = |t: &[f64; 3]| (0..3).map(|k| (t[k] - near[k]).powi(2)).sum::<f64>();
-    if gap(&candidates[1]) < gap(&candidates[0]) { candidates[1] } else { candidates[0] }
+    crate::kinematics::rotation::nearest_twin(euler_angles(order, m), near)
 }
 
 #[cfg(test)]
