@@ -5,7 +5,8 @@
 use super::Chain;
 use super::swivel::Limb;
 use crate::kinematics::forward::bone_world;
-use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics};
+use crate::kinematics::rotation::nearest_twin;
+use crate::kinematics::{BoneWorld, Skeleton, euler, euler_angles, forward_kinematics};
 use glam::{DMat3, DVec3};
 
 /// Samples each way round the line to the target when the pole's swivel breaks a limit.
@@ -127,8 +128,14 @@ impl TwoBone {
             }
             None => 0.0,
         };
-        let angles = |psi: f64| self.limb.rotated(world, pose, swing(psi));
-        let inside = |psi: f64| !limits || self.limb.upper_inside(skeleton, &angles(psi));
+        // The upper bone's rotation after a swing: `frameᵀ·swing·frame·M` (see `Limb::rotated`),
+        // its constant parts once.
+        let frame = world[self.limb.parent].rotation * self.limb.axis;
+        let now = self.limb.dofs.map(|i| pose[i]);
+        let (back, ahead) = (frame.transpose(), frame * euler(self.limb.order, now));
+        let local = |psi: f64| back * swing(psi) * ahead;
+        let angles = |psi: f64| nearest_twin(euler_angles(self.limb.order, local(psi)), now);
+        let inside = |psi: f64| !limits || self.limb.upper_inside_rotation(skeleton, &local(psi), &angles(psi));
         let psi = if inside(psi) {
             psi
         } else {

@@ -190,9 +190,14 @@ impl Limb {
 
     /// Whether the upper bone's angles `a` are inside its limits and cone.
     pub(super) fn upper_inside(&self, skeleton: &Skeleton, a: &[f64; 3]) -> bool {
+        self.upper_inside_rotation(skeleton, &euler(self.order, *a), a)
+    }
+
+    /// [`Limb::upper_inside`] for angles `a` whose rotation `m` is known.
+    pub(super) fn upper_inside_rotation(&self, skeleton: &Skeleton, m: &DMat3, a: &[f64; 3]) -> bool {
         let upper = &skeleton.bones()[self.upper];
         let limits = self.dofs.iter().zip(a).all(|(&i, v)| upper.limits[i - upper.dof_offset].clamp(*v) == *v);
-        limits && upper.cone.as_ref().is_none_or(|c| c.contains(DQuat::from_mat3(&euler(self.order, *a))))
+        limits && upper.cone.as_ref().is_none_or(|c| c.contains(DQuat::from_mat3(m)))
     }
 
     /// How fast the upper arm's dofs change as the arm turns about the line from its
