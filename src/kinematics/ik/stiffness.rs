@@ -61,6 +61,26 @@ impl BodyRegion {
     }
 }
 
+/// The share of the arm's span (shoulder to hand) beyond which a reach brings the trunk in:
+/// people reach with the arm alone well inside its span and bend the trunk as the target
+/// nears its end (the "preferred critical boundary" of reaching; Mark et al., 1997).
+const TRUNK_FROM: f64 = 0.7;
+
+/// The stiffness's factor at a full stretch of the arm (0.9 becomes 0.54). With
+/// [`TRUNK_FROM`], fitted to people's reaches (`human_reach`: the spine's share 0.051
+/// against the people's 0.081) under the natural-reach bound (at most 15 %: 14.2 %).
+const TRUNK_AT_FULL: f64 = 0.6;
+
+/// The stiffness's factor for a reach `stretch` of the arm's span: 1 up to [`TRUNK_FROM`],
+/// then easing linearly to [`TRUNK_AT_FULL`] at a full stretch and beyond.
+pub(crate) fn trunk_factor(stretch: f64) -> f64 {
+    if stretch <= TRUNK_FROM {
+        return 1.0;
+    }
+    let t = ((stretch - TRUNK_FROM) / (1.0 - TRUNK_FROM)).min(1.0);
+    1.0 - (1.0 - TRUNK_AT_FULL) * t
+}
+
 #[cfg(test)]
 mod tests {
     use super::BodyRegion::{self, *};

@@ -614,16 +614,16 @@ impl BodySolver {
         }
     }
 
-    /// Sets each dof's scale from its stiffness relaxed by `relax`.
+    /// Sets each dof's scale from its stiffness relaxed by `relax` (one of stiffness 1 stays
+    /// locked).
     fn set_relax(&mut self, body: &Body, relax: f64) {
         self.relax = relax;
         self.scale.clear();
-        self.scale.extend(
-            body.stiffness
-                .iter()
-                .zip(&body.dofs)
-                .map(|(s, d)| (1.0 - s * relax) * if d.translation.is_some() { body.reach } else { 1.0 }),
-        );
+        self.scale.extend(body.stiffness.iter().zip(&body.dofs).map(|(&s, d)| {
+            // (A dof of stiffness 1 stays locked.)
+            let free = if s >= 1.0 { 0.0 } else { 1.0 - s * relax };
+            free * if d.translation.is_some() { body.reach } else { 1.0 }
+        }));
     }
 
     /// `Σ ((θ − preferred)/scale)²`: how far the pose is from the preferred one.

@@ -188,3 +188,31 @@ fn a_rigs_free_root_is_its_hips_and_moves_along_their_frame() {
         }
     }
 }
+
+/// A hand sent beyond what the arm alone reaches bends the spine, unless the spine is
+/// locked (stiffness 1): then it stays as it was, however the stiffness relaxes.
+#[test]
+fn a_locked_spine_stays_put_for_a_far_reach() {
+    let (s, pose) = mannequin();
+    let mut world = Vec::new();
+    forward_kinematics(&s, &pose, &mut world);
+    let hand = bone(&s, "rfingers");
+    let far = world[hand].end + DVec3::new(0.0, 0.1, 0.45);
+    let goals = vec![Goal::position(hand, bone(&s, "lowerback"), far)];
+    let spine = ["lowerback", "upperback", "thorax"];
+    let moved = |body: &Body| {
+        let mut p = pose.clone();
+        BodySolver::new().solve(&s, body, &mut p, None, &[], &IkSettings::default()).unwrap();
+        spine
+            .iter()
+            .map(|b| {
+                let b = &s.bones()[bone(&s, b)];
+                (b.dof_offset..b.dof_offset + b.dofs.len()).map(|i| (p[i] - pose[i]).abs()).sum::<f64>()
+            })
+            .sum::<f64>()
+    };
+    let free = Body::new(&s, goals.clone(), false).unwrap();
+    let locked = spine.iter().fold(Body::new(&s, goals, false).unwrap(), |b, n| b.with_stiffness(&s, n, 1.0).unwrap());
+    assert!(moved(&free) > 1e-3, "the far reach bends the spine: {}", moved(&free));
+    assert_eq!(moved(&locked), 0.0, "a locked spine stays put");
+}
