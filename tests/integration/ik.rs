@@ -119,11 +119,7 @@ fn the_arm_swivel_turns_the_elbow_towards_its_pole((s, base): (Skeleton, Vec<f64
         with.push(off_pole(&s, &chain, &turned));
     }
     assert!(with.len() >= 50, "{} of 60 reached", with.len());
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let (m_without, m_with) = (median(&mut without), median(&mut with));
+    let (m_without, m_with) = (crate::bench::median(&mut without), crate::bench::median(&mut with));
     assert!(
         m_with < 0.5 * m_without,
         "the elbow is a median {m_with} rad off its pole with the swivel, {m_without} without"
@@ -536,11 +532,7 @@ fn the_knee_swivel_turns_the_knee_where_the_feet_face((s, base): (Skeleton, Vec<
         with.push(off_pole(&turned));
     }
     assert!(with.len() >= 40, "{} of 60 reached", with.len());
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let (m_without, m_with) = (median(&mut without), median(&mut with));
+    let (m_without, m_with) = (crate::bench::median(&mut without), crate::bench::median(&mut with));
     println!("knee off its pole: median {m_with:.3} rad with the swivel, {m_without:.3} without");
     assert!(
         m_with < 0.5 * m_without,

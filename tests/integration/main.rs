@@ -4,6 +4,8 @@
 //!
 //! Tests that read `../shared` are ignored with a reason ("needs ../shared"); `cargo test -- --include-ignored` runs them.
 
+#[path = "../../examples/common/bench.rs"]
+mod bench;
 #[path = "../../examples/common/ground_measure.rs"]
 mod ground_measure;
 #[path = "../../examples/mannequin/mod.rs"]

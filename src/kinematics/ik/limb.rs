@@ -3,7 +3,7 @@
 //! until the middle joint points at its pole, as far as the limits allow.
 
 use super::Chain;
-use super::swivel::Limb;
+use super::swivel::{Limb, swivel_angle};
 use crate::kinematics::forward::bone_world;
 use crate::kinematics::rotation::nearest_twin;
 use crate::kinematics::{BoneWorld, Skeleton, euler, euler_angles, forward_kinematics};
@@ -68,11 +68,6 @@ impl TwoBone {
         place(world, self.limb.lower);
     }
 
-    /// An arm or a leg.
-    pub(crate) fn kind(&self) -> super::swivel::LimbKind {
-        self.limb.kind
-    }
-
     /// Solves for the lower bone's end at `target` from `pose`, the middle joint towards
     /// the limb's pole where `alpha` is given (the arm's angle out from down; any for a leg),
     /// else swung no more than the reach needs; inside the limits when `limits`. Writes the
@@ -118,18 +113,9 @@ impl TwoBone {
         let onto = DMat3::from_quat(glam::DQuat::from_rotation_arc(bent.try_normalize()?, to));
         let swing = |psi: f64| DMat3::from_axis_angle(to, psi) * onto;
         // The swivel that points the middle joint at the pole (0: as little as the reach needs).
-        let psi = match alpha {
-            Some(alpha) => {
-                let off = |w: DVec3| (w - to * w.dot(to)).try_normalize();
-                match (off(onto * u), off(self.limb.pole(world, alpha))) {
-                    (Some(now), Some(want)) => to.dot(now.cross(want)).atan2(now.dot(want)),
-                    _ => 0.0,
-                }
-            }
-            None => 0.0,
-        };
-        // The upper bone's rotation after a swing: `frameᵀ·swing·frame·M` (see `Limb::rotated`),
-        // its constant parts once.
+        let psi = alpha.and_then(|alpha| swivel_angle(to, onto * u, self.limb.pole(world, alpha))).unwrap_or(0.0);
+        // The upper bone's rotation after a swing: `frameᵀ·swing·frame·M` (as `Limb::turned`
+        // builds it), its constant parts once.
         let frame = world[self.limb.parent].rotation * self.limb.axis;
         let now = self.limb.dofs.map(|i| pose[i]);
         let (back, ahead) = (frame.transpose(), frame * euler(self.limb.order, now));
@@ -151,19 +137,17 @@ impl TwoBone {
             }
             ok
         };
-        let turned = angles(psi);
-        let saved = (self.limb.dofs.map(|i| pose[i]), pose[self.hinge]);
-        for (&i, value) in self.limb.dofs.iter().zip(turned) {
-            pose[i] = value;
-        }
-        pose[self.hinge] = current + delta;
+        let write = |pose: &mut [f64], upper: [f64; 3], hinge: f64| {
+            for (&i, value) in self.limb.dofs.iter().zip(upper) {
+                pose[i] = value;
+            }
+            pose[self.hinge] = hinge;
+        };
+        write(pose, angles(psi), current + delta);
         self.place(skeleton, pose, world, false);
         let error = (world[lower].end - target).length();
         if !error.is_finite() {
-            for (&i, value) in self.limb.dofs.iter().zip(saved.0) {
-                pose[i] = value;
-            }
-            pose[self.hinge] = saved.1;
+            write(pose, now, current);
             return None;
         }
         Some(error)

@@ -5,7 +5,7 @@ use super::chain::Chain;
 use super::limb::TwoBone;
 use super::obstacle::{Contact, Obstacle};
 use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
-use super::stiffness::trunk_factor;
+use super::stiffness::{freedom, trunk_factor};
 use super::swivel::{Limb, LimbKind};
 use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world_cached};
 use crate::kinematics::rotation::{euler_angles, sin_cos_near};
@@ -261,6 +261,13 @@ impl IkSolver {
         let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
         // With the swivel on, the pull leaves the arm's turn about its shoulder–tip line to it.
         let free = obstacles.is_empty() && target.orientation.is_none();
+        // The chain's limb and its swivel's angle, where the swivel is on.
+        let limb = match (chain.arm, chain.leg) {
+            (Some(arm), _) => settings.arm_swivel.map(|alpha| (arm, alpha)),
+            (None, Some(leg)) => settings.knee_swivel.then_some((leg, 0.0)),
+            (None, None) => None,
+        };
+        let limb = limb.filter(|_| free);
         // A limb alone is solved in closed form (the iterations are for what it cannot reach).
         let sound = settings.closed_form_limbs
             && target.weight == 1.0
@@ -269,10 +276,7 @@ impl IkSolver {
             && chain.stiffness.iter().all(|&s| s < 1.0);
         if let Some(two) = TwoBone::of(skeleton, chain).filter(|_| free && sound && pose.iter().all(|v| v.is_finite()))
         {
-            let alpha = match two.kind() {
-                LimbKind::Arm => settings.arm_swivel,
-                LimbKind::Leg { .. } => settings.knee_swivel.then_some(0.0),
-            };
+            let alpha = limb.map(|(_, alpha)| alpha);
             if let Some(error) =
                 two.solve(skeleton, target.position, pose, alpha, settings.respect_limits, &mut self.limb_world)
                 && error <= settings.tolerance
@@ -280,12 +284,6 @@ impl IkSolver {
                 return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });
             }
         }
-        let limb = match (chain.arm, chain.leg) {
-            (Some(arm), _) => settings.arm_swivel.map(|alpha| (arm, alpha)),
-            (None, Some(leg)) => settings.knee_swivel.then_some((leg, 0.0)),
-            (None, None) => None,
-        };
-        let limb = limb.filter(|_| free);
         // (The pull leaves an arm's turn alone; a leg's it may take back until the swivel.)
         self.swivel_arm = limb.map(|(l, _)| l).filter(|l| l.kind == LimbKind::Arm);
         let status = self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, settings);
@@ -681,7 +679,7 @@ impl IkSolver {
     fn relax(&mut self, factor: f64) {
         self.relax_factor = factor;
         self.scale.clear();
-        self.scale.extend(self.stiffness.iter().map(|&s| if s >= 1.0 { 0.0 } else { 1.0 - s * factor }));
+        self.scale.extend(self.stiffness.iter().map(|&s| freedom(s, factor)));
     }
 
     /// Recomputes the bones the chain moves; re-anchors the start bone if needed.

@@ -61,6 +61,12 @@ impl BodyRegion {
     }
 }
 
+/// How freely a dof of stiffness `s` moves with the stiffness relaxed by `relax` (1: as
+/// set, 0: none): `1 − s·relax`, and 0 for a locked dof (stiffness 1), however relaxed.
+pub(crate) fn freedom(s: f64, relax: f64) -> f64 {
+    if s >= 1.0 { 0.0 } else { 1.0 - s * relax }
+}
+
 /// The share of the arm's span (shoulder to hand) beyond which a reach brings the trunk in:
 /// people reach with the arm alone well inside its span and bend the trunk as the target
 /// nears its end (the "preferred critical boundary" of reaching; Mark et al., 1997).

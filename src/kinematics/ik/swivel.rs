@@ -72,18 +72,16 @@ impl Limb {
         let bone = |b: usize| &skeleton.bones()[b];
         let is_shin = |b: usize| matches!(HumanJoint::from_name(&bone(b).name), Some(HumanJoint::Shin(_)));
         let shin = *bones.iter().find(|&&b| is_shin(b))?;
-        let foot = (0..skeleton.bones().len()).find(|&b| {
-            bone(b).parent == Some(shin) && matches!(HumanJoint::from_name(&bone(b).name), Some(HumanJoint::Foot(_)))
-        })?;
+        let is_foot = |b: &&usize| matches!(HumanJoint::from_name(&bone(**b).name), Some(HumanJoint::Foot(_)));
+        let foot = *bone(shin).children.iter().find(is_foot)?;
         let pelvis = bone(bone(shin).parent?).parent?;
         let mut rest = Vec::new();
         forward_kinematics(skeleton, &vec![0.0; skeleton.dof_count()], &mut rest);
         // The foot's way, or its toes' where the foot has no length (a glTF rig's).
-        let toes = (0..skeleton.bones().len()).find(|&b| bone(b).parent == Some(foot));
         let tip = if (rest[foot].end - rest[foot].start).length() > 0.0 {
             rest[foot].end
         } else {
-            toes.map(|t| rest[t].end)?
+            rest[*bone(foot).children.first()?].end
         };
         let way = tip - rest[foot].start;
         let forward = rest[pelvis].rotation.transpose() * DVec3::new(way.x, 0.0, way.z).try_normalize()?;
@@ -139,10 +137,7 @@ impl Limb {
         if let LimbKind::Leg { .. } = self.kind {
             return Some((axis, Self::knee_turn(axis, shoulder, elbow, world[self.lower].end, pole)?));
         }
-        let off_axis = |v: DVec3| v - axis * v.dot(axis);
-        let now = off_axis(elbow - shoulder).try_normalize()?;
-        let want = off_axis(pole).try_normalize()?;
-        Some((axis, axis.dot(now.cross(want)).atan2(now.dot(want))))
+        Some((axis, swivel_angle(axis, elbow - shoulder, pole)?))
     }
 
     /// The turn about the unit `axis` through the `hip` that points the knee most along the
@@ -177,19 +172,14 @@ impl Limb {
     /// through the shoulder, nearest the current ones: `M' = frameᵀ·R·frame·M` turns
     /// `W = frame·M·post` by `R`.
     fn turned(&self, world: &[BoneWorld], pose: &[f64], axis: DVec3, turn: f64) -> [f64; 3] {
-        self.rotated(world, pose, DMat3::from_axis_angle(axis, turn))
-    }
-
-    /// The upper bone's angles after the world rotation `r` about its joint, nearest the
-    /// current ones.
-    pub(super) fn rotated(&self, world: &[BoneWorld], pose: &[f64], r: DMat3) -> [f64; 3] {
         let frame = world[self.parent].rotation * self.axis;
         let current = self.dofs.map(|i| pose[i]);
+        let r = DMat3::from_axis_angle(axis, turn);
         nearest(self.order, frame.transpose() * r * frame * euler(self.order, current), current)
     }
 
     /// Whether the upper bone's angles `a` are inside its limits and cone.
-    pub(super) fn upper_inside(&self, skeleton: &Skeleton, a: &[f64; 3]) -> bool {
+    fn upper_inside(&self, skeleton: &Skeleton, a: &[f64; 3]) -> bool {
         self.upper_inside_rotation(skeleton, &euler(self.order, *a), a)
     }
 
@@ -266,6 +256,14 @@ impl Limb {
         }
         turn * t
     }
+}
+
+/// The turn about the unit `axis` that brings `from`'s way off the axis onto `to`'s; `None`
+/// where either lies along the axis.
+pub(super) fn swivel_angle(axis: DVec3, from: DVec3, to: DVec3) -> Option<f64> {
+    let off_axis = |v: DVec3| (v - axis * v.dot(axis)).try_normalize();
+    let (now, want) = (off_axis(from)?, off_axis(to)?);
+    Some(axis.dot(now.cross(want)).atan2(now.dot(want)))
 }
 
 /// The angles of `m` in `order` nearest `near`: of a rotation's two triples, each angle

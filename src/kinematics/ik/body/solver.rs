@@ -17,6 +17,7 @@ const LEVELS: usize = 3;
 // The pull's largest change of a dof per step is the chains' (radians, or reaches for the
 // root's translation), and so is the fraction of the hard goals' error that, left by an
 // accepted step, halves the stiffness.
+use super::super::stiffness::freedom;
 use super::super::{PULL_STEP, RELAX_BELOW};
 
 /// Fractions of a step the line search tries, halving from 1.
@@ -619,11 +620,12 @@ impl BodySolver {
     fn set_relax(&mut self, body: &Body, relax: f64) {
         self.relax = relax;
         self.scale.clear();
-        self.scale.extend(body.stiffness.iter().zip(&body.dofs).map(|(&s, d)| {
-            // (A dof of stiffness 1 stays locked.)
-            let free = if s >= 1.0 { 0.0 } else { 1.0 - s * relax };
-            free * if d.translation.is_some() { body.reach } else { 1.0 }
-        }));
+        self.scale.extend(
+            body.stiffness
+                .iter()
+                .zip(&body.dofs)
+                .map(|(&s, d)| freedom(s, relax) * if d.translation.is_some() { body.reach } else { 1.0 }),
+        );
     }
 
     /// `Σ ((θ − preferred)/scale)²`: how far the pose is from the preferred one.
