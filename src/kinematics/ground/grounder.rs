@@ -53,6 +53,11 @@ fn smooth(t: f64) -> f64 {
     t * t * (3.0 - 2.0 * t)
 }
 
+/// Whether bone `b` hangs below bone `a` (and is not `a`).
+fn below(skeleton: &Skeleton, a: usize, b: usize) -> bool {
+    a != b && skeleton.is_ancestor_or_self(a, b)
+}
+
 /// One leg's bones, hip to toes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
@@ -78,9 +83,15 @@ impl Leg {
             foot: find(HumanJoint::Foot(side))?,
             toes: find(HumanJoint::Toes(side)),
         };
-        let below = |a: usize, b: usize| a != b && skeleton.is_ancestor_or_self(a, b);
-        let chain = below(leg.thigh, leg.shin) && below(leg.shin, leg.foot);
-        chain.then_some(Self { toes: leg.toes.filter(|&t| below(leg.foot, t)), ..leg })
+        let leg = Self { toes: leg.toes.filter(|&t| below(skeleton, leg.foot, t)), ..leg };
+        leg.is_chain(skeleton).then_some(leg)
+    }
+
+    /// Whether the bones hang one below the other, thigh to toes.
+    pub fn is_chain(&self, skeleton: &Skeleton) -> bool {
+        below(skeleton, self.thigh, self.shin)
+            && below(skeleton, self.shin, self.foot)
+            && self.toes.is_none_or(|t| below(skeleton, self.foot, t))
     }
 
     /// The sole's three points in a posed skeleton: the heel (the ankle joint), the ball
@@ -154,13 +165,17 @@ impl GroundSettings {
             && finite(self.blend_time)
             && finite(self.smoothing)
             && self.pelvis_rise_speed > 0.0
-            && !self.pelvis_rise_speed.is_nan()
             && self.max_turn > 0.0
             && (0.0..=1.0).contains(&self.align);
         if !ok {
             return Err(IkError::BadSettings("ground settings out of range"));
         }
         self.ik.validate()
+    }
+
+    /// Whether a ball `height` above the floor is low enough to plant, for a leg `leg` long.
+    fn is_low(&self, height: f64, leg: f64) -> bool {
+        height <= self.plant_height * leg
     }
 }
 
@@ -212,7 +227,7 @@ impl Stance {
         };
         let speed = if self.last.is_some() && dt > 0.0 { self.velocity.length() / leg } else { f64::INFINITY };
         self.last = Some(at);
-        let low = height <= settings.plant_height * leg;
+        let low = settings.is_low(height, leg);
         let slow = speed <= if self.planted { settings.lift_speed } else { settings.plant_speed };
         self.planted = low && slow;
         self.planted
@@ -239,8 +254,6 @@ pub struct FootState {
     pub slip: f64,
     /// How far the ball was raised above the animation's (smoothed while it swings).
     lift: f64,
-    /// How far a low foot was moved back, its toe short of a step's riser.
-    back: DVec3,
     /// 0 while planted, up to 1 over the blend after a lift.
     blend: f64,
     /// The pin's offset from the animation when the foot lifted, faded out by the blend.
@@ -257,7 +270,6 @@ impl Default for FootState {
             normal: DVec3::Y,
             slip: 0.0,
             lift: 0.0,
-            back: DVec3::ZERO,
             blend: 1.0,
             lag: DVec3::ZERO,
         }
@@ -307,9 +319,7 @@ impl Grounder {
             if [leg.thigh, leg.shin, leg.foot, toes].iter().any(|&b| b >= bones.len()) {
                 return Err(IkError::UnknownBone(format!("index {}", leg.thigh.max(leg.shin).max(leg.foot).max(toes))));
             }
-            let below = |a: usize, b: usize| a != b && skeleton.is_ancestor_or_self(a, b);
-            if !(below(leg.thigh, leg.shin) && below(leg.shin, leg.foot) && leg.toes.is_none_or(|t| below(leg.foot, t)))
-            {
+            if !leg.is_chain(skeleton) {
                 return Err(IkError::BadProblem("a leg's bones must be a chain, thigh to toes"));
             }
         }
@@ -547,18 +557,18 @@ impl Grounder {
             // ground than the animation has it above the floor.
             let sole = [tilt * (heel - ball), DVec3::ZERO, tilt * (tip - ball)];
             // A low foot whose toe is over a step's riser lands back, its toe short of it.
-            let low = ball.y - floor <= settings.plant_height * len;
-            let back = if low { riser_overhang(ground, ball, &sole, RISER * len) } else { DVec3::ZERO };
+            let back = if settings.is_low(foot.clearance[1], len) {
+                riser_overhang(ground, ball, &sole, RISER * len)
+            } else {
+                DVec3::ZERO
+            };
             let lift = sole_lift(ground, ball - back, &sole, &foot.clearance);
             // What is left of the last lift's offset (a foot may plant again before it fades).
             let fading = foot.lag * (1.0 - smooth(foot.blend));
             let target = if planted {
                 let pin = match foot.pin {
                     Some(p) if was_planted => to_local.transform_point3(p),
-                    _ => {
-                        foot.back = back;
-                        ball - back + DVec3::Y * lift + fading
-                    }
+                    _ => ball - back + DVec3::Y * lift + fading,
                 };
                 foot.pin = Some(placement.transform_point3(pin));
                 foot.blend = 0.0;
@@ -566,8 +576,7 @@ impl Grounder {
                 pin
             } else {
                 foot.lift += (lift - foot.lift + rise) * follow - rise;
-                foot.back = back;
-                let free = ball - foot.back + DVec3::Y * foot.lift;
+                let free = ball - back + DVec3::Y * foot.lift;
                 // A lifted foot keeps its pin's offset from the animation at the lift, fading.
                 if let Some(pin) = foot.pin.filter(|_| was_planted) {
                     foot.blend = 0.0;
@@ -649,7 +658,7 @@ impl Grounder {
                 let mut dip = 0.0f64;
                 // A planted or landing sole keeps the animation's clearance; one high in its
                 // swing only stays out of the ground.
-                let low = foot.clearance[1] <= settings.plant_height * self.lengths[i];
+                let low = settings.is_low(foot.clearance[1], self.lengths[i]);
                 for (p, c) in sole.iter().zip(foot.clearance) {
                     if let Some(h) = ground.ground(*p) {
                         let keep = if low { c.max(0.0) } else { 0.0 };
