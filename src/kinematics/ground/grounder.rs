@@ -1,7 +1,7 @@
 //! Stance detection and the grounder: the legs solved each frame so that the feet stand on
 //! the ground under them.
 
-use super::GroundQuery;
+use super::{GroundHit, GroundQuery};
 use crate::kinematics::ik::{Body, BodySolver, BodyStatus, BodyTracker, Goal, IkError, IkSettings, Task};
 use crate::kinematics::{BoneWorld, HumanJoint, Side, Skeleton, forward_kinematics};
 use glam::{DAffine3, DMat3, DQuat, DVec3};
@@ -13,31 +13,43 @@ const RAISES: usize = 2;
 /// lengths, that counts as a step's riser rather than the ground's slope.
 const RISER: f64 = 0.02;
 
-/// How far a sole whose ball is at `ball` (points `sole` from it) must rise for no point to
-/// be nearer the ground than its animated `clearance`; 0 where there is no ground.
-fn sole_lift(ground: &impl GroundQuery, ball: DVec3, sole: &[DVec3; 3], clearance: &[f64; 3]) -> f64 {
+/// The ground under each point of a sole whose ball is at `ball` (points `sole` from it).
+fn sole_hits(ground: &impl GroundQuery, ball: DVec3, sole: &[DVec3; 3]) -> [Option<GroundHit>; 3] {
+    sole.map(|r| ground.ground(ball + r))
+}
+
+/// How far a sole whose ball is at `ball` (points `sole` from it, the ground under them
+/// `hits`) must rise for no point to be nearer the ground than its animated `clearance`; 0
+/// where there is no ground.
+fn sole_lift(hits: &[Option<GroundHit>; 3], ball: DVec3, sole: &[DVec3; 3], clearance: &[f64; 3]) -> f64 {
     let mut lift = f64::NEG_INFINITY;
-    for (r, c) in sole.iter().zip(clearance) {
-        let p = ball + *r;
-        if let Some(h) = ground.ground(p) {
-            lift = lift.max(h.height + c.max(0.0) / h.normal.y.max(0.1) - p.y);
+    for ((r, c), h) in sole.iter().zip(clearance).zip(hits) {
+        if let Some(h) = h {
+            lift = lift.max(h.height + c.max(0.0) / h.normal.y.max(0.1) - (ball + *r).y);
         }
     }
     if lift.is_finite() { lift } else { 0.0 }
 }
 
-/// Where the ground under a sole rises more than `riser` above what its heel and ball need
-/// (a step's edge under the toes): the part of the toe past it, across the ground, and a
-/// margin of a quarter of `riser`; zero when it does not.
-fn riser_overhang(ground: &impl GroundQuery, ball: DVec3, sole: &[DVec3; 3], riser: f64) -> DVec3 {
-    let touch = |r: DVec3| ground.ground(ball + r).map(|h| h.height - (ball + r).y);
-    let Some(support) = [sole[0], sole[1]].into_iter().filter_map(touch).reduce(f64::max) else {
+/// Where the ground under a sole (as [`sole_lift`]'s) rises more than `riser` above what its
+/// heel and ball need (a step's edge under the toes): the part of the toe past it, across
+/// the ground, and a margin of a quarter of `riser`; zero when it does not.
+fn riser_overhang(
+    ground: &impl GroundQuery,
+    hits: &[Option<GroundHit>; 3],
+    ball: DVec3,
+    sole: &[DVec3; 3],
+    riser: f64,
+) -> DVec3 {
+    let under = |r: DVec3, h: Option<GroundHit>| h.map(|h| h.height - (ball + r).y);
+    let Some(support) = [0, 1].into_iter().filter_map(|k| under(sole[k], hits[k])).reduce(f64::max) else {
         return DVec3::ZERO;
     };
-    let clear = |t: f64| touch(sole[2] * t).is_none_or(|l| l <= support + riser);
-    if clear(1.0) {
+    let rises = |l: Option<f64>| l.is_some_and(|l| l > support + riser);
+    if !rises(under(sole[2], hits[2])) {
         return DVec3::ZERO;
     }
+    let clear = |t: f64| !rises(under(sole[2] * t, ground.ground(ball + sole[2] * t)));
     // The edge, by bisection along ball → tip.
     let (mut lo, mut hi) = (0.0, 1.0);
     for _ in 0..10 {
@@ -550,19 +562,26 @@ impl Grounder {
             let at = placement.transform_point3(ball);
             let planted = foot.stance.update(at, (ball.y - floor) * scale, dt, len * scale, settings);
             foot.clearance = [heel.y - floor, ball.y - floor, tip.y - floor];
-            let normal = ground.ground(ball).map_or(DVec3::Y, |h| h.normal);
+            let under_ball = ground.ground(ball);
+            let normal = under_ball.map_or(DVec3::Y, |h| h.normal);
             foot.normal = foot.normal.lerp(normal, follow).try_normalize().unwrap_or(DVec3::Y);
             let tilt = DQuat::IDENTITY.slerp(DQuat::from_rotation_arc(DVec3::Y, foot.normal), settings.align);
             // The sole turned about the ball, then raised until no point is nearer the
             // ground than the animation has it above the floor.
             let sole = [tilt * (heel - ball), DVec3::ZERO, tilt * (tip - ball)];
+            // (The ball's ground is the normal's; each point is asked once.)
+            let hits = [ground.ground(ball + sole[0]), under_ball, ground.ground(ball + sole[2])];
             // A low foot whose toe is over a step's riser lands back, its toe short of it.
             let back = if settings.is_low(foot.clearance[1], len) {
-                riser_overhang(ground, ball, &sole, RISER * len)
+                riser_overhang(ground, &hits, ball, &sole, RISER * len)
             } else {
                 DVec3::ZERO
             };
-            let lift = sole_lift(ground, ball - back, &sole, &foot.clearance);
+            let lift = if back == DVec3::ZERO {
+                sole_lift(&hits, ball, &sole, &foot.clearance)
+            } else {
+                sole_lift(&sole_hits(ground, ball - back, &sole), ball - back, &sole, &foot.clearance)
+            };
             // What is left of the last lift's offset (a foot may plant again before it fades).
             let fading = foot.lag * (1.0 - smooth(foot.blend));
             let target = if planted {
