@@ -3,7 +3,8 @@
 //!
 //! `cargo run --release --example ground_bench [-- --cycles N]`
 //!
-//! Prints a line per run, then
+//! Prints a line per run, the time of the legs solved as one body (iterating) beside the
+//! closed form's, then
 //! `ground slope_penetration_mm=A slope_float_mm=B stairs_penetration_mm=C stairs_float_mm=D slide_mm=E raw_slide_mm=F max_pop_deg=G us=H`:
 //! the worst planted-frame figures with grounding, the raw walk's slide on flat ground
 //! beside, and the median time grounding adds per character and frame.
@@ -14,6 +15,7 @@ mod bench;
 mod ground_measure;
 
 use bevy_acclaim_ik::kinematics::ground::GroundSettings;
+use bevy_acclaim_ik::kinematics::ik::IkSettings;
 use ground_measure::{Figures, flat, measure, slope, stairs};
 
 fn main() {
@@ -41,6 +43,13 @@ fn main() {
     }
     let mut times: Vec<f64> = runs.iter().flat_map(|(_, g)| g.times.iter().copied()).collect();
     let us = bench::median(&mut times);
+    // The same grounding with the legs solved as one body, side by side in this process.
+    let iterating = GroundSettings { ik: IkSettings { closed_form_limbs: false, ..settings.ik }, ..settings };
+    let mut body_times: Vec<f64> = [slope(), stairs(), flat()]
+        .iter()
+        .flat_map(|ground| measure(&skeleton, &motion, frames, ground, true, &iterating).times)
+        .collect();
+    println!("legs as one body (iterating): us={:.1}; closed form: us={us:.1}", bench::median(&mut body_times));
     let pop = runs.iter().map(|(_, g)| g.pop).fold(0.0, f64::max);
     let (flat, slope, stairs) = (&runs[0], &runs[1], &runs[2]);
     println!(

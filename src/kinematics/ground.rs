@@ -5,6 +5,7 @@
 //!
 //! Heights are along +Y of the skeleton's space, as in Bevy and the CMU files.
 
+mod closed;
 mod grounder;
 mod profile;
 #[cfg(test)]

@@ -4,6 +4,7 @@
 use crate::ground_measure::{course, flat, measure, slope, stairs};
 use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::ground::GroundSettings;
+use bevy_acclaim_ik::kinematics::ik::IkSettings;
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
 
 fn load(asf: &str, amc: &str, options: &LoadOptions) -> (Skeleton, Motion) {
@@ -37,10 +38,14 @@ fn grounding_holds_planted_feet_and_follows_the_ground() {
         assert!(grounded.pop <= 5.0 + 1e-9, "a dof turned {}° in a frame beyond the animation", grounded.pop);
     }
     // On the slope and up the stairs, the goals: at most 5 mm in, 1 cm above, 5 mm
-    // of slide.
-    for ground in [slope(), stairs(), course()] {
-        let on = run(ground, true);
-        assert!(on.penetration <= 5.0 && on.float <= 10.0 && on.slide <= 5.0, "{}", on.summary());
+    // of slide; with the legs in closed form (the default) and solved as one body.
+    let body = GroundSettings { ik: IkSettings { closed_form_limbs: false, ..settings.ik }, ..settings };
+    for settings in [settings, body] {
+        for ground in [slope(), stairs(), course()] {
+            let on = measure(&skeleton, &motion, frames, &ground, true, &settings);
+            assert!(on.penetration <= 5.0 && on.float <= 10.0 && on.slide <= 5.0, "{}", on.summary());
+            assert!(on.pop <= 5.0 + 1e-9, "{}", on.summary());
+        }
     }
 }
 
@@ -59,5 +64,6 @@ fn cmu_walk_planted_feet_do_not_slide() {
     assert!(grounded.planted > frames / 2, "{} planted foot-frames", grounded.planted);
     assert!(raw.slide > 20.0, "the file's own slide: {}", raw.summary());
     assert!(grounded.slide <= 5.0 && grounded.penetration <= 5.0, "{}", grounded.summary());
+    assert!(grounded.float <= 10.0, "{}", grounded.summary());
     assert!(grounded.pop <= 5.0 + 1e-9, "{}", grounded.summary());
 }

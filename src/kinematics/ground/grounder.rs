@@ -1,8 +1,11 @@
 //! Stance detection and the grounder: the legs solved each frame so that the feet stand on
 //! the ground under them.
 
+use super::closed::ClosedLeg;
 use super::{GroundHit, GroundQuery};
-use crate::kinematics::ik::{Body, BodySolver, BodyStatus, BodyTracker, Goal, IkError, IkSettings, Task};
+use crate::kinematics::ik::{
+    Body, BodySolver, BodyStatus, BodyTracker, Goal, IkError, IkSettings, IkStatus, StopReason, Task,
+};
 use crate::kinematics::{BoneWorld, HumanJoint, Side, Skeleton, forward_kinematics};
 use glam::{DAffine3, DMat3, DQuat, DVec3};
 
@@ -307,6 +310,8 @@ pub struct Grounder {
     /// The world height of the animation's floor at the last frame.
     base: Option<f64>,
     body: Body,
+    /// Each leg in closed form, where every leg has one (else the legs are solved as a body).
+    closed: Option<Vec<ClosedLeg>>,
     solver: BodySolver,
     tracker: BodyTracker,
     world: Vec<BoneWorld>,
@@ -366,6 +371,7 @@ impl Grounder {
             goals.push(Goal::orientation(leg.foot, leg.thigh, DQuat::IDENTITY));
         }
         let body = Body::new(skeleton, goals, false)?;
+        let closed = legs.iter().map(|leg| ClosedLeg::new(skeleton, leg, &world)).collect();
         Ok(Self {
             skeleton: skeleton.uid(),
             feet: vec![FootState::default(); legs.len()],
@@ -375,6 +381,7 @@ impl Grounder {
             pelvis: 0.0,
             base: None,
             body,
+            closed,
             solver: BodySolver::new(),
             tracker: BodyTracker::new(),
             world,
@@ -562,7 +569,12 @@ impl Grounder {
             let at = placement.transform_point3(ball);
             let planted = foot.stance.update(at, (ball.y - floor) * scale, dt, len * scale, settings);
             foot.clearance = [heel.y - floor, ball.y - floor, tip.y - floor];
-            let under_ball = ground.ground(ball);
+            // A held pin keeps its place across the ground, and its sole is set down on the
+            // ground under it as high as the animation has it (a landing ball may still sink);
+            // any other sole is set down under the animation's ball.
+            let held = foot.pin.filter(|_| planted && was_planted).map(|p| to_local.transform_point3(p));
+            let down = held.map_or(ball, |p| DVec3::new(p.x, ball.y, p.z));
+            let under_ball = ground.ground(down);
             let normal = under_ball.map_or(DVec3::Y, |h| h.normal);
             foot.normal = foot.normal.lerp(normal, follow).try_normalize().unwrap_or(DVec3::Y);
             let tilt = DQuat::IDENTITY.slerp(DQuat::from_rotation_arc(DVec3::Y, foot.normal), settings.align);
@@ -570,25 +582,25 @@ impl Grounder {
             // ground than the animation has it above the floor.
             let sole = [tilt * (heel - ball), DVec3::ZERO, tilt * (tip - ball)];
             // (The ball's ground is the normal's; each point is asked once.)
-            let hits = [ground.ground(ball + sole[0]), under_ball, ground.ground(ball + sole[2])];
-            // A low foot whose toe is over a step's riser lands back, its toe short of it.
-            let back = if settings.is_low(foot.clearance[1], len) {
-                riser_overhang(ground, &hits, ball, &sole, RISER * len)
+            let hits = [ground.ground(down + sole[0]), under_ball, ground.ground(down + sole[2])];
+            // A low foot whose toe is over a step's riser lands back, its toe short of it (a
+            // held pin landed clear of it).
+            let back = if held.is_none() && settings.is_low(foot.clearance[1], len) {
+                riser_overhang(ground, &hits, down, &sole, RISER * len)
             } else {
                 DVec3::ZERO
             };
             let lift = if back == DVec3::ZERO {
-                sole_lift(&hits, ball, &sole, &foot.clearance)
+                sole_lift(&hits, down, &sole, &foot.clearance)
             } else {
-                sole_lift(&sole_hits(ground, ball - back, &sole), ball - back, &sole, &foot.clearance)
+                sole_lift(&sole_hits(ground, down - back, &sole), down - back, &sole, &foot.clearance)
             };
             // What is left of the last lift's offset (a foot may plant again before it fades).
             let fading = foot.lag * (1.0 - smooth(foot.blend));
             let target = if planted {
-                let pin = match foot.pin {
-                    Some(p) if was_planted => to_local.transform_point3(p),
-                    _ => ball - back + DVec3::Y * lift + fading,
-                };
+                // (A landing keeps the fading offset across the ground; its height is the ground's.)
+                let across = if held.is_some() { DVec3::ZERO } else { DVec3::new(fading.x, 0.0, fading.z) };
+                let pin = down - back + DVec3::Y * lift + across;
                 foot.pin = Some(placement.transform_point3(pin));
                 foot.blend = 0.0;
                 foot.lift = pin.y - ball.y;
@@ -639,9 +651,6 @@ impl Grounder {
                 return Err(why);
             }
         };
-        for (foot, e) in self.feet.iter_mut().zip(self.solver.goal_errors().iter().step_by(2)) {
-            foot.slip = *e;
-        }
         // No rotation dof turns faster than `max_turn` beyond the animation.
         let carry = self.started && self.offsets.len() == self.body.dofs().len();
         self.offsets.resize(self.body.dofs().len(), 0.0);
@@ -657,9 +666,10 @@ impl Grounder {
         Ok(status)
     }
 
-    /// Solves the legs over the placed pose; a foot held short of its tilt by its limits may
-    /// dip a point below the ground: its ball is raised by as much and the legs solved again,
-    /// at most [`RAISES`] times.
+    /// Solves the legs over the placed pose (in closed form where every leg has one, and
+    /// `settings.ik.closed_form_limbs`; else as one body), and sets each foot's slip. A
+    /// foot held short of its tilt by its limits may dip a point below the ground: its ball
+    /// is raised by as much and the legs solved again, at most [`RAISES`] times.
     fn solve_legs(
         &mut self,
         skeleton: &Skeleton,
@@ -667,36 +677,86 @@ impl Grounder {
         ground: &impl GroundQuery,
         settings: &GroundSettings,
     ) -> Result<BodyStatus, IkError> {
+        if settings.ik.closed_form_limbs
+            && let Some(status) = self.solve_closed(skeleton, pose, ground, settings)
+        {
+            return Ok(status);
+        }
+        pose.copy_from_slice(&self.placed);
         let mut status = self.tracker.solve(&mut self.solver, skeleton, &self.body, pose, &[], &settings.ik, 1.0)?;
         for _ in 0..RAISES {
             forward_kinematics(skeleton, pose, &mut self.world);
-            let mut raised = false;
-            for i in 0..self.legs.len() {
-                let sole = self.legs[i].sole(&self.world);
-                let foot = &mut self.feet[i];
-                let mut dip = 0.0f64;
-                // A planted or landing sole keeps the animation's clearance; one high in its
-                // swing only stays out of the ground.
-                let low = settings.is_low(foot.clearance[1], self.lengths[i]);
-                for (p, c) in sole.iter().zip(foot.clearance) {
-                    if let Some(h) = ground.ground(*p) {
-                        let keep = if low { c.max(0.0) } else { 0.0 };
-                        dip = dip.max((keep - h.clearance(*p)) / h.normal.y.max(0.1));
-                    }
-                }
-                if let Task::Pin(ball) = self.body.goals()[2 * i].task
-                    && dip > settings.ik.tolerance
-                {
-                    foot.target = ball + DVec3::Y * dip;
-                    self.body.set_task(2 * i, Task::Pin(foot.target));
-                    raised = true;
-                }
-            }
-            if !raised {
+            if !self.raise_dipped(ground, settings) {
                 break;
             }
             status = self.solver.solve(skeleton, &self.body, pose, Some(&self.placed), &[], &settings.ik)?;
         }
+        for (foot, e) in self.feet.iter_mut().zip(self.solver.goal_errors().iter().step_by(2)) {
+            foot.slip = *e;
+        }
         Ok(status)
+    }
+
+    /// The legs in closed form, each to its pin and foot turn, then raised as
+    /// [`Grounder::solve_legs`] raises them; `None` where a leg has no closed form or cannot
+    /// reach (`pose` then holds a partial solve).
+    fn solve_closed(
+        &mut self,
+        skeleton: &Skeleton,
+        pose: &mut [f64],
+        ground: &impl GroundQuery,
+        settings: &GroundSettings,
+    ) -> Option<BodyStatus> {
+        let legs = self.closed.as_ref()?.len();
+        let ik = &settings.ik;
+        let mut worst = (0.0f64, 0.0f64);
+        for pass in 0..=RAISES {
+            // (Each leg's solve left its bones placed in `world`.)
+            if pass > 0 && !self.raise_dipped(ground, settings) {
+                break;
+            }
+            worst = (0.0, 0.0);
+            for i in 0..legs {
+                let leg = self.closed.as_ref()?[i];
+                let goals = self.body.goals();
+                let (Task::Pin(ball), Task::Orientation(turn)) = (goals[2 * i].task, goals[2 * i + 1].task) else {
+                    return None;
+                };
+                let miss = leg.solve(skeleton, pose, ball, turn, ik, &mut self.world)?;
+                self.feet[i].slip = miss.slip;
+                worst = (worst.0.max(miss.slip), worst.1.max(miss.turn));
+            }
+        }
+        let error = worst.0.max(worst.1);
+        let converged = error <= ik.tolerance;
+        let reason = if converged { StopReason::Converged } else { StopReason::Stalled };
+        Some(BodyStatus { status: IkStatus { converged, reason, error, ..IkStatus::default() }, slip: worst.0 })
+    }
+
+    /// Raises the pin of each foot whose sole, as the legs are placed in `world`, dips below
+    /// the ground (a planted or landing sole below the animation's clearance, one high in its
+    /// swing into the ground) by the dip; whether any was raised.
+    fn raise_dipped(&mut self, ground: &impl GroundQuery, settings: &GroundSettings) -> bool {
+        let mut raised = false;
+        for i in 0..self.legs.len() {
+            let sole = self.legs[i].sole(&self.world);
+            let foot = &mut self.feet[i];
+            let mut dip = 0.0f64;
+            let low = settings.is_low(foot.clearance[1], self.lengths[i]);
+            for (p, c) in sole.iter().zip(foot.clearance) {
+                if let Some(h) = ground.ground(*p) {
+                    let keep = if low { c.max(0.0) } else { 0.0 };
+                    dip = dip.max((keep - h.clearance(*p)) / h.normal.y.max(0.1));
+                }
+            }
+            if let Task::Pin(ball) = self.body.goals()[2 * i].task
+                && dip > settings.ik.tolerance
+            {
+                foot.target = ball + DVec3::Y * dip;
+                self.body.set_task(2 * i, Task::Pin(foot.target));
+                raised = true;
+            }
+        }
+        raised
     }
 }

@@ -200,3 +200,46 @@ fn a_paused_frame_keeps_the_feet_as_they_were() {
         }
     }
 }
+
+#[test]
+fn a_closed_form_leg_pins_the_ball_and_turns_the_foot() {
+    // Each leg sent from one frame of the walk to where another frame has its ball and its
+    // foot's turn (in the first frame's hips): both goals met, without iterating.
+    let (skeleton, motion) = walk();
+    let mut rest = Vec::new();
+    forward_kinematics(&skeleton, &vec![0.0; skeleton.dof_count()], &mut rest);
+    let (mut world, mut scratch) = (Vec::new(), Vec::new());
+    let mut worst = (0.0f64, 0.0f64);
+    let mut solves = 0;
+    for side in [crate::kinematics::Side::Left, crate::kinematics::Side::Right] {
+        let leg = Leg::find(&skeleton, side).unwrap();
+        let closed =
+            super::closed::ClosedLeg::new(&skeleton, &leg, &rest).expect("the mannequin's leg has a closed form");
+        let dofs: Vec<usize> = [leg.thigh, leg.shin, leg.foot]
+            .iter()
+            .flat_map(|&b| {
+                let bone = &skeleton.bones()[b];
+                bone.dof_offset..bone.dof_offset + bone.dofs.len()
+            })
+            .collect();
+        for f in (0..motion.frame_count() - 6).step_by(3) {
+            let start = motion.frame(f).to_vec();
+            let mut answer = start.clone();
+            for &d in &dofs {
+                answer[d] = motion.frame(f + 6)[d];
+            }
+            forward_kinematics(&skeleton, &answer, &mut world);
+            let (ball, turn) = (leg.sole(&world)[1], glam::DQuat::from_mat3(&world[leg.foot].rotation));
+            let mut pose = start.clone();
+            let miss =
+                closed.solve(&skeleton, &mut pose, ball, turn, &Default::default(), &mut scratch).expect("reachable");
+            forward_kinematics(&skeleton, &pose, &mut world);
+            let at = leg.sole(&world)[1];
+            assert!((at - ball).length() <= miss.slip + 1e-12, "the miss is the FK's");
+            worst = (worst.0.max(miss.slip), worst.1.max(miss.turn));
+            solves += 1;
+        }
+    }
+    assert!(solves > 20);
+    assert!(worst.0 < 1e-9 && worst.1 < 1e-7, "{worst:?}");
+}

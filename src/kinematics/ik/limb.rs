@@ -7,7 +7,7 @@ use super::swivel::{Limb, swivel_angle};
 use crate::kinematics::forward::bone_world;
 use crate::kinematics::rotation::nearest_twin;
 use crate::kinematics::{BoneWorld, Skeleton, euler, euler_angles, forward_kinematics};
-use glam::{DMat3, DVec3};
+use glam::{DMat3, DQuat, DVec3};
 
 /// Samples each way round the line to the target when the pole's swivel breaks a limit.
 const SWIVEL_SAMPLES: i32 = 12;
@@ -22,10 +22,47 @@ const MAX_DEPTH: usize = 32;
 /// whose one dof is a hinge; the target is for the lower bone's end.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct TwoBone {
-    limb: Limb,
+    pub(crate) limb: Limb,
     /// The hinge's pose index, and its axis in the lower bone's axis frame.
     hinge: usize,
     hinge_axis: DVec3,
+}
+
+/// A limb bent for a target (its hinge set by the law of cosines) and turned onto it the
+/// least way: what its swivel is chosen from.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Bend {
+    /// The hinge's value before, and its change.
+    current: f64,
+    delta: f64,
+    /// The unit way from the upper joint to the target: the swivel's axis.
+    pub(crate) to: DVec3,
+    /// The upper bone's world turn at swivel 0 (the least turn onto the target).
+    onto: DMat3,
+    /// The hinge's change, as a world turn of the lower bone.
+    hinge_turn: DMat3,
+    /// The upper bone's angles before; `frameᵀ` and `frame·M` (see [`Bend::local`]).
+    now: [f64; 3],
+    back: DMat3,
+    ahead: DMat3,
+}
+
+impl Bend {
+    /// The upper bone's world turn at swivel `psi`.
+    fn swing(&self, psi: f64) -> DMat3 {
+        DMat3::from_axis_angle(self.to, psi) * self.onto
+    }
+
+    /// The upper bone's rotation `M` after the swing at `psi`: `frameᵀ·swing·frame·M` (as
+    /// `Limb::turned` builds it), its constant parts once.
+    fn local(&self, psi: f64) -> DMat3 {
+        self.back * self.swing(psi) * self.ahead
+    }
+
+    /// The lower bone's world rotation at swivel `psi`, from its rotation `before` the bend.
+    pub(crate) fn lower_rotation(&self, psi: f64, before: DMat3) -> DMat3 {
+        self.swing(psi) * self.hinge_turn * before
+    }
 }
 
 impl TwoBone {
@@ -35,6 +72,11 @@ impl TwoBone {
         if chain.bones.len() != 2 || chain.end != limb.lower || !chain.bones.contains(&limb.upper) {
             return None;
         }
+        Self::new(skeleton, limb)
+    }
+
+    /// `limb` in closed form, if its lower bone's one dof is a rotation (the hinge).
+    pub(crate) fn new(skeleton: &Skeleton, limb: Limb) -> Option<Self> {
         let lower = &skeleton.bones()[limb.lower];
         let [dof] = lower.dofs[..] else { return None };
         let axis = dof.rotation_axis()?;
@@ -43,11 +85,8 @@ impl TwoBone {
 
     /// Places the limb's two bones in `world`, and first their ancestors when `ancestors`
     /// (root first; the other bones are left as they were).
-    fn place(&self, skeleton: &Skeleton, pose: &[f64], world: &mut Vec<BoneWorld>, ancestors: bool) {
+    pub(crate) fn place(&self, skeleton: &Skeleton, pose: &[f64], world: &mut Vec<BoneWorld>, ancestors: bool) {
         let bones = skeleton.bones();
-        let place = |world: &mut Vec<BoneWorld>, b: usize| {
-            world[b] = bone_world(skeleton, pose, b, world, &mut |_, v| v.sin_cos(), &mut |_, _, _| {});
-        };
         if ancestors {
             world.resize(bones.len(), BoneWorld::default());
             let (mut path, mut depth, mut at) = ([0usize; MAX_DEPTH], 0, bones[self.limb.upper].parent);
@@ -61,31 +100,27 @@ impl TwoBone {
                 at = bones[b].parent;
             }
             for &b in path[..depth].iter().rev() {
-                place(world, b);
+                place_bone(skeleton, pose, world, b);
             }
         }
-        place(world, self.limb.upper);
-        place(world, self.limb.lower);
+        place_bone(skeleton, pose, world, self.limb.upper);
+        place_bone(skeleton, pose, world, self.limb.lower);
     }
 
-    /// Solves for the lower bone's end at `target` from `pose`, the middle joint towards
-    /// the limb's pole where `alpha` is given (the arm's angle out from down; any for a leg),
-    /// else swung no more than the reach needs; inside the limits when `limits`. Writes the
-    /// four dofs and returns the end's distance from the target, or leaves `pose` alone and
-    /// returns `None` where no pose inside the limits reaches it in closed form. `world` is
-    /// scratch for the FK.
-    pub(crate) fn solve(
+    /// Bends the limb of `pose`, placed in `world` (at least its bones and the upper bone's
+    /// parent), for its end at `target`: the hinge's change that gives the reach (the
+    /// smaller, inside its limits when `limits`), and the least turn of the upper bone onto
+    /// the target. `None` where the target is out of the hinge's reach.
+    pub(crate) fn bend(
         &self,
         skeleton: &Skeleton,
         target: DVec3,
-        pose: &mut [f64],
-        alpha: Option<f64>,
+        pose: &[f64],
         limits: bool,
-        world: &mut Vec<BoneWorld>,
-    ) -> Option<f64> {
+        world: &[BoneWorld],
+    ) -> Option<Bend> {
         let bones = skeleton.bones();
         let (upper, lower) = (self.limb.upper, self.limb.lower);
-        self.place(skeleton, pose, world, true);
         let (hip, knee, ankle) = (world[upper].start, world[lower].start, world[lower].end);
         // The hinge: |u + R(a, Δ)·v| = |target − hip|, with u and v the two bones' vectors.
         let a = (world[upper].rotation * bones[lower].axis * self.hinge_axis).try_normalize()?;
@@ -108,48 +143,91 @@ impl TwoBone {
             .filter(|d| !limits || hinge_limits.clamp(current + d) == current + d)
             .min_by(|x, y| x.abs().total_cmp(&y.abs()))?;
         // The upper joint: the end's new way from the hip turned onto the target's.
-        let bent = u + DMat3::from_axis_angle(a, delta) * v;
+        let hinge_turn = DMat3::from_axis_angle(a, delta);
+        let bent = u + hinge_turn * v;
         let to = (target - hip).try_normalize()?;
-        let onto = DMat3::from_quat(glam::DQuat::from_rotation_arc(bent.try_normalize()?, to));
-        let swing = |psi: f64| DMat3::from_axis_angle(to, psi) * onto;
-        // The swivel that points the middle joint at the pole (0: as little as the reach needs).
-        let psi = alpha.and_then(|alpha| swivel_angle(to, onto * u, self.limb.pole(world, alpha))).unwrap_or(0.0);
-        // The upper bone's rotation after a swing: `frameᵀ·swing·frame·M` (as `Limb::turned`
-        // builds it), its constant parts once.
+        let onto = DMat3::from_quat(DQuat::from_rotation_arc(bent.try_normalize()?, to));
         let frame = world[self.limb.parent].rotation * self.limb.axis;
         let now = self.limb.dofs.map(|i| pose[i]);
         let (back, ahead) = (frame.transpose(), frame * euler(self.limb.order, now));
-        let local = |psi: f64| back * swing(psi) * ahead;
-        let angles = |psi: f64| nearest_twin(euler_angles(self.limb.order, local(psi)), now);
-        let inside = |psi: f64| !limits || self.limb.upper_inside_rotation(skeleton, &local(psi), &angles(psi));
-        let psi = if inside(psi) {
-            psi
-        } else {
-            // The nearest swivel inside the limits, sampled each way and bisected towards the pole's.
-            let step = std::f64::consts::PI / f64::from(SWIVEL_SAMPLES);
-            let found = (1..=SWIVEL_SAMPLES)
-                .flat_map(|k| [psi + f64::from(k) * step, psi - f64::from(k) * step])
-                .find(|&p| inside(p))?;
-            let (mut out, mut ok) = (psi, found);
-            for _ in 0..SWIVEL_BISECTIONS {
-                let mid = 0.5 * (out + ok);
-                if inside(mid) { ok = mid } else { out = mid }
-            }
-            ok
+        Some(Bend { current, delta, to, onto, hinge_turn, now, back, ahead })
+    }
+
+    /// The upper bone's angles at swivel `psi`, nearest its angles before the bend.
+    fn angles(&self, bend: &Bend, psi: f64) -> [f64; 3] {
+        nearest_twin(euler_angles(self.limb.order, bend.local(psi)), bend.now)
+    }
+
+    /// The swivel nearest `psi` whose upper-bone angles are inside the limits (`psi` itself
+    /// where it is, or without `limits`): sampled each way, then bisected towards `psi`.
+    /// `None` where no sample is inside.
+    pub(crate) fn settle(&self, skeleton: &Skeleton, bend: &Bend, psi: f64, limits: bool) -> Option<f64> {
+        let inside = |psi: f64| {
+            let m = bend.local(psi);
+            !limits || self.limb.upper_inside_rotation(skeleton, &m, &self.angles(bend, psi))
         };
-        let write = |pose: &mut [f64], upper: [f64; 3], hinge: f64| {
-            for (&i, value) in self.limb.dofs.iter().zip(upper) {
-                pose[i] = value;
-            }
-            pose[self.hinge] = hinge;
-        };
-        write(pose, angles(psi), current + delta);
+        if inside(psi) {
+            return Some(psi);
+        }
+        let step = std::f64::consts::PI / f64::from(SWIVEL_SAMPLES);
+        let found = (1..=SWIVEL_SAMPLES)
+            .flat_map(|k| [psi + f64::from(k) * step, psi - f64::from(k) * step])
+            .find(|&p| inside(p))?;
+        let (mut out, mut ok) = (psi, found);
+        for _ in 0..SWIVEL_BISECTIONS {
+            let mid = 0.5 * (out + ok);
+            if inside(mid) { ok = mid } else { out = mid }
+        }
+        Some(ok)
+    }
+
+    /// Writes the bend at swivel `psi` into the limb's four dofs.
+    pub(crate) fn apply(&self, pose: &mut [f64], bend: &Bend, psi: f64) {
+        self.write(pose, self.angles(bend, psi), bend.current + bend.delta);
+    }
+
+    fn write(&self, pose: &mut [f64], upper: [f64; 3], hinge: f64) {
+        for (&i, value) in self.limb.dofs.iter().zip(upper) {
+            pose[i] = value;
+        }
+        pose[self.hinge] = hinge;
+    }
+
+    /// Solves for the lower bone's end at `target` from `pose`, the middle joint towards
+    /// the limb's pole where `alpha` is given (the arm's angle out from down; any for a leg),
+    /// else swung no more than the reach needs; inside the limits when `limits`. Writes the
+    /// four dofs and returns the end's distance from the target, or leaves `pose` alone and
+    /// returns `None` where no pose inside the limits reaches it in closed form. `world` is
+    /// scratch for the FK.
+    pub(crate) fn solve(
+        &self,
+        skeleton: &Skeleton,
+        target: DVec3,
+        pose: &mut [f64],
+        alpha: Option<f64>,
+        limits: bool,
+        world: &mut Vec<BoneWorld>,
+    ) -> Option<f64> {
+        self.place(skeleton, pose, world, true);
+        let bend = self.bend(skeleton, target, pose, limits, world)?;
+        // The swivel that points the middle joint at the pole (0: as little as the reach needs).
+        let u = world[self.limb.lower].start - world[self.limb.upper].start;
+        let pole = |alpha| swivel_angle(bend.to, bend.onto * u, self.limb.pole(world, alpha));
+        let psi = alpha.and_then(pole).unwrap_or(0.0);
+        let psi = self.settle(skeleton, &bend, psi, limits)?;
+        let before = self.limb.dofs.map(|i| pose[i]);
+        self.apply(pose, &bend, psi);
         self.place(skeleton, pose, world, false);
-        let error = (world[lower].end - target).length();
+        let error = (world[self.limb.lower].end - target).length();
         if !error.is_finite() {
-            write(pose, now, current);
+            self.write(pose, before, bend.current);
             return None;
         }
         Some(error)
     }
+}
+
+/// Places bone `b` of `pose` in `world`, from its parent's place there.
+pub(crate) fn place_bone(skeleton: &Skeleton, pose: &[f64], world: &mut [BoneWorld], b: usize) {
+    world[b] = bone_world(skeleton, pose, b, world, &mut |_, v| v.sin_cos(), &mut |_, _, _| {});
 }

@@ -5,7 +5,7 @@
 
 mod body;
 mod chain;
-mod limb;
+pub(crate) mod limb;
 mod obstacle;
 mod settings;
 mod solver;

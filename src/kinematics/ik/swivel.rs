@@ -74,7 +74,22 @@ impl Limb {
         let shin = *bones.iter().find(|&&b| is_shin(b))?;
         let is_foot = |b: &&usize| matches!(HumanJoint::from_name(&bone(**b).name), Some(HumanJoint::Foot(_)));
         let foot = *bone(shin).children.iter().find(is_foot)?;
-        let pelvis = bone(bone(shin).parent?).parent?;
+        let thigh = bone(shin).parent?;
+        let upper = |j| matches!(j, HumanJoint::Thigh(_));
+        if !bones.contains(&thigh) || !HumanJoint::from_name(&bone(thigh).name).is_some_and(upper) {
+            return None;
+        }
+        Self::leg(skeleton, thigh, shin, foot)
+    }
+
+    /// The leg of a `thigh`, its `shin` and the `foot` below it, whatever their names; `None`
+    /// unless the shin's parent is the thigh, with three rotation dofs about different axes.
+    pub fn leg(skeleton: &Skeleton, thigh: usize, shin: usize, foot: usize) -> Option<Self> {
+        let bone = |b: usize| &skeleton.bones()[b];
+        if bone(shin).parent != Some(thigh) || bone(foot).parent != Some(shin) {
+            return None;
+        }
+        let pelvis = bone(thigh).parent?;
         let mut rest = Vec::new();
         forward_kinematics(skeleton, &vec![0.0; skeleton.dof_count()], &mut rest);
         // The foot's way, or its toes' where the foot has no length (a glTF rig's).
@@ -85,9 +100,7 @@ impl Limb {
         };
         let way = tip - rest[foot].start;
         let forward = rest[pelvis].rotation.transpose() * DVec3::new(way.x, 0.0, way.z).try_normalize()?;
-        let lower = |j| matches!(j, HumanJoint::Shin(_));
-        let upper = |j| matches!(j, HumanJoint::Thigh(_));
-        Self::of(skeleton, bones, lower, upper, LimbKind::Leg { forward })
+        Self::of_bones(skeleton, thigh, shin, LimbKind::Leg { forward })
     }
 
     fn of(
@@ -104,7 +117,12 @@ impl Limb {
         if !bones.contains(&upper) || !joint(upper).is_some_and(&is_upper) {
             return None;
         }
-        let b = bone(upper);
+        Self::of_bones(skeleton, upper, lower, kind)
+    }
+
+    /// The limb of `upper` (three rotation dofs about different axes) and its child `lower`.
+    fn of_bones(skeleton: &Skeleton, upper: usize, lower: usize, kind: LimbKind) -> Option<Self> {
+        let b = &skeleton.bones()[upper];
         let rotations: Vec<(usize, usize)> =
             b.dofs.iter().enumerate().filter_map(|(k, c)| c.rotation_axis().map(|a| (b.dof_offset + k, a))).collect();
         let [(i0, a0), (i1, a1), (i2, a2)] = rotations[..] else { return None };
