@@ -41,10 +41,13 @@ pub(crate) struct Bend {
     onto: DMat3,
     /// The hinge's change, as a world turn of the lower bone.
     hinge_turn: DMat3,
-    /// The upper bone's angles before; `frameᵀ` and `frame·M` (see [`Bend::local`]).
+    /// The upper bone's angles before.
     now: [f64; 3],
-    back: DMat3,
-    ahead: DMat3,
+    /// The upper bone's rotation `M` at swivel ψ is `fixed + cos ψ·along + sin ψ·across`
+    /// (see [`Bend::local`]).
+    fixed: DMat3,
+    along: DMat3,
+    across: DMat3,
 }
 
 impl Bend {
@@ -54,9 +57,11 @@ impl Bend {
     }
 
     /// The upper bone's rotation `M` after the swing at `psi`: `frameᵀ·swing·frame·M` (as
-    /// `Limb::turned` builds it), its constant parts once.
+    /// `Limb::turned` builds it), which is `R(n, ψ)·M₀` with `n = frameᵀ·to` and `M₀` the
+    /// rotation at ψ = 0; by Rodrigues, `n·nᵀ·M₀ + cos ψ·(M₀ − n·nᵀ·M₀) + sin ψ·[n]ₓ·M₀`.
     fn local(&self, psi: f64) -> DMat3 {
-        self.back * self.swing(psi) * self.ahead
+        let (sin, cos) = psi.sin_cos();
+        self.fixed + self.along * cos + self.across * sin
     }
 
     /// The lower bone's world rotation at swivel `psi`, from its rotation `before` the bend.
@@ -149,13 +154,17 @@ impl TwoBone {
         let onto = DMat3::from_quat(DQuat::from_rotation_arc(bent.try_normalize()?, to));
         let frame = world[self.limb.parent].rotation * self.limb.axis;
         let now = self.limb.dofs.map(|i| pose[i]);
-        let (back, ahead) = (frame.transpose(), frame * euler(self.limb.order, now));
-        Some(Bend { current, delta, to, onto, hinge_turn, now, back, ahead })
+        let back = frame.transpose();
+        let m0 = back * onto * frame * euler(self.limb.order, now);
+        let n = back * to;
+        let fixed = DMat3::from_cols(n * n.dot(m0.x_axis), n * n.dot(m0.y_axis), n * n.dot(m0.z_axis));
+        let across = DMat3::from_cols(n.cross(m0.x_axis), n.cross(m0.y_axis), n.cross(m0.z_axis));
+        Some(Bend { current, delta, to, onto, hinge_turn, now, fixed, along: m0 - fixed, across })
     }
 
-    /// The upper bone's angles at swivel `psi`, nearest its angles before the bend.
-    fn angles(&self, bend: &Bend, psi: f64) -> [f64; 3] {
-        nearest_twin(euler_angles(self.limb.order, bend.local(psi)), bend.now)
+    /// The upper bone's angles for its rotation `m` after a bend, nearest its angles before.
+    fn angles(&self, bend: &Bend, m: DMat3) -> [f64; 3] {
+        nearest_twin(euler_angles(self.limb.order, m), bend.now)
     }
 
     /// The swivel nearest `psi` whose upper-bone angles are inside the limits (`psi` itself
@@ -164,7 +173,7 @@ impl TwoBone {
     pub(crate) fn settle(&self, skeleton: &Skeleton, bend: &Bend, psi: f64, limits: bool) -> Option<f64> {
         let inside = |psi: f64| {
             let m = bend.local(psi);
-            !limits || self.limb.upper_inside_rotation(skeleton, &m, &self.angles(bend, psi))
+            !limits || self.limb.upper_inside_rotation(skeleton, &m, &self.angles(bend, m))
         };
         if inside(psi) {
             return Some(psi);
@@ -183,7 +192,7 @@ impl TwoBone {
 
     /// Writes the bend at swivel `psi` into the limb's four dofs.
     pub(crate) fn apply(&self, pose: &mut [f64], bend: &Bend, psi: f64) {
-        self.write(pose, self.angles(bend, psi), bend.current + bend.delta);
+        self.write(pose, self.angles(bend, bend.local(psi)), bend.current + bend.delta);
     }
 
     fn write(&self, pose: &mut [f64], upper: [f64; 3], hinge: f64) {
