@@ -1,11 +1,17 @@
-//! Side-by-side IK run: `bevy_acclaim_ik` against the `k` crate, in one process, on the
-//! same targets and the same chain.
+//! Side-by-side IK run: `bevy_acclaim_ik` against the `k` crate and `rebirth-ik`, in one
+//! process, on the same targets and the same chains.
 //!
 //! ```text
 //! cargo run --release --locked --manifest-path benches/peers/Cargo.toml -- \
 //!   --targets ../shared/reference/ik/targets.csv \
-//!   [--asf ../shared/acclaim/framework/skeleton.asf --amc ../shared/acclaim/framework/IK.amc --scale 0.2]
+//!   [--asf ../shared/acclaim/framework/skeleton.asf --amc ../shared/acclaim/framework/IK.amc --scale 0.2] \
+//!   [--no-k]
 //! ```
+//!
+//! Against rebirth-ik (see [`rebirth`]): its FABRIK on the seed chain, then its `two_bone`
+//! and FABRIK on the right arm (`rhumerus` → `rradius`) and leg (`rfemur` → `rtibia`) of the
+//! framework skeleton and of the mannequin (`assets/mannequin`), 300 targets each at the
+//! wrist or ankle of random poses inside the limits; one line each, with the ratios.
 //!
 //! The chain is `lowerback` → `rfingers` at frame 0 of the motion. For `k` it is rebuilt as
 //! serial revolute joints, one per rotation dof, base to tip, with zero at the frame-0 pose
@@ -23,6 +29,8 @@ use k::nalgebra as na;
 use k::prelude::InverseKinematicsSolver;
 use std::process::ExitCode;
 use std::time::Instant;
+
+mod rebirth;
 
 /// One revolute joint of the serial form, at the start pose.
 struct Revolute {
@@ -137,8 +145,74 @@ fn run_k(
     (solved, times)
 }
 
+/// A skeleton and frame 0 of its motion, at `scale`.
+fn load(asf: &str, amc: &str, scale: f64) -> Result<(Skeleton, Vec<f64>), String> {
+    let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
+    let asf_file = parse_asf(&read(asf)?).map_err(|e| format!("{asf}: {e}"))?;
+    let amc_file = parse_amc(&read(amc)?, &asf_file).map_err(|e| format!("{amc}: {e}"))?;
+    let options = LoadOptions { scale, ..LoadOptions::default() };
+    let skeleton = skeleton_from_asf(&asf_file, &options).map_err(|e| format!("{asf}: {e}"))?;
+    let motion = motion_from_amc(&amc_file, &skeleton, &options);
+    let start = motion.frame(0).to_vec();
+    Ok((skeleton, start))
+}
+
+/// rebirth-ik beside ours: FABRIK on the seed chain's reachable targets, then `two_bone` and
+/// FABRIK on four limbs.
+fn rebirth_lines(
+    skeleton: &Skeleton,
+    chain: &Chain,
+    start: &[f64],
+    reachable: &[DVec3],
+    framework: (&str, &str, f64),
+) -> Result<(), String> {
+    let mut world = Vec::new();
+    forward_kinematics(skeleton, start, &mut world);
+    let n = reachable.len();
+    let ours = rebirth::ours(skeleton, chain, start, reachable);
+    let fabrik = rebirth::fabrik(&rebirth::chain_points(&world, chain), reachable);
+    println!(
+        "rebirth seed chain: ours_us={:.2} fabrik_us={:.2} ratio={:.1} ours_success={}/{n} fabrik_success={}/{n}",
+        ours.us,
+        fabrik.us,
+        ours.us / fabrik.us,
+        ours.solved,
+        fabrik.solved
+    );
+    let (asf, amc, scale) = framework;
+    let skeletons = [
+        ("framework", load(asf, amc, scale)?),
+        ("mannequin", load("assets/mannequin/mannequin.asf", "assets/mannequin/idle.amc", 1.0)?),
+    ];
+    for (name, (skeleton, start)) in &skeletons {
+        for (limb, upper, lower) in [("arm", "rhumerus", "rradius"), ("leg", "rfemur", "rtibia")] {
+            let chain = Chain::from_names(skeleton, upper, lower).map_err(|e| e.to_string())?;
+            let targets = rebirth::limb_targets(skeleton, &chain, start, 300, 1);
+            forward_kinematics(skeleton, start, &mut world);
+            let points = rebirth::chain_points(&world, &chain);
+            let ours = rebirth::ours(skeleton, &chain, start, &targets);
+            let closed = rebirth::closed_form(&[points[0], points[1], points[2]], &targets);
+            let fabrik = rebirth::fabrik(&points, &targets);
+            let m = targets.len();
+            println!(
+                "rebirth {name} {limb}: ours_us={:.3} two_bone_us={:.3} fabrik_us={:.3} ours/two_bone={:.1} ours/fabrik={:.2} ours_success={}/{m} two_bone_success={}/{m} fabrik_success={}/{m}",
+                ours.us,
+                closed.us,
+                fabrik.us,
+                ours.us / closed.us,
+                ours.us / fabrik.us,
+                ours.solved,
+                closed.solved,
+                fabrik.solved
+            );
+        }
+    }
+    Ok(())
+}
+
 fn run() -> Result<String, String> {
     let mut args = std::env::args().skip(1);
+    let mut with_k = true;
     let (mut targets, mut asf, mut amc, mut scale) = (
         None,
         "../shared/acclaim/framework/skeleton.asf".to_string(),
@@ -152,17 +226,12 @@ fn run() -> Result<String, String> {
             "--asf" => asf = value()?,
             "--amc" => amc = value()?,
             "--scale" => scale = value()?.parse().map_err(|_| "bad --scale")?,
+            "--no-k" => with_k = false,
             other => return Err(format!("unknown argument `{other}`")),
         }
     }
     let targets = read_targets(&targets.ok_or("--targets CSV is required")?)?;
-    let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
-    let asf_file = parse_asf(&read(&asf)?).map_err(|e| format!("{asf}: {e}"))?;
-    let amc_file = parse_amc(&read(&amc)?, &asf_file).map_err(|e| format!("{amc}: {e}"))?;
-    let options = LoadOptions { scale, ..LoadOptions::default() };
-    let skeleton = skeleton_from_asf(&asf_file, &options).map_err(|e| format!("{asf}: {e}"))?;
-    let motion = motion_from_amc(&amc_file, &skeleton, &options);
-    let start = motion.frame(0).to_vec();
+    let (skeleton, start) = load(&asf, &amc, scale)?;
     let chain = Chain::from_names(&skeleton, "lowerback", "rfingers").map_err(|e| e.to_string())?;
     // Our solver clamps the start pose into the limits; both start from that pose.
     let mut clamped = start.clone();
@@ -194,6 +263,10 @@ fn run() -> Result<String, String> {
         reachable.len(),
         joints.len()
     );
+    rebirth_lines(&skeleton, &chain, &start, &reachable, (&asf, &amc, scale))?;
+    if !with_k {
+        return Ok("peers: k skipped (--no-k)".into());
+    }
 
     // Ours, with its defaults.
     let (mut solver, settings) = (IkSolver::new(), IkSettings::default());
