@@ -31,7 +31,19 @@ impl Default for BoneWorld {
 pub fn forward_kinematics(skeleton: &Skeleton, pose: &[f64], out: &mut Vec<BoneWorld>) {
     out.resize(skeleton.bones().len(), BoneWorld::default());
     for &i in skeleton.order() {
-        out[i] = bone_world(skeleton, pose, i, out, &mut |_, v| v.sin_cos(), &mut |_, _, _| {});
+        out[i] = bone_world_planned(skeleton, pose, i, out);
+    }
+}
+
+/// [`bone_world`] by the skeleton's [`FkPlan`] (its constants read once; bit for bit the same).
+#[inline(always)]
+pub(crate) fn bone_world_planned(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[BoneWorld]) -> BoneWorld {
+    match skeleton.fk_plan().step(i) {
+        FkStep::Turns(turns) => {
+            let plan = skeleton.fk_plan();
+            turns.place(plan.turns(turns), pose, out, &mut |_, v| v.sin_cos(), &mut |_, _, _| {})
+        }
+        FkStep::General => bone_world(skeleton, pose, i, out, &mut |_, v| v.sin_cos(), &mut |_, _, _| {}),
     }
 }
 

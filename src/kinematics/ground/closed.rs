@@ -107,9 +107,9 @@ impl ClosedLeg {
             } else {
                 0.0
             };
-            let psi = self.two.settle(skeleton, &bend, psi, limits)?;
-            let s = bend.lower_rotation(psi, world[shin].rotation);
-            self.two.apply(pose, &bend, psi);
+            let swivel = self.two.settle(skeleton, &bend, psi, limits)?;
+            let s = bend.lower_rotation(swivel.psi, world[shin].rotation);
+            self.two.apply(pose, &bend, &swivel);
             // The foot's two angles: M = (S·C)ᵀ·turn·postᵀ, its third angle dropped.
             let m = (s * axis).transpose() * wanted;
             let [first, _, second] = nearest_twin(euler_angles(order, m), [now[0], 0.0, now[1]]);

@@ -4,7 +4,7 @@
 
 use super::Chain;
 use super::swivel::{Limb, swivel_angle};
-use crate::kinematics::forward::bone_world;
+use crate::kinematics::forward::bone_world_planned;
 use crate::kinematics::rotation::nearest_twin;
 use crate::kinematics::{BoneWorld, Skeleton, euler, euler_angles, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
@@ -48,6 +48,14 @@ pub(crate) struct Bend {
     fixed: DMat3,
     along: DMat3,
     across: DMat3,
+}
+
+/// A swivel chosen for a bend, and the upper bone's angles there.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Swivel {
+    /// The turn about the line to the target, radians.
+    pub(crate) psi: f64,
+    angles: [f64; 3],
 }
 
 impl Bend {
@@ -170,29 +178,34 @@ impl TwoBone {
     /// The swivel nearest `psi` whose upper-bone angles are inside the limits (`psi` itself
     /// where it is, or without `limits`): sampled each way, then bisected towards `psi`.
     /// `None` where no sample is inside.
-    pub(crate) fn settle(&self, skeleton: &Skeleton, bend: &Bend, psi: f64, limits: bool) -> Option<f64> {
+    pub(crate) fn settle(&self, skeleton: &Skeleton, bend: &Bend, psi: f64, limits: bool) -> Option<Swivel> {
+        // The upper bone's angles at a swivel, where they are inside the limits.
         let inside = |psi: f64| {
             let m = bend.local(psi);
-            !limits || self.limb.upper_inside_rotation(skeleton, &m, &self.angles(bend, m))
+            let angles = self.angles(bend, m);
+            (!limits || self.limb.upper_inside_rotation(skeleton, &m, &angles)).then_some(Swivel { psi, angles })
         };
-        if inside(psi) {
-            return Some(psi);
+        if let Some(at) = inside(psi) {
+            return Some(at);
         }
         let step = std::f64::consts::PI / f64::from(SWIVEL_SAMPLES);
-        let found = (1..=SWIVEL_SAMPLES)
+        let mut ok = (1..=SWIVEL_SAMPLES)
             .flat_map(|k| [psi + f64::from(k) * step, psi - f64::from(k) * step])
-            .find(|&p| inside(p))?;
-        let (mut out, mut ok) = (psi, found);
+            .find_map(inside)?;
+        let mut out = psi;
         for _ in 0..SWIVEL_BISECTIONS {
-            let mid = 0.5 * (out + ok);
-            if inside(mid) { ok = mid } else { out = mid }
+            let mid = 0.5 * (out + ok.psi);
+            match inside(mid) {
+                Some(at) => ok = at,
+                None => out = mid,
+            }
         }
         Some(ok)
     }
 
-    /// Writes the bend at swivel `psi` into the limb's four dofs.
-    pub(crate) fn apply(&self, pose: &mut [f64], bend: &Bend, psi: f64) {
-        self.write(pose, self.angles(bend, bend.local(psi)), bend.current + bend.delta);
+    /// Writes the bend at `swivel` into the limb's four dofs.
+    pub(crate) fn apply(&self, pose: &mut [f64], bend: &Bend, swivel: &Swivel) {
+        self.write(pose, swivel.angles, bend.current + bend.delta);
     }
 
     fn write(&self, pose: &mut [f64], upper: [f64; 3], hinge: f64) {
@@ -223,9 +236,9 @@ impl TwoBone {
         let u = world[self.limb.lower].start - world[self.limb.upper].start;
         let pole = |alpha| swivel_angle(bend.to, bend.onto * u, self.limb.pole(world, alpha));
         let psi = alpha.and_then(pole).unwrap_or(0.0);
-        let psi = self.settle(skeleton, &bend, psi, limits)?;
+        let swivel = self.settle(skeleton, &bend, psi, limits)?;
         let before = self.limb.dofs.map(|i| pose[i]);
-        self.apply(pose, &bend, psi);
+        self.apply(pose, &bend, &swivel);
         self.place(skeleton, pose, world, false);
         let error = (world[self.limb.lower].end - target).length();
         if !error.is_finite() {
@@ -238,5 +251,5 @@ impl TwoBone {
 
 /// Places bone `b` of `pose` in `world`, from its parent's place there.
 pub(crate) fn place_bone(skeleton: &Skeleton, pose: &[f64], world: &mut [BoneWorld], b: usize) {
-    world[b] = bone_world(skeleton, pose, b, world, &mut |_, v| v.sin_cos(), &mut |_, _, _| {});
+    world[b] = bone_world_planned(skeleton, pose, b, world);
 }
