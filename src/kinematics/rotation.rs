@@ -99,6 +99,32 @@ pub fn euler(order: AxisOrder, angles: [f64; 3]) -> DMat3 {
     axis_rotation(c, angles[2]) * axis_rotation(b, angles[1]) * axis_rotation(a, angles[0])
 }
 
+/// A rotation `m` turned about a fixed unit `axis` by any angle, `R(axis, θ)·m`, from three
+/// matrices made once (Rodrigues): `n·nᵀ·m + cos θ·(m − n·nᵀ·m) + sin θ·[n]ₓ·m`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TurnAbout {
+    fixed: DMat3,
+    along: DMat3,
+    across: DMat3,
+}
+
+impl TurnAbout {
+    /// `m` turned about the unit `axis`.
+    pub(crate) fn new(axis: DVec3, m: DMat3) -> Self {
+        let n = axis;
+        let fixed = DMat3::from_cols(n * n.dot(m.x_axis), n * n.dot(m.y_axis), n * n.dot(m.z_axis));
+        let across = DMat3::from_cols(n.cross(m.x_axis), n.cross(m.y_axis), n.cross(m.z_axis));
+        Self { fixed, along: m - fixed, across }
+    }
+
+    /// `R(axis, angle)·m`.
+    #[inline]
+    pub(crate) fn at(&self, angle: f64) -> DMat3 {
+        let (sin, cos) = angle.sin_cos();
+        self.fixed + self.along * cos + self.across * sin
+    }
+}
+
 /// Of the two Euler triples of one rotation, `t` and `(a + π, π − b, c + π)`, the one
 /// nearest `near`, each angle turned by whole turns towards its own in `near`.
 pub(crate) fn nearest_twin(t: [f64; 3], near: [f64; 3]) -> [f64; 3] {

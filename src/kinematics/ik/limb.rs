@@ -5,7 +5,7 @@
 use super::Chain;
 use super::swivel::{Limb, swivel_angle};
 use crate::kinematics::forward::bone_world_planned;
-use crate::kinematics::rotation::nearest_twin;
+use crate::kinematics::rotation::{TurnAbout, nearest_twin};
 use crate::kinematics::{BoneWorld, Skeleton, euler, euler_angles, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
 
@@ -43,11 +43,8 @@ pub(crate) struct Bend {
     hinge_turn: DMat3,
     /// The upper bone's angles before.
     now: [f64; 3],
-    /// The upper bone's rotation `M` at swivel ψ is `fixed + cos ψ·along + sin ψ·across`
-    /// (see [`Bend::local`]).
-    fixed: DMat3,
-    along: DMat3,
-    across: DMat3,
+    /// The upper bone's rotation `M` at swivel ψ (see [`Bend::local`]).
+    upper: TurnAbout,
 }
 
 /// A swivel chosen for a bend, and the upper bone's angles there.
@@ -64,12 +61,10 @@ impl Bend {
         DMat3::from_axis_angle(self.to, psi) * self.onto
     }
 
-    /// The upper bone's rotation `M` after the swing at `psi`: `frameᵀ·swing·frame·M` (as
-    /// `Limb::turned` builds it), which is `R(n, ψ)·M₀` with `n = frameᵀ·to` and `M₀` the
-    /// rotation at ψ = 0; by Rodrigues, `n·nᵀ·M₀ + cos ψ·(M₀ − n·nᵀ·M₀) + sin ψ·[n]ₓ·M₀`.
+    /// The upper bone's rotation `M` after the swing at `psi`: `frameᵀ·swing·frame·M`, which
+    /// is `R(n, ψ)·M₀` with `n = frameᵀ·to` and `M₀` the rotation at ψ = 0.
     fn local(&self, psi: f64) -> DMat3 {
-        let (sin, cos) = psi.sin_cos();
-        self.fixed + self.along * cos + self.across * sin
+        self.upper.at(psi)
     }
 
     /// The lower bone's world rotation at swivel `psi`, from its rotation `before` the bend.
@@ -164,10 +159,8 @@ impl TwoBone {
         let now = self.limb.dofs.map(|i| pose[i]);
         let back = frame.transpose();
         let m0 = back * onto * frame * euler(self.limb.order, now);
-        let n = back * to;
-        let fixed = DMat3::from_cols(n * n.dot(m0.x_axis), n * n.dot(m0.y_axis), n * n.dot(m0.z_axis));
-        let across = DMat3::from_cols(n.cross(m0.x_axis), n.cross(m0.y_axis), n.cross(m0.z_axis));
-        Some(Bend { current, delta, to, onto, hinge_turn, now, fixed, along: m0 - fixed, across })
+        let upper = TurnAbout::new(back * to, m0);
+        Some(Bend { current, delta, to, onto, hinge_turn, now, upper })
     }
 
     /// The upper bone's angles for its rotation `m` after a bend, nearest its angles before.

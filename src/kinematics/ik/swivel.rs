@@ -14,6 +14,7 @@
 //! allow.
 
 use super::Chain;
+use crate::kinematics::rotation::TurnAbout;
 use crate::kinematics::{AxisOrder, BoneWorld, HumanJoint, Skeleton, euler, euler_angles, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
 
@@ -186,16 +187,6 @@ impl Limb {
         Some(0.5 * (lo + hi))
     }
 
-    /// The upper arm's angles after turning the arm by `turn` radians about the unit `axis`
-    /// through the shoulder, nearest the current ones: `M' = frameᵀ·R·frame·M` turns
-    /// `W = frame·M·post` by `R`.
-    fn turned(&self, world: &[BoneWorld], pose: &[f64], axis: DVec3, turn: f64) -> [f64; 3] {
-        let frame = world[self.parent].rotation * self.axis;
-        let current = self.dofs.map(|i| pose[i]);
-        let r = DMat3::from_axis_angle(axis, turn);
-        nearest(self.order, frame.transpose() * r * frame * euler(self.order, current), current)
-    }
-
     /// Whether the upper bone's angles `a` are inside its limits and cone.
     fn upper_inside(&self, skeleton: &Skeleton, a: &[f64; 3]) -> bool {
         self.upper_inside_rotation(skeleton, &euler(self.order, *a), a)
@@ -251,25 +242,38 @@ impl Limb {
         if turn.abs() < 1e-9 {
             return 0.0;
         }
-        let inside = |a: &[f64; 3]| self.upper_inside(skeleton, a);
         let current = self.dofs.map(|i| pose[i]);
+        // The upper bone's rotation after a turn by `θ` about the line: `M' = frameᵀ·R·frame·M`
+        // turns `W = frame·M·post` by `R`, and is `R(frameᵀ·axis, θ)·M`.
+        let frame = world[self.parent].rotation * self.axis;
+        let about = TurnAbout::new(frame.transpose() * axis, euler(self.order, current));
+        // The angles after a turn by `t` of the way, nearest the current ones, where inside.
+        let inside = |t: f64| {
+            let m = about.at(turn * t);
+            let a = nearest(self.order, m, current);
+            self.upper_inside_rotation(skeleton, &m, &a).then_some(a)
+        };
+        let mut angles = inside(1.0);
         let mut t = 1.0;
-        if !inside(&self.turned(world, pose, axis, turn)) {
-            if !inside(&current) {
+        if angles.is_none() {
+            if !self.upper_inside(skeleton, &current) {
                 return 0.0;
             }
             let (mut lo, mut hi) = (0.0, 1.0);
+            angles = Some(current);
             for _ in 0..LIMIT_BISECTIONS {
                 let mid = 0.5 * (lo + hi);
-                if inside(&self.turned(world, pose, axis, turn * mid)) { lo = mid } else { hi = mid }
+                match inside(mid) {
+                    Some(a) => (lo, angles) = (mid, Some(a)),
+                    None => hi = mid,
+                }
             }
             t = lo;
         }
         if (turn * t).abs() < 1e-9 {
             return 0.0;
         }
-        let angles = self.turned(world, pose, axis, turn * t);
-        for (&i, v) in self.dofs.iter().zip(angles) {
+        for (&i, v) in self.dofs.iter().zip(angles.unwrap_or(current)) {
             pose[i] = v;
         }
         turn * t
