@@ -99,6 +99,18 @@ pub fn euler(order: AxisOrder, angles: [f64; 3]) -> DMat3 {
     axis_rotation(c, angles[2]) * axis_rotation(b, angles[1]) * axis_rotation(a, angles[0])
 }
 
+/// The angles `θ` in `[−π, π)` with `a·cos θ + b·sin θ = k`, or where `|k|` exceeds
+/// `r = hypot(a, b)` the one nearest it (`k` taken as `±r`); `None` for `r` zero or NaN.
+pub(crate) fn cos_sin_roots(a: f64, b: f64, k: f64) -> Option<[f64; 2]> {
+    let r = a.hypot(b);
+    if r.is_nan() || r <= 0.0 {
+        return None;
+    }
+    let (phi, spread) = (b.atan2(a), (k / r).clamp(-1.0, 1.0).acos());
+    let wrap = |d: f64| (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+    Some([wrap(phi + spread), wrap(phi - spread)])
+}
+
 /// A rotation `m` turned about a fixed unit `axis` by any angle, `R(axis, θ)·m`, from three
 /// matrices made once (Rodrigues): `n·nᵀ·m + cos θ·(m − n·nᵀ·m) + sin θ·[n]ₓ·m`.
 #[derive(Debug, Clone, Copy)]

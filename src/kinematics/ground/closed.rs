@@ -11,7 +11,7 @@
 use super::Leg;
 use crate::kinematics::ik::limb::{TwoBone, place_bone};
 use crate::kinematics::ik::{IkSettings, Limb};
-use crate::kinematics::rotation::nearest_twin;
+use crate::kinematics::rotation::{cos_sin_roots, nearest_twin};
 use crate::kinematics::{AxisOrder, BoneWorld, Skeleton, euler_angles};
 use glam::{DMat3, DQuat, DVec3};
 
@@ -99,13 +99,16 @@ impl ClosedLeg {
             let w = bend.lower_rotation(0.0, world[shin].rotation) * axis * DVec3::AXES[self.axes[1]];
             let w_across = w - bend.to * w.dot(bend.to);
             let (a, b, c) = (w_across.dot(q), bend.to.cross(w).dot(q), w.dot(bend.to) * bend.to.dot(q));
-            let psi = if a.hypot(b) > 1e-12 {
-                let (phi, spread) = (b.atan2(a), (-c / a.hypot(b)).clamp(-1.0, 1.0).acos());
-                let wrap = |d: f64| (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-                let (x, y) = (wrap(phi + spread), wrap(phi - spread));
-                if x.abs() <= y.abs() { x } else { y }
-            } else {
-                0.0
+            // (The root nearest the animation's swivel, or the nearest to a root where none is.)
+            let psi = match cos_sin_roots(a, b, -c).filter(|_| a.hypot(b) > 1e-12) {
+                Some([x, y]) => {
+                    if x.abs() <= y.abs() {
+                        x
+                    } else {
+                        y
+                    }
+                }
+                None => 0.0,
             };
             let swivel = self.two.settle(skeleton, &bend, psi, limits)?;
             let s = bend.lower_rotation(swivel.psi, world[shin].rotation);

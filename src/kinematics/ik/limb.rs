@@ -5,7 +5,7 @@
 use super::Chain;
 use super::swivel::{Limb, swivel_angle};
 use crate::kinematics::forward::bone_world_planned;
-use crate::kinematics::rotation::{TurnAbout, nearest_twin};
+use crate::kinematics::rotation::{TurnAbout, cos_sin_roots, nearest_twin};
 use crate::kinematics::{BoneWorld, Skeleton, euler, euler_angles, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
 
@@ -137,16 +137,12 @@ impl TwoBone {
         let (big_a, big_b) = (u.dot(across), u.dot(a.cross(across)));
         let reach = (target - hip).length();
         let k = 0.5 * (reach * reach - u.length_squared() - v.length_squared()) - u.dot(along);
-        let r = big_a.hypot(big_b);
-        if r.is_nan() || r <= 0.0 || k.abs() > r {
+        if k.abs() > big_a.hypot(big_b) {
             return None;
         }
-        let (phi, spread) = (big_b.atan2(big_a), (k / r).acos());
         let current = pose[self.hinge];
         let hinge_limits = bones[lower].limits[0];
-        let wrap = |d: f64| (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-        let delta = [phi + spread, phi - spread]
-            .map(wrap)
+        let delta = cos_sin_roots(big_a, big_b, k)?
             .into_iter()
             .filter(|d| !limits || hinge_limits.clamp(current + d) == current + d)
             .min_by(|x, y| x.abs().total_cmp(&y.abs()))?;
