@@ -294,8 +294,10 @@ impl Default for FootState {
 /// Puts a character's feet on the ground, frame after frame, over the animation: a planted
 /// foot's ball stays where it landed, each sole keeps the animation's clearance above the
 /// ground under it and turns to the ground's normal, and the pelvis moves as the lower foot
-/// needs. The legs are solved as one [`Body`]: a pin on each ball, and each foot's
-/// orientation (the animation's, tilted to the ground) in what the pins leave free.
+/// needs. Each leg has a pin on its ball and its foot's orientation (the animation's,
+/// tilted to the ground): a three-dof thigh, a hinged shin and a two-dof foot meet both in
+/// closed form; other legs (or all, without [`IkSettings::closed_form_limbs`]) are solved
+/// together as one [`Body`], the orientation in what the pins leave free.
 #[derive(Debug, Clone)]
 pub struct Grounder {
     /// The skeleton it was made for ([`Skeleton::uid`]).
