@@ -314,6 +314,8 @@ pub struct Grounder {
     body: Body,
     /// Each leg in closed form, where every leg has one (else the legs are solved as a body).
     closed: Option<Vec<ClosedLeg>>,
+    /// Each foot's pin before the closed form's raises (scratch).
+    pins: Vec<DVec3>,
     solver: BodySolver,
     tracker: BodyTracker,
     world: Vec<BoneWorld>,
@@ -384,6 +386,7 @@ impl Grounder {
             base: None,
             body,
             closed,
+            pins: Vec::new(),
             solver: BodySolver::new(),
             tracker: BodyTracker::new(),
             world,
@@ -679,10 +682,17 @@ impl Grounder {
         ground: &impl GroundQuery,
         settings: &GroundSettings,
     ) -> Result<BodyStatus, IkError> {
-        if settings.ik.closed_form_limbs
-            && let Some(status) = self.solve_closed(skeleton, pose, ground, settings)
-        {
-            return Ok(status);
+        if settings.ik.closed_form_limbs && self.closed.is_some() {
+            self.pins.clear();
+            self.pins.extend(self.feet.iter().map(|f| f.target));
+            if let Some(status) = self.solve_closed(skeleton, pose, ground, settings) {
+                return Ok(status);
+            }
+            // The body starts afresh: the pins as they were set, not as a raise left them.
+            for (i, &pin) in self.pins.iter().enumerate() {
+                self.feet[i].target = pin;
+                self.body.set_task(2 * i, Task::Pin(pin));
+            }
         }
         pose.copy_from_slice(&self.placed);
         let mut status = self.tracker.solve(&mut self.solver, skeleton, &self.body, pose, &[], &settings.ik, 1.0)?;
