@@ -69,9 +69,9 @@ impl ClosedLeg {
     }
 
     /// Sets the leg of `pose` so that its ball is at `target` and its foot's world rotation
-    /// is `turn`, inside the limits where `settings` respect them, as far as they allow;
-    /// `world` is scratch (the leg's bones, toes included, and their ancestors are placed in it). `None`, and the leg's dofs
-    /// partly set, where the limb cannot reach in closed form.
+    /// is `turn`, inside the limits where `settings` respect them, as far as they allow.
+    /// `world` is scratch: the leg's bones, toes included, and their ancestors are placed in
+    /// it. `None`, and the leg's dofs partly set, where the limb cannot reach in closed form.
     pub(crate) fn solve(
         &self,
         skeleton: &Skeleton,
@@ -100,16 +100,10 @@ impl ClosedLeg {
             let w_across = w - bend.to * w.dot(bend.to);
             let (a, b, c) = (w_across.dot(q), bend.to.cross(w).dot(q), w.dot(bend.to) * bend.to.dot(q));
             // (The root nearest the animation's swivel, or the nearest to a root where none is.)
-            let psi = match cos_sin_roots(a, b, -c).filter(|_| a.hypot(b) > 1e-12) {
-                Some([x, y]) => {
-                    if x.abs() <= y.abs() {
-                        x
-                    } else {
-                        y
-                    }
-                }
-                None => 0.0,
-            };
+            let psi = cos_sin_roots(a, b, -c)
+                .filter(|_| a.hypot(b) > 1e-12)
+                .and_then(|roots| roots.into_iter().min_by(|x, y| x.abs().total_cmp(&y.abs())))
+                .unwrap_or(0.0);
             let swivel = self.two.settle(skeleton, &bend, psi, limits)?;
             let s = bend.lower_rotation(swivel.psi, world[shin].rotation);
             self.two.apply(pose, &bend, &swivel);
