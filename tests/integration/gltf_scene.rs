@@ -237,3 +237,52 @@ fn the_fox_loads_and_a_leg_reaches_over_its_walk() {
     // Fox.glb's clips: Survey, Walk, Run.
     reach_over_clip(root, "Fox.glb", 1, "b_RightLeg01_019", "b_RightFoot02_022", "b_LeftLeg01_015");
 }
+
+#[test]
+fn the_skinned_mannequin_stands_on_raised_ground() {
+    // `IkGround` on a glTF rig over its own clip: on ground 10 cm above the clip's floor, the
+    // planted feet stand 10 cm above where the clip alone puts them.
+    const RAISE: f32 = 0.1;
+    let mut app = app(concat!(env!("CARGO_MANIFEST_DIR"), "/assets"));
+    let (scene, graph, node) = load_scene(&mut app, "mannequin/mannequin.glb", 0);
+    let ground = IkGround::on_height(|_| Some((RAISE, Vec3::Y)));
+    let raised = app
+        .world_mut()
+        .spawn((WorldAssetRoot(scene.clone()), Play(graph.clone(), node), IkRig::default(), ground))
+        .id();
+    app.world_mut().entity_mut(raised).observe(play_when_ready);
+    let plain = app.world_mut().spawn((WorldAssetRoot(scene), Play(graph, node))).id();
+    app.world_mut().entity_mut(plain).observe(play_when_ready);
+    let mut waited = 0;
+    while app.world().get::<IkRig>(raised).unwrap().joint_count == 0 {
+        app.update();
+        std::thread::sleep(Duration::from_millis(2));
+        waited += 1;
+        assert!(waited < 10000, "the scene did not spawn");
+    }
+    let at = |app: &mut App, root: Entity, name: &str| {
+        let e = named(app, root, name);
+        app.world().get::<GlobalTransform>(e).unwrap().translation()
+    };
+    let (mut planted, mut worst) = (0, 0.0f32);
+    for frame in 0..120 {
+        app.update();
+        let status = app.world().get::<IkGroundStatus>(raised).unwrap().clone();
+        assert_eq!(status.problem, None, "frame {frame}");
+        // Once the pelvis has climbed (at most a leg length a second).
+        if frame < 60 {
+            continue;
+        }
+        assert_eq!(status.feet.len(), 2);
+        for (ball, foot) in ["ltoes", "rtoes"].into_iter().zip(&status.feet) {
+            if foot.stance.planted() {
+                planted += 1;
+                let rise = at(&mut app, raised, ball).y - at(&mut app, plain, ball).y;
+                worst = worst.max((rise - RAISE).abs());
+            }
+        }
+    }
+    println!("glTF mannequin on raised ground: {planted} planted foot-frames, worst ball {:.2} mm off", worst * 1e3);
+    assert!(planted >= 60, "{planted} planted foot-frames");
+    assert!(worst <= 5e-3, "a planted ball is {worst} m off the raised ground's height");
+}
