@@ -67,6 +67,34 @@ fn named(app: &mut App, root: Entity, name: &str) -> Entity {
         .unwrap_or_else(|| panic!("no joint `{name}` under the scene"))
 }
 
+/// Spawns the scene twice, both playing the clip: with an `IkRig` and `extra`, and alone;
+/// waits until the rig is built.
+fn rig_and_plain(
+    app: &mut App,
+    (scene, graph, node): (Handle<WorldAsset>, Handle<AnimationGraph>, AnimationNodeIndex),
+    extra: impl Bundle,
+) -> (Entity, Entity) {
+    let rig =
+        app.world_mut().spawn((WorldAssetRoot(scene.clone()), Play(graph.clone(), node), IkRig::default(), extra)).id();
+    app.world_mut().entity_mut(rig).observe(play_when_ready);
+    let plain = app.world_mut().spawn((WorldAssetRoot(scene), Play(graph, node))).id();
+    app.world_mut().entity_mut(plain).observe(play_when_ready);
+    let mut waited = 0;
+    while app.world().get::<IkRig>(rig).unwrap().joint_count == 0 {
+        app.update();
+        std::thread::sleep(Duration::from_millis(2));
+        waited += 1;
+        assert!(waited < 10000, "the scene did not spawn");
+    }
+    (rig, plain)
+}
+
+/// Where the joint `name` under `root` is in the world.
+fn at(app: &mut App, root: Entity, name: &str) -> Vec3 {
+    let e = named(app, root, name);
+    app.world().get::<GlobalTransform>(e).unwrap().translation()
+}
+
 /// Loads `file` and its first scene and clip `clip`, as a graph to play.
 fn load_scene(
     app: &mut App,
@@ -172,23 +200,7 @@ fn the_skinned_mannequin_picks_a_ball_up_from_the_floor_on_planted_feet() {
         IkGoal::look_at("head", "lowerneck", Vec3::Z, ball),
     ])
     .with_free_root();
-    let picking =
-        app.world_mut().spawn((WorldAssetRoot(scene.clone()), Play(graph.clone(), node), IkRig::default())).id();
-
-    app.world_mut().entity_mut(picking).observe(play_when_ready);
-    let plain = app.world_mut().spawn((WorldAssetRoot(scene), Play(graph, node))).id();
-    app.world_mut().entity_mut(plain).observe(play_when_ready);
-    let mut waited = 0;
-    while app.world().get::<IkRig>(picking).unwrap().joint_count == 0 {
-        app.update();
-        std::thread::sleep(Duration::from_millis(2));
-        waited += 1;
-        assert!(waited < 10000, "the scene did not spawn");
-    }
-    let at = |app: &mut App, root: Entity, name: &str| {
-        let e = named(app, root, name);
-        app.world().get::<GlobalTransform>(e).unwrap().translation()
-    };
+    let (picking, plain) = rig_and_plain(&mut app, (scene, graph, node), ());
     let mut reached = 0;
     // The body starts over the playing clip (its pose off the rest, some joints beyond the
     // humanoid limits the rig gives them).
@@ -246,24 +258,7 @@ fn the_skinned_mannequin_stands_on_raised_ground() {
     let mut app = app(concat!(env!("CARGO_MANIFEST_DIR"), "/assets"));
     let (scene, graph, node) = load_scene(&mut app, "mannequin/mannequin.glb", 0);
     let ground = IkGround::on_height(|_| Some((RAISE, Vec3::Y)));
-    let raised = app
-        .world_mut()
-        .spawn((WorldAssetRoot(scene.clone()), Play(graph.clone(), node), IkRig::default(), ground))
-        .id();
-    app.world_mut().entity_mut(raised).observe(play_when_ready);
-    let plain = app.world_mut().spawn((WorldAssetRoot(scene), Play(graph, node))).id();
-    app.world_mut().entity_mut(plain).observe(play_when_ready);
-    let mut waited = 0;
-    while app.world().get::<IkRig>(raised).unwrap().joint_count == 0 {
-        app.update();
-        std::thread::sleep(Duration::from_millis(2));
-        waited += 1;
-        assert!(waited < 10000, "the scene did not spawn");
-    }
-    let at = |app: &mut App, root: Entity, name: &str| {
-        let e = named(app, root, name);
-        app.world().get::<GlobalTransform>(e).unwrap().translation()
-    };
+    let (raised, plain) = rig_and_plain(&mut app, (scene, graph, node), ground);
     let (mut planted, mut worst) = (0, 0.0f32);
     for frame in 0..120 {
         app.update();
