@@ -103,13 +103,7 @@ pub fn measure(
     let mut grounder = Grounder::humanoid(skeleton).expect("a humanoid's legs");
     let legs = grounder.legs().to_vec();
     let dt = 1.0 / motion.frame_rate;
-    let rotations: Vec<usize> = skeleton
-        .bones()
-        .iter()
-        .flat_map(|b| {
-            b.dofs.iter().enumerate().filter(|(_, c)| c.rotation_axis().is_some()).map(move |(k, _)| b.dof_offset + k)
-        })
-        .collect();
+    let rotations: Vec<usize> = skeleton.bones().iter().flat_map(|b| b.rotation_dofs().map(|(i, _)| i)).collect();
     let mut fig = Figures::default();
     let (mut anim, mut pose) = (vec![0.0; skeleton.dof_count()], vec![0.0; skeleton.dof_count()]);
     let mut last: Option<Vec<f64>> = None;

@@ -35,9 +35,15 @@ pub fn forward_kinematics(skeleton: &Skeleton, pose: &[f64], out: &mut Vec<BoneW
     }
 }
 
+/// Places bone `b` of `pose` in `world`, from its parent's place there (as
+/// [`forward_kinematics`] places each bone).
+pub(crate) fn place_bone(skeleton: &Skeleton, pose: &[f64], world: &mut [BoneWorld], b: usize) {
+    world[b] = bone_world_planned(skeleton, pose, b, world);
+}
+
 /// [`bone_world`] by the skeleton's [`FkPlan`] (its constants read once; bit for bit the same).
 #[inline(always)]
-pub(crate) fn bone_world_planned(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[BoneWorld]) -> BoneWorld {
+fn bone_world_planned(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[BoneWorld]) -> BoneWorld {
     match skeleton.fk_plan().step(i) {
         FkStep::Turns(turns) => {
             let plan = skeleton.fk_plan();

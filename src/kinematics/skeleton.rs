@@ -108,6 +108,11 @@ pub struct Bone {
 }
 
 impl Bone {
+    /// Its rotation dofs in channel order: each one's pose index and axis (0 = x).
+    pub fn rotation_dofs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        self.dofs.iter().enumerate().filter_map(|(k, c)| c.rotation_axis().map(|a| (self.dof_offset + k, a)))
+    }
+
     /// `Cᵀ·R`, applied after the dof rotations (`None` for the identity).
     #[inline]
     pub(crate) fn post(&self) -> Option<DMat3> {

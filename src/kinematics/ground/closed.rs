@@ -9,7 +9,8 @@
 //! the ankle is moved by as much and the leg solved again.
 
 use super::Leg;
-use crate::kinematics::ik::limb::{TwoBone, place_bone};
+use crate::kinematics::forward::place_bone;
+use crate::kinematics::ik::limb::TwoBone;
 use crate::kinematics::ik::{IkSettings, Limb};
 use crate::kinematics::rotation::{cos_sin_roots, nearest_twin};
 use crate::kinematics::{AxisOrder, BoneWorld, Skeleton, euler_angles};
@@ -47,12 +48,7 @@ impl ClosedLeg {
     pub(crate) fn new(skeleton: &Skeleton, leg: &Leg, rest: &[BoneWorld]) -> Option<Self> {
         let two = TwoBone::new(skeleton, Limb::leg(skeleton, leg.thigh, leg.shin, leg.foot)?)?;
         let foot = &skeleton.bones()[leg.foot];
-        let rotations: Vec<(usize, usize)> = foot
-            .dofs
-            .iter()
-            .enumerate()
-            .filter_map(|(k, c)| c.rotation_axis().map(|a| (foot.dof_offset + k, a)))
-            .collect();
+        let rotations: Vec<(usize, usize)> = foot.rotation_dofs().collect();
         let [(i0, a0), (i1, a1)] = rotations[..] else { return None };
         if a0 == a1 || foot.dofs.len() != 2 || foot.offset != DVec3::ZERO || foot.cone.is_some() {
             return None;

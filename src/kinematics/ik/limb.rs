@@ -4,7 +4,7 @@
 
 use super::Chain;
 use super::swivel::{Limb, swivel_angle};
-use crate::kinematics::forward::bone_world_planned;
+use crate::kinematics::forward::place_bone;
 use crate::kinematics::rotation::{TurnAbout, cos_sin_roots, nearest_twin};
 use crate::kinematics::{BoneWorld, Skeleton, euler, euler_angles, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
@@ -43,7 +43,8 @@ pub(crate) struct Bend {
     hinge_turn: DMat3,
     /// The upper bone's angles before.
     now: [f64; 3],
-    /// The upper bone's rotation `M` at swivel ψ (see [`Bend::local`]).
+    /// The upper bone's rotation `M` after the swing at ψ: `frameᵀ·swing·frame·M`, which is
+    /// `R(n, ψ)·M₀` with `n = frameᵀ·to` and `M₀` the rotation at ψ = 0.
     upper: TurnAbout,
 }
 
@@ -59,12 +60,6 @@ impl Bend {
     /// The upper bone's world turn at swivel `psi`.
     fn swing(&self, psi: f64) -> DMat3 {
         DMat3::from_axis_angle(self.to, psi) * self.onto
-    }
-
-    /// The upper bone's rotation `M` after the swing at `psi`: `frameᵀ·swing·frame·M`, which
-    /// is `R(n, ψ)·M₀` with `n = frameᵀ·to` and `M₀` the rotation at ψ = 0.
-    fn local(&self, psi: f64) -> DMat3 {
-        self.upper.at(psi)
     }
 
     /// The lower bone's world rotation at swivel `psi`, from its rotation `before` the bend.
@@ -170,7 +165,7 @@ impl TwoBone {
     pub(crate) fn settle(&self, skeleton: &Skeleton, bend: &Bend, psi: f64, limits: bool) -> Option<Swivel> {
         // The upper bone's angles at a swivel, where they are inside the limits.
         let inside = |psi: f64| {
-            let m = bend.local(psi);
+            let m = bend.upper.at(psi);
             let angles = self.angles(bend, m);
             (!limits || self.limb.upper_inside_rotation(skeleton, &m, &angles)).then_some(Swivel { psi, angles })
         };
@@ -236,9 +231,4 @@ impl TwoBone {
         }
         Some(error)
     }
-}
-
-/// Places bone `b` of `pose` in `world`, from its parent's place there.
-pub(crate) fn place_bone(skeleton: &Skeleton, pose: &[f64], world: &mut [BoneWorld], b: usize) {
-    world[b] = bone_world_planned(skeleton, pose, b, world);
 }

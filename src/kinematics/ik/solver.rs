@@ -7,7 +7,7 @@ use super::obstacle::{Contact, Obstacle};
 use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
 use super::stiffness::{freedom, trunk_factor};
 use super::swivel::{Limb, LimbKind};
-use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world_cached, bone_world_planned};
+use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world_cached, place_bone};
 use crate::kinematics::rotation::{euler_angles, sin_cos_near};
 use crate::kinematics::{Skeleton, euler_zyx_near};
 use glam::{DMat3, DQuat, DVec3};
@@ -296,7 +296,7 @@ impl IkSolver {
             if self.anchor.is_none() {
                 // Only the chain's bones from the upper limb down moved.
                 for &b in chain.bones.iter().rev().skip_while(|&&b| b != limb.upper) {
-                    self.world[b] = bone_world_planned(skeleton, pose, b, &self.world);
+                    place_bone(skeleton, pose, &mut self.world, b);
                 }
             } else {
                 self.update_world(skeleton, pose);

@@ -124,8 +124,7 @@ impl Limb {
     /// The limb of `upper` (three rotation dofs about different axes) and its child `lower`.
     fn of_bones(skeleton: &Skeleton, upper: usize, lower: usize, kind: LimbKind) -> Option<Self> {
         let b = &skeleton.bones()[upper];
-        let rotations: Vec<(usize, usize)> =
-            b.dofs.iter().enumerate().filter_map(|(k, c)| c.rotation_axis().map(|a| (b.dof_offset + k, a))).collect();
+        let rotations: Vec<(usize, usize)> = b.rotation_dofs().collect();
         let [(i0, a0), (i1, a1), (i2, a2)] = rotations[..] else { return None };
         if a0 == a1 || a1 == a2 || a0 == a2 {
             return None;
@@ -253,27 +252,26 @@ impl Limb {
             let a = nearest(self.order, m, current);
             self.upper_inside_rotation(skeleton, &m, &a).then_some(a)
         };
-        let mut angles = inside(1.0);
-        let mut t = 1.0;
-        if angles.is_none() {
-            if !self.upper_inside(skeleton, &current) {
-                return 0.0;
-            }
-            let (mut lo, mut hi) = (0.0, 1.0);
-            angles = Some(current);
-            for _ in 0..LIMIT_BISECTIONS {
-                let mid = 0.5 * (lo + hi);
-                match inside(mid) {
-                    Some(a) => (lo, angles) = (mid, Some(a)),
-                    None => hi = mid,
+        let (t, angles) = match inside(1.0) {
+            Some(angles) => (1.0, angles),
+            None if !self.upper_inside(skeleton, &current) => return 0.0,
+            None => {
+                // The largest part of the turn inside the limits, by bisection.
+                let (mut lo, mut hi, mut angles) = (0.0, 1.0, current);
+                for _ in 0..LIMIT_BISECTIONS {
+                    let mid = 0.5 * (lo + hi);
+                    match inside(mid) {
+                        Some(a) => (lo, angles) = (mid, a),
+                        None => hi = mid,
+                    }
                 }
+                (lo, angles)
             }
-            t = lo;
-        }
+        };
         if (turn * t).abs() < 1e-9 {
             return 0.0;
         }
-        for (&i, v) in self.dofs.iter().zip(angles.unwrap_or(current)) {
+        for (&i, v) in self.dofs.iter().zip(angles) {
             pose[i] = v;
         }
         turn * t
