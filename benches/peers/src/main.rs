@@ -159,13 +159,7 @@ fn load(asf: &str, amc: &str, scale: f64) -> Result<(Skeleton, Vec<f64>), String
 
 /// rebirth-ik beside ours: FABRIK on the seed chain's reachable targets, then `two_bone` and
 /// FABRIK on four limbs.
-fn rebirth_lines(
-    skeleton: &Skeleton,
-    chain: &Chain,
-    start: &[f64],
-    reachable: &[DVec3],
-    framework: (&str, &str, f64),
-) -> Result<(), String> {
+fn rebirth_lines(skeleton: &Skeleton, chain: &Chain, start: &[f64], reachable: &[DVec3]) -> Result<(), String> {
     let mut world = Vec::new();
     forward_kinematics(skeleton, start, &mut world);
     let n = reachable.len();
@@ -179,12 +173,9 @@ fn rebirth_lines(
         ours.solved,
         fabrik.solved
     );
-    let (asf, amc, scale) = framework;
-    let skeletons = [
-        ("framework", load(asf, amc, scale)?),
-        ("mannequin", load("assets/mannequin/mannequin.asf", "assets/mannequin/idle.amc", 1.0)?),
-    ];
-    for (name, (skeleton, start)) in &skeletons {
+    let mannequin = load("assets/mannequin/mannequin.asf", "assets/mannequin/idle.amc", 1.0)?;
+    for (name, (skeleton, start)) in [("framework", (skeleton, start)), ("mannequin", (&mannequin.0, &mannequin.1[..]))]
+    {
         for (limb, upper, lower) in [("arm", "rhumerus", "rradius"), ("leg", "rfemur", "rtibia")] {
             let chain = Chain::from_names(skeleton, upper, lower).map_err(|e| e.to_string())?;
             let targets = rebirth::limb_targets(skeleton, &chain, start, 300, 1);
@@ -263,7 +254,7 @@ fn run() -> Result<String, String> {
         reachable.len(),
         joints.len()
     );
-    rebirth_lines(&skeleton, &chain, &start, &reachable, (&asf, &amc, scale))?;
+    rebirth_lines(&skeleton, &chain, &start, &reachable)?;
     if !with_k {
         return Ok("peers: k skipped (--no-k)".into());
     }

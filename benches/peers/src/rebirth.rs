@@ -92,6 +92,7 @@ pub fn closed_form(points: &[DVec3; 3], targets: &[DVec3]) -> Run {
 
 /// Targets at the tip of `chain` in `count` random poses inside its limits (a full turn
 /// either way where a dof has none), from `start`'s other dofs.
+/// The generator and seed are `limb_bench`'s, so its targets are these.
 pub fn limb_targets(skeleton: &Skeleton, chain: &Chain, start: &[f64], count: usize, seed: u64) -> Vec<DVec3> {
     let mut x = seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
     let mut next = || {
