@@ -1,6 +1,7 @@
 //! Elementary rotations and Euler products.
 
 use super::channel::AxisOrder;
+use super::skeleton::Limit;
 use glam::{DMat3, DVec3};
 
 /// Rotation by `angle` radians about axis `axis` (0 = x, 1 = y, 2 = z).
@@ -129,23 +130,184 @@ impl TurnAbout {
         Self { fixed, along: m - fixed, across }
     }
 
-    /// `R(axis, angle)·m`.
+    /// Element (`row`, `col`) of `R(axis, θ)·m` as `f + a·cos θ + b·sin θ`: `[f, a, b]`.
+    fn element(&self, row: usize, col: usize) -> DVec3 {
+        DVec3::new(self.fixed.col(col)[row], self.along.col(col)[row], self.across.col(col)[row])
+    }
+
+    /// `R(axis, θ)·m` from `(sin θ, cos θ)`.
     #[inline]
-    pub(crate) fn at(&self, angle: f64) -> DMat3 {
-        let (sin, cos) = angle.sin_cos();
+    pub(crate) fn at_sin_cos(&self, (sin, cos): (f64, f64)) -> DMat3 {
         self.fixed + self.along * cos + self.across * sin
+    }
+
+    /// The turns `θ` where an Euler angle of `R(axis, θ)·m` in `order` (of either triple,
+    /// by any whole turns) meets one of its `bounds`: where a limit starts or stops holding
+    /// as the rotation turns. Each is a root of `f + a·cos θ + b·sin θ = 0`, found as its
+    /// cosine and sine without a trigonometric call. (Where the middle angle is at ±90° the
+    /// first and last are not tracked.)
+    pub(crate) fn euler_crossings(&self, order: AxisOrder, bounds: &EulerBounds) -> Crossings {
+        let [i, j, k] = order.0;
+        let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
+        let mut out = Crossings::default();
+        let mut push = |e: DVec3| {
+            // a·c + b·s = −f on the unit circle.
+            let (f, a, b) = (e.x, e.y, e.z);
+            let r2 = a * a + b * b;
+            let h2 = r2 - f * f;
+            if r2 > 0.0 && h2 >= 0.0 {
+                let (h, k) = (h2.sqrt(), -f);
+                for sign in [1.0, -1.0] {
+                    out.turns[out.len] =
+                        UnitTurn { cos: (a * k - sign * b * h) / r2, sin: (b * k + sign * a * h) / r2 };
+                    out.len += 1;
+                }
+            }
+        };
+        // The first and the last angle: atan2(y, x) meets `l` (or `l + π`) where
+        // `y·cos l − x·sin l = 0`.
+        let sides = [(s * self.element(k, j), self.element(k, k)), (s * self.element(j, i), self.element(i, i))];
+        for ((y, x), n) in sides.into_iter().zip([0, 2]) {
+            for &(sin, cos) in bounds.of(n) {
+                push(y * cos - x * sin);
+            }
+        }
+        // The middle angle, asin(−s·e(k, i)) or its twin, meets `l` where its sine is `sin l`.
+        let mid = -s * self.element(k, i);
+        for &(sin, _) in bounds.of(1) {
+            push(mid - DVec3::X * sin);
+        }
+        out
+    }
+}
+
+/// The finite bounds on the three angles of an Euler triple, each as its sine and cosine:
+/// what [`TurnAbout::euler_crossings`] looks for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct EulerBounds {
+    sin_cos: [[(f64, f64); 2]; 3],
+    count: [usize; 3],
+}
+
+impl EulerBounds {
+    /// The bounds of `limits`, one for each angle.
+    pub(crate) fn new(limits: [Limit; 3]) -> Self {
+        let mut out = Self { sin_cos: [[(0.0, 1.0); 2]; 3], count: [0; 3] };
+        for (n, l) in limits.iter().enumerate() {
+            for v in [l.min, l.max].into_iter().filter(|v| v.is_finite()) {
+                out.sin_cos[n][out.count[n]] = v.sin_cos();
+                out.count[n] += 1;
+            }
+        }
+        out
+    }
+
+    fn of(&self, n: usize) -> &[(f64, f64)] {
+        &self.sin_cos[n][..self.count[n]]
+    }
+}
+
+/// A turn given by its cosine and sine.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct UnitTurn {
+    /// `cos θ`.
+    pub(crate) cos: f64,
+    /// `sin θ`.
+    pub(crate) sin: f64,
+}
+
+impl UnitTurn {
+    /// The turn by `angle`.
+    pub(crate) fn new(angle: f64) -> Self {
+        let (sin, cos) = angle.sin_cos();
+        Self { cos, sin }
+    }
+
+    /// This turn less `other`.
+    pub(crate) fn less(self, other: Self) -> Self {
+        Self { cos: self.cos * other.cos + self.sin * other.sin, sin: self.sin * other.cos - self.cos * other.sin }
+    }
+
+    /// This turn and a further small `angle` (to first order: for turns under 1e-6).
+    pub(crate) fn nudged(self, angle: f64) -> Self {
+        Self { cos: self.cos - self.sin * angle, sin: self.sin + self.cos * angle }
+    }
+
+    /// `(sin θ, cos θ)`.
+    pub(crate) fn sin_cos(self) -> (f64, f64) {
+        (self.sin, self.cos)
+    }
+
+    /// `θ`, in `[−π, π]`.
+    pub(crate) fn angle(self) -> f64 {
+        self.sin.atan2(self.cos)
+    }
+}
+
+/// The turns [`TurnAbout::euler_crossings`] finds: at most two for each of two bounds on
+/// each of the three angles.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Crossings {
+    turns: [UnitTurn; 12],
+    len: usize,
+}
+
+impl Default for UnitTurn {
+    fn default() -> Self {
+        Self { cos: 1.0, sin: 0.0 }
+    }
+}
+
+impl Crossings {
+    /// The crossings, in no order.
+    pub(crate) fn as_mut_slice(&mut self) -> &mut [UnitTurn] {
+        &mut self.turns[..self.len]
     }
 }
 
 /// Of the two Euler triples of one rotation, `t` and `(a + π, π − b, c + π)`, the one
 /// nearest `near`, each angle turned by whole turns towards its own in `near`.
 pub(crate) fn nearest_twin(t: [f64; 3], near: [f64; 3]) -> [f64; 3] {
-    let (pi, tau) = (std::f64::consts::PI, std::f64::consts::TAU);
-    let turn = |v: f64, to: f64| v + tau * ((to - v) / tau).round();
-    let [a, b, c] = t;
-    let candidates = [[a, b, c], [a + pi, pi - b, c + pi]].map(|t| [0, 1, 2].map(|k| turn(t[k], near[k])));
-    let gap = |t: &[f64; 3]| (0..3).map(|k| (t[k] - near[k]).powi(2)).sum::<f64>();
-    if gap(&candidates[1]) < gap(&candidates[0]) { candidates[1] } else { candidates[0] }
+    let candidates = euler_twins(t).map(|t| [0, 1, 2].map(|k| turned_towards(t[k], near[k])));
+    if gap(&candidates[1], &near) < gap(&candidates[0], &near) { candidates[1] } else { candidates[0] }
+}
+
+/// Of the triples that rebuild the rotation of the Euler triple `t` (either of its twins,
+/// each angle by whole turns), the one nearest `near` whose angles are inside `limits`;
+/// `None` where none is.
+pub(crate) fn nearest_twin_inside(t: [f64; 3], near: [f64; 3], limits: [Limit; 3]) -> Option<[f64; 3]> {
+    let tau = std::f64::consts::TAU;
+    let inside = |t: [f64; 3]| {
+        let mut out = [0.0; 3];
+        for k in 0..3 {
+            let v = turned_towards(t[k], near[k]);
+            let within = |v: f64| limits[k].clamp(v) == v;
+            out[k] = [v, v - tau, v + tau].into_iter().find(|&v| within(v))?;
+        }
+        Some(out)
+    };
+    let [first, second] = euler_twins(t).map(inside);
+    match (first, second) {
+        (Some(a), Some(b)) => Some(if gap(&b, &near) < gap(&a, &near) { b } else { a }),
+        (a, b) => a.or(b),
+    }
+}
+
+/// A rotation's two Euler triples: `t` and `(a + π, π − b, c + π)`.
+fn euler_twins([a, b, c]: [f64; 3]) -> [[f64; 3]; 2] {
+    let pi = std::f64::consts::PI;
+    [[a, b, c], [a + pi, pi - b, c + pi]]
+}
+
+/// `v` turned by whole turns to within half a turn of `to`.
+fn turned_towards(v: f64, to: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    v + tau * ((to - v) / tau).round()
+}
+
+/// The squared distance between two triples.
+fn gap(t: &[f64; 3], near: &[f64; 3]) -> f64 {
+    (0..3).map(|k| (t[k] - near[k]).powi(2)).sum::<f64>()
 }
 
 /// Inverse of [`euler`]: the angles, in `order`'s positions, that rebuild `m`.

@@ -10,7 +10,7 @@
 
 use super::Leg;
 use crate::kinematics::forward::place_bone;
-use crate::kinematics::ik::limb::TwoBone;
+use crate::kinematics::ik::limb::{Fold, TwoBone};
 use crate::kinematics::ik::{IkSettings, Limb};
 use crate::kinematics::rotation::{cos_sin_roots, nearest_twin};
 use crate::kinematics::{AxisOrder, BoneWorld, Skeleton, euler_angles};
@@ -90,7 +90,7 @@ impl ClosedLeg {
         self.two.place(skeleton, pose, world, true);
         let mut miss = LegMiss { slip: f64::INFINITY, turn: f64::INFINITY };
         for _ in 0..ROUNDS {
-            let bend = self.two.bend(skeleton, ankle, pose, limits, world)?;
+            let bend = self.two.bend(skeleton, ankle, pose, limits, world, Fold::Nearer)?;
             // The swivel that leaves the foot's missing axis unturned: f(ψ) = c + A·cos ψ + B·sin ψ = 0.
             let w = bend.lower_rotation(0.0, world[shin].rotation) * axis * DVec3::AXES[self.axes[1]];
             let w_across = w - bend.to * w.dot(bend.to);

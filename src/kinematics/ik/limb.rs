@@ -3,9 +3,9 @@
 //! until the middle joint points at its pole, as far as the limits allow.
 
 use super::Chain;
-use super::swivel::{Limb, swivel_angle};
+use super::swivel::{Limb, PAST_CROSSING, swivel_angle};
 use crate::kinematics::forward::place_bone;
-use crate::kinematics::rotation::{TurnAbout, cos_sin_roots, nearest_twin};
+use crate::kinematics::rotation::{TurnAbout, UnitTurn, cos_sin_roots, nearest_twin};
 use crate::kinematics::{BoneWorld, Skeleton, euler, euler_angles, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
 
@@ -26,6 +26,16 @@ pub(crate) struct TwoBone {
     /// The hinge's pose index, and its axis in the lower bone's axis frame.
     hinge: usize,
     hinge_axis: DVec3,
+}
+
+/// Which of the hinge's two changes that give a reach: the smaller, or the other (the limb
+/// folded the other way about the line to the target).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Fold {
+    /// The smaller change.
+    Nearer,
+    /// The larger one.
+    Farther,
 }
 
 /// A limb bent for a target (its hinge set by the law of cosines) and turned onto it the
@@ -111,9 +121,10 @@ impl TwoBone {
     }
 
     /// Bends the limb of `pose`, placed in `world` (at least its bones and the upper bone's
-    /// parent), for its end at `target`: the hinge's change that gives the reach (the
-    /// smaller, inside its limits when `limits`), and the least turn of the upper bone onto
-    /// the target. `None` where the target is out of the hinge's reach.
+    /// parent), for its end at `target`: the hinge's change that gives the reach (of the two
+    /// inside its limits when `limits`, the smaller or the other, by `fold`), and the least
+    /// turn of the upper bone onto the target. `None` where the target is out of the hinge's
+    /// reach, or there is no such change.
     pub(crate) fn bend(
         &self,
         skeleton: &Skeleton,
@@ -121,6 +132,7 @@ impl TwoBone {
         pose: &[f64],
         limits: bool,
         world: &[BoneWorld],
+        fold: Fold,
     ) -> Option<Bend> {
         let bones = skeleton.bones();
         let (upper, lower) = (self.limb.upper, self.limb.lower);
@@ -137,10 +149,13 @@ impl TwoBone {
         }
         let current = pose[self.hinge];
         let hinge_limits = bones[lower].limits[0];
-        let delta = cos_sin_roots(big_a, big_b, k)?
-            .into_iter()
-            .filter(|d| !limits || hinge_limits.clamp(current + d) == current + d)
-            .min_by(|x, y| x.abs().total_cmp(&y.abs()))?;
+        let mut deltas = cos_sin_roots(big_a, big_b, k)?;
+        deltas.sort_unstable_by(|x, y| x.abs().total_cmp(&y.abs()));
+        let delta =
+            *deltas.iter().filter(|d| !limits || hinge_limits.clamp(current + *d) == current + *d).nth(match fold {
+                Fold::Nearer => 0,
+                Fold::Farther => 1,
+            })?;
         // The upper joint: the end's new way from the hip turned onto the target's.
         let hinge_turn = DMat3::from_axis_angle(a, delta);
         let bent = u + hinge_turn * v;
@@ -160,18 +175,32 @@ impl TwoBone {
     }
 
     /// The swivel nearest `psi` whose upper-bone angles are inside the limits (`psi` itself
-    /// where it is, or without `limits`): sampled each way, then bisected towards `psi`.
-    /// `None` where no sample is inside.
+    /// where it is, or without `limits`): just past the nearest crossing of a bound that
+    /// leads inside, or, for an upper bone with a cone, sampled each way and bisected towards
+    /// `psi`. `None` where none is inside.
     pub(crate) fn settle(&self, skeleton: &Skeleton, bend: &Bend, psi: f64, limits: bool) -> Option<Swivel> {
         // The upper bone's angles at a swivel, where they are inside the limits.
-        let inside = |psi: f64| {
-            let m = bend.upper.at(psi);
-            let angles = self.angles(bend, m);
-            (!limits || self.limb.upper_inside_rotation(skeleton, &m, &angles)).then_some(Swivel { psi, angles })
+        let inside_at = |turn: UnitTurn| {
+            let m = bend.upper.at_sin_cos(turn.sin_cos());
+            if limits { self.limb.upper_angles_inside(skeleton, &m, bend.now) } else { Some(self.angles(bend, m)) }
         };
-        if let Some(at) = inside(psi) {
-            return Some(at);
+        let wanted = UnitTurn::new(psi);
+        if let Some(angles) = inside_at(wanted) {
+            return Some(Swivel { psi, angles });
         }
+        if !self.limb.upper_has_cone(skeleton) {
+            // Inside turns to outside only where an angle crosses a bound: the nearest swivel
+            // inside is just past the crossing nearest `psi` that leads inside.
+            let mut crossings = bend.upper.euler_crossings(self.limb.order, &self.limb.bounds);
+            let near = crossings.as_mut_slice();
+            near.sort_unstable_by(|a, b| b.less(wanted).cos.total_cmp(&a.less(wanted).cos));
+            return near.iter().find_map(|t| {
+                let past = t.nudged(PAST_CROSSING.copysign(t.less(wanted).sin));
+                Some(Swivel { psi: past.angle(), angles: inside_at(past)? })
+            });
+        }
+        // (A cone's edge is not among the crossings: sampled.)
+        let inside = |psi: f64| Some(Swivel { psi, angles: inside_at(UnitTurn::new(psi))? });
         let step = std::f64::consts::PI / f64::from(SWIVEL_SAMPLES);
         let mut ok = (1..=SWIVEL_SAMPLES)
             .flat_map(|k| [psi + f64::from(k) * step, psi - f64::from(k) * step])
@@ -215,12 +244,15 @@ impl TwoBone {
         world: &mut Vec<BoneWorld>,
     ) -> Option<f64> {
         self.place(skeleton, pose, world, true);
-        let bend = self.bend(skeleton, target, pose, limits, world)?;
-        // The swivel that points the middle joint at the pole (0: as little as the reach needs).
+        // The swivel that points the middle joint at the pole (0: as little as the reach needs),
+        // inside the limits; folded the other way where the smaller fold has none.
         let u = world[self.limb.lower].start - world[self.limb.upper].start;
-        let pole = |alpha| swivel_angle(bend.to, bend.onto * u, self.limb.pole(world, alpha));
-        let psi = alpha.and_then(pole).unwrap_or(0.0);
-        let swivel = self.settle(skeleton, &bend, psi, limits)?;
+        let (bend, swivel) = [Fold::Nearer, Fold::Farther].into_iter().find_map(|fold| {
+            let bend = self.bend(skeleton, target, pose, limits, world, fold)?;
+            let pole = |alpha| swivel_angle(bend.to, bend.onto * u, self.limb.pole(world, alpha));
+            let psi = alpha.and_then(pole).unwrap_or(0.0);
+            Some((bend, self.settle(skeleton, &bend, psi, limits)?))
+        })?;
         let before = self.limb.dofs.map(|i| pose[i]);
         self.apply(pose, &bend, &swivel);
         self.place(skeleton, pose, world, false);

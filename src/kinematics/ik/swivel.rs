@@ -14,8 +14,8 @@
 //! allow.
 
 use super::Chain;
-use crate::kinematics::rotation::TurnAbout;
-use crate::kinematics::{AxisOrder, BoneWorld, HumanJoint, Skeleton, euler, euler_angles, forward_kinematics};
+use crate::kinematics::rotation::{EulerBounds, TurnAbout, UnitTurn, nearest_twin_inside};
+use crate::kinematics::{AxisOrder, BoneWorld, HumanJoint, Limit, Skeleton, euler, euler_angles, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
 
 /// An arm or a leg in a chain: an upper bone (upper arm, thigh) with three rotation dofs
@@ -37,6 +37,8 @@ pub struct Limb {
     pub(super) order: AxisOrder,
     /// The upper arm's axis frame `C`.
     pub(super) axis: DMat3,
+    /// The bounds of the upper arm's limits, for their crossings.
+    pub(super) bounds: EulerBounds,
 }
 
 /// What a [`Limb`] is, and where its middle joint points by default.
@@ -54,6 +56,9 @@ pub enum LimbKind {
 
 /// The arm of a chain (kept under its old name).
 pub type ArmLimb = Limb;
+
+/// How far inside a limit's crossing a swivel is taken, radians: more than rounding.
+pub(super) const PAST_CROSSING: f64 = 1e-9;
 
 /// Bisections of the largest turn inside the limits.
 const LIMIT_BISECTIONS: u32 = 8;
@@ -130,7 +135,9 @@ impl Limb {
             return None;
         }
         let parent = b.parent?;
-        Some(Self { upper, lower, kind, parent, dofs: [i0, i1, i2], order: AxisOrder([a0, a1, a2]), axis: b.axis })
+        let (dofs, order) = ([i0, i1, i2], AxisOrder([a0, a1, a2]));
+        let bounds = EulerBounds::new(dofs.map(|i| b.limits[i - b.dof_offset]));
+        Some(Self { upper, lower, kind, parent, dofs, order, axis: b.axis, bounds })
     }
 
     /// Where the middle joint points by default, in the world: an arm's elbow down and
@@ -191,6 +198,26 @@ impl Limb {
         self.upper_inside_rotation(skeleton, &euler(self.order, *a), a)
     }
 
+    /// The upper bone's limits on its three angles, in channel order.
+    pub(super) fn upper_limits(&self, skeleton: &Skeleton) -> [Limit; 3] {
+        let upper = &skeleton.bones()[self.upper];
+        self.dofs.map(|i| upper.limits[i - upper.dof_offset])
+    }
+
+    /// Whether the upper bone has a cone, whose edge is not among its limits' crossings.
+    pub(super) fn upper_has_cone(&self, skeleton: &Skeleton) -> bool {
+        skeleton.bones()[self.upper].cone.is_some()
+    }
+
+    /// The upper bone's angles for its rotation `m`, inside its limits and cone: of the
+    /// triples that rebuild `m` (either Euler triple, each angle by whole turns), the one
+    /// nearest `near` inside the limits. `None` where none is inside.
+    pub(super) fn upper_angles_inside(&self, skeleton: &Skeleton, m: &DMat3, near: [f64; 3]) -> Option<[f64; 3]> {
+        let angles = nearest_twin_inside(euler_angles(self.order, *m), near, self.upper_limits(skeleton))?;
+        let cone = skeleton.bones()[self.upper].cone.as_ref();
+        cone.is_none_or(|c| c.contains(DQuat::from_mat3(m))).then_some(angles)
+    }
+
     /// [`Limb::upper_inside`] for angles `a` whose rotation `m` is known.
     pub(super) fn upper_inside_rotation(&self, skeleton: &Skeleton, m: &DMat3, a: &[f64; 3]) -> bool {
         let upper = &skeleton.bones()[self.upper];
@@ -247,34 +274,64 @@ impl Limb {
         let frame = world[self.parent].rotation * self.axis;
         let about = TurnAbout::new(frame.transpose() * axis, euler(self.order, current));
         // The angles after a turn by `t` of the way, nearest the current ones, where inside.
-        let inside = |t: f64| {
-            let m = about.at(turn * t);
-            let a = nearest(self.order, m, current);
-            self.upper_inside_rotation(skeleton, &m, &a).then_some(a)
-        };
-        let (t, angles) = match inside(1.0) {
-            Some(angles) => (1.0, angles),
+        // The angles after the turn `t`, nearest the current ones, where inside.
+        let inside = |t: UnitTurn| self.upper_angles_inside(skeleton, &about.at_sin_cos(t.sin_cos()), current);
+        let (full, dir) = (UnitTurn::new(turn), turn.signum());
+        let (angle, angles) = match inside(full) {
+            Some(angles) => (turn, angles),
             None if !self.upper_inside(skeleton, &current) => return 0.0,
+            None if self.upper_has_cone(skeleton) => {
+                let (t, angles) = Self::bisected(&|t| inside(UnitTurn::new(turn * t)), current);
+                (turn * t, angles)
+            }
             None => {
-                // The largest part of the turn inside the limits, by bisection.
-                let (mut lo, mut hi, mut angles) = (0.0, 1.0, current);
-                for _ in 0..LIMIT_BISECTIONS {
-                    let mid = 0.5 * (lo + hi);
-                    match inside(mid) {
-                        Some(a) => (lo, angles) = (mid, a),
-                        None => hi = mid,
+                // The turn up to where it first leaves the limits: just before the nearest
+                // crossing ahead that it goes on outside past.
+                let mut crossings = about.euler_crossings(self.order, &self.bounds);
+                let ahead = crossings.as_mut_slice();
+                ahead.sort_unstable_by(|a, b| b.cos.total_cmp(&a.cos));
+                let exit = ahead
+                    .iter()
+                    .filter(|t| t.sin * dir > 0.0 && t.cos > full.cos)
+                    .find(|t| inside(t.nudged(PAST_CROSSING * dir)).is_none());
+                match exit {
+                    // (Just before it, where it is not behind the start, is inside.)
+                    Some(t) => {
+                        let before = t.nudged(-PAST_CROSSING * dir);
+                        match inside(before).filter(|_| before.sin * dir > 0.0) {
+                            Some(angles) => (before.angle(), angles),
+                            None => return 0.0,
+                        }
+                    }
+                    // (Outside at the end, yet never crossing: rounding at a crossing.)
+                    None => {
+                        let (t, angles) = Self::bisected(&|t| inside(UnitTurn::new(turn * t)), current);
+                        (turn * t, angles)
                     }
                 }
-                (lo, angles)
             }
         };
-        if (turn * t).abs() < 1e-9 {
+        if angle.abs() < 1e-9 {
             return 0.0;
         }
         for (&i, v) in self.dofs.iter().zip(angles) {
             pose[i] = v;
         }
-        turn * t
+        angle
+    }
+
+    /// The largest part of a turn whose end is outside the limits, `(t, angles)`, by bisection
+    /// from its start, `current`, which is inside.
+    fn bisected(inside: &impl Fn(f64) -> Option<[f64; 3]>, current: [f64; 3]) -> (f64, [f64; 3]) {
+        let (mut lo, mut hi, mut angles) = (0.0, 1.0, current);
+        for _ in 0..LIMIT_BISECTIONS {
+            let mid = 0.5 * (lo + hi);
+            match inside(mid) {
+                Some(a) => (lo, angles) = (mid, a),
+                None => hi = mid,
+            }
+        }
+        (lo, angles)
     }
 }
 
@@ -286,15 +343,14 @@ pub(super) fn swivel_angle(axis: DVec3, from: DVec3, to: DVec3) -> Option<f64> {
     Some(axis.dot(now.cross(want)).atan2(now.dot(want)))
 }
 
-/// The angles of `m` in `order` nearest `near`: of a rotation's two triples, each angle
-/// turned by whole turns towards its own in `near`.
-fn nearest(order: AxisOrder, m: DMat3, near: [f64; 3]) -> [f64; 3] {
-    crate::kinematics::rotation::nearest_twin(euler_angles(order, m), near)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kinematics::rotation::nearest_twin;
+
+    fn nearest(order: AxisOrder, m: DMat3, near: [f64; 3]) -> [f64; 3] {
+        nearest_twin(euler_angles(order, m), near)
+    }
 
     #[test]
     fn both_triples_rebuild_the_rotation_in_every_order() {
