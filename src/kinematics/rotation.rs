@@ -334,6 +334,64 @@ pub fn euler_angles(order: AxisOrder, m: DMat3) -> [f64; 3] {
 mod tests {
     use super::*;
 
+    /// Whether any triple of `m` (either twin, by whole turns) is inside `limits`.
+    fn held(order: AxisOrder, m: DMat3, limits: [Limit; 3]) -> bool {
+        nearest_twin_inside(euler_angles(order, m), [0.0; 3], limits).is_some()
+    }
+
+    #[test]
+    fn euler_crossings_are_exactly_where_limits_start_or_stop_holding() {
+        let wrap = |d: f64| (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+        let limits = [Limit::between(-0.7, 1.2), Limit::between(-0.4, 0.9), Limit::between(-2.0, 0.3)];
+        let bounds = EulerBounds::new(limits);
+        let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+        let axes = [DVec3::new(0.3, -0.8, 0.5), DVec3::new(-0.9, 0.1, 0.4), DVec3::Y];
+        let (samples, mut changes, mut crossed) = (4000, 0, 0);
+        for o in orders {
+            let order = AxisOrder(o);
+            for (n, axis) in axes.iter().enumerate() {
+                let about = TurnAbout::new(axis.normalize(), euler(order, [0.2 * n as f64, 0.1, -0.4]));
+                let mut crossings = about.euler_crossings(order, &bounds);
+                let turns = crossings.as_mut_slice().to_vec();
+                crossed += turns.len();
+                // Each is a unit turn where an angle of one of the triples is on a bound.
+                for t in &turns {
+                    assert!((t.cos.hypot(t.sin) - 1.0).abs() < 1e-12, "{o:?} {n}: {t:?}");
+                    let a = euler_angles(order, about.at_sin_cos(t.sin_cos()));
+                    let on = euler_twins(a).iter().any(|tr| {
+                        (0..3).any(|k| [limits[k].min, limits[k].max].iter().any(|&l| wrap(tr[k] - l).abs() < 1e-7))
+                    });
+                    assert!(on, "{o:?} {n}: {} is on no bound ({a:?})", t.angle());
+                }
+                // Wherever the limits start or stop holding, a crossing lies between.
+                let at = |i: i32| -std::f64::consts::PI + std::f64::consts::TAU * f64::from(i) / f64::from(samples);
+                let held_at = |i: i32| held(order, about.at_sin_cos(at(i).sin_cos()), limits);
+                for i in 0..samples {
+                    if held_at(i) != held_at(i + 1) {
+                        changes += 1;
+                        let between = turns.iter().any(|t| (at(i)..=at(i + 1)).contains(&t.angle()));
+                        assert!(between, "{o:?} {n}: a change between {} and {} with no crossing", at(i), at(i + 1));
+                    }
+                }
+            }
+        }
+        assert!(changes > 20 && crossed > 100, "{changes} changes and {crossed} crossings: too few to tell");
+    }
+
+    #[test]
+    fn a_triple_inside_is_found_in_either_twin_and_any_whole_turn() {
+        let limits = [Limit::between(2.0, 4.0), Limit::between(2.0, 3.0), Limit::between(-1.0, 1.0)];
+        let (pi, tau) = (std::f64::consts::PI, std::f64::consts::TAU);
+        // (3, 2.5, 0.5) is the twin of (3 − π, π − 2.5, 0.5 − π), whose angles are all outside.
+        let t = [3.0 - pi, pi - 2.5, 0.5 - pi];
+        let got = nearest_twin_inside(t, [0.0; 3], limits).unwrap();
+        assert!((0..3).all(|k| (got[k] - [3.0, 2.5, 0.5][k]).abs() < 1e-12), "{got:?}");
+        // By whole turns, and none where neither twin fits.
+        let got = nearest_twin_inside([3.0 - tau, 2.5, 0.5 + tau], [0.0; 3], limits).unwrap();
+        assert!((0..3).all(|k| (got[k] - [3.0, 2.5, 0.5][k]).abs() < 1e-12), "{got:?}");
+        assert_eq!(nearest_twin_inside([0.0, 0.0, 0.0], [0.0; 3], limits), None);
+    }
+
     #[test]
     fn sin_cos_near_is_within_two_ulps_of_std() {
         let ulp = |v: f64| (v.abs().max(f64::MIN_POSITIVE) * f64::EPSILON).max(f64::MIN_POSITIVE);

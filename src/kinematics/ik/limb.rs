@@ -264,3 +264,68 @@ impl TwoBone {
         Some(error)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+    use crate::kinematics::LoadOptions;
+
+    fn mannequin() -> (Skeleton, Vec<f64>) {
+        let asf = parse_asf(include_bytes!("../../../assets/mannequin/mannequin.asf")).unwrap();
+        let amc = parse_amc(include_bytes!("../../../assets/mannequin/idle.amc"), &asf).unwrap();
+        let skeleton = skeleton_from_asf(&asf, &LoadOptions::default()).unwrap();
+        let start = motion_from_amc(&amc, &skeleton, &LoadOptions::default()).frame(0).to_vec();
+        (skeleton, start)
+    }
+
+    /// Every target of a pose inside the limits is reached in closed form, inside them, and
+    /// where the pole's swivel breaks a limit, no swivel nearer it is inside.
+    #[test]
+    fn the_swivel_inside_the_limits_is_the_nearest_to_the_pole() {
+        let (skeleton, start) = mannequin();
+        let mut x = 7u64;
+        let mut next = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut world, mut aim_world, mut moved) = (Vec::new(), Vec::new(), 0);
+        for (upper, lower) in [("rhumerus", "rradius"), ("lfemur", "ltibia")] {
+            let chain = Chain::from_names(&skeleton, upper, lower).unwrap();
+            let two = TwoBone::of(&skeleton, &chain).unwrap();
+            for _ in 0..100 {
+                let mut aim = start.clone();
+                for d in &chain.dofs {
+                    let l = skeleton.bones()[d.bone].limits[d.index - skeleton.bones()[d.bone].dof_offset];
+                    aim[d.index] = l.min.max(-3.0) + (l.max.min(3.0) - l.min.max(-3.0)) * next();
+                }
+                forward_kinematics(&skeleton, &aim, &mut aim_world);
+                let target = aim_world[chain.end].end;
+                two.place(&skeleton, &start, &mut world, true);
+                let bend = two.bend(&skeleton, target, &start, true, &world, Fold::Nearer).unwrap();
+                let psi = 0.4;
+                let Some(swivel) = two.settle(&skeleton, &bend, psi, true) else { continue };
+                let limits = two.limb.upper_limits(&skeleton);
+                assert!((0..3).all(|k| limits[k].clamp(swivel.angles[k]) == swivel.angles[k]), "{upper}: {swivel:?}");
+                let inside =
+                    |t: f64| two.limb.upper_angles_inside(&skeleton, &bend.upper.at_sin_cos(t.sin_cos()), bend.now);
+                let gap =
+                    |a: f64| (a - psi + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
+                if gap(swivel.psi).abs() > 1e-6 {
+                    moved += 1;
+                    // Sampled finely, nothing nearer the pole's swivel is inside.
+                    for k in 0..400 {
+                        let d = (gap(swivel.psi).abs() - 1e-7) * f64::from(k) / 400.0;
+                        for t in [psi + d, psi - d] {
+                            assert!(inside(t).is_none(), "{upper}: {t} is inside, nearer {psi} than {}", swivel.psi);
+                        }
+                    }
+                }
+                let mut pose = start.clone();
+                let error = two.solve(&skeleton, target, &mut pose, None, true, &mut world).unwrap();
+                assert!(error < 1e-9, "{upper}: missed by {error}");
+            }
+        }
+        assert!(moved > 20, "only {moved} swivels broke a limit: too few to tell");
+    }
+}
