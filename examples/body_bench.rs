@@ -3,14 +3,15 @@
 //! ```text
 //! cargo run --release --example body_bench -- --asf A.asf --amc M.amc --frame F [--scale S] \
 //!   --targets T.csv --hand BONE [--pin BONE,BONE...] [--free-root] [--poses OUT.csv] \
-//!   [--look BONE,FROM] [--tolerance 1e-3] [--max-iterations N] [--repeats N]
+//!   [--look BONE,FROM] [--tolerance 1e-3] [--max-iterations N] [--repeats N] [--iterate]
 //! ```
 //!
 //! `--hand` is a position goal for BONE's tip, turning the bones from the root down; each
 //! `--pin` holds a bone's tip where frame F has it; `--free-root` makes the root's
 //! translation and rotation dofs (without it, the root stays put); `--look` aims BONE's +Z
 //! at the target too, turning the bones from FROM down (`head,lowerneck`). Rows are
-//! `id,converged,iterations,hand_error,max_pin_slip,micros`; a summary goes to stderr. The
+//! `id,converged,iterations,hand_error,max_pin_slip,micros`; a summary goes to stderr.
+//! `--iterate` turns off the closed-form start of the hand's arm (`closed_form_limbs`). The
 //! project's own targets are `assets/mannequin/reach_targets.csv` (see `make_mannequin`).
 
 #[path = "common/bench.rs"]
@@ -55,8 +56,11 @@ fn parse_args() -> Result<Args, String> {
     let mut i = 0;
     while i < raw.len() {
         let flag = raw[i].as_str();
-        if flag == "--free-root" {
-            a.free_root = true;
+        if flag == "--free-root" || flag == "--iterate" {
+            match flag {
+                "--free-root" => a.free_root = true,
+                _ => a.settings.closed_form_limbs = false,
+            }
             i += 1;
             continue;
         }

@@ -9,6 +9,8 @@ pub mod ik;
 mod pose;
 mod rotation;
 mod skeleton;
+#[cfg(test)]
+mod test_support;
 
 pub use channel::{AxisOrder, Channel};
 pub use cone::{ConeLimit, euler_zyx_near};

@@ -300,9 +300,11 @@ fn euler_twins([a, b, c]: [f64; 3]) -> [[f64; 3]; 2] {
 }
 
 /// `v` turned by whole turns to within half a turn of `to`.
+#[inline]
 fn turned_towards(v: f64, to: f64) -> f64 {
     let tau = std::f64::consts::TAU;
-    v + tau * ((to - v) / tau).round()
+    // (Mostly it is there already: no rounding call.)
+    if (to - v).abs() < std::f64::consts::PI { v } else { v + tau * ((to - v) / tau).round() }
 }
 
 /// The squared distance between two triples.

@@ -6,7 +6,9 @@
 //! often as the targets move.
 
 use super::IkError;
+use super::limb::TwoBone;
 use super::stiffness::BodyRegion;
+use super::swivel::Limb;
 use crate::kinematics::{ConeLimit, Limit, Skeleton};
 use glam::{DQuat, DVec3};
 
@@ -163,7 +165,23 @@ pub struct Body {
     /// For each goal, the bone whose joint ends a pole's limb when its own bone has no
     /// length (a glTF forearm ends where the hand starts).
     pub(super) limb_ends: Vec<Option<usize>>,
+    /// The position goals reached through a two-bone limb, which a solve starts in closed form.
+    pub(super) limbs: Vec<LimbSeed>,
     reach: f64,
+}
+
+/// A position goal whose bones include an arm or a leg in closed form ([`TwoBone`]): a solve
+/// sets the limb for the goal before it iterates.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct LimbSeed {
+    /// The goal.
+    pub(super) goal: usize,
+    /// Its limb.
+    pub(super) two: TwoBone,
+    /// The bones below the limb's lower one down to the goal's, root first.
+    pub(super) below: Vec<usize>,
+    /// A pole goal on the limb's lower bone.
+    pub(super) pole: Option<usize>,
 }
 
 impl Body {
@@ -312,11 +330,38 @@ impl Body {
                 _ => None,
             })
             .collect();
+        let limbs = goals
+            .iter()
+            .enumerate()
+            .filter(|(_, g)| matches!(g.task, Task::Position(_)))
+            .filter_map(|(goal, g)| {
+                let mine = chain_bones(g);
+                let limb = Limb::find(skeleton, &mine).or_else(|| Limb::find_leg(skeleton, &mine))?;
+                let two = TwoBone::new(skeleton, limb)?.stretching();
+                let below = mine.iter().rev().copied().skip_while(|&b| b != limb.lower).skip(1).collect();
+                let pole = goals.iter().position(|p| matches!(p.task, Task::Pole(_)) && p.bone == limb.lower);
+                Some(LimbSeed { goal, two, below, pole })
+            })
+            .collect();
         // (Each layout its own id, so a solver keeps its set-up while one body is solved.)
         static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
         let layout = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
         let skeleton = skeleton.uid();
-        Ok(Self { goals, free, skeleton, layout, dofs, limits, stiffness, columns, moves, cones, limb_ends, reach })
+        Ok(Self {
+            goals,
+            free,
+            skeleton,
+            layout,
+            dofs,
+            limits,
+            stiffness,
+            columns,
+            moves,
+            cones,
+            limb_ends,
+            limbs,
+            reach,
+        })
     }
 
     /// The goals, in the order given.

@@ -6,7 +6,7 @@ use super::Chain;
 use super::swivel::{Limb, PAST_CROSSING, swivel_angle};
 use crate::kinematics::forward::place_bone;
 use crate::kinematics::rotation::{TurnAbout, UnitTurn, cos_sin_roots, nearest_twin};
-use crate::kinematics::{BoneWorld, Skeleton, euler, euler_angles, forward_kinematics};
+use crate::kinematics::{BoneWorld, Skeleton, euler_angles, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
 
 /// Samples each way round the line to the target when the pole's swivel breaks a limit.
@@ -20,12 +20,23 @@ const MAX_DEPTH: usize = 32;
 
 /// A chain that is a limb alone: the upper bone (three rotation dofs) and the lower bone,
 /// whose one dof is a hinge; the target is for the lower bone's end.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct TwoBone {
     pub(crate) limb: Limb,
     /// The hinge's pose index, and its axis in the lower bone's axis frame.
     hinge: usize,
     hinge_axis: DVec3,
+    /// Whether a target out of reach is reached for as far as the hinge allows.
+    stretch: bool,
+}
+
+/// Where a limb's middle joint is swung to after a bend.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum SwivelAim {
+    /// Its default pole ([`Limb::pole`]; the arm's angle out from down).
+    Default(f64),
+    /// Towards a point.
+    Point(DVec3),
 }
 
 /// Which of the hinge's two changes that give a reach: the smaller, or the other (the limb
@@ -93,7 +104,13 @@ impl TwoBone {
         let lower = &skeleton.bones()[limb.lower];
         let [dof] = lower.dofs[..] else { return None };
         let axis = dof.rotation_axis()?;
-        Some(Self { limb, hinge: lower.dof_offset, hinge_axis: DVec3::AXES[axis] })
+        Some(Self { limb, hinge: lower.dof_offset, hinge_axis: DVec3::AXES[axis], stretch: false })
+    }
+
+    /// The limb reaching for a target out of its reach as far as its hinge allows, pointed
+    /// at it, instead of giving up (a start for iterations that move what is above it).
+    pub(crate) fn stretching(self) -> Self {
+        Self { stretch: true, ..self }
     }
 
     /// Places the limb's two bones in `world`, and first their ancestors when `ancestors`
@@ -144,18 +161,22 @@ impl TwoBone {
         let (big_a, big_b) = (u.dot(across), u.dot(a.cross(across)));
         let reach = (target - hip).length();
         let k = 0.5 * (reach * reach - u.length_squared() - v.length_squared()) - u.dot(along);
-        if k.abs() > big_a.hypot(big_b) {
+        let out_of_reach = k.abs() > big_a.hypot(big_b);
+        if out_of_reach && !self.stretch {
             return None;
         }
         let current = pose[self.hinge];
         let hinge_limits = bones[lower].limits[0];
+        // (Out of reach: the hinge at its most open or most closed, both roots the same.)
         let mut deltas = cos_sin_roots(big_a, big_b, k)?;
         deltas.sort_unstable_by(|x, y| x.abs().total_cmp(&y.abs()));
-        let delta =
-            *deltas.iter().filter(|d| !limits || hinge_limits.clamp(current + *d) == current + *d).nth(match fold {
-                Fold::Nearer => 0,
-                Fold::Farther => 1,
-            })?;
+        let inside = |d: &&f64| !limits || hinge_limits.clamp(current + **d) == current + **d;
+        let delta = match fold {
+            Fold::Nearer if out_of_reach && limits => hinge_limits.clamp(current + deltas[0]) - current,
+            Fold::Nearer => *deltas.iter().find(inside)?,
+            Fold::Farther if out_of_reach => return None,
+            Fold::Farther => *deltas.iter().filter(inside).nth(1)?,
+        };
         // The upper joint: the end's new way from the hip turned onto the target's.
         let hinge_turn = DMat3::from_axis_angle(a, delta);
         let bent = u + hinge_turn * v;
@@ -164,7 +185,9 @@ impl TwoBone {
         let frame = world[self.limb.parent].rotation * self.limb.axis;
         let now = self.limb.dofs.map(|i| pose[i]);
         let back = frame.transpose();
-        let m0 = back * onto * frame * euler(self.limb.order, now);
+        // frame·M = W·postᵀ, from the upper bone's world rotation W = frame·M·post.
+        let placed = bones[upper].post().map_or(world[upper].rotation, |post| world[upper].rotation * post.transpose());
+        let m0 = back * onto * placed;
         let upper = TurnAbout::new(back * to, m0);
         Some(Bend { current, delta, to, onto, hinge_turn, now, upper })
     }
@@ -229,8 +252,8 @@ impl TwoBone {
     }
 
     /// Solves for the lower bone's end at `target` from `pose`, the middle joint towards
-    /// the limb's pole where `alpha` is given (the arm's angle out from down; any for a leg),
-    /// else swung no more than the reach needs; inside the limits when `limits`. Writes the
+    /// `aim` where it is given, else swung no more than the reach needs; inside the limits
+    /// when `limits`. Writes the
     /// four dofs and returns the end's distance from the target, or leaves `pose` alone and
     /// returns `None` where no pose inside the limits reaches it in closed form. `world` is
     /// scratch for the FK.
@@ -239,18 +262,21 @@ impl TwoBone {
         skeleton: &Skeleton,
         target: DVec3,
         pose: &mut [f64],
-        alpha: Option<f64>,
+        aim: Option<SwivelAim>,
         limits: bool,
         world: &mut Vec<BoneWorld>,
     ) -> Option<f64> {
         self.place(skeleton, pose, world, true);
         // The swivel that points the middle joint at the pole (0: as little as the reach needs),
         // inside the limits; folded the other way where the smaller fold has none.
-        let u = world[self.limb.lower].start - world[self.limb.upper].start;
+        let (shoulder, elbow) = (world[self.limb.upper].start, world[self.limb.lower].start);
+        let pole = aim.map(|aim| match aim {
+            SwivelAim::Default(alpha) => self.limb.pole(world, alpha),
+            SwivelAim::Point(p) => p - shoulder,
+        });
         let (bend, swivel) = [Fold::Nearer, Fold::Farther].into_iter().find_map(|fold| {
             let bend = self.bend(skeleton, target, pose, limits, world, fold)?;
-            let pole = |alpha| swivel_angle(bend.to, bend.onto * u, self.limb.pole(world, alpha));
-            let psi = alpha.and_then(pole).unwrap_or(0.0);
+            let psi = pole.and_then(|pole| swivel_angle(bend.to, bend.onto * (elbow - shoulder), pole)).unwrap_or(0.0);
             Some((bend, self.settle(skeleton, &bend, psi, limits)?))
         })?;
         let before = self.limb.dofs.map(|i| pose[i]);
@@ -268,27 +294,14 @@ impl TwoBone {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
-    use crate::kinematics::LoadOptions;
-
-    fn mannequin() -> (Skeleton, Vec<f64>) {
-        let asf = parse_asf(include_bytes!("../../../assets/mannequin/mannequin.asf")).unwrap();
-        let amc = parse_amc(include_bytes!("../../../assets/mannequin/idle.amc"), &asf).unwrap();
-        let skeleton = skeleton_from_asf(&asf, &LoadOptions::default()).unwrap();
-        let start = motion_from_amc(&amc, &skeleton, &LoadOptions::default()).frame(0).to_vec();
-        (skeleton, start)
-    }
+    use crate::kinematics::test_support::{Lcg, mannequin_idle};
 
     /// Every target of a pose inside the limits is reached in closed form, inside them, and
     /// where the pole's swivel breaks a limit, no swivel nearer it is inside.
     #[test]
     fn the_swivel_inside_the_limits_is_the_nearest_to_the_pole() {
-        let (skeleton, start) = mannequin();
-        let mut x = 7u64;
-        let mut next = || {
-            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (x >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let (skeleton, start) = mannequin_idle();
+        let mut rng = Lcg(7);
         let (mut world, mut aim_world, mut moved) = (Vec::new(), Vec::new(), 0);
         for (upper, lower) in [("rhumerus", "rradius"), ("lfemur", "ltibia")] {
             let chain = Chain::from_names(&skeleton, upper, lower).unwrap();
@@ -297,7 +310,7 @@ mod tests {
                 let mut aim = start.clone();
                 for d in &chain.dofs {
                     let l = skeleton.bones()[d.bone].limits[d.index - skeleton.bones()[d.bone].dof_offset];
-                    aim[d.index] = l.min.max(-3.0) + (l.max.min(3.0) - l.min.max(-3.0)) * next();
+                    aim[d.index] = l.min.max(-3.0) + (l.max.min(3.0) - l.min.max(-3.0)) * rng.next();
                 }
                 forward_kinematics(&skeleton, &aim, &mut aim_world);
                 let target = aim_world[chain.end].end;

@@ -108,7 +108,10 @@ pub struct IkSettings {
     /// Solve a chain that is a limb alone (an upper bone with three rotation dofs, then a
     /// one-dof hinge: upper arm and forearm, thigh and shin) in closed form, by the law of
     /// cosines and the swivel to the limb's pole (or the nearest inside the limits), before
-    /// any iteration; the iterations take over where it finds no pose. Default on.
+    /// any iteration; the iterations take over where it finds no pose. A body's cold solve
+    /// ([`BodySolver`](super::BodySolver), not a warm [`BodyTracker`](super::BodyTracker)
+    /// frame) starts each limb that serves a position goal so, reaching as far as it goes.
+    /// Default on.
     pub closed_form_limbs: bool,
 }
 

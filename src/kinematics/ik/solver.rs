@@ -2,7 +2,7 @@
 
 use super::IkError;
 use super::chain::Chain;
-use super::limb::TwoBone;
+use super::limb::{SwivelAim, TwoBone};
 use super::obstacle::{Contact, Obstacle};
 use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
 use super::stiffness::{freedom, trunk_factor};
@@ -276,9 +276,9 @@ impl IkSolver {
             && chain.stiffness.iter().all(|&s| s < 1.0);
         if let Some(two) = TwoBone::of(skeleton, chain).filter(|_| free && sound && pose.iter().all(|v| v.is_finite()))
         {
-            let alpha = limb.map(|(_, alpha)| alpha);
+            let aim = limb.map(|(_, alpha)| SwivelAim::Default(alpha));
             if let Some(error) =
-                two.solve(skeleton, target.position, pose, alpha, settings.respect_limits, &mut self.limb_world)
+                two.solve(skeleton, target.position, pose, aim, settings.respect_limits, &mut self.limb_world)
                 && error <= settings.tolerance
             {
                 return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });

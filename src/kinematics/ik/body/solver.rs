@@ -4,10 +4,12 @@
 
 use super::dense::{damped_solve, dot, extend_basis, project_out};
 use super::{Body, Task};
-use crate::kinematics::forward::{BoneWorld, FkStep, TrigCache, bone_world, bone_world_cached};
+use crate::kinematics::forward::{BoneWorld, FkStep, TrigCache, bone_world, bone_world_cached, place_bone};
 use crate::kinematics::ik::IkError;
+use crate::kinematics::ik::limb::SwivelAim;
 use crate::kinematics::ik::obstacle::Obstacle;
 use crate::kinematics::ik::settings::{IkMethod, IkSettings, IkStatus, StopReason};
+use crate::kinematics::ik::swivel::LimbKind;
 use crate::kinematics::{COORDINATE_LIMIT, Skeleton};
 use glam::{DQuat, DVec3};
 
@@ -22,6 +24,9 @@ use super::super::{PULL_STEP, RELAX_BELOW};
 
 /// Fractions of a step the line search tries, halving from 1.
 const LINE_SEARCH_TRIES: u32 = 10;
+
+/// Closed-form rounds of a limb that serves a position goal, before the iterations.
+const SEED_ROUNDS: u32 = 2;
 
 /// A step that lowers the aims' and poles' merit by less than this (radians) counts towards
 /// their stall once the hard goals are met; two such steps end the solve.
@@ -102,6 +107,8 @@ pub struct BodySolver {
     trig: TrigCache,
     /// The body layout ([`Body`]'s own id) and obstacle presence the buffers are laid out for.
     laid_out: Option<(u64, bool)>,
+    /// Scratch for the limbs' closed form.
+    seed_world: Vec<BoneWorld>,
 }
 
 /// What [`BodySolver::evaluate`] measures: each rank's merit, and the hard goals' worst error.
@@ -174,6 +181,9 @@ impl BodySolver {
 
         if settings.respect_limits {
             self.clamp(body, pose);
+        }
+        if settings.closed_form_limbs {
+            self.seed_limbs(skeleton, body, pose, settings);
         }
         self.fk(skeleton, pose);
         let mut now = self.evaluate(body);
@@ -281,6 +291,34 @@ impl BodySolver {
             .filter(|(g, _)| matches!(g.task, Task::Pin(_)))
             .fold(0.0f64, |m, (_, e)| m.max(*e));
         Ok(BodyStatus { status, slip })
+    }
+
+    /// Sets each limb that serves a position goal ([`Body::limbs`]) for it in closed form,
+    /// from the pose's spine: its lower bone's end where the goal less the hand (as the pose
+    /// holds it) puts it, swung to the limb's pole goal or its default pole. A limb with no
+    /// such pose inside its limits is left as it is.
+    fn seed_limbs(&mut self, skeleton: &Skeleton, body: &Body, pose: &mut [f64], settings: &IkSettings) {
+        let world = &mut self.seed_world;
+        for seed in &body.limbs {
+            let Task::Position(goal) = body.goals[seed.goal].task else { continue };
+            let aim = match (seed.pole.map(|p| body.goals[p].task), seed.two.limb.kind) {
+                (Some(Task::Pole(at)), _) => Some(SwivelAim::Point(at)),
+                (_, LimbKind::Arm) => settings.arm_swivel.map(SwivelAim::Default),
+                (_, LimbKind::Leg { .. }) => settings.knee_swivel.then_some(SwivelAim::Default(0.0)),
+            };
+            // (The hand turns with the forearm: once more from where it went.)
+            for _ in 0..SEED_ROUNDS {
+                seed.two.place(skeleton, pose, world, true);
+                for &b in &seed.below {
+                    place_bone(skeleton, pose, world, b);
+                }
+                let hand = seed.below.last().map_or(DVec3::ZERO, |&b| world[b].end - world[seed.two.limb.lower].end);
+                let limits = settings.respect_limits;
+                if seed.two.solve(skeleton, goal - hand, pose, aim, limits, world).is_none() {
+                    break;
+                }
+            }
+        }
     }
 
     /// Steps on the pins alone while they have slipped (a solve that ends short of its goals

@@ -2,19 +2,11 @@
 
 use super::solver::BodySolver;
 use super::{Body, Goal, Task};
-use crate::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use crate::acclaim::{parse_asf, skeleton_from_asf};
 use crate::kinematics::ik::IkSettings;
+use crate::kinematics::test_support::{Lcg, mannequin_idle as mannequin};
 use crate::kinematics::{LoadOptions, Skeleton, forward_kinematics};
 use glam::{DQuat, DVec3};
-
-/// The project's mannequin and idle frame 0.
-fn mannequin() -> (Skeleton, Vec<f64>) {
-    let asf = parse_asf(include_bytes!("../../../../assets/mannequin/mannequin.asf")).unwrap();
-    let amc = parse_amc(include_bytes!("../../../../assets/mannequin/idle.amc"), &asf).unwrap();
-    let skeleton = skeleton_from_asf(&asf, &LoadOptions::default()).unwrap();
-    let pose = motion_from_amc(&amc, &skeleton, &LoadOptions::default()).frame(0).to_vec();
-    (skeleton, pose)
-}
 
 fn bone(s: &Skeleton, name: &str) -> usize {
     s.bone_index(name).unwrap()
@@ -215,4 +207,49 @@ fn a_locked_spine_stays_put_for_a_far_reach() {
     let locked = spine.iter().fold(Body::new(&s, goals, false).unwrap(), |b, n| b.with_stiffness(&s, n, 1.0).unwrap());
     assert!(moved(&free) > 1e-3, "the far reach bends the spine: {}", moved(&free));
     assert_eq!(moved(&locked), 0.0, "a locked spine stays put");
+}
+
+/// A cold solve starts the hand's arm in closed form: the same goals met in fewer
+/// iterations, for targets the arm reaches alone and for ones the body must lean to.
+#[test]
+fn a_cold_solve_starts_the_arm_in_closed_form() {
+    let (s, pose) = mannequin();
+    let mut w = Vec::new();
+    forward_kinematics(&s, &pose, &mut w);
+    let (hand, l, r) = (bone(&s, "rfingers"), bone(&s, "lfoot"), bone(&s, "rfoot"));
+    let (humerus, radius) = (bone(&s, "rhumerus"), bone(&s, "rradius"));
+    let mut rng = Lcg(3);
+    let (mut seeded, mut plain, mut arm_alone) = (0, 0, 0);
+    for n in 0..24 {
+        // The hand where an arm pose inside the limits puts it, and further out for every other.
+        let mut aim = pose.clone();
+        for b in [humerus, radius] {
+            let bone = &s.bones()[b];
+            for (k, l) in bone.limits.iter().enumerate() {
+                aim[bone.dof_offset + k] = l.min.max(-3.0) + (l.max.min(3.0) - l.min.max(-3.0)) * rng.next();
+            }
+        }
+        let mut at = Vec::new();
+        forward_kinematics(&s, &aim, &mut at);
+        let out = if n % 2 == 0 { 0.0 } else { 0.3 };
+        let target = at[hand].end + (at[hand].end - w[humerus].start).normalize() * out;
+        let goals = vec![Goal::position(hand, 0, target), Goal::pin(l, w[l].end), Goal::pin(r, w[r].end)];
+        let body = Body::new(&s, goals, true).unwrap();
+        let solve = |closed_form_limbs| {
+            let settings = IkSettings { closed_form_limbs, ..Default::default() };
+            BodySolver::new().solve(&s, &body, &mut pose.clone(), None, &[], &settings).unwrap()
+        };
+        let (with, without) = (solve(true), solve(false));
+        // (A few of those further out are out of reach either way.)
+        if !without.status.converged {
+            continue;
+        }
+        assert!(with.status.converged && with.slip <= 1e-3, "{n}: {with:?}");
+        seeded += with.status.iterations;
+        plain += without.status.iterations;
+        // (Two: the reach, then the step towards the pose it started from.)
+        arm_alone += usize::from(out == 0.0 && with.status.iterations <= 2);
+    }
+    assert!(seeded * 10 < plain * 8, "{seeded} iterations with the closed form, {plain} without");
+    assert!(arm_alone >= 6, "only {arm_alone} of 12 targets the arm reaches alone took at most two iterations");
 }

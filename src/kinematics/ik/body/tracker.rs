@@ -78,6 +78,8 @@ impl BodyTracker {
             }
         }
         self.solves += 1;
+        // (A warm start is near its goals already: the limbs' closed form is for a cold one.)
+        let settings = &IkSettings { closed_form_limbs: settings.closed_form_limbs && !carry, ..*settings };
         let solved = solver.solve(skeleton, body, pose, Some(&self.animated), obstacles, settings);
         let status = match solved {
             Ok(s) => s,

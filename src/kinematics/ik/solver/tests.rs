@@ -2,6 +2,7 @@
 
 use super::*;
 use crate::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use crate::kinematics::test_support::Lcg;
 use crate::kinematics::{LoadOptions, Motion, forward_kinematics};
 
 fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
@@ -16,15 +17,6 @@ fn load_bytes(asf: &[u8], amc: &[u8]) -> (Skeleton, Motion) {
     let s = skeleton_from_asf(&a, &o).unwrap();
     let motion = motion_from_amc(&m, &s, &o);
     (s, motion)
-}
-
-/// A tiny deterministic generator (no dev-dependency needed in unit tests).
-struct Lcg(u64);
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
-    }
 }
 
 fn random_pose(s: &Skeleton, base: &[f64], rng: &mut Lcg) -> Vec<f64> {
