@@ -6,7 +6,7 @@
 //! often as the targets move.
 
 use super::IkError;
-use super::limb::TwoBone;
+use super::limb::LimbReach;
 use super::stiffness::BodyRegion;
 use super::swivel::Limb;
 use crate::kinematics::{ConeLimit, Limit, Skeleton};
@@ -170,16 +170,14 @@ pub struct Body {
     reach: f64,
 }
 
-/// A position goal whose bones include an arm or a leg in closed form ([`TwoBone`]): a solve
-/// sets the limb for the goal before it iterates.
-#[derive(Debug, Clone, PartialEq)]
+/// A position goal whose bones include an arm or a leg in closed form: a solve sets the limb
+/// for the goal before it iterates.
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct LimbSeed {
     /// The goal.
     pub(super) goal: usize,
     /// Its limb.
-    pub(super) two: TwoBone,
-    /// The bones below the limb's lower one down to the goal's, root first.
-    pub(super) below: Vec<usize>,
+    pub(super) reach: LimbReach,
     /// A pole goal on the limb's lower bone.
     pub(super) pole: Option<usize>,
 }
@@ -337,10 +335,9 @@ impl Body {
             .filter_map(|(goal, g)| {
                 let mine = chain_bones(g);
                 let limb = Limb::find(skeleton, &mine).or_else(|| Limb::find_leg(skeleton, &mine))?;
-                let two = TwoBone::new(skeleton, limb)?.stretching();
-                let below = mine.iter().rev().copied().skip_while(|&b| b != limb.lower).skip(1).collect();
+                let reach = LimbReach::new(skeleton, limb, g.bone)?;
                 let pole = goals.iter().position(|p| matches!(p.task, Task::Pole(_)) && p.bone == limb.lower);
-                Some(LimbSeed { goal, two, below, pole })
+                Some(LimbSeed { goal, reach, pole })
             })
             .collect();
         // (Each layout its own id, so a solver keeps its set-up while one body is solved.)

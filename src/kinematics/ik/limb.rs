@@ -3,7 +3,8 @@
 //! until the middle joint points at its pole, as far as the limits allow.
 
 use super::Chain;
-use super::swivel::{Limb, PAST_CROSSING, swivel_angle};
+use super::IkSettings;
+use super::swivel::{Limb, LimbKind, PAST_CROSSING, swivel_angle};
 use crate::kinematics::forward::place_bone;
 use crate::kinematics::rotation::{TurnAbout, UnitTurn, cos_sin_roots, nearest_twin};
 use crate::kinematics::{BoneWorld, Skeleton, euler_angles, forward_kinematics};
@@ -30,6 +31,69 @@ pub(crate) struct TwoBone {
     stretch: bool,
 }
 
+/// Bones below a seeded limb's lower one at most (deeper: no seed).
+const MAX_BELOW: usize = 8;
+
+/// Closed-form rounds of a limb reaching for a point below its end (the hand turns with the
+/// forearm: once more from where it went).
+const REACH_ROUNDS: u32 = 2;
+
+/// A limb that serves a goal on a bone at or below its lower one (a hand's tip): set in
+/// closed form before the iterations that move the rest, reaching as far as it goes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct LimbReach {
+    /// The limb, [`TwoBone::stretching`].
+    pub(crate) two: TwoBone,
+    /// The bones below the lower one down to the goal's, root first.
+    below: [usize; MAX_BELOW],
+    depth: usize,
+}
+
+impl LimbReach {
+    /// `limb` serving a goal on bone `end` (the lower bone or one below it), if it can be
+    /// solved in closed form.
+    pub(crate) fn new(skeleton: &Skeleton, limb: Limb, end: usize) -> Option<Self> {
+        let two = TwoBone::new(skeleton, limb)?.stretching();
+        let (mut below, mut depth, mut at) = ([0; MAX_BELOW], 0, end);
+        while at != limb.lower {
+            if depth == MAX_BELOW {
+                return None;
+            }
+            below[depth] = at;
+            depth += 1;
+            at = skeleton.bones()[at].parent?;
+        }
+        below[..depth].reverse();
+        Some(Self { two, below, depth })
+    }
+
+    /// Sets the limb of `pose` so that the goal bone's tip comes to `goal` (as near as the
+    /// limb reaches, from where the rest of `pose` puts the limb), the bones below the limb
+    /// held as `pose` has them; swung to `aim`, inside the limits when `limits`. Leaves the
+    /// limb as it was where no such pose is. `world` is scratch for the FK.
+    pub(crate) fn reach(
+        &self,
+        skeleton: &Skeleton,
+        goal: DVec3,
+        pose: &mut [f64],
+        aim: Option<SwivelAim>,
+        limits: bool,
+        world: &mut Vec<BoneWorld>,
+    ) {
+        let below = &self.below[..self.depth];
+        for _ in 0..REACH_ROUNDS {
+            self.two.place(skeleton, pose, world, true);
+            for &b in below {
+                place_bone(skeleton, pose, world, b);
+            }
+            let hand = below.last().map_or(DVec3::ZERO, |&b| world[b].end - world[self.two.limb.lower].end);
+            if self.two.solve(skeleton, goal - hand, pose, aim, limits, world).is_none() {
+                break;
+            }
+        }
+    }
+}
+
 /// Where a limb's middle joint is swung to after a bend.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum SwivelAim {
@@ -37,6 +101,17 @@ pub(crate) enum SwivelAim {
     Default(f64),
     /// Towards a point.
     Point(DVec3),
+}
+
+impl SwivelAim {
+    /// A limb's default swivel by `settings`: an arm's [`IkSettings::arm_swivel`], a leg's
+    /// knee where the feet face with [`IkSettings::knee_swivel`].
+    pub(crate) fn default_for(kind: LimbKind, settings: &IkSettings) -> Option<Self> {
+        match kind {
+            LimbKind::Arm => settings.arm_swivel.map(Self::Default),
+            LimbKind::Leg { .. } => settings.knee_swivel.then_some(Self::Default(0.0)),
+        }
+    }
 }
 
 /// Which of the hinge's two changes that give a reach: the smaller, or the other (the limb

@@ -4,12 +4,11 @@
 
 use super::dense::{damped_solve, dot, extend_basis, project_out};
 use super::{Body, Task};
-use crate::kinematics::forward::{BoneWorld, FkStep, TrigCache, bone_world, bone_world_cached, place_bone};
+use crate::kinematics::forward::{BoneWorld, FkStep, TrigCache, bone_world, bone_world_cached};
 use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::limb::SwivelAim;
 use crate::kinematics::ik::obstacle::Obstacle;
 use crate::kinematics::ik::settings::{IkMethod, IkSettings, IkStatus, StopReason};
-use crate::kinematics::ik::swivel::LimbKind;
 use crate::kinematics::{COORDINATE_LIMIT, Skeleton};
 use glam::{DQuat, DVec3};
 
@@ -24,9 +23,6 @@ use super::super::{PULL_STEP, RELAX_BELOW};
 
 /// Fractions of a step the line search tries, halving from 1.
 const LINE_SEARCH_TRIES: u32 = 10;
-
-/// Closed-form rounds of a limb that serves a position goal, before the iterations.
-const SEED_ROUNDS: u32 = 2;
 
 /// A step that lowers the aims' and poles' merit by less than this (radians) counts towards
 /// their stall once the hard goals are met; two such steps end the solve.
@@ -294,30 +290,16 @@ impl BodySolver {
     }
 
     /// Sets each limb that serves a position goal ([`Body::limbs`]) for it in closed form,
-    /// from the pose's spine: its lower bone's end where the goal less the hand (as the pose
-    /// holds it) puts it, swung to the limb's pole goal or its default pole. A limb with no
-    /// such pose inside its limits is left as it is.
+    /// from the pose's spine ([`LimbReach::reach`]), swung to the limb's pole goal or its
+    /// default pole.
     fn seed_limbs(&mut self, skeleton: &Skeleton, body: &Body, pose: &mut [f64], settings: &IkSettings) {
-        let world = &mut self.seed_world;
         for seed in &body.limbs {
             let Task::Position(goal) = body.goals[seed.goal].task else { continue };
-            let aim = match (seed.pole.map(|p| body.goals[p].task), seed.two.limb.kind) {
-                (Some(Task::Pole(at)), _) => Some(SwivelAim::Point(at)),
-                (_, LimbKind::Arm) => settings.arm_swivel.map(SwivelAim::Default),
-                (_, LimbKind::Leg { .. }) => settings.knee_swivel.then_some(SwivelAim::Default(0.0)),
+            let aim = match seed.pole.map(|p| body.goals[p].task) {
+                Some(Task::Pole(at)) => Some(SwivelAim::Point(at)),
+                _ => SwivelAim::default_for(seed.reach.two.limb.kind, settings),
             };
-            // (The hand turns with the forearm: once more from where it went.)
-            for _ in 0..SEED_ROUNDS {
-                seed.two.place(skeleton, pose, world, true);
-                for &b in &seed.below {
-                    place_bone(skeleton, pose, world, b);
-                }
-                let hand = seed.below.last().map_or(DVec3::ZERO, |&b| world[b].end - world[seed.two.limb.lower].end);
-                let limits = settings.respect_limits;
-                if seed.two.solve(skeleton, goal - hand, pose, aim, limits, world).is_none() {
-                    break;
-                }
-            }
+            seed.reach.reach(skeleton, goal, pose, aim, settings.respect_limits, &mut self.seed_world);
         }
     }
 
