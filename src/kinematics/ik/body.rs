@@ -335,7 +335,9 @@ impl Body {
             .filter_map(|(goal, g)| {
                 let mine = chain_bones(g);
                 let limb = Limb::find(skeleton, &mine).or_else(|| Limb::find_leg(skeleton, &mine))?;
-                let reach = LimbReach::new(skeleton, limb, g.bone)?;
+                // (Out of the limb's reach, a free root follows the limb stretched towards the
+                // goal; a held one does better from the pose as it is.)
+                let reach = LimbReach::new(skeleton, limb, g.bone, free.is_some())?;
                 let pole = goals.iter().position(|p| matches!(p.task, Task::Pole(_)) && p.bone == limb.lower);
                 Some(LimbSeed { goal, reach, pole })
             })

@@ -39,10 +39,10 @@ const MAX_BELOW: usize = 8;
 const REACH_ROUNDS: u32 = 2;
 
 /// A limb that serves a goal on a bone at or below its lower one (a hand's tip): set in
-/// closed form before the iterations that move the rest, reaching as far as it goes.
+/// closed form before the iterations that move the rest.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct LimbReach {
-    /// The limb, [`TwoBone::stretching`].
+    /// The limb.
     pub(crate) two: TwoBone,
     /// The bones below the lower one down to the goal's, root first.
     below: [usize; MAX_BELOW],
@@ -51,9 +51,10 @@ pub(crate) struct LimbReach {
 
 impl LimbReach {
     /// `limb` serving a goal on bone `end` (the lower bone or one below it), if it can be
-    /// solved in closed form.
-    pub(crate) fn new(skeleton: &Skeleton, limb: Limb, end: usize) -> Option<Self> {
-        let two = TwoBone::new(skeleton, limb)?.stretching();
+    /// solved in closed form; [`TwoBone::stretching`] where `stretch`.
+    pub(crate) fn new(skeleton: &Skeleton, limb: Limb, end: usize, stretch: bool) -> Option<Self> {
+        let two = TwoBone::new(skeleton, limb)?;
+        let two = if stretch { two.stretching() } else { two };
         let (mut below, mut depth, mut at) = ([0; MAX_BELOW], 0, end);
         while at != limb.lower {
             if depth == MAX_BELOW {
