@@ -151,17 +151,12 @@ impl TurnAbout {
         let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
         let mut out = Crossings::default();
         let mut push = |e: DVec3| {
-            // a·c + b·s = −f on the unit circle.
             let (f, a, b) = (e.x, e.y, e.z);
-            let r2 = a * a + b * b;
-            let h2 = r2 - f * f;
-            if r2 > 0.0 && h2 >= 0.0 {
-                let (h, k) = (h2.sqrt(), -f);
-                for sign in [1.0, -1.0] {
-                    out.turns[out.len] =
-                        UnitTurn { cos: (a * k - sign * b * h) / r2, sin: (b * k + sign * a * h) / r2 };
-                    out.len += 1;
-                }
+            if f * f <= a * a + b * b
+                && let Some(roots) = UnitTurn::roots(a, b, -f)
+            {
+                out.turns[out.len..out.len + 2].copy_from_slice(&roots);
+                out.len += 2;
             }
         };
         // The first and the last angle: atan2(y, x) meets `l` (or `l + π`) where
@@ -217,6 +212,18 @@ pub(crate) struct UnitTurn {
 }
 
 impl UnitTurn {
+    /// The turns `θ` with `a·cos θ + b·sin θ = k`, found without a trigonometric call; where
+    /// `|k|` exceeds `hypot(a, b)`, the one nearest (twice). `None` for `a` and `b` zero.
+    pub(crate) fn roots(a: f64, b: f64, k: f64) -> Option<[Self; 2]> {
+        let r2 = a * a + b * b;
+        if r2.is_nan() || r2 <= 0.0 {
+            return None;
+        }
+        let k = k.clamp(-r2.sqrt(), r2.sqrt());
+        let h = (r2 - k * k).max(0.0).sqrt();
+        Some([1.0, -1.0].map(|sign| Self { cos: (a * k - sign * b * h) / r2, sin: (b * k + sign * a * h) / r2 }))
+    }
+
     /// The turn by `angle`.
     pub(crate) fn new(angle: f64) -> Self {
         let (sin, cos) = angle.sin_cos();
@@ -241,6 +248,17 @@ impl UnitTurn {
     /// `θ`, in `[−π, π]`.
     pub(crate) fn angle(self) -> f64 {
         self.sin.atan2(self.cos)
+    }
+
+    /// The rotation by this turn about the unit `axis` (Rodrigues).
+    pub(crate) fn about(self, axis: DVec3) -> DMat3 {
+        let (c, s, n) = (self.cos, self.sin, axis);
+        let t = n * (1.0 - c);
+        DMat3::from_cols(
+            DVec3::new(t.x * n.x + c, t.x * n.y + s * n.z, t.x * n.z - s * n.y),
+            DVec3::new(t.y * n.x - s * n.z, t.y * n.y + c, t.y * n.z + s * n.x),
+            DVec3::new(t.z * n.x + s * n.y, t.z * n.y - s * n.x, t.z * n.z + c),
+        )
     }
 }
 

@@ -6,7 +6,7 @@ use super::Chain;
 use super::IkSettings;
 use super::swivel::{Limb, LimbKind, PAST_CROSSING, swivel_angle};
 use crate::kinematics::forward::place_bone;
-use crate::kinematics::rotation::{TurnAbout, UnitTurn, cos_sin_roots, nearest_twin};
+use crate::kinematics::rotation::{TurnAbout, UnitTurn, nearest_twin};
 use crate::kinematics::{BoneWorld, Skeleton, euler_angles, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
 
@@ -244,17 +244,25 @@ impl TwoBone {
         let current = pose[self.hinge];
         let hinge_limits = bones[lower].limits[0];
         // (Out of reach: the hinge at its most open or most closed, both roots the same.)
-        let mut deltas = cos_sin_roots(big_a, big_b, k)?;
-        deltas.sort_unstable_by(|x, y| x.abs().total_cmp(&y.abs()));
-        let inside = |d: &&f64| !limits || hinge_limits.clamp(current + **d) == current + **d;
-        let delta = match fold {
-            Fold::Nearer if out_of_reach && limits => hinge_limits.clamp(current + deltas[0]) - current,
-            Fold::Nearer => *deltas.iter().find(inside)?,
+        let mut roots = UnitTurn::roots(big_a, big_b, k)?;
+        if roots[1].cos > roots[0].cos {
+            roots.swap(0, 1);
+        }
+        let inside = |t: UnitTurn| {
+            let d = t.angle();
+            (!limits || hinge_limits.clamp(current + d) == current + d).then_some((d, t))
+        };
+        let (delta, turn) = match fold {
+            Fold::Nearer if out_of_reach && limits => {
+                let d = hinge_limits.clamp(current + roots[0].angle()) - current;
+                (d, UnitTurn::new(d))
+            }
+            Fold::Nearer => roots.into_iter().find_map(inside)?,
             Fold::Farther if out_of_reach => return None,
-            Fold::Farther => *deltas.iter().filter(inside).nth(1)?,
+            Fold::Farther => roots.into_iter().filter_map(inside).nth(1)?,
         };
         // The upper joint: the end's new way from the hip turned onto the target's.
-        let hinge_turn = DMat3::from_axis_angle(a, delta);
+        let hinge_turn = turn.about(a);
         let bent = u + hinge_turn * v;
         let to = (target - hip).try_normalize()?;
         let onto = DMat3::from_quat(DQuat::from_rotation_arc(bent.try_normalize()?, to));
@@ -350,11 +358,17 @@ impl TwoBone {
             SwivelAim::Default(alpha) => self.limb.pole(world, alpha),
             SwivelAim::Point(p) => p - shoulder,
         });
-        let (bend, swivel) = [Fold::Nearer, Fold::Farther].into_iter().find_map(|fold| {
-            let bend = self.bend(skeleton, target, pose, limits, world, fold)?;
+        let settled = |bend: &Bend| {
             let psi = pole.and_then(|pole| swivel_angle(bend.to, bend.onto * (elbow - shoulder), pole)).unwrap_or(0.0);
-            Some((bend, self.settle(skeleton, &bend, psi, limits)?))
-        })?;
+            self.settle(skeleton, bend, psi, limits)
+        };
+        let mut bend = self.bend(skeleton, target, pose, limits, world, Fold::Nearer);
+        let mut swivel = bend.as_ref().and_then(settled);
+        if swivel.is_none() {
+            bend = self.bend(skeleton, target, pose, limits, world, Fold::Farther);
+            swivel = bend.as_ref().and_then(settled);
+        }
+        let (Some(bend), Some(swivel)) = (bend, swivel) else { return None };
         let before = self.limb.dofs.map(|i| pose[i]);
         self.apply(pose, &bend, &swivel);
         self.place(skeleton, pose, world, false);
