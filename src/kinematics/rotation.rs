@@ -100,18 +100,6 @@ pub fn euler(order: AxisOrder, angles: [f64; 3]) -> DMat3 {
     axis_rotation(c, angles[2]) * axis_rotation(b, angles[1]) * axis_rotation(a, angles[0])
 }
 
-/// The angles `θ` in `[−π, π)` with `a·cos θ + b·sin θ = k`, or where `|k|` exceeds
-/// `r = hypot(a, b)` the one nearest it (`k` taken as `±r`); `None` for `r` zero or NaN.
-pub(crate) fn cos_sin_roots(a: f64, b: f64, k: f64) -> Option<[f64; 2]> {
-    let r = a.hypot(b);
-    if r.is_nan() || r <= 0.0 {
-        return None;
-    }
-    let (phi, spread) = (b.atan2(a), (k / r).clamp(-1.0, 1.0).acos());
-    let wrap = |d: f64| (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-    Some([wrap(phi + spread), wrap(phi - spread)])
-}
-
 /// A rotation `m` turned about a fixed unit `axis` by any angle, `R(axis, θ)·m`, from three
 /// matrices made once (Rodrigues): `n·nᵀ·m + cos θ·(m − n·nᵀ·m) + sin θ·[n]ₓ·m`.
 #[derive(Debug, Clone, Copy)]
@@ -135,10 +123,10 @@ impl TurnAbout {
         DVec3::new(self.fixed.col(col)[row], self.along.col(col)[row], self.across.col(col)[row])
     }
 
-    /// `R(axis, θ)·m` from `(sin θ, cos θ)`.
+    /// `R(axis, θ)·m` for the turn `θ`.
     #[inline]
-    pub(crate) fn at_sin_cos(&self, (sin, cos): (f64, f64)) -> DMat3 {
-        self.fixed + self.along * cos + self.across * sin
+    pub(crate) fn at(&self, turn: UnitTurn) -> DMat3 {
+        self.fixed + self.along * turn.cos + self.across * turn.sin
     }
 
     /// The turns `θ` where an Euler angle of `R(axis, θ)·m` in `order` (of either triple,
@@ -180,15 +168,18 @@ impl TurnAbout {
 /// what [`TurnAbout::euler_crossings`] looks for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct EulerBounds {
+    /// The limits they were made from.
+    pub(crate) limits: [Limit; 3],
     sin_cos: [[(f64, f64); 2]; 3],
     count: [usize; 3],
 }
 
 impl EulerBounds {
-    /// The bounds of `limits`, one for each angle.
+    /// The finite bounds of `limits` on the three angles (none for a range of a whole turn
+    /// or more, which holds any angle).
     pub(crate) fn new(limits: [Limit; 3]) -> Self {
-        let mut out = Self { sin_cos: [[(0.0, 1.0); 2]; 3], count: [0; 3] };
-        for (n, l) in limits.iter().enumerate() {
+        let mut out = Self { limits, sin_cos: [[(0.0, 1.0); 2]; 3], count: [0; 3] };
+        for (n, l) in limits.iter().enumerate().filter(|(_, l)| l.max - l.min < std::f64::consts::TAU) {
             for v in [l.min, l.max].into_iter().filter(|v| v.is_finite()) {
                 out.sin_cos[n][out.count[n]] = v.sin_cos();
                 out.count[n] += 1;
@@ -240,11 +231,6 @@ impl UnitTurn {
         Self { cos: self.cos - self.sin * angle, sin: self.sin + self.cos * angle }
     }
 
-    /// `(sin θ, cos θ)`.
-    pub(crate) fn sin_cos(self) -> (f64, f64) {
-        (self.sin, self.cos)
-    }
-
     /// `θ`, in `[−π, π]`.
     pub(crate) fn angle(self) -> f64 {
         self.sin.atan2(self.cos)
@@ -291,8 +277,8 @@ pub(crate) fn nearest_twin(t: [f64; 3], near: [f64; 3]) -> [f64; 3] {
 }
 
 /// Of the triples that rebuild the rotation of the Euler triple `t` (either of its twins,
-/// each angle by whole turns), the one nearest `near` whose angles are inside `limits`;
-/// `None` where none is.
+/// each angle within a turn and a half of its own in `near`), the one nearest `near` whose
+/// angles are inside `limits`; `None` where none is.
 pub(crate) fn nearest_twin_inside(t: [f64; 3], near: [f64; 3], limits: [Limit; 3]) -> Option<[f64; 3]> {
     let tau = std::f64::consts::TAU;
     let inside = |t: [f64; 3]| {
@@ -377,7 +363,7 @@ mod tests {
                 // Each is a unit turn where an angle of one of the triples is on a bound.
                 for t in &turns {
                     assert!((t.cos.hypot(t.sin) - 1.0).abs() < 1e-12, "{o:?} {n}: {t:?}");
-                    let a = euler_angles(order, about.at_sin_cos(t.sin_cos()));
+                    let a = euler_angles(order, about.at(*t));
                     let on = euler_twins(a).iter().any(|tr| {
                         (0..3).any(|k| [limits[k].min, limits[k].max].iter().any(|&l| wrap(tr[k] - l).abs() < 1e-7))
                     });
@@ -385,7 +371,7 @@ mod tests {
                 }
                 // Wherever the limits start or stop holding, a crossing lies between.
                 let at = |i: i32| -std::f64::consts::PI + std::f64::consts::TAU * f64::from(i) / f64::from(samples);
-                let held_at = |i: i32| held(order, about.at_sin_cos(at(i).sin_cos()), limits);
+                let held_at = |i: i32| held(order, about.at(UnitTurn::new(at(i))), limits);
                 for i in 0..samples {
                     if held_at(i) != held_at(i + 1) {
                         changes += 1;

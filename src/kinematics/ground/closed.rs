@@ -12,7 +12,7 @@ use super::Leg;
 use crate::kinematics::forward::place_bone;
 use crate::kinematics::ik::limb::{Fold, TwoBone};
 use crate::kinematics::ik::{IkSettings, Limb};
-use crate::kinematics::rotation::{cos_sin_roots, nearest_twin};
+use crate::kinematics::rotation::{UnitTurn, nearest_twin};
 use crate::kinematics::{AxisOrder, BoneWorld, Skeleton, euler_angles};
 use glam::{DMat3, DQuat, DVec3};
 
@@ -96,10 +96,9 @@ impl ClosedLeg {
             let w_across = w - bend.to * w.dot(bend.to);
             let (a, b, c) = (w_across.dot(q), bend.to.cross(w).dot(q), w.dot(bend.to) * bend.to.dot(q));
             // (The root nearest the animation's swivel, or the nearest to a root where none is.)
-            let psi = cos_sin_roots(a, b, -c)
+            let psi = UnitTurn::roots(a, b, -c)
                 .filter(|_| a.hypot(b) > 1e-12)
-                .and_then(|roots| roots.into_iter().min_by(|x, y| x.abs().total_cmp(&y.abs())))
-                .unwrap_or(0.0);
+                .map_or(0.0, |[x, y]| if y.cos > x.cos { y } else { x }.angle());
             let swivel = self.two.settle(skeleton, &bend, psi, limits)?;
             let s = bend.lower_rotation(swivel.psi, world[shin].rotation);
             self.two.apply(pose, &bend, &swivel);

@@ -178,6 +178,8 @@ pub(super) struct LimbSeed {
     pub(super) goal: usize,
     /// Its limb.
     pub(super) reach: LimbReach,
+    /// The body's columns of the limb's four dofs (the upper bone's, then the hinge).
+    pub(super) columns: [usize; 4],
     /// A pole goal on the limb's lower bone.
     pub(super) pole: Option<usize>,
 }
@@ -328,18 +330,22 @@ impl Body {
                 _ => None,
             })
             .collect();
+        // (Set up for every goal: one that is a position when solved is seeded.)
         let limbs = goals
             .iter()
             .enumerate()
-            .filter(|(_, g)| matches!(g.task, Task::Position(_)))
+            .filter(|(_, g)| !matches!(g.task, Task::Pole(_)))
             .filter_map(|(goal, g)| {
                 let mine = chain_bones(g);
                 let limb = Limb::find(skeleton, &mine).or_else(|| Limb::find_leg(skeleton, &mine))?;
                 // (Out of the limb's reach, a free root follows the limb stretched towards the
                 // goal; a held one does better from the pose as it is.)
                 let reach = LimbReach::new(skeleton, limb, g.bone, free.is_some())?;
+                let column = |i: usize| dofs.iter().position(|d| d.index == i);
+                let [a, b, c, d] = reach.two.dofs().map(column);
+                let columns = [a?, b?, c?, d?];
                 let pole = goals.iter().position(|p| matches!(p.task, Task::Pole(_)) && p.bone == limb.lower);
-                Some(LimbSeed { goal, reach, pole })
+                Some(LimbSeed { goal, reach, columns, pole })
             })
             .collect();
         // (Each layout its own id, so a solver keeps its set-up while one body is solved.)

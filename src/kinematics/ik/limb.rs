@@ -3,8 +3,7 @@
 //! until the middle joint points at its pole, as far as the limits allow.
 
 use super::Chain;
-use super::IkSettings;
-use super::swivel::{Limb, LimbKind, PAST_CROSSING, swivel_angle};
+use super::swivel::{Limb, PAST_CROSSING, swivel_angle};
 use crate::kinematics::forward::place_bone;
 use crate::kinematics::rotation::{TurnAbout, UnitTurn, nearest_twin};
 use crate::kinematics::{BoneWorld, Skeleton, euler_angles, forward_kinematics};
@@ -82,7 +81,9 @@ impl LimbReach {
         world: &mut Vec<BoneWorld>,
     ) {
         let below = &self.below[..self.depth];
-        for _ in 0..REACH_ROUNDS {
+        // (With no bones below, one round reaches it.)
+        let rounds = if below.is_empty() { 1 } else { REACH_ROUNDS };
+        for _ in 0..rounds {
             self.two.place(skeleton, pose, world, true);
             for &b in below {
                 place_bone(skeleton, pose, world, b);
@@ -104,24 +105,14 @@ pub(crate) enum SwivelAim {
     Point(DVec3),
 }
 
-impl SwivelAim {
-    /// A limb's default swivel by `settings`: an arm's [`IkSettings::arm_swivel`], a leg's
-    /// knee where the feet face with [`IkSettings::knee_swivel`].
-    pub(crate) fn default_for(kind: LimbKind, settings: &IkSettings) -> Option<Self> {
-        match kind {
-            LimbKind::Arm => settings.arm_swivel.map(Self::Default),
-            LimbKind::Leg { .. } => settings.knee_swivel.then_some(Self::Default(0.0)),
-        }
-    }
-}
-
-/// Which of the hinge's two changes that give a reach: the smaller, or the other (the limb
-/// folded the other way about the line to the target).
+/// Which of the hinge's changes that give a reach, of those inside its limits: the smaller,
+/// or the other (the limb folded the other way about the line to the target).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Fold {
-    /// The smaller change.
+    /// The smaller change inside the limits (for a stretching limb out of reach, the hinge
+    /// as open as its limits allow).
     Nearer,
-    /// The larger one.
+    /// The other, where both are inside the limits and the target is in reach.
     Farther,
 }
 
@@ -183,6 +174,12 @@ impl TwoBone {
         Some(Self { limb, hinge: lower.dof_offset, hinge_axis: DVec3::AXES[axis], stretch: false })
     }
 
+    /// The pose indices of its four dofs: the upper bone's three, then the hinge.
+    pub(crate) fn dofs(&self) -> [usize; 4] {
+        let [a, b, c] = self.limb.dofs;
+        [a, b, c, self.hinge]
+    }
+
     /// The limb reaching for a target out of its reach as far as its hinge allows, pointed
     /// at it, instead of giving up (a start for iterations that move what is above it).
     pub(crate) fn stretching(self) -> Self {
@@ -216,8 +213,8 @@ impl TwoBone {
     /// Bends the limb of `pose`, placed in `world` (at least its bones and the upper bone's
     /// parent), for its end at `target`: the hinge's change that gives the reach (of the two
     /// inside its limits when `limits`, the smaller or the other, by `fold`), and the least
-    /// turn of the upper bone onto the target. `None` where the target is out of the hinge's
-    /// reach, or there is no such change.
+    /// turn of the upper bone onto the target. `None` where there is no such change, or the
+    /// target is out of the hinge's reach (unless the limb is [`TwoBone::stretching`]).
     pub(crate) fn bend(
         &self,
         skeleton: &Skeleton,
@@ -288,7 +285,7 @@ impl TwoBone {
     pub(crate) fn settle(&self, skeleton: &Skeleton, bend: &Bend, psi: f64, limits: bool) -> Option<Swivel> {
         // The upper bone's angles at a swivel, where they are inside the limits.
         let inside_at = |turn: UnitTurn| {
-            let m = bend.upper.at_sin_cos(turn.sin_cos());
+            let m = bend.upper.at(turn);
             if limits { self.limb.upper_angles_inside(skeleton, &m, bend.now) } else { Some(self.angles(bend, m)) }
         };
         let wanted = UnitTurn::new(psi);
@@ -298,13 +295,16 @@ impl TwoBone {
         if !self.limb.upper_has_cone(skeleton) {
             // Inside turns to outside only where an angle crosses a bound: the nearest swivel
             // inside is just past the crossing nearest `psi` that leads inside.
-            let mut crossings = bend.upper.euler_crossings(self.limb.order, &self.limb.bounds);
+            let mut crossings = bend.upper.euler_crossings(self.limb.order, &self.limb.upper_bounds(skeleton));
             let near = crossings.as_mut_slice();
             near.sort_unstable_by(|a, b| b.less(wanted).cos.total_cmp(&a.less(wanted).cos));
-            return near.iter().find_map(|t| {
-                let past = t.nudged(PAST_CROSSING.copysign(t.less(wanted).sin));
-                Some(Swivel { psi: past.angle(), angles: inside_at(past)? })
-            });
+            // (A crossing on `psi` itself, both ways.)
+            let past = |t: &UnitTurn| {
+                let away = PAST_CROSSING.copysign(t.less(wanted).sin);
+                [Some(t.nudged(away)), (t.less(wanted).sin.abs() < PAST_CROSSING).then(|| t.nudged(-away))]
+            };
+            let mut candidates = near.iter().flat_map(past).flatten();
+            return candidates.find_map(|t| Some(Swivel { psi: t.angle(), angles: inside_at(t)? }));
         }
         // (A cone's edge is not among the crossings: sampled.)
         let inside = |psi: f64| Some(Swivel { psi, angles: inside_at(UnitTurn::new(psi))? });
@@ -337,10 +337,11 @@ impl TwoBone {
 
     /// Solves for the lower bone's end at `target` from `pose`, the middle joint towards
     /// `aim` where it is given, else swung no more than the reach needs; inside the limits
-    /// when `limits`. Writes the
-    /// four dofs and returns the end's distance from the target, or leaves `pose` alone and
-    /// returns `None` where no pose inside the limits reaches it in closed form. `world` is
-    /// scratch for the FK.
+    /// when `limits`, folded the other way where the smaller fold has no swivel inside them.
+    /// Writes the four dofs and returns the end's distance from the target (more than 0 only
+    /// for a [`TwoBone::stretching`] limb out of reach), or leaves `pose` alone and returns
+    /// `None` where no pose inside the limits reaches it in closed form. `world` is scratch
+    /// for the FK.
     pub(crate) fn solve(
         &self,
         skeleton: &Skeleton,
@@ -364,7 +365,8 @@ impl TwoBone {
         };
         let mut bend = self.bend(skeleton, target, pose, limits, world, Fold::Nearer);
         let mut swivel = bend.as_ref().and_then(settled);
-        if swivel.is_none() {
+        // (Where the nearer fold has no bend, neither has the other.)
+        if swivel.is_none() && bend.is_some() {
             bend = self.bend(skeleton, target, pose, limits, world, Fold::Farther);
             swivel = bend.as_ref().and_then(settled);
         }
@@ -411,7 +413,7 @@ mod tests {
                 let limits = two.limb.upper_limits(&skeleton);
                 assert!((0..3).all(|k| limits[k].clamp(swivel.angles[k]) == swivel.angles[k]), "{upper}: {swivel:?}");
                 let inside =
-                    |t: f64| two.limb.upper_angles_inside(&skeleton, &bend.upper.at_sin_cos(t.sin_cos()), bend.now);
+                    |t: f64| two.limb.upper_angles_inside(&skeleton, &bend.upper.at(UnitTurn::new(t)), bend.now);
                 let gap =
                     |a: f64| (a - psi + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
                 if gap(swivel.psi).abs() > 1e-6 {

@@ -110,8 +110,9 @@ pub struct IkSettings {
     /// cosines and the swivel to the limb's pole (or the nearest inside the limits), before
     /// any iteration; the iterations take over where it finds no pose. A body's cold solve
     /// ([`BodySolver`](super::BodySolver), not a warm [`BodyTracker`](super::BodyTracker)
-    /// frame) starts each limb that serves a position goal so (with a free root, reaching as
-    /// far as it goes where the goal is out of the limb's reach). Default on.
+    /// frame) without obstacles starts each limb that serves a position goal alone so, swung
+    /// to its pole goal or as little as the reach needs (with a free root, reaching as far
+    /// as it goes where the goal is out of the limb's reach). Default on.
     pub closed_form_limbs: bool,
 }
 

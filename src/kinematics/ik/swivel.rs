@@ -37,8 +37,8 @@ pub struct Limb {
     pub(super) order: AxisOrder,
     /// The upper arm's axis frame `C`.
     pub(super) axis: DMat3,
-    /// The bounds of the upper arm's limits, for their crossings.
-    pub(super) bounds: EulerBounds,
+    /// Its limits' bounds as the limb was laid out (see [`Limb::upper_bounds`]).
+    bounds: EulerBounds,
 }
 
 /// What a [`Limb`] is, and where its middle joint points by default.
@@ -58,7 +58,7 @@ pub enum LimbKind {
 pub type ArmLimb = Limb;
 
 /// How far inside a limit's crossing a swivel is taken, radians: more than rounding.
-pub(super) const PAST_CROSSING: f64 = 1e-9;
+pub(super) const PAST_CROSSING: f64 = 1e-7;
 
 /// Bisections of the largest turn inside the limits.
 const LIMIT_BISECTIONS: u32 = 8;
@@ -135,9 +135,9 @@ impl Limb {
             return None;
         }
         let parent = b.parent?;
-        let (dofs, order) = ([i0, i1, i2], AxisOrder([a0, a1, a2]));
+        let dofs = [i0, i1, i2];
         let bounds = EulerBounds::new(dofs.map(|i| b.limits[i - b.dof_offset]));
-        Some(Self { upper, lower, kind, parent, dofs, order, axis: b.axis, bounds })
+        Some(Self { upper, lower, kind, parent, dofs, order: AxisOrder([a0, a1, a2]), axis: b.axis, bounds })
     }
 
     /// Where the middle joint points by default, in the world: an arm's elbow down and
@@ -193,15 +193,17 @@ impl Limb {
         Some(0.5 * (lo + hi))
     }
 
-    /// Whether the upper bone's angles `a` are inside its limits and cone.
-    fn upper_inside(&self, skeleton: &Skeleton, a: &[f64; 3]) -> bool {
-        self.upper_inside_rotation(skeleton, &euler(self.order, *a), a)
-    }
-
     /// The upper bone's limits on its three angles, in channel order.
     pub(super) fn upper_limits(&self, skeleton: &Skeleton) -> [Limit; 3] {
         let upper = &skeleton.bones()[self.upper];
         self.dofs.map(|i| upper.limits[i - upper.dof_offset])
+    }
+
+    /// The bounds of the upper bone's limits, for their crossings: as laid out, or made
+    /// afresh where the skeleton's limits have changed since.
+    pub(super) fn upper_bounds(&self, skeleton: &Skeleton) -> EulerBounds {
+        let limits = self.upper_limits(skeleton);
+        if self.bounds.limits == limits { self.bounds } else { EulerBounds::new(limits) }
     }
 
     /// Whether the upper bone has a cone, whose edge is not among its limits' crossings.
@@ -216,13 +218,6 @@ impl Limb {
         let angles = nearest_twin_inside(euler_angles(self.order, *m), near, self.upper_limits(skeleton))?;
         let cone = skeleton.bones()[self.upper].cone.as_ref();
         cone.is_none_or(|c| c.contains(DQuat::from_mat3(m))).then_some(angles)
-    }
-
-    /// [`Limb::upper_inside`] for angles `a` whose rotation `m` is known.
-    pub(super) fn upper_inside_rotation(&self, skeleton: &Skeleton, m: &DMat3, a: &[f64; 3]) -> bool {
-        let upper = &skeleton.bones()[self.upper];
-        let limits = self.dofs.iter().zip(a).all(|(&i, v)| upper.limits[i - upper.dof_offset].clamp(*v) == *v);
-        limits && upper.cone.as_ref().is_none_or(|c| c.contains(DQuat::from_mat3(m)))
     }
 
     /// How fast the upper arm's dofs change as the arm turns about the line from its
@@ -273,28 +268,24 @@ impl Limb {
         // turns `W = frame·M·post` by `R`, and is `R(frameᵀ·axis, θ)·M`.
         let frame = world[self.parent].rotation * self.axis;
         let about = TurnAbout::new(frame.transpose() * axis, euler(self.order, current));
-        // The angles after a turn by `t` of the way, nearest the current ones, where inside.
         // The angles after the turn `t`, nearest the current ones, where inside.
-        let inside = |t: UnitTurn| self.upper_angles_inside(skeleton, &about.at_sin_cos(t.sin_cos()), current);
+        let inside = |t: UnitTurn| self.upper_angles_inside(skeleton, &about.at(t), current);
         let (full, dir) = (UnitTurn::new(turn), turn.signum());
         let (angle, angles) = match inside(full) {
             Some(angles) => (turn, angles),
-            None if !self.upper_inside(skeleton, &current) => return 0.0,
-            None if self.upper_has_cone(skeleton) => {
-                let (t, angles) = Self::bisected(&|t| inside(UnitTurn::new(turn * t)), current);
-                (turn * t, angles)
-            }
+            None if inside(UnitTurn::default()).is_none() => return 0.0,
             None => {
                 // The turn up to where it first leaves the limits: just before the nearest
-                // crossing ahead that it goes on outside past.
-                let mut crossings = about.euler_crossings(self.order, &self.bounds);
-                let ahead = crossings.as_mut_slice();
-                ahead.sort_unstable_by(|a, b| b.cos.total_cmp(&a.cos));
-                let exit = ahead
-                    .iter()
-                    .filter(|t| t.sin * dir > 0.0 && t.cos > full.cos)
-                    .find(|t| inside(t.nudged(PAST_CROSSING * dir)).is_none());
-                match exit {
+                // crossing ahead that it goes on outside past (a crossing on the start may
+                // round to just behind it). A cone's edge is not among them.
+                let exit = (!self.upper_has_cone(skeleton)).then(|| {
+                    let mut crossings = about.euler_crossings(self.order, &self.upper_bounds(skeleton));
+                    let ahead = crossings.as_mut_slice();
+                    ahead.sort_unstable_by(|a, b| b.cos.total_cmp(&a.cos));
+                    let ahead = ahead.iter().filter(|t| t.sin * dir > -PAST_CROSSING && t.cos > full.cos);
+                    ahead.copied().find(|t| inside(t.nudged(PAST_CROSSING * dir)).is_none())
+                });
+                match exit.flatten() {
                     // (Just before it, where it is not behind the start, is inside.)
                     Some(t) => {
                         let before = t.nudged(-PAST_CROSSING * dir);
@@ -303,7 +294,7 @@ impl Limb {
                             None => return 0.0,
                         }
                     }
-                    // (Outside at the end, yet never crossing: rounding at a crossing.)
+                    // (A cone, or outside at the end yet never crossing: rounding.)
                     None => {
                         let (t, angles) = Self::bisected(&|t| inside(UnitTurn::new(turn * t)), current);
                         (turn * t, angles)

@@ -135,7 +135,8 @@ impl BodySolver {
     /// Moves `pose`'s body dofs so that its goals are met: the pins first, then the
     /// positions and orientations in what the pins leave free, then the aims and poles in
     /// what is left. With [`IkSettings::pull`] above 0, what is still free is pulled towards
-    /// `preferred` (the pose the solve starts from, if `None`).
+    /// `preferred` (`pose` as given, if `None`). With [`IkSettings::closed_form_limbs`], a
+    /// limb that serves a position goal alone starts in closed form.
     ///
     /// Each rank is stepped by damped least squares (the damping of
     /// [`IkMethod::DampedLeastSquares`], or its default for another method).
@@ -178,7 +179,7 @@ impl BodySolver {
         if settings.respect_limits {
             self.clamp(body, pose);
         }
-        if settings.closed_form_limbs {
+        if settings.closed_form_limbs && obstacles.is_empty() {
             self.seed_limbs(skeleton, body, pose, settings);
         }
         self.fk(skeleton, pose);
@@ -290,14 +291,24 @@ impl BodySolver {
     }
 
     /// Sets each limb that serves a position goal ([`Body::limbs`]) for it in closed form,
-    /// from the pose's spine ([`LimbReach::reach`]), swung to the limb's pole goal or its
-    /// default pole.
+    /// from the pose's spine ([`LimbReach::reach`]), swung to the limb's pole goal or else
+    /// as little as the reach needs. Skipped with obstacles (the iterations keep a clear
+    /// start clear), and for a goal of weight 0, a limb with a locked dof, or a limb whose
+    /// dofs serve another pin, position or orientation.
     fn seed_limbs(&mut self, skeleton: &Skeleton, body: &Body, pose: &mut [f64], settings: &IkSettings) {
         for seed in &body.limbs {
             let Task::Position(goal) = body.goals[seed.goal].task else { continue };
+            let shared = |k: usize| {
+                (0..body.goals.len()).any(|g| g != seed.goal && body.goals[g].task.is_hard() && body.serves(g, k))
+            };
+            if body.goals[seed.goal].weight == 0.0
+                || seed.columns.iter().any(|&k| body.stiffness[k] >= 1.0 || shared(k))
+            {
+                continue;
+            }
             let aim = match seed.pole.map(|p| body.goals[p].task) {
                 Some(Task::Pole(at)) => Some(SwivelAim::Point(at)),
-                _ => SwivelAim::default_for(seed.reach.two.limb.kind, settings),
+                _ => None,
             };
             seed.reach.reach(skeleton, goal, pose, aim, settings.respect_limits, &mut self.seed_world);
         }

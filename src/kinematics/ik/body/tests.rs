@@ -3,7 +3,7 @@
 use super::solver::BodySolver;
 use super::{Body, Goal, Task};
 use crate::acclaim::{parse_asf, skeleton_from_asf};
-use crate::kinematics::ik::IkSettings;
+use crate::kinematics::ik::{IkSettings, Obstacle};
 use crate::kinematics::test_support::{Lcg, mannequin_idle as mannequin};
 use crate::kinematics::{LoadOptions, Skeleton, forward_kinematics};
 use glam::{DQuat, DVec3};
@@ -252,4 +252,32 @@ fn a_cold_solve_starts_the_arm_in_closed_form() {
     }
     assert!(seeded * 10 < plain * 8, "{seeded} iterations with the closed form, {plain} without");
     assert!(arm_alone >= 6, "only {arm_alone} of 12 targets the arm reaches alone took at most two iterations");
+}
+
+/// The closed-form start leaves a locked limb alone, and a solve with obstacles as it
+/// would be without it.
+#[test]
+fn the_closed_form_start_keeps_locked_dofs_and_obstacles_out() {
+    let (s, pose) = mannequin();
+    let mut w = Vec::new();
+    forward_kinematics(&s, &pose, &mut w);
+    let (hand, l, r) = (bone(&s, "rfingers"), bone(&s, "lfoot"), bone(&s, "rfoot"));
+    let target = w[hand].end + DVec3::new(0.1, 0.2, 0.15);
+    let goals = vec![Goal::position(hand, 0, target), Goal::pin(l, w[l].end), Goal::pin(r, w[r].end)];
+    let solve = |body: &Body, obstacles: &[Obstacle], closed_form_limbs| {
+        let settings = IkSettings { closed_form_limbs, ..Default::default() };
+        let mut p = pose.clone();
+        let status = BodySolver::new().solve(&s, body, &mut p, None, obstacles, &settings).unwrap();
+        (p, status)
+    };
+    // (Free, the arm reaches this target in closed form, and the solve differs.)
+    let free = Body::new(&s, goals.clone(), true).unwrap();
+    assert_ne!(solve(&free, &[], true).0, solve(&free, &[], false).0);
+    let locked = free.clone().with_stiffness(&s, "rhumerus", 1.0).unwrap();
+    let (p, status) = solve(&locked, &[], true);
+    let upper = &s.bones()[bone(&s, "rhumerus")];
+    let range = upper.dof_offset..upper.dof_offset + upper.dofs.len();
+    assert_eq!(p[range.clone()], pose[range], "the locked upper arm moved ({status:?})");
+    let far = [Obstacle::sphere(w[hand].end + DVec3::new(0.0, -5.0, 0.0), 0.1)];
+    assert_eq!(solve(&free, &far, true), solve(&free, &far, false));
 }
