@@ -359,4 +359,46 @@ mod tests {
             assert!((0..3).all(|k| (got[k] - angles[k]).abs() < 1e-12), "{o:?}: the nearest triple is the same one");
         }
     }
+
+    /// After a reach, the arm turns towards its pole until the first limit it meets: every
+    /// turn short of where it stops is inside the limits, and a little further is not.
+    #[test]
+    fn the_swivel_turns_up_to_the_first_limit_it_meets() {
+        use crate::kinematics::test_support::{Lcg, mannequin_idle};
+        let (skeleton, start) = mannequin_idle();
+        let chain = Chain::from_names(&skeleton, "rhumerus", "rhand").unwrap();
+        let limb = chain.arm.unwrap();
+        let (mut rng, mut world, mut stopped, mut whole) = (Lcg(13), Vec::new(), 0, 0);
+        for _ in 0..300 {
+            let mut pose = start.clone();
+            for d in &chain.dofs {
+                let bone = &skeleton.bones()[d.bone];
+                let l = bone.limits[d.index - bone.dof_offset];
+                pose[d.index] = l.min.max(-3.0) + (l.max.min(3.0) - l.min.max(-3.0)) * rng.next();
+            }
+            let alpha = rng.next() * 1.2;
+            forward_kinematics(&skeleton, &pose, &mut world);
+            let Some((axis, full)) = limb.turn_to_pole(&world, world[chain.end].end, alpha) else { continue };
+            let current = limb.dofs.map(|i| pose[i]);
+            let frame = world[limb.parent].rotation * limb.axis;
+            let about = TurnAbout::new(frame.transpose() * axis, euler(limb.order, current));
+            let inside = |t: f64| limb.upper_angles_inside(&skeleton, &about.at(UnitTurn::new(t)), current).is_some();
+            let turned = limb.swivel(&skeleton, &chain, &mut pose, alpha, &mut world);
+            let after = limb.dofs.map(|i| pose[i]);
+            let limits = limb.upper_limits(&skeleton);
+            assert!((0..3).all(|k| limits[k].clamp(after[k]) == after[k]), "{after:?} outside");
+            if turned == 0.0 || (turned - full).abs() < 1e-12 {
+                whole += usize::from(turned != 0.0);
+                continue;
+            }
+            stopped += 1;
+            assert!(turned.signum() == full.signum() && turned.abs() < full.abs(), "{turned} of {full}");
+            for k in 0..50 {
+                let t = turned * f64::from(k) / 50.0;
+                assert!(inside(t), "{t} of {turned} (towards {full}) is outside");
+            }
+            assert!(!inside(turned + 1e-5 * full.signum()), "{turned} of {full} stopped short of the limit");
+        }
+        assert!(stopped > 20 && whole > 20, "{stopped} swivels stopped at a limit, {whole} turned all the way");
+    }
 }
