@@ -159,11 +159,11 @@ impl Bend {
 impl TwoBone {
     /// The two-bone limb `chain` is, if it is one: its arm or leg, and nothing else.
     pub(crate) fn of(skeleton: &Skeleton, chain: &Chain) -> Option<Self> {
-        let limb = chain.arm.or(chain.leg)?;
+        let limb = chain.arm.as_ref().or(chain.leg.as_ref())?;
         if chain.bones.len() != 2 || chain.end != limb.lower || !chain.bones.contains(&limb.upper) {
             return None;
         }
-        Self::new(skeleton, limb)
+        Self::new(skeleton, *limb)
     }
 
     /// `limb` in closed form, if its lower bone's one dof is a rotation (the hinge).

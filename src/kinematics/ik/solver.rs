@@ -262,7 +262,7 @@ impl IkSolver {
         // With the swivel on, the pull leaves the arm's turn about its shoulder–tip line to it.
         let free = obstacles.is_empty() && target.orientation.is_none();
         // The chain's limb and its swivel's angle, where the swivel is on.
-        let limb = match (chain.arm, chain.leg) {
+        let limb = match (&chain.arm, &chain.leg) {
             (Some(arm), _) => settings.arm_swivel.map(|alpha| (arm, alpha)),
             (None, Some(leg)) => settings.knee_swivel.then_some((leg, 0.0)),
             (None, None) => None,
@@ -274,8 +274,7 @@ impl IkSolver {
             && target.position.is_finite()
             && pose.len() == skeleton.dof_count()
             && chain.stiffness.iter().all(|&s| s < 1.0);
-        if let Some(two) = TwoBone::of(skeleton, chain).filter(|_| free && sound && pose.iter().all(|v| v.is_finite()))
-        {
+        if let Some(two) = TwoBone::of(skeleton, chain).filter(|_| free && sound && all_finite(pose)) {
             let aim = limb.map(|(_, alpha)| SwivelAim::Default(alpha));
             if let Some(error) =
                 two.solve(skeleton, target.position, pose, aim, settings.respect_limits, &mut self.limb_world)
@@ -285,7 +284,7 @@ impl IkSolver {
             }
         }
         // (The pull leaves an arm's turn alone; a leg's it may take back until the swivel.)
-        self.swivel_arm = limb.map(|(l, _)| l).filter(|l| l.kind == LimbKind::Arm);
+        self.swivel_arm = limb.map(|(l, _)| *l).filter(|l| l.kind == LimbKind::Arm);
         let status = self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, settings);
         self.swivel_arm = None;
         let status = status?;
@@ -787,4 +786,18 @@ mod random_gltf;
 #[inline]
 pub(super) fn ball_rotation([x, y, z]: [f64; 3]) -> DQuat {
     DQuat::from_euler(glam::EulerRot::ZYX, z, y, x)
+}
+
+/// Whether every value is finite: `0·v` is 0 for a finite `v` and NaN otherwise, summed
+/// four lanes at a time without a branch.
+fn all_finite(values: &[f64]) -> bool {
+    let mut lanes = [0.0f64; 4];
+    let mut chunks = values.chunks_exact(4);
+    for c in &mut chunks {
+        for k in 0..4 {
+            lanes[k] += 0.0 * c[k];
+        }
+    }
+    let rest: f64 = chunks.remainder().iter().map(|v| 0.0 * v).sum();
+    lanes.iter().sum::<f64>() + rest == 0.0
 }

@@ -289,3 +289,17 @@ fn seeded_sines_are_taken_only_for_their_values() {
     assert_eq!(solve(Some(wrong)), plain);
     assert!(plain.1 > 0, "the solve moved");
 }
+
+#[test]
+fn all_finite_finds_any_infinity_or_nan_in_any_lane() {
+    assert!(all_finite(&[]) && all_finite(&[0.0, -1.5, 1e300, f64::MIN_POSITIVE, 3.0, 4.0, 5.0]));
+    for bad in [f64::INFINITY, f64::NEG_INFINITY, f64::NAN] {
+        for n in 1..10 {
+            for at in 0..n {
+                let mut v = vec![1.0; n];
+                v[at] = bad;
+                assert!(!all_finite(&v), "{bad} at {at} of {n}");
+            }
+        }
+    }
+}
