@@ -92,15 +92,15 @@ impl ClosedLeg {
         for _ in 0..ROUNDS {
             let bend = self.two.bend(skeleton, ankle, pose, limits, world, Fold::Nearer)?;
             // The swivel that leaves the foot's missing axis unturned: f(ψ) = c + A·cos ψ + B·sin ψ = 0.
-            let w = bend.lower_rotation(0.0, world[shin].rotation) * axis * DVec3::AXES[self.axes[1]];
+            let w = bend.lower_rotation(UnitTurn::default(), world[shin].rotation) * axis * DVec3::AXES[self.axes[1]];
             let w_across = w - bend.to * w.dot(bend.to);
             let (a, b, c) = (w_across.dot(q), bend.to.cross(w).dot(q), w.dot(bend.to) * bend.to.dot(q));
             // (The root nearest the animation's swivel, or the nearest to a root where none is.)
-            let psi = UnitTurn::roots(a, b, -c)
+            let root = UnitTurn::roots(a, b, -c)
                 .filter(|_| a.hypot(b) > 1e-12)
-                .map_or(0.0, |[x, y]| if y.cos > x.cos { y } else { x }.angle());
-            let swivel = self.two.settle(skeleton, &bend, psi, limits)?;
-            let s = bend.lower_rotation(swivel.psi, world[shin].rotation);
+                .map_or(UnitTurn::default(), |[x, y]| if y.cos > x.cos { y } else { x });
+            let swivel = self.two.settle(skeleton, &bend, root, limits)?;
+            let s = bend.lower_rotation(swivel.turn, world[shin].rotation);
             self.two.apply(pose, &bend, &swivel);
             // The foot's two angles: M = (S·C)ᵀ·turn·postᵀ, its third angle dropped.
             let m = (s * axis).transpose() * wanted;

@@ -3,7 +3,7 @@
 //! until the middle joint points at its pole, as far as the limits allow.
 
 use super::Chain;
-use super::swivel::{Limb, PAST_CROSSING, swivel_angle};
+use super::swivel::{Limb, PAST_CROSSING, swivel_turn};
 use crate::kinematics::forward::place_bone;
 use crate::kinematics::rotation::{TurnAbout, UnitTurn, nearest_twin};
 use crate::kinematics::{BoneWorld, Skeleton, euler_angles, forward_kinematics};
@@ -139,20 +139,15 @@ pub(crate) struct Bend {
 /// A swivel chosen for a bend, and the upper bone's angles there.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Swivel {
-    /// The turn about the line to the target, radians.
-    pub(crate) psi: f64,
+    /// The turn about the line to the target.
+    pub(crate) turn: UnitTurn,
     angles: [f64; 3],
 }
 
 impl Bend {
-    /// The upper bone's world turn at swivel `psi`.
-    fn swing(&self, psi: f64) -> DMat3 {
-        DMat3::from_axis_angle(self.to, psi) * self.onto
-    }
-
-    /// The lower bone's world rotation at swivel `psi`, from its rotation `before` the bend.
-    pub(crate) fn lower_rotation(&self, psi: f64, before: DMat3) -> DMat3 {
-        self.swing(psi) * self.hinge_turn * before
+    /// The lower bone's world rotation at swivel `turn`, from its rotation `before` the bend.
+    pub(crate) fn lower_rotation(&self, turn: UnitTurn, before: DMat3) -> DMat3 {
+        turn.about(self.to) * self.onto * self.hinge_turn * before
     }
 }
 
@@ -278,49 +273,49 @@ impl TwoBone {
         nearest_twin(euler_angles(self.limb.order, m), bend.now)
     }
 
-    /// The swivel nearest `psi` whose upper-bone angles are inside the limits (`psi` itself
-    /// where it is, or without `limits`): just past the nearest crossing of a bound that
-    /// leads inside, or, for an upper bone with a cone, sampled each way and bisected towards
-    /// `psi`. `None` where none is inside.
-    pub(crate) fn settle(&self, skeleton: &Skeleton, bend: &Bend, psi: f64, limits: bool) -> Option<Swivel> {
+    /// The swivel nearest `wanted` whose upper-bone angles are inside the limits (`wanted`
+    /// itself where it is, or without `limits`): just past the nearest crossing of a bound
+    /// that leads inside, or, for an upper bone with a cone, sampled each way and bisected
+    /// towards `wanted`. `None` where none is inside.
+    pub(crate) fn settle(&self, skeleton: &Skeleton, bend: &Bend, wanted: UnitTurn, limits: bool) -> Option<Swivel> {
         // The upper bone's angles at a swivel, where they are inside the limits.
         let inside_at = |turn: UnitTurn| {
             let m = bend.upper.at(turn);
             if limits { self.limb.upper_angles_inside(skeleton, &m, bend.now) } else { Some(self.angles(bend, m)) }
         };
-        let wanted = UnitTurn::new(psi);
         if let Some(angles) = inside_at(wanted) {
-            return Some(Swivel { psi, angles });
+            return Some(Swivel { turn: wanted, angles });
         }
         if !self.limb.upper_has_cone(skeleton) {
             // Inside turns to outside only where an angle crosses a bound: the nearest swivel
-            // inside is just past the crossing nearest `psi` that leads inside.
+            // inside is just past the crossing nearest `wanted` that leads inside.
             let mut crossings = bend.upper.euler_crossings(self.limb.order, &self.limb.upper_bounds(skeleton));
             let near = crossings.as_mut_slice();
             near.sort_unstable_by(|a, b| b.less(wanted).cos.total_cmp(&a.less(wanted).cos));
-            // (A crossing on `psi` itself, both ways.)
+            // (A crossing on `wanted` itself, both ways.)
             let past = |t: &UnitTurn| {
                 let away = PAST_CROSSING.copysign(t.less(wanted).sin);
                 [Some(t.nudged(away)), (t.less(wanted).sin.abs() < PAST_CROSSING).then(|| t.nudged(-away))]
             };
             let mut candidates = near.iter().flat_map(past).flatten();
-            return candidates.find_map(|t| Some(Swivel { psi: t.angle(), angles: inside_at(t)? }));
+            return candidates.find_map(|t| Some(Swivel { turn: t, angles: inside_at(t)? }));
         }
         // (A cone's edge is not among the crossings: sampled.)
-        let inside = |psi: f64| Some(Swivel { psi, angles: inside_at(UnitTurn::new(psi))? });
+        let inside = |psi: f64| Some((psi, inside_at(UnitTurn::new(psi))?));
+        let psi = wanted.angle();
         let step = std::f64::consts::PI / f64::from(SWIVEL_SAMPLES);
         let mut ok = (1..=SWIVEL_SAMPLES)
             .flat_map(|k| [psi + f64::from(k) * step, psi - f64::from(k) * step])
             .find_map(inside)?;
         let mut out = psi;
         for _ in 0..SWIVEL_BISECTIONS {
-            let mid = 0.5 * (out + ok.psi);
+            let mid = 0.5 * (out + ok.0);
             match inside(mid) {
                 Some(at) => ok = at,
                 None => out = mid,
             }
         }
-        Some(ok)
+        Some(Swivel { turn: UnitTurn::new(ok.0), angles: ok.1 })
     }
 
     /// Writes the bend at `swivel` into the limb's four dofs.
@@ -360,8 +355,8 @@ impl TwoBone {
             SwivelAim::Point(p) => p - shoulder,
         });
         let settled = |bend: &Bend| {
-            let psi = pole.and_then(|pole| swivel_angle(bend.to, bend.onto * (elbow - shoulder), pole)).unwrap_or(0.0);
-            self.settle(skeleton, bend, psi, limits)
+            let turn = pole.and_then(|pole| swivel_turn(bend.to, bend.onto * (elbow - shoulder), pole));
+            self.settle(skeleton, bend, turn.unwrap_or_default(), limits)
         };
         let mut bend = self.bend(skeleton, target, pose, limits, world, Fold::Nearer);
         let mut swivel = bend.as_ref().and_then(settled);
@@ -409,20 +404,20 @@ mod tests {
                 two.place(&skeleton, &start, &mut world, true);
                 let bend = two.bend(&skeleton, target, &start, true, &world, Fold::Nearer).unwrap();
                 let psi = 0.4;
-                let Some(swivel) = two.settle(&skeleton, &bend, psi, true) else { continue };
+                let Some(swivel) = two.settle(&skeleton, &bend, UnitTurn::new(psi), true) else { continue };
                 let limits = two.limb.upper_limits(&skeleton);
                 assert!((0..3).all(|k| limits[k].clamp(swivel.angles[k]) == swivel.angles[k]), "{upper}: {swivel:?}");
                 let inside =
                     |t: f64| two.limb.upper_angles_inside(&skeleton, &bend.upper.at(UnitTurn::new(t)), bend.now);
                 let gap =
                     |a: f64| (a - psi + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-                if gap(swivel.psi).abs() > 1e-6 {
+                if gap(swivel.turn.angle()).abs() > 1e-6 {
                     moved += 1;
                     // Sampled finely, nothing nearer the pole's swivel is inside.
                     for k in 0..400 {
-                        let d = (gap(swivel.psi).abs() - 1e-7) * f64::from(k) / 400.0;
+                        let d = (gap(swivel.turn.angle()).abs() - 1e-7) * f64::from(k) / 400.0;
                         for t in [psi + d, psi - d] {
-                            assert!(inside(t).is_none(), "{upper}: {t} is inside, nearer {psi} than {}", swivel.psi);
+                            assert!(inside(t).is_none(), "{upper}: {t} is inside, nearer {psi} than {:?}", swivel.turn);
                         }
                     }
                 }

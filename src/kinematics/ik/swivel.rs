@@ -329,9 +329,16 @@ impl Limb {
 /// The turn about the unit `axis` that brings `from`'s way off the axis onto `to`'s; `None`
 /// where either lies along the axis.
 pub(super) fn swivel_angle(axis: DVec3, from: DVec3, to: DVec3) -> Option<f64> {
+    swivel_turn(axis, from, to).map(UnitTurn::angle)
+}
+
+/// [`swivel_angle`] as a unit turn, without a trigonometric call.
+pub(super) fn swivel_turn(axis: DVec3, from: DVec3, to: DVec3) -> Option<UnitTurn> {
     let off_axis = |v: DVec3| (v - axis * v.dot(axis)).try_normalize();
     let (now, want) = (off_axis(from)?, off_axis(to)?);
-    Some(axis.dot(now.cross(want)).atan2(now.dot(want)))
+    let (cos, sin) = (now.dot(want), axis.dot(now.cross(want)));
+    let r = cos.hypot(sin);
+    (r > 0.0).then(|| UnitTurn { cos: cos / r, sin: sin / r })
 }
 
 #[cfg(test)]
