@@ -83,8 +83,9 @@ impl LimbReach {
         let below = &self.below[..self.depth];
         // (With no bones below, one round reaches it.)
         let rounds = if below.is_empty() { 1 } else { REACH_ROUNDS };
+        // (The ancestors stay where they are; a solve places the limb again.)
+        self.two.place(skeleton, pose, world, true);
         for _ in 0..rounds {
-            self.two.place(skeleton, pose, world, true);
             for &b in below {
                 place_bone(skeleton, pose, world, b);
             }
@@ -335,8 +336,9 @@ impl TwoBone {
     /// when `limits`, folded the other way where the smaller fold has no swivel inside them.
     /// Writes the four dofs and returns the end's distance from the target (more than 0 only
     /// for a [`TwoBone::stretching`] limb out of reach), or leaves `pose` alone and returns
-    /// `None` where no pose inside the limits reaches it in closed form. `world` is scratch
-    /// for the FK.
+    /// `None` where no pose inside the limits reaches it in closed form. `world` holds the
+    /// limb and its ancestors placed ([`TwoBone::place`]) and is left with the limb placed
+    /// again for what it writes.
     pub(crate) fn solve(
         &self,
         skeleton: &Skeleton,
@@ -346,7 +348,6 @@ impl TwoBone {
         limits: bool,
         world: &mut Vec<BoneWorld>,
     ) -> Option<f64> {
-        self.place(skeleton, pose, world, true);
         // The swivel that points the middle joint at the pole (0: as little as the reach needs),
         // inside the limits; folded the other way where the smaller fold has none.
         let (shoulder, elbow) = (world[self.limb.upper].start, world[self.limb.lower].start);
@@ -422,6 +423,7 @@ mod tests {
                     }
                 }
                 let mut pose = start.clone();
+                two.place(&skeleton, &pose, &mut world, true);
                 let error = two.solve(&skeleton, target, &mut pose, None, true, &mut world).unwrap();
                 assert!(error < 1e-9, "{upper}: missed by {error}");
             }

@@ -276,6 +276,7 @@ impl IkSolver {
             && chain.stiffness.iter().all(|&s| s < 1.0);
         if let Some(two) = TwoBone::of(skeleton, chain).filter(|_| free && sound && all_finite(pose)) {
             let aim = limb.map(|(_, alpha)| SwivelAim::Default(alpha));
+            two.place(skeleton, pose, &mut self.limb_world, true);
             if let Some(error) =
                 two.solve(skeleton, target.position, pose, aim, settings.respect_limits, &mut self.limb_world)
                 && error <= settings.tolerance
