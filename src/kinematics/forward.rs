@@ -41,15 +41,34 @@ pub(crate) fn place_bone(skeleton: &Skeleton, pose: &[f64], world: &mut [BoneWor
     world[b] = bone_world_planned(skeleton, pose, b, world);
 }
 
+/// [`place_bone`] with sines and cosines by `sin_cos_near` (within 2 ulps of `f64::sin_cos`),
+/// for the solver's own placements.
+#[inline]
+pub(crate) fn place_bone_near(skeleton: &Skeleton, pose: &[f64], world: &mut [BoneWorld], b: usize) {
+    world[b] = bone_world_planned_by(skeleton, pose, b, world, sin_cos_near);
+}
+
 /// [`bone_world`] by the skeleton's [`FkPlan`] (its constants read once; bit for bit the same).
 #[inline(always)]
 fn bone_world_planned(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[BoneWorld]) -> BoneWorld {
+    bone_world_planned_by(skeleton, pose, i, out, f64::sin_cos)
+}
+
+/// [`bone_world_planned`] with each sine and cosine from `sin_cos`.
+#[inline(always)]
+fn bone_world_planned_by(
+    skeleton: &Skeleton,
+    pose: &[f64],
+    i: usize,
+    out: &[BoneWorld],
+    sin_cos: fn(f64) -> (f64, f64),
+) -> BoneWorld {
     match skeleton.fk_plan().step(i) {
         FkStep::Turns(turns) => {
             let plan = skeleton.fk_plan();
-            turns.place(plan.turns(turns), pose, out, &mut |_, v| v.sin_cos(), &mut |_, _, _| {})
+            turns.place(plan.turns(turns), pose, out, &mut |_, v| sin_cos(v), &mut |_, _, _| {})
         }
-        FkStep::General => bone_world(skeleton, pose, i, out, &mut |_, v| v.sin_cos(), &mut |_, _, _| {}),
+        FkStep::General => bone_world(skeleton, pose, i, out, &mut |_, v| sin_cos(v), &mut |_, _, _| {}),
     }
 }
 

@@ -286,11 +286,28 @@ pub(crate) fn nearest_twin_inside(t: [f64; 3], near: [f64; 3], limits: [Limit; 3
         for k in 0..3 {
             let v = turned_towards(t[k], near[k]);
             let within = |v: f64| limits[k].clamp(v) == v;
-            out[k] = [v, v - tau, v + tau].into_iter().find(|&v| within(v))?;
+            out[k] = if within(v) {
+                v
+            } else if within(v - tau) {
+                v - tau
+            } else if within(v + tau) {
+                v + tau
+            } else {
+                return None;
+            };
         }
         Some(out)
     };
-    let [first, second] = euler_twins(t).map(inside);
+    let [first, second] = euler_twins(t);
+    let first = inside(first);
+    // (Within a quarter turn of `near` in every angle, the twin, half a turn off in two of
+    // them, lies further: it need not be looked at.)
+    if let Some(a) = first
+        && gap(&a, &near) < 0.25 * std::f64::consts::PI * std::f64::consts::PI
+    {
+        return Some(a);
+    }
+    let second = inside(second);
     match (first, second) {
         (Some(a), Some(b)) => Some(if gap(&b, &near) < gap(&a, &near) { b } else { a }),
         (a, b) => a.or(b),

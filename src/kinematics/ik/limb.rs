@@ -4,7 +4,9 @@
 
 use super::Chain;
 use super::swivel::{Limb, PAST_CROSSING, swivel_turn};
-use crate::kinematics::forward::place_bone;
+use crate::kinematics::forward::{
+    TrigCache, bone_world_cached, forward_kinematics_cached, place_bone, place_bone_near,
+};
 use crate::kinematics::rotation::{TurnAbout, UnitTurn, nearest_twin};
 use crate::kinematics::{BoneWorld, Skeleton, euler_angles, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
@@ -206,6 +208,34 @@ impl TwoBone {
         place_bone(skeleton, pose, world, self.limb.lower);
     }
 
+    /// [`TwoBone::place`] with its ancestors, taking each sine and cosine from `trig` while
+    /// its dof's value is unchanged (the same placement, bit for bit): a limb solved again
+    /// from a body that has not moved computes none.
+    pub(crate) fn place_cached(
+        &self,
+        skeleton: &Skeleton,
+        pose: &[f64],
+        world: &mut Vec<BoneWorld>,
+        trig: &mut TrigCache,
+    ) {
+        let bones = skeleton.bones();
+        trig.fit(pose.len());
+        world.resize(bones.len(), BoneWorld::default());
+        let (mut path, mut depth, mut at) = ([0usize; MAX_DEPTH], 0, bones[self.limb.upper].parent);
+        while let Some(b) = at {
+            if depth == MAX_DEPTH {
+                forward_kinematics_cached(skeleton, pose, trig, world);
+                return;
+            }
+            path[depth] = b;
+            depth += 1;
+            at = bones[b].parent;
+        }
+        for &b in path[..depth].iter().rev().chain([self.limb.upper, self.limb.lower].iter()) {
+            world[b] = bone_world_cached(skeleton, pose, b, world, trig);
+        }
+    }
+
     /// Bends the limb of `pose`, placed in `world` (at least its bones and the upper bone's
     /// parent), for its end at `target`: the hinge's change that gives the reach (of the two
     /// inside its limits when `limits`, the smaller or the other, by `fold`), and the least
@@ -230,7 +260,8 @@ impl TwoBone {
         let (big_a, big_b) = (u.dot(across), u.dot(a.cross(across)));
         let reach = (target - hip).length();
         let k = 0.5 * (reach * reach - u.length_squared() - v.length_squared()) - u.dot(along);
-        let out_of_reach = k.abs() > big_a.hypot(big_b);
+        // (No hypot: the lengths are far from overflow.)
+        let out_of_reach = k * k > big_a * big_a + big_b * big_b;
         if out_of_reach && !self.stretch {
             return None;
         }
@@ -346,7 +377,7 @@ impl TwoBone {
         pose: &mut [f64],
         aim: Option<SwivelAim>,
         limits: bool,
-        world: &mut Vec<BoneWorld>,
+        world: &mut [BoneWorld],
     ) -> Option<f64> {
         // The swivel that points the middle joint at the pole (0: as little as the reach needs),
         // inside the limits; folded the other way where the smaller fold has none.
@@ -369,7 +400,9 @@ impl TwoBone {
         let (Some(bend), Some(swivel)) = (bend, swivel) else { return None };
         let before = self.limb.dofs.map(|i| pose[i]);
         self.apply(pose, &bend, &swivel);
-        self.place(skeleton, pose, world, false);
+        // (The check reads the written angles, by sines within 2 ulps of the FK's.)
+        place_bone_near(skeleton, pose, world, self.limb.upper);
+        place_bone_near(skeleton, pose, world, self.limb.lower);
         let error = (world[self.limb.lower].end - target).length();
         if !error.is_finite() {
             self.write(pose, before, bend.current);

@@ -7,7 +7,7 @@ use super::obstacle::{Contact, Obstacle};
 use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
 use super::stiffness::{freedom, trunk_factor};
 use super::swivel::{Limb, LimbKind};
-use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world_cached, place_bone};
+use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world_cached, place_bone_near};
 use crate::kinematics::rotation::{euler_angles, sin_cos_near};
 use crate::kinematics::{Skeleton, euler_zyx_near};
 use glam::{DMat3, DQuat, DVec3};
@@ -276,7 +276,7 @@ impl IkSolver {
             && chain.stiffness.iter().all(|&s| s < 1.0);
         if let Some(two) = TwoBone::of(skeleton, chain).filter(|_| free && sound && all_finite(pose)) {
             let aim = limb.map(|(_, alpha)| SwivelAim::Default(alpha));
-            two.place(skeleton, pose, &mut self.limb_world, true);
+            two.place_cached(skeleton, pose, &mut self.limb_world, &mut self.trig);
             if let Some(error) =
                 two.solve(skeleton, target.position, pose, aim, settings.respect_limits, &mut self.limb_world)
                 && error <= settings.tolerance
@@ -296,7 +296,7 @@ impl IkSolver {
             if self.anchor.is_none() {
                 // Only the chain's bones from the upper limb down moved.
                 for &b in chain.bones.iter().rev().skip_while(|&&b| b != limb.upper) {
-                    place_bone(skeleton, pose, &mut self.world, b);
+                    place_bone_near(skeleton, pose, &mut self.world, b);
                 }
             } else {
                 self.update_world(skeleton, pose);
