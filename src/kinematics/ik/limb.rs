@@ -463,4 +463,40 @@ mod tests {
         }
         assert!(moved > 20, "only {moved} swivels broke a limit: too few to tell");
     }
+
+    /// The cached placement is the plain one bit for bit: from nothing, again with every
+    /// sine kept, and after an ancestor's and the limb's own dofs change.
+    #[test]
+    fn the_cached_placement_is_the_plain_one() {
+        let (skeleton, start) = mannequin_idle();
+        let chain = Chain::from_names(&skeleton, "rhumerus", "rradius").unwrap();
+        let two = TwoBone::of(&skeleton, &chain).unwrap();
+        let mut placed = two.dofs().to_vec();
+        let mut at = skeleton.bones()[two.limb.upper].parent;
+        while let Some(b) = at {
+            let bone = &skeleton.bones()[b];
+            placed.extend(bone.dof_offset..bone.dof_offset + bone.dofs.len());
+            at = bone.parent;
+        }
+        let (mut trig, mut rng) = (TrigCache::default(), Lcg(3));
+        let mut pose = start.clone();
+        for round in 0..6 {
+            if round >= 2 {
+                let k = placed[(rng.next() * placed.len() as f64) as usize % placed.len()];
+                pose[k] += 0.5 * (rng.next() - 0.5);
+            }
+            let (mut plain, mut cached) = (Vec::new(), vec![BoneWorld::default(); skeleton.bones().len()]);
+            two.place(&skeleton, &pose, &mut plain, true);
+            two.place_cached(&skeleton, &pose, &mut cached, &mut trig);
+            let mut bones = vec![two.limb.upper, two.limb.lower];
+            let mut at = skeleton.bones()[two.limb.upper].parent;
+            while let Some(b) = at {
+                bones.push(b);
+                at = skeleton.bones()[b].parent;
+            }
+            for b in bones {
+                assert_eq!(plain[b], cached[b], "round {round}, bone {b}");
+            }
+        }
+    }
 }
