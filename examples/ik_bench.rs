@@ -5,9 +5,11 @@
 //!   --start lowerback --end rfingers --targets T.csv [--solver pinv|dls|sdls|transpose] \
 //!   [--tolerance 1e-3] [--max-iterations N] [--box cx cy cz hx hy hz]... [--sphere cx cy cz r]...
 //!   [--no-limits] [--no-clamping-loop] [--pull P] [--no-stiffness] [--no-swivel] [--poses OUT.csv]
+//!   [--max-angle-step RAD] [--target-clamp SHARE]
 //! ```
 //!
-//! `--pull` sets the pull towards the start pose (0 = off), `--no-stiffness` makes every
+//! `--max-angle-step` caps each step's largest dof change (radians), `--target-clamp` each
+//! step's error (a share of the chain's reach). `--pull` sets the pull towards the start pose (0 = off), `--no-stiffness` makes every
 //! joint of the chain equally free, `--no-swivel` turns off the arm's default swivel, and `--poses` writes each solved pose: `id`, then one
 //! column per dof named `bone:channel`, values as an AMC line holds them. With `--gltf`, the
 //! chain is a node tree's (`--start` an ancestor of `--end`) from the file's rest pose. With
@@ -92,6 +94,8 @@ fn parse_args() -> Result<Args, String> {
                 i += 1;
             }
             "--pull" => a.settings.pull = num(&take(&mut i, 1)?[0])?,
+            "--max-angle-step" => a.settings.max_angle_step = num(&take(&mut i, 1)?[0])?,
+            "--target-clamp" => a.settings.target_clamp = num(&take(&mut i, 1)?[0])?,
             "--poses" => a.poses = Some(take(&mut i, 1)?.remove(0)),
             "--no-stiffness" => {
                 a.stiffness = false;
