@@ -314,6 +314,57 @@ pub(crate) fn nearest_twin_inside(t: [f64; 3], near: [f64; 3], limits: [Limit; 3
     }
 }
 
+/// The angles in `order` that rebuild `m` inside `limits`, nearest `near`: of either Euler
+/// triple, each angle by whole turns ([`nearest_twin_inside`]), and at gimbal lock (where
+/// [`euler_angles`] takes the first angle as 0) of every split of the first and last
+/// angles that rebuilds `m`. `None` where none is inside.
+pub(crate) fn angles_inside(order: AxisOrder, m: DMat3, near: [f64; 3], limits: [Limit; 3]) -> Option<[f64; 3]> {
+    let t = euler_angles(order, m);
+    if !at_gimbal_lock(order, &m) {
+        return nearest_twin_inside(t, near, limits);
+    }
+    let tau = std::f64::consts::TAU;
+    // There `m` holds `first + σ·last` only: the split `(first + x, mid, last + σx)` for
+    // any x, the twins among them (x = π).
+    let sigma = {
+        let moved = |s: f64| euler(order, [t[0] + 0.5, t[1], t[2] + 0.5 * s]);
+        let off = |r: DMat3| (0..3).map(|c| (r.col(c) - m.col(c)).length_squared()).sum::<f64>();
+        if off(moved(1.0)) < off(moved(-1.0)) { 1.0 } else { -1.0 }
+    };
+    let mid = turned_towards(t[1], near[1]);
+    let within = |k: usize, v: f64| limits[k].clamp(v) == v;
+    let mid = [mid, mid - tau, mid + tau].into_iter().find(|&v| within(1, v))?;
+    let mut best: Option<[f64; 3]> = None;
+    // Each whole-turn placing of the first and last angles: the x inside both ranges nearest
+    // the least-squares split towards `near`.
+    for p in -2..=2 {
+        for q in -2..=2 {
+            let (a0, c0) = (t[0] + tau * f64::from(p), t[2] + tau * f64::from(q));
+            let (lo_a, hi_a) = (limits[0].min - a0, limits[0].max - a0);
+            let (c_lo, c_hi) = (sigma * (limits[2].min - c0), sigma * (limits[2].max - c0));
+            let (lo, hi) = (lo_a.max(c_lo.min(c_hi)), hi_a.min(c_lo.max(c_hi)));
+            if lo > hi {
+                continue;
+            }
+            let x = (0.5 * ((near[0] - a0) + sigma * (near[2] - c0))).clamp(lo, hi);
+            let triple = [a0 + x, mid, c0 + sigma * x];
+            if !(within(0, triple[0]) && within(2, triple[2])) {
+                continue;
+            }
+            if best.is_none_or(|b| gap(&triple, &near) < gap(&b, &near)) {
+                best = Some(triple);
+            }
+        }
+    }
+    best
+}
+
+/// Whether `m` is where [`euler_angles`] in `order` takes the first angle as 0.
+fn at_gimbal_lock(order: AxisOrder, m: &DMat3) -> bool {
+    let [i, _, k] = order.0;
+    m.col(i)[k].abs() >= 1.0 - 1e-12
+}
+
 /// A rotation's two Euler triples: `t` and `(a + π, π − b, c + π)`.
 fn euler_twins([a, b, c]: [f64; 3]) -> [[f64; 3]; 2] {
     let pi = std::f64::consts::PI;
@@ -413,6 +464,41 @@ mod tests {
         let got = nearest_twin_inside([3.0 - tau, 2.5, 0.5 + tau], [0.0; 3], limits).unwrap();
         assert!((0..3).all(|k| (got[k] - [3.0, 2.5, 0.5][k]).abs() < 1e-12), "{got:?}");
         assert_eq!(nearest_twin_inside([0.0, 0.0, 0.0], [0.0; 3], limits), None);
+    }
+
+    /// At gimbal lock the first and last angles split their sum (or difference) any way:
+    /// the split inside the limits nearest the wanted angles is found, where taking the
+    /// first angle as 0 finds none.
+    #[test]
+    fn at_gimbal_lock_the_split_inside_the_limits_is_found() {
+        let half = std::f64::consts::FRAC_PI_2;
+        let limits = [Limit::between(0.3, 1.0), Limit::between(-half - 0.1, half + 0.1), Limit::between(-1.0, 1.0)];
+        let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+        let mut checked = 0;
+        for o in orders {
+            let order = AxisOrder(o);
+            for (mid, near) in [(half, [0.0; 3]), (-half, [0.9, 0.0, -0.6]), (half, [0.2, 0.1, 0.9])] {
+                let m = euler(order, [0.5, mid, 0.2]);
+                let rebuilds = |t: [f64; 3]| (0..3).all(|c| (euler(order, t).col(c) - m.col(c)).length() < 1e-9);
+                let inside = |t: [f64; 3]| (0..3).all(|k| limits[k].clamp(t[k]) == t[k]);
+                assert_eq!(nearest_twin_inside(euler_angles(order, m), near, limits), None, "{o:?}");
+                let got = angles_inside(order, m, near, limits).unwrap_or_else(|| panic!("{o:?} {mid}: none"));
+                assert!(rebuilds(got) && inside(got), "{o:?} {mid}: {got:?}");
+                // No split on a fine grid of the first angle is inside and nearer.
+                let e = euler_angles(order, m);
+                let sigma = if rebuilds([e[0] + 0.3, e[1], e[2] + 0.3]) { 1.0 } else { -1.0 };
+                assert!(rebuilds([e[0] + 0.3, e[1], e[2] + 0.3 * sigma]), "{o:?}: no split family");
+                for i in 0..=2000 {
+                    let x = -std::f64::consts::PI + std::f64::consts::TAU * f64::from(i) / 2000.0;
+                    let t = [e[0] + x, got[1], e[2] + sigma * x];
+                    if inside(t) {
+                        assert!(gap(&t, &near) >= gap(&got, &near) - 1e-12, "{o:?} {mid}: {t:?} nearer than {got:?}");
+                        checked += 1;
+                    }
+                }
+            }
+        }
+        assert!(checked > 100, "only {checked} splits inside: too few to tell");
     }
 
     #[test]

@@ -272,18 +272,37 @@ impl TwoBone {
         if roots[1].cos > roots[0].cos {
             roots.swap(0, 1);
         }
+        // A root's change, or where only that is inside a range wider than half a turn, the
+        // same change the long way round.
         let inside = |t: UnitTurn| {
             let d = t.angle();
-            (!limits || hinge_limits.clamp(current + d) == current + d).then_some((d, t))
+            let fits = |d: f64| !limits || hinge_limits.clamp(current + d) == current + d;
+            let round = std::f64::consts::TAU.copysign(d);
+            [d, d - round].into_iter().find(|&d| fits(d)).map(|d| (d, t))
+        };
+        // Both roots' changes inside the limits, the smaller first.
+        let first = inside(roots[0]);
+        let fitting = || {
+            let mut both = [first, inside(roots[1])];
+            if let [Some(a), Some(b)] = both
+                && b.0.abs() < a.0.abs()
+            {
+                both.swap(0, 1);
+            }
+            both.into_iter().flatten()
         };
         let (delta, turn) = match fold {
             Fold::Nearer if out_of_reach && limits => {
                 let d = hinge_limits.clamp(current + roots[0].angle()) - current;
                 (d, UnitTurn::new(d))
             }
-            Fold::Nearer => roots.into_iter().find_map(inside)?,
+            // (The first root inside without going round is the smaller change.)
+            Fold::Nearer => match first {
+                Some(f) if f.0.abs() <= std::f64::consts::PI => f,
+                _ => fitting().next()?,
+            },
             Fold::Farther if out_of_reach => return None,
-            Fold::Farther => roots.into_iter().filter_map(inside).nth(1)?,
+            Fold::Farther => fitting().nth(1)?,
         };
         // The upper joint: the end's new way from the hip turned onto the target's.
         let hinge_turn = turn.about(a);
@@ -415,6 +434,7 @@ impl TwoBone {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kinematics::Limit;
     use crate::kinematics::test_support::{Lcg, mannequin_idle};
 
     /// Every target of a pose inside the limits is reached in closed form, inside them, and
@@ -462,6 +482,44 @@ mod tests {
             }
         }
         assert!(moved > 20, "only {moved} swivels broke a limit: too few to tell");
+    }
+
+    /// A hinge whose range spans more than half a turn takes its change a whole turn round
+    /// where only that is inside the limits.
+    #[test]
+    fn a_wide_hinge_turns_the_long_way_round_when_it_must() {
+        let (mut skeleton, start) = mannequin_idle();
+        let chain = Chain::from_names(&skeleton, "rhumerus", "rradius").unwrap();
+        let lower = chain.end;
+        assert!(skeleton.set_limit(lower, 0, Limit { min: 1.0, max: 5.0 }));
+        let two = TwoBone::of(&skeleton, &chain).unwrap();
+        let hinge = skeleton.bones()[lower].dof_offset;
+        let mut rng = Lcg(11);
+        let mut solved = 0;
+        for _ in 0..40 {
+            // The target of a pose whose hinge is at 1.2: its other fold (−1.2, or 5.08) is
+            // outside, and from 4.8 the short way to 1.2 (+2.68) leaves the range.
+            let mut aim = start.clone();
+            let upper = &skeleton.bones()[two.limb.upper];
+            for &i in &two.limb.dofs {
+                let l = upper.limits[i - upper.dof_offset];
+                aim[i] = l.min.max(-3.0) + (l.max.min(3.0) - l.min.max(-3.0)) * rng.next();
+            }
+            aim[hinge] = 1.2;
+            let mut aim_world = Vec::new();
+            forward_kinematics(&skeleton, &aim, &mut aim_world);
+            let target = aim_world[lower].end;
+            let mut pose = start.clone();
+            pose[hinge] = 4.8;
+            let mut world = Vec::new();
+            two.place(&skeleton, &pose, &mut world, true);
+            let Some(error) = two.solve(&skeleton, target, &mut pose, None, true, &mut world) else { continue };
+            assert!(error < 1e-9, "missed by {error}");
+            assert!((1.0..=5.0).contains(&pose[hinge]), "the hinge left its range: {}", pose[hinge]);
+            assert!((pose[hinge] - 1.2).abs() < 1e-9, "the hinge at {}", pose[hinge]);
+            solved += 1;
+        }
+        assert!(solved >= 30, "only {solved} of 40 solved in closed form");
     }
 
     /// The cached placement is the plain one bit for bit: from nothing, again with every

@@ -14,8 +14,8 @@
 //! allow.
 
 use super::Chain;
-use crate::kinematics::rotation::{EulerBounds, TurnAbout, UnitTurn, nearest_twin_inside};
-use crate::kinematics::{AxisOrder, BoneWorld, HumanJoint, Limit, Skeleton, euler, euler_angles, forward_kinematics};
+use crate::kinematics::rotation::{EulerBounds, TurnAbout, UnitTurn, angles_inside};
+use crate::kinematics::{AxisOrder, BoneWorld, HumanJoint, Limit, Skeleton, euler, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
 
 /// An arm or a leg in a chain: an upper bone (upper arm, thigh) with three rotation dofs
@@ -215,7 +215,7 @@ impl Limb {
     /// triples that rebuild `m` (either Euler triple, each angle by whole turns), the one
     /// nearest `near` inside the limits. `None` where none is inside.
     pub(super) fn upper_angles_inside(&self, skeleton: &Skeleton, m: &DMat3, near: [f64; 3]) -> Option<[f64; 3]> {
-        let angles = nearest_twin_inside(euler_angles(self.order, *m), near, self.upper_limits(skeleton))?;
+        let angles = angles_inside(self.order, *m, near, self.upper_limits(skeleton))?;
         let cone = skeleton.bones()[self.upper].cone.as_ref();
         cone.is_none_or(|c| c.contains(DQuat::from_mat3(m))).then_some(angles)
     }
@@ -344,6 +344,7 @@ pub(super) fn swivel_turn(axis: DVec3, from: DVec3, to: DVec3) -> Option<UnitTur
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kinematics::euler_angles;
     use crate::kinematics::rotation::nearest_twin;
 
     fn nearest(order: AxisOrder, m: DMat3, near: [f64; 3]) -> [f64; 3] {
