@@ -324,35 +324,36 @@ pub(crate) fn angles_inside(order: AxisOrder, m: DMat3, near: [f64; 3], limits: 
         return nearest_twin_inside(t, near, limits);
     }
     let tau = std::f64::consts::TAU;
-    // There `m` holds `first + σ·last` only: the split `(first + x, mid, last + σx)` for
-    // any x, the twins among them (x = π).
-    let sigma = {
-        let moved = |s: f64| euler(order, [t[0] + 0.5, t[1], t[2] + 0.5 * s]);
-        let off = |r: DMat3| (0..3).map(|c| (r.col(c) - m.col(c)).length_squared()).sum::<f64>();
-        if off(moved(1.0)) < off(moved(-1.0)) { 1.0 } else { -1.0 }
-    };
-    let mid = turned_towards(t[1], near[1]);
     let within = |k: usize, v: f64| limits[k].clamp(v) == v;
-    let mid = [mid, mid - tau, mid + tau].into_iter().find(|&v| within(1, v))?;
     let mut best: Option<[f64; 3]> = None;
-    // Each whole-turn placing of the first and last angles: the x inside both ranges nearest
-    // the least-squares split towards `near`.
-    for p in -2..=2 {
-        for q in -2..=2 {
-            let (a0, c0) = (t[0] + tau * f64::from(p), t[2] + tau * f64::from(q));
-            let (lo_a, hi_a) = (limits[0].min - a0, limits[0].max - a0);
-            let (c_lo, c_hi) = (sigma * (limits[2].min - c0), sigma * (limits[2].max - c0));
-            let (lo, hi) = (lo_a.max(c_lo.min(c_hi)), hi_a.min(c_lo.max(c_hi)));
-            if lo > hi {
-                continue;
-            }
-            let x = (0.5 * ((near[0] - a0) + sigma * (near[2] - c0))).clamp(lo, hi);
-            let triple = [a0 + x, mid, c0 + sigma * x];
-            if !(within(0, triple[0]) && within(2, triple[2])) {
-                continue;
-            }
-            if best.is_none_or(|b| gap(&triple, &near) < gap(&b, &near)) {
-                best = Some(triple);
+    // There `m` fixes only `first − σ·last`: every split `(first + x, mid, last + σx)`
+    // rebuilds it. Both twins (whose middle angles differ there by up to about 1e-6 rad).
+    for twin in euler_twins(t) {
+        let sigma = {
+            let moved = |s: f64| euler(order, [twin[0] + 0.5, twin[1], twin[2] + 0.5 * s]);
+            let off = |r: DMat3| (0..3).map(|c| (r.col(c) - m.col(c)).length_squared()).sum::<f64>();
+            if off(moved(1.0)) < off(moved(-1.0)) { 1.0 } else { -1.0 }
+        };
+        let mid = turned_towards(twin[1], near[1]);
+        let Some(mid) = [mid, mid - tau, mid + tau].into_iter().find(|&v| within(1, v)) else { continue };
+        let (a, c) = (turned_towards(twin[0], near[0]), turned_towards(twin[2], near[2]));
+        // Each whole-turn placing of the first and last angles about `near`: the x inside
+        // both ranges nearest the least-squares split towards it.
+        for p in -2..=2 {
+            for q in -2..=2 {
+                let (a0, c0) = (a + tau * f64::from(p), c + tau * f64::from(q));
+                let (lo_a, hi_a) = (limits[0].min - a0, limits[0].max - a0);
+                let (c_lo, c_hi) = (sigma * (limits[2].min - c0), sigma * (limits[2].max - c0));
+                let (lo, hi) = (lo_a.max(c_lo.min(c_hi)), hi_a.min(c_lo.max(c_hi)));
+                if lo > hi {
+                    continue;
+                }
+                let x = (0.5 * ((near[0] - a0) + sigma * (near[2] - c0))).clamp(lo, hi);
+                // (On a bound that binds, the sum may round an ulp past it: held at it.)
+                let triple = [limits[0].clamp(a0 + x), mid, limits[2].clamp(c0 + sigma * x)];
+                if best.is_none_or(|b| gap(&triple, &near) < gap(&b, &near)) {
+                    best = Some(triple);
+                }
             }
         }
     }
@@ -499,6 +500,56 @@ mod tests {
             }
         }
         assert!(checked > 100, "only {checked} splits inside: too few to tell");
+    }
+
+    /// At gimbal lock, for random limits and wanted angles in every order: the split found
+    /// rebuilds the rotation inside the limits, and wherever a fine grid of splits finds one
+    /// inside, it finds one at least as near.
+    #[test]
+    fn at_gimbal_lock_random_limits_give_the_nearest_split() {
+        use crate::kinematics::test_support::Lcg;
+        let (pi, tau, half) = (std::f64::consts::PI, std::f64::consts::TAU, std::f64::consts::FRAC_PI_2);
+        let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+        let mut rng = Lcg(5);
+        let angle = |rng: &mut Lcg| pi * (2.0 * rng.next() - 1.0);
+        let mut found = 0;
+        for case in 0..600 {
+            let order = AxisOrder(orders[case % 6]);
+            let mid = if rng.next() < 0.5 { half } else { -half };
+            let m = euler(order, [angle(&mut rng), mid, angle(&mut rng)]);
+            let range = |rng: &mut Lcg| {
+                let from = angle(rng);
+                Limit::between(from, from + 0.05 + 2.5 * rng.next())
+            };
+            let limits = [range(&mut rng), Limit::between(-half - 0.1, half + 0.1), range(&mut rng)];
+            let near = [angle(&mut rng), 0.0, angle(&mut rng)];
+            let rebuilds = |t: [f64; 3]| (0..3).all(|c| (euler(order, t).col(c) - m.col(c)).length() < 1e-9);
+            let inside = |t: [f64; 3]| (0..3).all(|k| limits[k].clamp(t[k]) == t[k]);
+            let got = angles_inside(order, m, near, limits);
+            if let Some(g) = got {
+                assert!(rebuilds(g) && inside(g), "case {case}: {g:?}");
+            }
+            let e = euler_angles(order, m);
+            let sigma = if rebuilds([e[0] + 0.3, e[1], e[2] + 0.3]) { 1.0 } else { -1.0 };
+            let mut nearest = f64::INFINITY;
+            for i in 0..1000 {
+                let x = -pi + tau * f64::from(i) / 1000.0;
+                for p in -2..=2 {
+                    for q in -2..=2 {
+                        let t = [e[0] + x + tau * f64::from(p), e[1], e[2] + sigma * x + tau * f64::from(q)];
+                        if inside(t) {
+                            nearest = nearest.min(gap(&t, &near));
+                        }
+                    }
+                }
+            }
+            if nearest.is_finite() {
+                let g = got.unwrap_or_else(|| panic!("case {case}: none, where a split is inside"));
+                assert!(gap(&g, &near) <= nearest + 1e-9, "case {case}: {g:?} farther than {nearest}");
+                found += 1;
+            }
+        }
+        assert!(found > 100, "only {found} cases with a split inside: too few to tell");
     }
 
     #[test]

@@ -109,7 +109,10 @@ pub(crate) enum SwivelAim {
 }
 
 /// Which of the hinge's changes that give a reach, of those inside its limits: the smaller,
-/// or the other (the limb folded the other way about the line to the target).
+/// or the other (the limb folded the other way about the line to the target). A change is
+/// taken within half a turn or, where only that is inside the limits (a range wider than
+/// half a turn, or a hinge that starts outside its range), the same change the long way
+/// round.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Fold {
     /// The smaller change inside the limits (for a stretching limb out of reach, the hinge
@@ -272,8 +275,8 @@ impl TwoBone {
         if roots[1].cos > roots[0].cos {
             roots.swap(0, 1);
         }
-        // A root's change, or where only that is inside a range wider than half a turn, the
-        // same change the long way round.
+        // A root's change, or where only that is inside the limits (a range wider than half
+        // a turn, or a hinge that starts outside its range), the same change the long way round.
         let inside = |t: UnitTurn| {
             let d = t.angle();
             let fits = |d: f64| !limits || hinge_limits.clamp(current + d) == current + d;
@@ -388,7 +391,7 @@ impl TwoBone {
     /// for a [`TwoBone::stretching`] limb out of reach), or leaves `pose` alone and returns
     /// `None` where no pose inside the limits reaches it in closed form. `world` holds the
     /// limb and its ancestors placed ([`TwoBone::place`]) and is left with the limb placed
-    /// again for what it writes.
+    /// again for what it writes (by `sin_cos_near`, within 2 ulps of the FK's sines).
     pub(crate) fn solve(
         &self,
         skeleton: &Skeleton,

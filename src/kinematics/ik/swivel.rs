@@ -212,8 +212,9 @@ impl Limb {
     }
 
     /// The upper bone's angles for its rotation `m`, inside its limits and cone: of the
-    /// triples that rebuild `m` (either Euler triple, each angle by whole turns), the one
-    /// nearest `near` inside the limits. `None` where none is inside.
+    /// triples that rebuild `m` (either Euler triple, each angle by whole turns, and at
+    /// gimbal lock every split of the first and last angles), the one nearest `near` inside
+    /// the limits. `None` where none is inside.
     pub(super) fn upper_angles_inside(&self, skeleton: &Skeleton, m: &DMat3, near: [f64; 3]) -> Option<[f64; 3]> {
         let angles = angles_inside(self.order, *m, near, self.upper_limits(skeleton))?;
         let cone = skeleton.bones()[self.upper].cone.as_ref();
