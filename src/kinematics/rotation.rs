@@ -92,6 +92,74 @@ pub(crate) fn sin_cos_near(x: f64) -> (f64, f64) {
     }
 }
 
+/// `y.atan2(x)` within 2 ulps of [`f64::atan2`], inlined and without its calls, for the
+/// solver's Euler decompositions: fdlibm's `atan` kernel on `|y/x|`, turned into the
+/// quadrant with π in two parts. Where either is 0, not finite, or their ratio is beyond
+/// 2⁶⁰ either way, it is `f64::atan2`.
+#[inline]
+#[allow(clippy::excessive_precision, clippy::approx_constant)] // the constants as fdlibm publishes them
+pub(crate) fn atan2_near(y: f64, x: f64) -> f64 {
+    let ratio = (y / x).abs();
+    if !(ratio > 1.0 / (1u64 << 60) as f64 && ratio < (1u64 << 60) as f64 && x.is_finite()) {
+        return y.atan2(x);
+    }
+    // atan(v) for v > 0: v moved near 0 by atan(v) = atan(c) + atan((v − c)/(1 + c·v)).
+    const HI: [f64; 4] = [
+        4.636_476_090_008_060_935_15e-1,
+        7.853_981_633_974_482_789_99e-1,
+        9.827_937_232_473_290_540_82e-1,
+        1.570_796_326_794_896_558_00,
+    ];
+    const LO: [f64; 4] = [
+        2.269_877_745_296_168_709_24e-17,
+        3.061_616_997_868_383_017_93e-17,
+        1.390_331_103_123_099_845_16e-17,
+        6.123_233_995_736_766_035_87e-17,
+    ];
+    const T: [f64; 11] = [
+        3.333_333_333_333_293_180_27e-1,
+        -1.999_999_999_987_648_324_76e-1,
+        1.428_571_427_250_346_637_11e-1,
+        -1.111_111_040_546_235_578_80e-1,
+        9.090_887_133_436_506_561_96e-2,
+        -7.691_876_205_044_829_994_95e-2,
+        6.661_073_137_387_531_206_69e-2,
+        -5.833_570_133_790_573_486_45e-2,
+        4.976_877_994_615_932_360_17e-2,
+        -3.653_157_274_421_691_552_70e-2,
+        1.628_582_011_536_578_236_23e-2,
+    ];
+    let v = ratio;
+    let (id, v) = if v < 0.4375 {
+        (None, v)
+    } else if v < 0.6875 {
+        (Some(0), (2.0 * v - 1.0) / (2.0 + v))
+    } else if v < 1.1875 {
+        (Some(1), (v - 1.0) / (v + 1.0))
+    } else if v < 2.4375 {
+        (Some(2), (v - 1.5) / (1.0 + 1.5 * v))
+    } else {
+        (Some(3), -1.0 / v)
+    };
+    let z = v * v;
+    let w = z * z;
+    let s1 = z * (T[0] + w * (T[2] + w * (T[4] + w * (T[6] + w * (T[8] + w * T[10])))));
+    let s2 = w * (T[1] + w * (T[3] + w * (T[5] + w * (T[7] + w * T[9]))));
+    let a = match id {
+        None => v - v * (s1 + s2),
+        Some(i) => HI[i] - ((v * (s1 + s2) - LO[i]) - v),
+    };
+    // π in two parts (fdlibm's pi and pi_lo).
+    const PI_LO: f64 = 1.224_646_799_147_353_177_2e-16;
+    let pi = std::f64::consts::PI;
+    match (x < 0.0, y < 0.0) {
+        (false, false) => a,
+        (false, true) => -a,
+        (true, false) => pi - (a - PI_LO),
+        (true, true) => (a - PI_LO) - pi,
+    }
+}
+
 /// Euler rotation: `order` lists the axes in the order they are applied, and
 /// `angles[i]` belongs to axis `order.0[i]`, as `axis a b c ORDER` is written.
 /// So `XYZ` gives `Rz(c)·Ry(b)·Rx(a)` and `ZYX` gives `Rx(c)·Ry(b)·Rz(a)`.
@@ -233,7 +301,7 @@ impl UnitTurn {
 
     /// `θ`, in `[−π, π]`.
     pub(crate) fn angle(self) -> f64 {
-        self.sin.atan2(self.cos)
+        atan2_near(self.sin, self.cos)
     }
 
     /// The rotation by this turn about the unit `axis` (Rodrigues).
@@ -319,7 +387,7 @@ pub(crate) fn nearest_twin_inside(t: [f64; 3], near: [f64; 3], limits: [Limit; 3
 /// [`euler_angles`] takes the first angle as 0) of every split of the first and last
 /// angles that rebuilds `m`. `None` where none is inside.
 pub(crate) fn angles_inside(order: AxisOrder, m: DMat3, near: [f64; 3], limits: [Limit; 3]) -> Option<[f64; 3]> {
-    let t = euler_angles(order, m);
+    let t = euler_angles_near(order, m);
     if !at_gimbal_lock(order, &m) {
         return nearest_twin_inside(t, near, limits);
     }
@@ -389,6 +457,19 @@ fn gap(t: &[f64; 3], near: &[f64; 3]) -> f64 {
 ///
 /// The middle angle lies in [-π/2, π/2]; at gimbal lock the first angle is 0.
 pub fn euler_angles(order: AxisOrder, m: DMat3) -> [f64; 3] {
+    euler_angles_by(order, m, f64::atan2)
+}
+
+/// [`euler_angles`] by [`atan2_near`] (each angle within a few ulps), for the solver's
+/// decompositions.
+#[inline]
+pub(crate) fn euler_angles_near(order: AxisOrder, m: DMat3) -> [f64; 3] {
+    euler_angles_by(order, m, atan2_near)
+}
+
+/// [`euler_angles`] with its arctangents from `atan2(y, x)`.
+#[inline(always)]
+fn euler_angles_by(order: AxisOrder, m: DMat3, atan2: fn(f64, f64) -> f64) -> [f64; 3] {
     let [i, j, k] = order.0;
     // For R = Rk·Rj·Ri with (i, j, k) a permutation of sign `s`.
     let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
@@ -396,11 +477,11 @@ pub fn euler_angles(order: AxisOrder, m: DMat3) -> [f64; 3] {
     let mid = (-s * e(k, i)).clamp(-1.0, 1.0).asin();
     let (first, last);
     if e(k, i).abs() < 1.0 - 1e-12 {
-        first = (s * e(k, j)).atan2(e(k, k));
-        last = (s * e(j, i)).atan2(e(i, i));
+        first = atan2(s * e(k, j), e(k, k));
+        last = atan2(s * e(j, i), e(i, i));
     } else {
         first = 0.0;
-        last = (-s * e(i, j)).atan2(e(j, j));
+        last = atan2(-s * e(i, j), e(j, j));
     }
     [first, mid, last]
 }
@@ -550,6 +631,37 @@ mod tests {
             }
         }
         assert!(found > 100, "only {found} cases with a split inside: too few to tell");
+    }
+
+    /// `atan2_near` is within 2 ulps of `f64::atan2` over the unit square, across scales,
+    /// and at the edges it hands to it (zeros, infinities, NaN, extreme ratios).
+    #[test]
+    fn atan2_near_is_within_two_ulps_of_std() {
+        use crate::kinematics::test_support::Lcg;
+        let ulps = |a: f64, b: f64| {
+            if a == b || (a.is_nan() && b.is_nan()) {
+                return 0;
+            }
+            let key = |v: f64| {
+                let i = v.to_bits() as i64;
+                if i < 0 { i64::MIN - i } else { i }
+            };
+            (key(a) - key(b)).unsigned_abs()
+        };
+        let mut rng = Lcg(9);
+        let mut worst = 0;
+        for k in 0..400_000 {
+            let scale = if k % 4 == 0 { 10f64.powf(12.0 * rng.next() - 6.0) } else { 1.0 };
+            let (y, x) = ((2.0 * rng.next() - 1.0) * scale, 2.0 * rng.next() - 1.0);
+            worst = worst.max(ulps(atan2_near(y, x), y.atan2(x)));
+        }
+        assert!(worst <= 2, "{worst} ulps");
+        let edges = [0.0, -0.0, 1.0, -1.0, 1e-300, 1e300, f64::INFINITY, f64::NEG_INFINITY, f64::NAN];
+        for y in edges {
+            for x in edges {
+                assert!(ulps(atan2_near(y, x), y.atan2(x)) <= 2, "atan2({y}, {x})");
+            }
+        }
     }
 
     #[test]

@@ -12,8 +12,8 @@ use super::Leg;
 use crate::kinematics::forward::place_bone;
 use crate::kinematics::ik::limb::{Fold, TwoBone};
 use crate::kinematics::ik::{IkSettings, Limb};
-use crate::kinematics::rotation::{UnitTurn, nearest_twin};
-use crate::kinematics::{AxisOrder, BoneWorld, Skeleton, euler_angles};
+use crate::kinematics::rotation::{UnitTurn, euler_angles_near, nearest_twin};
+use crate::kinematics::{AxisOrder, BoneWorld, Skeleton};
 use glam::{DMat3, DQuat, DVec3};
 
 /// Solves at most this many times, each with the ankle moved by the ball's miss.
@@ -104,7 +104,7 @@ impl ClosedLeg {
             self.two.apply(pose, &bend, &swivel);
             // The foot's two angles: M = (S·C)ᵀ·turn·postᵀ, its third angle dropped.
             let m = (s * axis).transpose() * wanted;
-            let [first, _, second] = nearest_twin(euler_angles(order, m), [now[0], 0.0, now[1]]);
+            let [first, _, second] = nearest_twin(euler_angles_near(order, m), [now[0], 0.0, now[1]]);
             for (k, value) in [first, second].into_iter().enumerate() {
                 let limit = foot.limits[self.dofs[k] - foot.dof_offset];
                 pose[self.dofs[k]] = if limits { limit.clamp(value) } else { value };

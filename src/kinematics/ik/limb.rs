@@ -7,8 +7,8 @@ use super::swivel::{Limb, PAST_CROSSING, swivel_turn};
 use crate::kinematics::forward::{
     TrigCache, bone_world_cached, forward_kinematics_cached, place_bone, place_bone_near,
 };
-use crate::kinematics::rotation::{TurnAbout, UnitTurn, nearest_twin};
-use crate::kinematics::{BoneWorld, Skeleton, euler_angles, forward_kinematics};
+use crate::kinematics::rotation::{TurnAbout, UnitTurn, euler_angles_near, nearest_twin};
+use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
 
 /// Samples each way round the line to the target when the pole's swivel breaks a limit.
@@ -324,7 +324,7 @@ impl TwoBone {
 
     /// The upper bone's angles for its rotation `m` after a bend, nearest its angles before.
     fn angles(&self, bend: &Bend, m: DMat3) -> [f64; 3] {
-        nearest_twin(euler_angles(self.limb.order, m), bend.now)
+        nearest_twin(euler_angles_near(self.limb.order, m), bend.now)
     }
 
     /// The swivel nearest `wanted` whose upper-bone angles are inside the limits (`wanted`
