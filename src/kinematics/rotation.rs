@@ -457,19 +457,20 @@ fn gap(t: &[f64; 3], near: &[f64; 3]) -> f64 {
 ///
 /// The middle angle lies in [-π/2, π/2]; at gimbal lock the first angle is 0.
 pub fn euler_angles(order: AxisOrder, m: DMat3) -> [f64; 3] {
-    euler_angles_by(order, m, f64::atan2)
+    euler_angles_by(order, m, false)
 }
 
-/// [`euler_angles`] by [`atan2_near`] (each angle within a few ulps), for the solver's
-/// decompositions.
+/// [`euler_angles`] with its arctangents by [`atan2_near`] (each angle within a few ulps of
+/// it), for the solver's decompositions.
 #[inline]
 pub(crate) fn euler_angles_near(order: AxisOrder, m: DMat3) -> [f64; 3] {
-    euler_angles_by(order, m, atan2_near)
+    euler_angles_by(order, m, true)
 }
 
-/// [`euler_angles`] with its arctangents from `atan2(y, x)`.
+/// [`euler_angles`], its arctangents by [`atan2_near`] where `near`.
 #[inline(always)]
-fn euler_angles_by(order: AxisOrder, m: DMat3, atan2: fn(f64, f64) -> f64) -> [f64; 3] {
+fn euler_angles_by(order: AxisOrder, m: DMat3, near: bool) -> [f64; 3] {
+    let atan2: fn(f64, f64) -> f64 = if near { atan2_near } else { f64::atan2 };
     let [i, j, k] = order.0;
     // For R = Rk·Rj·Ri with (i, j, k) a permutation of sign `s`.
     let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
@@ -660,6 +661,31 @@ mod tests {
         for y in edges {
             for x in edges {
                 assert!(ulps(atan2_near(y, x), y.atan2(x)) <= 2, "atan2({y}, {x})");
+            }
+        }
+    }
+
+    /// The solver's decomposition rebuilds the rotation as libm's does, and its angles
+    /// agree with libm's to rounding, in every order.
+    #[test]
+    fn near_euler_angles_agree_with_libms() {
+        use crate::kinematics::test_support::Lcg;
+        let mut rng = Lcg(13);
+        let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+        for case in 0..6000 {
+            let order = AxisOrder(orders[case % 6]);
+            let pi = std::f64::consts::PI;
+            let a = [pi * (2.0 * rng.next() - 1.0), 0.5 * pi * (2.0 * rng.next() - 1.0), pi * (2.0 * rng.next() - 1.0)];
+            let m = euler(order, a);
+            let (near, libm) = (euler_angles_near(order, m), euler_angles(order, m));
+            let back = euler(order, near);
+            for c in 0..3 {
+                assert!((back.col(c) - m.col(c)).length() < 1e-14, "case {case}: {near:?} rebuilds no {a:?}");
+            }
+            if (a[1].abs() - 0.5 * pi).abs() > 1e-3 {
+                for k in 0..3 {
+                    assert!((near[k] - libm[k]).abs() < 1e-13, "case {case}: {near:?} against {libm:?}");
+                }
             }
         }
     }
