@@ -187,22 +187,33 @@ impl TwoBone {
         Self { stretch: true, ..self }
     }
 
+    /// Writes the upper bone's ancestors into `path`, leaf first, and returns how many;
+    /// `None` for a limb deeper than [`MAX_DEPTH`].
+    #[inline(always)]
+    fn ancestors(&self, skeleton: &Skeleton, path: &mut [usize; MAX_DEPTH]) -> Option<usize> {
+        let bones = skeleton.bones();
+        let (mut depth, mut at) = (0, bones[self.limb.upper].parent);
+        while let Some(b) = at {
+            if depth == MAX_DEPTH {
+                return None;
+            }
+            path[depth] = b;
+            depth += 1;
+            at = bones[b].parent;
+        }
+        Some(depth)
+    }
+
     /// Places the limb's two bones in `world`, and first their ancestors when `ancestors`
     /// (root first; the other bones are left as they were).
     pub(crate) fn place(&self, skeleton: &Skeleton, pose: &[f64], world: &mut Vec<BoneWorld>, ancestors: bool) {
-        let bones = skeleton.bones();
         if ancestors {
-            world.resize(bones.len(), BoneWorld::default());
-            let (mut path, mut depth, mut at) = ([0usize; MAX_DEPTH], 0, bones[self.limb.upper].parent);
-            while let Some(b) = at {
-                if depth == MAX_DEPTH {
-                    forward_kinematics(skeleton, pose, world);
-                    return;
-                }
-                path[depth] = b;
-                depth += 1;
-                at = bones[b].parent;
-            }
+            world.resize(skeleton.bones().len(), BoneWorld::default());
+            let mut path = [0; MAX_DEPTH];
+            let Some(depth) = self.ancestors(skeleton, &mut path) else {
+                forward_kinematics(skeleton, pose, world);
+                return;
+            };
             for &b in path[..depth].iter().rev() {
                 place_bone(skeleton, pose, world, b);
             }
@@ -221,19 +232,13 @@ impl TwoBone {
         world: &mut Vec<BoneWorld>,
         trig: &mut TrigCache,
     ) {
-        let bones = skeleton.bones();
         trig.fit(pose.len());
-        world.resize(bones.len(), BoneWorld::default());
-        let (mut path, mut depth, mut at) = ([0usize; MAX_DEPTH], 0, bones[self.limb.upper].parent);
-        while let Some(b) = at {
-            if depth == MAX_DEPTH {
-                forward_kinematics_cached(skeleton, pose, trig, world);
-                return;
-            }
-            path[depth] = b;
-            depth += 1;
-            at = bones[b].parent;
-        }
+        world.resize(skeleton.bones().len(), BoneWorld::default());
+        let mut path = [0; MAX_DEPTH];
+        let Some(depth) = self.ancestors(skeleton, &mut path) else {
+            forward_kinematics_cached(skeleton, pose, trig, world);
+            return;
+        };
         for &b in path[..depth].iter().rev().chain([self.limb.upper, self.limb.lower].iter()) {
             world[b] = bone_world_cached(skeleton, pose, b, world, trig);
         }
