@@ -491,6 +491,9 @@ fn euler_angles_by(order: AxisOrder, m: DMat3, near: bool) -> [f64; 3] {
 mod tests {
     use super::*;
 
+    /// The six axis orders.
+    const ALL_ORDERS: [[usize; 3]; 6] = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+
     /// Whether any triple of `m` (either twin, by whole turns) is inside `limits`.
     fn held(order: AxisOrder, m: DMat3, limits: [Limit; 3]) -> bool {
         nearest_twin_inside(euler_angles(order, m), [0.0; 3], limits).is_some()
@@ -501,7 +504,7 @@ mod tests {
         let wrap = |d: f64| (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
         let limits = [Limit::between(-0.7, 1.2), Limit::between(-0.4, 0.9), Limit::between(-2.0, 0.3)];
         let bounds = EulerBounds::new(limits);
-        let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+        let orders = ALL_ORDERS;
         let axes = [DVec3::new(0.3, -0.8, 0.5), DVec3::new(-0.9, 0.1, 0.4), DVec3::Y];
         let (samples, mut changes, mut crossed) = (4000, 0, 0);
         for o in orders {
@@ -556,7 +559,7 @@ mod tests {
     fn at_gimbal_lock_the_split_inside_the_limits_is_found() {
         let half = std::f64::consts::FRAC_PI_2;
         let limits = [Limit::between(0.3, 1.0), Limit::between(-half - 0.1, half + 0.1), Limit::between(-1.0, 1.0)];
-        let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+        let orders = ALL_ORDERS;
         let mut checked = 0;
         for o in orders {
             let order = AxisOrder(o);
@@ -591,7 +594,7 @@ mod tests {
     fn at_gimbal_lock_random_limits_give_the_nearest_split() {
         use crate::kinematics::test_support::Lcg;
         let (pi, tau, half) = (std::f64::consts::PI, std::f64::consts::TAU, std::f64::consts::FRAC_PI_2);
-        let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+        let orders = ALL_ORDERS;
         let mut rng = Lcg(5);
         let angle = |rng: &mut Lcg| pi * (2.0 * rng.next() - 1.0);
         let mut found = 0;
@@ -671,7 +674,7 @@ mod tests {
     fn near_euler_angles_agree_with_libms() {
         use crate::kinematics::test_support::Lcg;
         let mut rng = Lcg(13);
-        let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
+        let orders = ALL_ORDERS;
         for case in 0..6000 {
             let order = AxisOrder(orders[case % 6]);
             let pi = std::f64::consts::PI;
