@@ -32,6 +32,23 @@ pub(crate) struct TwoBone {
     stretch: bool,
 }
 
+/// What a world of [`TwoBone::place_cached`] holds: the placements of a limb's ancestors,
+/// of which skeleton and limb, from which values of their dofs.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct HeldStart {
+    skeleton: Option<u64>,
+    upper: usize,
+    /// The ancestors' dof values, leaf first.
+    values: Vec<f64>,
+}
+
+impl HeldStart {
+    /// Says the world holds no limb start (another pass placed it).
+    pub(crate) fn forget(&mut self) {
+        self.skeleton = None;
+    }
+}
+
 /// Bones below a seeded limb's lower one at most (deeper: no seed).
 const MAX_BELOW: usize = 8;
 
@@ -224,22 +241,42 @@ impl TwoBone {
 
     /// [`TwoBone::place`] with its ancestors, taking each sine and cosine from `trig` while
     /// its dof's value is unchanged (the same placement, bit for bit): a limb solved again
-    /// from a body that has not moved computes none.
+    /// from a body that has not moved computes none. `held` says what `world` holds (keep
+    /// the two together): where the ancestors' dofs are as it last placed them, bit for
+    /// bit, their placements are kept.
     pub(crate) fn place_cached(
         &self,
         skeleton: &Skeleton,
         pose: &[f64],
         world: &mut Vec<BoneWorld>,
         trig: &mut TrigCache,
+        held: &mut HeldStart,
     ) {
         trig.fit(pose.len());
-        world.resize(skeleton.bones().len(), BoneWorld::default());
+        let bones = skeleton.bones();
+        world.resize(bones.len(), BoneWorld::default());
         let mut path = [0; MAX_DEPTH];
         let Some(depth) = self.ancestors(skeleton, &mut path) else {
+            held.skeleton = None;
             forward_kinematics_cached(skeleton, pose, trig, world);
             return;
         };
-        for &b in path[..depth].iter().rev().chain([self.limb.upper, self.limb.lower].iter()) {
+        let path = &path[..depth];
+        let dofs = || path.iter().flat_map(|&b| bones[b].dof_offset..bones[b].dof_offset + bones[b].dofs.len());
+        let kept = held.skeleton == Some(skeleton.uid())
+            && held.upper == self.limb.upper
+            && held.values.len() == dofs().count()
+            && dofs().zip(&held.values).all(|(i, v)| pose[i].to_bits() == v.to_bits());
+        if !kept {
+            for &b in path.iter().rev() {
+                world[b] = bone_world_cached(skeleton, pose, b, world, trig);
+            }
+            held.skeleton = Some(skeleton.uid());
+            held.upper = self.limb.upper;
+            held.values.clear();
+            held.values.extend(dofs().map(|i| pose[i]));
+        }
+        for b in [self.limb.upper, self.limb.lower] {
             world[b] = bone_world_cached(skeleton, pose, b, world, trig);
         }
     }
@@ -456,11 +493,7 @@ mod tests {
             let chain = Chain::from_names(&skeleton, upper, lower).unwrap();
             let two = TwoBone::of(&skeleton, &chain).unwrap();
             for _ in 0..100 {
-                let mut aim = start.clone();
-                for d in &chain.dofs {
-                    let l = skeleton.bones()[d.bone].limits[d.index - skeleton.bones()[d.bone].dof_offset];
-                    aim[d.index] = l.min.max(-3.0) + (l.max.min(3.0) - l.min.max(-3.0)) * rng.next();
-                }
+                let aim = rng.chain_pose(&skeleton, &chain, &start);
                 forward_kinematics(&skeleton, &aim, &mut aim_world);
                 let target = aim_world[chain.end].end;
                 two.place(&skeleton, &start, &mut world, true);
@@ -510,8 +543,7 @@ mod tests {
             let mut aim = start.clone();
             let upper = &skeleton.bones()[two.limb.upper];
             for &i in &two.limb.dofs {
-                let l = upper.limits[i - upper.dof_offset];
-                aim[i] = l.min.max(-3.0) + (l.max.min(3.0) - l.min.max(-3.0)) * rng.next();
+                aim[i] = rng.inside(upper.limits[i - upper.dof_offset]);
             }
             aim[hinge] = 1.2;
             let mut aim_world = Vec::new();
@@ -530,8 +562,8 @@ mod tests {
         assert!(solved >= 30, "only {solved} of 40 solved in closed form");
     }
 
-    /// The cached placement is the plain one bit for bit: from nothing, again with every
-    /// sine kept, and after an ancestor's and the limb's own dofs change.
+    /// The cached placement is the plain one bit for bit: from nothing, again with the
+    /// start kept, and after an ancestor's and the limb's own dofs change.
     #[test]
     fn the_cached_placement_is_the_plain_one() {
         let (skeleton, start) = mannequin_idle();
@@ -544,16 +576,27 @@ mod tests {
             placed.extend(bone.dof_offset..bone.dof_offset + bone.dofs.len());
             at = bone.parent;
         }
-        let (mut trig, mut rng) = (TrigCache::default(), Lcg(3));
+        let (mut trig, mut held, mut rng) = (TrigCache::default(), HeldStart::default(), Lcg(3));
         let mut pose = start.clone();
-        for round in 0..6 {
+        let mut cached: Vec<BoneWorld> = Vec::new();
+        let parent = skeleton.bones()[two.limb.upper].parent.unwrap();
+        for round in 0..24 {
+            // (Rounds 0 and 1 alike, then one dof of the limb or an ancestor changed.)
             if round >= 2 {
                 let k = placed[(rng.next() * placed.len() as f64) as usize % placed.len()];
                 pose[k] += 0.5 * (rng.next() - 0.5);
             }
-            let (mut plain, mut cached) = (Vec::new(), vec![BoneWorld::default(); skeleton.bones().len()]);
+            if round == 1 {
+                // A start placed from the same values is kept, not placed again.
+                let placement = cached[parent];
+                cached[parent].end.x += 1.0;
+                two.place_cached(&skeleton, &pose, &mut cached, &mut trig, &mut held);
+                assert_ne!(cached[parent], placement, "the start was placed again");
+                cached[parent] = placement;
+            }
+            let mut plain = Vec::new();
             two.place(&skeleton, &pose, &mut plain, true);
-            two.place_cached(&skeleton, &pose, &mut cached, &mut trig);
+            two.place_cached(&skeleton, &pose, &mut cached, &mut trig, &mut held);
             let mut bones = vec![two.limb.upper, two.limb.lower];
             let mut at = skeleton.bones()[two.limb.upper].parent;
             while let Some(b) = at {

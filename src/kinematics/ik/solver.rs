@@ -2,12 +2,12 @@
 
 use super::IkError;
 use super::chain::Chain;
-use super::limb::{SwivelAim, TwoBone};
+use super::limb::{HeldStart, SwivelAim, TwoBone};
 use super::obstacle::{Contact, Obstacle};
 use super::settings::{IkMethod, IkSettings, IkStatus, StopReason, Target};
 use super::stiffness::{freedom, trunk_factor};
 use super::swivel::{Limb, LimbKind};
-use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world_cached, place_bone_near};
+use crate::kinematics::forward::{BoneWorld, TrigCache, bone_world_cached};
 use crate::kinematics::rotation::{euler_angles, sin_cos_near};
 use crate::kinematics::{Skeleton, euler_zyx_near};
 use glam::{DMat3, DQuat, DVec3};
@@ -127,8 +127,9 @@ pub struct IkSolver {
     /// The arm whose turn the pull leaves alone, during a single chain's solve with the
     /// swivel on.
     swivel_arm: Option<Limb>,
-    /// Scratch FK for the closed-form limbs.
-    limb_world: Vec<BoneWorld>,
+    /// Which limb start `world` holds from the last closed-form solve (an iterative
+    /// solve forgets it).
+    limb_start: HeldStart,
     /// What the set-up laid out for the solves of one problem.
     plan: Plan,
     /// `preferred − θ` per dof (a ball joint's as a rotation vector), see `preference_offsets`.
@@ -172,6 +173,9 @@ pub struct IkSolver {
     chain_trig: Vec<(f64, (f64, f64))>,
     /// See [`IkSolver::unsettled`].
     unsettled: bool,
+    /// Arms the swivel turned after an iterated solve (for the tests).
+    #[cfg(test)]
+    swivels_turned: usize,
 }
 
 impl IkSolver {
@@ -206,9 +210,10 @@ impl IkSolver {
         self.unsettled
     }
 
-    /// World placement of every bone after the last solve (the chain's bones from sines
-    /// within 2 ulps of libm's, so within about 1e-15 of
-    /// [`forward_kinematics`](crate::kinematics::forward_kinematics) of the pose).
+    /// World placement of the chain's bones and their ancestors after the last solve
+    /// (within about 1e-12 of [`forward_kinematics`](crate::kinematics::forward_kinematics)
+    /// of the pose: sines within 2 ulps of libm's, and the arm's swivel applied as one turn);
+    /// other bones hold what earlier solves left.
     pub fn world(&self) -> &[BoneWorld] {
         &self.world
     }
@@ -276,9 +281,9 @@ impl IkSolver {
             && chain.stiffness.iter().all(|&s| s < 1.0);
         if let Some(two) = TwoBone::of(skeleton, chain).filter(|_| free && sound && all_finite(pose)) {
             let aim = limb.map(|(_, alpha)| SwivelAim::Default(alpha));
-            two.place_cached(skeleton, pose, &mut self.limb_world, &mut self.trig);
+            two.place_cached(skeleton, pose, &mut self.world, &mut self.trig, &mut self.limb_start);
             if let Some(error) =
-                two.solve(skeleton, target.position, pose, aim, settings.respect_limits, &mut self.limb_world)
+                two.solve(skeleton, target.position, pose, aim, settings.respect_limits, &mut self.world)
                 && error <= settings.tolerance
             {
                 return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });
@@ -291,12 +296,25 @@ impl IkSolver {
         let status = status?;
         if let Some((limb, alpha)) = limb
             && status.converged
-            && limb.swivel_placed(skeleton, &self.world, self.world[chain.end].end, pose, alpha) != 0.0
+            && let Some((axis, turn, _)) =
+                limb.swivel_placed(skeleton, &self.world, self.world[chain.end].end, pose, alpha)
         {
             if self.anchor.is_none() {
-                // Only the chain's bones from the upper limb down moved.
+                // Only the chain's bones from the upper limb down moved: turned as one about
+                // the line through the upper joint (the FK of the angles written, to their
+                // rounding).
+                let (r, pivot) = (turn.about(axis), self.world[limb.upper].start);
+                #[cfg(test)]
+                {
+                    self.swivels_turned += 1;
+                }
                 for &b in chain.bones.iter().rev().skip_while(|&&b| b != limb.upper) {
-                    place_bone_near(skeleton, pose, &mut self.world, b);
+                    let w = &mut self.world[b];
+                    *w = BoneWorld {
+                        rotation: r * w.rotation,
+                        start: pivot + r * (w.start - pivot),
+                        end: pivot + r * (w.end - pivot),
+                    };
                 }
             } else {
                 self.update_world(skeleton, pose);
@@ -345,6 +363,8 @@ impl IkSolver {
         }
         settings.validate()?;
         self.validate(skeleton, chains, targets, pose, obstacles)?;
+        // (The iterations place `world` their own way.)
+        self.limb_start.forget();
         self.prepare(skeleton, chains, targets, !obstacles.is_empty());
         self.preferred.clear();
         match preferred {

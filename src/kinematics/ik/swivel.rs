@@ -247,11 +247,12 @@ impl Limb {
         world: &mut Vec<BoneWorld>,
     ) -> f64 {
         forward_kinematics(skeleton, pose, world);
-        self.swivel_placed(skeleton, world, world[chain.end].end, pose, alpha)
+        self.swivel_placed(skeleton, world, world[chain.end].end, pose, alpha).map_or(0.0, |(_, _, angle)| angle)
     }
 
     /// [`Limb::swivel`] with `world` the pose's FK (at least the arm, its parent and the
-    /// tip's bone), and the tip given.
+    /// tip's bone), and the tip given: the unit axis through the upper joint, the turn about
+    /// it and its angle, where it turned.
     pub(crate) fn swivel_placed(
         &self,
         skeleton: &Skeleton,
@@ -259,10 +260,10 @@ impl Limb {
         tip: DVec3,
         pose: &mut [f64],
         alpha: f64,
-    ) -> f64 {
-        let Some((axis, turn)) = self.turn_to_pole(world, tip, alpha) else { return 0.0 };
+    ) -> Option<(DVec3, UnitTurn, f64)> {
+        let (axis, turn) = self.turn_to_pole(world, tip, alpha)?;
         if turn.abs() < 1e-9 {
-            return 0.0;
+            return None;
         }
         let current = self.dofs.map(|i| pose[i]);
         // The upper bone's rotation after a turn by `θ` about the line: `M' = frameᵀ·R·frame·M`
@@ -272,9 +273,9 @@ impl Limb {
         // The angles after the turn `t`, nearest the current ones, where inside.
         let inside = |t: UnitTurn| self.upper_angles_inside(skeleton, &about.at(t), current);
         let (full, dir) = (UnitTurn::new(turn), turn.signum());
-        let (angle, angles) = match inside(full) {
-            Some(angles) => (turn, angles),
-            None if inside(UnitTurn::default()).is_none() => return 0.0,
+        let (unit, angle, angles) = match inside(full) {
+            Some(angles) => (full, turn, angles),
+            None if inside(UnitTurn::default()).is_none() => return None,
             None => {
                 // The turn up to where it first leaves the limits: just before the nearest
                 // crossing ahead that it goes on outside past (a crossing on the start may
@@ -291,25 +292,25 @@ impl Limb {
                     Some(t) => {
                         let before = t.nudged(-PAST_CROSSING * dir);
                         match inside(before).filter(|_| before.sin * dir > 0.0) {
-                            Some(angles) => (before.angle(), angles),
-                            None => return 0.0,
+                            Some(angles) => (before, before.angle(), angles),
+                            None => return None,
                         }
                     }
                     // (A cone, or outside at the end yet never crossing: rounding.)
                     None => {
                         let (t, angles) = Self::bisected(&|t| inside(UnitTurn::new(turn * t)), current);
-                        (turn * t, angles)
+                        (UnitTurn::new(turn * t), turn * t, angles)
                     }
                 }
             }
         };
         if angle.abs() < 1e-9 {
-            return 0.0;
+            return None;
         }
         for (&i, v) in self.dofs.iter().zip(angles) {
             pose[i] = v;
         }
-        angle
+        Some((axis, unit, angle))
     }
 
     /// The largest part of a turn whose end is outside the limits, `(t, angles)`, by bisection
@@ -379,12 +380,7 @@ mod tests {
         let limb = chain.arm.unwrap();
         let (mut rng, mut world, mut stopped, mut whole) = (Lcg(13), Vec::new(), 0, 0);
         for _ in 0..300 {
-            let mut pose = start.clone();
-            for d in &chain.dofs {
-                let bone = &skeleton.bones()[d.bone];
-                let l = bone.limits[d.index - bone.dof_offset];
-                pose[d.index] = l.min.max(-3.0) + (l.max.min(3.0) - l.min.max(-3.0)) * rng.next();
-            }
+            let mut pose = rng.chain_pose(&skeleton, &chain, &start);
             let alpha = rng.next() * 1.2;
             forward_kinematics(&skeleton, &pose, &mut world);
             let Some((axis, full)) = limb.turn_to_pole(&world, world[chain.end].end, alpha) else { continue };

@@ -226,7 +226,7 @@ fn a_cold_solve_starts_the_arm_in_closed_form() {
         for b in [humerus, radius] {
             let bone = &s.bones()[b];
             for (k, l) in bone.limits.iter().enumerate() {
-                aim[bone.dof_offset + k] = l.min.max(-3.0) + (l.max.min(3.0) - l.min.max(-3.0)) * rng.next();
+                aim[bone.dof_offset + k] = rng.inside(*l);
             }
         }
         let mut at = Vec::new();

@@ -173,6 +173,44 @@ fn solver_fk_matches_forward_kinematics() {
     }
 }
 
+/// After a converged solve, the solver's placements of the chain and its ancestors are the
+/// forward pass of the pose it leaves: for a chain iterated and then turned by the arm's
+/// swivel (as one turn), and for a limb solved in closed form.
+#[test]
+fn the_world_after_a_solve_is_the_pose_placed() {
+    let (s, m) = load("assets/mannequin/mannequin.asf", "assets/mannequin/idle.amc");
+    let start = m.frame(0).to_vec();
+    let (mut solver, mut rng, mut world) = (IkSolver::new(), Lcg(11), Vec::new());
+    let (mut checked, mut turned) = (0, 0);
+    for (from, to) in [("lowerback", "rfingers"), ("rhumerus", "rradius")] {
+        let chain = Chain::from_names(&s, from, to).unwrap();
+        let placed: Vec<usize> = (0..s.bones().len()).filter(|&b| s.is_ancestor_or_self(b, chain.end)).collect();
+        for _ in 0..40 {
+            // A target from a pose of the chain inside the limits.
+            forward_kinematics(&s, &rng.chain_pose(&s, &chain, &start), &mut world);
+            let target = Target::at(world[chain.end].end);
+            let mut pose = start.clone();
+            let settings = IkSettings::default();
+            if !solver.solve(&s, &chain, &target, &mut pose, &[], &settings).unwrap().converged {
+                continue;
+            }
+            forward_kinematics(&s, &pose, &mut world);
+            for &b in &placed {
+                let (a, o) = (world[b], solver.world()[b]);
+                let off = (a.start - o.start).length().max((a.end - o.end).length());
+                let turn = (a.rotation - o.rotation).abs().to_cols_array().into_iter().fold(0.0, f64::max);
+                assert!(off <= 1e-12 && turn <= 1e-12, "{from}: {}: {off:e} {turn:e}", s.bones()[b].name);
+            }
+            checked += 1;
+        }
+        if from == "lowerback" {
+            turned = solver.swivels_turned;
+        }
+    }
+    assert!(checked >= 60, "only {checked} of 80 solves converged");
+    assert!(turned >= 10, "the swivel turned in only {turned} solves: too few to tell");
+}
+
 /// The solver's pass (each bone with rotations only by the skeleton's plan) gives what the
 /// general step gives, bit for bit: placements, dof axes, joints and sines.
 #[test]
