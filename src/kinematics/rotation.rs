@@ -160,6 +160,32 @@ pub(crate) fn atan2_near(y: f64, x: f64) -> f64 {
     }
 }
 
+/// The least rotation that turns the unit `from` onto the unit `to`, as a matrix: by
+/// Rodrigues' formula `cI + [v]× + v·vᵀ/(1 + c)` (`v = from × to`, `c = from · to`), or
+/// [`DQuat::from_rotation_arc`] where the two are near opposite (there `1 + c` loses its
+/// digits).
+#[inline]
+pub(crate) fn rotation_arc(from: DVec3, to: DVec3) -> DMat3 {
+    let c = from.dot(to);
+    if c.is_nan() || c <= -0.5 {
+        return DMat3::from_quat(glam::DQuat::from_rotation_arc(from, to));
+    }
+    let v = from.cross(to);
+    let w = v / (1.0 + c);
+    DMat3::from_cols(
+        DVec3::new(c + w.x * v.x, w.x * v.y + v.z, w.x * v.z - v.y),
+        DVec3::new(w.y * v.x - v.z, c + w.y * v.y, w.y * v.z + v.x),
+        DVec3::new(w.z * v.x + v.y, w.z * v.y - v.x, c + w.z * v.z),
+    )
+}
+
+/// `x.asin()` for `x` in [−1, 1], within a few ulps of [`f64::asin`], inlined: the
+/// arctangent of `x` over `√((1 − x)(1 + x))`, whose factors keep their digits near |x| = 1.
+#[inline]
+pub(crate) fn asin_near(x: f64) -> f64 {
+    atan2_near(x, ((1.0 - x) * (1.0 + x)).sqrt())
+}
+
 /// Euler rotation: `order` lists the axes in the order they are applied, and
 /// `angles[i]` belongs to axis `order.0[i]`, as `axis a b c ORDER` is written.
 /// So `XYZ` gives `Rz(c)·Ry(b)·Rx(a)` and `ZYX` gives `Rx(c)·Ry(b)·Rz(a)`.
@@ -353,7 +379,7 @@ pub(crate) fn nearest_twin_inside(t: [f64; 3], near: [f64; 3], limits: [Limit; 3
         let mut out = [0.0; 3];
         for k in 0..3 {
             let v = turned_towards(t[k], near[k]);
-            let within = |v: f64| limits[k].clamp(v) == v;
+            let within = |v: f64| limits[k].contains(v);
             out[k] = if within(v) {
                 v
             } else if within(v - tau) {
@@ -392,7 +418,7 @@ pub(crate) fn angles_inside(order: AxisOrder, m: DMat3, near: [f64; 3], limits: 
         return nearest_twin_inside(t, near, limits);
     }
     let tau = std::f64::consts::TAU;
-    let within = |k: usize, v: f64| limits[k].clamp(v) == v;
+    let within = |k: usize, v: f64| limits[k].contains(v);
     let mut best: Option<[f64; 3]> = None;
     // There `m` fixes only `first − σ·last`: every split `(first + x, mid, last + σx)`
     // rebuilds it. Both twins (whose middle angles differ there by up to about 1e-6 rad).
@@ -475,7 +501,8 @@ fn euler_angles_by(order: AxisOrder, m: DMat3, near: bool) -> [f64; 3] {
     // For R = Rk·Rj·Ri with (i, j, k) a permutation of sign `s`.
     let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
     let e = |r: usize, c: usize| m.col(c)[r];
-    let mid = (-s * e(k, i)).clamp(-1.0, 1.0).asin();
+    let asin: fn(f64) -> f64 = if near { asin_near } else { f64::asin };
+    let mid = asin((-s * e(k, i)).clamp(-1.0, 1.0));
     let (first, last);
     if e(k, i).abs() < 1.0 - 1e-12 {
         first = atan2(s * e(k, j), e(k, k));
@@ -690,6 +717,51 @@ mod tests {
                 for k in 0..3 {
                     assert!((near[k] - libm[k]).abs() < 1e-13, "case {case}: {near:?} against {libm:?}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn asin_near_is_within_four_ulps_of_std() {
+        use crate::kinematics::test_support::Lcg;
+        let mut rng = Lcg(29);
+        let ulp = |v: f64| (v.abs() * f64::EPSILON).max(f64::MIN_POSITIVE);
+        let mut xs: Vec<f64> = (0..20_000).map(|_| 2.0 * rng.next() - 1.0).collect();
+        // Near the ends, where the cosine's factor is small, and near 0.
+        for k in 1..=52 {
+            let d = 0.5f64.powi(k);
+            xs.extend([1.0 - d, d - 1.0, d, -d]);
+        }
+        xs.extend([-1.0, 0.0, -0.0, 1.0, 0.5, -0.5]);
+        for x in xs {
+            let (near, std) = (asin_near(x), x.asin());
+            assert!((near - std).abs() <= 4.0 * ulp(std), "asin({x:e}): {near:e} against {std:e}");
+        }
+        assert!(asin_near(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn rotation_arc_turns_one_way_onto_the_other_the_least_way() {
+        use crate::kinematics::test_support::Lcg;
+        let mut rng = Lcg(31);
+        let mut unit =
+            || DVec3::new(2.0 * rng.next() - 1.0, 2.0 * rng.next() - 1.0, 2.0 * rng.next() - 1.0).normalize();
+        for case in 0..4000 {
+            let from = unit();
+            // Some near the same way, some near the opposite, and either side of the switch.
+            let to = match case % 4 {
+                0 => unit(),
+                1 => (from + 1e-6 * unit()).normalize(),
+                2 => (-from + 1e-3 * unit()).normalize(),
+                _ => (-0.5 * from + (1.0 - 0.25f64).sqrt() * from.any_orthonormal_vector()).normalize(),
+            };
+            let (r, q) = (rotation_arc(from, to), DMat3::from_quat(glam::DQuat::from_rotation_arc(from, to)));
+            // (Near opposite both are the quaternion's, which keeps fewer digits there.)
+            let tolerance = if case % 4 == 2 { 1e-9 } else { 1e-14 };
+            assert!((r * from - to).length() < tolerance, "case {case}: {from} onto {to}");
+            for c in 0..3 {
+                assert!((r.col(c) - q.col(c)).length() < 1e-14, "case {case}: not the least turn");
+                assert!((r.col(c).length() - 1.0).abs() < 1e-14 && (r.col(c).dot(r.col((c + 1) % 3))).abs() < 1e-14);
             }
         }
     }

@@ -59,6 +59,12 @@ impl Limit {
     pub fn clamp(self, v: f64) -> f64 {
         v.max(self.min).min(self.max)
     }
+
+    /// Whether `v` is inside the range, bounds included (never for NaN): `clamp(v) == v`.
+    #[inline]
+    pub fn contains(self, v: f64) -> bool {
+        v >= self.min && v <= self.max
+    }
 }
 
 /// One bone of a [`Skeleton`]; index 0 is the root.
@@ -521,4 +527,21 @@ pub(crate) fn ball_rotations(dofs: &[Channel]) -> Option<usize> {
     let rotations = dofs.iter().filter(|c| c.rotation_axis().is_some()).count();
     (dofs.get(start..start + 3) == Some(&[Channel::Rx, Channel::Ry, Channel::Rz][..]) && rotations == 3)
         .then_some(start)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Limit;
+
+    #[test]
+    fn a_limit_contains_what_its_clamp_leaves_alone() {
+        let inf = f64::INFINITY;
+        let limits = [Limit::between(-0.5, 1.25), Limit::between(0.0, 0.0), Limit::between(-inf, 2.0), Limit::FREE];
+        let values = [-inf, -1.0, -0.5, -0.0, 0.0, 1e-300, 0.7, 1.25, 1.25 + 1e-15, 2.0, 3.0, inf, f64::NAN];
+        for l in limits {
+            for v in values {
+                assert_eq!(l.contains(v), l.clamp(v) == v, "{l:?} and {v}");
+            }
+        }
+    }
 }

@@ -7,9 +7,9 @@ use super::swivel::{Limb, PAST_CROSSING, swivel_turn};
 use crate::kinematics::forward::{
     TrigCache, bone_world_cached, forward_kinematics_cached, place_bone, place_bone_near,
 };
-use crate::kinematics::rotation::{TurnAbout, UnitTurn, euler_angles_near, nearest_twin};
+use crate::kinematics::rotation::{TurnAbout, UnitTurn, euler_angles_near, nearest_twin, rotation_arc};
 use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics};
-use glam::{DMat3, DQuat, DVec3};
+use glam::{DMat3, DVec3};
 
 /// Samples each way round the line to the target when the pole's swivel breaks a limit.
 const SWIVEL_SAMPLES: i32 = 12;
@@ -321,7 +321,7 @@ impl TwoBone {
         // a turn, or a hinge that starts outside its range), the same change the long way round.
         let inside = |t: UnitTurn| {
             let d = t.angle();
-            let fits = |d: f64| !limits || hinge_limits.clamp(current + d) == current + d;
+            let fits = |d: f64| !limits || hinge_limits.contains(current + d);
             let round = std::f64::consts::TAU.copysign(d);
             [d, d - round].into_iter().find(|&d| fits(d)).map(|d| (d, t))
         };
@@ -353,7 +353,7 @@ impl TwoBone {
         let hinge_turn = turn.about(a);
         let bent = u + hinge_turn * v;
         let to = (target - hip).try_normalize()?;
-        let onto = DMat3::from_quat(DQuat::from_rotation_arc(bent.try_normalize()?, to));
+        let onto = rotation_arc(bent.try_normalize()?, to);
         let frame = world[self.limb.parent].rotation * self.limb.axis;
         let now = self.limb.dofs.map(|i| pose[i]);
         let back = frame.transpose();

@@ -14,7 +14,7 @@
 //! allow.
 
 use super::Chain;
-use crate::kinematics::rotation::{EulerBounds, TurnAbout, UnitTurn, angles_inside};
+use crate::kinematics::rotation::{EulerBounds, TurnAbout, UnitTurn, angles_inside, sin_cos_near};
 use crate::kinematics::{AxisOrder, BoneWorld, HumanJoint, Limit, Skeleton, euler, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
 
@@ -146,7 +146,9 @@ impl Limb {
         match self.kind {
             LimbKind::Arm => {
                 let out = (world[self.upper].start - world[self.parent].start).try_normalize().unwrap_or(DVec3::ZERO);
-                DVec3::NEG_Y + out * alpha.tan()
+                // (tan α by the inlined sine and cosine.)
+                let (sin, cos) = sin_cos_near(alpha);
+                DVec3::NEG_Y + out * (sin / cos)
             }
             LimbKind::Leg { forward } => world[self.parent].rotation * forward,
         }
@@ -336,11 +338,17 @@ pub(super) fn swivel_angle(axis: DVec3, from: DVec3, to: DVec3) -> Option<f64> {
 
 /// [`swivel_angle`] as a unit turn, without a trigonometric call.
 pub(super) fn swivel_turn(axis: DVec3, from: DVec3, to: DVec3) -> Option<UnitTurn> {
-    let off_axis = |v: DVec3| (v - axis * v.dot(axis)).try_normalize();
+    // (Left unnormalised: the turn's cosine and sine are divided by their length anyway.)
+    let off_axis = |v: DVec3| {
+        let off = v - axis * v.dot(axis);
+        let l2 = off.length_squared();
+        (l2 > 0.0 && l2.is_finite()).then_some(off)
+    };
     let (now, want) = (off_axis(from)?, off_axis(to)?);
     let (cos, sin) = (now.dot(want), axis.dot(now.cross(want)));
-    let r = cos.hypot(sin);
-    (r > 0.0).then(|| UnitTurn { cos: cos / r, sin: sin / r })
+    // (No hypot: the lengths are far from overflow.)
+    let r = (cos * cos + sin * sin).sqrt();
+    (r > 0.0 && r.is_finite()).then(|| UnitTurn { cos: cos / r, sin: sin / r })
 }
 
 #[cfg(test)]
