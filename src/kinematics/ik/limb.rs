@@ -25,7 +25,8 @@ const MAX_DEPTH: usize = 32;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct TwoBone {
     pub(crate) limb: Limb,
-    /// The hinge's pose index, and its axis in the lower bone's axis frame.
+    /// The hinge's pose index, and its axis in the upper bone's frame (`C·e`, with `C` the
+    /// lower bone's axis frame).
     hinge: usize,
     hinge_axis: DVec3,
     /// Whether a target out of reach is reached for as far as the hinge allows.
@@ -189,7 +190,7 @@ impl TwoBone {
         let lower = &skeleton.bones()[limb.lower];
         let [dof] = lower.dofs[..] else { return None };
         let axis = dof.rotation_axis()?;
-        Some(Self { limb, hinge: lower.dof_offset, hinge_axis: DVec3::AXES[axis], stretch: false })
+        Some(Self { limb, hinge: lower.dof_offset, hinge_axis: lower.axis * DVec3::AXES[axis], stretch: false })
     }
 
     /// The pose indices of its four dofs: the upper bone's three, then the hinge.
@@ -263,10 +264,20 @@ impl TwoBone {
         };
         let path = &path[..depth];
         let dofs = || path.iter().flat_map(|&b| bones[b].dof_offset..bones[b].dof_offset + bones[b].dofs.len());
-        let kept = held.skeleton == Some(skeleton.uid())
-            && held.upper == self.limb.upper
-            && held.values.len() == dofs().count()
-            && dofs().zip(&held.values).all(|(i, v)| pose[i].to_bits() == v.to_bits());
+        // (Bone by bone, slice against slice: the values in the order `dofs` gives them.)
+        let same_values = || {
+            let mut at = 0;
+            for &b in path {
+                let range = bones[b].dof_offset..bones[b].dof_offset + bones[b].dofs.len();
+                let Some(was) = held.values.get(at..at + range.len()) else { return false };
+                if !pose[range.clone()].iter().zip(was).all(|(v, w)| v.to_bits() == w.to_bits()) {
+                    return false;
+                }
+                at += range.len();
+            }
+            at == held.values.len()
+        };
+        let kept = held.skeleton == Some(skeleton.uid()) && held.upper == self.limb.upper && same_values();
         if !kept {
             for &b in path.iter().rev() {
                 world[b] = bone_world_cached(skeleton, pose, b, world, trig);
@@ -299,7 +310,7 @@ impl TwoBone {
         let (upper, lower) = (self.limb.upper, self.limb.lower);
         let (hip, knee, ankle) = (world[upper].start, world[lower].start, world[lower].end);
         // The hinge: |u + R(a, Δ)·v| = |target − hip|, with u and v the two bones' vectors.
-        let a = (world[upper].rotation * bones[lower].axis * self.hinge_axis).try_normalize()?;
+        let a = (world[upper].rotation * self.hinge_axis).try_normalize()?;
         let (u, v) = (knee - hip, ankle - knee);
         let (along, across) = (a * v.dot(a), v - a * v.dot(a));
         let (big_a, big_b) = (u.dot(across), u.dot(a.cross(across)));
