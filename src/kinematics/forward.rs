@@ -48,6 +48,29 @@ pub(crate) fn place_bone_near(skeleton: &Skeleton, pose: &[f64], world: &mut [Bo
     world[b] = bone_world_planned_by(skeleton, pose, b, world, sin_cos_near);
 }
 
+/// Bone `b`'s placement with `m` as the product of its rotation dofs' turns (`M`, in the
+/// order [`euler`](crate::kinematics::euler) composes them) and `frame` as its parent's
+/// world rotation times its axis frame `C`, its start as `world` has it (its parent
+/// unmoved): `W = frame·M·Cᵀ·R`. The FK of dofs that rebuild `m`, to their rounding, with
+/// no sine or cosine; `None` for a bone with dofs other than rotations.
+#[inline]
+pub(crate) fn bone_world_rotated(
+    skeleton: &Skeleton,
+    world: &[BoneWorld],
+    b: usize,
+    frame: DMat3,
+    m: DMat3,
+) -> Option<BoneWorld> {
+    let FkStep::Turns(turns) = skeleton.fk_plan().step(b) else { return None };
+    let mut rotation = frame * m;
+    if let Some(post) = &turns.post {
+        rotation *= *post;
+    }
+    let start = world[b].start;
+    let end = turns.tip.map_or(start, |d| start + rotation * d);
+    Some(BoneWorld { start, end, rotation })
+}
+
 /// [`bone_world`] by the skeleton's [`FkPlan`] (its constants read once; bit for bit the same).
 #[inline(always)]
 fn bone_world_planned(skeleton: &Skeleton, pose: &[f64], i: usize, out: &[BoneWorld]) -> BoneWorld {

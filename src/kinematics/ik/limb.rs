@@ -5,7 +5,7 @@
 use super::Chain;
 use super::swivel::{Limb, PAST_CROSSING, swivel_turn};
 use crate::kinematics::forward::{
-    TrigCache, bone_world_cached, forward_kinematics_cached, place_bone, place_bone_near,
+    TrigCache, bone_world_cached, bone_world_rotated, forward_kinematics_cached, place_bone, place_bone_near,
 };
 use crate::kinematics::rotation::{TurnAbout, UnitTurn, euler_angles_near, nearest_twin, rotation_arc};
 use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics};
@@ -155,6 +155,8 @@ pub(crate) struct Bend {
     hinge_turn: DMat3,
     /// The upper bone's angles before.
     now: [f64; 3],
+    /// The upper bone's parent's world rotation times its axis frame `C`.
+    frame: DMat3,
     /// The upper bone's rotation `M` after the swing at ψ: `frameᵀ·swing·frame·M`, which is
     /// `R(n, ψ)·M₀` with `n = frameᵀ·to` and `M₀` the rotation at ψ = 0.
     upper: TurnAbout,
@@ -372,7 +374,7 @@ impl TwoBone {
         let placed = bones[upper].post().map_or(world[upper].rotation, |post| world[upper].rotation * post.transpose());
         let m0 = back * onto * placed;
         let upper = TurnAbout::new(back * to, m0);
-        Some(Bend { current, delta, to, onto, hinge_turn, now, upper })
+        Some(Bend { current, delta, to, onto, hinge_turn, now, frame, upper })
     }
 
     /// The upper bone's angles for its rotation `m` after a bend, nearest its angles before.
@@ -444,7 +446,8 @@ impl TwoBone {
     /// for a [`TwoBone::stretching`] limb out of reach), or leaves `pose` alone and returns
     /// `None` where no pose inside the limits reaches it in closed form. `world` holds the
     /// limb and its ancestors placed ([`TwoBone::place`]) and is left with the limb placed
-    /// again for what it writes (by `sin_cos_near`, within 2 ulps of the FK's sines).
+    /// again for what it writes (the upper bone by the rotation its angles rebuild, the
+    /// lower by `sin_cos_near`: the FK's placement to rounding).
     pub(crate) fn solve(
         &self,
         skeleton: &Skeleton,
@@ -475,8 +478,13 @@ impl TwoBone {
         let (Some(bend), Some(swivel)) = (bend, swivel) else { return None };
         let before = self.limb.dofs.map(|i| pose[i]);
         self.apply(pose, &bend, &swivel);
-        // (The check reads the written angles, by sines within 2 ulps of the FK's.)
-        place_bone_near(skeleton, pose, world, self.limb.upper);
+        // (The check reads the upper bone by the rotation its written angles rebuild, and
+        // the hinge by sines within 2 ulps of the FK's.)
+        let upper = self.limb.upper;
+        match bone_world_rotated(skeleton, world, upper, bend.frame, bend.upper.at(swivel.turn)) {
+            Some(placed) => world[upper] = placed,
+            None => place_bone_near(skeleton, pose, world, upper),
+        }
         place_bone_near(skeleton, pose, world, self.limb.lower);
         let error = (world[self.limb.lower].end - target).length();
         if !error.is_finite() {
