@@ -39,7 +39,9 @@ pub(crate) struct TwoBone {
 pub(crate) struct HeldStart {
     skeleton: Option<u64>,
     upper: usize,
-    /// The ancestors' dof values, leaf first.
+    /// The ancestors' dofs as runs of pose indices (start, length), adjacent runs merged.
+    runs: Vec<(usize, usize)>,
+    /// Their values, run by run.
     values: Vec<f64>,
 }
 
@@ -47,6 +49,45 @@ impl HeldStart {
     /// Says the world holds no limb start (another pass placed it).
     pub(crate) fn forget(&mut self) {
         self.skeleton = None;
+    }
+
+    /// Whether it holds the start of `upper`'s limb on `skeleton` from these values of the
+    /// ancestors' dofs in `pose`, bit for bit.
+    #[inline]
+    fn holds(&self, skeleton: &Skeleton, upper: usize, pose: &[f64]) -> bool {
+        if self.skeleton != Some(skeleton.uid()) || self.upper != upper {
+            return false;
+        }
+        let mut at = 0;
+        for &(start, len) in &self.runs {
+            let (Some(now), Some(was)) = (pose.get(start..start + len), self.values.get(at..at + len)) else {
+                return false;
+            };
+            if now.iter().zip(was).any(|(v, w)| v.to_bits() != w.to_bits()) {
+                return false;
+            }
+            at += len;
+        }
+        true
+    }
+
+    /// Records that the world holds the start of `upper`'s limb, whose ancestors are
+    /// `path`, from their dofs' values in `pose`.
+    fn hold(&mut self, skeleton: &Skeleton, upper: usize, path: &[usize], pose: &[f64]) {
+        let bones = skeleton.bones();
+        self.runs.clear();
+        self.values.clear();
+        for &b in path.iter().rev() {
+            let (start, len) = (bones[b].dof_offset, bones[b].dofs.len());
+            match self.runs.last_mut() {
+                Some((s, l)) if *s + *l == start => *l += len,
+                _ if len > 0 => self.runs.push((start, len)),
+                _ => {}
+            }
+            self.values.extend_from_slice(&pose[start..start + len]);
+        }
+        self.skeleton = Some(skeleton.uid());
+        self.upper = upper;
     }
 }
 
@@ -256,38 +297,19 @@ impl TwoBone {
         held: &mut HeldStart,
     ) {
         trig.fit(pose.len());
-        let bones = skeleton.bones();
-        world.resize(bones.len(), BoneWorld::default());
-        let mut path = [0; MAX_DEPTH];
-        let Some(depth) = self.ancestors(skeleton, &mut path) else {
-            held.skeleton = None;
-            forward_kinematics_cached(skeleton, pose, trig, world);
-            return;
-        };
-        let path = &path[..depth];
-        let dofs = || path.iter().flat_map(|&b| bones[b].dof_offset..bones[b].dof_offset + bones[b].dofs.len());
-        // (Bone by bone, slice against slice: the values in the order `dofs` gives them.)
-        let same_values = || {
-            let mut at = 0;
-            for &b in path {
-                let range = bones[b].dof_offset..bones[b].dof_offset + bones[b].dofs.len();
-                let Some(was) = held.values.get(at..at + range.len()) else { return false };
-                if !pose[range.clone()].iter().zip(was).all(|(v, w)| v.to_bits() == w.to_bits()) {
-                    return false;
-                }
-                at += range.len();
-            }
-            at == held.values.len()
-        };
-        let kept = held.skeleton == Some(skeleton.uid()) && held.upper == self.limb.upper && same_values();
-        if !kept {
+        world.resize(skeleton.bones().len(), BoneWorld::default());
+        if !held.holds(skeleton, self.limb.upper, pose) {
+            let mut path = [0; MAX_DEPTH];
+            let Some(depth) = self.ancestors(skeleton, &mut path) else {
+                held.skeleton = None;
+                forward_kinematics_cached(skeleton, pose, trig, world);
+                return;
+            };
+            let path = &path[..depth];
             for &b in path.iter().rev() {
                 world[b] = bone_world_cached(skeleton, pose, b, world, trig);
             }
-            held.skeleton = Some(skeleton.uid());
-            held.upper = self.limb.upper;
-            held.values.clear();
-            held.values.extend(dofs().map(|i| pose[i]));
+            held.hold(skeleton, self.limb.upper, path, pose);
         }
         for b in [self.limb.upper, self.limb.lower] {
             world[b] = bone_world_cached(skeleton, pose, b, world, trig);
