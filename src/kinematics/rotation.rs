@@ -214,7 +214,8 @@ impl TurnAbout {
 
     /// Element (`row`, `col`) of `R(axis, θ)·m` as `f + a·cos θ + b·sin θ`: `[f, a, b]`.
     fn element(&self, row: usize, col: usize) -> DVec3 {
-        DVec3::new(self.fixed.col(col)[row], self.along.col(col)[row], self.across.col(col)[row])
+        let at = |m: &DMat3| entry(m, row, col);
+        DVec3::new(at(&self.fixed), at(&self.along), at(&self.across))
     }
 
     /// `R(axis, θ)·m` for the turn `θ`.
@@ -454,10 +455,18 @@ pub(crate) fn angles_inside(order: AxisOrder, m: DMat3, near: [f64; 3], limits: 
     best
 }
 
+/// Element (`row`, `col`) of `m`, read from its columns in memory (a column's `DVec3`
+/// index is a branch on each coordinate).
+#[inline(always)]
+fn entry(m: &DMat3, row: usize, col: usize) -> f64 {
+    let elements: &[f64; 9] = m.as_ref();
+    elements[3 * col + row]
+}
+
 /// Whether `m` is where [`euler_angles`] in `order` takes the first angle as 0.
 fn at_gimbal_lock(order: AxisOrder, m: &DMat3) -> bool {
     let [i, _, k] = order.0;
-    m.col(i)[k].abs() >= 1.0 - 1e-12
+    entry(m, k, i).abs() >= 1.0 - 1e-12
 }
 
 /// A rotation's two Euler triples: `t` and `(a + π, π − b, c + π)`.
@@ -500,7 +509,7 @@ fn euler_angles_by(order: AxisOrder, m: DMat3, near: bool) -> [f64; 3] {
     let [i, j, k] = order.0;
     // For R = Rk·Rj·Ri with (i, j, k) a permutation of sign `s`.
     let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
-    let e = |r: usize, c: usize| m.col(c)[r];
+    let e = |r: usize, c: usize| entry(&m, r, c);
     let asin: fn(f64) -> f64 = if near { asin_near } else { f64::asin };
     let mid = asin((-s * e(k, i)).clamp(-1.0, 1.0));
     let (first, last);
