@@ -192,8 +192,9 @@ pub(crate) struct Bend {
     pub(crate) to: DVec3,
     /// The upper bone's world turn at swivel 0 (the least turn onto the target).
     onto: DMat3,
-    /// The hinge's change, as a world turn of the lower bone.
-    hinge_turn: DMat3,
+    /// The hinge's change, as a unit turn of the lower bone about the hinge's world axis.
+    hinge_turn: UnitTurn,
+    hinge_world: DVec3,
     /// The upper bone's angles before.
     now: [f64; 3],
     /// The upper bone's parent's world rotation times its axis frame `C`.
@@ -214,7 +215,7 @@ pub(crate) struct Swivel {
 impl Bend {
     /// The lower bone's world rotation at swivel `turn`, from its rotation `before` the bend.
     pub(crate) fn lower_rotation(&self, turn: UnitTurn, before: DMat3) -> DMat3 {
-        turn.about(self.to) * self.onto * self.hinge_turn * before
+        turn.about(self.to) * self.onto * self.hinge_turn.about(self.hinge_world) * before
     }
 }
 
@@ -385,18 +386,23 @@ impl TwoBone {
             Fold::Farther => fitting().nth(1)?,
         };
         // The upper joint: the end's new way from the hip turned onto the target's.
-        let hinge_turn = turn.about(a);
-        let bent = u + hinge_turn * v;
+        // (v turned about a: its part along a stays.)
+        let bent = u + along + across * turn.cos + a.cross(across) * turn.sin;
         let to = (target - hip).try_normalize()?;
         let onto = rotation_arc(bent.try_normalize()?, to);
         let frame = world[self.limb.parent].rotation * self.limb.axis;
         let now = self.limb.dofs.map(|i| pose[i]);
         let back = frame.transpose();
         // frame·M = W·postᵀ, from the upper bone's world rotation W = frame·M·post.
-        let placed = bones[upper].post().map_or(world[upper].rotation, |post| world[upper].rotation * post.transpose());
+        let w = world[upper].rotation;
+        let placed = match bones[upper].post() {
+            // (W·postᵀ column by column: W times each row of post.)
+            Some(post) => DMat3::from_cols(w * post.row(0), w * post.row(1), w * post.row(2)),
+            None => w,
+        };
         let m0 = back * onto * placed;
         let upper = TurnAbout::new(back * to, m0);
-        Some(Bend { current, delta, to, onto, hinge_turn, now, frame, upper })
+        Some(Bend { current, delta, to, onto, hinge_turn: turn, hinge_world: a, now, frame, upper })
     }
 
     /// The upper bone's angles for its rotation `m` after a bend, nearest its angles before.
@@ -497,9 +503,9 @@ impl TwoBone {
             bend = self.bend(skeleton, target, pose, limits, world, Fold::Farther);
             swivel = bend.as_ref().and_then(settled);
         }
-        let (Some(bend), Some(swivel)) = (bend, swivel) else { return None };
+        let (Some(bend), Some(swivel)) = (bend.as_ref(), swivel) else { return None };
         let before = self.limb.dofs.map(|i| pose[i]);
-        self.apply(pose, &bend, &swivel);
+        self.apply(pose, bend, &swivel);
         // (The check reads the upper bone by the rotation its written angles rebuild, and
         // the hinge by sines within 2 ulps of the FK's.)
         let upper = self.limb.upper;
