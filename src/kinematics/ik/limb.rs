@@ -161,7 +161,7 @@ impl LimbReach {
 /// Where a limb's middle joint is swung to after a bend.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) enum SwivelAim {
-    /// Its default pole ([`Limb::pole`]; the arm's angle out from down).
+    /// Its default pole ([`Limb::pole`]), given the tangent of the arm's angle out from down.
     Default(f64),
     /// Towards a point.
     Point(DVec3),
@@ -489,7 +489,7 @@ impl TwoBone {
         // inside the limits; folded the other way where the smaller fold has none.
         let (shoulder, elbow) = (world[self.limb.upper].start, world[self.limb.lower].start);
         let pole = aim.map(|aim| match aim {
-            SwivelAim::Default(alpha) => self.limb.pole(world, alpha),
+            SwivelAim::Default(tan_alpha) => self.limb.pole_by_tan(world, tan_alpha),
             SwivelAim::Point(p) => p - shoulder,
         });
         let settled = |bend: &Bend| {

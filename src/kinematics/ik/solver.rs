@@ -173,6 +173,8 @@ pub struct IkSolver {
     chain_trig: Vec<(f64, (f64, f64))>,
     /// See [`IkSolver::unsettled`].
     unsettled: bool,
+    /// The last arm swivel angle's bits and its tangent (the default, `(0, 0.0)`, is +0's).
+    swivel_tan: (u64, f64),
     /// Arms the swivel turned after an iterated solve (for the tests).
     #[cfg(test)]
     swivels_turned: usize,
@@ -251,6 +253,14 @@ impl IkSolver {
         self.solve_chain(skeleton, chain, target, pose, Preferred::Pose(preferred), obstacles, settings)
     }
 
+    /// `tan α` of an arm's swivel angle, kept while the angle is the same.
+    fn swivel_tan(&mut self, alpha: f64) -> f64 {
+        if self.swivel_tan.0 != alpha.to_bits() {
+            self.swivel_tan = (alpha.to_bits(), alpha.tan());
+        }
+        self.swivel_tan.1
+    }
+
     /// One chain's solve, pulled towards `preferred`.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn solve_chain(
@@ -280,7 +290,7 @@ impl IkSolver {
             && pose.len() == skeleton.dof_count()
             && chain.stiffness.iter().all(|&s| s < 1.0);
         if let Some(two) = TwoBone::of(skeleton, chain).filter(|_| free && sound && all_finite(pose)) {
-            let aim = limb.map(|(_, alpha)| SwivelAim::Default(alpha));
+            let aim = limb.map(|(_, alpha)| SwivelAim::Default(self.swivel_tan(alpha)));
             two.place_cached(skeleton, pose, &mut self.world, &mut self.trig, &mut self.limb_start);
             if let Some(error) =
                 two.solve(skeleton, target.position, pose, aim, settings.respect_limits, &mut self.world)

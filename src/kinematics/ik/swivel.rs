@@ -143,12 +143,18 @@ impl Limb {
     /// Where the middle joint points by default, in the world: an arm's elbow down and
     /// `alpha` out, a leg's knee where the feet face.
     pub fn pole(&self, world: &[BoneWorld], alpha: f64) -> DVec3 {
+        // (tan α by the inlined sine and cosine.)
+        let (sin, cos) = sin_cos_near(alpha);
+        self.pole_by_tan(world, sin / cos)
+    }
+
+    /// [`Limb::pole`] given `tan α`.
+    #[inline]
+    pub(crate) fn pole_by_tan(&self, world: &[BoneWorld], tan_alpha: f64) -> DVec3 {
         match self.kind {
             LimbKind::Arm => {
                 let out = (world[self.upper].start - world[self.parent].start).try_normalize().unwrap_or(DVec3::ZERO);
-                // (tan α by the inlined sine and cosine.)
-                let (sin, cos) = sin_cos_near(alpha);
-                DVec3::NEG_Y + out * (sin / cos)
+                DVec3::NEG_Y + out * tan_alpha
             }
             LimbKind::Leg { forward } => world[self.parent].rotation * forward,
         }
