@@ -160,6 +160,13 @@ pub(crate) fn atan2_near(y: f64, x: f64) -> f64 {
     }
 }
 
+/// `a·b`, column by column, always inlined (glam's product is `#[inline]`, and left a call
+/// in the larger functions).
+#[inline(always)]
+pub(crate) fn mat_mul(a: &DMat3, b: &DMat3) -> DMat3 {
+    DMat3::from_cols(a.mul_vec3(b.x_axis), a.mul_vec3(b.y_axis), a.mul_vec3(b.z_axis))
+}
+
 /// The least rotation that turns the unit `from` onto the unit `to`, as a matrix: by
 /// Rodrigues' formula `cI + [v]× + v·vᵀ/(1 + c)` (`v = from × to`, `c = from · to`), or
 /// [`DQuat::from_rotation_arc`] where the two are near opposite (there `1 + c` loses its

@@ -7,7 +7,7 @@ use super::swivel::{Limb, PAST_CROSSING, swivel_turn};
 use crate::kinematics::forward::{
     TrigCache, bone_world_cached, bone_world_rotated, forward_kinematics_cached, place_bone, place_bone_near,
 };
-use crate::kinematics::rotation::{TurnAbout, UnitTurn, euler_angles_near, nearest_twin, rotation_arc};
+use crate::kinematics::rotation::{TurnAbout, UnitTurn, euler_angles_near, mat_mul, nearest_twin, rotation_arc};
 use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics};
 use glam::{DMat3, DVec3};
 
@@ -390,7 +390,7 @@ impl TwoBone {
         let bent = u + along + across * turn.cos + a.cross(across) * turn.sin;
         let to = (target - hip).try_normalize()?;
         let onto = rotation_arc(bent.try_normalize()?, to);
-        let frame = world[self.limb.parent].rotation * self.limb.axis;
+        let frame = mat_mul(&world[self.limb.parent].rotation, &self.limb.axis);
         let now = self.limb.dofs.map(|i| pose[i]);
         let back = frame.transpose();
         // frame·M = W·postᵀ, from the upper bone's world rotation W = frame·M·post.
@@ -400,7 +400,7 @@ impl TwoBone {
             Some(post) => DMat3::from_cols(w * post.row(0), w * post.row(1), w * post.row(2)),
             None => w,
         };
-        let m0 = back * onto * placed;
+        let m0 = mat_mul(&mat_mul(&back, &onto), &placed);
         let upper = TurnAbout::new(back * to, m0);
         Some(Bend { current, delta, to, onto, hinge_turn: turn, hinge_world: a, now, frame, upper })
     }
