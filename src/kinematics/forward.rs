@@ -62,13 +62,7 @@ pub(crate) fn bone_world_rotated(
     m: DMat3,
 ) -> Option<BoneWorld> {
     let FkStep::Turns(turns) = skeleton.fk_plan().step(b) else { return None };
-    let mut rotation = frame * m;
-    if let Some(post) = &turns.post {
-        rotation *= *post;
-    }
-    let start = world[b].start;
-    let end = turns.tip.map_or(start, |d| start + rotation * d);
-    Some(BoneWorld { start, end, rotation })
+    Some(turns.finish(frame * m, world[b].start))
 }
 
 /// [`bone_world`] by the skeleton's [`FkPlan`] (its constants read once; bit for bit the same).
@@ -282,6 +276,13 @@ impl Turns {
             axis(t, rotation.col(a), start);
             rotation = mul_axis_rotation(rotation, a, sincos(t, pose[index]));
         }
+        self.finish(rotation, start)
+    }
+
+    /// The placement from `C·M` turned into the world (`rotation`, before `post`) and the
+    /// joint `start`: `post` applied, and the end at the tip.
+    #[inline(always)]
+    fn finish(&self, mut rotation: DMat3, start: DVec3) -> BoneWorld {
         if let Some(post) = &self.post {
             rotation *= *post;
         }
