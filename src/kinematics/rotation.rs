@@ -93,14 +93,17 @@ pub(crate) fn sin_cos_near(x: f64) -> (f64, f64) {
 }
 
 /// `y.atan2(x)` within 2 ulps of [`f64::atan2`], inlined and without its calls, for the
-/// solver's Euler decompositions: fdlibm's `atan` kernel on `|y/x|`, turned into the
-/// quadrant with π in two parts. Where either is 0, not finite, or their ratio is beyond
-/// 2⁶⁰ either way, it is `f64::atan2`.
+/// solver's Euler decompositions: fdlibm's `atan` kernel on `|y/x|`, its argument reduced
+/// from `|y|` and `|x|` by one division, turned into the quadrant with π in two parts.
+/// Where either is 0 or beyond 2¹⁰⁰⁰, not finite, or their ratio is beyond 2⁶⁰ either way,
+/// it is `f64::atan2`.
 #[inline]
 #[allow(clippy::excessive_precision, clippy::approx_constant)] // the constants as fdlibm publishes them
 pub(crate) fn atan2_near(y: f64, x: f64) -> f64 {
-    let ratio = (y / x).abs();
-    if !(ratio > 1.0 / (1u64 << 60) as f64 && ratio < (1u64 << 60) as f64 && x.is_finite()) {
+    let (ay, ax) = (y.abs(), x.abs());
+    // (False for a NaN, a zero or an infinity.)
+    let (tiny, huge) = (1.0 / (1u64 << 60) as f64, (1u64 << 60) as f64);
+    if !(ay > ax * tiny && ay < ax * huge && ax.max(ay) < 1e300) {
         return y.atan2(x);
     }
     // atan(v) for v > 0: v moved near 0 by atan(v) = atan(c) + atan((v − c)/(1 + c·v)).
@@ -129,17 +132,17 @@ pub(crate) fn atan2_near(y: f64, x: f64) -> f64 {
         -3.653_157_274_421_691_552_70e-2,
         1.628_582_011_536_578_236_23e-2,
     ];
-    let v = ratio;
-    let (id, v) = if v < 0.4375 {
-        (None, v)
-    } else if v < 0.6875 {
-        (Some(0), (2.0 * v - 1.0) / (2.0 + v))
-    } else if v < 1.1875 {
-        (Some(1), (v - 1.0) / (v + 1.0))
-    } else if v < 2.4375 {
-        (Some(2), (v - 1.5) / (1.0 + 1.5 * v))
+    // (v = ay/ax: each reduced argument over one division of ay and ax.)
+    let (id, v) = if ay < 0.4375 * ax {
+        (None, ay / ax)
+    } else if ay < 0.6875 * ax {
+        (Some(0), (2.0 * ay - ax) / (2.0 * ax + ay))
+    } else if ay < 1.1875 * ax {
+        (Some(1), (ay - ax) / (ay + ax))
+    } else if ay < 2.4375 * ax {
+        (Some(2), (ay - 1.5 * ax) / (ax + 1.5 * ay))
     } else {
-        (Some(3), -1.0 / v)
+        (Some(3), -ax / ay)
     };
     let z = v * v;
     let w = z * z;
@@ -701,6 +704,15 @@ mod tests {
             let scale = if k % 4 == 0 { 10f64.powf(12.0 * rng.next() - 6.0) } else { 1.0 };
             let (y, x) = ((2.0 * rng.next() - 1.0) * scale, 2.0 * rng.next() - 1.0);
             worst = worst.max(ulps(atan2_near(y, x), y.atan2(x)));
+        }
+        // Either side of where the reduction changes its argument.
+        for ratio in [0.4375, 0.6875, 1.1875, 2.4375] {
+            for k in 0..4000 {
+                let x = 0.5 + rng.next();
+                let y = x * ratio * (1.0 + 1e-6 * (rng.next() - 0.5)) * if k % 2 == 0 { 1.0 } else { -1.0 };
+                let x = if k % 4 < 2 { x } else { -x };
+                worst = worst.max(ulps(atan2_near(y, x), y.atan2(x)));
+            }
         }
         assert!(worst <= 2, "{worst} ulps");
         let edges = [0.0, -0.0, 1.0, -1.0, 1e-300, 1e300, f64::INFINITY, f64::NEG_INFINITY, f64::NAN];
