@@ -181,7 +181,7 @@ pub(crate) fn rotation_arc(from: DVec3, to: DVec3) -> DMat3 {
         return DMat3::from_quat(glam::DQuat::from_rotation_arc(from, to));
     }
     let v = from.cross(to);
-    let w = v / (1.0 + c);
+    let w = v * (1.0 / (1.0 + c));
     DMat3::from_cols(
         DVec3::new(c + w.x * v.x, w.x * v.y + v.z, w.x * v.z - v.y),
         DVec3::new(w.y * v.x - v.z, c + w.y * v.y, w.y * v.z + v.x),
@@ -309,15 +309,23 @@ pub(crate) struct UnitTurn {
 
 impl UnitTurn {
     /// The turns `θ` with `a·cos θ + b·sin θ = k`, found without a trigonometric call; where
-    /// `|k|` exceeds `hypot(a, b)`, the one nearest (twice). `None` for `a` and `b` zero.
+    /// `|k|` exceeds `hypot(a, b)`, the one nearest (twice). `None` for `a` and `b` zero, or
+    /// a NaN.
     pub(crate) fn roots(a: f64, b: f64, k: f64) -> Option<[Self; 2]> {
         let r2 = a * a + b * b;
         if r2.is_nan() || r2 <= 0.0 {
             return None;
         }
-        let k = k.clamp(-r2.sqrt(), r2.sqrt());
-        let h = (r2 - k * k).max(0.0).sqrt();
-        Some([1.0, -1.0].map(|sign| Self { cos: (a * k - sign * b * h) / r2, sin: (b * k + sign * a * h) / r2 }))
+        // (Inside, `h` does not wait for `r`.)
+        let (h2, inv) = (r2 - k * k, 1.0 / r2);
+        let (k, h) = if h2 > 0.0 {
+            (k, h2.sqrt())
+        } else if h2 <= 0.0 {
+            (r2.sqrt().copysign(k), 0.0)
+        } else {
+            return None;
+        };
+        Some([1.0, -1.0].map(|sign| Self { cos: (a * k - sign * b * h) * inv, sin: (b * k + sign * a * h) * inv }))
     }
 
     /// The turn by `angle`.

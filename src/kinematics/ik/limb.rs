@@ -335,11 +335,17 @@ impl TwoBone {
         let (upper, lower) = (self.limb.upper, self.limb.lower);
         let (hip, knee, ankle) = (world[upper].start, world[lower].start, world[lower].end);
         // The hinge: |u + R(a, Δ)·v| = |target − hip|, with u and v the two bones' vectors.
-        let a = (world[upper].rotation * self.hinge_axis).try_normalize()?;
+        // (A unit axis turned by a rotation: unit to rounding.)
+        let a = world[upper].rotation * self.hinge_axis;
+        if !a.is_finite() {
+            return None;
+        }
         let (u, v) = (knee - hip, ankle - knee);
         let (along, across) = (a * v.dot(a), v - a * v.dot(a));
         let (big_a, big_b) = (u.dot(across), u.dot(a.cross(across)));
         let reach = (target - hip).length();
+        let per_reach = 1.0 / reach;
+        let to = (target - hip) * per_reach;
         let k = 0.5 * (reach * reach - u.length_squared() - v.length_squared()) - u.dot(along);
         // (No hypot: the lengths are far from overflow.)
         let out_of_reach = k * k > big_a * big_a + big_b * big_b;
@@ -388,8 +394,12 @@ impl TwoBone {
         // The upper joint: the end's new way from the hip turned onto the target's.
         // (v turned about a: its part along a stays.)
         let bent = u + along + across * turn.cos + a.cross(across) * turn.sin;
-        let to = (target - hip).try_normalize()?;
-        let onto = rotation_arc(bent.try_normalize()?, to);
+        if !(reach > 0.0 && to.is_finite()) {
+            return None;
+        }
+        // (In reach, the bent end is as far from the hip as the target: the law of cosines.)
+        let from = if out_of_reach { bent.try_normalize()? } else { bent * per_reach };
+        let onto = rotation_arc(from, to);
         let frame = mat_mul(&world[self.limb.parent].rotation, &self.limb.axis);
         let now = self.limb.dofs.map(|i| pose[i]);
         let back = frame.transpose();
@@ -489,7 +499,7 @@ impl TwoBone {
         // inside the limits; folded the other way where the smaller fold has none.
         let (shoulder, elbow) = (world[self.limb.upper].start, world[self.limb.lower].start);
         let pole = aim.map(|aim| match aim {
-            SwivelAim::Default(tan_alpha) => self.limb.pole_by_tan(world, tan_alpha),
+            SwivelAim::Default(tan_alpha) => self.limb.pole_way_by_tan(world, tan_alpha),
             SwivelAim::Point(p) => p - shoulder,
         });
         let settled = |bend: &Bend| {

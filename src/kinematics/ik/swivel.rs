@@ -160,6 +160,20 @@ impl Limb {
         }
     }
 
+    /// [`Limb::pole_by_tan`] times a positive length, without a division: a pole only
+    /// swivels toward, whose length does not count.
+    #[inline]
+    pub(crate) fn pole_way_by_tan(&self, world: &[BoneWorld], tan_alpha: f64) -> DVec3 {
+        match self.kind {
+            LimbKind::Arm => {
+                let out = world[self.upper].start - world[self.parent].start;
+                let l = out.length();
+                if l > 0.0 && l.is_finite() { DVec3::NEG_Y * l + out * tan_alpha } else { DVec3::NEG_Y }
+            }
+            LimbKind::Leg { .. } => self.pole_by_tan(world, tan_alpha),
+        }
+    }
+
     /// The unit direction of the line the limb turns about (through its upper joint, towards
     /// `tip`) and the turn, radians about it, that brings the middle joint to its pole; `None`
     /// where there is no swivel to choose (a limb held straight, a pole along the line).
@@ -354,7 +368,10 @@ pub(super) fn swivel_turn(axis: DVec3, from: DVec3, to: DVec3) -> Option<UnitTur
     let (cos, sin) = (now.dot(want), axis.dot(now.cross(want)));
     // (No hypot: the lengths are far from overflow.)
     let r = (cos * cos + sin * sin).sqrt();
-    (r > 0.0 && r.is_finite()).then(|| UnitTurn { cos: cos / r, sin: sin / r })
+    (r > 0.0 && r.is_finite()).then(|| {
+        let per = 1.0 / r;
+        UnitTurn { cos: cos * per, sin: sin * per }
+    })
 }
 
 #[cfg(test)]
