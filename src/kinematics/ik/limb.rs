@@ -199,20 +199,28 @@ pub(crate) struct Bend {
     now: [f64; 3],
     /// The upper bone's parent's world rotation times its axis frame `C`.
     frame: DMat3,
-    /// The upper bone's rotation `M` after the swing at ψ: `frameᵀ·swing·frame·M`, which is
-    /// `R(n, ψ)·M₀` with `n = frameᵀ·to` and `M₀` the rotation at ψ = 0.
-    upper: TurnAbout,
+    /// The upper bone's rotation `M` after the swing at ψ is `frameᵀ·swing·frame·M`, which is
+    /// `R(n, ψ)·M₀`, with `n = frameᵀ·to` and `M₀` the rotation at ψ = 0.
+    n: DVec3,
+    m0: DMat3,
 }
 
-/// A swivel chosen for a bend, and the upper bone's angles there.
+/// A swivel chosen for a bend, and the upper bone's rotation and angles there.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Swivel {
     /// The turn about the line to the target.
     pub(crate) turn: UnitTurn,
+    rotation: DMat3,
     angles: [f64; 3],
 }
 
 impl Bend {
+    /// The upper bone's rotation `M` at swivel `turn`.
+    #[inline]
+    pub(crate) fn upper_at(&self, turn: UnitTurn) -> DMat3 {
+        mat_mul(&turn.about(self.n), &self.m0)
+    }
+
     /// The lower bone's world rotation at swivel `turn`, from its rotation `before` the bend.
     pub(crate) fn lower_rotation(&self, turn: UnitTurn, before: DMat3) -> DMat3 {
         turn.about(self.to) * self.onto * self.hinge_turn.about(self.hinge_world) * before
@@ -411,8 +419,7 @@ impl TwoBone {
             None => w,
         };
         let m0 = mat_mul(&mat_mul(&back, &onto), &placed);
-        let upper = TurnAbout::new(back * to, m0);
-        Some(Bend { current, delta, to, onto, hinge_turn: turn, hinge_world: a, now, frame, upper })
+        Some(Bend { current, delta, to, onto, hinge_turn: turn, hinge_world: a, now, frame, n: back * to, m0 })
     }
 
     /// The upper bone's angles for its rotation `m` after a bend, nearest its angles before.
@@ -427,16 +434,19 @@ impl TwoBone {
     pub(crate) fn settle(&self, skeleton: &Skeleton, bend: &Bend, wanted: UnitTurn, limits: bool) -> Option<Swivel> {
         // The upper bone's angles at a swivel, where they are inside the limits.
         let inside_at = |turn: UnitTurn| {
-            let m = bend.upper.at(turn);
-            if limits { self.limb.upper_angles_inside(skeleton, &m, bend.now) } else { Some(self.angles(bend, m)) }
+            let m = bend.upper_at(turn);
+            let angles =
+                if limits { self.limb.upper_angles_inside(skeleton, &m, bend.now)? } else { self.angles(bend, m) };
+            Some(Swivel { turn, rotation: m, angles })
         };
-        if let Some(angles) = inside_at(wanted) {
-            return Some(Swivel { turn: wanted, angles });
+        if let Some(swivel) = inside_at(wanted) {
+            return Some(swivel);
         }
         if !self.limb.upper_has_cone(skeleton) {
             // Inside turns to outside only where an angle crosses a bound: the nearest swivel
             // inside is just past the crossing nearest `wanted` that leads inside.
-            let mut crossings = bend.upper.euler_crossings(self.limb.order, &self.limb.upper_bounds(skeleton));
+            let about = TurnAbout::new(bend.n, bend.m0);
+            let mut crossings = about.euler_crossings(self.limb.order, &self.limb.upper_bounds(skeleton));
             let near = crossings.as_mut_slice();
             near.sort_unstable_by(|a, b| b.less(wanted).cos.total_cmp(&a.less(wanted).cos));
             // (A crossing on `wanted` itself, both ways.)
@@ -445,7 +455,7 @@ impl TwoBone {
                 [Some(t.nudged(away)), (t.less(wanted).sin.abs() < PAST_CROSSING).then(|| t.nudged(-away))]
             };
             let mut candidates = near.iter().flat_map(past).flatten();
-            return candidates.find_map(|t| Some(Swivel { turn: t, angles: inside_at(t)? }));
+            return candidates.find_map(inside_at);
         }
         // (A cone's edge is not among the crossings: sampled.)
         let inside = |psi: f64| Some((psi, inside_at(UnitTurn::new(psi))?));
@@ -462,7 +472,7 @@ impl TwoBone {
                 None => out = mid,
             }
         }
-        Some(Swivel { turn: UnitTurn::new(ok.0), angles: ok.1 })
+        Some(ok.1)
     }
 
     /// Writes the bend at `swivel` into the limb's four dofs.
@@ -519,7 +529,7 @@ impl TwoBone {
         // (The check reads the upper bone by the rotation its written angles rebuild, and
         // the hinge by sines within 2 ulps of the FK's.)
         let upper = self.limb.upper;
-        match bone_world_rotated(skeleton, world, upper, bend.frame, bend.upper.at(swivel.turn)) {
+        match bone_world_rotated(skeleton, world, upper, bend.frame, swivel.rotation) {
             Some(placed) => world[upper] = placed,
             None => place_bone_near(skeleton, pose, world, upper),
         }
@@ -560,7 +570,7 @@ mod tests {
                 let limits = two.limb.upper_limits(&skeleton);
                 assert!((0..3).all(|k| limits[k].clamp(swivel.angles[k]) == swivel.angles[k]), "{upper}: {swivel:?}");
                 let inside =
-                    |t: f64| two.limb.upper_angles_inside(&skeleton, &bend.upper.at(UnitTurn::new(t)), bend.now);
+                    |t: f64| two.limb.upper_angles_inside(&skeleton, &bend.upper_at(UnitTurn::new(t)), bend.now);
                 let gap =
                     |a: f64| (a - psi + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
                 if gap(swivel.turn.angle()).abs() > 1e-6 {
