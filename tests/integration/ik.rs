@@ -575,3 +575,35 @@ fn a_limb_alone_is_solved_in_closed_form() {
         assert!(at_pole >= 100, "{start}: {at_pole} of {closed} at the pole");
     }
 }
+
+/// One solver moving between limbs and skeletons solves each as a fresh solver does, bit
+/// for bit: what it keeps of the last limb serves that limb of that skeleton only (here
+/// an arm, a leg, and the arm of a copy whose bones' axis frames are turned, bone for bone
+/// the same indices).
+#[test]
+fn a_solver_moving_between_limbs_solves_each_as_a_fresh_one() {
+    let (s, base) = mannequin();
+    let asf = std::fs::read_to_string("assets/mannequin/mannequin.asf").unwrap();
+    let turned_asf = asf.replace("axis 0 0 0 XYZ", "axis 12 -25 40 XYZ");
+    assert_ne!(turned_asf, asf);
+    let amc = std::fs::read("assets/mannequin/idle.amc").unwrap();
+    let (turned, motion) = load_scaled(turned_asf.as_bytes(), &amc, MANNEQUIN_SCALE);
+    let turned_base = motion.frame(0).to_vec();
+    let limbs = [
+        (&s, &base, "rhumerus", "rradius"),
+        (&s, &base, "lfemur", "ltibia"),
+        (&turned, &turned_base, "rhumerus", "rradius"),
+    ];
+    let (mut shared, mut rng) = (IkSolver::new(), Lcg(5));
+    for round in 0..90 {
+        let (sk, start, upper, lower) = limbs[round % limbs.len()];
+        let chain = Chain::from_names(sk, upper, lower).unwrap();
+        let target = Target::at(world(sk, &random_chain_pose(sk, &chain, start, &mut rng))[chain.end].end);
+        let (mut kept, mut fresh) = (start.clone(), start.clone());
+        let settings = IkSettings::default();
+        let a = shared.solve(sk, &chain, &target, &mut kept, &[], &settings).unwrap();
+        let b = IkSolver::new().solve(sk, &chain, &target, &mut fresh, &[], &settings).unwrap();
+        assert_eq!((a, &kept), (b, &fresh), "round {round}");
+        assert!(a.converged && a.iterations == 0, "round {round}: {a:?}");
+    }
+}

@@ -229,12 +229,17 @@ impl Bend {
 
 impl TwoBone {
     /// The two-bone limb `chain` is, if it is one: its arm or leg, and nothing else.
+    #[cfg(test)]
     pub(crate) fn of(skeleton: &Skeleton, chain: &Chain) -> Option<Self> {
+        Self::new(skeleton, *Self::limb_of(chain)?)
+    }
+
+    /// The limb that `chain` is alone, if it is one ([`TwoBone::new`] says whether it is
+    /// solved in closed form).
+    pub(crate) fn limb_of(chain: &Chain) -> Option<&Limb> {
         let limb = chain.arm.as_ref().or(chain.leg.as_ref())?;
-        if chain.bones.len() != 2 || chain.end != limb.lower || !chain.bones.contains(&limb.upper) {
-            return None;
-        }
-        Self::new(skeleton, *limb)
+        let alone = chain.bones.len() == 2 && chain.end == limb.lower && chain.bones.contains(&limb.upper);
+        alone.then_some(limb)
     }
 
     /// `limb` in closed form, if its lower bone's one dof is a rotation (the hinge).

@@ -120,6 +120,10 @@ struct Near {
     contact: Contact,
 }
 
+/// A closed-form limb (or that there is none), with what made it: the skeleton's uid and
+/// the limb's bones and kind, which set the rest of a [`Limb`].
+type KeptTwoBone = ((u64, usize, usize, LimbKind), Option<TwoBone>);
+
 /// Reusable IK solver state. Keep one per thread and call [`IkSolver::solve`].
 #[derive(Debug, Default, Clone)]
 pub struct IkSolver {
@@ -175,6 +179,9 @@ pub struct IkSolver {
     unsettled: bool,
     /// The last arm swivel angle's bits and its tangent (the default, `(0, 0.0)`, is +0's).
     swivel_tan: (u64, f64),
+    /// The last closed-form limb, kept with what made it: the skeleton's uid and the limb's
+    /// bones and kind (which set the rest of a [`Limb`]).
+    two_bone: Option<KeptTwoBone>,
     /// Arms the swivel turned after an iterated solve (for the tests).
     #[cfg(test)]
     swivels_turned: usize,
@@ -289,8 +296,12 @@ impl IkSolver {
             && target.position.is_finite()
             && pose.len() == skeleton.dof_count()
             && chain.stiffness.iter().all(|&s| s < 1.0);
-        if let Some(two) = TwoBone::of(skeleton, chain).filter(|_| free && sound && all_finite(pose)) {
-            let aim = limb.map(|(_, alpha)| SwivelAim::Default(self.swivel_tan(alpha)));
+        let aim = limb.map(|(_, alpha)| SwivelAim::Default(self.swivel_tan(alpha)));
+        if free
+            && sound
+            && let Some(two) = kept_two_bone(&mut self.two_bone, skeleton, chain)
+            && all_finite(pose)
+        {
             two.place_cached(skeleton, pose, &mut self.world, &mut self.trig, &mut self.limb_start);
             if let Some(error) =
                 two.solve(skeleton, target.position, pose, aim, settings.respect_limits, &mut self.world)
@@ -821,6 +832,18 @@ pub(super) fn ball_rotation([x, y, z]: [f64; 3]) -> DQuat {
 
 /// Whether every value is finite: `0·v` is 0 for a finite `v` and NaN otherwise, summed
 /// four lanes at a time without a branch.
+/// The closed-form limb `chain` is, if it is one ([`TwoBone::of`]), from `kept` while the
+/// skeleton and the limb are those it was made for (copying one out costs a tenth of its
+/// solve).
+fn kept_two_bone<'a>(kept: &'a mut Option<KeptTwoBone>, skeleton: &Skeleton, chain: &Chain) -> Option<&'a TwoBone> {
+    let limb = TwoBone::limb_of(chain)?;
+    let key = (skeleton.uid(), limb.upper, limb.lower, limb.kind);
+    if kept.as_ref().is_none_or(|k| k.0 != key) {
+        *kept = Some((key, TwoBone::new(skeleton, *limb)));
+    }
+    kept.as_ref()?.1.as_ref()
+}
+
 fn all_finite(values: &[f64]) -> bool {
     let mut lanes = [0.0f64; 4];
     let mut chunks = values.chunks_exact(4);
