@@ -198,8 +198,10 @@ pub fn damped_least_squares(
     scratch.filtered(j, e, l2, 0.0, delta);
 }
 
-/// `(JJᵀ + λ²I)⁻¹e` for one 3-row goal with columns `cols`, by a 3×3 Cholesky
-/// factorisation of the symmetric matrix's six entries; `None` if it is not positive definite.
+/// `(JJᵀ + λ²I)⁻¹e` for one 3-row goal with columns `cols`, from the symmetric matrix's
+/// six entries by its adjugate over its determinant (one division, where a Cholesky
+/// factorisation takes three square roots and nine divisions, one after another); `None`
+/// if it is not positive definite (its leading minors, Sylvester's test).
 #[inline]
 fn damped_normal_solve(cols: &[DVec3], lambda2: f64, e: DVec3) -> Option<DVec3> {
     let (mut xx, mut xy, mut xz, mut yy, mut yz, mut zz) = (lambda2, 0.0, 0.0, lambda2, 0.0, lambda2);
@@ -211,25 +213,19 @@ fn damped_normal_solve(cols: &[DVec3], lambda2: f64, e: DVec3) -> Option<DVec3> 
         yz += c.y * c.z;
         zz += c.z * c.z;
     }
-    // A = L·Lᵀ, L lower triangular.
-    let l00 = xx.sqrt();
-    let (l10, l20) = (xy / l00, xz / l00);
-    let d1 = yy - l10 * l10;
-    let l11 = d1.sqrt();
-    let l21 = (yz - l20 * l10) / l11;
-    let d2 = zz - l20 * l20 - l21 * l21;
-    let l22 = d2.sqrt();
-    if !(xx > 0.0 && d1 > 0.0 && d2 > 0.0 && (l00 * l11 * l22).is_finite()) {
+    // The cofactors (the adjugate is symmetric too).
+    let (c00, c01, c02) = (yy * zz - yz * yz, xz * yz - xy * zz, xy * yz - xz * yy);
+    let (c11, c12, c22) = (xx * zz - xz * xz, xy * xz - xx * yz, xx * yy - xy * xy);
+    let det = xx * c00 + xy * c01 + xz * c02;
+    if !(xx > 0.0 && c22 > 0.0 && det > 0.0 && det.is_finite()) {
         return None;
     }
-    // L·y = e, then Lᵀ·w = y.
-    let y0 = e.x / l00;
-    let y1 = (e.y - l10 * y0) / l11;
-    let y2 = (e.z - l20 * y0 - l21 * y1) / l22;
-    let w2 = y2 / l22;
-    let w1 = (y1 - l21 * w2) / l11;
-    let w0 = (y0 - l10 * w1 - l20 * w2) / l00;
-    Some(DVec3::new(w0, w1, w2))
+    let per = 1.0 / det;
+    Some(DVec3::new(
+        (c00 * e.x + c01 * e.y + c02 * e.z) * per,
+        (c01 * e.x + c11 * e.y + c12 * e.z) * per,
+        (c02 * e.x + c12 * e.y + c22 * e.z) * per,
+    ))
 }
 
 /// SVD pseudo-inverse: `Δθ = J⁺e`, dropping singular values at or below `threshold`.

@@ -73,6 +73,27 @@ fn damped_least_squares_is_j_transpose_damped_inverse() {
     }
 }
 
+/// One goal's DLS (solved from the 3×3 system's adjugate) against the SVD's formula where
+/// the system is hard: light damping, and columns nearly in a plane or on a line (an arm
+/// held straight), down to the solver's default damping of 0.01 of a reach.
+#[test]
+fn one_goals_damped_least_squares_holds_near_singular_poses() {
+    for seed in 0..60u64 {
+        let (n, lambda) = ([7, 3, 2][seed as usize % 3], [0.3, 0.05, 0.01][seed as usize / 3 % 3]);
+        let mut p = Problem::random(100 + seed, n, 1);
+        // Squash the columns towards a plane (or a line) by up to 1e-4.
+        let squash = 10f64.powi(-((seed % 5) as i32));
+        let squash_y = if seed % 2 == 0 { squash } else { 1.0 };
+        for c in &mut p.cols {
+            *c = DVec3::new(c.x, c.y * squash_y, c.z * squash);
+        }
+        let reference = p.filtered(|s| s / (s * s + lambda * lambda));
+        let ours = p.ours(|j, e, s, d| damped_least_squares(j, e, lambda, false, s, d));
+        let scale = reference.norm().max(1e-300);
+        assert!((&ours - &reference).norm() <= 1e-11 * scale, "seed {seed}: ours {ours} vs reference {reference}");
+    }
+}
+
 #[test]
 fn adaptive_damped_least_squares_damps_by_the_smallest_singular_value() {
     for (seed, &(n, blocks)) in SHAPES.iter().enumerate() {
