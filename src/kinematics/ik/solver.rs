@@ -832,9 +832,9 @@ pub(super) fn ball_rotation([x, y, z]: [f64; 3]) -> DQuat {
 
 /// Whether every value is finite: `0·v` is 0 for a finite `v` and NaN otherwise, summed
 /// four lanes at a time without a branch.
-/// The closed-form limb `chain` is, if it is one ([`TwoBone::of`]), from `kept` while the
-/// skeleton and the limb are those it was made for (copying one out costs a tenth of its
-/// solve).
+/// The closed-form limb `chain` is, if it is one ([`TwoBone::limb_of`], [`TwoBone::new`]),
+/// from `kept` while the skeleton and the limb are those it was made for (a copy made for
+/// each solve cost 3 % of a limb's).
 fn kept_two_bone<'a>(kept: &'a mut Option<KeptTwoBone>, skeleton: &Skeleton, chain: &Chain) -> Option<&'a TwoBone> {
     let limb = TwoBone::limb_of(chain)?;
     let key = (skeleton.uid(), limb.upper, limb.lower, limb.kind);
