@@ -204,15 +204,18 @@ pub fn damped_least_squares(
 /// if it is not positive definite (its leading minors, Sylvester's test).
 #[inline]
 fn damped_normal_solve(cols: &[DVec3], lambda2: f64, e: DVec3) -> Option<DVec3> {
-    let (mut xx, mut xy, mut xz, mut yy, mut yz, mut zz) = (lambda2, 0.0, 0.0, lambda2, 0.0, lambda2);
+    // (Three pairs of sums, each pair one lane-wise product and sum: (xx, yy), (xy, yz) and
+    // (xz, zz), the same sums in the same order as six.)
+    let (mut diag, mut next, mut far) = ([lambda2, lambda2], [0.0, 0.0], [0.0, lambda2]);
     for c in cols {
-        xx += c.x * c.x;
-        xy += c.x * c.y;
-        xz += c.x * c.z;
-        yy += c.y * c.y;
-        yz += c.y * c.z;
-        zz += c.z * c.z;
+        let (a, b, f) = ([c.x, c.y], [c.y, c.z], [c.x, c.z]);
+        for k in 0..2 {
+            diag[k] += a[k] * a[k];
+            next[k] += a[k] * b[k];
+            far[k] += f[k] * [c.z, c.z][k];
+        }
     }
+    let ([xx, yy], [xy, yz], [xz, zz]) = (diag, next, far);
     // The cofactors (the adjugate is symmetric too).
     let (c00, c01, c02) = (yy * zz - yz * yz, xz * yz - xy * zz, xy * yz - xz * yy);
     let (c11, c12, c22) = (xx * zz - xz * xz, xy * xz - xx * yz, xx * yy - xy * xy);
