@@ -830,8 +830,6 @@ pub(super) fn ball_rotation([x, y, z]: [f64; 3]) -> DQuat {
     DQuat::from_euler(glam::EulerRot::ZYX, z, y, x)
 }
 
-/// Whether every value is finite: `0·v` is 0 for a finite `v` and NaN otherwise, summed
-/// four lanes at a time without a branch.
 /// The closed-form limb `chain` is, if it is one ([`TwoBone::limb_of`], [`TwoBone::new`]),
 /// from `kept` while the skeleton and the limb are those it was made for (a copy made for
 /// each solve cost 3 % of a limb's).
@@ -844,6 +842,8 @@ fn kept_two_bone<'a>(kept: &'a mut Option<KeptTwoBone>, skeleton: &Skeleton, cha
     kept.as_ref()?.1.as_ref()
 }
 
+/// Whether every value is finite: `0·v` is 0 for a finite `v` and NaN otherwise, summed
+/// four lanes at a time without a branch.
 fn all_finite(values: &[f64]) -> bool {
     let mut lanes = [0.0f64; 4];
     let mut chunks = values.chunks_exact(4);

@@ -208,11 +208,11 @@ fn damped_normal_solve(cols: &[DVec3], lambda2: f64, e: DVec3) -> Option<DVec3> 
     // (xz, zz), the same sums in the same order as six.)
     let (mut diag, mut next, mut far) = ([lambda2, lambda2], [0.0, 0.0], [0.0, lambda2]);
     for c in cols {
-        let (a, b, f) = ([c.x, c.y], [c.y, c.z], [c.x, c.z]);
+        let (a, b, f, g) = ([c.x, c.y], [c.y, c.z], [c.x, c.z], [c.z, c.z]);
         for k in 0..2 {
             diag[k] += a[k] * a[k];
             next[k] += a[k] * b[k];
-            far[k] += f[k] * [c.z, c.z][k];
+            far[k] += f[k] * g[k];
         }
     }
     let ([xx, yy], [xy, yz], [xz, zz]) = (diag, next, far);
