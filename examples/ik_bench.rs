@@ -5,11 +5,12 @@
 //!   --start lowerback --end rfingers --targets T.csv [--solver pinv|dls|sdls|transpose] \
 //!   [--tolerance 1e-3] [--max-iterations N] [--box cx cy cz hx hy hz]... [--sphere cx cy cz r]...
 //!   [--no-limits] [--no-clamping-loop] [--pull P] [--no-stiffness] [--no-swivel] [--poses OUT.csv]
-//!   [--max-angle-step RAD] [--target-clamp SHARE]
+//!   [--max-angle-step RAD] [--target-clamp SHARE] [--from-answer]
 //! ```
 //!
 //! `--max-angle-step` caps each step's largest dof change (radians), `--target-clamp` each
-//! step's error (a share of the chain's reach). `--pull` sets the pull towards the start pose (0 = off), `--no-stiffness` makes every
+//! step's error (a share of the chain's reach). `--from-answer` times each solve started
+//! from its own answer, pulled towards the start pose: what a perfect seed would leave. `--pull` sets the pull towards the start pose (0 = off), `--no-stiffness` makes every
 //! joint of the chain equally free, `--no-swivel` turns off the arm's default swivel, and `--poses` writes each solved pose: `id`, then one
 //! column per dof named `bone:channel`, values as an AMC line holds them. With `--gltf`, the
 //! chain is a node tree's (`--start` an ancestor of `--end`) from the file's rest pose. With
@@ -41,6 +42,7 @@ struct Args {
     repeats: usize,
     stiffness: bool,
     poses: Option<String>,
+    from_answer: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -60,6 +62,7 @@ fn parse_args() -> Result<Args, String> {
         repeats: 5,
         stiffness: true,
         poses: None,
+        from_answer: false,
     };
     let mut i = 0;
     let take = |i: &mut usize, n: usize| -> Result<Vec<String>, String> {
@@ -96,6 +99,10 @@ fn parse_args() -> Result<Args, String> {
             "--pull" => a.settings.pull = num(&take(&mut i, 1)?[0])?,
             "--max-angle-step" => a.settings.max_angle_step = num(&take(&mut i, 1)?[0])?,
             "--target-clamp" => a.settings.target_clamp = num(&take(&mut i, 1)?[0])?,
+            "--from-answer" => {
+                a.from_answer = true;
+                i += 1;
+            }
             "--poses" => a.poses = Some(take(&mut i, 1)?.remove(0)),
             "--no-stiffness" => {
                 a.stiffness = false;
@@ -181,12 +188,25 @@ fn run() -> Result<(), String> {
         let target = Target::at(*p);
         let mut times = Vec::with_capacity(a.repeats);
         let mut status = None;
-        for _ in 0..a.repeats {
+        let answer = if a.from_answer {
             pose.copy_from_slice(&start_pose);
-            let t0 = Instant::now();
-            let s = solver
+            solver
                 .solve(&skeleton, &chain, &target, &mut pose, &a.obstacles, &a.settings)
                 .map_err(|e| format!("target {id}: {e}"))?;
+            Some(pose.clone())
+        } else {
+            None
+        };
+        for _ in 0..a.repeats {
+            pose.copy_from_slice(answer.as_ref().unwrap_or(&start_pose));
+            let t0 = Instant::now();
+            let s = match &answer {
+                Some(_) => {
+                    solver.solve_towards(&skeleton, &chain, &target, &mut pose, &start_pose, &a.obstacles, &a.settings)
+                }
+                None => solver.solve(&skeleton, &chain, &target, &mut pose, &a.obstacles, &a.settings),
+            }
+            .map_err(|e| format!("target {id}: {e}"))?;
             times.push(t0.elapsed().as_secs_f64() * 1e6);
             status = Some(s);
         }
