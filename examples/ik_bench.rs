@@ -10,9 +10,11 @@
 //!
 //! `--max-angle-step` caps each step's largest dof change (radians), `--target-clamp` each
 //! step's error (a share of the chain's reach). `--from-answer` times each solve started
-//! from its own answer, pulled towards the start pose: what a perfect seed would leave. `--pull` sets the pull towards the start pose (0 = off), `--no-stiffness` makes every
-//! joint of the chain equally free, `--no-swivel` turns off the arm's default swivel, and `--poses` writes each solved pose: `id`, then one
-//! column per dof named `bone:channel`, values as an AMC line holds them. With `--gltf`, the
+//! from its own answer, pulled towards the start pose: what a perfect seed would leave.
+//! `--pull` sets the pull towards the start pose (0 = off), `--no-stiffness` makes every
+//! joint of the chain equally free, `--no-swivel` turns off the arm's default swivel, and
+//! `--poses` writes each solved pose: `id`, then one column per dof named `bone:channel`,
+//! values as an AMC line holds them. With `--gltf`, the
 //! chain is a node tree's (`--start` an ancestor of `--end`) from the file's rest pose. With
 //! `--bvh`, it starts from frame `--frame` of the file, and `--poses` names the channels as
 //! the file does (`Hips:Xrotation`), in its units (degrees, and lengths before `--scale`).

@@ -8,7 +8,8 @@
 //!   [--no-k]
 //! ```
 //!
-//! Against rebirth-ik (see [`rebirth`]): its FABRIK on the seed chain, then its `two_bone`
+//! Against rebirth-ik (see [`rebirth`]): its FABRIK on the seed chain (and ours there from
+//! each target's own answer, what a perfect first guess would leave), then its `two_bone`
 //! and FABRIK on the right arm (`rhumerus` → `rradius`) and leg (`rfemur` → `rtibia`) of the
 //! framework skeleton and of the mannequin (`assets/mannequin`), 300 targets each at the
 //! wrist or ankle of random poses inside the limits; one line each, with the ratios.
@@ -172,6 +173,14 @@ fn rebirth_lines(skeleton: &Skeleton, chain: &Chain, start: &[f64], reachable: &
         ours.us / fabrik.us,
         ours.solved,
         fabrik.solved
+    );
+    let seeded = rebirth::ours_from_answer(skeleton, chain, start, reachable);
+    println!(
+        "rebirth seed chain from its own answer: ours_us={:.2} fabrik_us={:.2} ratio={:.1} ours_success={}/{n}",
+        seeded.us,
+        fabrik.us,
+        seeded.us / fabrik.us,
+        seeded.solved
     );
     let mannequin = load("assets/mannequin/mannequin.asf", "assets/mannequin/idle.amc", 1.0)?;
     for (name, (skeleton, start)) in [("framework", (skeleton, start)), ("mannequin", (&mannequin.0, &mannequin.1[..]))]

@@ -44,7 +44,7 @@ pub struct Run {
 
 /// Times `solve` (which returns the tip's distance from the target) on each target, in
 /// batches of [`BATCH`]; a solve succeeds within [`TOLERANCE`].
-fn run(targets: &[DVec3], mut solve: impl FnMut(DVec3) -> f64) -> Run {
+fn run<T: Copy>(targets: &[T], mut solve: impl FnMut(T) -> f64) -> Run {
     let (mut solved, mut times) = (0, Vec::with_capacity(targets.len()));
     for &t in targets {
         let t0 = Instant::now();
@@ -65,6 +65,30 @@ pub fn ours(skeleton: &Skeleton, chain: &Chain, start: &[f64], targets: &[DVec3]
     run(targets, |t| {
         pose.copy_from_slice(start);
         match solver.solve(skeleton, chain, &Target::at(t), &mut pose, &[], &settings) {
+            Ok(s) if s.converged => s.error,
+            _ => f64::INFINITY,
+        }
+    })
+}
+
+/// Ours from each target's own answer (solved once from `start` beforehand), pulled
+/// towards `start`: what a perfect first guess would leave of a solve.
+pub fn ours_from_answer(skeleton: &Skeleton, chain: &Chain, start: &[f64], targets: &[DVec3]) -> Run {
+    let (mut solver, settings) = (IkSolver::new(), IkSettings::default());
+    let mut pose = start.to_vec();
+    let answers: Vec<Vec<f64>> = targets
+        .iter()
+        .map(|&t| {
+            pose.copy_from_slice(start);
+            // (A failed solve leaves a pose all the same: the timed run reports it.)
+            let _ = solver.solve(skeleton, chain, &Target::at(t), &mut pose, &[], &settings);
+            pose.clone()
+        })
+        .collect();
+    let problems: Vec<(DVec3, &[f64])> = targets.iter().copied().zip(answers.iter().map(|a| &a[..])).collect();
+    run(&problems, |(t, answer)| {
+        pose.copy_from_slice(answer);
+        match solver.solve_towards(skeleton, chain, &Target::at(t), &mut pose, start, &[], &settings) {
             Ok(s) if s.converged => s.error,
             _ => f64::INFINITY,
         }
