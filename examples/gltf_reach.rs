@@ -16,6 +16,7 @@ use common::*;
 
 fn main() {
     let mut app = window_app("bevy_acclaim_ik: gltf_reach");
+    app.world().resource::<ExampleArgs>().files.refuse("gltf_reach");
     app.add_systems(Startup, setup).add_systems(Update, sync_obstacle_mesh).run();
 }
 

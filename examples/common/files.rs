@@ -68,6 +68,17 @@ impl CharacterFiles {
         }
     }
 
+    /// Ends the program if the user named a skeleton: `example` runs the mannequin's glTF.
+    pub fn refuse(&self, example: &str) {
+        if self.asf.is_some() || self.bvh.is_some() || self.scale.is_some() {
+            eprintln!(
+                "{example} runs the mannequin's glTF: --asf, --amc, --bvh and --scale are for \
+                 reach_ball, mocap_reach, obstacles and walk_terrain"
+            );
+            std::process::exit(2);
+        }
+    }
+
     /// Registers an asset source for each file the user named (no watcher); call before
     /// `DefaultPlugins`.
     pub fn register_sources(&self, app: &mut App) {
