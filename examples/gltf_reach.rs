@@ -15,8 +15,7 @@ use bevy_acclaim_ik::prelude::*;
 use common::*;
 
 fn main() {
-    let mut app = window_app("bevy_acclaim_ik: gltf_reach");
-    app.world().resource::<ExampleArgs>().files.refuse("gltf_reach");
+    let mut app = gltf_window_app("bevy_acclaim_ik: gltf_reach");
     app.add_systems(Startup, setup).add_systems(Update, sync_obstacle_mesh).run();
 }
 

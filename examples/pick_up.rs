@@ -20,8 +20,7 @@ use common::*;
 const POLE: usize = 6;
 
 fn main() {
-    let mut app = window_app("bevy_acclaim_ik: pick_up");
-    app.world().resource::<ExampleArgs>().files.refuse("pick_up");
+    let mut app = gltf_window_app("bevy_acclaim_ik: pick_up");
     app.add_systems(Startup, setup).add_systems(Update, toggle_pole).run();
 }
 

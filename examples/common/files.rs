@@ -68,11 +68,11 @@ impl CharacterFiles {
         }
     }
 
-    /// Ends the program if the user named a skeleton: `example` runs the mannequin's glTF.
-    pub fn refuse(&self, example: &str) {
+    /// Ends the program if the user named a skeleton, for a scene of the mannequin's glTF.
+    pub fn refuse(&self) {
         if self.asf.is_some() || self.bvh.is_some() || self.scale.is_some() {
             eprintln!(
-                "{example} runs the mannequin's glTF: --asf, --amc, --bvh and --scale are for \
+                "this example runs the mannequin's glTF: --asf, --amc, --bvh and --scale are for \
                  reach_ball, mocap_reach, obstacles and walk_terrain"
             );
             std::process::exit(2);

@@ -75,8 +75,18 @@ pub fn posed_scene_app(title: &str) -> App {
 }
 
 pub fn window_app(title: &str) -> App {
-    let mut app = App::new();
+    window_app_with(title, ExampleArgs::parse())
+}
+
+/// [`window_app`] for a scene of the mannequin's glTF: it refuses another skeleton's files.
+pub fn gltf_window_app(title: &str) -> App {
     let args = ExampleArgs::parse();
+    args.files.refuse();
+    window_app_with(title, args)
+}
+
+fn window_app_with(title: &str, args: ExampleArgs) -> App {
+    let mut app = App::new();
     args.files.register_sources(&mut app);
     app.insert_resource(args);
     app.add_plugins((
