@@ -12,7 +12,10 @@
 //! beyond the animation's own (the animation held to the dof's limits, and as written); `--verbose` prints `frame,converged,iterations,error,jump_deg`
 //! for every frame first.
 
-use bevy_acclaim_ik::acclaim::{Amc, motion_from_amc, parse_amc, parse_asf, skeleton_from_asf, write_amc};
+#[path = "common/bench.rs"]
+mod bench;
+
+use bevy_acclaim_ik::acclaim::{Amc, write_amc};
 use bevy_acclaim_ik::bvh::{Bvh, write_bvh};
 use bevy_acclaim_ik::kinematics::ik::{Chain, ChainTracker, IkSettings, IkSolver, Target};
 use bevy_acclaim_ik::kinematics::{Channel, LoadOptions, forward_kinematics};
@@ -113,11 +116,7 @@ fn parse_args() -> Result<Args, String> {
 
 fn run() -> Result<(), String> {
     let a = parse_args()?;
-    let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
-    let asf = parse_asf(&read(&a.asf)?).map_err(|e| format!("{}: {e}", a.asf))?;
-    let amc = parse_amc(&read(&a.amc)?, &asf).map_err(|e| format!("{}: {e}", a.amc))?;
-    let skeleton = skeleton_from_asf(&asf, &a.options).map_err(|e| format!("{}: {e}", a.asf))?;
-    let mut motion = motion_from_amc(&amc, &skeleton, &a.options);
+    let (asf, skeleton, mut motion) = bench::asf_files(&a.asf, &a.amc, &a.options)?;
     let chain = Chain::from_names(&skeleton, &a.start, &a.end).map_err(|e| e.to_string())?;
     let target = Target::at(a.target.expect("checked"));
     let settings = IkSettings::default();
@@ -189,11 +188,5 @@ fn run() -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("bake: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    bench::exit_code("bake", run())
 }

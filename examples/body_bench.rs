@@ -195,11 +195,5 @@ fn run() -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("body_bench: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    bench::exit_code("body_bench", run())
 }

@@ -9,6 +9,8 @@
 //! The last line: `gltf_bench hierarchies=H reachable=R solved=S rate=P median_us=M p95_us=Q
 //! unreachable=U reported_converged=C nonfinite=N`.
 
+#[path = "common/bench.rs"]
+mod bench;
 #[path = "../tests/support/random_gltf.rs"]
 mod random_gltf;
 
@@ -82,14 +84,5 @@ fn run() -> Result<String, String> {
 }
 
 fn main() -> ExitCode {
-    match run() {
-        Ok(line) => {
-            println!("{line}");
-            ExitCode::SUCCESS
-        }
-        Err(e) => {
-            eprintln!("gltf_bench: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    bench::exit_code("gltf_bench", run().map(|line| println!("{line}")))
 }

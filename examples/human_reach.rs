@@ -27,6 +27,8 @@
 //! start frame of every file:
 //! `human_reach starts=N converged=C elbow_cm=E spine_share_ik=S spine_share_person=P`.
 
+#[path = "common/bench.rs"]
+mod bench;
 #[path = "common/reach_measure.rs"]
 mod reach_measure;
 
@@ -92,11 +94,5 @@ fn run() -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("human_reach: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    bench::exit_code("human_reach", run())
 }

@@ -237,11 +237,5 @@ fn run() -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("ik_bench: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    bench::exit_code("ik_bench", run())
 }

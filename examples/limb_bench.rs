@@ -121,11 +121,5 @@ fn run() -> Result<(), String> {
 }
 
 fn main() -> ExitCode {
-    match run() {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("limb_bench: {e}");
-            ExitCode::FAILURE
-        }
-    }
+    bench::exit_code("limb_bench", run())
 }

@@ -17,8 +17,6 @@ fn main() {
 
 fn setup(mut scene: SceneSetup) {
     let ball = scene.ball(Vec3::new(-0.45, 1.35, 0.35));
-    let (skeleton, motion) = scene.character_files("walk.amc");
-    let bones = scene.bone_meshes();
     // At the default weight the hand stays on the ball (the panel's slider blends back to
     // the animation); the stiff spine and the pull towards the walk keep the rest of it.
     let mut chain = IkChain::new("lowerback", "rfingers", ball);
@@ -31,8 +29,7 @@ fn setup(mut scene: SceneSetup) {
         }
         chain.settings.pull = 0.0;
     }
-    let chains = IkChains(vec![chain]);
-    let character = scene.commands.spawn((AcclaimCharacter::new(skeleton), chains, bones)).id();
+    let (character, motion) = scene.character("walk.amc", IkChains(vec![chain]));
     match &motion {
         // The walk plays in a loop, on the spot.
         Some(motion) => {

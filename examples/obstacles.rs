@@ -28,12 +28,8 @@ fn setup(mut scene: SceneSetup) {
     obstacle(ObstacleShape::Sphere { radius: 0.08 }, Transform::from_xyz(-0.3, 1.35, 0.25));
     let bar = Transform::from_xyz(-0.45, 0.9, 0.3).with_rotation(Quat::from_rotation_z(1.2));
     obstacle(ObstacleShape::Capsule { half_length: 0.15, radius: 0.04 }, bar);
-    let (skeleton, motion) = scene.character_files("idle.amc");
-    let bones = scene.bone_meshes();
-    let character = scene
-        .commands
-        .spawn((AcclaimCharacter::new(skeleton), IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]), bones))
-        .id();
+    let chains = IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]);
+    let (character, motion) = scene.character("idle.amc", chains);
     scene.stand(character, motion);
     scene.panel.obstacle = Some(post);
     scene.panel.show_clearance = true;

@@ -25,12 +25,8 @@ fn setup(mut scene: SceneSetup) {
     let obstacle =
         scene.commands.spawn((IkObstacle { shape, enabled: false }, Transform::from_xyz(-0.5, 1.2, 0.12), look)).id();
     // The character (the mannequin, or `--asf`): its right arm reaches from the lower back.
-    let (skeleton, motion) = scene.character_files("idle.amc");
-    let bones = scene.bone_meshes();
-    let character = scene
-        .commands
-        .spawn((AcclaimCharacter::new(skeleton), IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]), bones))
-        .id();
+    let chains = IkChains(vec![IkChain::new("lowerback", "rfingers", ball)]);
+    let (character, motion) = scene.character("idle.amc", chains);
     scene.stand(character, motion);
     scene.panel.obstacle = Some(obstacle);
     scene.panel.show_clearance = true;

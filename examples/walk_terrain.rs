@@ -45,15 +45,11 @@ fn setup(mut scene: SceneSetup) {
     // Lifted a hair above the stage's floor, so the rays meet the course first.
     let solid = scene.solid(course_mesh(&course), material);
     scene.commands.spawn((solid, Transform::from_xyz(0.0, 0.001, 0.0)));
-    let (skeleton, motion) = scene.character_files("walk.amc");
-    let bones = scene.bone_meshes();
     let end = course.points().last().map_or(8.0, |p| p[0]) as f32 + course.origin().z as f32 - 1.0;
-    let mut character =
-        scene.commands.spawn((AcclaimCharacter::new(skeleton), IkGround::default(), bones, Walker { end }));
+    let (character, motion) = scene.character("walk.amc", (IkGround::default(), Walker { end }));
     if let Some(motion) = motion {
-        character.insert(MotionPlayer::new(motion));
+        scene.commands.entity(character).insert(MotionPlayer::new(motion));
     }
-    let character = character.id();
     scene.panel.character = Some(character);
 }
 

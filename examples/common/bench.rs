@@ -1,13 +1,26 @@
-//! What the bench examples share: the targets file, the frame to start from, the poses
-//! file and the median.
+//! What the command-line examples share: loading the files, the targets file, the frame to
+//! start from, the poses file, the median and the exit status.
 
 #![allow(dead_code)]
 
-use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use bevy_acclaim_ik::acclaim::{Asf, motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::bvh::{motion_from_bvh, parse_bvh, skeleton_from_bvh};
 use bevy_acclaim_ik::kinematics::{Channel, LoadOptions, Motion, Skeleton};
 use glam::DVec3;
 use std::io::Write;
+use std::process::ExitCode;
+
+/// The exit status of an example's `run`: on an error, the example's `name` and the error go
+/// to stderr.
+pub fn exit_code(name: &str, result: Result<(), String>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{name}: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
 
 /// The `x,y,z` of each row of a targets file (a header row, and further columns, allowed).
 pub fn read_targets(path: &str) -> Result<Vec<DVec3>, String> {
@@ -35,14 +48,37 @@ pub fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
 }
 
-/// An ASF skeleton and its AMC motion, in model units, with the factor from the AMC's
-/// angle unit to radians.
-pub fn asf_motion_units(asf: &str, amc: &str, options: &LoadOptions) -> Result<(Skeleton, Motion, f64), String> {
+/// The command line of an example that takes files and `--scale S`: the files, in order,
+/// and the load options.
+pub fn files_and_scale() -> Result<(Vec<String>, LoadOptions), String> {
+    let (mut files, mut options) = (Vec::new(), LoadOptions::default());
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        if a == "--scale" {
+            let v = args.next().ok_or("--scale needs a value")?;
+            options.scale =
+                v.parse().ok().filter(|s: &f64| *s > 0.0 && s.is_finite()).ok_or(format!("bad --scale `{v}`"))?;
+        } else {
+            files.push(a);
+        }
+    }
+    Ok((files, options))
+}
+
+/// An ASF file as parsed, its skeleton and its AMC motion, in model units.
+pub fn asf_files(asf: &str, amc: &str, options: &LoadOptions) -> Result<(Asf, Skeleton, Motion), String> {
     let read = |p: &str| std::fs::read(p).map_err(|e| format!("{p}: {e}"));
     let parsed = parse_asf(&read(asf)?).map_err(|e| format!("{asf}: {e}"))?;
     let motion = parse_amc(&read(amc)?, &parsed).map_err(|e| format!("{amc}: {e}"))?;
     let skeleton = skeleton_from_asf(&parsed, options).map_err(|e| format!("{asf}: {e}"))?;
     let motion = motion_from_amc(&motion, &skeleton, options);
+    Ok((parsed, skeleton, motion))
+}
+
+/// An ASF skeleton and its AMC motion, in model units, with the factor from the AMC's
+/// angle unit to radians.
+pub fn asf_motion_units(asf: &str, amc: &str, options: &LoadOptions) -> Result<(Skeleton, Motion, f64), String> {
+    let (parsed, skeleton, motion) = asf_files(asf, amc, options)?;
     Ok((skeleton, motion, parsed.units.angle.to_radians()))
 }
 

@@ -234,6 +234,14 @@ impl SceneSetup<'_, '_> {
         (files.skeleton(&self.assets), files.motion(&self.assets, default_motion))
     }
 
+    /// Spawns the scene's character ([`character_files`](Self::character_files)) with its
+    /// bone meshes and `extra`; gives it and its motion.
+    pub fn character(&mut self, default_motion: &str, extra: impl Bundle) -> (Entity, Option<Handle<MotionAsset>>) {
+        let (skeleton, motion) = self.character_files(default_motion);
+        let bones = self.bone_meshes();
+        (self.commands.spawn((AcclaimCharacter::new(skeleton), extra, bones)).id(), motion)
+    }
+
     /// Capsule meshes for a character's bones.
     pub fn bone_meshes(&mut self) -> impl Bundle {
         let material = self.materials.add(StandardMaterial {

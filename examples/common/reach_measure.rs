@@ -1,9 +1,10 @@
 //! The measure of `human_reach`: the IK against a person's own reach, from motion capture
-//! (see the example's documentation). Shared with the tests that check its figures.
+//! (see the example's documentation). Shared with the tests that check its figures; it
+//! needs `bench.rs` beside it as the crate's `bench` module.
 
 #![allow(dead_code)]
 
-use bevy_acclaim_ik::bvh::{motion_from_bvh, parse_bvh, skeleton_from_bvh};
+use crate::bench::{bvh_motion, median};
 use bevy_acclaim_ik::kinematics::ik::{BodyRegion, Chain, IkSettings, IkSolver, Target};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Skeleton, forward_kinematics};
 use glam::DVec3;
@@ -107,10 +108,7 @@ fn spine_share(skeleton: &Skeleton, dofs: &[(usize, usize)], from: &[f64], to: &
 
 /// The measure on every start frame of the file at `path`.
 pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<Reach>, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{path}: {e}"))?;
-    let bvh = parse_bvh(&bytes).map_err(|e| format!("{path}: {e}"))?;
-    let skeleton = skeleton_from_bvh(&bvh, &a.options).map_err(|e| format!("{path}: {e}"))?;
-    let motion = motion_from_bvh(&bvh, &a.options);
+    let (skeleton, motion) = bvh_motion(path, &a.options)?;
     let find = |n: &str| skeleton.bone_index(n).ok_or(format!("{path}: no joint `{n}`"));
     let (hand, elbow, start) = (find(&a.hand)?, find(&a.elbow)?, find(&a.start)?);
     let hips = skeleton.bones()[start].parent.ok_or(format!("{path}: `{}` has no parent", a.start))?;
@@ -197,10 +195,6 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
 
 /// Medians of the elbow error (cm) and the shares, IK and person (NaN for none).
 pub fn medians(reaches: &[&Reach]) -> (f64, f64, f64) {
-    let median = |mut v: Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        if v.is_empty() { f64::NAN } else { v[v.len() / 2] }
-    };
-    let pick = |f: fn(&Reach) -> f64| median(reaches.iter().map(|r| f(r)).collect());
+    let pick = |f: fn(&Reach) -> f64| median(&mut reaches.iter().map(|r| f(r)).collect::<Vec<_>>());
     (pick(|r| r.elbow * 100.0), pick(|r| r.share_ik), pick(|r| r.share_person))
 }

@@ -4,14 +4,37 @@ use super::Bvh;
 use crate::kinematics::{BoneSpec, Channel, LoadOptions, Motion, Skeleton, SkeletonBuilder, SkeletonError};
 use glam::DVec3;
 
+/// How one file column stands to its pose dof: a dof is `(value − rest)·factor`.
+#[derive(Debug, Clone, Copy)]
+struct Column {
+    /// The dof's index in a frame of the pose.
+    dof: usize,
+    /// Degrees to radians, or the scale.
+    factor: f64,
+    /// The rest value in file units (a position channel's `OFFSET`, which the model's bone
+    /// offset already holds).
+    rest: f64,
+}
+
+impl Column {
+    fn to_model(self, value: f64) -> f64 {
+        (value - self.rest) * self.factor
+    }
+
+    fn to_file(self, dof: f64) -> f64 {
+        dof / self.factor + self.rest
+    }
+}
+
 impl Bvh {
-    /// Each file column's pose index, its unit factor (degrees to radians, or the scale) and
-    /// its rest value in file units (a position channel's `OFFSET`, which the model's bone
-    /// offset already holds): a dof is `(value − rest)·factor`. A joint's dofs are its
-    /// channels reversed, since the model multiplies the last dof first (`M = R_r⋯R_1`) and
-    /// BVH the first.
-    fn columns(&self, scale: f64) -> Vec<(usize, f64, f64)> {
-        let mut out = Vec::with_capacity(self.channels_per_frame);
+    /// The column map, walked over `len` values (whole frames of `channels_per_frame`): `f`
+    /// gets each value's index in file order, its index in pose order and its [`Column`].
+    /// [`motion_from_bvh`] reads it one way and [`Bvh::with_motion`] the other. A joint's
+    /// dofs are its channels reversed, since the model multiplies the last dof first
+    /// (`M = R_r⋯R_1`) and BVH the first.
+    fn walk_columns(&self, scale: f64, len: usize, mut f: impl FnMut(usize, usize, Column)) {
+        let per = self.channels_per_frame;
+        let mut columns = Vec::with_capacity(per);
         let mut offset = 0;
         for j in &self.joints {
             let n = j.channels.len();
@@ -20,26 +43,25 @@ impl Bvh {
                     Some(axis) => (scale, j.offset[axis]),
                     None => (1f64.to_radians(), 0.0),
                 };
-                out.push((offset + n - 1 - k, factor, rest));
+                columns.push(Column { dof: offset + n - 1 - k, factor, rest });
             }
             offset += n;
         }
-        out
+        if per == 0 {
+            return;
+        }
+        for start in (0..len / per).map(|frame| frame * per) {
+            for (k, c) in columns.iter().enumerate().take(per) {
+                f(start + k, start + c.dof, *c);
+            }
+        }
     }
 
     /// This hierarchy with the frames of `motion` (model units, as [`motion_from_bvh`] gives them
     /// with `options`), at the motion's frame rate.
     pub fn with_motion(&self, motion: &Motion, options: &LoadOptions) -> Self {
-        let columns = self.columns(options.scale);
-        let per = self.channels_per_frame;
         let mut values = vec![0.0; motion.values.len()];
-        if per > 0 {
-            for (src, dst) in motion.values.chunks_exact(per).zip(values.chunks_exact_mut(per)) {
-                for (d, &(i, factor, rest)) in dst.iter_mut().zip(&columns) {
-                    *d = src[i] / factor + rest;
-                }
-            }
-        }
+        self.walk_columns(options.scale, values.len(), |file, dof, c| values[file] = c.to_file(motion.values[dof]));
         Self { frames: motion.frame_count(), frame_time: 1.0 / motion.frame_rate, values, ..self.clone() }
     }
 }
@@ -179,16 +201,9 @@ pub fn skeleton_from_bvh(bvh: &Bvh, options: &LoadOptions) -> Result<Skeleton, S
 
 /// A BVH file's frames in model units (radians, scaled translations), at `1 / Frame Time` fps.
 pub fn motion_from_bvh(bvh: &Bvh, options: &LoadOptions) -> Motion {
-    let columns = bvh.columns(options.scale);
-    let per = bvh.channels_per_frame;
     let mut values = vec![0.0; bvh.values.len()];
-    if per > 0 {
-        for (src, dst) in bvh.values.chunks_exact(per).zip(values.chunks_exact_mut(per)) {
-            for (v, &(i, factor, rest)) in src.iter().zip(&columns) {
-                dst[i] = (v - rest) * factor;
-            }
-        }
-    }
+    bvh.walk_columns(options.scale, values.len(), |file, dof, c| values[dof] = c.to_model(bvh.values[file]));
+    let per = bvh.channels_per_frame;
     Motion {
         values,
         dofs_per_frame: per,

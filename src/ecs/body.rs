@@ -2,7 +2,7 @@
 //! ([`IkBody`]), over the core's [`Body`].
 
 use super::components::{CharacterPose, IkObstacle, SpawnedSkeleton};
-use super::rig::RigJoints;
+use super::rig_joints::RigJoints;
 use crate::kinematics::ik::{Body, BodySolver, BodyTracker, Goal, IkError, IkSettings, IkStatus, Obstacle, Task};
 use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics};
 use bevy::math::DVec3;

@@ -7,9 +7,13 @@
 mod assets;
 mod body;
 mod components;
+mod forward;
 mod ground;
+mod playback;
 mod rig;
-mod systems;
+mod rig_joints;
+mod solve;
+mod sync;
 
 pub use assets::{
     AcclaimAssetError, AmcLoader, AmcSettings, AsfLoader, AsfSettings, BvhLoader, BvhSettings, MotionAsset,
@@ -22,7 +26,8 @@ pub use components::{
     ObstacleShape, SpawnedSkeleton,
 };
 pub use ground::{GroundCache, GroundSource, HeightFn, IkGround, IkGroundStatus};
-pub use rig::{IkRig, RigJoints};
+pub use rig::IkRig;
+pub use rig_joints::RigJoints;
 
 use bevy::ecs::intern::Interned;
 use bevy::ecs::schedule::ScheduleLabel;
@@ -102,10 +107,10 @@ impl Plugin for AcclaimIkPlugin {
                     (
                         rig::build_rigs,
                         rig::read_rigs,
-                        systems::spawn_characters,
-                        systems::apply_bone_edits,
-                        systems::play_motions,
-                        systems::reset_to_animation,
+                        playback::spawn_characters,
+                        playback::apply_bone_edits,
+                        playback::play_motions,
+                        playback::reset_to_animation,
                     )
                         .chain()
                         .in_set(AcclaimIkSystems::Playback),
@@ -113,12 +118,12 @@ impl Plugin for AcclaimIkPlugin {
                         ground::ground_on_heights,
                         ground::ground_on_meshes.run_if(resource_exists::<Assets<Mesh>>),
                         body::solve_bodies,
-                        systems::solve_chains,
+                        solve::solve_chains,
                     )
                         .chain()
                         .in_set(AcclaimIkSystems::Solve),
-                    systems::forward_characters.in_set(AcclaimIkSystems::Forward),
-                    (systems::sync_bones, rig::write_rigs).in_set(AcclaimIkSystems::Sync),
+                    forward::forward_characters.in_set(AcclaimIkSystems::Forward),
+                    (sync::sync_bones, rig::write_rigs).in_set(AcclaimIkSystems::Sync),
                 ),
             );
     }

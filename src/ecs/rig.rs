@@ -8,8 +8,9 @@
 //! whose `Transform` still holds it was not animated this frame, so its animated pose is
 //! the one read before, never IK's own output fed back.
 
-use super::components::{ChainCache, CharacterPose, IkChainStatus, IkChains, SpawnedSkeleton};
-use super::systems::invalidate_chains_now;
+use super::components::{BonePlacements, ChainCache, CharacterPose, IkChainStatus, IkChains, SpawnedSkeleton};
+use super::rig_joints::{RigJoint, RigJoints};
+use super::solve::invalidate_chains_now;
 use crate::kinematics::ik::IkError;
 use crate::kinematics::{BoneSpec, Channel, ConeLimit, Skeleton, SkeletonBuilder, forward_kinematics, humanoid_cones};
 use bevy::math::{DMat3, DQuat, DVec3, EulerRot};
@@ -46,7 +47,7 @@ use std::sync::Arc;
 /// so in [`IkChainStatus`](super::IkChainStatus), and the others solve.
 #[derive(Component, Reflect, Debug, Clone)]
 #[reflect(Component, Default)]
-#[require(Transform, CharacterPose, super::BonePlacements, IkChains, IkChainStatus)]
+#[require(Transform, CharacterPose, BonePlacements, IkChains, IkChainStatus)]
 pub struct IkRig {
     /// Give joints with humanoid names anatomical limits when the rig builds (on by
     /// default); a change rebuilds it.
@@ -81,71 +82,6 @@ impl IkRig {
     pub fn with_cone(mut self, joint: impl Into<String>, cone: ConeLimit) -> Self {
         self.cones.push((joint.into(), cone));
         self
-    }
-}
-
-/// The joints of a built [`IkRig`], by bone index (bone 0 is the rig entity itself).
-#[derive(Component, Debug, Clone)]
-pub struct RigJoints {
-    joints: Vec<RigJoint>,
-    /// The cones it was built with, and whether humanoid limits were on.
-    cones: Vec<(String, ConeLimit)>,
-    humanoid_limits: bool,
-    /// Bones the rig cannot place, with why.
-    unsupported: Vec<(usize, String)>,
-    /// Whether the joints are those of skins (else every descendant).
-    skinned: bool,
-}
-
-/// One joint as the rig was built from it.
-#[derive(Debug, Clone)]
-struct RigJoint {
-    entity: Entity,
-    parent: Option<Entity>,
-    name: String,
-    /// Its `Name` then (the bone name may carry a `#k` suffix to be unique).
-    source: Option<String>,
-    /// The `Transform` at build time: its rotation is the rest, its translation the offset.
-    rest: Transform,
-    /// Product of the ancestors' (uniform) scales below the rig entity.
-    scale_above: f64,
-    /// Whether other joints hang below it.
-    has_children: bool,
-    /// The rotation the animation gave it last (its rest until then).
-    animated: Quat,
-    /// The rotation the rig last left in its `Transform`.
-    written: Option<Quat>,
-    /// The translation the animation gave it last, and the one the rig last left (a free
-    /// root's, moved by a body).
-    animated_at: Vec3,
-    written_at: Option<Vec3>,
-}
-
-impl RigJoints {
-    /// The joint entity of each bone (bone 0 is the rig entity).
-    pub fn entities(&self) -> impl Iterator<Item = Entity> + '_ {
-        self.joints.iter().map(|j| j.entity)
-    }
-
-    /// The bone name of joint `entity`, as chains name it.
-    pub fn name_of(&self, entity: Entity) -> Option<&str> {
-        self.joints.iter().find(|j| j.entity == entity).map(|j| j.name.as_str())
-    }
-
-    /// Why the rig cannot place bone `end` (of `skeleton`, the rig's model): a joint at or
-    /// above it that the rig cannot support.
-    pub(crate) fn unsupported_above(&self, skeleton: &Skeleton, end: usize) -> Option<IkError> {
-        if self.unsupported.is_empty() {
-            return None;
-        }
-        let mut bone = Some(end);
-        while let Some(b) = bone {
-            if let Some((_, why)) = self.unsupported.iter().find(|(u, _)| *u == b) {
-                return Some(IkError::UnsupportedJoint(why.clone()));
-            }
-            bone = skeleton.bones().get(b).and_then(|b| b.parent);
-        }
-        None
     }
 }
 

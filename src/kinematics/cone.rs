@@ -1,5 +1,6 @@
 //! Swing-twist limits of ball joints.
 
+use super::rotation::euler_zyx_near;
 use glam::{DQuat, DVec3, EulerRot};
 
 /// A ball joint's swing cone and twist range: the joint's twist `axis` (in its rest frame)
@@ -98,13 +99,6 @@ impl ConeLimit {
         xyz.copy_from_slice(&best);
         true
     }
-}
-
-/// The angles `[x, y, z]` of `q = Rz(z)·Ry(y)·Rx(x)` nearest `near`: of the two triples
-/// of a rotation, each angle turned by whole turns towards its own in `near`.
-pub fn euler_zyx_near(q: DQuat, near: [f64; 3]) -> [f64; 3] {
-    let (z, y, x) = q.to_euler(EulerRot::ZYX);
-    super::rotation::nearest_twin([x, y, z], near)
 }
 
 /// `a` turned into `(−π, π]`.

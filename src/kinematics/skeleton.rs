@@ -1,8 +1,10 @@
 //! The skeleton model: bones, hierarchy and rest data, whatever file they came from.
 
+use super::bone::Bone;
 use super::channel::Channel;
 use super::cone::ConeLimit;
-use super::forward::FkPlan;
+use super::limit::Limit;
+use super::plan::FkPlan;
 use glam::{DMat3, DVec3};
 
 /// Options applied when turning file data into a model.
@@ -34,102 +36,6 @@ pub fn uniform_scale(s: [f64; 3]) -> Option<f64> {
     let mean = (s[0] + s[1] + s[2]) / 3.0;
     let uniform = s.iter().all(|v| v.is_finite() && *v > 0.0 && (v - mean).abs() <= UNIFORM_SCALE_TOLERANCE * mean);
     uniform.then_some(mean)
-}
-
-/// Range of a dof, in radians for rotations and scaled units for translations.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Limit {
-    /// Lower bound (may be `-inf`).
-    pub min: f64,
-    /// Upper bound (may be `inf`).
-    pub max: f64,
-}
-
-impl Limit {
-    /// No bound.
-    pub const FREE: Self = Self { min: f64::NEG_INFINITY, max: f64::INFINITY };
-
-    /// The range between `a` and `b`, in either order.
-    pub fn between(a: f64, b: f64) -> Self {
-        Self { min: a.min(b), max: a.max(b) }
-    }
-
-    /// Clamps `v` into the range.
-    #[inline]
-    pub fn clamp(self, v: f64) -> f64 {
-        v.max(self.min).min(self.max)
-    }
-
-    /// Whether `v` is inside the range, bounds included (never for NaN): `clamp(v) == v`.
-    #[inline]
-    pub fn contains(self, v: f64) -> bool {
-        v >= self.min && v <= self.max
-    }
-}
-
-/// One bone of a [`Skeleton`]; index 0 is the root.
-///
-/// A bone's world rotation is `W = W_parent·C·M·Cᵀ·R`, with `C` its [`axis`](Self::axis),
-/// `M` the product of its rotation dofs and `R` its [`rest`](Self::rest) rotation. It
-/// starts at its parent's end plus `W_parent·offset` (plus any translation dofs, taken in
-/// the frame `W_parent·C`), and ends at `start + W·direction·(length + l)`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Bone {
-    /// Name, unique in the skeleton.
-    pub name: String,
-    /// Parent bone index (`None` for the root).
-    pub parent: Option<usize>,
-    /// Children in hierarchy order.
-    pub children: Vec<usize>,
-    /// Start relative to the parent's end, in the parent's frame (the root: its rest position).
-    pub offset: DVec3,
-    /// Rest direction, normalised (zero for a zero direction).
-    pub direction: DVec3,
-    /// Length along `direction`, in model units.
-    pub length: f64,
-    /// The frame `C` the dof axes are expressed in.
-    pub axis: DMat3,
-    /// Rest rotation `R` relative to the parent.
-    pub rest: DMat3,
-    /// Dofs in channel order.
-    pub dofs: Vec<Channel>,
-    /// Index of the first dof in a pose.
-    pub dof_offset: usize,
-    /// One limit per dof.
-    pub limits: Vec<Limit>,
-    /// A ball joint's swing-twist limit on `M` (so its twist axis is in the frame `C`, the
-    /// rest frame of a glTF or BVH joint), for bones whose rotations are `rx ry rz`. The
-    /// solver applies it after the per-dof limits: where both hold a dof, the cone wins.
-    pub cone: Option<ConeLimit>,
-    /// A ball joint ([`BoneSpec::ball`]: a glTF node, an `IkRig` joint): where its `rx ry rz`
-    /// have no per-axis limits and `ry` is within 30° of ±90°, the solver steps them as one
-    /// rotation about the current pose (an angular velocity, composed on the right of `M`),
-    /// so the triple's singularity there does not slow it; elsewhere, and on other bones,
-    /// dofs step one by one, as their files define them.
-    pub ball: bool,
-    /// `Cᵀ·R`, or `None` when it is the identity (`C = R`).
-    post: Option<DMat3>,
-    /// Whether `C` is the identity (FK then skips the product by it).
-    plain_axis: bool,
-}
-
-impl Bone {
-    /// Its rotation dofs in channel order: each one's pose index and axis (0 = x).
-    pub fn rotation_dofs(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
-        self.dofs.iter().enumerate().filter_map(|(k, c)| c.rotation_axis().map(|a| (self.dof_offset + k, a)))
-    }
-
-    /// `Cᵀ·R`, applied after the dof rotations (`None` for the identity).
-    #[inline]
-    pub(crate) fn post(&self) -> Option<DMat3> {
-        self.post
-    }
-
-    /// Whether the frame `C` is the identity.
-    #[inline]
-    pub(crate) fn plain_axis(&self) -> bool {
-        self.plain_axis
-    }
 }
 
 /// A bone to add to a [`SkeletonBuilder`]: a plain value with `with_*` setters.
@@ -527,21 +433,4 @@ pub(crate) fn ball_rotations(dofs: &[Channel]) -> Option<usize> {
     let rotations = dofs.iter().filter(|c| c.rotation_axis().is_some()).count();
     (dofs.get(start..start + 3) == Some(&[Channel::Rx, Channel::Ry, Channel::Rz][..]) && rotations == 3)
         .then_some(start)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::Limit;
-
-    #[test]
-    fn a_limit_contains_what_its_clamp_leaves_alone() {
-        let inf = f64::INFINITY;
-        let limits = [Limit::between(-0.5, 1.25), Limit::between(0.0, 0.0), Limit::between(-inf, 2.0), Limit::FREE];
-        let values = [-inf, -1.0, -0.5, -0.0, 0.0, 1e-300, 0.7, 1.25, 1.25 + 1e-15, 2.0, 3.0, inf, f64::NAN];
-        for l in limits {
-            for v in values {
-                assert_eq!(l.contains(v), l.clamp(v) == v, "{l:?} and {v}");
-            }
-        }
-    }
 }

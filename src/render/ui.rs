@@ -142,18 +142,8 @@ fn control_panel(
             let chain = &mut chain;
             let st = statuses.outcomes.get(panel.chain).copied().unwrap_or_default();
             let problem = statuses.problems.get(panel.chain).cloned().flatten();
-            let (text, color) = if st.converged {
-                ("STABLE", egui::Color32::from_rgb(60, 200, 90))
-            } else {
-                ("UNSTABLE", egui::Color32::from_rgb(230, 70, 60))
-            };
-            ui.horizontal(|ui| {
-                ui.colored_label(color, egui::RichText::new(text).strong());
-                ui.label(format!("error {:.2e}  iterations {}  {:?}", st.error, st.iterations, st.reason));
-            });
-            if let Some(problem) = problem {
-                ui.colored_label(egui::Color32::from_rgb(230, 90, 80), problem.to_string());
-            }
+            let detail = format!("error {:.2e}  iterations {}  {:?}", st.error, st.iterations, st.reason);
+            outcome_line(ui, st.converged, detail, problem);
             if panel.show_clearance {
                 let c = if st.min_clearance.is_finite() { format!("{:.4}", st.min_clearance) } else { "-".into() };
                 ui.label(format!("min clearance {c}"));
@@ -281,24 +271,30 @@ fn settings_editor(ui: &mut egui::Ui, settings: &mut IkSettings) {
     ui.checkbox(&mut settings.respect_limits, "joint limits");
 }
 
-/// The section of a character's [`IkBody`]: its outcome, each goal (on or off, its error),
-/// the free root, the blend and the settings. Edits a copy, written back only when it
-/// changed.
-fn body_section(ui: &mut egui::Ui, body: &mut Mut<IkBody>, status: &IkBodyStatus, show_blend: bool) {
-    let mut edited = (**body).clone();
-    let o = status.outcome;
-    let (text, color) = if o.converged {
+/// A solve's outcome: STABLE or UNSTABLE and `detail`, with the problem under it, if any.
+fn outcome_line(ui: &mut egui::Ui, converged: bool, detail: String, problem: Option<impl std::fmt::Display>) {
+    let (text, color) = if converged {
         ("STABLE", egui::Color32::from_rgb(60, 200, 90))
     } else {
         ("UNSTABLE", egui::Color32::from_rgb(230, 70, 60))
     };
     ui.horizontal(|ui| {
         ui.colored_label(color, egui::RichText::new(text).strong());
-        ui.label(format!("body: error {:.2e}  iterations {}  slip {:.2e}", o.error, o.iterations, status.slip));
+        ui.label(detail);
     });
-    if let Some(problem) = &status.problem {
+    if let Some(problem) = problem {
         ui.colored_label(egui::Color32::from_rgb(230, 90, 80), problem.to_string());
     }
+}
+
+/// The section of a character's [`IkBody`]: its outcome, each goal (on or off, its error),
+/// the free root, the blend and the settings. Edits a copy, written back only when it
+/// changed.
+fn body_section(ui: &mut egui::Ui, body: &mut Mut<IkBody>, status: &IkBodyStatus, show_blend: bool) {
+    let mut edited = (**body).clone();
+    let o = status.outcome;
+    let detail = format!("body: error {:.2e}  iterations {}  slip {:.2e}", o.error, o.iterations, status.slip);
+    outcome_line(ui, o.converged, detail, status.problem.as_ref());
     for (i, goal) in edited.goals.iter_mut().enumerate() {
         let outcome = status.goals.get(i).copied().unwrap_or_default();
         let kind = match goal.kind {

@@ -1,16 +1,18 @@
 //! Whole-body goals on the mannequin (idle frame 0): a crouch to the floor on planted feet,
 //! two hands from one spine, a head that looks, an elbow that points.
 
-use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::ik::{Body, BodySolver, Goal, IkSettings};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Skeleton, forward_kinematics};
 use glam::DVec3;
 
 fn mannequin() -> (Skeleton, Vec<f64>, Vec<BoneWorld>) {
-    let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
-    let amc = parse_amc(&std::fs::read("assets/mannequin/idle.amc").unwrap(), &asf).unwrap();
-    let skeleton = skeleton_from_asf(&asf, &LoadOptions::default()).unwrap();
-    let pose = motion_from_amc(&amc, &skeleton, &LoadOptions::default()).frame(0).to_vec();
+    let (skeleton, motion) = crate::bench::asf_motion(
+        "assets/mannequin/mannequin.asf",
+        "assets/mannequin/idle.amc",
+        &LoadOptions::default(),
+    )
+    .unwrap();
+    let pose = motion.frame(0).to_vec();
     let mut world = Vec::new();
     forward_kinematics(&skeleton, &pose, &mut world);
     (skeleton, pose, world)

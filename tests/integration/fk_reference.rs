@@ -39,12 +39,7 @@ fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
 }
 
 fn load_scaled(asf: &str, amc: &str, scale: f64) -> (Skeleton, Motion) {
-    let asf = parse_asf(&std::fs::read(asf).unwrap()).unwrap();
-    let amc_doc = parse_amc(&std::fs::read(amc).unwrap(), &asf).unwrap();
-    let options = LoadOptions { scale, ..LoadOptions::default() };
-    let skeleton = skeleton_from_asf(&asf, &options).unwrap();
-    let motion = motion_from_amc(&amc_doc, &skeleton, &options);
-    (skeleton, motion)
+    crate::bench::asf_motion(asf, amc, &LoadOptions { scale, ..LoadOptions::default() }).unwrap()
 }
 
 #[test]

@@ -182,19 +182,25 @@ fn random_hierarchies_match_their_matrices_and_solve() {
     assert!(solved as f64 >= 0.995 * reachable as f64, "{solved} of {reachable}");
 }
 
+/// The generator of the random poses below (Knuth's MMIX LCG): uniform in [0, 1).
+struct Lcg(u64);
+
+impl Lcg {
+    fn unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 /// Reachable targets for `chain`: where its end is with the chain's joints turned at random.
 fn bent_targets(s: &bevy_acclaim_ik::kinematics::Skeleton, chain: &Chain, count: usize, seed: u64) -> Vec<DVec3> {
-    let mut state = seed;
-    let mut next = || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = Lcg(seed);
     let mut world = Vec::new();
     (0..count)
         .map(|_| {
             let mut pose = vec![0.0; s.dof_count()];
             for d in &chain.dofs {
-                pose[d.index] = (next() - 0.5) * 2.0;
+                pose[d.index] = (rng.unit() - 0.5) * 2.0;
             }
             forward_kinematics(s, &pose, &mut world);
             world[chain.end].start
@@ -211,18 +217,14 @@ fn rotated_poses(
     count: usize,
     seed: u64,
 ) -> Vec<(Vec<f64>, DVec3)> {
-    let mut state = seed;
-    let mut next = || {
-        state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-        (state >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = Lcg(seed);
     let tau = std::f64::consts::TAU;
     let mut world = Vec::new();
     (0..count)
         .map(|_| {
             let mut pose = vec![0.0; s.dof_count()];
             for d in chain.dofs.iter().step_by(3) {
-                let (u1, u2, u3) = (next(), next(), next());
+                let (u1, u2, u3) = (rng.unit(), rng.unit(), rng.unit());
                 let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
                 let q = DQuat::from_xyzw(
                     a * (tau * u2).sin(),
@@ -249,30 +251,37 @@ const FOX_CHAINS: [(&str, &str); 5] = [
     ("b_Hip_01", "b_RightHand_08"),
 ];
 
-/// Whole random rotations of every joint (a ball joint's triple near gimbal lock included):
-/// at least 99.5 % reached over the fox's chains.
+/// Over each of the fox's chains: targets of small random bends, solved from the rest pose,
+/// at least 99 % reached on every chain; and whole random rotations of every joint (a ball
+/// joint's triple near gimbal lock included), at least 99.5 % reached over all the chains.
 #[test]
 #[ignore = "needs ../shared (the glTF sample fox)"]
-fn the_fox_chains_reach_random_whole_rotations() {
+fn the_fox_chains_reach_random_bends_and_whole_rotations() {
     let (s, _) = skeleton_from_gltf(&std::fs::read("../shared/gltf/Fox.glb").unwrap()).unwrap();
     let mut solver = IkSolver::new();
     let settings = IkSettings::default();
     let (mut solved, mut total) = (0, 0);
     for (k, (start, end)) in FOX_CHAINS.into_iter().enumerate() {
-        let chain = Chain::from_names(&s, start, end).unwrap();
+        let chain = Chain::from_names(&s, start, end).unwrap_or_else(|e| panic!("{start} → {end}: {e}"));
         // (Each chain dof triple is a ball joint's rx ry rz.)
         assert!(chain.dofs.chunks(3).all(|d| d[1].index == d[0].index + 1 && d[2].index == d[0].index + 2));
-        // Each target solved from the rest pose and from another random pose (a pose near the
-        // singularity, as an animation may hold).
+        let mut solve = |mut pose: Vec<f64>, p: DVec3| {
+            let status = solver.solve(&s, &chain, &Target::at(p), &mut pose, &[], &settings).unwrap();
+            assert!(status.error.is_finite(), "{start} → {end}: {status:?}");
+            status.converged as usize
+        };
+        // Small bends, each solved from the rest pose.
+        let bent = bent_targets(&s, &chain, 300, k as u64 + 1);
+        let reached: usize = bent.iter().map(|&p| solve(vec![0.0; s.dof_count()], p)).sum();
+        println!("fox {start} → {end}: {reached} of {} bends", bent.len());
+        assert!(reached * 100 >= 99 * bent.len(), "{start} → {end}: {reached} of {}", bent.len());
+        // Whole rotations, each solved from the rest pose and from another random pose (a
+        // pose near the singularity, as an animation may hold).
         let targets = rotated_poses(&s, &chain, 400, 100 + k as u64);
         let starts = rotated_poses(&s, &chain, 400, 200 + k as u64);
         let mut reached = 0;
         for ((_, p), (from_pose, _)) in targets.iter().zip(&starts) {
-            for from in [vec![0.0; s.dof_count()], from_pose.clone()] {
-                let mut pose = from;
-                let status = solver.solve(&s, &chain, &Target::at(*p), &mut pose, &[], &settings).unwrap();
-                reached += status.converged as usize;
-            }
+            reached += solve(vec![0.0; s.dof_count()], *p) + solve(from_pose.clone(), *p);
         }
         let solves = 2 * targets.len();
         println!("fox {start} → {end}: {reached} of {solves} whole random rotations");
@@ -281,25 +290,4 @@ fn the_fox_chains_reach_random_whole_rotations() {
     }
     println!("fox, whole random rotations: {solved} of {total}");
     assert!(solved as f64 >= 0.995 * total as f64, "{solved} of {total}");
-}
-
-#[test]
-#[ignore = "needs ../shared (the glTF sample fox)"]
-fn the_fox_chains_reach_99_percent_of_reachable_targets() {
-    let (s, _) = skeleton_from_gltf(&std::fs::read("../shared/gltf/Fox.glb").unwrap()).unwrap();
-    let mut solver = IkSolver::new();
-    let settings = IkSettings::default();
-    for (k, (start, end)) in FOX_CHAINS.into_iter().enumerate() {
-        let chain = Chain::from_names(&s, start, end).unwrap_or_else(|e| panic!("{start} → {end}: {e}"));
-        let targets = bent_targets(&s, &chain, 300, k as u64 + 1);
-        let mut solved = 0;
-        for &p in &targets {
-            let mut pose = vec![0.0; s.dof_count()];
-            let status = solver.solve(&s, &chain, &Target::at(p), &mut pose, &[], &settings).unwrap();
-            assert!(status.error.is_finite());
-            solved += status.converged as usize;
-        }
-        println!("fox {start} → {end}: {solved} of {}", targets.len());
-        assert!(solved * 100 >= 99 * targets.len(), "{start} → {end}: {solved} of {}", targets.len());
-    }
 }

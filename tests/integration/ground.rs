@@ -1,24 +1,16 @@
 //! Feet on the ground (`ground_bench`'s measure): the mannequin's walk grounded on flat
 //! ground, on a 15° slope and on stairs.
 
+use crate::bench::asf_motion;
 use crate::ground_measure::{course, flat, measure, slope, stairs};
-use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use bevy_acclaim_ik::kinematics::LoadOptions;
 use bevy_acclaim_ik::kinematics::ground::GroundSettings;
 use bevy_acclaim_ik::kinematics::ik::IkSettings;
-use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton};
-
-fn load(asf: &str, amc: &str, options: &LoadOptions) -> (Skeleton, Motion) {
-    let parsed = parse_asf(&std::fs::read(asf).unwrap()).unwrap();
-    let amc = parse_amc(&std::fs::read(amc).unwrap(), &parsed).unwrap();
-    let skeleton = skeleton_from_asf(&parsed, options).unwrap();
-    let motion = motion_from_amc(&amc, &skeleton, options);
-    (skeleton, motion)
-}
 
 #[test]
 fn grounding_holds_planted_feet_and_follows_the_ground() {
     let (skeleton, motion) =
-        load("assets/mannequin/mannequin.asf", "assets/mannequin/walk.amc", &LoadOptions::default());
+        asf_motion("assets/mannequin/mannequin.asf", "assets/mannequin/walk.amc", &LoadOptions::default()).unwrap();
     let frames = 2 * (motion.frame_count() - 1);
     let settings = GroundSettings::default();
     let run = |ground, on| measure(&skeleton, &motion, frames, &ground, on, &settings);
@@ -55,7 +47,8 @@ fn grounding_holds_planted_feet_and_follows_the_ground() {
 #[ignore = "needs ../shared (CMU 02_01)"]
 fn cmu_walk_planted_feet_do_not_slide() {
     let options = LoadOptions { scale: 0.0254 / 0.45, ..LoadOptions::default() };
-    let (skeleton, motion) = load("../shared/acclaim/cmu/02/02.asf", "../shared/acclaim/cmu/02/02_01.amc", &options);
+    let (skeleton, motion) =
+        asf_motion("../shared/acclaim/cmu/02/02.asf", "../shared/acclaim/cmu/02/02_01.amc", &options).unwrap();
     let frames = motion.frame_count() - 1;
     let settings = GroundSettings::default();
     let raw = measure(&skeleton, &motion, frames, &flat(), false, &settings);

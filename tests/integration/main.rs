@@ -34,6 +34,7 @@ mod human_reach;
 #[cfg(feature = "bevy")]
 mod humanoid_rig;
 mod ik;
+mod layout;
 mod mannequin_files;
 mod natural_reach;
 mod parse_errors;

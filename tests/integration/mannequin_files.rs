@@ -3,16 +3,13 @@
 
 use crate::mannequin;
 
-use bevy_acclaim_ik::acclaim::{Asf, motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use bevy_acclaim_ik::acclaim::Asf;
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
 use glam::DVec3;
 
 fn load(motion: &str) -> (Asf, Skeleton, Motion) {
-    let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
-    let amc = parse_amc(&std::fs::read(format!("assets/mannequin/{motion}.amc")).unwrap(), &asf).unwrap();
-    let skeleton = skeleton_from_asf(&asf, &LoadOptions::default()).unwrap();
-    let motion = motion_from_amc(&amc, &skeleton, &LoadOptions::default());
-    (asf, skeleton, motion)
+    let amc = format!("assets/mannequin/{motion}.amc");
+    crate::bench::asf_files("assets/mannequin/mannequin.asf", &amc, &LoadOptions::default()).unwrap()
 }
 
 fn world(skeleton: &Skeleton, pose: &[f64]) -> Vec<BoneWorld> {

@@ -3,7 +3,7 @@
 //! `../shared` is beside the repository, on the course framework's skeleton (`IK.amc`
 //! frame 0 at scale 0.2, the chain `lowerback` → `rfingers`).
 
-use bevy_acclaim_ik::acclaim::{Asf, motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use bevy_acclaim_ik::acclaim::Asf;
 use bevy_acclaim_ik::kinematics::ik::{Chain, IkSettings, IkSolver, Target};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Skeleton};
 use glam::{DQuat, DVec3, EulerRot};
@@ -16,12 +16,9 @@ struct Case {
 }
 
 fn load(asf: &str, amc: &str, scale: f64) -> Case {
-    let a = parse_asf(&std::fs::read(asf).unwrap()).unwrap();
-    let m = parse_amc(&std::fs::read(amc).unwrap(), &a).unwrap();
-    let o = LoadOptions { scale, ..LoadOptions::default() };
-    let skeleton = skeleton_from_asf(&a, &o).unwrap();
-    let start = motion_from_amc(&m, &skeleton, &o).frame(0).to_vec();
-    Case { asf: a, skeleton, start, scale }
+    let (asf, skeleton, motion) =
+        crate::bench::asf_files(asf, amc, &LoadOptions { scale, ..LoadOptions::default() }).unwrap();
+    Case { asf, skeleton, start: motion.frame(0).to_vec(), scale }
 }
 
 /// Each bone's end, by quaternions straight from the parsed file: independent of the

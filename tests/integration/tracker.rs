@@ -1,6 +1,5 @@
 //! A chain followed frame after frame, without an App: warm start, skip, blend.
 
-use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::ik::{Chain, ChainTracker, IkError, IkSettings, IkSolver, Obstacle, Shape, Target};
 use bevy_acclaim_ik::kinematics::{LoadOptions, Motion, Skeleton, forward_kinematics};
 use glam::{DQuat, DVec3};
@@ -12,11 +11,8 @@ fn walk() -> (Skeleton, Motion, Chain) {
 
 /// The mannequin with one of its motions, and the chain lowerback → rfingers.
 fn mannequin(motion: &str) -> (Skeleton, Motion, Chain) {
-    let asf = parse_asf(&std::fs::read("assets/mannequin/mannequin.asf").unwrap()).unwrap();
-    let amc = parse_amc(&std::fs::read(format!("assets/mannequin/{motion}")).unwrap(), &asf).unwrap();
-    let o = LoadOptions::default();
-    let s = skeleton_from_asf(&asf, &o).unwrap();
-    let m = motion_from_amc(&amc, &s, &o);
+    let amc = format!("assets/mannequin/{motion}");
+    let (s, m) = crate::bench::asf_motion("assets/mannequin/mannequin.asf", &amc, &LoadOptions::default()).unwrap();
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     (s, m, chain)
 }
@@ -273,37 +269,33 @@ fn follow(s: &Skeleton, m: &Motion, laps: usize, chain: &Chain, target: Target) 
     (on_target as f64 / frames.len() as f64, worst.to_degrees())
 }
 
+/// `follow`'s figures for `what`: on target in at least 99 % of the frames, and no frame
+/// more than 5° beyond the animation.
+fn holds_without_pops(what: &str, (share, worst): (f64, f64)) {
+    println!(
+        "{what}: hand on target in {:.1} % of frames; largest change beyond the animation {worst:.2}°",
+        share * 100.0
+    );
+    assert!(share >= 0.99, "{what}: on target in {share}");
+    assert!(worst <= 5.0, "{what}: a frame jumps {worst}° beyond the animation");
+}
+
 #[test]
 fn a_fixed_target_over_the_walk_holds_the_hand_without_pops() {
     let (s, m, chain) = walk();
     let target = Target::at(hand(&s, m.frame(0)) + DVec3::new(0.0, 0.1, 0.25));
     // Twice round the looping walk, over its seam.
-    let (share, worst) = follow(&s, &m, 2, &chain, target);
-    println!(
-        "mannequin: hand on target in {:.1} % of frames; largest change beyond the animation {worst:.2}°",
-        share * 100.0
-    );
-    assert!(share >= 0.99, "on target in {share}");
-    assert!(worst <= 5.0, "a frame jumps {worst}° beyond the animation");
+    holds_without_pops("mannequin", follow(&s, &m, 2, &chain, target));
 }
 
 #[test]
 #[ignore = "needs ../shared (CMU 02)"]
 fn a_fixed_target_over_a_cmu_walk_holds_the_hand_without_pops() {
-    let asf = parse_asf(&std::fs::read("../shared/acclaim/cmu/02/02.asf").unwrap()).unwrap();
-    let amc = parse_amc(&std::fs::read("../shared/acclaim/cmu/02/02_01.amc").unwrap(), &asf).unwrap();
-    let o = LoadOptions::default();
-    let s = skeleton_from_asf(&asf, &o).unwrap();
-    let m = motion_from_amc(&amc, &s, &o);
+    let (cmu_asf, cmu_amc) = ("../shared/acclaim/cmu/02/02.asf", "../shared/acclaim/cmu/02/02_01.amc");
+    let (s, m) = crate::bench::asf_motion(cmu_asf, cmu_amc, &LoadOptions::default()).unwrap();
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     // Ahead of the first frame's hand (the walk heads along +z) and a little up.
     let target = Target::at(hand(&s, m.frame(0)) + DVec3::new(0.0, 3.0, 1.5));
     // Once: the capture does not loop.
-    let (share, worst) = follow(&s, &m, 1, &chain, target);
-    println!(
-        "CMU 02_01: hand on target in {:.1} % of frames; largest change beyond the animation {worst:.2}°",
-        share * 100.0
-    );
-    assert!(share >= 0.99, "on target in {share}");
-    assert!(worst <= 5.0, "a frame jumps {worst}° beyond the animation");
+    holds_without_pops("CMU 02_01", follow(&s, &m, 1, &chain, target));
 }

@@ -13,7 +13,6 @@
 //! axis). Only the upper bone's three rotation dofs change, and only as far as their limits
 //! allow.
 
-use super::Chain;
 use crate::kinematics::rotation::{EulerBounds, TurnAbout, UnitTurn, angles_inside, sin_cos_near};
 use crate::kinematics::{AxisOrder, BoneWorld, HumanJoint, Limit, Skeleton, euler, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
@@ -256,22 +255,6 @@ impl Limb {
         Some((m.inverse() * line).to_array())
     }
 
-    /// Turns the limb of `pose` about the line from its upper joint to the tip of `chain`'s
-    /// end bone so that the middle joint points along its pole ([`Limb::pole`]; `alpha` is
-    /// the arm's, unused by a leg), as far as the upper bone's limits and cone allow. `world` is scratch for the FK. The
-    /// angle turned (radians; 0, and `pose` untouched, for less than a nanoradian).
-    pub fn swivel(
-        &self,
-        skeleton: &Skeleton,
-        chain: &Chain,
-        pose: &mut [f64],
-        alpha: f64,
-        world: &mut Vec<BoneWorld>,
-    ) -> f64 {
-        forward_kinematics(skeleton, pose, world);
-        self.swivel_placed(skeleton, world, world[chain.end].end, pose, alpha).map_or(0.0, |(_, _, angle)| angle)
-    }
-
     /// [`Limb::swivel`] with `world` the pose's FK (at least the arm, its parent and the
     /// tip's bone), and the tip given: the unit axis through the upper joint, the turn about
     /// it and its angle, where it turned.
@@ -377,29 +360,7 @@ pub(super) fn swivel_turn(axis: DVec3, from: DVec3, to: DVec3) -> Option<UnitTur
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinematics::euler_angles;
-    use crate::kinematics::rotation::nearest_twin;
-
-    fn nearest(order: AxisOrder, m: DMat3, near: [f64; 3]) -> [f64; 3] {
-        nearest_twin(euler_angles(order, m), near)
-    }
-
-    #[test]
-    fn both_triples_rebuild_the_rotation_in_every_order() {
-        let orders = [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]];
-        for o in orders {
-            let order = AxisOrder(o);
-            let angles = [0.3, -1.1, 2.4];
-            let m = euler(order, angles);
-            for near in [angles, [0.3 + 3.0, 1.1 + 3.0, 2.4 - 3.0], [7.0, -7.0, 7.0]] {
-                let got = nearest(order, m, near);
-                let back = euler(order, got);
-                assert!((back - m).abs().to_cols_array().iter().all(|d| *d < 1e-12), "{o:?} {near:?}: {got:?}");
-            }
-            let got = nearest(order, m, angles);
-            assert!((0..3).all(|k| (got[k] - angles[k]).abs() < 1e-12), "{o:?}: the nearest triple is the same one");
-        }
-    }
+    use crate::kinematics::ik::chain::Chain;
 
     /// After a reach, the arm turns towards its pole until the first limit it meets: every
     /// turn short of where it stops is inside the limits, and a little further is not.

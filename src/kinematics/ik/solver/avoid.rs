@@ -1,7 +1,7 @@
 //! Obstacle avoidance over the whole chain: clearances, and a step deflected so no
 //! near contact closes more than half its gap.
 
-use super::{IkSolver, Near};
+use super::state::{IkSolver, Near};
 use crate::kinematics::Skeleton;
 use crate::kinematics::ik::chain::Chain;
 use crate::kinematics::ik::obstacle::Obstacle;

@@ -1,46 +1,13 @@
 //! The solver's forward pass over the bones its chains move, prepared once per set-up.
 
-use super::{IkSolver, NEAR_LOCK, Plan};
+use super::plan::{ChainTurn, NEAR_LOCK, Placement, Plan};
+use super::state::IkSolver;
 use crate::kinematics::Skeleton;
+use crate::kinematics::forward::FkStep;
 use crate::kinematics::forward::{BoneWorld, bone_world, bone_world_cached};
-use crate::kinematics::forward::{FkStep, Turn, Turns};
 use crate::kinematics::ik::chain::ChainDof;
 use crate::kinematics::rotation::sin_cos_near_cached;
 use glam::DVec3;
-
-/// A rotation dof of a [`Placement::Turns`] bone, in the order the pass applies them.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct ChainTurn {
-    /// The skeleton plan's turn.
-    turn: Turn,
-    /// Its place among the solver's dofs.
-    dof: usize,
-    /// −1 for a dof turned from the far end (see `ChainDof::reversed`), else 1.
-    sign: f64,
-}
-
-impl AsRef<Turn> for ChainTurn {
-    #[inline(always)]
-    fn as_ref(&self) -> &Turn {
-        &self.turn
-    }
-}
-
-/// How the pass places one moving bone.
-// (Walked in order, bone by bone: a box would cost a load per bone.)
-#[allow(clippy::large_enum_variant)]
-#[derive(Debug, Clone, Copy)]
-pub(super) enum Placement {
-    /// A bone without chain dofs: [`bone_world_cached`].
-    Cached(usize),
-    /// A chain bone with translation or length dofs, or the root: [`bone_world`], whose
-    /// rotation dofs are the solver's from `first` on.
-    General { bone: usize, first: usize },
-    /// A chain bone with rotation dofs only: the skeleton's plan of it, with its turns at
-    /// `range` in `chain_turns`. (A copy: reading the plan through the skeleton on every
-    /// pass took 1 % more instructions on the benchmark.)
-    Turns { turns: Turns, range: (usize, usize) },
-}
 
 impl IkSolver {
     /// Prepares [`IkSolver::fk`] for `fk_bones` (after `group_of` and `dofs`).

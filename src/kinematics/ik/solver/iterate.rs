@@ -1,6 +1,6 @@
 //! One iteration's step: the clamped error, the limits' clamping loop, and the method.
 
-use super::{IkSolver, ball_rotation};
+use super::state::{IkSolver, ball_rotation};
 use crate::kinematics::ik::settings::{IkMethod, IkSettings};
 use glam::DVec3;
 

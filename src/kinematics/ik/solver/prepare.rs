@@ -1,50 +1,15 @@
 //! Set-up of a solve: the problem's checks, and the plan of dofs, limits, cones,
 //! effectors and forward passes that consecutive solves of one chain reuse.
 
-use super::chain_fk::{ChainTurn, Placement};
-use super::{Ball, Effector, IkSolver, PreparedKey};
-use crate::kinematics::ConeLimit;
+use super::plan::{Ball, Effector, PreparedKey};
+use super::state::IkSolver;
 use crate::kinematics::channel::AxisOrder;
 use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::chain::Chain;
-use crate::kinematics::ik::chain::ChainDof;
 use crate::kinematics::ik::obstacle::Obstacle;
 use crate::kinematics::ik::settings::Target;
 use crate::kinematics::{COORDINATE_LIMIT, Limit, Skeleton};
 use glam::DVec3;
-
-/// The set-up of a problem, laid out once by `prepare` and kept while consecutive solves
-/// pose the same one (a chain solved every frame, a crowd).
-#[derive(Debug, Default, Clone)]
-pub(super) struct Plan {
-    /// The dofs the solve moves, and their limits.
-    pub(super) dofs: Vec<ChainDof>,
-    pub(super) limits: Vec<Limit>,
-    /// Cone limits of the chain's ball joints: the pose index of each one's `rx`.
-    pub(super) cones: Vec<(usize, ConeLimit)>,
-    /// The ball joints stepped as one rotation each near their singularity.
-    pub(super) balls: Vec<Ball>,
-    pub(super) effectors: Vec<Effector>,
-    /// The bones each forward pass places, and those placed once per solve (ancestors).
-    pub(super) fk_bones: Vec<usize>,
-    pub(super) init_bones: Vec<usize>,
-    /// How [`IkSolver::fk`] places each of `fk_bones`, and the turns of those it unrolls.
-    pub(super) placements: Vec<Placement>,
-    pub(super) chain_turns: Vec<ChainTurn>,
-    /// Each bone's first dof among `dofs` (`u32::MAX` for none).
-    pub(super) group_of: Vec<u32>,
-    /// Scratch of the set-up: the chains' bones.
-    pub(super) mark: Vec<bool>,
-    /// Bones the dofs move, for the obstacles' clearance.
-    pub(super) moved: Vec<usize>,
-    /// Joint offsets that move: `(p, q)` is the segment from bone `p`'s end to its child
-    /// `q`'s start, rigid with `p` (a glTF or BVH limb, whose bones have no length).
-    pub(super) moved_offsets: Vec<(usize, usize)>,
-    /// The problem this plan is for (one chain's), to reuse it.
-    pub(super) prepared: Option<PreparedKey>,
-    /// The root's rotation order, for a chain through the common ancestor.
-    pub(super) root_order: Option<AxisOrder>,
-}
 
 impl IkSolver {
     pub(super) fn validate(

@@ -3,7 +3,7 @@
 use super::*;
 use crate::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use crate::kinematics::test_support::Lcg;
-use crate::kinematics::{LoadOptions, Motion, forward_kinematics};
+use crate::kinematics::{LoadOptions, Motion, euler_zyx_near, forward_kinematics};
 
 fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
     let root = env!("CARGO_MANIFEST_DIR");

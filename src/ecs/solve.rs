@@ -1,154 +1,20 @@
-//! Systems: spawn, playback, solve, forward kinematics, transform sync.
-//!
-//! Each moves data between components and the `kinematics` core; the maths lives there.
+//! The [`Solve`](super::AcclaimIkSystems::Solve) set's IK chains (after the ground and the
+//! bodies): every character's chains, alone or grouped where they share a dof, and their
+//! statuses and stability events.
 
-use super::assets::{MotionAsset, SkeletonAsset};
-use super::components::*;
-use super::rig::RigJoints;
+use super::components::{
+    CachedChain, ChainCache, ChainEnds, ChainGroup, ChainStabilityChanged, CharacterFrame, CharacterPose, IkChain,
+    IkChainStatus, IkChains, IkObstacle, SpawnedSkeleton,
+};
+use super::rig_joints::RigJoints;
+use crate::kinematics::Skeleton;
 use crate::kinematics::ik::{Body, BodySolver, Chain, Goal, IkError, IkSolver, IkStatus, Obstacle, StopReason, Target};
-use crate::kinematics::{BoneWorld, Skeleton, TrigCache, forward_kinematics_cached};
 use bevy::math::{DQuat, DVec3};
 use bevy::prelude::*;
 use bevy::transform::helper::TransformHelper;
 use bevy::utils::Parallel;
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
-
-/// Builds (or rebuilds after a reload) each character once its skeleton is loaded.
-pub(crate) fn spawn_characters(
-    mut commands: Commands,
-    skeletons: Res<Assets<SkeletonAsset>>,
-    mut events: MessageReader<AssetEvent<SkeletonAsset>>,
-    mut characters: Query<(Entity, &AcclaimCharacter, &mut CharacterPose, Option<&SpawnedSkeleton>)>,
-) {
-    let modified: Vec<AssetId<SkeletonAsset>> = events
-        .read()
-        .filter_map(|e| match e {
-            AssetEvent::Modified { id } => Some(*id),
-            _ => None,
-        })
-        .collect();
-    for (entity, character, mut pose, spawned) in &mut characters {
-        let id = character.skeleton.id();
-        let up_to_date = spawned.is_some_and(|s| s.asset == id && !modified.contains(&id));
-        if up_to_date {
-            continue;
-        }
-        let Some(asset) = skeletons.get(id) else { continue };
-        if let Some(old) = spawned {
-            for &b in &old.bones {
-                commands.entity(b).try_despawn();
-            }
-        }
-        let skeleton = asset.skeleton.clone();
-        let rest = vec![0.0; skeleton.dof_count()];
-        if pose.animated.len() != rest.len() {
-            pose.animated = rest.clone();
-        }
-        pose.values = pose.animated.clone();
-        let mut bones = Vec::new();
-        if character.spawn_bones {
-            bones = skeleton.bones().iter().map(|_| commands.spawn_empty().id()).collect();
-            for (i, b) in skeleton.bones().iter().enumerate() {
-                let parent = b.parent.map_or(entity, |p| bones[p]);
-                commands.entity(bones[i]).insert((
-                    Name::new(b.name.clone()),
-                    CharacterBone { character: Some(entity), index: i },
-                    BoneDofs { values: pose.values[b.dof_offset..b.dof_offset + b.dofs.len()].to_vec() },
-                    ChildOf(parent),
-                ));
-            }
-        }
-        commands.entity(entity).insert(SpawnedSkeleton { skeleton, bones, asset: id });
-    }
-}
-
-/// Copies inspector edits of [`BoneDofs`] into the character's pose (`sync_bones` writes
-/// them without change detection, so a pose the user sets is not undone by last frame's).
-pub(crate) fn apply_bone_edits(
-    bones: Query<(&CharacterBone, &BoneDofs), Changed<BoneDofs>>,
-    mut characters: Query<(&mut CharacterPose, &SpawnedSkeleton)>,
-) {
-    for (bone, dofs) in &bones {
-        let Some(Ok((mut pose, spawned))) = bone.character.map(|c| characters.get_mut(c)) else { continue };
-        let Some(b) = spawned.skeleton.bones().get(bone.index) else { continue };
-        let range = b.dof_offset..b.dof_offset + b.dofs.len();
-        if dofs.values.len() != range.len() || pose.values.len() < range.end {
-            continue;
-        }
-        if pose.values[range.clone()] != dofs.values[..] && dofs.values.iter().all(|v| v.is_finite()) {
-            pose.animated[range.clone()].copy_from_slice(&dofs.values);
-            pose.values[range].copy_from_slice(&dofs.values);
-        }
-    }
-}
-
-/// Advances motion players and samples their frames into the animated pose.
-pub(crate) fn play_motions(
-    time: Res<Time>,
-    motions: Res<Assets<MotionAsset>>,
-    mut players: Query<(&mut MotionPlayer, &mut CharacterPose, &SpawnedSkeleton)>,
-) {
-    let dt = time.delta_secs_f64();
-    players.par_iter_mut().for_each(|(mut player, mut pose, spawned)| {
-        let Some(asset) = motions.get(&player.motion) else { return };
-        let motion = &asset.motion;
-        if motion.dofs_per_frame != spawned.skeleton.dof_count() || motion.frame_count() == 0 {
-            return;
-        }
-        if !player.time.is_finite() {
-            player.time = 0.0;
-        }
-        if player.playing && player.speed.is_finite() {
-            let speed = f64::from(player.speed);
-            player.time += dt * speed;
-            if !player.looping {
-                // (`max`/`min`, not `clamp`: no panic on a motion without a valid duration.)
-                player.time = player.time.max(0.0).min(motion.duration());
-            }
-        }
-        let frame = motion.frame_at(player.time, player.looping);
-        let pose = &mut *pose;
-        // An edit (the inspector, say) may have resized the pose.
-        pose.animated.resize(motion.dofs_per_frame, 0.0);
-        motion.sample(&spawned.skeleton, frame, &mut pose.animated);
-        // Laps completed: a looping motion's horizontal travel carries on from lap to lap.
-        let last = motion.frame_count() - 1;
-        // (From the same frame position as the sample, so the two agree at a lap's end.)
-        let laps = if player.looping && last > 0 {
-            ((player.time * motion.frame_rate - frame) / last as f64).round()
-        } else {
-            0.0
-        };
-        let root = &spawned.skeleton.bones()[0];
-        for (k, c) in root.dofs.iter().enumerate() {
-            if matches!(c.translation_axis(), Some(0 | 2)) {
-                let i = root.dof_offset + k;
-                pose.animated[i] = if player.in_place {
-                    0.0
-                } else {
-                    pose.animated[i] + laps * (motion.frame(last)[i] - motion.frame(0)[i])
-                };
-            }
-        }
-    });
-}
-
-/// Starts each frame's final pose from the animated one.
-pub(crate) fn reset_to_animation(mut poses: Query<(&mut CharacterPose, &SpawnedSkeleton)>) {
-    poses.par_iter_mut().for_each(|(mut pose, spawned)| {
-        let pose = &mut *pose;
-        // An edit (the inspector, say) may have resized the pose: back to one value per dof.
-        if pose.animated.len() != spawned.skeleton.dof_count() {
-            pose.animated.resize(spawned.skeleton.dof_count(), 0.0);
-        }
-        if pose.values.len() == pose.animated.len() {
-            pose.values.copy_from_slice(&pose.animated);
-        } else {
-            pose.values.clone_from(&pose.animated);
-        }
-    });
-}
 
 /// A chain resolved for this frame (`None`: disabled), with its goal in character space.
 type ResolvedChain = (Option<Result<Arc<Chain>, IkError>>, Option<(DVec3, Option<DQuat>)>);
@@ -659,88 +525,4 @@ fn solve_one(
     let blend = f64::from(spec.blend);
     let weight = if blend.is_nan() { blend } else { blend.clamp(0.0, 1.0) };
     entry.tracker.solve(&mut s.solver, skeleton, chain, &target, &mut pose.values, obstacles, &spec.settings, weight)
-}
-
-/// Per-thread buffers of the Forward pass.
-pub(crate) struct ForwardScratch {
-    world: Vec<BoneWorld>,
-    /// Sines and cosines within 2 ulps (the output is `f32`), as the solve leaves them.
-    trig: TrigCache,
-}
-
-impl Default for ForwardScratch {
-    fn default() -> Self {
-        Self { world: Vec::new(), trig: TrigCache::near() }
-    }
-}
-
-/// Forward kinematics of every character's final pose, in parallel.
-pub(crate) fn forward_characters(
-    mut characters: Query<(&CharacterPose, &mut BonePlacements, &SpawnedSkeleton, Option<&ChainCache>)>,
-    scratch: Local<Parallel<ForwardScratch>>,
-) {
-    characters.par_iter_mut().for_each(|(pose, mut world, spawned, chains)| {
-        let skeleton = &spawned.skeleton;
-        if pose.values.len() != skeleton.dof_count() || pose.values.iter().any(|v| !v.is_finite()) {
-            return;
-        }
-        scratch.scope(|ForwardScratch { world: fk, trig }| {
-            let world = &mut *world;
-            // The solve left each chain dof's sine and cosine; used while the value matches.
-            trig.fit(pose.values.len());
-            for entry in chains.iter().flat_map(|c| &c.entries) {
-                let Some(chain) = entry.chain.as_ref().filter(|_| entry.skeleton == skeleton.uid()) else { continue };
-                for (d, &(v, sin_cos)) in chain.dofs.iter().zip(entry.tracker.solution()) {
-                    trig.seed(d.index, v, sin_cos);
-                }
-            }
-            forward_kinematics_cached(skeleton, &pose.values, trig, fk);
-            world.starts.resize(fk.len(), Vec3::ZERO);
-            world.ends.resize(fk.len(), Vec3::ZERO);
-            world.rotations.resize(fk.len(), Quat::IDENTITY);
-            for (i, b) in fk.iter().enumerate() {
-                world.starts[i] = b.start.as_vec3();
-                world.ends[i] = b.end.as_vec3();
-                world.rotations[i] = DQuat::from_mat3(&b.rotation).as_quat();
-            }
-        });
-    });
-}
-
-/// Writes each bone's `Transform` (relative to its parent bone), dofs and placement.
-pub(crate) fn sync_bones(
-    mut bones: Query<(&CharacterBone, &mut Transform, &mut BoneDofs, &mut BonePlacement)>,
-    characters: Query<(&CharacterPose, &BonePlacements, &SpawnedSkeleton)>,
-) {
-    bones.par_iter_mut().for_each(|(bone, mut transform, mut dofs, mut placement)| {
-        let Some(Ok((pose, world, spawned))) = bone.character.map(|c| characters.get(c)) else { return };
-        let i = bone.index;
-        let Some(b) = spawned.skeleton.bones().get(i) else { return };
-        // (`BonePlacements` is public: an edit may leave its lists of other lengths.)
-        let placed = |k: usize| Some((*world.starts.get(k)?, *world.ends.get(k)?, *world.rotations.get(k)?));
-        let Some((start, end, rotation)) = placed(i) else { return };
-        let (local_t, local_r) = match b.parent {
-            None => (start, rotation),
-            Some(p) => {
-                let Some((parent_start, _, parent_rotation)) = placed(p) else { return };
-                let inv = parent_rotation.inverse();
-                (inv * (start - parent_start), inv * rotation)
-            }
-        };
-        let t = Transform::from_translation(local_t).with_rotation(local_r.normalize());
-        if t.translation.is_finite() && t.rotation.is_finite() && *transform != t {
-            *transform = t;
-        }
-        let p = BonePlacement { start, end, rotation };
-        if placement.start != p.start || placement.end != p.end || placement.rotation != p.rotation {
-            *placement = p;
-        }
-        let Some(values) = pose.values.get(b.dof_offset..b.dof_offset + b.dofs.len()) else { return };
-        if dofs.values != values {
-            // A mirror of the pose, not an edit: `apply_bone_edits` sees only the user's.
-            let dofs = dofs.bypass_change_detection();
-            dofs.values.clear();
-            dofs.values.extend_from_slice(values);
-        }
-    });
 }

@@ -1,0 +1,110 @@
+//! One chain's solve: a limb alone in closed form first, the iterations for what it cannot
+//! reach, then the arm's or leg's swivel.
+
+use super::state::{IkSolver, KeptTwoBone, Preferred, all_finite};
+use crate::kinematics::Skeleton;
+use crate::kinematics::forward::BoneWorld;
+use crate::kinematics::ik::IkError;
+use crate::kinematics::ik::chain::Chain;
+use crate::kinematics::ik::limb::{SwivelAim, TwoBone};
+use crate::kinematics::ik::obstacle::Obstacle;
+use crate::kinematics::ik::settings::{IkSettings, IkStatus, StopReason, Target};
+use crate::kinematics::ik::swivel::LimbKind;
+
+impl IkSolver {
+    /// `tan α` of an arm's swivel angle, kept while the angle is the same.
+    fn swivel_tan(&mut self, alpha: f64) -> f64 {
+        if self.swivel_tan.0 != alpha.to_bits() {
+            self.swivel_tan = (alpha.to_bits(), alpha.tan());
+        }
+        self.swivel_tan.1
+    }
+
+    /// One chain's solve, pulled towards `preferred`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn solve_chain(
+        &mut self,
+        skeleton: &Skeleton,
+        chain: &Chain,
+        target: &Target,
+        pose: &mut [f64],
+        preferred: Preferred,
+        obstacles: &[Obstacle],
+        settings: &IkSettings,
+    ) -> Result<IkStatus, IkError> {
+        let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
+        // With the swivel on, the pull leaves the arm's turn about its shoulder–tip line to it.
+        let free = obstacles.is_empty() && target.orientation.is_none();
+        // The chain's limb and its swivel's angle, where the swivel is on.
+        let limb = match (&chain.arm, &chain.leg) {
+            (Some(arm), _) => settings.arm_swivel.map(|alpha| (arm, alpha)),
+            (None, Some(leg)) => settings.knee_swivel.then_some((leg, 0.0)),
+            (None, None) => None,
+        };
+        let limb = limb.filter(|_| free);
+        // A limb alone is solved in closed form (the iterations are for what it cannot reach).
+        let sound = settings.closed_form_limbs
+            && target.weight == 1.0
+            && target.position.is_finite()
+            && pose.len() == skeleton.dof_count()
+            && chain.stiffness.iter().all(|&s| s < 1.0);
+        let aim = limb.map(|(_, alpha)| SwivelAim::Default(self.swivel_tan(alpha)));
+        if free
+            && sound
+            && let Some(two) = kept_two_bone(&mut self.two_bone, skeleton, chain)
+            && all_finite(pose)
+        {
+            two.place_cached(skeleton, pose, &mut self.world, &mut self.trig, &mut self.limb_start);
+            if let Some(error) =
+                two.solve(skeleton, target.position, pose, aim, settings.respect_limits, &mut self.world)
+                && error <= settings.tolerance
+            {
+                return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });
+            }
+        }
+        // (The pull leaves an arm's turn alone; a leg's it may take back until the swivel.)
+        self.swivel_arm = limb.map(|(l, _)| *l).filter(|l| l.kind == LimbKind::Arm);
+        let status = self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, settings);
+        self.swivel_arm = None;
+        let status = status?;
+        if let Some((limb, alpha)) = limb
+            && status.converged
+            && let Some((axis, turn, _)) =
+                limb.swivel_placed(skeleton, &self.world, self.world[chain.end].end, pose, alpha)
+        {
+            if self.anchor.is_none() {
+                // Only the chain's bones from the upper limb down moved: turned as one about
+                // the line through the upper joint (the FK of the angles written, to their
+                // rounding).
+                let (r, pivot) = (turn.about(axis), self.world[limb.upper].start);
+                #[cfg(test)]
+                {
+                    self.swivels_turned += 1;
+                }
+                for &b in chain.bones.iter().rev().skip_while(|&&b| b != limb.upper) {
+                    let w = &mut self.world[b];
+                    *w = BoneWorld {
+                        rotation: r * w.rotation,
+                        start: pivot + r * (w.start - pivot),
+                        end: pivot + r * (w.end - pivot),
+                    };
+                }
+            } else {
+                self.update_world(skeleton, pose);
+            }
+        }
+        Ok(status)
+    }
+}
+
+/// The closed-form limb `chain` is, if it is one ([`TwoBone::limb_of`], [`TwoBone::new`]),
+/// from `kept` while the skeleton and the limb are those it was made for (a copy made for
+/// each solve cost 3 % of a limb's).
+fn kept_two_bone<'a>(kept: &'a mut Option<KeptTwoBone>, skeleton: &Skeleton, chain: &Chain) -> Option<&'a TwoBone> {
+    let limb = TwoBone::limb_of(chain)?;
+    let key = (skeleton.uid(), limb.upper, limb.lower, limb.kind);
+    if kept.as_ref().is_none_or(|k| k.0 != key) {
+        *kept = Some((key, TwoBone::new(skeleton, *limb)));
+    }
+    kept.as_ref()?.1.as_ref()
+}

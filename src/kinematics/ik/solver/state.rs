@@ -1,0 +1,134 @@
+//! The solver's state: [`IkSolver`]'s buffers, and the small types, constants and helpers
+//! its set-up, iterations and closed forms share.
+
+use super::plan::Plan;
+use crate::kinematics::forward::{BoneWorld, TrigCache};
+use crate::kinematics::ik::limb::{HeldStart, TwoBone};
+use crate::kinematics::ik::obstacle::Contact;
+use crate::kinematics::ik::step::StepScratch;
+use crate::kinematics::ik::swivel::{Limb, LimbKind};
+use glam::{DMat3, DQuat, DVec3};
+
+/// A polish step that moves no dof by more than this (radians) leaves the pose settled.
+pub(super) const SETTLED_STEP: f64 = 1e-6;
+
+/// Against a target out of reach, a DLS step that no fraction of helps multiplies the
+/// damping by this for the steps that follow, and a full step accepted divides it back
+/// (never below the set damping, never above [`MAX_DAMPING_BOOST`] times it): the
+/// Levenberg–Marquardt rule, for the stretched poses whose linear model misleads. (On
+/// reachable goals it costs success: the fox's neck.)
+pub(super) const DAMPING_BOOST: f64 = 10.0;
+
+/// The largest factor on the DLS damping (λ² stays far from overflow).
+pub(super) const MAX_DAMPING_BOOST: f64 = 1e6;
+
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Anchor {
+    pub(super) bone: usize,
+    pub(super) rotation: DMat3,
+    pub(super) position: DVec3,
+}
+
+/// The pose a solve pulls towards.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum Preferred<'a> {
+    /// The pose it starts from.
+    Start,
+    /// A whole pose.
+    Pose(&'a [f64]),
+    /// A value per dof of the (single) chain.
+    Chain(&'a [f64]),
+}
+
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Near {
+    pub(super) bone: usize,
+    pub(super) contact: Contact,
+}
+
+/// A closed-form limb (or that there is none), with what made it: the skeleton's uid and
+/// the limb's bones and kind, which set the rest of a [`Limb`].
+pub(super) type KeptTwoBone = ((u64, usize, usize, LimbKind), Option<TwoBone>);
+
+/// Reusable IK solver state. Keep one per thread and call [`IkSolver::solve`].
+#[derive(Debug, Default, Clone)]
+pub struct IkSolver {
+    pub(super) world: Vec<BoneWorld>,
+    /// The arm whose turn the pull leaves alone, during a single chain's solve with the
+    /// swivel on.
+    pub(super) swivel_arm: Option<Limb>,
+    /// Which limb start `world` holds from the last closed-form solve (an iterative
+    /// solve forgets it).
+    pub(super) limb_start: HeldStart,
+    /// What the set-up laid out for the solves of one problem.
+    pub(super) plan: Plan,
+    /// `preferred − θ` per dof (a ball joint's as a rotation vector), see `preference_offsets`.
+    pub(super) offsets: Vec<f64>,
+    pub(super) axes: Vec<DVec3>,
+    pub(super) joints: Vec<DVec3>,
+    pub(super) jac: Vec<DVec3>,
+    /// Whether dof `k` moves effector `e`'s bone, at `e * n + k`.
+    pub(super) moves: Vec<bool>,
+    pub(super) err: Vec<DVec3>,
+    pub(super) residual: Vec<DVec3>,
+    pub(super) delta: Vec<f64>,
+    pub(super) pinned_delta: Vec<f64>,
+    pub(super) pinned: Vec<bool>,
+    pub(super) saved: Vec<f64>,
+    pub(super) best: Vec<f64>,
+    pub(super) near: Vec<Near>,
+    pub(super) scratch: StepScratch,
+    /// Each dof's stiffness, and `1 − stiffness·relax`: the step is solved in coordinates
+    /// scaled by the latter.
+    pub(super) stiffness: Vec<f64>,
+    pub(super) scale: Vec<f64>,
+    pub(super) relax_factor: f64,
+    /// The factor on the DLS damping for this step (see [`DAMPING_BOOST`]).
+    pub(super) damping_boost: f64,
+    /// The Jacobian with its columns scaled by `scale`.
+    pub(super) jac_scaled: Vec<DVec3>,
+    /// The pose the solve is pulled towards in the task's null space, per dof.
+    pub(super) preferred: Vec<f64>,
+    pub(super) pull: Vec<f64>,
+    pub(super) pull_task: Vec<DVec3>,
+    /// Whether this iteration's step carries a pull (see `set_pull`).
+    pub(super) pulling: bool,
+    pub(super) rows: Vec<f64>,
+    pub(super) rhs: Vec<f64>,
+    pub(super) anchor: Option<Anchor>,
+    pub(super) reach: f64,
+    pub(super) trig: TrigCache,
+    /// See [`IkSolver::chain_sin_cos`]. Every entry is a value with its `sin_cos_near` (or
+    /// NaN with NaNs), so a pass may take any entry whose value matches.
+    pub(super) chain_trig: Vec<(f64, (f64, f64))>,
+    /// See [`IkSolver::unsettled`].
+    pub(super) unsettled: bool,
+    /// The last arm swivel angle's bits and its tangent (the default, `(0, 0.0)`, is +0's).
+    pub(super) swivel_tan: (u64, f64),
+    /// The last closed-form limb, kept with what made it: the skeleton's uid and the limb's
+    /// bones and kind (which set the rest of a [`Limb`]).
+    pub(super) two_bone: Option<KeptTwoBone>,
+    /// Arms the swivel turned after an iterated solve (for the tests).
+    #[cfg(test)]
+    pub(super) swivels_turned: usize,
+}
+
+/// A ball joint's `M = Rz·Ry·Rx` from its triple `[x, y, z]`.
+#[inline]
+pub(super) fn ball_rotation([x, y, z]: [f64; 3]) -> DQuat {
+    DQuat::from_euler(glam::EulerRot::ZYX, z, y, x)
+}
+
+/// Whether every value is finite: `0·v` is 0 for a finite `v` and NaN otherwise, summed
+/// four lanes at a time without a branch.
+pub(super) fn all_finite(values: &[f64]) -> bool {
+    let mut lanes = [0.0f64; 4];
+    let mut chunks = values.chunks_exact(4);
+    for c in &mut chunks {
+        for k in 0..4 {
+            lanes[k] += 0.0 * c[k];
+        }
+    }
+    let rest: f64 = chunks.remainder().iter().map(|v| 0.0 * v).sum();
+    lanes.iter().sum::<f64>() + rest == 0.0
+}
