@@ -62,6 +62,7 @@ impl HumanJoint {
             "neck" | "neck1" | "lowerneck" | "upperneck" => Some(Neck),
             "head" => Some(Head),
             _ if n.starts_with("spine_0") && n.len() == 8 => Some(Spine),
+            _ if n.len() > 5 && n.starts_with("spine") && n[5..].bytes().all(|c| c.is_ascii_digit()) => Some(Spine),
             _ if n.starts_with("neck_0") && n.len() == 7 => Some(Neck),
             _ => None,
         };
@@ -88,16 +89,20 @@ impl HumanJoint {
             ("toebase", Toes),
             ("toes", Toes),
         ];
-        // Unreal: `…_l` / `…_r`.
+        // Unreal: `…_l` / `…_r`; Bandai Namco's capture: `UpperLeg_L`, `Toes_R`.
         const UNREAL: &[(&str, Part)] = &[
             ("clavicle", Shoulder),
+            ("shoulder", Shoulder),
             ("upperarm", UpperArm),
             ("lowerarm", Forearm),
             ("hand", Hand),
             ("thigh", Thigh),
+            ("upperleg", Thigh),
             ("calf", Shin),
+            ("lowerleg", Shin),
             ("foot", Foot),
             ("ball", Toes),
+            ("toes", Toes),
         ];
         // CMU: `l…` / `r…`.
         const CMU: &[(&str, Part)] = &[
@@ -130,6 +135,66 @@ impl HumanJoint {
         }
         let (first, rest) = n.split_at_checked(1)?;
         sided(rest, CMU, side_of(first)?)
+    }
+
+    /// Every joint, central ones first, then the left side's and the right side's.
+    pub const ALL: [HumanJoint; 24] = {
+        use HumanJoint::*;
+        use Side::{Left as L, Right as R};
+        [
+            Hips,
+            Spine,
+            Neck,
+            Head,
+            Shoulder(L),
+            UpperArm(L),
+            Forearm(L),
+            ForearmTwist(L),
+            Hand(L),
+            Fingers(L),
+            Thigh(L),
+            Shin(L),
+            Foot(L),
+            Toes(L),
+            Shoulder(R),
+            UpperArm(R),
+            Forearm(R),
+            ForearmTwist(R),
+            Hand(R),
+            Fingers(R),
+            Thigh(R),
+            Shin(R),
+            Foot(R),
+            Toes(R),
+        ]
+    };
+
+    /// The joint's key in a bone map file: `hips`, `spine`, `left_upper_arm`, `right_shin`, …
+    pub fn key(self) -> String {
+        use HumanJoint::*;
+        let part = match self {
+            Hips => return "hips".into(),
+            Spine => return "spine".into(),
+            Neck => return "neck".into(),
+            Head => return "head".into(),
+            Shoulder(_) => "shoulder",
+            UpperArm(_) => "upper_arm",
+            Forearm(_) => "forearm",
+            ForearmTwist(_) => "forearm_twist",
+            Hand(_) => "hand",
+            Fingers(_) => "fingers",
+            Thigh(_) => "thigh",
+            Shin(_) => "shin",
+            Foot(_) => "foot",
+            Toes(_) => "toes",
+        };
+        let side = if self.side() == Some(Side::Left) { "left" } else { "right" };
+        format!("{side}_{part}")
+    }
+
+    /// The joint a bone map key names (see [`HumanJoint::key`]), in any case.
+    pub fn from_key(key: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|j| j.key().eq_ignore_ascii_case(key))
     }
 
     /// The joint's side, if it has one.
@@ -245,6 +310,7 @@ mod tests {
             ("mixamorig:RightLeg", Some(Shin(Right))),
             ("mixamorig:LeftToeBase", Some(Toes(Left))),
             ("mixamorig:Spine2", Some(Spine)),
+            ("Spine4", Some(Spine)),
             ("mixamorig:Hips", Some(Hips)),
             ("upperarm_l", Some(UpperArm(Left))),
             ("calf_r", Some(Shin(Right))),
@@ -258,6 +324,10 @@ mod tests {
             ("rtibia", Some(Shin(Right))),
             ("lowerback", Some(Spine)),
             ("rwrist", Some(ForearmTwist(Right))),
+            ("UpperLeg_L", Some(Thigh(Left))),
+            ("LowerLeg_R", Some(Shin(Right))),
+            ("Shoulder_L", Some(Shoulder(Left))),
+            ("Toes_R", Some(Toes(Right))),
             // Names it does not know stay free: the fox's, a prop, a thumb.
             ("b_LeftLeg01_015", None),
             ("b_Spine01_02", None),
@@ -269,5 +339,15 @@ mod tests {
         for (name, joint) in cases {
             assert_eq!(HumanJoint::from_name(name), joint, "{name}");
         }
+    }
+
+    #[test]
+    fn keys_name_each_joint_once() {
+        for joint in HumanJoint::ALL {
+            assert_eq!(HumanJoint::from_key(&joint.key()), Some(joint));
+            assert_eq!(HumanJoint::from_key(&joint.key().to_uppercase()), Some(joint));
+        }
+        assert_eq!(HumanJoint::from_key("left_upper_arm"), Some(UpperArm(Left)));
+        assert_eq!(HumanJoint::from_key("tail"), None);
     }
 }

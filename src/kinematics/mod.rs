@@ -10,6 +10,7 @@ pub mod ik;
 mod limit;
 mod plan;
 mod pose;
+pub mod retarget;
 mod rotation;
 mod skeleton;
 #[cfg(test)]

@@ -1,0 +1,445 @@
+//! Retargeting: a motion of one humanoid skeleton played on another, whatever their bone
+//! names, rests, bone axes and proportions. Plain data, no ECS.
+//!
+//! Each mapped bone turns, in the character's space, as the source's bone turns from its
+//! rest; the rests are first aligned so that each target bone points the way the source's
+//! does. Chains of other lengths (spine, neck) spread the source chain's turn over their
+//! segments. The pelvis's translation is scaled by the ratio of hip heights, and feet the
+//! source plants are held where they land while the legs are solved in closed form.
+
+mod map;
+mod plant;
+mod rests;
+#[cfg(test)]
+mod tests;
+
+pub use map::{BoneMap, HumanLimbs, Humanoid};
+pub use rests::CharacterFrame;
+
+use super::ground::{GroundSettings, Stance};
+use super::{BoneWorld, HumanJoint, Motion, Skeleton, forward_kinematics};
+use glam::{DMat3, DQuat, DVec3};
+use plant::FootPlant;
+
+/// Why two skeletons cannot be retargeted.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RetargetError {
+    /// The skeleton lacks joints a humanoid needs (their map keys).
+    #[error("skeleton `{skeleton}` is not a humanoid: no bone for {}", missing.join(", "))]
+    NotHumanoid {
+        /// The skeleton's name (empty when it has none).
+        skeleton: String,
+        /// The missing joints' keys.
+        missing: Vec<String>,
+    },
+    /// A bone map names a bone the skeleton does not have.
+    #[error("the bone map gives `{joint}` as `{bone}`, which is not a bone of the skeleton")]
+    UnknownBone {
+        /// The joint's key.
+        joint: String,
+        /// The bone named.
+        bone: String,
+    },
+    /// Two bones mapped as one limb do not hang one below the other.
+    #[error("`{lower}` does not hang below `{upper}`")]
+    Hierarchy {
+        /// The upper bone.
+        upper: String,
+        /// The bone that should be below it.
+        lower: String,
+    },
+    /// A line of a bone map file cannot be read.
+    #[error("bone map line {line}: {message}")]
+    MapFile {
+        /// The line, from 1.
+        line: usize,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A pose has the wrong number of values.
+    #[error("a source pose has {got} values where the skeleton has {want} dofs")]
+    PoseSize {
+        /// The values given.
+        got: usize,
+        /// The dofs of the source skeleton.
+        want: usize,
+    },
+}
+
+/// How a [`Retarget`] plays the motion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
+pub struct RetargetSettings {
+    /// No horizontal root motion: the pelvis stays over the target's origin (for a
+    /// character controller), and planted feet slide back as on a treadmill.
+    pub in_place: bool,
+    /// Hold the feet the source plants where they land, and keep each foot's height above
+    /// the floor the source's, scaled.
+    pub plant_feet: bool,
+    /// How stances are told from the source's feet (plant and lift speeds, heights, the
+    /// blend back after a lift).
+    pub stance: GroundSettings,
+}
+
+impl Default for RetargetSettings {
+    /// Root motion kept, feet planted, stances as [`GroundSettings::default`] tells them.
+    fn default() -> Self {
+        Self { in_place: false, plant_feet: true, stance: GroundSettings::default() }
+    }
+}
+
+/// What drives a target bone's turn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Drive {
+    /// It keeps its rest under its parent.
+    Rest,
+    /// It turns as the source's turns blend: source bones `from` and `to` at `t`, in the
+    /// target's space; `rest` is its aligned rest, its world rotation at rest turned to point
+    /// the way the source's bone does.
+    Turn { from: usize, to: usize, t: f64, rest: DQuat },
+}
+
+/// What the map did with each bone of the target.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RetargetReport {
+    /// Target bones driven by the source: the target bone, its joint, the source bone (or
+    /// bones, for a spread chain) it follows.
+    pub mapped: Vec<(String, HumanJoint, String)>,
+    /// Target bones that keep their rest (twist bones, fingers, a tail, the nodes above the
+    /// hips).
+    pub unmapped: Vec<String>,
+}
+
+/// A target pose: each target bone's rotation relative to its parent (the node's local
+/// rotation, its rest included), and where the hips start, from their parent's end in the
+/// parent's frame (model units).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct RetargetPose {
+    /// Per target bone, its rotation relative to its parent (`W_parentᵀ·W`).
+    pub local: Vec<DQuat>,
+    /// The hips' offset from their parent's end, in the parent's frame.
+    pub hips_offset: DVec3,
+    /// Each target bone's placement in the target's model space.
+    pub world: Vec<BoneWorld>,
+    /// Per foot (left, right): whether it is planted this frame.
+    pub planted: [bool; 2],
+}
+
+/// The plan that turns poses of a source skeleton into poses of a target skeleton.
+#[derive(Debug, Clone)]
+pub struct Retarget {
+    source: Skeleton,
+    target: Skeleton,
+    humans: [Humanoid; 2],
+    drives: Vec<Drive>,
+    /// Source space to target space (the characters' frames).
+    align: DQuat,
+    frames: [CharacterFrame; 2],
+    /// Target hip height over source hip height.
+    scale: f64,
+    /// The source's floor under the hips, where the motion stands.
+    source_origin: DVec3,
+    /// The target's floor under its hips at rest.
+    target_origin: DVec3,
+    target_rest: Vec<BoneWorld>,
+    rest_local: Vec<DQuat>,
+    /// Each source bone's world rotation in the reference pose the two characters share.
+    source_ref: Vec<DQuat>,
+    report: RetargetReport,
+    feet: [FootPlant; 2],
+    chords: Vec<rests::Chord>,
+}
+
+/// What a [`Retarget`] remembers from frame to frame (the stances and pins), with its
+/// scratch space.
+#[derive(Debug, Clone, Default)]
+pub struct RetargetState {
+    stances: [Stance; 2],
+    pins: [Option<DVec3>; 2],
+    lag: [DVec3; 2],
+    blend: [f64; 2],
+    source_world: Vec<BoneWorld>,
+    deltas: Vec<DQuat>,
+    world: Vec<DQuat>,
+}
+
+impl RetargetState {
+    /// Forgets the stances and pins (after a jump in time).
+    pub fn reset(&mut self) {
+        self.stances = Default::default();
+        self.pins = [None; 2];
+        self.lag = [DVec3::ZERO; 2];
+        self.blend = [1.0; 2];
+    }
+}
+
+impl Retarget {
+    /// The plan from `source` to `target`, each found as a humanoid with its own overrides.
+    /// The source's floor is taken from its rest until [`Retarget::with_motion_floor`].
+    pub fn new(
+        source: &Skeleton,
+        source_map: &BoneMap,
+        target: &Skeleton,
+        target_map: &BoneMap,
+    ) -> Result<Self, RetargetError> {
+        let humans = [Humanoid::find(source, source_map)?, Humanoid::find(target, target_map)?];
+        let rest = |s: &Skeleton| {
+            let mut w = Vec::new();
+            forward_kinematics(s, &vec![0.0; s.dof_count()], &mut w);
+            w
+        };
+        let (source_rest, target_rest) = (rest(source), rest(target));
+        let frames = [
+            CharacterFrame::new(&humans[0], source, &source_rest),
+            CharacterFrame::new(&humans[1], target, &target_rest),
+        ];
+        // Source space to target space: a turn about the world's up (+Y) that faces the
+        // source's rest forward the target's way. The rests' other differences (an A-pose,
+        // a rest lying on its back) go into each bone's aligned rest.
+        let flat = |v: DVec3| DVec3::new(v.x, 0.0, v.z).try_normalize();
+        let align = match (flat(frames[0].forward), flat(frames[1].forward)) {
+            (Some(a), Some(b)) => DQuat::from_rotation_arc(a, b),
+            _ => DQuat::IDENTITY,
+        };
+        // The turn of the target's rest body onto the source's, faced the target's way.
+        let body = (align * frames[0].rotation * frames[1].rotation.inverse()).normalize();
+        let scale = frames[1].hip_height / frames[0].hip_height;
+        let (drives, source_ref) =
+            rests::drives(&humans, [&source_rest, &target_rest], [source, target], &frames, align, body);
+        let rest_local = target
+            .bones()
+            .iter()
+            .map(|b| DQuat::from_mat3(&(b.axis * b.axis.transpose() * b.rest)).normalize())
+            .collect();
+        let report = report(source, target, &humans[1], &drives);
+        let feet = [0, 1].map(|s| FootPlant::new(&humans, s, [&source_rest, &target_rest], &frames, target));
+        Ok(Self {
+            source: source.clone(),
+            target: target.clone(),
+            source_origin: rests::floor_under(&humans[0], source, &source_rest, frames[0].hip_height),
+            target_origin: rests::floor_under(&humans[1], target, &target_rest, frames[1].hip_height),
+            chords: rests::Chord::of(&humans, [&source_rest, &target_rest]),
+            humans,
+            drives,
+            align,
+            frames,
+            scale,
+            rest_local,
+            source_ref,
+            target_rest,
+            report,
+            feet,
+        })
+    }
+
+    /// The plan with the source's floor and starting place taken from `motion`: the floor is
+    /// the lowest the source's soles reach in it, each ball's standing height the lowest it
+    /// reaches above that, and the root motion is counted from where its pelvis starts.
+    pub fn with_motion_floor(mut self, motion: &Motion) -> Self {
+        let (mut low, mut world) = (f64::INFINITY, Vec::new());
+        let (mut start, mut balls) = (None, [f64::INFINITY; 2]);
+        for f in 0..motion.frame_count() {
+            forward_kinematics(&self.source, motion.frame(f), &mut world);
+            for (foot, ball) in self.feet.iter().zip(&mut balls) {
+                let [ankle, b] = foot.source_sole(&world);
+                low = low.min(ankle.y).min(b.y);
+                *ball = ball.min(b.y);
+            }
+            start.get_or_insert(world[self.humans[0].hips].start);
+        }
+        if let Some(start) = start.filter(|_| low.is_finite()) {
+            self.source_origin = DVec3::new(start.x, low, start.z);
+            for (foot, ball) in self.feet.iter_mut().zip(balls) {
+                foot.set_source_rest_height(ball - low);
+            }
+        }
+        self
+    }
+
+    /// The source skeleton.
+    pub fn source(&self) -> &Skeleton {
+        &self.source
+    }
+
+    /// The target skeleton.
+    pub fn target(&self) -> &Skeleton {
+        &self.target
+    }
+
+    /// The humanoid joints found in the source, then in the target.
+    pub fn humanoids(&self) -> &[Humanoid; 2] {
+        &self.humans
+    }
+
+    /// The characters' frames (source, then target), from their rests.
+    pub fn frames(&self) -> &[CharacterFrame; 2] {
+        &self.frames
+    }
+
+    /// Target hip height over source hip height, standing (see [`CharacterFrame::hip_height`]):
+    /// how root motion and feet are scaled.
+    pub fn scale(&self) -> f64 {
+        self.scale
+    }
+
+    /// What was mapped, and what was not.
+    pub fn report(&self) -> &RetargetReport {
+        &self.report
+    }
+
+    /// A point of the source's space (a source FK position) where it stands in the target's
+    /// space, scaled, root motion kept.
+    pub fn to_target(&self, p: DVec3) -> DVec3 {
+        self.target_origin + self.align * ((p - self.source_origin) * self.scale)
+    }
+
+    /// A direction of the source's space in the target's.
+    pub fn direction_to_target(&self, d: DVec3) -> DVec3 {
+        self.align * d
+    }
+
+    /// Retargets the source pose `source_pose` into `out`, `dt` seconds after the last frame
+    /// retargeted with `state` (0 for the first, or after a jump: then nothing plants).
+    pub fn retarget(
+        &self,
+        source_pose: &[f64],
+        dt: f64,
+        settings: &RetargetSettings,
+        state: &mut RetargetState,
+        out: &mut RetargetPose,
+    ) -> Result<(), RetargetError> {
+        if source_pose.len() != self.source.dof_count() {
+            return Err(RetargetError::PoseSize { got: source_pose.len(), want: self.source.dof_count() });
+        }
+        let n = self.target.bones().len();
+        forward_kinematics(&self.source, source_pose, &mut state.source_world);
+        // Each source bone's turn from its rest, in the target's space.
+        state.deltas.clear();
+        state.deltas.extend(state.source_world.iter().zip(&self.source_ref).map(|(w, r)| {
+            let turn = DQuat::from_mat3(&w.rotation).normalize() * r.inverse();
+            self.align * turn * self.align.inverse()
+        }));
+        // The driven bones' world rotations, the chains' chords pointed along the source's,
+        // then every bone's rotation under its parent (the others at their rest).
+        state.world.clear();
+        state.world.extend(self.drives.iter().map(|d| match *d {
+            Drive::Rest => DQuat::IDENTITY,
+            Drive::Turn { from, to, t, rest } => {
+                let (a, mut b) = (state.deltas[from], state.deltas[to]);
+                if a.dot(b) < 0.0 {
+                    b = -b;
+                }
+                ((if t == 0.0 { a } else { a.slerp(b, t) }) * rest).normalize()
+            }
+        }));
+        for chord in &self.chords {
+            chord.straighten(&mut state.world, &state.source_world, self.align);
+        }
+        out.local.clear();
+        for (j, bone) in self.target.bones().iter().enumerate() {
+            let parent = bone.parent.map_or(DQuat::IDENTITY, |p| state.world[p]);
+            if self.drives[j] == Drive::Rest {
+                state.world[j] = (parent * self.rest_local[j]).normalize();
+            }
+            out.local.push((parent.inverse() * state.world[j]).normalize());
+        }
+        debug_assert_eq!(out.local.len(), n);
+        let mut hips = self.to_target(state.source_world[self.humans[0].hips].start);
+        let drift = self.drift(hips, settings);
+        hips -= drift;
+        self.place(hips, out, &mut state.world);
+        out.planted = [false; 2];
+        if settings.plant_feet {
+            for side in 0..2 {
+                out.planted[side] = self.feet[side].plant(self, drift, dt, settings, state, out);
+            }
+            self.place(hips, out, &mut state.world);
+        }
+        Ok(())
+    }
+
+    /// The horizontal root motion that in place removes.
+    fn drift(&self, hips: DVec3, settings: &RetargetSettings) -> DVec3 {
+        if !settings.in_place {
+            return DVec3::ZERO;
+        }
+        let (up, d) = (DVec3::Y, hips - self.target_origin);
+        d - up * d.dot(up)
+    }
+
+    /// Places the target's bones from `out.local`, the hips starting at `hips`; `rotations`
+    /// is scratch (each bone's world rotation).
+    fn place(&self, hips: DVec3, out: &mut RetargetPose, rotations: &mut Vec<DQuat>) {
+        let bones = self.target.bones();
+        out.world.resize(bones.len(), BoneWorld::default());
+        rotations.clear();
+        for (j, bone) in bones.iter().enumerate() {
+            let (parent, end) = match bone.parent {
+                None => (DQuat::IDENTITY, DVec3::ZERO),
+                Some(p) => (rotations[p], out.world[p].end),
+            };
+            let start = if j == self.humans[1].hips {
+                out.hips_offset = parent.inverse() * (hips - end);
+                hips
+            } else if bone.parent.is_none() {
+                bone.offset
+            } else {
+                end + parent * bone.offset
+            };
+            let q = (parent * out.local[j]).normalize();
+            rotations.push(q);
+            let w = DMat3::from_quat(q);
+            out.world[j] = BoneWorld { start, end: start + w * bone.direction * bone.length, rotation: w };
+        }
+    }
+
+    /// The source bones whose turns drive target bone `bone` (one, or the two a spread
+    /// chain blends between); `None` for a bone that keeps its rest.
+    pub fn followed(&self, bone: usize) -> Option<[usize; 2]> {
+        match self.drives.get(bone)? {
+            Drive::Rest => None,
+            Drive::Turn { from, to, .. } => Some([*from, *to]),
+        }
+    }
+
+    /// The source's floor under its hips, where its motion stands (see
+    /// [`Retarget::with_motion_floor`]).
+    pub fn source_origin(&self) -> DVec3 {
+        self.source_origin
+    }
+
+    /// Each foot's ball (left, right) when it stands on the floor: its height above the
+    /// floor in the source (from [`Retarget::with_motion_floor`]), then in the target's rest.
+    /// A planted ball is held at the target's, raised by the source's lift scaled.
+    pub fn standing_ball_heights(&self) -> [[f64; 2]; 2] {
+        [self.feet[0].standing_heights(), self.feet[1].standing_heights()]
+    }
+
+    /// The target's floor under its hips at rest.
+    pub fn target_origin(&self) -> DVec3 {
+        self.target_origin
+    }
+
+    /// The target's rest placement.
+    pub fn target_rest(&self) -> &[BoneWorld] {
+        &self.target_rest
+    }
+}
+
+/// What each target bone follows.
+fn report(source: &Skeleton, target: &Skeleton, human: &Humanoid, drives: &[Drive]) -> RetargetReport {
+    let mut r = RetargetReport::default();
+    let joints = human.joints();
+    for (j, d) in drives.iter().enumerate() {
+        let name = target.bones()[j].name.clone();
+        match (*d, joints.iter().find(|(_, b)| *b == j)) {
+            (Drive::Turn { from, to, t, .. }, Some(&(joint, _))) => {
+                let s = |b: usize| source.bones()[b].name.clone();
+                let from = if from == to || t == 0.0 { s(from) } else { format!("{}..{}", s(from), s(to)) };
+                r.mapped.push((name, joint, from));
+            }
+            _ => r.unmapped.push(name),
+        }
+    }
+    r
+}

@@ -1,0 +1,149 @@
+//! Planted feet on the target: a foot the source plants is held where it landed, its height
+//! above the floor kept the source's, scaled, and the leg solved in closed form for it (a
+//! two-bone solve in the knee's plane, the foot keeping its retargeted turn).
+
+use super::rests::arc;
+use super::{CharacterFrame, Humanoid, Retarget, RetargetPose, RetargetSettings, RetargetState};
+use crate::kinematics::{BoneWorld, Skeleton};
+use glam::{DQuat, DVec3};
+
+/// One foot's bones in the source and the target, and their rest heights.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct FootPlant {
+    /// The source's foot and toes.
+    source: (usize, Option<usize>),
+    /// The target's thigh, shin, foot and toes.
+    thigh: usize,
+    shin: usize,
+    foot: usize,
+    toes: Option<usize>,
+    /// The ball's height above the floor at rest: the source's, the target's.
+    rest_height: [f64; 2],
+    /// The target's leg, hip to ankle at rest.
+    leg: f64,
+    /// The parents of the target's thigh, shin and foot.
+    parents: [Option<usize>; 3],
+    /// 0 for the left foot, 1 for the right.
+    side: usize,
+}
+
+/// Where a foot's ball is: the toes' joint, or the foot's own end.
+fn ball(world: &[BoneWorld], foot: usize, toes: Option<usize>) -> DVec3 {
+    toes.map_or(world[foot].end, |t| world[t].start)
+}
+
+impl FootPlant {
+    /// Side `side`'s foot (0 left, 1 right) of the two humanoids in their rests.
+    pub(super) fn new(
+        humans: &[Humanoid; 2],
+        side: usize,
+        rests: [&[BoneWorld]; 2],
+        frames: &[CharacterFrame; 2],
+        target: &Skeleton,
+    ) -> Self {
+        let (s, t) = (&humans[0].sides[side], &humans[1].sides[side]);
+        let height = |k: usize, foot: usize, toes: Option<usize>| {
+            (ball(rests[k], foot, toes) - frames[k].origin).dot(frames[k].up)
+        };
+        Self {
+            source: (s.foot, s.toes),
+            thigh: t.thigh,
+            shin: t.shin,
+            foot: t.foot,
+            toes: t.toes,
+            // (The source's until a motion tells it: the target's, scaled.)
+            rest_height: [
+                height(1, t.foot, t.toes) * frames[0].hip_height / frames[1].hip_height,
+                height(1, t.foot, t.toes),
+            ],
+            leg: (rests[1][t.foot].start - rests[1][t.thigh].start).length().max(1e-9),
+            parents: [t.thigh, t.shin, t.foot].map(|b| target.bones()[b].parent),
+            side,
+        }
+    }
+
+    /// The ball's height above the floor when it stands on it: the source's, the target's.
+    pub(super) fn standing_heights(&self) -> [f64; 2] {
+        self.rest_height
+    }
+
+    /// Sets the source's ball's height above the floor when it stands on it.
+    pub(super) fn set_source_rest_height(&mut self, height: f64) {
+        self.rest_height[0] = height;
+    }
+
+    /// The source's ankle and ball in a source placement.
+    pub(super) fn source_sole(&self, world: &[BoneWorld]) -> [DVec3; 2] {
+        [world[self.source.0].start, ball(world, self.source.0, self.source.1)]
+    }
+
+    /// Plants the foot of `out` (placed, its root motion less `drift`) where the source's
+    /// stance holds it, and solves the leg for it; returns whether it is planted.
+    pub(super) fn plant(
+        &self,
+        r: &Retarget,
+        drift: DVec3,
+        dt: f64,
+        settings: &RetargetSettings,
+        state: &mut RetargetState,
+        out: &mut RetargetPose,
+    ) -> bool {
+        // Heights in the world, along +Y.
+        let (up, source_up, side) = (DVec3::Y, DVec3::Y, self.side);
+        let source_ball = ball(&state.source_world, self.source.0, self.source.1);
+        let source_height = (source_ball - r.source_origin).dot(source_up) * r.scale;
+        let planted =
+            state.stances[side].update(r.to_target(source_ball), source_height, dt, self.leg, &settings.stance);
+        // The target's ball as the turns alone put it, with root motion.
+        let here = ball(&out.world, self.foot, self.toes) + drift;
+        let mut goal = if planted {
+            state.blend[side] = 0.0;
+            state.lag[side] = DVec3::ZERO;
+            *state.pins[side].get_or_insert(here)
+        } else {
+            if let Some(pin) = state.pins[side].take() {
+                state.lag[side] = pin - here;
+                state.blend[side] = 0.0;
+            }
+            let time = settings.stance.blend_time;
+            state.blend[side] = if time > 0.0 { (state.blend[side] + dt / time).min(1.0) } else { 1.0 };
+            here + state.lag[side] * (1.0 - state.blend[side])
+        };
+        // Its height above the floor: the source's over its rest, scaled, over the target's rest.
+        let height = source_height - self.rest_height[0] * r.scale + self.rest_height[1];
+        goal += up * (r.target_origin.dot(up) + height - goal.dot(up));
+        let ankle = goal - drift - (ball(&out.world, self.foot, self.toes) - out.world[self.foot].start);
+        self.reach(ankle, r.frames[1].forward, out);
+        planted
+    }
+
+    /// Turns the thigh and the shin of `out` so that the ankle reaches `ankle` (or as near as
+    /// the leg's length allows), the knee staying in its plane and the foot keeping its turn.
+    fn reach(&self, ankle: DVec3, forward: DVec3, out: &mut RetargetPose) {
+        let w = &out.world;
+        let (hip, knee, at) = (w[self.thigh].start, w[self.shin].start, w[self.foot].start);
+        let (upper, lower) = ((knee - hip).length(), (at - knee).length());
+        let reach = ankle - hip;
+        let Some(u) = reach.try_normalize() else { return };
+        if upper < 1e-9 || lower < 1e-9 {
+            return;
+        }
+        let d = reach.length().clamp((upper - lower).abs() * (1.0 + 1e-9), (upper + lower) * (1.0 - 1e-9));
+        let bent = knee - hip;
+        let pole = (bent - u * bent.dot(u)).try_normalize().or((forward - u * forward.dot(u)).try_normalize());
+        let Some(v) = pole else { return };
+        let cos = ((upper * upper + d * d - lower * lower) / (2.0 * upper * d)).clamp(-1.0, 1.0);
+        let new_knee = hip + upper * (cos * u + (1.0 - cos * cos).sqrt() * v);
+        let r1 = arc(knee - hip, new_knee - hip);
+        let r2 = arc(r1 * (at - knee), hip + d * u - new_knee);
+        let rot = |b: usize| DQuat::from_mat3(&out.world[b].rotation).normalize();
+        let parent = |b: usize| self.parents[b].map_or(DQuat::IDENTITY, &rot);
+        // World turns: the thigh by r1, the shin by r2·r1, the foot kept. The shin's parent
+        // (the thigh, or a twist bone below it) turns by r1, the foot's by r2·r1.
+        let (thigh, shin, foot) = (rot(self.thigh), rot(self.shin), rot(self.foot));
+        let (pt, ps, pf) = (parent(0), r1 * parent(1), r2 * r1 * parent(2));
+        out.local[self.thigh] = (pt.inverse() * r1 * thigh).normalize();
+        out.local[self.shin] = (ps.inverse() * r2 * r1 * shin).normalize();
+        out.local[self.foot] = (pf.inverse() * foot).normalize();
+    }
+}

@@ -1,0 +1,338 @@
+use super::*;
+use crate::kinematics::test_support::Lcg;
+use crate::kinematics::{BoneSpec, Channel, Side, SkeletonBuilder};
+
+/// How a test humanoid is built.
+struct Body {
+    names: &'static [(&'static str, &'static str)],
+    /// Arms' angle below the horizontal at rest (0: a T-pose), radians.
+    arm_drop: f64,
+    /// Units a metre (100 for centimetres).
+    units: f64,
+    spine: usize,
+    neck: usize,
+    /// Torso and leg lengths, metres.
+    torso: f64,
+    leg: f64,
+    /// Bone axes turned at random (else every rest frame is the world's).
+    twisted: bool,
+}
+
+const CMU: &[(&str, &str)] = &[
+    ("hips", "hips"),
+    ("spine", "lowerback"),
+    ("neck", "lowerneck"),
+    ("head", "head"),
+    ("shoulder", "clavicle"),
+    ("arm", "humerus"),
+    ("forearm", "radius"),
+    ("hand", "hand"),
+    ("thigh", "femur"),
+    ("shin", "tibia"),
+    ("foot", "foot"),
+    ("toes", "toes"),
+];
+const MIXAMO: &[(&str, &str)] = &[
+    ("hips", "mixamorig:Hips"),
+    ("spine", "mixamorig:Spine"),
+    ("neck", "mixamorig:Neck"),
+    ("head", "mixamorig:Head"),
+    ("shoulder", "mixamorig:Shoulder"),
+    ("arm", "mixamorig:Arm"),
+    ("forearm", "mixamorig:ForeArm"),
+    ("hand", "mixamorig:Hand"),
+    ("thigh", "mixamorig:UpLeg"),
+    ("shin", "mixamorig:Leg"),
+    ("foot", "mixamorig:Foot"),
+    ("toes", "mixamorig:ToeBase"),
+];
+
+fn name(body: &Body, part: &str, side: Option<bool>, k: usize) -> String {
+    let base = body.names.iter().find(|(p, _)| *p == part).unwrap().1;
+    let cmu = body.names[1].1 == "lowerback";
+    let chain = if k == 0 { String::new() } else { k.to_string() };
+    match (side, cmu) {
+        (None, true) if part == "spine" => ["lowerback", "upperback", "thorax", "chest"][k.min(3)].to_string(),
+        (None, true) if part == "neck" => ["lowerneck", "upperneck"][k.min(1)].to_string(),
+        (None, _) => format!("{base}{chain}"),
+        (Some(left), true) => format!("{}{base}", if left { "l" } else { "r" }),
+        (Some(left), false) => {
+            let (prefix, rest) = base.split_once(':').unwrap();
+            format!("{prefix}:{}{rest}", if left { "Left" } else { "Right" })
+        }
+    }
+}
+
+/// The humanoid's skeleton: a root that translates, then ball joints placed at world rest
+/// points, each with its own rest frame.
+fn humanoid(body: &Body, seed: u64) -> Skeleton {
+    let mut rng = Lcg(seed);
+    let u = body.units;
+    let mut b = SkeletonBuilder::new(BoneSpec::new("root").with_dofs(&[Channel::Tx, Channel::Ty, Channel::Tz]));
+    // World rest points and frames of the bones added so far (bone 0 at the origin).
+    let mut at = vec![DVec3::ZERO];
+    let mut frame = vec![DQuat::IDENTITY];
+    let mut add = |b: &mut SkeletonBuilder, parent: usize, name: String, p: DVec3| {
+        let q = if body.twisted {
+            DQuat::from_euler(
+                glam::EulerRot::XYZ,
+                rng.inside(crate::kinematics::Limit::between(-3.0, 3.0)),
+                rng.inside(crate::kinematics::Limit::between(-3.0, 3.0)),
+                rng.inside(crate::kinematics::Limit::between(-3.0, 3.0)),
+            )
+        } else {
+            DQuat::IDENTITY
+        };
+        let offset = frame[parent].inverse() * (p - at[parent]);
+        let rest = DMat3::from_quat(frame[parent].inverse() * q);
+        let i = b.add(parent, BoneSpec::ball(name, offset * u, rest));
+        at.push(p);
+        frame.push(q);
+        i
+    };
+    let hip = body.leg + 0.08;
+    let hips = add(&mut b, 0, name(body, "hips", None, 0), DVec3::new(0.0, hip, 0.0));
+    let mut top = hips;
+    for k in 0..body.spine {
+        let y = hip + body.torso * (k as f64) / body.spine as f64 + 0.02;
+        top = add(&mut b, top, name(body, "spine", None, k), DVec3::new(0.0, y, 0.01 * k as f64));
+    }
+    let chest = hip + body.torso;
+    let mut neck = top;
+    for k in 0..body.neck {
+        neck = add(&mut b, neck, name(body, "neck", None, k), DVec3::new(0.0, chest + 0.05 * k as f64, 0.0));
+    }
+    let head = add(&mut b, neck, name(body, "head", None, 0), DVec3::new(0.0, chest + 0.12, 0.02));
+    add(&mut b, head, "head_end".into(), DVec3::new(0.0, chest + 0.32, 0.02));
+    for left in [true, false] {
+        let x = if left { 1.0 } else { -1.0 };
+        let side = Some(left);
+        let arm = DVec3::new(x * body.arm_drop.cos(), -body.arm_drop.sin(), 0.0);
+        let shoulder = add(&mut b, top, name(body, "shoulder", side, 0), DVec3::new(x * 0.03, chest - 0.03, 0.0));
+        let s = DVec3::new(x * 0.18, chest - 0.05, 0.0);
+        let upper = add(&mut b, shoulder, name(body, "arm", side, 0), s);
+        let fore = add(&mut b, upper, name(body, "forearm", side, 0), s + arm * 0.28);
+        let hand = add(&mut b, fore, name(body, "hand", side, 0), s + arm * 0.53);
+        add(&mut b, hand, format!("{}_end", name(body, "hand", side, 0)), s + arm * 0.62);
+        let h = DVec3::new(x * 0.1, hip - 0.05, 0.0);
+        let thigh = add(&mut b, hips, name(body, "thigh", side, 0), h);
+        let shin = add(&mut b, thigh, name(body, "shin", side, 0), h - DVec3::Y * body.leg * 0.5);
+        let foot = add(&mut b, shin, name(body, "foot", side, 0), DVec3::new(h.x, 0.08, 0.0));
+        let toes = add(&mut b, foot, name(body, "toes", side, 0), DVec3::new(h.x, 0.02, 0.12));
+        add(&mut b, toes, format!("{}_end", name(body, "toes", side, 0)), DVec3::new(h.x, 0.0, 0.18));
+    }
+    b.build().unwrap()
+}
+
+fn cmu() -> Body {
+    Body { names: CMU, arm_drop: 0.0, units: 1.0, spine: 3, neck: 2, torso: 0.5, leg: 0.85, twisted: false }
+}
+
+/// A Mixamo-named rig in an A-pose, centimetres, other bone axes, a long torso on short legs.
+fn mixamo(spine: usize) -> Body {
+    Body { names: MIXAMO, arm_drop: 0.8, units: 100.0, spine, neck: 1, torso: 0.7, leg: 0.6, twisted: true }
+}
+
+/// A pose of `s` with every ball joint turned at random by up to `angle` radians a dof.
+fn random_pose(s: &Skeleton, rng: &mut Lcg, angle: f64) -> Vec<f64> {
+    let mut pose = vec![0.0; s.dof_count()];
+    for bone in s.bones().iter().skip(1) {
+        for (i, _) in bone.rotation_dofs() {
+            pose[i] = rng.inside(crate::kinematics::Limit::between(-angle, angle));
+        }
+    }
+    pose
+}
+
+fn plan(target: &Body) -> Retarget {
+    let (s, t) = (humanoid(&cmu(), 1), humanoid(target, 2));
+    Retarget::new(&s, &BoneMap::new(), &t, &BoneMap::new()).unwrap()
+}
+
+/// A segment's direction, bone `a` to bone `b`, by name, in the character's frame.
+fn segment(s: &Skeleton, world: &[BoneWorld], frame: &CharacterFrame, a: &str, b: &str) -> DVec3 {
+    let (a, b) = (s.bone_index(a).unwrap(), s.bone_index(b).unwrap());
+    frame.rotation.inverse() * (world[b].start - world[a].start).normalize()
+}
+
+fn no_plant() -> RetargetSettings {
+    RetargetSettings { plant_feet: false, ..RetargetSettings::default() }
+}
+
+#[test]
+fn names_map_across_schemes_and_unknown_rigs_are_refused() {
+    let r = plan(&mixamo(3));
+    let [s, t] = r.humanoids();
+    assert_eq!((s.spine.len(), t.spine.len(), s.neck.len(), t.neck.len()), (3, 3, 2, 1));
+    let mapped: Vec<&str> = r.report().mapped.iter().map(|(n, _, _)| n.as_str()).collect();
+    assert!(mapped.contains(&"mixamorig:LeftForeArm") && mapped.contains(&"mixamorig:RightToeBase"), "{mapped:?}");
+    assert!(r.report().unmapped.iter().any(|n| n == "mixamorig:LeftHand_end"), "{:?}", r.report().unmapped);
+    // A rig with other names (the fox's): the missing joints are named.
+    let mut fox = SkeletonBuilder::new(BoneSpec::new("(scene)"));
+    let spine = fox.add(0, BoneSpec::ball("b_Spine01_02", DVec3::Y, DMat3::IDENTITY));
+    fox.add(spine, BoneSpec::ball("b_Tail01_012", DVec3::Z, DMat3::IDENTITY));
+    let fox = fox.build().unwrap();
+    let err = Humanoid::find(&fox, &BoneMap::new()).unwrap_err();
+    let RetargetError::NotHumanoid { missing, .. } = &err else { panic!("{err}") };
+    assert!(missing.contains(&"hips".to_string()) && missing.contains(&"left_upper_arm".to_string()), "{err}");
+    assert!(err.to_string().contains("left_forearm"), "{err}");
+    // Overrides: a bone that does not exist is refused; an override renames a joint.
+    let map = BoneMap::new().with(HumanJoint::Hips, "pelvis_x");
+    let t = humanoid(&mixamo(3), 2);
+    assert!(matches!(Humanoid::find(&t, &map), Err(RetargetError::UnknownBone { .. })));
+    let map = BoneMap::parse("# the hand's tip as the hand\nleft_hand = mixamorig:LeftHand_end\n").unwrap();
+    let hand = Humanoid::find(&t, &map).unwrap().sides[0].hand;
+    assert_eq!(hand, t.bone_index("mixamorig:LeftHand_end"));
+}
+
+#[test]
+fn bone_map_files_name_their_bad_lines() {
+    let map = BoneMap::parse("hips = torso_joint_1\n\nleft_upper_arm = arm_joint_L_2 # upper\n").unwrap();
+    assert_eq!(map.entries()[1], (HumanJoint::UpperArm(Side::Left), "arm_joint_L_2".to_string()));
+    for (text, line) in [("hips = a\ntail = b\n", 2), ("\n\nhips a\n", 3), ("head =\n", 1)] {
+        match BoneMap::parse(text) {
+            Err(RetargetError::MapFile { line: l, .. }) => assert_eq!(l, line, "{text:?}"),
+            other => panic!("{text:?}: {other:?}"),
+        }
+    }
+}
+
+#[test]
+fn aligned_rests_point_each_limb_the_way_the_source_does() {
+    // T-pose to a twisted A-pose in centimetres: every limb segment's direction in the
+    // character's frame is the source's, to rounding.
+    let r = plan(&mixamo(3));
+    let mut rng = Lcg(7);
+    let (mut state, mut out, mut world) = (RetargetState::default(), RetargetPose::default(), Vec::new());
+    for _ in 0..20 {
+        let pose = random_pose(r.source(), &mut rng, 0.6);
+        r.retarget(&pose, 0.0, &no_plant(), &mut state, &mut out).unwrap();
+        forward_kinematics(r.source(), &pose, &mut world);
+        for (sa, sb, ta, tb) in [
+            ("lhumerus", "lradius", "mixamorig:LeftArm", "mixamorig:LeftForeArm"),
+            ("rradius", "rhand", "mixamorig:RightForeArm", "mixamorig:RightHand"),
+            ("lfemur", "ltibia", "mixamorig:LeftUpLeg", "mixamorig:LeftLeg"),
+            ("rtibia", "rfoot", "mixamorig:RightLeg", "mixamorig:RightFoot"),
+            ("lowerneck", "head", "mixamorig:Neck", "mixamorig:Head"),
+        ] {
+            let s = segment(r.source(), &world, &r.frames()[0], sa, sb);
+            let t = segment(r.target(), &out.world, &r.frames()[1], ta, tb);
+            assert!(s.distance(t) < 1e-9, "{sa}: {s} against {t}");
+        }
+    }
+}
+
+#[test]
+fn a_spine_of_other_length_spreads_the_turn() {
+    // Three source segments onto five and onto two: the top segment turns as the source's
+    // top, and the chain from the hips to the neck points within a degree of the source's.
+    for n in [2, 5] {
+        let r = plan(&mixamo(n));
+        let s = r.source();
+        let mut pose = vec![0.0; s.dof_count()];
+        for b in ["lowerback", "upperback", "thorax"] {
+            let bone = &s.bones()[s.bone_index(b).unwrap()];
+            pose[bone.dof_offset] = 0.25;
+            pose[bone.dof_offset + 2] = 0.1;
+        }
+        let (mut state, mut out, mut world) = (RetargetState::default(), RetargetPose::default(), Vec::new());
+        r.retarget(&pose, 0.0, &no_plant(), &mut state, &mut out).unwrap();
+        forward_kinematics(s, &pose, &mut world);
+        let [sf, tf] = r.frames();
+        // The top segment turns within a few degrees of the source's top.
+        let top = format!("mixamorig:Spine{}", n - 1);
+        let turn = |w: &BoneWorld, rest: &BoneWorld, f: &CharacterFrame| {
+            f.rotation.inverse() * DQuat::from_mat3(&(w.rotation * rest.rotation.transpose())) * f.rotation
+        };
+        let (st, tt) = (s.bone_index("thorax").unwrap(), r.target().bone_index(&top).unwrap());
+        let mut source_rest = Vec::new();
+        forward_kinematics(s, &vec![0.0; s.dof_count()], &mut source_rest);
+        let a = turn(&world[st], &source_rest[st], sf);
+        let b = turn(&out.world[tt], &r.target_rest()[tt], tf);
+        assert!(a.angle_between(b).to_degrees() < 5.0, "{n}: {a} against {b}");
+        // The chain from the hips to the neck points along the source's.
+        let sd = segment(s, &world, sf, "hips", "lowerneck");
+        let td = segment(r.target(), &out.world, tf, "mixamorig:Hips", "mixamorig:Neck");
+        assert!(sd.distance(td) < 1e-4, "{n}: {sd} against {td}");
+        let spread = r.report().mapped.iter().filter(|(_, j, _)| *j == HumanJoint::Spine).count();
+        assert_eq!(spread, n);
+    }
+}
+
+#[test]
+fn root_motion_is_scaled_by_the_hip_heights_or_kept_in_place() {
+    let r = plan(&mixamo(3));
+    let k = r.scale();
+    // Hips 0.68 m high against 0.93 m, in centimetres.
+    assert!((k - 100.0 * 0.68 / 0.93).abs() < 1e-9, "{k}");
+    let s = r.source();
+    let mut pose = vec![0.0; s.dof_count()];
+    let (mut state, mut out) = (RetargetState::default(), RetargetPose::default());
+    r.retarget(&pose, 0.0, &no_plant(), &mut state, &mut out).unwrap();
+    let hips = r.humanoids()[1].hips;
+    let rest = out.world[hips].start;
+    assert!(rest.distance(r.target_rest()[hips].start) < 1e-9);
+    pose[0] = 1.0; // one metre to the character's left
+    pose[1] = 0.1; // and up
+    r.retarget(&pose, 0.0, &no_plant(), &mut state, &mut out).unwrap();
+    let moved = out.world[hips].start - rest;
+    assert!(moved.distance(DVec3::new(k, 0.1 * k, 0.0)) < 1e-9, "{moved}");
+    let in_place = RetargetSettings { in_place: true, ..no_plant() };
+    r.retarget(&pose, 0.0, &in_place, &mut state, &mut out).unwrap();
+    let moved = out.world[hips].start - rest;
+    assert!(moved.distance(DVec3::new(0.0, 0.1 * k, 0.0)) < 1e-9, "{moved}");
+}
+
+#[test]
+fn planted_feet_hold_where_they_land_at_the_targets_proportions() {
+    // The source sways its hips slowly on straight legs: its feet move with them, slowly
+    // enough to count as planted. The target's feet stay where they landed.
+    let r = plan(&mixamo(3));
+    let s = r.source();
+    let dt = 1.0 / 30.0;
+    let left_toes = r.target().bone_index("mixamorig:LeftToeBase").unwrap();
+    // The drop of the root that keeps the source's toes at their rest height.
+    let toes = s.bone_index("ltoes").unwrap();
+    let (mut bent, mut world, mut rest) = (vec![0.0; s.dof_count()], Vec::new(), Vec::new());
+    for side in ["l", "r"] {
+        for (bone, angle) in [("femur", -0.4), ("tibia", 0.8), ("foot", -0.4)] {
+            bent[s.bones()[s.bone_index(&format!("{side}{bone}")).unwrap()].dof_offset] = angle;
+        }
+    }
+    forward_kinematics(s, &bent, &mut world);
+    forward_kinematics(s, &vec![0.0; s.dof_count()], &mut rest);
+    let drop = rest[toes].start.y - world[toes].start.y;
+    for plant in [true, false] {
+        let settings = RetargetSettings { plant_feet: plant, ..RetargetSettings::default() };
+        let (mut state, mut out) = (RetargetState::default(), RetargetPose::default());
+        let mut balls = Vec::new();
+        for f in 0..60 {
+            // Knees bent by 0.8 rad, the root lowered to keep the toes on the floor.
+            let mut pose = bent.clone();
+            pose[1] = drop;
+            pose[2] = 0.05 * (f as f64 * dt * 2.0).sin();
+            r.retarget(&pose, if f == 0 { 0.0 } else { dt }, &settings, &mut state, &mut out).unwrap();
+            if f > 0 {
+                assert_eq!(out.planted[0], plant, "frame {f}");
+            }
+            balls.push(out.world[left_toes].start);
+        }
+        // (Frame 0 has no speed yet: the stance starts at frame 1.)
+        let slide = balls[1..].iter().map(|b| b.distance(balls[1])).fold(0.0, f64::max);
+        if plant {
+            assert!(slide < 1e-6 * r.scale(), "slid {slide}");
+            // Held at the source's height above the floor, scaled (2 cm at rest).
+            let lift = balls[30].y - r.target_origin().y - 0.02 * r.scale();
+            assert!(lift.abs() < 1e-6 * r.scale(), "{lift}");
+        } else {
+            assert!(slide > 0.04 * r.scale(), "slid only {slide}");
+        }
+    }
+}
+
+#[test]
+fn a_short_pose_is_refused() {
+    let r = plan(&mixamo(3));
+    let err = r.retarget(&[0.0; 3], 0.0, &no_plant(), &mut RetargetState::default(), &mut RetargetPose::default());
+    assert!(matches!(err, Err(RetargetError::PoseSize { got: 3, .. })), "{err:?}");
+}
