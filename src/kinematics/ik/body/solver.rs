@@ -4,21 +4,21 @@
 
 use super::{Body, Task};
 use crate::kinematics::Skeleton;
-use crate::kinematics::forward::{BoneWorld, TrigCache};
+use crate::kinematics::forward::BoneWorld;
 use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::limb::SwivelAim;
 use crate::kinematics::ik::obstacle::Obstacle;
 use crate::kinematics::ik::settings::{IkMethod, IkSettings, IkStatus, StopReason};
-use glam::DVec3;
 
 mod clamping;
 mod layout;
 mod measure;
 mod pull;
 mod ranks;
+mod state;
 
-/// Ranks of a body: pins, then positions and orientations, then aims and poles.
-const LEVELS: usize = 3;
+pub use state::BodySolver;
+use state::{LEVELS, Measure};
 
 // The fraction of the hard goals' error that, left by an accepted step, halves the
 // stiffness is the chains'.
@@ -45,70 +45,6 @@ pub struct BodyStatus {
     pub status: IkStatus,
     /// The largest distance of a pinned tip from its pin.
     pub slip: f64,
-}
-
-/// Reusable state of whole-body solves. Keep one per thread and call [`BodySolver::solve`].
-#[derive(Debug, Default, Clone)]
-pub struct BodySolver {
-    world: Vec<BoneWorld>,
-    /// Each pose index's column among the body's dofs (`u32::MAX` for none).
-    column: Vec<u32>,
-    axes: Vec<DVec3>,
-    joints: Vec<DVec3>,
-    /// Each goal's error (distance or angle, unweighted), see [`BodySolver::goal_errors`].
-    errors: Vec<f64>,
-    /// Each goal's weighted 3-vector error, and its Jacobian (3 rows per goal, unscaled).
-    pub(super) err: Vec<DVec3>,
-    pub(super) jac: Vec<DVec3>,
-    /// Each dof's scale: `1 − stiffness·relax`, times the reach for a translation.
-    scale: Vec<f64>,
-    relax: f64,
-    preferred: Vec<f64>,
-    saved: Vec<f64>,
-    delta: Vec<f64>,
-    pull: Vec<f64>,
-    fixed: Vec<bool>,
-    fixed_delta: Vec<f64>,
-    /// The fixed dofs' columns, listed for a pass of the clamping loop.
-    fixed_cols: Vec<usize>,
-    /// This step's scaled Jacobian and errors, rank by rank (see `lay_out_ranks`).
-    scaled: Vec<f64>,
-    scaled_err: Vec<f64>,
-    ranks: Vec<usize>,
-    tiny: f64,
-    /// Whether each entry of `scaled` is a dof serving its goal, and whether each rank has a
-    /// goal with a column that does not serve it (then solved over `solve_rows` into `step`).
-    served: Vec<bool>,
-    masked: Vec<bool>,
-    solve_rows: Vec<f64>,
-    step: Vec<f64>,
-    /// The pins' rank's part of the last pass's step, and its rows' basis.
-    pin_step: Vec<f64>,
-    pin_basis: Vec<f64>,
-    rows: Vec<f64>,
-    rhs: Vec<f64>,
-    w: Vec<f64>,
-    basis: Vec<f64>,
-    gram: Vec<f64>,
-    scratch: Vec<f64>,
-    moved: Vec<usize>,
-    /// The bones the goals and obstacles read, and whether a pass places every bone.
-    needed: Vec<bool>,
-    place_all: bool,
-    /// Each bone's rotation dofs' columns (`None`: a bone without body dofs).
-    bone_columns: Vec<Option<[u32; 8]>>,
-    trig: TrigCache,
-    /// The body layout ([`Body`]'s own id) and obstacle presence the buffers are laid out for.
-    laid_out: Option<(u64, bool)>,
-    /// Scratch for the limbs' closed form.
-    seed_world: Vec<BoneWorld>,
-}
-
-/// What [`BodySolver::evaluate`] measures: each rank's merit, and the hard goals' worst error.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct Measure {
-    merit: [f64; LEVELS],
-    worst: f64,
 }
 
 impl BodySolver {

@@ -22,7 +22,8 @@ pub(super) struct Plan {
     /// The bones each forward pass places, and those placed once per solve (ancestors).
     pub(super) fk_bones: Vec<usize>,
     pub(super) init_bones: Vec<usize>,
-    /// How [`IkSolver::fk`](super::IkSolver::fk) places each of `fk_bones`, and the turns of those it unrolls.
+    /// How [`IkSolver::fk`](super::IkSolver::fk) places each of `fk_bones`, and the turns of
+    /// those it unrolls.
     pub(super) placements: Vec<Placement>,
     pub(super) chain_turns: Vec<ChainTurn>,
     /// Each bone's first dof among `dofs` (`u32::MAX` for none).
@@ -100,10 +101,12 @@ impl AsRef<Turn> for ChainTurn {
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy)]
 pub(super) enum Placement {
-    /// A bone without chain dofs: [`bone_world_cached`](crate::kinematics::forward::bone_world_cached).
+    /// A bone without chain dofs:
+    /// [`bone_world_cached`](crate::kinematics::forward::bone_world_cached).
     Cached(usize),
-    /// A chain bone with translation or length dofs, or the root: [`bone_world`](crate::kinematics::forward::bone_world), whose
-    /// rotation dofs are the solver's from `first` on.
+    /// A chain bone with translation or length dofs, or the root:
+    /// [`bone_world`](crate::kinematics::forward::bone_world), whose rotation dofs are the
+    /// solver's from `first` on.
     General { bone: usize, first: usize },
     /// A chain bone with rotation dofs only: the skeleton's plan of it, with its turns at
     /// `range` in `chain_turns`. (A copy: reading the plan through the skeleton on every

@@ -1,9 +1,11 @@
 //! The solver against central differences and the forward pass.
 
+use super::state::{Anchor, all_finite, ball_rotation};
 use super::*;
 use crate::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use crate::kinematics::test_support::Lcg;
 use crate::kinematics::{LoadOptions, Motion, euler_zyx_near, forward_kinematics};
+use glam::{DQuat, DVec3};
 
 fn load(asf: &str, amc: &str) -> (Skeleton, Motion) {
     let root = env!("CARGO_MANIFEST_DIR");

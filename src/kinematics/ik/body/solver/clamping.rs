@@ -1,7 +1,7 @@
 //! Limits and cones: the clamping loop around each ranked step, which holds a dof whose
 //! step crosses its limit (or a ball joint leaving its cone) there, and the pose's clamp.
 
-use super::BodySolver;
+use super::state::BodySolver;
 use crate::kinematics::ik::body::Body;
 use crate::kinematics::ik::settings::IkSettings;
 use glam::DQuat;

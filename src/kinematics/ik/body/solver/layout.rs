@@ -1,7 +1,7 @@
 //! The layout of a body's goals and dofs over the solver's buffers, laid out once per body,
 //! and the checks of a problem before its solve.
 
-use super::{BodySolver, LEVELS};
+use super::state::{BodySolver, LEVELS};
 use crate::kinematics::forward::BoneWorld;
 use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::body::{Body, Task};

@@ -1,7 +1,7 @@
 //! Placing the bones and measuring the goals: the forward pass with each dof's world axis
 //! and joint, each goal's error and Jacobian, and the clearance to obstacles.
 
-use super::{BodySolver, LEVELS, Measure};
+use super::state::{BodySolver, LEVELS, Measure};
 use crate::kinematics::Skeleton;
 use crate::kinematics::forward::{FkStep, bone_world, bone_world_cached};
 use crate::kinematics::ik::body::{Body, Task};

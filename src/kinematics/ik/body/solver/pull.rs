@@ -1,7 +1,7 @@
 //! Stiffness and the pull towards the preferred pose: each dof's scale, the pose's distance
 //! from the preferred one, and the pull's step in scaled coordinates.
 
-use super::BodySolver;
+use super::state::BodySolver;
 use crate::kinematics::ik::body::Body;
 
 // The pull's largest change of a dof per step is the chains' (radians, or reaches for the

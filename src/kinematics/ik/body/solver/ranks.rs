@@ -1,7 +1,7 @@
 //! The ranks of one step: the scaled Jacobian laid out rank by rank, and one damped
 //! least-squares step per rank in the null space of the ranks above.
 
-use super::{BodySolver, LEVELS};
+use super::state::{BodySolver, LEVELS};
 use crate::kinematics::ik::body::dense::{damped_solve, dot, extend_basis, project_out};
 use crate::kinematics::ik::body::{Body, Task};
 
