@@ -158,6 +158,8 @@ pub struct RetargetState {
     pins: [Option<DVec3>; 2],
     lag: [DVec3; 2],
     blend: [f64; 2],
+    /// How far the pelvis is brought down for the legs to reach.
+    drop: f64,
     source_world: Vec<BoneWorld>,
     deltas: Vec<DQuat>,
     world: Vec<DQuat>,
@@ -170,6 +172,7 @@ impl RetargetState {
         self.pins = [None; 2];
         self.lag = [DVec3::ZERO; 2];
         self.blend = [1.0; 2];
+        self.drop = 0.0;
     }
 }
 
@@ -350,8 +353,22 @@ impl Retarget {
         self.place(hips, out, &mut state.world);
         out.planted = [false; 2];
         if settings.plant_feet {
-            for side in 0..2 {
-                out.planted[side] = self.feet[side].plant(self, drift, dt, settings, state, out);
+            let mut goals = [DVec3::ZERO; 2];
+            for (side, goal) in goals.iter_mut().enumerate() {
+                (*goal, out.planted[side]) = self.feet[side].goal(self, drift, dt, settings, state, out);
+            }
+            // The pelvis comes down as far as the farther leg needs to reach its goal (at
+            // once), and rises back over the stance settings' blend time.
+            let need = self.feet.iter().zip(goals).map(|(f, g)| f.drop_to_reach(g, out)).fold(0.0, f64::max);
+            let time = settings.stance.blend_time;
+            let rise = if time > 0.0 && dt > 0.0 { (-dt / time).exp() } else { 0.0 };
+            state.drop = need.max(state.drop * rise);
+            if state.drop > 0.0 {
+                hips.y -= state.drop;
+                self.place(hips, out, &mut state.world);
+            }
+            for (foot, goal) in self.feet.iter().zip(goals) {
+                foot.reach(goal, self.frames[1].forward, out);
             }
             self.place(hips, out, &mut state.world);
         }

@@ -77,21 +77,23 @@ impl FootPlant {
         [world[self.source.0].start, ball(world, self.source.0, self.source.1)]
     }
 
-    /// Plants the foot of `out` (placed, its root motion less `drift`) where the source's
-    /// stance holds it, and solves the leg for it; returns whether it is planted.
-    pub(super) fn plant(
+    /// Where the foot of `out` (placed, its root motion less `drift`) goes this frame: its
+    /// ankle's goal, and whether the source plants it. A planted ball stays where it
+    /// landed; a lifted one blends back to the turns' place; either is kept at the source's
+    /// height above the floor, scaled.
+    pub(super) fn goal(
         &self,
         r: &Retarget,
         drift: DVec3,
         dt: f64,
         settings: &RetargetSettings,
         state: &mut RetargetState,
-        out: &mut RetargetPose,
-    ) -> bool {
-        // Heights in the world, along +Y.
-        let (up, source_up, side) = (DVec3::Y, DVec3::Y, self.side);
+        out: &RetargetPose,
+    ) -> (DVec3, bool) {
+        let side = self.side;
         let source_ball = ball(&state.source_world, self.source.0, self.source.1);
-        let source_height = (source_ball - r.source_origin).dot(source_up) * r.scale;
+        // Heights in the world, along +Y.
+        let source_height = (source_ball.y - r.source_origin.y) * r.scale;
         let planted =
             state.stances[side].update(r.to_target(source_ball), source_height, dt, self.leg, &settings.stance);
         // The target's ball as the turns alone put it, with root motion.
@@ -109,17 +111,32 @@ impl FootPlant {
             state.blend[side] = if time > 0.0 { (state.blend[side] + dt / time).min(1.0) } else { 1.0 };
             here + state.lag[side] * (1.0 - state.blend[side])
         };
-        // Its height above the floor: the source's over its rest, scaled, over the target's rest.
+        // Its height above the floor: the source's over its standing height, scaled, over
+        // the target's.
         let height = source_height - self.rest_height[0] * r.scale + self.rest_height[1];
-        goal += up * (r.target_origin.dot(up) + height - goal.dot(up));
-        let ankle = goal - drift - (ball(&out.world, self.foot, self.toes) - out.world[self.foot].start);
-        self.reach(ankle, r.frames[1].forward, out);
-        planted
+        goal.y = r.target_origin.y + height;
+        (goal - drift - (ball(&out.world, self.foot, self.toes) - out.world[self.foot].start), planted)
+    }
+
+    /// How far the hips of `out` must come down (along -Y) for the leg to reach `ankle`:
+    /// 0 where it reaches already.
+    pub(super) fn drop_to_reach(&self, ankle: DVec3, out: &RetargetPose) -> f64 {
+        let w = &out.world;
+        let (hip, knee, at) = (w[self.thigh].start, w[self.shin].start, w[self.foot].start);
+        let length = ((knee - hip).length() + (at - knee).length()) * (1.0 - 1e-6);
+        let v = ankle - hip;
+        if v.length() <= length {
+            return 0.0;
+        }
+        // |v + δ·Y| = length, the smaller δ.
+        let b = v.y;
+        let disc = b * b - v.length_squared() + length * length;
+        if disc < 0.0 { -b } else { -b - disc.sqrt() }.max(0.0)
     }
 
     /// Turns the thigh and the shin of `out` so that the ankle reaches `ankle` (or as near as
     /// the leg's length allows), the knee staying in its plane and the foot keeping its turn.
-    fn reach(&self, ankle: DVec3, forward: DVec3, out: &mut RetargetPose) {
+    pub(super) fn reach(&self, ankle: DVec3, forward: DVec3, out: &mut RetargetPose) {
         let w = &out.world;
         let (hip, knee, at) = (w[self.thigh].start, w[self.shin].start, w[self.foot].start);
         let (upper, lower) = ((knee - hip).length(), (at - knee).length());
@@ -130,7 +147,10 @@ impl FootPlant {
         }
         let d = reach.length().clamp((upper - lower).abs() * (1.0 + 1e-9), (upper + lower) * (1.0 - 1e-9));
         let bent = knee - hip;
-        let pole = (bent - u * bent.dot(u)).try_normalize().or((forward - u * forward.dot(u)).try_normalize());
+        // The knee's side: as the turns bend it, leaning a little forward so that a leg near
+        // straight does not flip its knee.
+        let across = |v: DVec3| v - u * v.dot(u);
+        let pole = (across(bent) + across(forward) * (0.05 * upper)).try_normalize();
         let Some(v) = pole else { return };
         let cos = ((upper * upper + d * d - lower * lower) / (2.0 * upper * d)).clamp(-1.0, 1.0);
         let new_knee = hip + upper * (cos * u + (1.0 - cos * cos).sqrt() * v);
