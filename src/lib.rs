@@ -78,7 +78,8 @@ pub mod prelude {
         AcclaimCharacter, AcclaimIkPlugin, AcclaimIkSystems, AmcSettings, AsfSettings, BoneDofs, BonePlacement,
         BonePlacements, BoneStiffness, BvhSettings, ChainCache, ChainEnds, ChainStabilityChanged, CharacterBone,
         CharacterPose, GoalKind, GoalOutcome, GroundSource, IkBody, IkBodyStatus, IkChain, IkChainStatus, IkChains,
-        IkGoal, IkGround, IkGroundStatus, IkObstacle, IkRig, MotionAsset, MotionPlayer, ObstacleShape, SkeletonAsset,
+        IkGoal, IkGround, IkGroundStatus, IkObstacle, IkRetarget, IkRig, MotionAsset, MotionPlayer, ObstacleShape,
+        SkeletonAsset,
     };
     pub use crate::kinematics::ConeLimit;
     pub use crate::kinematics::ground::{GroundSettings, Profile};

@@ -10,6 +10,7 @@ mod components;
 mod forward;
 mod ground;
 mod playback;
+mod retarget;
 mod rig;
 mod rig_joints;
 mod solve;
@@ -26,6 +27,7 @@ pub use components::{
     ObstacleShape, SpawnedSkeleton,
 };
 pub use ground::{GroundCache, GroundSource, HeightFn, IkGround, IkGroundStatus};
+pub use retarget::{IkRetarget, RetargetCache, bake_retarget_clip};
 pub use rig::IkRig;
 pub use rig_joints::RigJoints;
 
@@ -106,6 +108,7 @@ impl Plugin for AcclaimIkPlugin {
                 (
                     (
                         rig::build_rigs,
+                        retarget::retarget_rigs,
                         rig::read_rigs,
                         playback::spawn_characters,
                         playback::apply_bone_edits,

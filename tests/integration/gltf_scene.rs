@@ -8,7 +8,7 @@ use bevy_acclaim_ik::AcclaimIkPlugin;
 use bevy_acclaim_ik::ecs::*;
 use std::time::Duration;
 
-fn app(root: &str) -> App {
+pub(crate) fn app(root: &str) -> App {
     let mut app = App::new();
     app.add_plugins((
         MinimalPlugins,
@@ -30,9 +30,9 @@ fn app(root: &str) -> App {
 
 /// The clip to play once the scene is in.
 #[derive(Component)]
-struct Play(Handle<AnimationGraph>, AnimationNodeIndex);
+pub(crate) struct Play(pub(crate) Handle<AnimationGraph>, pub(crate) AnimationNodeIndex);
 
-fn play_when_ready(
+pub(crate) fn play_when_ready(
     ready: On<WorldInstanceReady>,
     mut commands: Commands,
     play: Query<&Play>,
@@ -48,7 +48,7 @@ fn play_when_ready(
     }
 }
 
-fn named(app: &mut App, root: Entity, name: &str) -> Entity {
+pub(crate) fn named(app: &mut App, root: Entity, name: &str) -> Entity {
     let mut q = app.world_mut().query::<(Entity, &Name)>();
     let found: Vec<Entity> = q.iter(app.world()).filter(|(_, n)| n.as_str() == name).map(|(e, _)| e).collect();
     let world = app.world();
@@ -96,7 +96,7 @@ fn at(app: &mut App, root: Entity, name: &str) -> Vec3 {
 }
 
 /// Loads `file` and its first scene and clip `clip`, as a graph to play.
-fn load_scene(
+pub(crate) fn load_scene(
     app: &mut App,
     file: &str,
     clip: usize,

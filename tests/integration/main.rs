@@ -42,6 +42,8 @@ mod parse_mutations;
 #[cfg(feature = "bevy")]
 mod plugin;
 mod random_files;
+#[cfg(all(feature = "bevy", feature = "gltf"))]
+mod retarget;
 #[cfg(feature = "bevy")]
 mod rig;
 mod skeleton_builder;
