@@ -142,9 +142,6 @@ impl RetargetMeasure {
                     turn(now.source_local[a], last.source_local[a]).max(turn(now.source_local[b], last.source_local[b]))
                 });
                 if t > allowed + 5.0 {
-                    if std::env::var("RT_POPS").is_ok() {
-                        eprintln!("pop {} by {t:.1} (allowed {allowed:.1})", r.target().bones()[j].name);
-                    }
                     self.pops += 1;
                 }
                 self.worst_pop = self.worst_pop.max(t - allowed);

@@ -118,12 +118,13 @@ impl FootPlant {
         (goal - drift - (ball(&out.world, self.foot, self.toes) - out.world[self.foot].start), planted)
     }
 
-    /// How far the hips of `out` must come down (along -Y) for the leg to reach `ankle`:
-    /// 0 where it reaches already.
+    /// How far the hips of `out` must come down (along -Y) for the leg to reach `ankle` at
+    /// 99 % of its length (away from the straight knee, where the knee's angle turns fast
+    /// for a small change of reach): 0 where it reaches already.
     pub(super) fn drop_to_reach(&self, ankle: DVec3, out: &RetargetPose) -> f64 {
         let w = &out.world;
         let (hip, knee, at) = (w[self.thigh].start, w[self.shin].start, w[self.foot].start);
-        let length = ((knee - hip).length() + (at - knee).length()) * (1.0 - 1e-6);
+        let length = ((knee - hip).length() + (at - knee).length()) * (1.0 - 0.01);
         let v = ankle - hip;
         if v.length() <= length {
             return 0.0;
