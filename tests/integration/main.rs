@@ -19,6 +19,8 @@ mod random_bvh;
 mod random_gltf;
 #[path = "../../examples/common/reach_measure.rs"]
 mod reach_measure;
+#[path = "../../examples/common/retarget_measure.rs"]
+mod retarget_measure;
 
 mod amc_writer;
 mod body;
@@ -44,6 +46,8 @@ mod plugin;
 mod random_files;
 #[cfg(all(feature = "bevy", feature = "gltf"))]
 mod retarget;
+#[cfg(feature = "gltf")]
+mod retarget_files;
 #[cfg(feature = "bevy")]
 mod rig;
 mod skeleton_builder;
