@@ -1,4 +1,5 @@
-//! Writes the project's own mannequin and its motions (`assets/mannequin/`).
+//! Writes the project's own mannequin and its motions (`assets/mannequin/`), and the second
+//! rig that motions are retargeted onto (`assets/second_rig/`).
 //!
 //! `cargo run --example make_mannequin` from the repository root. The output is
 //! deterministic; `tests/mannequin.rs` checks that the committed files match it.
@@ -13,8 +14,13 @@ fn main() -> std::io::Result<()> {
         std::fs::write(path, &text)?;
         println!("wrote {path} ({} bytes)", text.len());
     }
-    let glb = mannequin::glb();
-    std::fs::write(mannequin::GLB, &glb)?;
-    println!("wrote {} ({} bytes)", mannequin::GLB, glb.len());
+    for (path, glb) in [(mannequin::GLB, mannequin::glb()), (mannequin::second_rig::GLB, mannequin::second_rig::glb())]
+    {
+        if let Some(dir) = std::path::Path::new(path).parent() {
+            std::fs::create_dir_all(dir)?;
+        }
+        std::fs::write(path, &glb)?;
+        println!("wrote {path} ({} bytes)", glb.len());
+    }
     Ok(())
 }

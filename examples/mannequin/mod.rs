@@ -9,6 +9,8 @@
 #![allow(dead_code)]
 
 pub mod features;
+pub mod glb;
+pub mod second_rig;
 pub mod skinned;
 
 use bevy_acclaim_ik::kinematics::AxisOrder;

@@ -3,21 +3,15 @@
 //! mesh per bone skinned with weights blended across each joint, and the `idle` and
 //! `walk` motions as animations (30 fps, rotations of every joint and the root's translation).
 
+use super::glb::{self, Blob, Capsules, Document, f32s};
 use bevy_acclaim_ik::acclaim::{Asf, motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
 use glam::{DMat4, DQuat, DVec3};
-use std::fmt::Write;
 
 /// Height of the skeleton's root above the ground in the rest pose.
 pub const ROOT_HEIGHT: f64 = 0.97;
 /// Frames per second of the animations (every fourth motion frame).
 const ANIMATION_STEP: usize = 4;
-/// Capsule resolution: segments around, rings per cap, rings along the cylinder.
-const AROUND: usize = 16;
-const CAP: usize = 4;
-const ALONG: usize = 8;
-/// Fraction of a bone's length over which its weight blends into its neighbour's.
-const BLEND: f64 = 0.25;
 
 /// Capsule radius of a bone (metres), by name.
 fn radius(name: &str) -> f64 {
@@ -42,63 +36,6 @@ fn radius(name: &str) -> f64 {
         (_, "thumb") => 0.018,
         _ => 0.04,
     }
-}
-
-/// A growing binary buffer with its accessors and buffer views.
-#[derive(Default)]
-struct Blob {
-    bytes: Vec<u8>,
-    views: Vec<String>,
-    accessors: Vec<String>,
-}
-
-impl Blob {
-    /// Appends `data` as a view and an accessor of `count` elements; returns the accessor.
-    fn push(
-        &mut self,
-        data: &[u8],
-        count: usize,
-        kind: &str,
-        component: u32,
-        extra: &str,
-        target: Option<u32>,
-    ) -> usize {
-        while !self.bytes.len().is_multiple_of(4) {
-            self.bytes.push(0);
-        }
-        let target = target.map_or(String::new(), |t| format!(",\"target\":{t}"));
-        self.views.push(format!(
-            "{{\"buffer\":0,\"byteOffset\":{},\"byteLength\":{}{target}}}",
-            self.bytes.len(),
-            data.len()
-        ));
-        self.bytes.extend_from_slice(data);
-        self.accessors.push(format!(
-            "{{\"bufferView\":{},\"componentType\":{component},\"count\":{count},\"type\":\"{kind}\"{extra}}}",
-            self.views.len() - 1
-        ));
-        self.accessors.len() - 1
-    }
-
-    fn floats(&mut self, values: &[f32], width: usize, kind: &str, bounds: bool, target: Option<u32>) -> usize {
-        let mut extra = String::new();
-        if bounds {
-            let (mut lo, mut hi) = (vec![f32::INFINITY; width], vec![f32::NEG_INFINITY; width]);
-            for chunk in values.chunks(width) {
-                for k in 0..width {
-                    lo[k] = lo[k].min(chunk[k]);
-                    hi[k] = hi[k].max(chunk[k]);
-                }
-            }
-            extra = format!(",\"min\":{lo:?},\"max\":{hi:?}");
-        }
-        let data: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
-        self.push(&data, values.len() / width, kind, 5126, &extra, target)
-    }
-}
-
-fn f32s(v: DVec3) -> [f32; 3] {
-    [v.x as f32, v.y as f32, v.z as f32]
 }
 
 /// Each bone's local translation and rotation (relative to its parent bone) in `world`,
@@ -183,75 +120,13 @@ pub fn glb(asf: &str, motions: &[(&str, &str)]) -> Vec<u8> {
     let mut blob = Blob::default();
 
     // The mesh: a capsule per bone in the rest pose.
-    let (mut positions, mut normals, mut joints, mut weights, mut indices) =
-        (Vec::<f32>::new(), Vec::<f32>::new(), Vec::<u16>::new(), Vec::<f32>::new(), Vec::<u32>::new());
+    let mut capsules = Capsules::default();
     for (i, b) in bones.iter().enumerate() {
         let (a, tip) = (rest[i].start + DVec3::Y * ROOT_HEIGHT, rest[i].end + DVec3::Y * ROOT_HEIGHT);
-        let length = a.distance(tip);
-        let axis = if length > 1e-9 { (tip - a) / length } else { DVec3::Y };
-        // (u, v, axis) right-handed, so the triangles below face outwards.
-        let u = axis.any_orthonormal_vector();
-        let v = axis.cross(u);
-        let r = radius(&b.name);
         let only_child = (b.children.len() == 1).then(|| b.children[0]);
-        // Profile: (distance along the axis, ring radius, normal's axial part).
-        let mut profile = Vec::new();
-        for j in 0..=CAP {
-            let phi = -std::f64::consts::FRAC_PI_2 * (1.0 - j as f64 / CAP as f64);
-            profile.push((r * phi.sin(), r * phi.cos(), phi));
-        }
-        if length > 1e-9 {
-            for j in 1..ALONG {
-                profile.push((length * j as f64 / ALONG as f64, r, 0.0));
-            }
-            for j in 0..=CAP {
-                let phi = std::f64::consts::FRAC_PI_2 * j as f64 / CAP as f64;
-                profile.push((length + r * phi.sin(), r * phi.cos(), phi));
-            }
-        } else {
-            for j in 1..=CAP {
-                let phi = std::f64::consts::FRAC_PI_2 * j as f64 / CAP as f64;
-                profile.push((r * phi.sin(), r * phi.cos(), phi));
-            }
-        }
-        let first = (positions.len() / 3) as u32;
-        for &(along, ring, phi) in &profile {
-            let t = if length > 1e-9 { (along / length).clamp(0.0, 1.0) } else { 0.5 };
-            // Half and half at each joint, all this bone's a blend-length in.
-            let (mut own, mut other) = (1.0, None);
-            if let Some(p) = b.parent.filter(|_| t < BLEND && length > 1e-9) {
-                own = 0.5 + 0.5 * t / BLEND;
-                other = Some(p);
-            } else if let Some(c) = only_child.filter(|_| t > 1.0 - BLEND && length > 1e-9) {
-                own = 0.5 + 0.5 * (1.0 - t) / BLEND;
-                other = Some(c);
-            }
-            for k in 0..AROUND {
-                let theta = std::f64::consts::TAU * k as f64 / AROUND as f64;
-                let radial = u * theta.cos() + v * theta.sin();
-                positions.extend(f32s(a + axis * along + radial * ring));
-                normals.extend(f32s((radial * phi.cos() + axis * phi.sin()).normalize()));
-                joints.extend([i as u16, other.unwrap_or(0) as u16, 0, 0]);
-                weights.extend([own as f32, (1.0 - own) as f32, 0.0, 0.0]);
-            }
-        }
-        for ring in 0..profile.len() as u32 - 1 {
-            for k in 0..AROUND as u32 {
-                let (k1, n) = ((k + 1) % AROUND as u32, AROUND as u32);
-                let (p, q) = (first + ring * n, first + (ring + 1) * n);
-                indices.extend([p + k, p + k1, q + k1, p + k, q + k1, q + k]);
-            }
-        }
+        capsules.add(i, a, tip, radius(&b.name), b.parent, only_child);
     }
-    let vertex_count = positions.len() / 3;
-    let position = blob.floats(&positions, 3, "VEC3", true, Some(34962));
-    let normal = blob.floats(&normals, 3, "VEC3", false, Some(34962));
-    let joint_bytes: Vec<u8> = joints.iter().flat_map(|j| j.to_le_bytes()).collect();
-    let joint = blob.push(&joint_bytes, vertex_count, "VEC4", 5123, "", Some(34962));
-    let weight = blob.floats(&weights, 4, "VEC4", false, Some(34962));
-    assert!(vertex_count <= u16::MAX as usize, "16-bit indices");
-    let index_bytes: Vec<u8> = indices.iter().flat_map(|&i| (i as u16).to_le_bytes()).collect();
-    let index = blob.push(&index_bytes, indices.len(), "SCALAR", 5123, "", Some(34963));
+    let mesh = capsules.write(&mut blob);
 
     // Nodes: 0 the character, 1 the mesh, then one per bone, then the tips.
     let bone_node = |i: usize| 2 + i;
@@ -321,42 +196,16 @@ pub fn glb(asf: &str, motions: &[(&str, &str)]) -> Vec<u8> {
             channels.join(",")
         ));
     }
-    while !blob.bytes.len().is_multiple_of(4) {
-        blob.bytes.push(0);
-    }
     let joint_nodes: Vec<usize> = (0..bones.len()).map(bone_node).collect();
-    let mut json = String::new();
-    write!(
-        json,
-        "{{\"asset\":{{\"version\":\"2.0\",\"generator\":\"bevy_acclaim_ik make_mannequin\"}},\"scene\":0,\
-         \"scenes\":[{{\"name\":\"mannequin\",\"nodes\":[0]}}],\"nodes\":[{}],\
-         \"meshes\":[{{\"name\":\"mannequin\",\"primitives\":[{{\"attributes\":{{\"POSITION\":{position},\"NORMAL\":{normal},\
-         \"JOINTS_0\":{joint},\"WEIGHTS_0\":{weight}}},\"indices\":{index},\"material\":0}}]}}],\
-         \"materials\":[{{\"name\":\"mannequin\",\"pbrMetallicRoughness\":{{\"baseColorFactor\":[0.72,0.74,0.8,1.0],\
-         \"metallicFactor\":0.0,\"roughnessFactor\":0.6}}}}],\
-         \"skins\":[{{\"name\":\"mannequin\",\"inverseBindMatrices\":{binds},\"skeleton\":{},\"joints\":{joint_nodes:?}}}],\
-         \"animations\":[{}],\"accessors\":[{}],\"bufferViews\":[{}],\"buffers\":[{{\"byteLength\":{}}}]}}",
-        nodes.join(","),
-        bone_node(0),
-        animations.join(","),
-        blob.accessors.join(","),
-        blob.views.join(","),
-        blob.bytes.len()
-    )
-    .expect("write to a String");
-    while !json.len().is_multiple_of(4) {
-        json.push(' ');
-    }
-    let total = 12 + 8 + json.len() + 8 + blob.bytes.len();
-    let mut out = Vec::with_capacity(total);
-    out.extend_from_slice(b"glTF");
-    out.extend_from_slice(&2u32.to_le_bytes());
-    out.extend_from_slice(&(total as u32).to_le_bytes());
-    out.extend_from_slice(&(json.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"JSON");
-    out.extend_from_slice(json.as_bytes());
-    out.extend_from_slice(&(blob.bytes.len() as u32).to_le_bytes());
-    out.extend_from_slice(b"BIN\0");
-    out.extend_from_slice(&blob.bytes);
-    out
+    let doc = Document {
+        name: "mannequin",
+        color: "[0.72,0.74,0.8,1.0]",
+        nodes: &nodes,
+        mesh,
+        binds,
+        skeleton: bone_node(0),
+        joints: &joint_nodes,
+        animations: &animations,
+    };
+    glb::glb(&doc, blob)
 }

@@ -50,5 +50,7 @@ mod retarget;
 mod retarget_files;
 #[cfg(feature = "bevy")]
 mod rig;
+#[cfg(all(feature = "bevy", feature = "gltf"))]
+mod second_rig;
 mod skeleton_builder;
 mod tracker;
