@@ -206,9 +206,24 @@ impl Retarget {
         };
         // The turn of the target's rest body onto the source's, faced the target's way.
         let body = (align * frames[0].rotation * frames[1].rotation.inverse()).normalize();
-        let scale = frames[1].hip_height / frames[0].hip_height;
         let (drives, source_ref) =
             rests::drives(&humans, [&source_rest, &target_rest], [source, target], &frames, align, body);
+        // The hip heights standing in the reference pose (legs straight down, whatever the
+        // rests' poses): the source's from its reference turns, the target's from its drives.
+        let mut used = vec![None; source.bones().len()];
+        for d in &drives {
+            if let Drive::Turn { from, to, .. } = *d {
+                used[from] = Some(source_ref[from]);
+                used[to] = Some(source_ref[to]);
+            }
+        }
+        let target_ref: Vec<Option<DQuat>> =
+            drives.iter().map(|d| if let Drive::Turn { rest, .. } = *d { Some(rest) } else { None }).collect();
+        let heights = [
+            rests::reference_hip_height(&humans[0], source, &source_rest, &used, frames[0].up),
+            rests::reference_hip_height(&humans[1], target, &target_rest, &target_ref, align * frames[0].up),
+        ];
+        let scale = heights[1] / heights[0];
         let rest_local = target
             .bones()
             .iter()
@@ -279,8 +294,8 @@ impl Retarget {
         &self.frames
     }
 
-    /// Target hip height over source hip height, standing (see [`CharacterFrame::hip_height`]):
-    /// how root motion and feet are scaled.
+    /// Target hip height over source hip height, standing in the reference pose both share
+    /// (legs straight down): how root motion and feet are scaled.
     pub fn scale(&self) -> f64 {
         self.scale
     }

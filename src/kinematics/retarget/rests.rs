@@ -301,3 +301,48 @@ pub(super) fn floor_under(human: &Humanoid, skeleton: &Skeleton, rest: &[BoneWor
         DVec3::new(hips.x, hips.y - hip_height, hips.z)
     }
 }
+
+/// How high a humanoid's hips stand above its soles' lowest point in the reference pose,
+/// along `up`, its bones' world rotations there given by `reference` (where `Some`) and
+/// otherwise their rest under their parent.
+pub(super) fn reference_hip_height(
+    human: &Humanoid,
+    skeleton: &Skeleton,
+    rest: &[BoneWorld],
+    reference: &[Option<DQuat>],
+    up: DVec3,
+) -> f64 {
+    let bones = skeleton.bones();
+    let (mut turn, mut start, mut end) =
+        (vec![DQuat::IDENTITY; bones.len()], vec![DVec3::ZERO; bones.len()], vec![DVec3::ZERO; bones.len()]);
+    for (j, bone) in bones.iter().enumerate() {
+        let own = DQuat::from_mat3(&rest[j].rotation).normalize();
+        let (parent_turn, parent_end) = match bone.parent {
+            Some(p) => (turn[p], end[p]),
+            None => (DQuat::IDENTITY, DVec3::ZERO),
+        };
+        turn[j] = match (reference[j], bone.parent) {
+            (Some(q), _) => q,
+            (None, Some(p)) => parent_turn * DQuat::from_mat3(&rest[p].rotation).normalize().inverse() * own,
+            (None, None) => own,
+        };
+        start[j] = match bone.parent {
+            Some(p) => {
+                parent_end
+                    + parent_turn
+                        * DQuat::from_mat3(&rest[p].rotation).normalize().inverse()
+                        * (rest[j].start - rest[p].end)
+            }
+            None => rest[j].start,
+        };
+        end[j] = start[j] + turn[j] * own.inverse() * (rest[j].end - rest[j].start);
+    }
+    let low = human
+        .sides
+        .iter()
+        .flat_map(|l| [Some(l.foot), l.toes].into_iter().flatten())
+        .flat_map(|b| [start[b], end[b]].into_iter().chain(bones[b].children.iter().map(|&c| start[c])))
+        .map(|p| p.dot(up))
+        .fold(f64::INFINITY, f64::min);
+    (start[human.hips].dot(up) - low).max(1e-9)
+}
