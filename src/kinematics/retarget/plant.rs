@@ -99,9 +99,11 @@ impl FootPlant {
         // The target's ball as the turns alone put it, with root motion.
         let here = ball(&out.world, self.foot, self.toes) + drift;
         let mut goal = if planted {
+            // It lands where it is, its blend back from the last pin included.
+            let landed = here + state.lag[side] * (1.0 - state.blend[side]);
             state.blend[side] = 0.0;
             state.lag[side] = DVec3::ZERO;
-            *state.pins[side].get_or_insert(here)
+            *state.pins[side].get_or_insert(landed)
         } else {
             if let Some(pin) = state.pins[side].take() {
                 state.lag[side] = pin - here;
