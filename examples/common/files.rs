@@ -73,7 +73,7 @@ impl CharacterFiles {
         if self.asf.is_some() || self.bvh.is_some() || self.scale.is_some() {
             eprintln!(
                 "this example runs the mannequin's glTF: --asf, --amc, --bvh and --scale are for \
-                 reach_ball, mocap_reach, obstacles and walk_terrain"
+                 reach_ball, mocap_reach, obstacles, walk_terrain and retarget"
             );
             std::process::exit(2);
         }

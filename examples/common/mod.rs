@@ -85,7 +85,8 @@ pub fn gltf_window_app(title: &str) -> App {
     window_app_with(title, args)
 }
 
-fn window_app_with(title: &str, args: ExampleArgs) -> App {
+/// [`window_app`] with arguments already parsed (and checked by the caller).
+pub fn window_app_with(title: &str, args: ExampleArgs) -> App {
     let mut app = App::new();
     args.files.register_sources(&mut app);
     app.insert_resource(args);
