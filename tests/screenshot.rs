@@ -55,7 +55,7 @@ fn shot(name: &str) -> Result<String, String> {
 
 fn main() {
     let (mut passed, mut failed) = (0, 0);
-    for name in ["reach_ball", "gltf_reach", "pick_up"] {
+    for name in ["reach_ball", "gltf_reach", "pick_up", "retarget"] {
         match shot(name) {
             Ok(msg) => {
                 println!("test {name} ... ok ({msg})");

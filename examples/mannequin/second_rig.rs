@@ -1,8 +1,8 @@
 //! A second skinned rig (`second_rig.glb`) that differs from the mannequin in everything a
 //! retargeter must cope with: Mixamo's names (`mixamorig:Hips`, `mixamorig:LeftForeArm`…,
 //! with `_end` tips), an A-pose (the arms 45° below the horizontal), bone axes of its own
-//! (each joint's local +Y along its bone, as Mixamo's, so no rest rotation is the identity),
-//! an `Armature` node scaled by 0.01 above joints placed in centimetres, and other
+//! (each joint's local +Y along its bone, as Mixamo's: the limbs' rest frames are turned far
+//! from the world's, where the mannequin's are the world's), an `Armature` node scaled by 0.01 above joints placed in centimetres, and other
 //! proportions (1.6 m tall on short legs: the hips at 0.64 m, the torso long). No
 //! animations: it moves only as it is retargeted.
 
