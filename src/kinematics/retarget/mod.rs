@@ -160,6 +160,8 @@ pub struct RetargetState {
     blend: [f64; 2],
     /// How far the pelvis is brought down for the legs to reach.
     drop: f64,
+    /// The side each knee bent to last.
+    poles: [Option<DVec3>; 2],
     source_world: Vec<BoneWorld>,
     deltas: Vec<DQuat>,
     world: Vec<DQuat>,
@@ -173,6 +175,7 @@ impl RetargetState {
         self.lag = [DVec3::ZERO; 2];
         self.blend = [1.0; 2];
         self.drop = 0.0;
+        self.poles = [None; 2];
     }
 }
 
@@ -382,8 +385,8 @@ impl Retarget {
                 hips.y -= state.drop;
                 self.place(hips, out, &mut state.world);
             }
-            for (foot, goal) in self.feet.iter().zip(goals) {
-                foot.reach(goal, self.frames[1].forward, out);
+            for ((foot, goal), pole) in self.feet.iter().zip(goals).zip(&mut state.poles) {
+                foot.reach(goal, self.frames[1].forward, pole, out);
             }
             self.place(hips, out, &mut state.world);
         }

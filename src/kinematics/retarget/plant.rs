@@ -138,8 +138,9 @@ impl FootPlant {
     }
 
     /// Turns the thigh and the shin of `out` so that the ankle reaches `ankle` (or as near as
-    /// the leg's length allows), the knee staying in its plane and the foot keeping its turn.
-    pub(super) fn reach(&self, ankle: DVec3, forward: DVec3, out: &mut RetargetPose) {
+    /// the leg's length allows), the knee staying in its plane and the foot keeping its turn;
+    /// `last_pole` is the side the knee bent to last, kept for the next frame.
+    pub(super) fn reach(&self, ankle: DVec3, forward: DVec3, last_pole: &mut Option<DVec3>, out: &mut RetargetPose) {
         let w = &out.world;
         let (hip, knee, at) = (w[self.thigh].start, w[self.shin].start, w[self.foot].start);
         let (upper, lower) = ((knee - hip).length(), (at - knee).length());
@@ -150,10 +151,15 @@ impl FootPlant {
         }
         let d = reach.length().clamp((upper - lower).abs() * (1.0 + 1e-9), (upper + lower) * (1.0 - 1e-9));
         let bent = knee - hip;
-        // The knee's side: as the turns bend it, leaning a little forward so that a leg near
-        // straight does not flip its knee.
+        // The knee's side: as the turns bend it; for a leg near straight, the side it bent to
+        // last (so a knee the capture shows a little past straight does not flip), or forward.
         let across = |v: DVec3| v - u * v.dot(u);
-        let pole = (across(bent) + across(forward) * (0.05 * upper)).try_normalize();
+        let kept = last_pole.map(across).and_then(DVec3::try_normalize);
+        let pole = match across(bent) {
+            a if a.length() > 0.05 * upper => a.try_normalize(),
+            _ => kept.or(across(forward).try_normalize()),
+        };
+        *last_pole = pole.or(*last_pole);
         let Some(v) = pole else { return };
         let cos = ((upper * upper + d * d - lower * lower) / (2.0 * upper * d)).clamp(-1.0, 1.0);
         let new_knee = hip + upper * (cos * u + (1.0 - cos * cos).sqrt() * v);
