@@ -64,6 +64,7 @@ struct Playback {
     /// The motion's label.
     motion: String,
     handle: Handle<MotionAsset>,
+    skeleton: Handle<SkeletonAsset>,
     /// Frames every walker has been posed at time 0 (the clock starts after a few).
     settled: u32,
     /// The middle of the walkers' hips, which the camera follows.
@@ -107,6 +108,7 @@ fn setup(mut scene: SceneSetup, assets: Res<AssetServer>) {
         // The library's panel shows the frame rate (the rigs have no chains to edit).
         scene.panel.character.get_or_insert(rig);
     }
+    let source_skeleton = skeleton.clone();
     let bones = scene.bone_meshes();
     let player = MotionPlayer { playing: false, ..MotionPlayer::new(motion.clone()) };
     scene.commands.spawn((
@@ -127,6 +129,7 @@ fn setup(mut scene: SceneSetup, assets: Res<AssetServer>) {
         show_source: true,
         motion: name,
         handle: motion,
+        skeleton: source_skeleton,
         settled: 0,
         center: Vec3::new(MANNEQUIN_X, 0.0, 0.0),
     });
@@ -145,7 +148,7 @@ fn drive(
 ) {
     let Some(duration) = motions.get(&playback.handle).map(|m| m.motion.duration()) else { return };
     let walkway = if duration > 0.0 { duration * (WALKWAY_SECONDS / duration).ceil() } else { WALKWAY_SECONDS };
-    // Each walker's hips in its own space: the retargeted pose's, the source's root.
+    // Each walker's hips in its own space: the retargeted pose's, and the source's.
     let rig_hips = |cache: Option<&RetargetCache>| {
         let cache = cache?;
         let hips = cache.plan()?.humanoids()[1].hips;
@@ -156,8 +159,11 @@ fn drive(
     let source_hips = rigs.iter().find_map(|(_, cache, _, _)| Some(cache?.plan()?.humanoids()[0].hips));
     hips.extend(source.iter().map(|(.., placements, _, _)| placements.starts.get(source_hips?).copied()));
     if playback.settled < 3 {
-        // Posed at time 0 for a few frames: the first frame's hips are the anchors.
-        playback.settled = if hips.iter().all(Option::is_some) { playback.settled + 1 } else { 0 };
+        // Posed at time 0 for a few frames: the first frame's hips are the anchors. (A rig
+        // the motion cannot play on says why in the panel; the others play.)
+        let failed = rigs.iter().any(|(r, ..)| r.problem.is_some());
+        let posed = hips.iter().all(Option::is_some) || failed;
+        playback.settled = if posed { playback.settled + 1 } else { 0 };
         let walkers = rigs.iter_mut().map(|(.., w)| w).chain(source.iter_mut().map(|(.., w)| w));
         for (mut walker, at) in walkers.zip(&hips) {
             walker.first = at.map(|p| p.xz());
@@ -211,10 +217,25 @@ fn follow(playback: Res<Playback>, mut cameras: Query<&mut OrbitCamera>, mut pla
 }
 
 /// The panel: the motion, speed, planting, in place, the source, and each rig's map.
-fn panel(mut contexts: EguiContexts, mut playback: ResMut<Playback>, rigs: Query<(&Rig, &IkRetarget)>) -> Result {
+fn panel(
+    mut contexts: EguiContexts,
+    mut playback: ResMut<Playback>,
+    rigs: Query<(&Rig, &IkRetarget)>,
+    assets: Res<AssetServer>,
+) -> Result {
     let ctx = contexts.ctx_mut()?;
+    let red = egui::Color32::from_rgb(230, 90, 80);
     egui::Window::new("retarget").anchor(egui::Align2::LEFT_TOP, [10.0, 10.0]).default_width(280.0).show(ctx, |ui| {
         ui.label(format!("motion: {}", playback.motion));
+        let states =
+            [("skeleton", assets.load_state(&playback.skeleton)), ("motion", assets.load_state(&playback.handle))];
+        for (what, state) in states {
+            if let bevy::asset::LoadState::Failed(e) = state {
+                // (The message's first line: the rest is the error's backtrace.)
+                let why = e.to_string();
+                ui.colored_label(red, format!("the {what} did not load: {}", why.lines().next().unwrap_or_default()));
+            }
+        }
         ui.label("left to right: the source, the mannequin, the second rig");
         ui.horizontal(|ui| {
             ui.checkbox(&mut playback.playing, "play");
@@ -229,7 +250,7 @@ fn panel(mut contexts: EguiContexts, mut playback: ResMut<Playback>, rigs: Query
             ui.separator();
             match (&retarget.problem, &retarget.report) {
                 (Some(why), _) => {
-                    ui.colored_label(egui::Color32::from_rgb(230, 90, 80), format!("{}: {why}", rig.0));
+                    ui.colored_label(red, format!("{}: {why}", rig.0));
                 }
                 (None, Some(report)) => {
                     ui.label(format!("{}: {} mapped, {} unmapped", rig.0, report.mapped.len(), report.unmapped.len()));
