@@ -121,12 +121,12 @@ impl FootPlant {
     }
 
     /// How far the hips of `out` must come down (along -Y) for the leg to reach `ankle` at
-    /// 99 % of its length (away from the straight knee, where the knee's angle turns fast
+    /// 99.7 % of its length (away from the straight knee, where the knee's angle turns fast
     /// for a small change of reach): 0 where it reaches already.
     pub(super) fn drop_to_reach(&self, ankle: DVec3, out: &RetargetPose) -> f64 {
         let w = &out.world;
         let (hip, knee, at) = (w[self.thigh].start, w[self.shin].start, w[self.foot].start);
-        let length = ((knee - hip).length() + (at - knee).length()) * (1.0 - 0.01);
+        let length = ((knee - hip).length() + (at - knee).length()) * (1.0 - 0.003);
         let v = ankle - hip;
         if v.length() <= length {
             return 0.0;
