@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! cargo run --release --example human_reach -- [--dir ../shared/bvh/bandai] [--scale 0.01] \
-//!   [--start Spine] [--hand Hand_R] [--elbow LowerArm_R] [--plain] [--spine-stiffness S] [--swivel DEG | --no-swivel] [--rows]
+//!   [--start Spine] [--hand Hand_R] [--elbow LowerArm_R] [--plain] [--spine-stiffness S] [--swivel DEG | --human | --model W0,W1,W2,W3,W4 | --no-swivel] [--rows]
 //! ```
 //!
 //! For each `.bvh` in `--dir`: `g` is the frame where the hand is farthest from where it
@@ -19,8 +19,10 @@
 //!   hand, for the IK and for the person.
 //!
 //! `--plain` also turns off the arm's default swivel. `--spine-stiffness` sets the spine's
-//! stiffness and `--swivel` the arm's swivel in place of the defaults, to compare; `--rows`
-//! prints a row per start frame (`file,from,top,converged,elbow_cm,share_ik,share_person,reach`, `reach` the target's
+//! stiffness, `--swivel` a fixed swivel, `--human` the swivel model fitted on people
+//! ([`SwivelModel::HUMAN`]) and `--model` a swivel model's weights
+//! ([`SwivelModel`]) in place of the defaults, to compare; `--rows`
+//! prints a row per start frame (`file,from,top,converged,elbow_cm,shoulder_cm,share_ik,share_person,reach`, `reach` the target's
 //! distance from the shoulder in arm lengths).
 //!
 //! Per file, it prints the start frames' medians; the last line holds the medians over every
@@ -32,6 +34,7 @@ mod bench;
 #[path = "common/reach_measure.rs"]
 mod reach_measure;
 
+use bevy_acclaim_ik::kinematics::ik::{ArmSwivel, SwivelModel};
 use reach_measure::{Setup, bvh_files, measure_file, medians};
 use std::process::ExitCode;
 
@@ -62,9 +65,19 @@ fn parse_args() -> Result<Args, String> {
             }
             "--rows" => a.setup.rows = true,
             "--no-swivel" => a.setup.swivel = Some(None),
+            "--human" => a.setup.swivel = Some(Some(ArmSwivel::HUMAN)),
+            "--model" => {
+                let w: Vec<f64> = value()?
+                    .split(',')
+                    .map(|v| v.trim().parse())
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| "bad --model")?;
+                let weights: [f64; 5] = w.try_into().map_err(|_| "--model needs five weights")?;
+                a.setup.swivel = Some(Some(ArmSwivel::Human(SwivelModel { weights })));
+            }
             "--swivel" => {
                 let deg: f64 = value()?.parse().map_err(|_| "bad --swivel")?;
-                a.setup.swivel = Some(Some(deg.to_radians()));
+                a.setup.swivel = Some(Some(ArmSwivel::Fixed(deg.to_radians())));
             }
             other => return Err(format!("unknown argument `{other}`")),
         }

@@ -5,7 +5,7 @@
 #![allow(dead_code)]
 
 use crate::bench::{bvh_motion, median};
-use bevy_acclaim_ik::kinematics::ik::{BodyRegion, Chain, IkSettings, IkSolver, Target};
+use bevy_acclaim_ik::kinematics::ik::{ArmSwivel, BodyRegion, Chain, IkSettings, IkSolver, Target};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Skeleton, forward_kinematics};
 use glam::DVec3;
 
@@ -29,7 +29,7 @@ pub struct Setup {
     /// The spine's stiffness in place of the default.
     pub spine_stiffness: Option<f64>,
     /// The arm's swivel in place of the default (`Some(None)`: off).
-    pub swivel: Option<Option<f64>>,
+    pub swivel: Option<Option<ArmSwivel>>,
     /// Print a row per start frame.
     pub rows: bool,
 }
@@ -86,10 +86,16 @@ pub struct Reach {
     pub converged: bool,
     /// The IK's elbow's distance from the person's, in metres.
     pub elbow: f64,
+    /// The IK's shoulder's distance from the person's (the upper arm's joint), in metres.
+    pub shoulder: f64,
     /// The spine's share of the IK's change.
     pub share_ik: f64,
     /// The spine's share of the person's.
     pub share_person: f64,
+    /// The IK's clavicle (the upper arm's parent), shoulder, elbow and wrist.
+    pub ik_arm: [DVec3; 4],
+    /// The person's elbow.
+    pub person_elbow: DVec3,
 }
 
 /// The spine's part of the total |change| from `from` to `to` over `dofs` (angles the
@@ -160,6 +166,8 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
         }
         forward_kinematics(&skeleton, &person, &mut scratch);
         let person_elbow = scratch[elbow].start;
+        let upper = skeleton.bones()[elbow].parent.unwrap_or(elbow);
+        let person_shoulder = scratch[upper].start;
         let miss = (scratch[hand].start - target).length();
         if miss > 1e-9 {
             return Err(format!("{path}: the person's own pose misses its target by {miss:e} (frame {from})"));
@@ -168,9 +176,13 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
         let status = solver.solve(&skeleton, &chain, &Target::at(target), &mut pose, &[], settings);
         let status = status.map_err(|e| format!("{path}: frame {from}: {e}"))?;
         forward_kinematics(&skeleton, &pose, &mut scratch);
+        let clavicle = skeleton.bones()[upper].parent.unwrap_or(upper);
         let r = Reach {
+            ik_arm: [scratch[clavicle].start, scratch[upper].start, scratch[elbow].start, scratch[hand].start],
+            person_elbow,
             converged: status.converged,
             elbow: (scratch[elbow].start - person_elbow).length(),
+            shoulder: (scratch[upper].start - person_shoulder).length(),
             share_ik: spine_share(&skeleton, &dofs, start_pose, &pose),
             share_person: spine_share(&skeleton, &dofs, start_pose, &person),
         };
@@ -181,9 +193,10 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
                 (target - s).length() / ((e - s).length() + (w[hand].start - e).length())
             });
             println!(
-                "{path},{from},{top},{},{:.4},{:.3},{:.3},{arm:.3}",
+                "{path},{from},{top},{},{:.4},{:.4},{:.3},{:.3},{arm:.3}",
                 r.converged as u8,
                 r.elbow * 100.0,
+                r.shoulder * 100.0,
                 r.share_ik,
                 r.share_person
             );

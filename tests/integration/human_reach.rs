@@ -33,3 +33,35 @@ fn reaches_end_near_the_persons_elbow() {
     );
     assert!((share - person).abs() <= 0.05, "spine share {share} against the person's {person}");
 }
+
+/// The arm's swivel model (`reach_fit`'s measure): `SwivelModel::HUMAN` is the fit on
+/// `../shared/bvh/bandai_more` as the solver stands, and on the files it was not fitted on
+/// (each style left out in turn, each motion, and `../shared/bvh/bandai`) the IK's elbow
+/// lands nearer the person's than with the fixed pole, every start reached.
+#[test]
+#[ignore = "needs ../shared (Bandai Namco's bandai_more and bandai)"]
+fn the_swivel_model_holds_on_files_it_was_not_fitted_on() {
+    use crate::reach_fit::{fit, held_out, load_dir, measure};
+    use bevy_acclaim_ik::kinematics::ik::SwivelModel;
+    let files = load_dir("../shared/bvh/bandai_more").unwrap();
+    let model = fit(&files).unwrap();
+    for (a, b) in model.weights.iter().zip(SwivelModel::HUMAN.weights) {
+        assert!((a - b).abs() < 1e-6, "refit SwivelModel::HUMAN (reach_fit): {model:?}");
+    }
+    for by_style in [true, false] {
+        let (mut with, mut without) = (Vec::new(), Vec::new());
+        for (name, fold) in held_out(&files, by_style).unwrap() {
+            assert_eq!(fold.reached, fold.starts, "{name}: every start reached");
+            with.extend(fold.elbows[0].iter().copied());
+            without.extend(fold.elbows[1].iter().copied());
+        }
+        let (m, f) = (crate::bench::median(&mut with), crate::bench::median(&mut without));
+        println!("left out by {}: elbow {m:.2} cm, fixed pole {f:.2} cm", if by_style { "style" } else { "motion" });
+        assert!(m < f, "held out, the model's elbow {m} cm against the fixed pole's {f} cm");
+        assert!(m <= 5.0, "held out, the elbow lands a median {m} cm from the person's");
+    }
+    let test = measure(&load_dir("../shared/bvh/bandai").unwrap(), SwivelModel::HUMAN).unwrap();
+    println!("bandai (never fitted): elbow {:.2} cm, fixed pole {:.2} cm", test.elbow_cm, test.elbow_fixed_cm);
+    assert_eq!(test.reached, test.starts);
+    assert!(test.elbow_cm <= 3.0 && test.elbow_cm < test.elbow_fixed_cm, "{test:?}");
+}

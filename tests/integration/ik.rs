@@ -2,7 +2,9 @@
 //! ignored unless `../shared` is beside the repository, on CMU subject 02.
 
 use bevy_acclaim_ik::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
-use bevy_acclaim_ik::kinematics::ik::{ARM_SWIVEL, Chain, IkError, IkSettings, IkSolver, Obstacle, StopReason, Target};
+use bevy_acclaim_ik::kinematics::ik::{
+    ARM_SWIVEL, ArmSwivel, Chain, IkError, IkSettings, IkSolver, Obstacle, StopReason, Target,
+};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Motion, Skeleton, forward_kinematics};
 use glam::{DQuat, DVec3};
 use proptest::prelude::*;
@@ -73,16 +75,15 @@ on_both_skeletons!(
     the_knee_swivel_turns_the_knee_where_the_feet_face,
 );
 
-/// The angle between the elbow's way off the shoulder–tip line and the swivel's pole
-/// (down, and `ARM_SWIVEL` out from the body), seen along that line.
-fn off_pole(s: &Skeleton, chain: &Chain, pose: &[f64]) -> f64 {
+/// The angle between the elbow's way off the shoulder–tip line and the pole `swivel` gives
+/// it, seen along that line.
+fn off_pole(s: &Skeleton, chain: &Chain, pose: &[f64], swivel: ArmSwivel) -> f64 {
     let arm = chain.arm.expect("an arm");
     let w = world(s, pose);
     let shoulder = w[arm.upper].start;
     let axis = (w[chain.end].end - shoulder).normalize();
     let off = |v: DVec3| (v - axis * v.dot(axis)).normalize();
-    let out = (shoulder - w[s.bones()[arm.upper].parent.unwrap()].start).normalize();
-    off(w[arm.lower].start - shoulder).angle_between(off(DVec3::NEG_Y + out * ARM_SWIVEL.tan()))
+    off(w[arm.lower].start - shoulder).angle_between(off(arm.pole_for(&w, w[arm.lower].end, swivel)))
 }
 
 /// With the arm's swivel on (the default), a reach still ends on its target and inside the
@@ -93,7 +94,7 @@ fn the_arm_swivel_turns_the_elbow_towards_its_pole((s, base): (Skeleton, Vec<f64
     let arm = chain.arm.expect("rhumerus and rradius are an arm");
     assert_eq!((s.bones()[arm.upper].name.as_str(), s.bones()[arm.lower].name.as_str()), ("rhumerus", "rradius"));
     let (off, on) = (IkSettings { arm_swivel: None, ..IkSettings::default() }, IkSettings::default());
-    assert_eq!(on.arm_swivel, Some(ARM_SWIVEL), "on by default");
+    assert_eq!(on.arm_swivel, Some(ArmSwivel::Fixed(ARM_SWIVEL)), "on by default");
     let mut rng = Lcg(11);
     let mut solver = IkSolver::new();
     let (mut without, mut with, mut scratch) = (Vec::new(), Vec::new(), Vec::new());
@@ -113,10 +114,11 @@ fn the_arm_swivel_turns_the_elbow_towards_its_pole((s, base): (Skeleton, Vec<f64
         arm.swivel(&s, &chain, &mut swivelled, ARM_SWIVEL, &mut scratch);
         assert!((hand(&swivelled) - hand(&plain)).abs() < 1e-9, "the turn moved the hand");
         assert_in_limits(&s, &chain, &swivelled);
-        let (before, after) = (off_pole(&s, &chain, &plain), off_pole(&s, &chain, &swivelled));
+        let fixed = ArmSwivel::Fixed(ARM_SWIVEL);
+        let (before, after) = (off_pole(&s, &chain, &plain, fixed), off_pole(&s, &chain, &swivelled, fixed));
         assert!(after <= before + 1e-9, "the elbow turned away from its pole: {before} → {after}");
-        without.push(before);
-        with.push(off_pole(&s, &chain, &turned));
+        without.push(off_pole(&s, &chain, &plain, fixed));
+        with.push(off_pole(&s, &chain, &turned, fixed));
     }
     assert!(with.len() >= 50, "{} of 60 reached", with.len());
     let (m_without, m_with) = (crate::bench::median(&mut without), crate::bench::median(&mut with));
@@ -547,32 +549,39 @@ fn the_knee_swivel_turns_the_knee_where_the_feet_face((s, base): (Skeleton, Vec<
 fn a_limb_alone_is_solved_in_closed_form() {
     let (s, base) = mannequin();
     let mut solver = IkSolver::new();
-    for (start, end) in [("rhumerus", "rradius"), ("lfemur", "ltibia")] {
-        let chain = Chain::from_names(&s, start, end).unwrap();
-        let limb = chain.arm.or(chain.leg).expect("a limb");
-        let mut rng = Lcg(9);
-        let (mut closed, mut at_pole) = (0, 0);
-        for _ in 0..200 {
-            let target = Target::at(world(&s, &random_chain_pose(&s, &chain, &base, &mut rng))[chain.end].end);
-            let mut pose = base.clone();
-            let status = solver.solve(&s, &chain, &target, &mut pose, &[], &IkSettings::default()).unwrap();
-            assert!(status.converged, "{start}: {status:?}");
-            assert_in_limits(&s, &chain, &pose);
-            let w = world(&s, &pose);
-            assert!(((w[chain.end].end - target.position).length() - status.error).abs() < 1e-12);
-            if status.iterations == 0 {
-                closed += 1;
-                assert!(status.error < 1e-9, "{start}: a closed form {} off", status.error);
-                let upper = w[limb.upper].start;
-                let line = (target.position - upper).normalize();
-                let off = |v: DVec3| (v - line * v.dot(line)).normalize();
-                let angle = off(w[limb.lower].start - upper).angle_between(off(limb.pole(&w, ARM_SWIVEL)));
-                at_pole += (angle < 1e-6) as usize;
+    let human = IkSettings { arm_swivel: Some(ArmSwivel::HUMAN), ..IkSettings::default() };
+    for settings in [IkSettings::default(), human] {
+        let swivel = settings.arm_swivel.unwrap();
+        for (start, end) in [("rhumerus", "rradius"), ("lfemur", "ltibia")] {
+            let chain = Chain::from_names(&s, start, end).unwrap();
+            let limb = chain.arm.or(chain.leg).expect("a limb");
+            let mut rng = Lcg(9);
+            let (mut closed, mut at_pole) = (0, 0);
+            for _ in 0..200 {
+                let target = Target::at(world(&s, &random_chain_pose(&s, &chain, &base, &mut rng))[chain.end].end);
+                let mut pose = base.clone();
+                let status = solver.solve(&s, &chain, &target, &mut pose, &[], &settings).unwrap();
+                assert!(status.converged, "{start}: {status:?}");
+                assert_in_limits(&s, &chain, &pose);
+                let w = world(&s, &pose);
+                assert!(((w[chain.end].end - target.position).length() - status.error).abs() < 1e-12);
+                if status.iterations == 0 {
+                    closed += 1;
+                    assert!(status.error < 1e-9, "{start}: a closed form {} off", status.error);
+                    let upper = w[limb.upper].start;
+                    let line = (target.position - upper).normalize();
+                    let off = |v: DVec3| (v - line * v.dot(line)).normalize();
+                    let angle =
+                        off(w[limb.lower].start - upper).angle_between(off(limb.pole_for(&w, target.position, swivel)));
+                    at_pole += (angle < 1e-6) as usize;
+                }
             }
+            println!(
+                "{start} ({swivel:?}): {closed} of 200 in closed form, {at_pole} with the middle joint at its pole"
+            );
+            assert!(closed >= 190, "{start}: {closed} of 200 in closed form");
+            assert!(at_pole >= 100, "{start}: {at_pole} of {closed} at the pole");
         }
-        println!("{start}: {closed} of 200 in closed form, {at_pole} with the middle joint at its pole");
-        assert!(closed >= 190, "{start}: {closed} of 200 in closed form");
-        assert!(at_pole >= 100, "{start}: {at_pole} of {closed} at the pole");
     }
 }
 

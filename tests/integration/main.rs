@@ -17,6 +17,8 @@ mod random_bvh;
 #[cfg(feature = "gltf")]
 #[path = "../support/random_gltf.rs"]
 mod random_gltf;
+#[path = "../../examples/common/reach_fit.rs"]
+mod reach_fit;
 #[path = "../../examples/common/reach_measure.rs"]
 mod reach_measure;
 #[path = "../../examples/common/retarget_measure.rs"]

@@ -1,6 +1,7 @@
 //! Chains of bones between a start and an end bone.
 
 use super::IkError;
+use super::settings::ArmSwivel;
 use super::stiffness::BodyRegion;
 use super::swivel::{ArmLimb, Limb};
 use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics};
@@ -157,18 +158,20 @@ impl Chain {
 // (A limb's swivel of a chain's pose lives with the chain: the limb's module knows no chains.)
 impl Limb {
     /// Turns the limb of `pose` about the line from its upper joint to the tip of `chain`'s
-    /// end bone so that the middle joint points along its pole ([`Limb::pole`]; `alpha` is
-    /// the arm's, unused by a leg), as far as the upper bone's limits and cone allow. `world` is scratch for the FK. The
-    /// angle turned (radians; 0, and `pose` untouched, for less than a nanoradian).
+    /// end bone so that the middle joint points along its pole ([`Limb::pole_for`]; `swivel`
+    /// is the arm's, a fixed angle or a model, unused by a leg), as far as the upper bone's
+    /// limits and cone allow. `world` is scratch for the FK. The angle turned (radians; 0,
+    /// and `pose` untouched, for less than a nanoradian).
     pub fn swivel(
         &self,
         skeleton: &Skeleton,
         chain: &Chain,
         pose: &mut [f64],
-        alpha: f64,
+        swivel: impl Into<ArmSwivel>,
         world: &mut Vec<BoneWorld>,
     ) -> f64 {
         forward_kinematics(skeleton, pose, world);
-        self.swivel_placed(skeleton, world, world[chain.end].end, pose, alpha).map_or(0.0, |(_, _, angle)| angle)
+        self.swivel_placed(skeleton, world, world[chain.end].end, pose, swivel.into())
+            .map_or(0.0, |(_, _, angle)| angle)
     }
 }

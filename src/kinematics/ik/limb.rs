@@ -3,6 +3,8 @@
 //! until the middle joint points at its pole, as far as the limits allow.
 
 use super::Chain;
+use super::reach_model::SwivelModel;
+use super::settings::ArmSwivel;
 use super::swivel::{Limb, PAST_CROSSING, swivel_turn};
 use crate::kinematics::forward::{
     TrigCache, bone_world_cached, bone_world_rotated, forward_kinematics_cached, place_bone, place_bone_near,
@@ -163,6 +165,8 @@ impl LimbReach {
 pub(crate) enum SwivelAim {
     /// Its default pole ([`Limb::pole`]), given the tangent of the arm's angle out from down.
     Default(f64),
+    /// The pole people choose for the target ([`Limb::pole_for`]).
+    Human(SwivelModel),
     /// Towards a point.
     Point(DVec3),
 }
@@ -515,6 +519,7 @@ impl TwoBone {
         let (shoulder, elbow) = (world[self.limb.upper].start, world[self.limb.lower].start);
         let pole = aim.map(|aim| match aim {
             SwivelAim::Default(tan_alpha) => self.limb.pole_way_by_tan(world, tan_alpha),
+            SwivelAim::Human(model) => self.limb.pole_for(world, target, ArmSwivel::Human(model)),
             SwivelAim::Point(p) => p - shoulder,
         });
         let settled = |bend: &Bend| {

@@ -1,6 +1,8 @@
 //! What a solve is asked and what it answers: the step method, the settings, a goal and
 //! the outcome.
 
+pub use super::reach_model::ARM_SWIVEL;
+use super::reach_model::SwivelModel;
 #[cfg(feature = "bevy")]
 use bevy::reflect::std_traits::ReflectDefault;
 use glam::{DQuat, DVec3};
@@ -61,9 +63,28 @@ impl IkMethod {
     }
 }
 
-/// The default [`IkSettings::arm_swivel`]: the elbow 25° out from straight down (the
-/// median of the seven raises of `human_reach`'s motion capture).
-pub const ARM_SWIVEL: f64 = 25.0 * std::f64::consts::PI / 180.0;
+/// Where a chain's arm points its elbow once the reach leaves the swivel free.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
+pub enum ArmSwivel {
+    /// Down and this far out from the body (radians, in `[0, π/2)`): the pole
+    /// `down + tan α·out`, whatever the target.
+    Fixed(f64),
+    /// Where people put it for the target's place ([`SwivelModel`]).
+    Human(SwivelModel),
+}
+
+impl From<f64> for ArmSwivel {
+    /// A fixed swivel of `alpha` radians.
+    fn from(alpha: f64) -> Self {
+        Self::Fixed(alpha)
+    }
+}
+
+impl ArmSwivel {
+    /// The model fitted on people's reaches, [`SwivelModel::HUMAN`].
+    pub const HUMAN: Self = Self::Human(SwivelModel::HUMAN);
+}
 
 /// Settings of a solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -95,11 +116,14 @@ pub struct IkSettings {
     pub pull: f64,
     /// The arm's default swivel: after a reach converges, a chain's arm ([`Chain::arm`](super::Chain::arm))
     /// turns about the line from its shoulder to the chain's tip, which stays where it is,
-    /// until the elbow points down and this far out (radians, in `[0, π/2)`) from the body,
-    /// as far as its limits allow (see [`Limb::swivel`](super::Limb::swivel)). Not
-    /// for targets with an orientation or solves with obstacles. While it is on, the pull
-    /// towards the animation leaves that turn alone. `None`: off. Default [`ARM_SWIVEL`].
-    pub arm_swivel: Option<f64>,
+    /// until the elbow points at its pole, as far as its limits allow (see
+    /// [`Limb::swivel`](super::Limb::swivel)); a limb solved in closed form is swung to the
+    /// same pole. Not for targets with an orientation or solves with obstacles. While it is
+    /// on, the pull towards the animation leaves that turn alone. `None`: off. Default
+    /// `Fixed(`[`ARM_SWIVEL`]`)`; [`ArmSwivel::HUMAN`] turns the pole as people do for the
+    /// target's place (nearer people's elbows on reaches it was not fitted on, but it turns
+    /// the arm more from frame to frame under a tracked target: see the guide).
+    pub arm_swivel: Option<ArmSwivel>,
     /// The knee's default swivel: after a reach converges, a chain's leg ([`Chain::leg`](super::Chain::leg))
     /// turns about the line from its hip to the chain's tip until the knee points where the
     /// feet face (their way at rest, carried by the pelvis), as far as its limits allow; as
@@ -136,7 +160,7 @@ impl Default for IkSettings {
             obstacle_margin: 0.02,
             stall_iterations: 6,
             pull: 0.5,
-            arm_swivel: Some(ARM_SWIVEL),
+            arm_swivel: Some(ArmSwivel::Fixed(ARM_SWIVEL)),
             knee_swivel: true,
             closed_form_limbs: true,
         }
@@ -146,7 +170,7 @@ impl Default for IkSettings {
 impl IkSettings {
     /// Whether every setting is in its range: a positive finite tolerance, an angle step and
     /// target clamp above 0 (infinite for none), a finite margin and method parameters of at least 0 (an SDLS angle
-    /// above 0), a pull in `[0, 1]`, an arm swivel in `[0, π/2)`. A solve refuses settings that are not
+    /// above 0), a pull in `[0, 1]`, a fixed arm swivel in `[0, π/2)` (a model's weights finite). A solve refuses settings that are not
     /// ([`IkError::BadSettings`](super::IkError::BadSettings)): a NaN tolerance would
     /// never converge, and a negative angle step would turn each step round.
     pub fn validate(&self) -> Result<(), super::IkError> {
@@ -170,8 +194,14 @@ impl IkSettings {
         if !(0.0..=1.0).contains(&self.pull) {
             return Err(BadSettings("the pull must be in [0, 1]"));
         }
-        if self.arm_swivel.is_some_and(|a| !(0.0..std::f64::consts::FRAC_PI_2).contains(&a)) {
-            return Err(BadSettings("the arm's swivel must be in [0, π/2)"));
+        match self.arm_swivel {
+            Some(ArmSwivel::Fixed(a)) if !(0.0..std::f64::consts::FRAC_PI_2).contains(&a) => {
+                return Err(BadSettings("the arm's swivel must be in [0, π/2)"));
+            }
+            Some(ArmSwivel::Human(m)) if !m.weights.iter().all(|w| w.is_finite()) => {
+                return Err(BadSettings("the arm's swivel model must have finite weights"));
+            }
+            _ => {}
         }
         match self.method {
             IkMethod::PseudoInverse { threshold } if !at_least_zero(threshold) => {

@@ -13,8 +13,10 @@
 //! axis). Only the upper bone's three rotation dofs change, and only as far as their limits
 //! allow.
 
+use super::reach_model::ArmPlace;
+use super::settings::{ARM_SWIVEL, ArmSwivel};
 use crate::kinematics::rotation::{EulerBounds, TurnAbout, UnitTurn, angles_inside, sin_cos_near};
-use crate::kinematics::{AxisOrder, BoneWorld, HumanJoint, Limit, Skeleton, euler, forward_kinematics};
+use crate::kinematics::{AxisOrder, BoneWorld, HumanJoint, Limit, Side, Skeleton, euler, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
 
 /// An arm or a leg in a chain: an upper bone (upper arm, thigh) with three rotation dofs
@@ -38,12 +40,16 @@ pub struct Limb {
     pub(super) axis: DMat3,
     /// Its limits' bounds as the limb was laid out (see [`Limb::upper_bounds`]).
     bounds: EulerBounds,
+    /// The body's side, where the upper bone's name tells it.
+    pub(super) side: Option<Side>,
+    /// The lower bone's first child (the hand, the foot), if it has one.
+    pub(super) below: Option<usize>,
 }
 
 /// What a [`Limb`] is, and where its middle joint points by default.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LimbKind {
-    /// An arm: the elbow down and out by [`IkSettings::arm_swivel`](super::IkSettings::arm_swivel).
+    /// An arm: the elbow where [`IkSettings::arm_swivel`](super::IkSettings::arm_swivel) points it.
     Arm,
     /// A leg: the knee where the feet face, `forward` in the pelvis's frame (the foot's way
     /// at rest, across the ground).
@@ -136,7 +142,23 @@ impl Limb {
         let parent = b.parent?;
         let dofs = [i0, i1, i2];
         let bounds = EulerBounds::new(dofs.map(|i| b.limits[i - b.dof_offset]));
-        Some(Self { upper, lower, kind, parent, dofs, order: AxisOrder([a0, a1, a2]), axis: b.axis, bounds })
+        let side = match HumanJoint::from_name(&b.name) {
+            Some(HumanJoint::UpperArm(s) | HumanJoint::Thigh(s)) => Some(s),
+            _ => None,
+        };
+        let below = skeleton.bones()[lower].children.first().copied();
+        Some(Self {
+            upper,
+            lower,
+            kind,
+            parent,
+            dofs,
+            order: AxisOrder([a0, a1, a2]),
+            axis: b.axis,
+            bounds,
+            side,
+            below,
+        })
     }
 
     /// Where the middle joint points by default, in the world: an arm's elbow down and
@@ -145,6 +167,48 @@ impl Limb {
         // (tan α by the inlined sine and cosine.)
         let (sin, cos) = sin_cos_near(alpha);
         self.pole_by_tan(world, sin / cos)
+    }
+
+    /// Where the middle joint points for the lower bone's end at `wrist` (the limb's bones
+    /// placed in `world`, the middle joint wherever it is): an arm's elbow as `swivel` says,
+    /// a leg's knee where the feet face. A model's pole falls back to the fixed one where
+    /// it has none (an arm with no side, or a clavicle straight up).
+    pub fn pole_for(&self, world: &[BoneWorld], wrist: DVec3, swivel: ArmSwivel) -> DVec3 {
+        match (swivel, self.kind, self.side) {
+            (ArmSwivel::Human(model), LimbKind::Arm, Some(side)) => {
+                let arm = ArmPlace {
+                    clavicle: world[self.parent].start,
+                    shoulder: world[self.upper].start,
+                    elbow: world[self.lower].start,
+                    wrist,
+                    side,
+                };
+                arm.pole_of(&model, self.length(world)).unwrap_or_else(|| self.pole(world, ARM_SWIVEL))
+            }
+            (ArmSwivel::Human(_), ..) => self.pole(world, ARM_SWIVEL),
+            (ArmSwivel::Fixed(alpha), ..) => self.pole(world, alpha),
+        }
+    }
+
+    /// The lower bone's end: its own where it has a length, else its first child's start (a
+    /// BVH joint's bone has none; its child's offset is the forearm).
+    pub(crate) fn lower_end(&self, world: &[BoneWorld]) -> DVec3 {
+        let lower = &world[self.lower];
+        match self.below {
+            Some(b) if lower.end == lower.start => world[b].start,
+            _ => lower.end,
+        }
+    }
+
+    /// The upper and lower bones' lengths together, from the joints' places.
+    fn length(&self, world: &[BoneWorld]) -> f64 {
+        let (upper, lower) = (&world[self.upper], &world[self.lower]);
+        let forearm = if lower.end == lower.start {
+            self.below.map_or(0.0, |b| (world[b].start - lower.start).length())
+        } else {
+            (lower.end - lower.start).length()
+        };
+        (lower.start - upper.start).length() + forearm
     }
 
     /// [`Limb::pole`] given `tan α`.
@@ -176,10 +240,10 @@ impl Limb {
     /// The unit direction of the line the limb turns about (through its upper joint, towards
     /// `tip`) and the turn, radians about it, that brings the middle joint to its pole; `None`
     /// where there is no swivel to choose (a limb held straight, a pole along the line).
-    fn turn_to_pole(&self, world: &[BoneWorld], tip: DVec3, alpha: f64) -> Option<(DVec3, f64)> {
+    fn turn_to_pole(&self, world: &[BoneWorld], tip: DVec3, swivel: ArmSwivel) -> Option<(DVec3, f64)> {
         let (shoulder, elbow) = (world[self.upper].start, world[self.lower].start);
         let axis = (tip - shoulder).try_normalize()?;
-        let pole = self.pole(world, alpha);
+        let pole = self.pole_for(world, self.lower_end(world), swivel);
         if let LimbKind::Leg { .. } = self.kind {
             return Some((axis, Self::knee_turn(axis, shoulder, elbow, world[self.lower].end, pole)?));
         }
@@ -264,9 +328,9 @@ impl Limb {
         world: &[BoneWorld],
         tip: DVec3,
         pose: &mut [f64],
-        alpha: f64,
+        swivel: ArmSwivel,
     ) -> Option<(DVec3, UnitTurn, f64)> {
-        let (axis, turn) = self.turn_to_pole(world, tip, alpha)?;
+        let (axis, turn) = self.turn_to_pole(world, tip, swivel)?;
         if turn.abs() < 1e-9 {
             return None;
         }
@@ -375,7 +439,9 @@ mod tests {
             let mut pose = rng.chain_pose(&skeleton, &chain, &start);
             let alpha = rng.next() * 1.2;
             forward_kinematics(&skeleton, &pose, &mut world);
-            let Some((axis, full)) = limb.turn_to_pole(&world, world[chain.end].end, alpha) else { continue };
+            let Some((axis, full)) = limb.turn_to_pole(&world, world[chain.end].end, ArmSwivel::Fixed(alpha)) else {
+                continue;
+            };
             let current = limb.dofs.map(|i| pose[i]);
             let frame = world[limb.parent].rotation * limb.axis;
             let about = TurnAbout::new(frame.transpose() * axis, euler(limb.order, current));

@@ -8,7 +8,7 @@ use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::chain::Chain;
 use crate::kinematics::ik::limb::{SwivelAim, TwoBone};
 use crate::kinematics::ik::obstacle::Obstacle;
-use crate::kinematics::ik::settings::{IkSettings, IkStatus, StopReason, Target};
+use crate::kinematics::ik::settings::{ArmSwivel, IkSettings, IkStatus, StopReason, Target};
 use crate::kinematics::ik::swivel::LimbKind;
 
 impl IkSolver {
@@ -37,8 +37,8 @@ impl IkSolver {
         let free = obstacles.is_empty() && target.orientation.is_none();
         // The chain's limb and its swivel's angle, where the swivel is on.
         let limb = match (&chain.arm, &chain.leg) {
-            (Some(arm), _) => settings.arm_swivel.map(|alpha| (arm, alpha)),
-            (None, Some(leg)) => settings.knee_swivel.then_some((leg, 0.0)),
+            (Some(arm), _) => settings.arm_swivel.map(|swivel| (arm, swivel)),
+            (None, Some(leg)) => settings.knee_swivel.then_some((leg, ArmSwivel::Fixed(0.0))),
             (None, None) => None,
         };
         let limb = limb.filter(|_| free);
@@ -48,7 +48,10 @@ impl IkSolver {
             && target.position.is_finite()
             && pose.len() == skeleton.dof_count()
             && chain.stiffness.iter().all(|&s| s < 1.0);
-        let aim = limb.map(|(_, alpha)| SwivelAim::Default(self.swivel_tan(alpha)));
+        let aim = limb.map(|(_, swivel)| match swivel {
+            ArmSwivel::Fixed(alpha) => SwivelAim::Default(self.swivel_tan(alpha)),
+            ArmSwivel::Human(model) => SwivelAim::Human(model),
+        });
         if free
             && sound
             && let Some(two) = kept_two_bone(&mut self.two_bone, skeleton, chain)
@@ -67,10 +70,10 @@ impl IkSolver {
         let status = self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, settings);
         self.swivel_arm = None;
         let status = status?;
-        if let Some((limb, alpha)) = limb
+        if let Some((limb, swivel)) = limb
             && status.converged
             && let Some((axis, turn, _)) =
-                limb.swivel_placed(skeleton, &self.world, self.world[chain.end].end, pose, alpha)
+                limb.swivel_placed(skeleton, &self.world, self.world[chain.end].end, pose, swivel)
         {
             if self.anchor.is_none() {
                 // Only the chain's bones from the upper limb down moved: turned as one about

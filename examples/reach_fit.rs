@@ -1,0 +1,87 @@
+//! Fits the arm's swivel model ([`SwivelModel`]) on people's reaches and reports its error
+//! on files it was not fitted on.
+//!
+//! ```text
+//! cargo run --release --example reach_fit -- [--dir ../shared/bvh/bandai_more] [--test ../shared/bvh/bandai]
+//! ```
+//!
+//! Every arm of every `.bvh` in `--dir` whose wrist moves at least 15 cm from where it
+//! starts (in the hips' frame) gives a sample on each frame it is that far: the wrist's place
+//! seen from the shoulder, and the swivel the person chose. The model is fitted on all of
+//! them (least squares, each frame weighted by the elbow's lever squared, each arm's frames
+//! as one) and printed with [`SwivelModel::HUMAN`] beside it.
+//!
+//! Then each style, and each motion, is left out in turn: fitted on the rest, the model is
+//! measured on the arms of the files left out that reach in place (not the walks):
+//! - `swivel`: the elbow on the person's own circle (shoulder and wrist where theirs are)
+//!   swung to the model's pole, against the person's; `fixed` the same for the fixed pole
+//!   ([`ARM_SWIVEL`]);
+//! - `ik`: `human_reach`'s measure of each such arm, solved with the model (`ik fixed`: with
+//!   the fixed pole); `share` the spine's share of the turn, the IK's and the person's.
+//!
+//! Last, [`SwivelModel::HUMAN`] is measured so on `--test`, which the fit never sees. The
+//! last line: `reach_fit samples=N held_out_style_elbow_cm=E held_out_motion_elbow_cm=M
+//! test_elbow_cm=T test_fixed_elbow_cm=F` (each a median over start frames; the held-out
+//! figures over every start of every fold, each measured by the model fitted without it).
+
+#[path = "common/bench.rs"]
+mod bench;
+#[path = "common/reach_fit.rs"]
+mod reach_fit;
+#[path = "common/reach_measure.rs"]
+mod reach_measure;
+
+use bench::median;
+use bevy_acclaim_ik::kinematics::ik::SwivelModel;
+use reach_fit::{Fold, fit, held_out, load_dir, measure, solved_samples};
+use std::process::ExitCode;
+
+fn line(name: &str, f: &Fold) -> String {
+    format!(
+        "{name}: {} starts ({} reached), swivel {:.2} cm (fixed {:.2}), ik elbow {:.2} cm (fixed {:.2}), spine share {:.3} (person {:.3})",
+        f.starts, f.reached, f.swivel_cm, f.fixed_cm, f.elbow_cm, f.elbow_fixed_cm, f.share_ik, f.share_person
+    )
+}
+
+fn run() -> Result<(), String> {
+    let raw: Vec<String> = std::env::args().skip(1).collect();
+    let (mut dir, mut test) = ("../shared/bvh/bandai_more".to_string(), "../shared/bvh/bandai".to_string());
+    let mut it = raw.iter();
+    while let Some(flag) = it.next() {
+        let value = it.next().cloned().ok_or(format!("{flag} needs a value"))?;
+        match flag.as_str() {
+            "--dir" => dir = value,
+            "--test" => test = value,
+            other => return Err(format!("unknown argument `{other}`")),
+        }
+    }
+    let files = load_dir(&dir)?;
+    let n = solved_samples(&files)?.len();
+    let model = fit(&files)?;
+    println!("fitted on {} files, {n} samples: weights {:?}", files.len(), model.weights);
+    println!("SwivelModel::HUMAN:                  weights {:?}", SwivelModel::HUMAN.weights);
+    let mut pooled = [[0.0f64; 2]; 2];
+    for (k, by_style) in [(0, true), (1, false)] {
+        let by = if by_style { "style" } else { "motion" };
+        println!("left out by {by}:");
+        let (mut with, mut without) = (Vec::new(), Vec::new());
+        for (name, fold) in held_out(&files, by_style)? {
+            println!("  {}", line(&name, &fold));
+            with.extend(&fold.elbows[0]);
+            without.extend(&fold.elbows[1]);
+        }
+        pooled[k] = [median(&mut with), median(&mut without)];
+        println!("  every start left out by {by}: ik elbow {:.2} cm (fixed {:.2})", pooled[k][0], pooled[k][1]);
+    }
+    let t = measure(&load_dir(&test)?, SwivelModel::HUMAN)?;
+    println!("{}", line("test (never fitted)", &t));
+    println!(
+        "reach_fit samples={n} held_out_style_elbow_cm={:.2} held_out_motion_elbow_cm={:.2} test_elbow_cm={:.2} test_fixed_elbow_cm={:.2}",
+        pooled[0][0], pooled[1][0], t.elbow_cm, t.elbow_fixed_cm
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    bench::exit_code("reach_fit", run())
+}
