@@ -148,7 +148,8 @@ pub fn motion_and_style(path: &str) -> (String, String) {
 
 /// The samples of the IK's own reaches for the in-place arms of `files` (`human_reach`'s
 /// measure, with the swivel off): for each start frame, the swivel about the IK's shoulder
-/// and wrist that brings its elbow nearest the person's, at the IK's wrist's place.
+/// and wrist that brings its elbow nearest the person's, at the IK's wrist's place seen
+/// from the shoulder where the solve starts.
 pub fn solved_samples(files: &[(String, Vec<Reaching>)]) -> Result<Vec<SwivelSample>, String> {
     let mut out = Vec::new();
     for (path, reaching) in files {
@@ -162,7 +163,10 @@ pub fn solved_samples(files: &[(String, Vec<Reaching>)]) -> Result<Vec<SwivelSam
                 let ik = ArmPlace { clavicle, shoulder, elbow, wrist, side: arm.side };
                 // (The person's elbow seen about the IK's line: the swivel that nears it.)
                 let aimed = ArmPlace { elbow: r.person_elbow, ..ik };
-                if let (Some(reach), Some((swivel, _)), Some((_, lever))) = (ik.reach(), aimed.swivel(), ik.swivel()) {
+                // (Seen from where the solve starts, as the solver sees it.)
+                let [c, s] = r.start_arm;
+                let seen = ik.reach_seen_from(c, s, ik.length());
+                if let (Some(reach), Some((swivel, _)), Some((_, lever))) = (seen, aimed.swivel(), ik.swivel()) {
                     out.push(SwivelSample { reach, swivel, weight: lever * lever / n });
                 }
             }

@@ -96,6 +96,8 @@ pub struct Reach {
     pub ik_arm: [DVec3; 4],
     /// The person's elbow.
     pub person_elbow: DVec3,
+    /// The clavicle and shoulder where the solve starts (the animation's).
+    pub start_arm: [DVec3; 2],
 }
 
 /// The spine's part of the total |change| from `from` to `to` over `dofs` (angles the
@@ -180,6 +182,7 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
         let r = Reach {
             ik_arm: [scratch[clavicle].start, scratch[upper].start, scratch[elbow].start, scratch[hand].start],
             person_elbow,
+            start_arm: [placed[clavicle].start, placed[upper].start],
             converged: status.converged,
             elbow: (scratch[elbow].start - person_elbow).length(),
             shoulder: (scratch[upper].start - person_shoulder).length(),

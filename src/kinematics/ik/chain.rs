@@ -171,7 +171,7 @@ impl Limb {
         world: &mut Vec<BoneWorld>,
     ) -> f64 {
         forward_kinematics(skeleton, pose, world);
-        self.swivel_placed(skeleton, world, world[chain.end].end, pose, swivel.into())
+        self.swivel_placed(skeleton, world, world[chain.end].end, pose, swivel.into(), None)
             .map_or(0.0, |(_, _, angle)| angle)
     }
 }

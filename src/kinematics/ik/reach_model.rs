@@ -33,11 +33,11 @@ impl SwivelModel {
     /// in `../shared/bvh/bandai_more` (raises of either hand and both, waves, walks).
     pub const HUMAN: Self = Self {
         weights: [
-            0.676_434_361_941_831_6,
-            0.216_060_114_546_387_04,
-            0.225_541_528_304_268_07,
-            -0.160_398_272_658_846_4,
-            -0.880_688_845_353_352_7,
+            0.728_343_870_199_933_7,
+            0.364_010_727_418_99,
+            0.278_733_996_822_863_76,
+            -0.349_860_713_626_773_57,
+            -0.960_654_242_711_813,
         ],
     };
 
@@ -135,10 +135,16 @@ impl ArmPlace {
 
     /// [`ArmPlace::reach`] for an arm `length` long (the elbow not yet placed).
     fn reach_of(&self, length: f64) -> Option<ArmReach> {
-        let out = self.shoulder - self.clavicle;
+        self.reach_seen_from(self.clavicle, self.shoulder, length)
+    }
+
+    /// The wrist's place seen from a `shoulder` and `clavicle` elsewhere (where the
+    /// animation has them, before the solve moves the trunk), for an arm `length` long.
+    pub fn reach_seen_from(&self, clavicle: DVec3, shoulder: DVec3, length: f64) -> Option<ArmReach> {
+        let out = shoulder - clavicle;
         let lateral = DVec3::new(out.x, 0.0, out.z).try_normalize()?;
         let forward = DVec3::Y.cross(lateral) * self.mirror();
-        let d = (self.wrist - self.shoulder) / length;
+        let d = (self.wrist - shoulder) / length;
         d.is_finite().then(|| ArmReach { place: DVec3::new(d.dot(lateral), d.y, d.dot(forward)) })
     }
 
@@ -175,9 +181,14 @@ impl ArmPlace {
     /// [`ArmPlace::pole`] for an arm `length` long, wherever the elbow is now (a limb
     /// about to be solved for the wrist).
     pub(crate) fn pole_of(&self, model: &SwivelModel, length: f64) -> Option<DVec3> {
+        self.pole_turned(model.swivel(self.reach_of(length)?))
+    }
+
+    /// The fixed pole's way off the line to the wrist, turned about it by `swivel` radians
+    /// (away from the body, for either arm); `None` where the pole lies on the line.
+    pub fn pole_turned(&self, swivel: f64) -> Option<DVec3> {
         let (line, pole) = self.fixed_pole_off_line()?;
-        let turn = model.swivel(self.reach_of(length)?) * self.mirror();
-        let (sin, cos) = sin_cos_near(turn);
+        let (sin, cos) = sin_cos_near(swivel * self.mirror());
         Some(pole * cos + line.cross(pole) * sin)
     }
 }

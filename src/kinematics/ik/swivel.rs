@@ -174,6 +174,18 @@ impl Limb {
     /// a leg's knee where the feet face. A model's pole falls back to the fixed one where
     /// it has none (an arm with no side, or a clavicle straight up).
     pub fn pole_for(&self, world: &[BoneWorld], wrist: DVec3, swivel: ArmSwivel) -> DVec3 {
+        self.pole_seen(world, wrist, swivel, None)
+    }
+
+    /// [`Limb::pole_for`], a model seeing the wrist from `seen_from`'s clavicle and
+    /// shoulder where given (the animation's, where the solve started).
+    pub(crate) fn pole_seen(
+        &self,
+        world: &[BoneWorld],
+        wrist: DVec3,
+        swivel: ArmSwivel,
+        seen_from: Option<[DVec3; 2]>,
+    ) -> DVec3 {
         match (swivel, self.kind, self.side) {
             (ArmSwivel::Human(model), LimbKind::Arm, Some(side)) => {
                 let arm = ArmPlace {
@@ -183,7 +195,9 @@ impl Limb {
                     wrist,
                     side,
                 };
-                arm.pole_of(&model, self.length(world)).unwrap_or_else(|| self.pole(world, ARM_SWIVEL))
+                let [clavicle, shoulder] = seen_from.unwrap_or([arm.clavicle, arm.shoulder]);
+                let reach = arm.reach_seen_from(clavicle, shoulder, self.length(world));
+                reach.and_then(|r| arm.pole_turned(model.swivel(r))).unwrap_or_else(|| self.pole(world, ARM_SWIVEL))
             }
             (ArmSwivel::Human(_), ..) => self.pole(world, ARM_SWIVEL),
             (ArmSwivel::Fixed(alpha), ..) => self.pole(world, alpha),
@@ -240,10 +254,16 @@ impl Limb {
     /// The unit direction of the line the limb turns about (through its upper joint, towards
     /// `tip`) and the turn, radians about it, that brings the middle joint to its pole; `None`
     /// where there is no swivel to choose (a limb held straight, a pole along the line).
-    fn turn_to_pole(&self, world: &[BoneWorld], tip: DVec3, swivel: ArmSwivel) -> Option<(DVec3, f64)> {
+    fn turn_to_pole(
+        &self,
+        world: &[BoneWorld],
+        tip: DVec3,
+        swivel: ArmSwivel,
+        seen_from: Option<[DVec3; 2]>,
+    ) -> Option<(DVec3, f64)> {
         let (shoulder, elbow) = (world[self.upper].start, world[self.lower].start);
         let axis = (tip - shoulder).try_normalize()?;
-        let pole = self.pole_for(world, self.lower_end(world), swivel);
+        let pole = self.pole_seen(world, self.lower_end(world), swivel, seen_from);
         if let LimbKind::Leg { .. } = self.kind {
             return Some((axis, Self::knee_turn(axis, shoulder, elbow, world[self.lower].end, pole)?));
         }
@@ -329,8 +349,9 @@ impl Limb {
         tip: DVec3,
         pose: &mut [f64],
         swivel: ArmSwivel,
+        seen_from: Option<[DVec3; 2]>,
     ) -> Option<(DVec3, UnitTurn, f64)> {
-        let (axis, turn) = self.turn_to_pole(world, tip, swivel)?;
+        let (axis, turn) = self.turn_to_pole(world, tip, swivel, seen_from)?;
         if turn.abs() < 1e-9 {
             return None;
         }
@@ -439,7 +460,8 @@ mod tests {
             let mut pose = rng.chain_pose(&skeleton, &chain, &start);
             let alpha = rng.next() * 1.2;
             forward_kinematics(&skeleton, &pose, &mut world);
-            let Some((axis, full)) = limb.turn_to_pole(&world, world[chain.end].end, ArmSwivel::Fixed(alpha)) else {
+            let Some((axis, full)) = limb.turn_to_pole(&world, world[chain.end].end, ArmSwivel::Fixed(alpha), None)
+            else {
                 continue;
             };
             let current = limb.dofs.map(|i| pose[i]);

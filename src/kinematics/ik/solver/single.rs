@@ -4,12 +4,14 @@
 use super::state::{IkSolver, KeptTwoBone, Preferred, all_finite};
 use crate::kinematics::Skeleton;
 use crate::kinematics::forward::BoneWorld;
+use crate::kinematics::forward_kinematics;
 use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::chain::Chain;
 use crate::kinematics::ik::limb::{SwivelAim, TwoBone};
 use crate::kinematics::ik::obstacle::Obstacle;
 use crate::kinematics::ik::settings::{ArmSwivel, IkSettings, IkStatus, StopReason, Target};
-use crate::kinematics::ik::swivel::LimbKind;
+use crate::kinematics::ik::swivel::{Limb, LimbKind};
+use glam::DVec3;
 
 impl IkSolver {
     /// `tan α` of an arm's swivel angle, kept while the angle is the same.
@@ -65,6 +67,14 @@ impl IkSolver {
                 return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });
             }
         }
+        // A model sees the target from the animation's shoulder (the preferred pose's), so
+        // that under a tracked target its pole moves with the animation, not the trunk's solve.
+        let seen_from = match limb {
+            Some((arm, ArmSwivel::Human(_))) if arm.kind == LimbKind::Arm => {
+                self.preferred_shoulder(skeleton, chain, arm, pose, preferred)
+            }
+            _ => None,
+        };
         // (The pull leaves an arm's turn alone; a leg's it may take back until the swivel.)
         self.swivel_arm = limb.map(|(l, _)| *l).filter(|l| l.kind == LimbKind::Arm);
         let status = self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, settings);
@@ -73,7 +83,7 @@ impl IkSolver {
         if let Some((limb, swivel)) = limb
             && status.converged
             && let Some((axis, turn, _)) =
-                limb.swivel_placed(skeleton, &self.world, self.world[chain.end].end, pose, swivel)
+                limb.swivel_placed(skeleton, &self.world, self.world[chain.end].end, pose, swivel, seen_from)
         {
             if self.anchor.is_none() {
                 // Only the chain's bones from the upper limb down moved: turned as one about
@@ -97,6 +107,36 @@ impl IkSolver {
             }
         }
         Ok(status)
+    }
+}
+
+impl IkSolver {
+    /// The clavicle's inner end and the shoulder of `arm` in the pose the solve pulls
+    /// towards: `pose` with `preferred`'s values.
+    fn preferred_shoulder(
+        &mut self,
+        skeleton: &Skeleton,
+        chain: &Chain,
+        arm: &Limb,
+        pose: &[f64],
+        preferred: Preferred,
+    ) -> Option<[DVec3; 2]> {
+        self.seen_pose.clear();
+        match preferred {
+            Preferred::Start => self.seen_pose.extend_from_slice(pose),
+            Preferred::Pose(p) => self.seen_pose.extend_from_slice(p),
+            Preferred::Chain(p) => {
+                self.seen_pose.extend_from_slice(pose);
+                for (d, &v) in chain.dofs.iter().zip(p) {
+                    self.seen_pose[d.index] = v;
+                }
+            }
+        }
+        if self.seen_pose.len() != skeleton.dof_count() {
+            return None;
+        }
+        forward_kinematics(skeleton, &self.seen_pose, &mut self.seen_world);
+        Some([self.seen_world[arm.parent].start, self.seen_world[arm.upper].start])
     }
 }
 

@@ -108,6 +108,9 @@ pub struct IkSolver {
     /// The last closed-form limb, kept with what made it: the skeleton's uid and the limb's
     /// bones and kind (which set the rest of a [`Limb`]).
     pub(super) two_bone: Option<KeptTwoBone>,
+    /// The preferred pose and its FK, for a swivel model's view from the animation.
+    pub(super) seen_pose: Vec<f64>,
+    pub(super) seen_world: Vec<BoneWorld>,
     /// Arms the swivel turned after an iterated solve (for the tests).
     #[cfg(test)]
     pub(super) swivels_turned: usize,
