@@ -10,8 +10,10 @@ use crate::reach_measure::{MIN_TRAVEL, Setup, measure_file, medians};
 use bevy_acclaim_ik::kinematics::ik::{ARM_SWIVEL, ArmPlace, ArmSwivel, IkSettings, SwivelModel, SwivelSample};
 use bevy_acclaim_ik::kinematics::{BoneWorld, HumanJoint, Side, Skeleton, forward_kinematics};
 
-/// The ridge on the model's weights.
-pub const RIDGE: f64 = 1e-3;
+/// The ridge on the model's weights: 1e-3 fitted a model 0.1 cm nearer people held out,
+/// whose pole moved enough from frame to frame to turn a tracked arm 5.1° beyond the
+/// animation (the bound is 5°); 1e-2 turns it 4.2°, as the fixed pole does.
+pub const RIDGE: f64 = 1e-2;
 
 /// An arm's joints, by bone index: clavicle, upper arm, forearm, hand.
 struct ArmBones {

@@ -76,14 +76,17 @@ on_both_skeletons!(
 );
 
 /// The angle between the elbow's way off the shoulder–tip line and the pole `swivel` gives
-/// it, seen along that line.
-fn off_pole(s: &Skeleton, chain: &Chain, pose: &[f64], swivel: ArmSwivel) -> f64 {
+/// it, seen along that line (a model seeing the tip from the shoulder of `start`, where the
+/// solve began).
+fn off_pole(s: &Skeleton, chain: &Chain, pose: &[f64], swivel: ArmSwivel, start: &[f64]) -> f64 {
     let arm = chain.arm.expect("an arm");
-    let w = world(s, pose);
+    let (w, from) = (world(s, pose), world(s, start));
     let shoulder = w[arm.upper].start;
-    let axis = (w[chain.end].end - shoulder).normalize();
+    let tip = w[chain.end].end;
+    let axis = (tip - shoulder).normalize();
     let off = |v: DVec3| (v - axis * v.dot(axis)).normalize();
-    off(w[arm.lower].start - shoulder).angle_between(off(arm.pole_for(&w, w[arm.lower].end, swivel)))
+    let seen = [from[s.bones()[arm.upper].parent.unwrap()].start, from[arm.upper].start];
+    off(w[arm.lower].start - shoulder).angle_between(off(arm.pole_seen(&w, tip, swivel, Some(seen))))
 }
 
 /// With the arm's swivel on (the default), a reach still ends on its target and inside the
@@ -94,7 +97,7 @@ fn the_arm_swivel_turns_the_elbow_towards_its_pole((s, base): (Skeleton, Vec<f64
     let arm = chain.arm.expect("rhumerus and rradius are an arm");
     assert_eq!((s.bones()[arm.upper].name.as_str(), s.bones()[arm.lower].name.as_str()), ("rhumerus", "rradius"));
     let (off, on) = (IkSettings { arm_swivel: None, ..IkSettings::default() }, IkSettings::default());
-    assert_eq!(on.arm_swivel, Some(ArmSwivel::Fixed(ARM_SWIVEL)), "on by default");
+    assert_eq!(on.arm_swivel, Some(ArmSwivel::HUMAN), "on by default");
     let mut rng = Lcg(11);
     let mut solver = IkSolver::new();
     let (mut without, mut with, mut scratch) = (Vec::new(), Vec::new(), Vec::new());
@@ -115,10 +118,11 @@ fn the_arm_swivel_turns_the_elbow_towards_its_pole((s, base): (Skeleton, Vec<f64
         assert!((hand(&swivelled) - hand(&plain)).abs() < 1e-9, "the turn moved the hand");
         assert_in_limits(&s, &chain, &swivelled);
         let fixed = ArmSwivel::Fixed(ARM_SWIVEL);
-        let (before, after) = (off_pole(&s, &chain, &plain, fixed), off_pole(&s, &chain, &swivelled, fixed));
+        let (before, after) =
+            (off_pole(&s, &chain, &plain, fixed, &base), off_pole(&s, &chain, &swivelled, fixed, &base));
         assert!(after <= before + 1e-9, "the elbow turned away from its pole: {before} → {after}");
-        without.push(off_pole(&s, &chain, &plain, fixed));
-        with.push(off_pole(&s, &chain, &turned, fixed));
+        without.push(off_pole(&s, &chain, &plain, ArmSwivel::HUMAN, &base));
+        with.push(off_pole(&s, &chain, &turned, ArmSwivel::HUMAN, &base));
     }
     assert!(with.len() >= 50, "{} of 60 reached", with.len());
     let (m_without, m_with) = (crate::bench::median(&mut without), crate::bench::median(&mut with));
@@ -549,8 +553,8 @@ fn the_knee_swivel_turns_the_knee_where_the_feet_face((s, base): (Skeleton, Vec<
 fn a_limb_alone_is_solved_in_closed_form() {
     let (s, base) = mannequin();
     let mut solver = IkSolver::new();
-    let human = IkSettings { arm_swivel: Some(ArmSwivel::HUMAN), ..IkSettings::default() };
-    for settings in [IkSettings::default(), human] {
+    let fixed = IkSettings { arm_swivel: Some(ArmSwivel::Fixed(ARM_SWIVEL)), ..IkSettings::default() };
+    for settings in [IkSettings::default(), fixed] {
         let swivel = settings.arm_swivel.unwrap();
         for (start, end) in [("rhumerus", "rradius"), ("lfemur", "ltibia")] {
             let chain = Chain::from_names(&s, start, end).unwrap();

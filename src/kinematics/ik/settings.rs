@@ -120,9 +120,8 @@ pub struct IkSettings {
     /// [`Limb::swivel`](super::Limb::swivel)); a limb solved in closed form is swung to the
     /// same pole. Not for targets with an orientation or solves with obstacles. While it is
     /// on, the pull towards the animation leaves that turn alone. `None`: off. Default
-    /// `Fixed(`[`ARM_SWIVEL`]`)`; [`ArmSwivel::HUMAN`] turns the pole as people do for the
-    /// target's place (nearer people's elbows on reaches it was not fitted on, but it turns
-    /// the arm more from frame to frame under a tracked target: see the guide).
+    /// [`ArmSwivel::HUMAN`], the pole turned as people turn it for the target's place;
+    /// `Fixed(`[`ARM_SWIVEL`]`)` is the fixed pole of earlier versions.
     pub arm_swivel: Option<ArmSwivel>,
     /// The knee's default swivel: after a reach converges, a chain's leg ([`Chain::leg`](super::Chain::leg))
     /// turns about the line from its hip to the chain's tip until the knee points where the
@@ -160,7 +159,7 @@ impl Default for IkSettings {
             obstacle_margin: 0.02,
             stall_iterations: 6,
             pull: 0.5,
-            arm_swivel: Some(ArmSwivel::Fixed(ARM_SWIVEL)),
+            arm_swivel: Some(ArmSwivel::HUMAN),
             knee_swivel: true,
             closed_form_limbs: true,
         }

@@ -177,9 +177,10 @@ impl Limb {
         self.pole_seen(world, wrist, swivel, None)
     }
 
-    /// [`Limb::pole_for`], a model seeing the wrist from `seen_from`'s clavicle and
-    /// shoulder where given (the animation's, where the solve started).
-    pub(crate) fn pole_seen(
+    /// [`Limb::pole_for`], a model seeing the wrist from `seen_from`'s clavicle (the upper
+    /// bone's parent's start) and shoulder where given: where the pose the solve pulls
+    /// towards has them, as [`IkSolver`](super::IkSolver) sees a chain's target.
+    pub fn pole_seen(
         &self,
         world: &[BoneWorld],
         wrist: DVec3,
@@ -201,16 +202,6 @@ impl Limb {
             }
             (ArmSwivel::Human(_), ..) => self.pole(world, ARM_SWIVEL),
             (ArmSwivel::Fixed(alpha), ..) => self.pole(world, alpha),
-        }
-    }
-
-    /// The lower bone's end: its own where it has a length, else its first child's start (a
-    /// BVH joint's bone has none; its child's offset is the forearm).
-    pub(crate) fn lower_end(&self, world: &[BoneWorld]) -> DVec3 {
-        let lower = &world[self.lower];
-        match self.below {
-            Some(b) if lower.end == lower.start => world[b].start,
-            _ => lower.end,
         }
     }
 
@@ -263,7 +254,8 @@ impl Limb {
     ) -> Option<(DVec3, f64)> {
         let (shoulder, elbow) = (world[self.upper].start, world[self.lower].start);
         let axis = (tip - shoulder).try_normalize()?;
-        let pole = self.pole_seen(world, self.lower_end(world), swivel, seen_from);
+        // (A model sees the tip, which the turn leaves where it is: one turn reaches its pole.)
+        let pole = self.pole_seen(world, tip, swivel, seen_from);
         if let LimbKind::Leg { .. } = self.kind {
             return Some((axis, Self::knee_turn(axis, shoulder, elbow, world[self.lower].end, pole)?));
         }
