@@ -7,8 +7,9 @@
 //! coordinates; Koga et al. (SIGGRAPH 1994) animated reaches with their model. Here the
 //! swivel, measured from the fixed pole `down + tan(ARM_SWIVEL)·out`, is linear in the
 //! wrist's place seen from the shoulder, in arm lengths, along the body's `out`, up and
-//! forward, and in its distance. `examples/reach_fit.rs` fits it on Bandai Namco's motion
-//! capture and reports its error on files left out of the fit.
+//! forward, and in its distance. A solve takes the chain's tip for the wrist (the turn
+//! leaves it in place) and the shoulder of the pose it pulls towards. `examples/reach_fit.rs`
+//! fits the model on Bandai Namco's motion capture and reports its error on files left out.
 
 use crate::kinematics::Side;
 use crate::kinematics::rotation::sin_cos_near;
@@ -29,8 +30,9 @@ pub struct SwivelModel {
 }
 
 impl SwivelModel {
-    /// Fitted by `reach_fit` on the 98 files of Bandai Namco's Research Motion Dataset 2
-    /// in `../shared/bvh/bandai_more` (raises of either hand and both, waves, walks).
+    /// Fitted by `reach_fit` (ridge 1e-2) on the IK's reaches for the 98 files of Bandai
+    /// Namco's Research Motion Dataset 2 in `../shared/bvh/bandai_more` (raises of either
+    /// hand and both, waves, walks).
     pub const HUMAN: Self = Self {
         weights: [
             0.565_783_854_852_310_5,
