@@ -245,7 +245,7 @@ fn follow(s: &Skeleton, m: &Motion, laps: usize, chain: &Chain, target: Target) 
     let mut on_target = 0;
     let mut last_offset: Option<Vec<f64>> = None;
     let mut worst = 0.0f64;
-    for (fi, anim) in frames.iter().enumerate() {
+    for anim in &frames {
         let mut pose = anim.clone();
         let status = tracker.solve(&mut solver, s, chain, &target, &mut pose, &[], &settings, 1.0).unwrap();
         if status.converged && (hand(s, &pose) - target.position).length() <= settings.tolerance {
@@ -260,16 +260,7 @@ fn follow(s: &Skeleton, m: &Motion, laps: usize, chain: &Chain, target: Target) 
             })
             .collect();
         if let Some(last) = &last_offset {
-            for (k, (a, b)) in offset.iter().zip(last).enumerate() {
-                if (a - b).abs() > 0.06 {
-                    eprintln!(
-                        "DBG frame {fi} dof {} {} jump {:.2} it {}",
-                        k,
-                        s.bones()[chain.dofs[k].bone].name,
-                        (a - b).abs().to_degrees(),
-                        status.iterations
-                    );
-                }
+            for (a, b) in offset.iter().zip(last) {
                 worst = worst.max((a - b).abs());
             }
         }

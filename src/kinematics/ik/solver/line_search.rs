@@ -50,6 +50,9 @@ impl IkSolver {
             self.world[i] = bone_world_cached(skeleton, pose, i, &self.world, &mut self.trig);
         }
         self.fk(skeleton, pose);
+        if let (Some(arm), None) = (self.swivel_arm, self.swivel_seen_from) {
+            self.swivel_seen_from = Some([self.world[arm.parent].start, self.world[arm.upper].start]);
+        }
         self.anchor = chains.first().filter(|c| c.anchored).map(|c| Anchor {
             bone: c.start,
             rotation: self.world[c.start].rotation,

@@ -4,6 +4,7 @@
 use super::state::{IkSolver, KeptTwoBone, Preferred, all_finite};
 use crate::kinematics::Skeleton;
 use crate::kinematics::forward::BoneWorld;
+use crate::kinematics::forward::place_bone;
 use crate::kinematics::forward_kinematics;
 use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::chain::Chain;
@@ -69,7 +70,7 @@ impl IkSolver {
         }
         // A model sees the target from the animation's shoulder (the preferred pose's), so
         // that under a tracked target its pole moves with the animation, not the trunk's solve.
-        let seen_from = match limb {
+        self.swivel_seen_from = match limb {
             Some((arm, ArmSwivel::Human(_))) if arm.kind == LimbKind::Arm => {
                 self.preferred_shoulder(skeleton, chain, arm, pose, preferred)
             }
@@ -79,6 +80,9 @@ impl IkSolver {
         self.swivel_arm = limb.map(|(l, _)| *l).filter(|l| l.kind == LimbKind::Arm);
         let status = self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, settings);
         self.swivel_arm = None;
+        // (From the pose the solve started from where it pulls towards that: its first
+        // placement holds it.)
+        let seen_from = self.swivel_seen_from.take();
         let status = status?;
         if let Some((limb, swivel)) = limb
             && status.converged
@@ -112,7 +116,8 @@ impl IkSolver {
 
 impl IkSolver {
     /// The clavicle's inner end and the shoulder of `arm` in the pose the solve pulls
-    /// towards: `pose` with `preferred`'s values.
+    /// towards (`pose` with `preferred`'s values), placed from the root down their line
+    /// alone; `None` for the pose it starts from, which the first iteration places.
     fn preferred_shoulder(
         &mut self,
         skeleton: &Skeleton,
@@ -121,21 +126,38 @@ impl IkSolver {
         pose: &[f64],
         preferred: Preferred,
     ) -> Option<[DVec3; 2]> {
-        self.seen_pose.clear();
-        match preferred {
-            Preferred::Start => self.seen_pose.extend_from_slice(pose),
-            Preferred::Pose(p) => self.seen_pose.extend_from_slice(p),
+        let values: &[f64] = match preferred {
+            Preferred::Start => return None,
+            Preferred::Pose(p) => p,
             Preferred::Chain(p) => {
+                self.seen_pose.clear();
                 self.seen_pose.extend_from_slice(pose);
                 for (d, &v) in chain.dofs.iter().zip(p) {
                     self.seen_pose[d.index] = v;
                 }
+                &self.seen_pose
             }
-        }
-        if self.seen_pose.len() != skeleton.dof_count() {
+        };
+        if values.len() != skeleton.dof_count() {
             return None;
         }
-        forward_kinematics(skeleton, &self.seen_pose, &mut self.seen_world);
+        let bones = skeleton.bones();
+        self.seen_world.resize(bones.len(), BoneWorld::default());
+        // (The root first: each bone is placed from its parent.)
+        let mut line = [0usize; 64];
+        let (mut depth, mut at) = (0, Some(arm.upper));
+        while let Some(b) = at {
+            if depth == line.len() {
+                forward_kinematics(skeleton, values, &mut self.seen_world);
+                return Some([self.seen_world[arm.parent].start, self.seen_world[arm.upper].start]);
+            }
+            line[depth] = b;
+            depth += 1;
+            at = bones[b].parent;
+        }
+        for &b in line[..depth].iter().rev() {
+            place_bone(skeleton, values, &mut self.seen_world, b);
+        }
         Some([self.seen_world[arm.parent].start, self.seen_world[arm.upper].start])
     }
 }

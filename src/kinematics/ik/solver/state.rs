@@ -111,6 +111,9 @@ pub struct IkSolver {
     /// The preferred pose and its FK, for a swivel model's view from the animation.
     pub(super) seen_pose: Vec<f64>,
     pub(super) seen_world: Vec<BoneWorld>,
+    /// The swivelling arm's clavicle and shoulder in the pose the solve pulls towards (set
+    /// by its first placement where that is the pose it starts from).
+    pub(super) swivel_seen_from: Option<[DVec3; 2]>,
     /// Arms the swivel turned after an iterated solve (for the tests).
     #[cfg(test)]
     pub(super) swivels_turned: usize,
