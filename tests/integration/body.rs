@@ -1,5 +1,6 @@
 //! Whole-body goals on the mannequin (idle frame 0): a crouch to the floor on planted feet,
-//! two hands from one spine, a head that looks, an elbow that points.
+//! two hands from one spine, a head that looks, an elbow that points, an arm that starts
+//! at the swivel model's pole.
 
 use bevy_acclaim_ik::kinematics::ik::{Body, BodySolver, Goal, IkSettings};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Skeleton, forward_kinematics};
@@ -146,4 +147,41 @@ fn a_pole_swings_the_elbow_without_costing_the_reach() {
     let up = elbow_height(Some(w[radius].start + DVec3::Y));
     let down = elbow_height(Some(w[radius].start - DVec3::Y * 2.0));
     assert!(up > free.max(0.5) && down < free.min(-0.5), "elbow direction: up {up}, free {free}, down {down}");
+}
+
+/// With the swivel model on (the default), a body's arm starts its solve swung to the
+/// model's pole: its elbow ends nearer that pole than when it starts as the reach needs
+/// least (the fixed pole, which a body does not swing to).
+#[test]
+fn an_arm_in_a_body_starts_at_the_swivel_models_pole() {
+    use bevy_acclaim_ik::kinematics::ik::{ARM_SWIVEL, ArmSwivel, Chain};
+    let (s, start, w) = mannequin();
+    let (hand, radius, humerus) = (bone(&s, "rfingers"), bone(&s, "rradius"), bone(&s, "rhumerus"));
+    let arm = Chain::from_names(&s, "rhumerus", "rradius").unwrap().arm.unwrap();
+    let off_pole = |settings: &IkSettings| {
+        let mut angles = Vec::new();
+        for k in 0..12 {
+            let t = f64::from(k);
+            let ball = w[humerus].start + DVec3::new(-0.15 - 0.02 * t, -0.3 + 0.06 * t, 0.2 + 0.01 * t);
+            let body = Body::new(&s, vec![Goal::position(hand, bone(&s, "rclavicle"), ball)], false).unwrap();
+            let mut pose = start.clone();
+            let status = BodySolver::new().solve(&s, &body, &mut pose, None, &[], settings).unwrap();
+            assert!(status.status.converged, "{ball}: {status:?}");
+            let mut after = Vec::new();
+            forward_kinematics(&s, &pose, &mut after);
+            let (shoulder, wrist) = (after[humerus].start, after[radius].end);
+            let line = (wrist - shoulder).normalize();
+            let off = |v: DVec3| (v - line * v.dot(line)).normalize();
+            let pole = arm.pole_for(&after, wrist, ArmSwivel::HUMAN);
+            angles.push(off(after[radius].start - shoulder).angle_between(off(pole)));
+        }
+        crate::bench::median(&mut angles)
+    };
+    assert_eq!(IkSettings::default().arm_swivel, Some(ArmSwivel::HUMAN));
+    let human = off_pole(&IkSettings::default());
+    let fixed = off_pole(&IkSettings { arm_swivel: Some(ArmSwivel::Fixed(ARM_SWIVEL)), ..IkSettings::default() });
+    println!(
+        "the elbow a median {human:.3} rad off the model's pole (started at the fixed pole's least reach: {fixed:.3})"
+    );
+    assert!(human < 0.8 * fixed, "{human} rad off the model's pole, {fixed} without");
 }

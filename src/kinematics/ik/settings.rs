@@ -121,7 +121,8 @@ pub struct IkSettings {
     /// same pole. Not for targets with an orientation or solves with obstacles. While it is
     /// on, the pull towards the animation leaves that turn alone. `None`: off. Default
     /// [`ArmSwivel::HUMAN`], the pole turned as people turn it for the target's place;
-    /// `Fixed(`[`ARM_SWIVEL`]`)` is the fixed pole of earlier versions.
+    /// `Fixed(`[`ARM_SWIVEL`]`)` is the fixed pole of earlier versions. With the model on,
+    /// a body's arm with no pole goal starts its solve swung to the model's pole too.
     pub arm_swivel: Option<ArmSwivel>,
     /// The knee's default swivel: after a reach converges, a chain's leg ([`Chain::leg`](super::Chain::leg))
     /// turns about the line from its hip to the chain's tip until the knee points where the

@@ -8,7 +8,9 @@ use crate::kinematics::forward::BoneWorld;
 use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::limb::SwivelAim;
 use crate::kinematics::ik::obstacle::Obstacle;
+use crate::kinematics::ik::settings::ArmSwivel;
 use crate::kinematics::ik::settings::{IkMethod, IkSettings, IkStatus, StopReason};
+use crate::kinematics::ik::swivel::LimbKind;
 
 mod clamping;
 mod layout;
@@ -239,8 +241,12 @@ impl BodySolver {
             {
                 continue;
             }
-            let aim = match seed.pole.map(|p| body.goals[p].task) {
-                Some(Task::Pole(at)) => Some(SwivelAim::Point(at)),
+            // (An arm with no pole goal swings where people swing it, with the swivel model on.)
+            let aim = match (seed.pole.map(|p| body.goals[p].task), settings.arm_swivel) {
+                (Some(Task::Pole(at)), _) => Some(SwivelAim::Point(at)),
+                (_, Some(ArmSwivel::Human(model))) if seed.reach.two.limb.kind == LimbKind::Arm => {
+                    Some(SwivelAim::Human(model))
+                }
                 _ => None,
             };
             seed.reach.reach(skeleton, goal, pose, aim, settings.respect_limits, &mut self.seed_world);
