@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! cargo run --release --example human_reach -- [--dir ../shared/bvh/bandai] [--scale 0.01] \
-//!   [--start Spine] [--hand Hand_R] [--elbow LowerArm_R] [--plain] [--spine-stiffness S] [--swivel DEG | --human | --model W0,W1,W2,W3,W4 | --no-swivel] [--rows]
+//!   [--start Spine] [--hand Hand_R] [--elbow LowerArm_R] [--plain] [--spine-stiffness S] [--swivel DEG | --model W0,W1,W2,W3,W4 | --no-swivel] [--rows]
 //! ```
 //!
 //! For each `.bvh` in `--dir`: `g` is the frame where the hand is farthest from where it
@@ -19,8 +19,7 @@
 //!   hand, for the IK and for the person.
 //!
 //! `--plain` also turns off the arm's default swivel. `--spine-stiffness` sets the spine's
-//! stiffness, `--swivel` a fixed swivel, `--human` the swivel model fitted on people
-//! ([`SwivelModel::HUMAN`]) and `--model` a swivel model's weights
+//! stiffness, `--swivel` a fixed swivel and `--model` a swivel model's weights
 //! ([`SwivelModel`]) in place of the defaults, to compare; `--rows`
 //! prints a row per start frame (`file,from,top,converged,elbow_cm,shoulder_cm,share_ik,share_person,reach`, `reach` the target's
 //! distance from the shoulder in arm lengths).
@@ -65,7 +64,6 @@ fn parse_args() -> Result<Args, String> {
             }
             "--rows" => a.setup.rows = true,
             "--no-swivel" => a.setup.swivel = Some(None),
-            "--human" => a.setup.swivel = Some(Some(ArmSwivel::HUMAN)),
             "--model" => {
                 let w: Vec<f64> = value()?
                     .split(',')

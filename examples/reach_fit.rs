@@ -5,11 +5,13 @@
 //! cargo run --release --example reach_fit -- [--dir ../shared/bvh/bandai_more] [--test ../shared/bvh/bandai]
 //! ```
 //!
-//! Every arm of every `.bvh` in `--dir` whose wrist moves at least 15 cm from where it
-//! starts (in the hips' frame) gives a sample on each frame it is that far: the wrist's place
-//! seen from the shoulder, and the swivel the person chose. The model is fitted on all of
-//! them (least squares, each frame weighted by the elbow's lever squared, each arm's frames
-//! as one) and printed with [`SwivelModel::HUMAN`] beside it.
+//! Every arm of every `.bvh` in `--dir` that reaches in place (its wrist at least 15 cm
+//! from where it starts, in the hips' frame; the hips within 30 cm of theirs) is solved with
+//! `human_reach`'s measure, the swivel off. Each start frame gives a sample: the IK's wrist
+//! seen from the shoulder where the solve started, and the turn about the IK's own shoulder
+//! and wrist that brings its elbow nearest the person's. The model is fitted on all of them
+//! (least squares with a ridge, each weighted by the elbow's lever squared, each arm's
+//! starts as one) and printed with [`SwivelModel::HUMAN`] beside it.
 //!
 //! Then each style, and each motion, is left out in turn: fitted on the rest, the model is
 //! measured on the arms of the files left out that reach in place (not the walks):
@@ -33,7 +35,7 @@ mod reach_measure;
 
 use bench::median;
 use bevy_acclaim_ik::kinematics::ik::SwivelModel;
-use reach_fit::{Fold, fit, held_out, load_dir, measure, solved_samples};
+use reach_fit::{Fold, fit, held_out, load_dir, measure};
 use std::process::ExitCode;
 
 fn line(name: &str, f: &Fold) -> String {
@@ -56,8 +58,7 @@ fn run() -> Result<(), String> {
         }
     }
     let files = load_dir(&dir)?;
-    let n = solved_samples(&files)?.len();
-    let model = fit(&files)?;
+    let (model, n) = fit(&files)?;
     println!("fitted on {} files, {n} samples: weights {:?}", files.len(), model.weights);
     println!("SwivelModel::HUMAN:                  weights {:?}", SwivelModel::HUMAN.weights);
     let mut pooled = [[0.0f64; 2]; 2];

@@ -100,34 +100,14 @@ pub fn reaching_arms(path: &str) -> Result<Vec<Reaching>, String> {
     Ok(out)
 }
 
-/// The samples of a file's reaching arms: each frame weighted by the elbow's lever squared
-/// (the swivel's error in metres goes with it), each arm's frames together as one.
-pub fn samples(reaching: &[Reaching]) -> Vec<SwivelSample> {
-    let mut out = Vec::new();
-    for arm in reaching {
-        let n = arm.frames.len() as f64;
-        for place in &arm.frames {
-            if let (Some(reach), Some((swivel, lever))) = (place.reach(), place.swivel()) {
-                out.push(SwivelSample { reach, swivel, weight: lever * lever / n });
-            }
-        }
-    }
-    out
-}
-
 /// How far (metres) the elbow lands from the person's when the arm is swung on the
-/// person's own circle (shoulder and wrist where theirs are) to the pole of `swivel`:
-/// what the swivel alone gets wrong, for each reaching frame.
-pub fn swivel_errors(reaching: &[Reaching], swivel: ArmSwivel) -> Vec<f64> {
+/// person's own circle (shoulder and wrist where theirs are) to the pole of `model` (the
+/// fixed pole for none): what the swivel alone gets wrong, for each reaching frame.
+pub fn swivel_errors(reaching: &[Reaching], model: Option<&SwivelModel>) -> Vec<f64> {
     let mut out = Vec::new();
     for place in reaching.iter().flat_map(|a| &a.frames) {
-        let pole = match swivel {
-            ArmSwivel::Human(model) => place.pole(&model),
-            ArmSwivel::Fixed(alpha) => {
-                let out = (place.shoulder - place.clavicle).normalize_or_zero();
-                Some(glam::DVec3::NEG_Y + out * alpha.tan())
-            }
-        };
+        // (The fixed pole is the model's at a swivel of 0.)
+        let pole = model.map_or_else(|| place.pole_turned(0.0), |m| place.pole(m));
         let line = (place.wrist - place.shoulder).normalize();
         let off = |v: glam::DVec3| v - line * v.dot(line);
         let elbow = off(place.elbow - place.shoulder);
@@ -180,9 +160,11 @@ pub fn solved_samples(files: &[(String, Vec<Reaching>)]) -> Result<Vec<SwivelSam
 /// The model fitted on the IK's own reaches for `files`' in-place arms ([`solved_samples`]):
 /// what the solver is asked to choose, from where it stands (its shoulder lands a few
 /// centimetres from the person's, and the person's own swivel is not the best one there).
-pub fn fit(files: &[(String, Vec<Reaching>)]) -> Result<SwivelModel, String> {
+/// With it, how many samples it was fitted on.
+pub fn fit(files: &[(String, Vec<Reaching>)]) -> Result<(SwivelModel, usize), String> {
     let samples = solved_samples(files)?;
-    SwivelModel::fit(&samples, RIDGE).ok_or_else(|| format!("no model from {} samples", samples.len()))
+    let model = SwivelModel::fit(&samples, RIDGE).ok_or_else(|| format!("no model from {} samples", samples.len()))?;
+    Ok((model, samples.len()))
 }
 
 /// What a held-out fold measures: the swivel alone (the elbow on the person's circle, cm,
@@ -217,8 +199,8 @@ pub fn measure(files: &[(String, Vec<Reaching>)], model: SwivelModel) -> Result<
     let (mut with, mut without) = (Vec::new(), Vec::new());
     for (path, reaching) in files {
         let reaching: Vec<Reaching> = reaching.iter().filter(|a| a.in_place).cloned().collect();
-        swivel.extend(swivel_errors(&reaching, ArmSwivel::Human(model)));
-        fixed.extend(swivel_errors(&reaching, ArmSwivel::Fixed(ARM_SWIVEL)));
+        swivel.extend(swivel_errors(&reaching, Some(&model)));
+        fixed.extend(swivel_errors(&reaching, None));
         for arm in &reaching {
             let setup = |s: ArmSwivel| Setup {
                 hand: arm.hand.clone(),
@@ -275,7 +257,7 @@ pub fn held_out(files: &[(String, Vec<Reaching>)], by_style: bool) -> Result<Vec
         if test.iter().all(|(_, r)| r.iter().all(|a| !a.in_place)) {
             continue;
         }
-        let model = fit(&train)?;
+        let (model, _) = fit(&train)?;
         out.push((k, measure(&test, model)?));
     }
     Ok(out)

@@ -26,6 +26,40 @@ pub(crate) fn place_bone(skeleton: &Skeleton, pose: &[f64], world: &mut [BoneWor
     world[b] = bone_world_planned(skeleton, pose, b, world);
 }
 
+/// Deepest line of bones placed one by one from the root (deeper: a whole FK).
+pub(crate) const MAX_LINE: usize = 32;
+
+/// Writes `from` and its ancestors into `line`, `from` first, and returns how many; `None`
+/// for a line deeper than [`MAX_LINE`].
+#[inline(always)]
+pub(crate) fn line_to_root(skeleton: &Skeleton, from: Option<usize>, line: &mut [usize; MAX_LINE]) -> Option<usize> {
+    let bones = skeleton.bones();
+    let (mut depth, mut at) = (0, from);
+    while let Some(b) = at {
+        if depth == MAX_LINE {
+            return None;
+        }
+        line[depth] = b;
+        depth += 1;
+        at = bones[b].parent;
+    }
+    Some(depth)
+}
+
+/// Places bone `b` of `pose` and its ancestors in `world`, root first (the whole pose where
+/// the line is deeper than [`MAX_LINE`]); the other bones are left as they were.
+pub(crate) fn place_line(skeleton: &Skeleton, pose: &[f64], world: &mut Vec<BoneWorld>, b: usize) {
+    world.resize(skeleton.bones().len(), BoneWorld::default());
+    let mut line = [0; MAX_LINE];
+    let Some(depth) = line_to_root(skeleton, Some(b), &mut line) else {
+        forward_kinematics(skeleton, pose, world);
+        return;
+    };
+    for &b in line[..depth].iter().rev() {
+        place_bone(skeleton, pose, world, b);
+    }
+}
+
 /// [`place_bone`] with sines and cosines by `sin_cos_near` (within 2 ulps of `f64::sin_cos`),
 /// for the solver's own placements.
 #[inline]

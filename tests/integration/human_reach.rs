@@ -44,7 +44,7 @@ fn the_swivel_model_holds_on_files_it_was_not_fitted_on() {
     use crate::reach_fit::{fit, held_out, load_dir, measure};
     use bevy_acclaim_ik::kinematics::ik::SwivelModel;
     let files = load_dir("../shared/bvh/bandai_more").unwrap();
-    let model = fit(&files).unwrap();
+    let (model, _) = fit(&files).unwrap();
     for (a, b) in model.weights.iter().zip(SwivelModel::HUMAN.weights) {
         assert!((a - b).abs() < 1e-6, "refit SwivelModel::HUMAN (reach_fit): {model:?}");
     }

@@ -7,10 +7,11 @@ use super::reach_model::SwivelModel;
 use super::settings::ArmSwivel;
 use super::swivel::{Limb, PAST_CROSSING, swivel_turn};
 use crate::kinematics::forward::{
-    TrigCache, bone_world_cached, bone_world_rotated, forward_kinematics_cached, place_bone, place_bone_near,
+    MAX_LINE, TrigCache, bone_world_cached, bone_world_rotated, forward_kinematics_cached, line_to_root, place_bone,
+    place_bone_near, place_line,
 };
 use crate::kinematics::rotation::{TurnAbout, UnitTurn, euler_angles_near, mat_mul, nearest_twin, rotation_arc};
-use crate::kinematics::{BoneWorld, Skeleton, forward_kinematics};
+use crate::kinematics::{BoneWorld, Skeleton};
 use glam::{DMat3, DVec3};
 
 /// Samples each way round the line to the target when the pole's swivel breaks a limit.
@@ -20,7 +21,7 @@ const SWIVEL_SAMPLES: i32 = 12;
 const SWIVEL_BISECTIONS: u32 = 6;
 
 /// Deepest limb whose ancestors are placed one by one (deeper: a whole FK).
-const MAX_DEPTH: usize = 32;
+const MAX_DEPTH: usize = MAX_LINE;
 
 /// A chain that is a limb alone: the upper bone (three rotation dofs) and the lower bone,
 /// whose one dof is a hinge; the target is for the lower bone's end.
@@ -270,32 +271,14 @@ impl TwoBone {
     /// `None` for a limb deeper than [`MAX_DEPTH`].
     #[inline(always)]
     fn ancestors(&self, skeleton: &Skeleton, path: &mut [usize; MAX_DEPTH]) -> Option<usize> {
-        let bones = skeleton.bones();
-        let (mut depth, mut at) = (0, bones[self.limb.upper].parent);
-        while let Some(b) = at {
-            if depth == MAX_DEPTH {
-                return None;
-            }
-            path[depth] = b;
-            depth += 1;
-            at = bones[b].parent;
-        }
-        Some(depth)
+        line_to_root(skeleton, skeleton.bones()[self.limb.upper].parent, path)
     }
 
     /// Places the limb's two bones in `world`, and first their ancestors when `ancestors`
     /// (root first; the other bones are left as they were).
     pub(crate) fn place(&self, skeleton: &Skeleton, pose: &[f64], world: &mut Vec<BoneWorld>, ancestors: bool) {
         if ancestors {
-            world.resize(skeleton.bones().len(), BoneWorld::default());
-            let mut path = [0; MAX_DEPTH];
-            let Some(depth) = self.ancestors(skeleton, &mut path) else {
-                forward_kinematics(skeleton, pose, world);
-                return;
-            };
-            for &b in path[..depth].iter().rev() {
-                place_bone(skeleton, pose, world, b);
-            }
+            place_line(skeleton, pose, world, self.limb.parent);
         }
         place_bone(skeleton, pose, world, self.limb.upper);
         place_bone(skeleton, pose, world, self.limb.lower);
@@ -557,6 +540,7 @@ impl TwoBone {
 mod tests {
     use super::*;
     use crate::kinematics::Limit;
+    use crate::kinematics::forward_kinematics;
     use crate::kinematics::test_support::{Lcg, mannequin_idle};
 
     /// Every target of a pose inside the limits is reached in closed form, inside them, and

@@ -132,12 +132,7 @@ impl ArmPlace {
     /// The wrist's place seen from the shoulder; `None` where the body's `out` is vertical
     /// or the arm has no length.
     pub fn reach(&self) -> Option<ArmReach> {
-        self.reach_of(self.length())
-    }
-
-    /// [`ArmPlace::reach`] for an arm `length` long (the elbow not yet placed).
-    fn reach_of(&self, length: f64) -> Option<ArmReach> {
-        self.reach_seen_from(self.clavicle, self.shoulder, length)
+        self.reach_seen_from(self.clavicle, self.shoulder, self.length())
     }
 
     /// The wrist's place seen from a `shoulder` and `clavicle` elsewhere (where the
@@ -177,13 +172,7 @@ impl ArmPlace {
     /// The way the model points the elbow for this wrist (off the line to it): the fixed
     /// pole turned about the line by the model's swivel. `None` as [`ArmPlace::reach`].
     pub fn pole(&self, model: &SwivelModel) -> Option<DVec3> {
-        self.pole_of(model, self.length())
-    }
-
-    /// [`ArmPlace::pole`] for an arm `length` long, wherever the elbow is now (a limb
-    /// about to be solved for the wrist).
-    pub(crate) fn pole_of(&self, model: &SwivelModel, length: f64) -> Option<DVec3> {
-        self.pole_turned(model.swivel(self.reach_of(length)?))
+        self.pole_turned(model.swivel(self.reach()?))
     }
 
     /// The fixed pole's way off the line to the wrist, turned about it by `swivel` radians

@@ -4,8 +4,7 @@
 use super::state::{IkSolver, KeptTwoBone, Preferred, all_finite};
 use crate::kinematics::Skeleton;
 use crate::kinematics::forward::BoneWorld;
-use crate::kinematics::forward::place_bone;
-use crate::kinematics::forward_kinematics;
+use crate::kinematics::forward::place_line;
 use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::chain::Chain;
 use crate::kinematics::ik::limb::{SwivelAim, TwoBone};
@@ -117,7 +116,8 @@ impl IkSolver {
 impl IkSolver {
     /// The clavicle's inner end and the shoulder of `arm` in the pose the solve pulls
     /// towards (`pose` with `preferred`'s values), placed from the root down their line
-    /// alone; `None` for the pose it starts from, which the first iteration places.
+    /// alone ([`place_line`]); `None` for the pose it starts from, which the first
+    /// iteration places.
     fn preferred_shoulder(
         &mut self,
         skeleton: &Skeleton,
@@ -141,23 +141,7 @@ impl IkSolver {
         if values.len() != skeleton.dof_count() {
             return None;
         }
-        let bones = skeleton.bones();
-        self.seen_world.resize(bones.len(), BoneWorld::default());
-        // (The root first: each bone is placed from its parent.)
-        let mut line = [0usize; 64];
-        let (mut depth, mut at) = (0, Some(arm.upper));
-        while let Some(b) = at {
-            if depth == line.len() {
-                forward_kinematics(skeleton, values, &mut self.seen_world);
-                return Some([self.seen_world[arm.parent].start, self.seen_world[arm.upper].start]);
-            }
-            line[depth] = b;
-            depth += 1;
-            at = bones[b].parent;
-        }
-        for &b in line[..depth].iter().rev() {
-            place_bone(skeleton, values, &mut self.seen_world, b);
-        }
+        place_line(skeleton, values, &mut self.seen_world, arm.upper);
         Some([self.seen_world[arm.parent].start, self.seen_world[arm.upper].start])
     }
 }
