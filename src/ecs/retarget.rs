@@ -141,9 +141,11 @@ pub(crate) fn retarget_rigs(
             continue;
         };
         let (source, motion) = (&source.skeleton, &motion.motion);
-        let key = (retarget.skeleton.id(), retarget.motion.id(), spawned.skeleton.uid(), retarget.map.clone());
-        if cache.key.as_ref() != Some(&key) {
-            cache.key = Some(key);
+        let ids = (retarget.skeleton.id(), retarget.motion.id(), spawned.skeleton.uid());
+        // (The map is cloned only when the plan is made again, not each frame.)
+        let same = cache.key.as_ref().is_some_and(|(s, m, u, map)| (*s, *m, *u) == ids && *map == retarget.map);
+        if !same {
+            cache.key = Some((ids.0, ids.1, ids.2, retarget.map.clone()));
             cache.state.reset();
             cache.last_time = None;
             let built = if motion.dofs_per_frame != source.dof_count() || motion.frame_count() == 0 {

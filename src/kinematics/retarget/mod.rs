@@ -356,15 +356,17 @@ impl Retarget {
         for chord in &self.chords {
             chord.straighten(&mut state.world, &state.source_world, self.align);
         }
+        // (Parents first: a skeleton's bones need not be listed so.)
         out.local.clear();
-        for (j, bone) in self.target.bones().iter().enumerate() {
-            let parent = bone.parent.map_or(DQuat::IDENTITY, |p| state.world[p]);
+        out.local.resize(n, DQuat::IDENTITY);
+        let bones = self.target.bones();
+        for &j in self.target.order() {
+            let parent = bones[j].parent.map_or(DQuat::IDENTITY, |p| state.world[p]);
             if self.drives[j] == Drive::Rest {
                 state.world[j] = (parent * self.rest_local[j]).normalize();
             }
-            out.local.push((parent.inverse() * state.world[j]).normalize());
+            out.local[j] = (parent.inverse() * state.world[j]).normalize();
         }
-        debug_assert_eq!(out.local.len(), n);
         let mut hips = self.to_target(state.source_world[self.humans[0].hips].start);
         let drift = self.drift(hips, settings);
         hips -= drift;
@@ -407,8 +409,11 @@ impl Retarget {
     fn place(&self, hips: DVec3, out: &mut RetargetPose, rotations: &mut Vec<DQuat>) {
         let bones = self.target.bones();
         out.world.resize(bones.len(), BoneWorld::default());
+        // (Parents first: a skeleton's bones need not be listed so.)
         rotations.clear();
-        for (j, bone) in bones.iter().enumerate() {
+        rotations.resize(bones.len(), DQuat::IDENTITY);
+        for &j in self.target.order() {
+            let bone = &bones[j];
             let (parent, end) = match bone.parent {
                 None => (DQuat::IDENTITY, DVec3::ZERO),
                 Some(p) => (rotations[p], out.world[p].end),
@@ -422,7 +427,7 @@ impl Retarget {
                 end + parent * bone.offset
             };
             let q = (parent * out.local[j]).normalize();
-            rotations.push(q);
+            rotations[j] = q;
             let w = DMat3::from_quat(q);
             out.world[j] = BoneWorld { start, end: start + w * bone.direction * bone.length, rotation: w };
         }

@@ -315,7 +315,9 @@ pub(super) fn reference_hip_height(
     let bones = skeleton.bones();
     let (mut turn, mut start, mut end) =
         (vec![DQuat::IDENTITY; bones.len()], vec![DVec3::ZERO; bones.len()], vec![DVec3::ZERO; bones.len()]);
-    for (j, bone) in bones.iter().enumerate() {
+    // (Parents first: a skeleton's bones need not be listed so.)
+    for &j in skeleton.order() {
+        let bone = &bones[j];
         let own = DQuat::from_mat3(&rest[j].rotation).normalize();
         let (parent_turn, parent_end) = match bone.parent {
             Some(p) => (turn[p], end[p]),

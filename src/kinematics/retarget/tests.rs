@@ -336,3 +336,55 @@ fn a_short_pose_is_refused() {
     let err = r.retarget(&[0.0; 3], 0.0, &no_plant(), &mut RetargetState::default(), &mut RetargetPose::default());
     assert!(matches!(err, Err(RetargetError::PoseSize { got: 3, .. })), "{err:?}");
 }
+
+/// `s` with its bones listed children first (the root kept first): an order an ASF file or a
+/// builder may give, which the hierarchy, not the listing, must rule.
+fn relisted(s: &Skeleton) -> Skeleton {
+    let bones = s.bones();
+    let n = bones.len();
+    let new = |i: usize| if i == 0 { 0 } else { n - i };
+    let spec = |b: &crate::kinematics::Bone| BoneSpec {
+        name: b.name.clone(),
+        offset: b.offset,
+        direction: b.direction,
+        length: b.length,
+        axis: b.axis,
+        rest: b.rest,
+        dofs: b.dofs.clone(),
+        limits: b.limits.clone(),
+        cone: b.cone,
+        ball: b.ball,
+    };
+    let mut builder = SkeletonBuilder::new(spec(&bones[0]));
+    for i in (1..n).rev() {
+        let at = builder.add(new(bones[i].parent.unwrap()), spec(&bones[i]));
+        assert_eq!(at, new(i));
+    }
+    builder.build().unwrap()
+}
+
+/// A target whose bones are not listed parents first retargets as the same rig listed so.
+#[test]
+fn a_target_listed_children_first_retargets_as_one_listed_parents_first() {
+    let (s, t) = (humanoid(&cmu(), 1), humanoid(&mixamo(3), 2));
+    let u = relisted(&t);
+    assert!(u.bones().iter().enumerate().any(|(i, b)| b.parent.is_some_and(|p| p > i)), "not parent-first");
+    let (a, b) = (
+        Retarget::new(&s, &BoneMap::new(), &t, &BoneMap::new()).unwrap(),
+        Retarget::new(&s, &BoneMap::new(), &u, &BoneMap::new()).unwrap(),
+    );
+    let mut rng = Lcg(5);
+    let (mut sa, mut sb) = (RetargetState::default(), RetargetState::default());
+    let (mut oa, mut ob) = (RetargetPose::default(), RetargetPose::default());
+    for frame in 0..10 {
+        let pose = random_pose(&s, &mut rng, 0.5);
+        let dt = if frame == 0 { 0.0 } else { 1.0 / 30.0 };
+        a.retarget(&pose, dt, &RetargetSettings::default(), &mut sa, &mut oa).unwrap();
+        b.retarget(&pose, dt, &RetargetSettings::default(), &mut sb, &mut ob).unwrap();
+        for (i, bone) in t.bones().iter().enumerate() {
+            let j = u.bone_index(&bone.name).unwrap();
+            let d = oa.world[i].start.distance(ob.world[j].start);
+            assert!(d < 1e-9, "{}: {} against {}", bone.name, oa.world[i].start, ob.world[j].start);
+        }
+    }
+}
