@@ -11,6 +11,7 @@ mod profile;
 #[cfg(test)]
 mod tests;
 
+pub(crate) use grounder::smooth;
 pub use grounder::{FootState, GroundSettings, Grounder, Leg, Stance};
 pub use profile::Profile;
 

@@ -17,7 +17,8 @@ use super::GroundQuery;
 use super::closed::ClosedLeg;
 use crate::kinematics::ik::{Body, BodySolver, BodyStatus, BodyTracker, Goal, IkError, Task};
 use crate::kinematics::{BoneWorld, Side, Skeleton, forward_kinematics};
-use foot::{RISER, riser_overhang, smooth, sole_hits, sole_lift};
+pub(crate) use foot::smooth;
+use foot::{RISER, riser_overhang, sole_hits, sole_lift};
 use glam::{DAffine3, DQuat, DVec3};
 
 /// Puts a character's feet on the ground, frame after frame, over the animation: a planted

@@ -155,7 +155,8 @@ pub struct Retarget {
 #[derive(Debug, Clone, Default)]
 pub struct RetargetState {
     stances: [Stance; 2],
-    pins: [Option<DVec3>; 2],
+    /// Each planted ball's pin, and the source's ball (in the target's space) when it landed.
+    pins: [Option<(DVec3, DVec3)>; 2],
     lag: [DVec3; 2],
     blend: [f64; 2],
     /// How far the pelvis is brought down for the legs to reach.

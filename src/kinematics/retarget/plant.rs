@@ -4,6 +4,7 @@
 
 use super::rests::arc;
 use super::{CharacterFrame, Humanoid, Retarget, RetargetPose, RetargetSettings, RetargetState};
+use crate::kinematics::ground::smooth;
 use crate::kinematics::{BoneWorld, Skeleton};
 use glam::{DQuat, DVec3};
 
@@ -98,20 +99,23 @@ impl FootPlant {
             state.stances[side].update(r.to_target(source_ball), source_height, dt, self.leg, &settings.stance);
         // The target's ball as the turns alone put it, with root motion.
         let here = ball(&out.world, self.foot, self.toes) + drift;
+        let source_at = r.to_target(source_ball);
         let mut goal = if planted {
-            // It lands where it is, its blend back from the last pin included.
-            let landed = here + state.lag[side] * (1.0 - state.blend[side]);
+            // It lands where it is (its fade back from the last pin included), then moves
+            // as the source's ball does, scaled: the source's own slide and roll, no more.
+            let landed = here + state.lag[side] * (1.0 - smooth(state.blend[side]));
             state.blend[side] = 0.0;
             state.lag[side] = DVec3::ZERO;
-            *state.pins[side].get_or_insert(landed)
+            let (pin, from) = *state.pins[side].get_or_insert((landed, source_at));
+            pin + (source_at - from)
         } else {
-            if let Some(pin) = state.pins[side].take() {
-                state.lag[side] = pin - here;
+            if let Some((pin, from)) = state.pins[side].take() {
+                state.lag[side] = pin + (source_at - from) - here;
                 state.blend[side] = 0.0;
             }
             let time = settings.stance.blend_time;
             state.blend[side] = if time > 0.0 { (state.blend[side] + dt / time).min(1.0) } else { 1.0 };
-            here + state.lag[side] * (1.0 - state.blend[side])
+            here + state.lag[side] * (1.0 - smooth(state.blend[side]))
         };
         // Its height above the floor: the source's over its standing height, scaled, over
         // the target's.

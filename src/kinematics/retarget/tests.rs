@@ -284,9 +284,10 @@ fn root_motion_is_scaled_by_the_hip_heights_or_kept_in_place() {
 }
 
 #[test]
-fn planted_feet_hold_where_they_land_at_the_targets_proportions() {
-    // The source sways its hips slowly on straight legs: its feet move with them, slowly
-    // enough to count as planted. The target's feet stay where they landed.
+fn planted_feet_move_only_as_the_sources_do_scaled() {
+    // The source sways its hips slowly on bent legs: its feet move with them, slowly
+    // enough to count as planted. The target's feet move as the source's do, scaled (its
+    // own slide, no more), and stand at the source's height, scaled.
     let r = plan(&mixamo(3));
     let s = r.source();
     let dt = 1.0 / 30.0;
@@ -305,7 +306,7 @@ fn planted_feet_hold_where_they_land_at_the_targets_proportions() {
     for plant in [true, false] {
         let settings = RetargetSettings { plant_feet: plant, ..RetargetSettings::default() };
         let (mut state, mut out) = (RetargetState::default(), RetargetPose::default());
-        let mut balls = Vec::new();
+        let (mut balls, mut source_balls) = (Vec::new(), Vec::new());
         for f in 0..60 {
             // Knees bent by 0.8 rad, the root lowered to keep the toes on the floor.
             let mut pose = bent.clone();
@@ -316,11 +317,21 @@ fn planted_feet_hold_where_they_land_at_the_targets_proportions() {
                 assert_eq!(out.planted[0], plant, "frame {f}");
             }
             balls.push(out.world[left_toes].start);
+            forward_kinematics(s, &pose, &mut world);
+            source_balls.push(r.to_target(world[toes].start));
         }
         // (Frame 0 has no speed yet: the stance starts at frame 1.)
         let slide = balls[1..].iter().map(|b| b.distance(balls[1])).fold(0.0, f64::max);
         if plant {
-            assert!(slide < 1e-6 * r.scale(), "slid {slide}");
+            // Across the floor, each frame's move from the landing is the source's, scaled.
+            let across = |v: DVec3| DVec3::new(v.x, 0.0, v.z);
+            let beyond = balls[1..]
+                .iter()
+                .zip(&source_balls[1..])
+                .map(|(b, s)| across((*b - balls[1]) - (*s - source_balls[1])).length())
+                .fold(0.0, f64::max);
+            assert!(beyond < 1e-6 * r.scale(), "slid {beyond} beyond the source");
+            assert!(slide > 0.04 * r.scale(), "the source's own slide, scaled, is kept: {slide}");
             // Held at the source's height above the floor, scaled (2 cm at rest).
             let lift = balls[30].y - r.target_origin().y - 0.02 * r.scale();
             assert!(lift.abs() < 1e-6 * r.scale(), "{lift}");

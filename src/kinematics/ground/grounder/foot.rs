@@ -57,7 +57,7 @@ pub(super) fn riser_overhang(
 }
 
 /// Smoothstep of `t` in `[0, 1]`.
-pub(super) fn smooth(t: f64) -> f64 {
+pub(crate) fn smooth(t: f64) -> f64 {
     t * t * (3.0 - 2.0 * t)
 }
 
