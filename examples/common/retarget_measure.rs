@@ -35,6 +35,14 @@ pub struct RetargetMeasure {
 struct Frame {
     target_local: Vec<DQuat>,
     source_local: Vec<DQuat>,
+    source_world: Vec<DQuat>,
+}
+
+impl Frame {
+    /// Source bone `b`'s turn under source bone `p`.
+    fn source_span(&self, p: usize, b: usize) -> DQuat {
+        (self.source_world[p].inverse() * self.source_world[b]).normalize()
+    }
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -134,12 +142,20 @@ impl RetargetMeasure {
         let now = Frame {
             target_local: out.local.clone(),
             source_local: locals(source, r.source().bones().iter().map(|b| b.parent)),
+            source_world: source.iter().map(|w| DQuat::from_mat3(&w.rotation).normalize()).collect(),
         };
         if let Some(last) = &self.last {
             for j in 0..now.target_local.len() {
                 let t = turn(now.target_local[j], last.target_local[j]);
+                // The source bones it follows turn, and so does the span from the source bone
+                // its parent follows (a target without a clavicle turns its upper arm with the
+                // source's clavicle and upper arm together).
+                let parent = r.target().bones()[j].parent.and_then(|p| r.followed(p)).map(|[_, p]| p);
                 let allowed = r.followed(j).map_or(0.0, |[a, b]| {
-                    turn(now.source_local[a], last.source_local[a]).max(turn(now.source_local[b], last.source_local[b]))
+                    let span = parent.map_or(0.0, |p| turn(now.source_span(p, b), last.source_span(p, b)));
+                    turn(now.source_local[a], last.source_local[a])
+                        .max(turn(now.source_local[b], last.source_local[b]))
+                        .max(span)
                 });
                 if t > allowed + 5.0 {
                     self.pops += 1;

@@ -90,3 +90,31 @@ fn the_fox_and_an_unmapped_humanoid_are_refused_by_name() {
     let err = Humanoid::find(&man, &BoneMap::new()).unwrap_err().to_string();
     assert!(err.contains("hips") && err.contains("left_upper_arm"), "{err}");
 }
+
+#[test]
+#[ignore = "needs ../shared"]
+fn every_bandai_walk_plays_without_a_pop_on_every_rig() {
+    // Seven styles, three takes: knees that reach near straight in the swing and roll over
+    // the ball in the stance, onto rigs whose legs are not the source's, scaled.
+    let rigs = [
+        (format!("{ASSETS}/mannequin/mannequin.glb"), None),
+        (format!("{ASSETS}/second_rig/second_rig.glb"), None),
+        (format!("{SHARED}/gltf/RiggedFigure.glb"), Some(format!("{ASSETS}/maps/rigged_figure.map"))),
+    ];
+    let mut walks: Vec<_> = std::fs::read_dir(format!("{SHARED}/bvh/bandai_more"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.file_name().unwrap().to_string_lossy().contains("_walk_"))
+        .collect();
+    walks.sort();
+    assert_eq!(walks.len(), 21);
+    for walk in &walks {
+        for (rig, map) in &rigs {
+            let m = measure((walk.to_str().unwrap(), None, 0.01), rig, map.as_deref());
+            let what = format!("{} on {rig}", walk.display());
+            assert_eq!(m.pops, 0, "{what}: worst {} beyond", m.worst_pop);
+            let slide = m.slides.iter().copied().fold(0.0, f64::max);
+            assert!(slide <= 5e-3, "{what}: slide {slide} m");
+        }
+    }
+}

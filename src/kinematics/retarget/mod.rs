@@ -378,9 +378,16 @@ impl Retarget {
             for (side, goal) in goals.iter_mut().enumerate() {
                 (*goal, out.planted[side]) = self.feet[side].goal(self, drift, dt, settings, state, out);
             }
-            // The pelvis comes down as far as the farther leg needs to reach its goal (at
-            // once), and rises back over the stance settings' blend time.
-            let need = self.feet.iter().zip(goals).map(|(f, g)| f.drop_to_reach(g, out)).fold(0.0, f64::max);
+            // The pelvis comes down as far as the farther leg needs to reach its goal no
+            // straighter than the source's leg is (at once), and rises back over the stance
+            // settings' blend time: a leg shorter than the source's, scaled, does not snap
+            // straight where the source's reaches near it.
+            let need = self
+                .feet
+                .iter()
+                .zip(goals)
+                .map(|(f, g)| f.drop_to_reach(g, out, f.source_straightness(&state.source_world, &self.humans[0])))
+                .fold(0.0, f64::max);
             let time = settings.stance.blend_time;
             let rise = if time > 0.0 && dt > 0.0 { (-dt / time).exp() } else { 0.0 };
             state.drop = need.max(state.drop * rise);

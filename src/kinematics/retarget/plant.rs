@@ -73,6 +73,14 @@ impl FootPlant {
         self.rest_height[0] = height;
     }
 
+    /// How straight the source's leg is in a source placement: hip to ankle over thigh and
+    /// shin.
+    pub(super) fn source_straightness(&self, world: &[BoneWorld], source: &Humanoid) -> f64 {
+        let l = &source.sides[self.side];
+        let (hip, knee, ankle) = (world[l.thigh].start, world[l.shin].start, world[l.foot].start);
+        (ankle - hip).length() / ((knee - hip).length() + (ankle - knee).length()).max(1e-12)
+    }
+
     /// The source's ankle and ball in a source placement.
     pub(super) fn source_sole(&self, world: &[BoneWorld]) -> [DVec3; 2] {
         [world[self.source.0].start, ball(world, self.source.0, self.source.1)]
@@ -125,12 +133,12 @@ impl FootPlant {
     }
 
     /// How far the hips of `out` must come down (along -Y) for the leg to reach `ankle` at
-    /// 99.7 % of its length (away from the straight knee, where the knee's angle turns fast
-    /// for a small change of reach): 0 where it reaches already.
-    pub(super) fn drop_to_reach(&self, ankle: DVec3, out: &RetargetPose) -> f64 {
+    /// `straightness` of its length, at most 99.7 % (away from the straight knee, where the
+    /// knee's angle turns fast for a small change of reach): 0 where it reaches already.
+    pub(super) fn drop_to_reach(&self, ankle: DVec3, out: &RetargetPose, straightness: f64) -> f64 {
         let w = &out.world;
         let (hip, knee, at) = (w[self.thigh].start, w[self.shin].start, w[self.foot].start);
-        let length = ((knee - hip).length() + (at - knee).length()) * (1.0 - 0.003);
+        let length = ((knee - hip).length() + (at - knee).length()) * straightness.min(1.0 - 0.003);
         let v = ankle - hip;
         if v.length() <= length {
             return 0.0;
