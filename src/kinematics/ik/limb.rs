@@ -14,6 +14,9 @@ use crate::kinematics::rotation::{TurnAbout, UnitTurn, euler_angles_near, mat_mu
 use crate::kinematics::{BoneWorld, Skeleton};
 use glam::{DMat3, DVec3};
 
+mod reach;
+pub(crate) use reach::LimbReach;
+
 /// Samples each way round the line to the target when the pole's swivel breaks a limit.
 const SWIVEL_SAMPLES: i32 = 12;
 
@@ -91,73 +94,6 @@ impl HeldStart {
         }
         self.skeleton = Some(skeleton.uid());
         self.upper = upper;
-    }
-}
-
-/// Bones below a seeded limb's lower one at most (deeper: no seed).
-const MAX_BELOW: usize = 8;
-
-/// Closed-form rounds of a limb reaching for a point below its end (the hand turns with the
-/// forearm: once more from where it went).
-const REACH_ROUNDS: u32 = 2;
-
-/// A limb that serves a goal on a bone at or below its lower one (a hand's tip): set in
-/// closed form before the iterations that move the rest.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct LimbReach {
-    /// The limb.
-    pub(crate) two: TwoBone,
-    /// The bones below the lower one down to the goal's, root first.
-    below: [usize; MAX_BELOW],
-    depth: usize,
-}
-
-impl LimbReach {
-    /// `limb` serving a goal on bone `end` (the lower bone or one below it), if it can be
-    /// solved in closed form; [`TwoBone::stretching`] where `stretch`.
-    pub(crate) fn new(skeleton: &Skeleton, limb: Limb, end: usize, stretch: bool) -> Option<Self> {
-        let two = TwoBone::new(skeleton, limb)?;
-        let two = if stretch { two.stretching() } else { two };
-        let (mut below, mut depth, mut at) = ([0; MAX_BELOW], 0, end);
-        while at != limb.lower {
-            if depth == MAX_BELOW {
-                return None;
-            }
-            below[depth] = at;
-            depth += 1;
-            at = skeleton.bones()[at].parent?;
-        }
-        below[..depth].reverse();
-        Some(Self { two, below, depth })
-    }
-
-    /// Sets the limb of `pose` so that the goal bone's tip comes to `goal` (as near as the
-    /// limb reaches, from where the rest of `pose` puts the limb), the bones below the limb
-    /// held as `pose` has them; swung to `aim`, inside the limits when `limits`. Leaves the
-    /// limb as it was where no such pose is. `world` is scratch for the FK.
-    pub(crate) fn reach(
-        &self,
-        skeleton: &Skeleton,
-        goal: DVec3,
-        pose: &mut [f64],
-        aim: Option<SwivelAim>,
-        limits: bool,
-        world: &mut Vec<BoneWorld>,
-    ) {
-        let below = &self.below[..self.depth];
-        // (With no bones below, one round reaches it.)
-        let rounds = if below.is_empty() { 1 } else { REACH_ROUNDS };
-        // (The ancestors stay where they are; a solve places the limb again.)
-        self.two.place(skeleton, pose, world, true);
-        for _ in 0..rounds {
-            for &b in below {
-                place_bone(skeleton, pose, world, b);
-            }
-            let hand = below.last().map_or(DVec3::ZERO, |&b| world[b].end - world[self.two.limb.lower].end);
-            if self.two.solve(skeleton, goal - hand, pose, aim, limits, world).is_none() {
-                break;
-            }
-        }
     }
 }
 
@@ -331,9 +267,25 @@ impl TwoBone {
         world: &[BoneWorld],
         fold: Fold,
     ) -> Option<Bend> {
+        self.bend_from(skeleton, world[self.limb.lower].end, target, pose, limits, world, fold)
+    }
+
+    /// [`TwoBone::bend`] for a point `end` that turns with the lower bone (its end, or a
+    /// hand's tip below it held as it is): exact for it, not only for the lower bone's end.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn bend_from(
+        &self,
+        skeleton: &Skeleton,
+        end: DVec3,
+        target: DVec3,
+        pose: &[f64],
+        limits: bool,
+        world: &[BoneWorld],
+        fold: Fold,
+    ) -> Option<Bend> {
         let bones = skeleton.bones();
         let (upper, lower) = (self.limb.upper, self.limb.lower);
-        let (hip, knee, ankle) = (world[upper].start, world[lower].start, world[lower].end);
+        let (hip, knee, ankle) = (world[upper].start, world[lower].start, end);
         // The hinge: |u + R(a, Δ)·v| = |target − hip|, with u and v the two bones' vectors.
         // (A unit axis turned by a rotation: unit to rounding.)
         let a = world[upper].rotation * self.hinge_axis;
@@ -497,6 +449,23 @@ impl TwoBone {
         limits: bool,
         world: &mut [BoneWorld],
     ) -> Option<f64> {
+        self.solve_from(skeleton, world[self.limb.lower].end, target, pose, aim, limits, world)
+    }
+
+    /// [`TwoBone::solve`] for a point `end` that turns with the lower bone ([`TwoBone::bend_from`]);
+    /// the distance returned is that point's.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn solve_from(
+        &self,
+        skeleton: &Skeleton,
+        end: DVec3,
+        target: DVec3,
+        pose: &mut [f64],
+        aim: Option<SwivelAim>,
+        limits: bool,
+        world: &mut [BoneWorld],
+    ) -> Option<f64> {
+        let (lower_was, lower_end) = (world[self.limb.lower].rotation, world[self.limb.lower].end);
         // The swivel that points the middle joint at the pole (0: as little as the reach needs),
         // inside the limits; folded the other way where the smaller fold has none.
         let (shoulder, elbow) = (world[self.limb.upper].start, world[self.limb.lower].start);
@@ -509,11 +478,11 @@ impl TwoBone {
             let turn = pole.and_then(|pole| swivel_turn(bend.to, bend.onto * (elbow - shoulder), pole));
             self.settle(skeleton, bend, turn.unwrap_or_default(), limits)
         };
-        let mut bend = self.bend(skeleton, target, pose, limits, world, Fold::Nearer);
+        let mut bend = self.bend_from(skeleton, end, target, pose, limits, world, Fold::Nearer);
         let mut swivel = bend.as_ref().and_then(settled);
         // (Where the nearer fold has no bend, neither has the other.)
         if swivel.is_none() && bend.is_some() {
-            bend = self.bend(skeleton, target, pose, limits, world, Fold::Farther);
+            bend = self.bend_from(skeleton, end, target, pose, limits, world, Fold::Farther);
             swivel = bend.as_ref().and_then(settled);
         }
         let (Some(bend), Some(swivel)) = (bend.as_ref(), swivel) else { return None };
@@ -527,7 +496,8 @@ impl TwoBone {
             None => place_bone_near(skeleton, pose, world, upper),
         }
         place_bone_near(skeleton, pose, world, self.limb.lower);
-        let error = (world[self.limb.lower].end - target).length();
+        let lower = &world[self.limb.lower];
+        let error = (lower.end + lower.rotation * (lower_was.transpose() * (end - lower_end)) - target).length();
         if !error.is_finite() {
             self.write(pose, before, bend.current);
             return None;

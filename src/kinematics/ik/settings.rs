@@ -132,7 +132,10 @@ pub struct IkSettings {
     /// Solve a chain that is a limb alone (an upper bone with three rotation dofs, then a
     /// one-dof hinge: upper arm and forearm, thigh and shin) in closed form, by the law of
     /// cosines and the swivel to the limb's pole (or the nearest inside the limits), before
-    /// any iteration; the iterations take over where it finds no pose. A body's cold solve
+    /// any iteration; the iterations take over where it finds no pose. A longer chain with
+    /// such a limb in it (the trunk down to a fingertip), solved towards its start pose, first
+    /// sets the limb alone so, its tip solved for exactly and the rest held: where that
+    /// reaches inside the limits, no iteration runs. A body's cold solve
     /// ([`BodySolver`](super::BodySolver), not a warm [`BodyTracker`](super::BodyTracker)
     /// frame) without obstacles starts each limb that serves a position goal alone so, swung
     /// to its pole goal or as little as the reach needs (with a free root, reaching as far

@@ -1,13 +1,13 @@
 //! One chain's solve: a limb alone in closed form first, the iterations for what it cannot
 //! reach, then the arm's or leg's swivel.
 
-use super::state::{IkSolver, KeptTwoBone, Preferred, all_finite};
+use super::state::{IkSolver, KeptLimbReach, KeptTwoBone, Preferred, all_finite};
 use crate::kinematics::Skeleton;
 use crate::kinematics::forward::BoneWorld;
 use crate::kinematics::forward::place_line;
 use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::chain::Chain;
-use crate::kinematics::ik::limb::{SwivelAim, TwoBone};
+use crate::kinematics::ik::limb::{LimbReach, SwivelAim, TwoBone};
 use crate::kinematics::ik::obstacle::Obstacle;
 use crate::kinematics::ik::settings::{ArmSwivel, IkSettings, IkStatus, StopReason, Target};
 use crate::kinematics::ik::swivel::{Limb, LimbKind};
@@ -64,6 +64,29 @@ impl IkSolver {
                 two.solve(skeleton, target.position, pose, aim, settings.respect_limits, &mut self.world)
                 && error <= settings.tolerance
             {
+                return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });
+            }
+        }
+        // A limb inside a longer chain (the trunk down to a hand's tip) is first set in
+        // closed form with the rest held; where that reaches, within the limits, the
+        // iterations are skipped. (Only where the solve pulls towards its start: under a
+        // pull towards an animation the trunk must be free to return to it.)
+        if free
+            && sound
+            && !chain.anchored
+            && matches!(preferred, Preferred::Start)
+            && TwoBone::limb_of(chain).is_none()
+            && let Some(reach) = kept_limb_reach(&mut self.limb_reach, skeleton, chain)
+            && all_finite(pose)
+        {
+            self.reach_pose.clear();
+            self.reach_pose.extend_from_slice(pose);
+            reach.reach(skeleton, target.position, &mut self.reach_pose, aim, settings.respect_limits, &mut self.world);
+            let error = (reach.tip(skeleton, &self.reach_pose, &mut self.world) - target.position).length();
+            if error <= settings.tolerance
+                && (!settings.respect_limits || inside_limits(skeleton, chain, &self.reach_pose))
+            {
+                pose.copy_from_slice(&self.reach_pose);
                 return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });
             }
         }
@@ -144,6 +167,40 @@ impl IkSolver {
         place_line(skeleton, values, &mut self.seen_world, arm.upper);
         Some([self.seen_world[arm.parent].start, self.seen_world[arm.upper].start])
     }
+}
+
+/// Whether each of `chain`'s dofs in `pose` is inside its limit, and each of its ball
+/// joints inside its cone.
+fn inside_limits(skeleton: &Skeleton, chain: &Chain, pose: &[f64]) -> bool {
+    let bones = skeleton.bones();
+    let dofs = chain.dofs.iter().all(|d| {
+        let b = &bones[d.bone];
+        b.limits[d.index - b.dof_offset].contains(pose[d.index])
+    });
+    dofs && chain.bones.iter().all(|&b| {
+        let bone = &bones[b];
+        let (Some(cone), Some(k)) = (bone.cone, crate::kinematics::skeleton::ball_rotations(&bone.dofs)) else {
+            return true;
+        };
+        let rx = bone.dof_offset + k;
+        let mut xyz = [pose[rx], pose[rx + 1], pose[rx + 2]];
+        !cone.clamp_angles(&mut xyz)
+    })
+}
+
+/// The limb inside `chain` that serves its end in closed form ([`LimbReach::new`]), from
+/// `kept` while the skeleton, the limb and the end are those it was made for.
+fn kept_limb_reach<'a>(
+    kept: &'a mut Option<KeptLimbReach>,
+    skeleton: &Skeleton,
+    chain: &Chain,
+) -> Option<&'a LimbReach> {
+    let limb = chain.arm.as_ref().or(chain.leg.as_ref())?;
+    let key = (skeleton.uid(), limb.upper, limb.lower, limb.kind, chain.end);
+    if kept.as_ref().is_none_or(|k| k.0 != key) {
+        *kept = Some((key, LimbReach::new(skeleton, *limb, chain.end, false)));
+    }
+    kept.as_ref()?.1.as_ref()
 }
 
 /// The closed-form limb `chain` is, if it is one ([`TwoBone::limb_of`], [`TwoBone::new`]),

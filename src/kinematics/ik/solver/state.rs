@@ -3,7 +3,7 @@
 
 use super::plan::Plan;
 use crate::kinematics::forward::{BoneWorld, TrigCache};
-use crate::kinematics::ik::limb::{HeldStart, TwoBone};
+use crate::kinematics::ik::limb::{HeldStart, LimbReach, TwoBone};
 use crate::kinematics::ik::obstacle::Contact;
 use crate::kinematics::ik::step::StepScratch;
 use crate::kinematics::ik::swivel::{Limb, LimbKind};
@@ -49,6 +49,9 @@ pub(super) struct Near {
 /// A closed-form limb (or that there is none), with what made it: the skeleton's uid and
 /// the limb's bones and kind, which set the rest of a [`Limb`].
 pub(super) type KeptTwoBone = ((u64, usize, usize, LimbKind), Option<TwoBone>);
+
+/// A limb serving a longer chain's end, kept with what made it (as [`KeptTwoBone`], and the end).
+pub(super) type KeptLimbReach = ((u64, usize, usize, LimbKind, usize), Option<LimbReach>);
 
 /// Reusable IK solver state. Keep one per thread and call [`IkSolver::solve`].
 #[derive(Debug, Default, Clone)]
@@ -108,6 +111,9 @@ pub struct IkSolver {
     /// The last closed-form limb, kept with what made it: the skeleton's uid and the limb's
     /// bones and kind (which set the rest of a [`Limb`]).
     pub(super) two_bone: Option<KeptTwoBone>,
+    /// The last limb set in closed form inside a longer chain, and its scratch pose.
+    pub(super) limb_reach: Option<KeptLimbReach>,
+    pub(super) reach_pose: Vec<f64>,
     /// The preferred pose and its FK, for a swivel model's view from the animation.
     pub(super) seen_pose: Vec<f64>,
     pub(super) seen_world: Vec<BoneWorld>,
