@@ -53,11 +53,26 @@ impl LimbReach {
         limits: bool,
         world: &mut Vec<BoneWorld>,
     ) {
+        self.two.place(skeleton, pose, world, true);
+        self.reach_placed(skeleton, goal, pose, aim, limits, world);
+    }
+
+    /// [`LimbReach::reach`] with the limb and its ancestors already placed in `world`
+    /// ([`TwoBone::place`] or [`TwoBone::place_cached`]); the tip's distance from `goal`
+    /// where a pose was found.
+    pub(crate) fn reach_placed(
+        &self,
+        skeleton: &Skeleton,
+        goal: DVec3,
+        pose: &mut [f64],
+        aim: Option<SwivelAim>,
+        limits: bool,
+        world: &mut [BoneWorld],
+    ) -> Option<f64> {
         // (The ancestors stay where they are; a solve places the limb again. The bones below
         // turn with the lower one: their tip is solved for exactly, in one round.)
-        self.two.place(skeleton, pose, world, true);
         let tip = self.tip(skeleton, pose, world);
-        self.two.solve_from(skeleton, tip, goal, pose, aim, limits, world);
+        self.two.solve_from(skeleton, tip, goal, pose, aim, limits, world)
     }
 
     /// Places the bones below the limb in `world` (the limb placed) and returns the goal

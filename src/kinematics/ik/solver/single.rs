@@ -81,11 +81,17 @@ impl IkSolver {
         {
             self.reach_pose.clear();
             self.reach_pose.extend_from_slice(pose);
-            reach.reach(skeleton, target.position, &mut self.reach_pose, aim, settings.respect_limits, &mut self.world);
+            // (From the start clamped into the limits, as the iterations start.)
+            if settings.respect_limits {
+                into_limits(skeleton, chain, &mut self.reach_pose);
+            }
+            reach.two.place_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig, &mut self.limb_start);
+            let limits = settings.respect_limits;
+            let found =
+                reach.reach_placed(skeleton, target.position, &mut self.reach_pose, aim, limits, &mut self.world);
+            // (The bones below placed again for what the limb wrote.)
             let error = (reach.tip(skeleton, &self.reach_pose, &mut self.world) - target.position).length();
-            if error <= settings.tolerance
-                && (!settings.respect_limits || inside_limits(skeleton, chain, &self.reach_pose))
-            {
+            if found.is_some() && error <= settings.tolerance {
                 pose.copy_from_slice(&self.reach_pose);
                 return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });
             }
@@ -169,23 +175,21 @@ impl IkSolver {
     }
 }
 
-/// Whether each of `chain`'s dofs in `pose` is inside its limit, and each of its ball
-/// joints inside its cone.
-fn inside_limits(skeleton: &Skeleton, chain: &Chain, pose: &[f64]) -> bool {
+/// Moves each of `chain`'s dofs in `pose` into its limit, and each of its ball joints into
+/// its cone (a limb's closed form then keeps its own inside them).
+fn into_limits(skeleton: &Skeleton, chain: &Chain, pose: &mut [f64]) {
     let bones = skeleton.bones();
-    let dofs = chain.dofs.iter().all(|d| {
+    for d in &chain.dofs {
         let b = &bones[d.bone];
-        b.limits[d.index - b.dof_offset].contains(pose[d.index])
-    });
-    dofs && chain.bones.iter().all(|&b| {
+        pose[d.index] = b.limits[d.index - b.dof_offset].clamp(pose[d.index]);
+    }
+    for &b in &chain.bones {
         let bone = &bones[b];
-        let (Some(cone), Some(k)) = (bone.cone, crate::kinematics::skeleton::ball_rotations(&bone.dofs)) else {
-            return true;
-        };
-        let rx = bone.dof_offset + k;
-        let mut xyz = [pose[rx], pose[rx + 1], pose[rx + 2]];
-        !cone.clamp_angles(&mut xyz)
-    })
+        if let (Some(cone), Some(k)) = (bone.cone, crate::kinematics::skeleton::ball_rotations(&bone.dofs)) {
+            let rx = bone.dof_offset + k;
+            cone.clamp_angles(&mut pose[rx..rx + 3]);
+        }
+    }
 }
 
 /// The limb inside `chain` that serves its end in closed form ([`LimbReach::new`]), from
