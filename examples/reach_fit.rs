@@ -35,7 +35,7 @@ mod reach_measure;
 
 use bench::median;
 use bevy_acclaim_ik::kinematics::ik::SwivelModel;
-use reach_fit::{Fold, fit, held_out, load_dir, measure};
+use reach_fit::{Fold, fit, fit_dirs, held_out, load_dir, measure};
 use std::process::ExitCode;
 
 fn line(name: &str, f: &Fold) -> String {
@@ -46,17 +46,7 @@ fn line(name: &str, f: &Fold) -> String {
 }
 
 fn run() -> Result<(), String> {
-    let raw: Vec<String> = std::env::args().skip(1).collect();
-    let (mut dir, mut test) = ("../shared/bvh/bandai_more".to_string(), "../shared/bvh/bandai".to_string());
-    let mut it = raw.iter();
-    while let Some(flag) = it.next() {
-        let value = it.next().cloned().ok_or(format!("{flag} needs a value"))?;
-        match flag.as_str() {
-            "--dir" => dir = value,
-            "--test" => test = value,
-            other => return Err(format!("unknown argument `{other}`")),
-        }
-    }
+    let (dir, test) = fit_dirs()?;
     let files = load_dir(&dir)?;
     let (model, n) = fit(&files)?;
     println!("fitted on {} files, {n} samples: weights {:?}", files.len(), model.weights);

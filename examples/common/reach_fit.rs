@@ -7,7 +7,9 @@
 
 use crate::bench::{bvh_motion, median};
 use crate::reach_measure::{MIN_TRAVEL, Setup, measure_file, medians};
-use bevy_acclaim_ik::kinematics::ik::{ARM_SWIVEL, ArmPlace, ArmSwivel, IkSettings, SwivelModel, SwivelSample};
+use bevy_acclaim_ik::kinematics::ik::{
+    ARM_SWIVEL, ArmPlace, ArmSwivel, IkSettings, SwivelModel, SwivelSample, TrunkModel, TrunkSample,
+};
 use bevy_acclaim_ik::kinematics::{BoneWorld, HumanJoint, Side, Skeleton, forward_kinematics};
 
 /// The ridge on the model's weights: 1e-3 fitted a model 0.1 cm nearer people held out,
@@ -241,18 +243,8 @@ pub fn load_dir(dir: &str) -> Result<Vec<(String, Vec<Reaching>)>, String> {
 /// Each style left out in turn (`by_style`) or each motion: the fold's name, and the model
 /// fitted on the rest measured on it.
 pub fn held_out(files: &[(String, Vec<Reaching>)], by_style: bool) -> Result<Vec<(String, Fold)>, String> {
-    let key = |path: &str| {
-        let (motion, style) = motion_and_style(path);
-        if by_style { style } else { motion }
-    };
-    let mut keys: Vec<String> = files.iter().map(|(p, _)| key(p)).collect();
-    keys.sort();
-    keys.dedup();
     let mut out = Vec::new();
-    for k in keys {
-        let (test, train): (Vec<_>, Vec<_>) = files.iter().partition(|(p, _)| key(p) == k);
-        let (test, train): (Vec<_>, Vec<_>) =
-            (test.into_iter().cloned().collect(), train.into_iter().cloned().collect());
+    for (k, test, train) in folds(files, by_style) {
         // (Walks have no reach for the IK's measure; a fold of walks alone is skipped.)
         if test.iter().all(|(_, r)| r.iter().all(|a| !a.in_place)) {
             continue;
@@ -261,4 +253,82 @@ pub fn held_out(files: &[(String, Vec<Reaching>)], by_style: bool) -> Result<Vec
         out.push((k, measure(&test, model)?));
     }
     Ok(out)
+}
+
+/// The people's trunk shares for `files`' in-place arms (`human_reach`'s starts): the
+/// target seen from the start's shoulder, and the person's trunk turn over the turn about
+/// the chain's start joint that would carry the hand onto the target (starts whose target
+/// lies within 5° of the hand's line are left out: their share is ill-defined).
+pub fn trunk_samples(files: &[(String, Vec<Reaching>)]) -> Result<Vec<TrunkSample>, String> {
+    let mut out = Vec::new();
+    for (path, reaching) in files {
+        for arm in reaching.iter().filter(|a| a.in_place) {
+            let setup = Setup { hand: arm.hand.clone(), elbow: arm.forearm.clone(), ..Setup::default() };
+            let reaches = measure_file(path, &setup, &setup.settings()?)?;
+            let n = reaches.len() as f64;
+            for r in &reaches {
+                if let Some(reach) = r.reach.filter(|_| r.aim > 5f64.to_radians()) {
+                    out.push(TrunkSample { reach, share: r.person_trunk / r.aim, weight: 1.0 / n });
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The trunk model's held-out error: each style (or motion) left out in turn, fitted on the
+/// rest; each left-out sample's |share − the model's|, and the same for the rest's mean
+/// share (a constant), pooled over the folds.
+pub fn trunk_held_out(files: &[(String, Vec<Reaching>)], by_style: bool) -> Result<[Vec<f64>; 2], String> {
+    let mut errors = [Vec::new(), Vec::new()];
+    for (_, test, train) in folds(files, by_style) {
+        let (test, train) = (trunk_samples(&test)?, trunk_samples(&train)?);
+        if test.is_empty() {
+            continue;
+        }
+        let model = TrunkModel::fit(&train, RIDGE).ok_or("no trunk model")?;
+        let mean = train.iter().map(|s| s.share * s.weight).sum::<f64>() / train.iter().map(|s| s.weight).sum::<f64>();
+        for s in &test {
+            errors[0].push((model.share(s.reach) - s.share).abs());
+            errors[1].push((mean - s.share).abs());
+        }
+    }
+    Ok(errors)
+}
+
+/// Files and their reaching arms.
+type Files = Vec<(String, Vec<Reaching>)>;
+
+/// The folds of `files`, each style (`by_style`) or each motion left out in turn: its name,
+/// the files left out, and the rest.
+fn folds(files: &[(String, Vec<Reaching>)], by_style: bool) -> Vec<(String, Files, Files)> {
+    let key = |path: &str| {
+        let (motion, style) = motion_and_style(path);
+        if by_style { style } else { motion }
+    };
+    let mut keys: Vec<String> = files.iter().map(|(p, _)| key(p)).collect();
+    keys.sort();
+    keys.dedup();
+    keys.into_iter()
+        .map(|k| {
+            let (test, train): (Files, Files) = files.iter().cloned().partition(|(p, _)| key(p) == k);
+            (k, test, train)
+        })
+        .collect()
+}
+
+/// The `--dir` (to fit on) and `--test` (never fitted) of a fit's command line.
+pub fn fit_dirs() -> Result<(String, String), String> {
+    let raw: Vec<String> = std::env::args().skip(1).collect();
+    let (mut dir, mut test) = ("../shared/bvh/bandai_more".to_string(), "../shared/bvh/bandai".to_string());
+    let mut it = raw.iter();
+    while let Some(flag) = it.next() {
+        let value = it.next().cloned().ok_or(format!("{flag} needs a value"))?;
+        match flag.as_str() {
+            "--dir" => dir = value,
+            "--test" => test = value,
+            other => return Err(format!("unknown argument `{other}`")),
+        }
+    }
+    Ok((dir, test))
 }

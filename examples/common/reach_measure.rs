@@ -5,7 +5,7 @@
 #![allow(dead_code)]
 
 use crate::bench::{bvh_motion, median};
-use bevy_acclaim_ik::kinematics::ik::{ArmSwivel, BodyRegion, Chain, IkSettings, IkSolver, Target};
+use bevy_acclaim_ik::kinematics::ik::{ArmPlace, ArmReach, ArmSwivel, BodyRegion, Chain, IkSettings, IkSolver, Target};
 use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Skeleton, forward_kinematics};
 use glam::DVec3;
 
@@ -98,6 +98,13 @@ pub struct Reach {
     pub person_elbow: DVec3,
     /// The clavicle and shoulder where the solve starts (the animation's).
     pub start_arm: [DVec3; 2],
+    /// The target seen from the shoulder where the solve starts.
+    pub reach: Option<ArmReach>,
+    /// The turn, about the chain's start joint, that would carry the hand onto the target
+    /// (radians), and the person's trunk's turn (its top spine bone's).
+    pub aim: f64,
+    /// The person's trunk's turn, radians.
+    pub person_trunk: f64,
 }
 
 /// The spine's part of the total |change| from `from` to `to` over `dofs` (angles the
@@ -152,6 +159,13 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
     let mut solver = IkSolver::new();
     let mut out = Vec::new();
     let mut scratch = Vec::new();
+    // (The chain's bones run from the hand: the first spine bone is the top one.)
+    let top_spine = chain
+        .bones
+        .iter()
+        .copied()
+        .find(|&b| BodyRegion::of(&skeleton.bones()[b].name) == BodyRegion::Spine)
+        .unwrap_or(start);
     // (Start frames lead the top by at least `LEAD_FRAMES`.)
     for (from, placed) in world.iter().enumerate().take(top.saturating_sub(LEAD_FRAMES - 1)) {
         let target = on_hips(from, reach);
@@ -168,6 +182,7 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
         }
         forward_kinematics(&skeleton, &person, &mut scratch);
         let person_elbow = scratch[elbow].start;
+        let person_top = scratch[top_spine].rotation;
         let upper = skeleton.bones()[elbow].parent.unwrap_or(elbow);
         let person_shoulder = scratch[upper].start;
         let miss = (scratch[hand].start - target).length();
@@ -179,7 +194,30 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
         let status = status.map_err(|e| format!("{path}: frame {from}: {e}"))?;
         forward_kinematics(&skeleton, &pose, &mut scratch);
         let clavicle = skeleton.bones()[upper].parent.unwrap_or(upper);
+        // The trunk: the chain's top spine bone's turn, against the turn about the chain's
+        // start joint that would carry the hand onto the target.
+        let turn = |a: glam::DMat3, b: glam::DMat3| {
+            glam::DQuat::from_mat3(&(b * a.transpose())).normalize().angle_between(glam::DQuat::IDENTITY)
+        };
+        let base = placed[start].start;
+        let aim = (placed[hand].start - base).angle_between(target - base);
+        let arm_length =
+            (placed[elbow].start - placed[upper].start).length() + (placed[hand].start - placed[elbow].start).length();
+        let seen = ArmPlace {
+            clavicle: placed[clavicle].start,
+            shoulder: placed[upper].start,
+            elbow: placed[elbow].start,
+            wrist: target,
+            side: if a.hand.ends_with('L') {
+                bevy_acclaim_ik::kinematics::Side::Left
+            } else {
+                bevy_acclaim_ik::kinematics::Side::Right
+            },
+        };
         let r = Reach {
+            reach: seen.reach_seen_from(placed[clavicle].start, placed[upper].start, arm_length),
+            aim,
+            person_trunk: turn(placed[top_spine].rotation, person_top),
             ik_arm: [scratch[clavicle].start, scratch[upper].start, scratch[elbow].start, scratch[hand].start],
             person_elbow,
             start_arm: [placed[clavicle].start, placed[upper].start],

@@ -65,3 +65,31 @@ fn the_swivel_model_holds_on_files_it_was_not_fitted_on() {
     assert_eq!(test.reached, test.starts);
     assert!(test.elbow_cm <= 4.0 && test.elbow_cm < test.elbow_fixed_cm, "{test:?}");
 }
+
+/// The trunk's share model ([`TrunkModel::HUMAN`]) is `trunk_fit`'s on `bandai_more`, and on
+/// styles and motions it was not fitted on it tells each reach's share nearer the person's
+/// than a constant (the rest's mean) does; on `bandai`, never fitted, within 0.08 (median).
+///
+/// [`TrunkModel::HUMAN`]: bevy_acclaim_ik::kinematics::ik::TrunkModel::HUMAN
+#[test]
+#[ignore = "needs ../shared (Bandai Namco's bandai_more and bandai)"]
+fn the_trunk_model_holds_on_files_it_was_not_fitted_on() {
+    use crate::reach_fit::{RIDGE, load_dir, trunk_held_out, trunk_samples};
+    use bevy_acclaim_ik::kinematics::ik::TrunkModel;
+    let files = load_dir("../shared/bvh/bandai_more").unwrap();
+    let model = TrunkModel::fit(&trunk_samples(&files).unwrap(), RIDGE).unwrap();
+    for (a, b) in model.weights.iter().zip(TrunkModel::HUMAN.weights) {
+        assert!((a - b).abs() < 1e-6, "refit TrunkModel::HUMAN (trunk_fit): {model:?}");
+    }
+    for by_style in [true, false] {
+        let [mut m, mut c] = trunk_held_out(&files, by_style).unwrap();
+        let (m, c) = (crate::bench::median(&mut m), crate::bench::median(&mut c));
+        println!("left out by {}: share error {m:.3}, constant {c:.3}", if by_style { "style" } else { "motion" });
+        assert!(m < c, "held out, the model's share error {m} against a constant's {c}");
+    }
+    let test = trunk_samples(&load_dir("../shared/bvh/bandai").unwrap()).unwrap();
+    let mut e: Vec<f64> = test.iter().map(|s| (TrunkModel::HUMAN.share(s.reach) - s.share).abs()).collect();
+    let e = crate::bench::median(&mut e);
+    println!("bandai (never fitted): share error {e:.3}");
+    assert!(!test.is_empty() && e <= 0.08, "bandai: share error {e}");
+}

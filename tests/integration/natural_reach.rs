@@ -153,7 +153,9 @@ fn check(case: &Case, name: &str) {
         o.worst_miss
     );
     assert!(o.converged >= 0.99, "{name}: converged {}", o.converged);
-    assert!(o.spine_share <= 0.15, "{name}: the spine's median share {}", o.spine_share);
+    // The arm does most of the work, and the trunk takes part, as people's does (their
+    // share on Bandai's raises is 0.08-0.12 by `human_reach`).
+    assert!((0.05..=0.20).contains(&o.spine_share), "{name}: the spine's median share {}", o.spine_share);
     assert!(o.worst_limit <= 0.0, "{name}: a dof left its limits by {}", o.worst_limit);
     assert!(o.worst_miss <= 1.0 + 1e-9, "{name}: a converged pose misses by {} tolerances", o.worst_miss);
 }

@@ -14,6 +14,7 @@ pub mod step;
 mod stiffness;
 mod swivel;
 mod tracker;
+mod trunk_model;
 
 pub use body::{Body, BodyDof, BodySolver, BodyStatus, BodyTracker, Goal, Task};
 pub use chain::{Chain, ChainDof};
@@ -24,6 +25,7 @@ pub use solver::IkSolver;
 pub use stiffness::BodyRegion;
 pub use swivel::{ArmLimb, Limb, LimbKind};
 pub use tracker::ChainTracker;
+pub use trunk_model::{MAX_TRUNK_SHARE, TrunkModel, TrunkSample};
 
 /// Largest change of a dof per iteration from the pull towards the preferred pose (radians;
 /// for a free root's translation, reaches), for chains and bodies alike.

@@ -54,16 +54,23 @@ impl SwivelModel {
     /// The model that fits `samples` best in least squares (each weighted), with a ridge
     /// of `ridge` on every weight; `None` where the normal equations are singular.
     pub fn fit(samples: &[SwivelSample], ridge: f64) -> Option<Self> {
-        let mut a = nalgebra::SMatrix::<f64, 5, 5>::identity() * ridge;
-        let mut b = nalgebra::SVector::<f64, 5>::zeros();
-        for s in samples {
-            let f = nalgebra::SVector::<f64, 5>::from(s.reach.features());
-            a += f * f.transpose() * s.weight;
-            b += f * (s.swivel * s.weight);
-        }
-        let x = a.cholesky()?.solve(&b);
-        x.iter().all(|v| v.is_finite()).then(|| Self { weights: [x[0], x[1], x[2], x[3], x[4]] })
+        ridge_fit(samples.iter().map(|s| (s.reach, s.swivel, s.weight)), ridge).map(|weights| Self { weights })
     }
+}
+
+/// The weights of `[1, out, up, forward, distance]` that fit `(reach, value, weight)` rows
+/// best in weighted least squares, with a ridge of `ridge` on every weight; `None` where
+/// the normal equations are singular.
+pub(crate) fn ridge_fit(rows: impl Iterator<Item = (ArmReach, f64, f64)>, ridge: f64) -> Option<[f64; 5]> {
+    let mut a = nalgebra::SMatrix::<f64, 5, 5>::identity() * ridge;
+    let mut b = nalgebra::SVector::<f64, 5>::zeros();
+    for (reach, value, weight) in rows {
+        let f = nalgebra::SVector::<f64, 5>::from(reach.features());
+        a += f * f.transpose() * weight;
+        b += f * (value * weight);
+    }
+    let x = a.cholesky()?.solve(&b);
+    x.iter().all(|v| v.is_finite()).then(|| [x[0], x[1], x[2], x[3], x[4]])
 }
 
 /// Where an arm's wrist is, seen from its shoulder: in arm lengths (upper arm plus
@@ -76,8 +83,8 @@ pub struct ArmReach {
 }
 
 impl ArmReach {
-    /// The model's inputs: 1, the place's three parts, its distance.
-    fn features(&self) -> [f64; 5] {
+    /// The models' inputs: 1, the place's three parts, its distance.
+    pub(crate) fn features(&self) -> [f64; 5] {
         let d = self.place;
         [1.0, d.x, d.y, d.z, d.length()]
     }

@@ -3,6 +3,7 @@
 
 pub use super::reach_model::ARM_SWIVEL;
 use super::reach_model::SwivelModel;
+use super::trunk_model::TrunkModel;
 #[cfg(feature = "bevy")]
 use bevy::reflect::std_traits::ReflectDefault;
 use glam::{DQuat, DVec3};
@@ -141,6 +142,11 @@ pub struct IkSettings {
     /// to its pole goal or as little as the reach needs (with a free root, reaching as far
     /// as it goes where the goal is out of the limb's reach). Default on.
     pub closed_form_limbs: bool,
+    /// The trunk's share of a reach whose arm is set in closed form inside a longer chain
+    /// ([`IkSettings::closed_form_limbs`]): the spine first turns by the model's share of
+    /// the turn that would carry the tip onto the target; `None` holds it. Default
+    /// [`TrunkModel::HUMAN`], fitted on people's reaches.
+    pub trunk_share: Option<TrunkModel>,
 }
 
 impl Default for IkSettings {
@@ -166,6 +172,7 @@ impl Default for IkSettings {
             arm_swivel: Some(ArmSwivel::HUMAN),
             knee_swivel: true,
             closed_form_limbs: true,
+            trunk_share: Some(TrunkModel::HUMAN),
         }
     }
 }
@@ -205,6 +212,9 @@ impl IkSettings {
                 return Err(BadSettings("the arm's swivel model must have finite weights"));
             }
             _ => {}
+        }
+        if self.trunk_share.is_some_and(|m| !m.weights.iter().all(|w| w.is_finite())) {
+            return Err(BadSettings("the trunk's share model must have finite weights"));
         }
         match self.method {
             IkMethod::PseudoInverse { threshold } if !at_least_zero(threshold) => {

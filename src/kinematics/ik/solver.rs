@@ -10,6 +10,7 @@ use crate::kinematics::rotation::sin_cos_near;
 
 mod avoid;
 mod chain_fk;
+mod closed;
 mod iterate;
 mod line_search;
 mod measure;
@@ -21,6 +22,7 @@ mod single;
 mod state;
 #[cfg(test)]
 mod tests;
+mod trunk;
 
 pub use state::IkSolver;
 pub(crate) use state::Preferred;

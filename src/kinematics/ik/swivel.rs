@@ -206,7 +206,7 @@ impl Limb {
     }
 
     /// The upper and lower bones' lengths together, from the joints' places.
-    fn length(&self, world: &[BoneWorld]) -> f64 {
+    pub(super) fn length(&self, world: &[BoneWorld]) -> f64 {
         let (upper, lower) = (&world[self.upper], &world[self.lower]);
         let forearm = if lower.end == lower.start {
             self.below.map_or(0.0, |b| (world[b].start - lower.start).length())

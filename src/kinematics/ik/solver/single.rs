@@ -79,20 +79,8 @@ impl IkSolver {
             && let Some(reach) = kept_limb_reach(&mut self.limb_reach, skeleton, chain)
             && all_finite(pose)
         {
-            self.reach_pose.clear();
-            self.reach_pose.extend_from_slice(pose);
-            // (From the start clamped into the limits, as the iterations start.)
-            if settings.respect_limits {
-                into_limits(skeleton, chain, &mut self.reach_pose);
-            }
-            reach.two.place_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig, &mut self.limb_start);
-            let limits = settings.respect_limits;
-            let found =
-                reach.reach_placed(skeleton, target.position, &mut self.reach_pose, aim, limits, &mut self.world);
-            // (The bones below placed again for what the limb wrote.)
-            let error = (reach.tip(skeleton, &self.reach_pose, &mut self.world) - target.position).length();
-            if found.is_some() && error <= settings.tolerance {
-                pose.copy_from_slice(&self.reach_pose);
+            let reach = *reach;
+            if let Some(error) = self.limb_in_chain(skeleton, chain, reach, target.position, pose, aim, settings) {
                 return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });
             }
         }
@@ -172,23 +160,6 @@ impl IkSolver {
         }
         place_line(skeleton, values, &mut self.seen_world, arm.upper);
         Some([self.seen_world[arm.parent].start, self.seen_world[arm.upper].start])
-    }
-}
-
-/// Moves each of `chain`'s dofs in `pose` into its limit, and each of its ball joints into
-/// its cone (a limb's closed form then keeps its own inside them).
-fn into_limits(skeleton: &Skeleton, chain: &Chain, pose: &mut [f64]) {
-    let bones = skeleton.bones();
-    for d in &chain.dofs {
-        let b = &bones[d.bone];
-        pose[d.index] = b.limits[d.index - b.dof_offset].clamp(pose[d.index]);
-    }
-    for &b in &chain.bones {
-        let bone = &bones[b];
-        if let (Some(cone), Some(k)) = (bone.cone, crate::kinematics::skeleton::ball_rotations(&bone.dofs)) {
-            let rx = bone.dof_offset + k;
-            cone.clamp_angles(&mut pose[rx..rx + 3]);
-        }
     }
 }
 

@@ -114,6 +114,11 @@ pub struct IkSolver {
     /// The last limb set in closed form inside a longer chain, and its scratch pose.
     pub(super) limb_reach: Option<KeptLimbReach>,
     pub(super) reach_pose: Vec<f64>,
+    /// The spine of the last chain whose trunk took a share, with its skeleton's uid and the
+    /// chain's start and end.
+    pub(super) trunk_spine: Option<((u64, usize, usize), Vec<usize>)>,
+    /// The start of a chain whose trunk takes a share, placed where the trunk turn sees it.
+    pub(super) trunk_start: PlacedStart,
     /// The preferred pose and its FK, for a swivel model's view from the animation.
     pub(super) seen_pose: Vec<f64>,
     pub(super) seen_world: Vec<BoneWorld>,
@@ -123,6 +128,15 @@ pub struct IkSolver {
     /// Arms the swivel turned after an iterated solve (for the tests).
     #[cfg(test)]
     pub(super) swivels_turned: usize,
+}
+
+/// A pose's limb and its ancestors placed, with the caches that keep the placement while
+/// their dofs are unchanged.
+#[derive(Debug, Default, Clone)]
+pub(super) struct PlacedStart {
+    pub(super) world: Vec<BoneWorld>,
+    pub(super) trig: TrigCache,
+    pub(super) held: HeldStart,
 }
 
 /// A ball joint's `M = Rz·Ry·Rx` from its triple `[x, y, z]`.

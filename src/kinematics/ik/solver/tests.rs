@@ -345,36 +345,52 @@ fn all_finite_finds_any_infinity_or_nan_in_any_lane() {
 }
 
 /// A trunk-to-fingertip chain whose target the arm alone reaches is solved in closed form:
-/// no iteration, the trunk and hand as they were, the tip on the target inside the limits;
-/// a target the arm cannot reach alone is left to the iterations.
+/// no iteration, the tip on the target inside the limits; without a trunk model the trunk
+/// and hand stay as they were, with the default one the spine takes a share of the turn. A
+/// target the arm cannot reach alone, the trunk held, is left to the iterations.
 #[test]
 fn a_limb_inside_a_longer_chain_reaches_in_closed_form_and_skips_the_iterations() {
     let (s, start) = crate::kinematics::test_support::mannequin_idle();
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     let arm = Chain::from_names(&s, "rhumerus", "rradius").unwrap();
-    let (mut rng, mut solver, mut world) = (Lcg(11), IkSolver::new(), Vec::new());
-    let settings = IkSettings::default();
-    let mut skipped = 0;
-    for _ in 0..50 {
-        let aim = rng.chain_pose(&s, &arm, &start);
-        forward_kinematics(&s, &aim, &mut world);
-        let target = Target::at(world[chain.end].end);
-        let mut pose = start.clone();
-        let status = solver.solve(&s, &chain, &target, &mut pose, &[], &settings).unwrap();
-        assert!(status.converged, "{status:?}");
-        forward_kinematics(&s, &pose, &mut world);
-        assert!((world[chain.end].end - target.position).length() <= settings.tolerance);
-        for d in &chain.dofs {
-            let b = &s.bones()[d.bone];
-            assert!(b.limits[d.index - b.dof_offset].contains(pose[d.index]), "{} left its limits", b.name);
-            if status.iterations == 0 && !arm.dofs.iter().any(|a| a.index == d.index) {
-                assert_eq!(pose[d.index], start[d.index], "{} moved in a closed-form reach", b.name);
+    let spine: Vec<usize> = ["lowerback", "upperback", "thorax"].iter().map(|n| s.bone_index(n).unwrap()).collect();
+    for trunk_share in [None, Some(crate::kinematics::ik::TrunkModel::HUMAN)] {
+        let (mut rng, mut solver, mut world) = (Lcg(11), IkSolver::new(), Vec::new());
+        let settings = IkSettings { trunk_share, ..IkSettings::default() };
+        let (mut skipped, mut leaned) = (0, 0);
+        for _ in 0..50 {
+            let aim = rng.chain_pose(&s, &arm, &start);
+            forward_kinematics(&s, &aim, &mut world);
+            let target = Target::at(world[chain.end].end);
+            let mut pose = start.clone();
+            let status = solver.solve(&s, &chain, &target, &mut pose, &[], &settings).unwrap();
+            assert!(status.converged, "{status:?}");
+            forward_kinematics(&s, &pose, &mut world);
+            assert!((world[chain.end].end - target.position).length() <= settings.tolerance);
+            for d in &chain.dofs {
+                let b = &s.bones()[d.bone];
+                assert!(b.limits[d.index - b.dof_offset].contains(pose[d.index]), "{} left its limits", b.name);
+                let held = trunk_share.is_none() || !spine.contains(&d.bone);
+                if status.iterations == 0 && held && !arm.dofs.iter().any(|a| a.index == d.index) {
+                    assert_eq!(pose[d.index], start[d.index], "{} moved in a closed-form reach", b.name);
+                }
             }
+            skipped += usize::from(status.iterations == 0);
+            let moved = |b: usize| {
+                let bone = &s.bones()[b];
+                (bone.dof_offset..bone.dof_offset + bone.dofs.len()).any(|i| pose[i] != start[i])
+            };
+            leaned += usize::from(spine.iter().any(|&b| moved(b)));
         }
-        skipped += usize::from(status.iterations == 0);
+        assert!(skipped >= 40, "only {skipped} of 50 reaches in closed form");
+        if trunk_share.is_some() {
+            assert!(leaned >= 30, "the trunk leaned in only {leaned} of 50 reaches");
+        } else {
+            assert_eq!(leaned, 0, "a held trunk moved");
+        }
     }
-    assert!(skipped >= 40, "only {skipped} of 50 reaches in closed form");
     // Out of the arm's reach from its shoulder: the trunk must lean, so it iterates.
+    let mut world = Vec::new();
     forward_kinematics(&s, &start, &mut world);
     let shoulder = world[arm.bones[arm.bones.len() - 1]].start;
     let reach: f64 = ["rhumerus", "rradius", "rwrist", "rhand", "rfingers"]
@@ -382,7 +398,8 @@ fn a_limb_inside_a_longer_chain_reaches_in_closed_form_and_skips_the_iterations(
         .map(|n| s.bones()[s.bone_index(n).unwrap()].length)
         .sum();
     let far = shoulder + (world[chain.end].end - shoulder).normalize() * 1.15 * reach;
-    let mut pose = start.clone();
-    let status = solver.solve(&s, &chain, &Target::at(far), &mut pose, &[], &settings).unwrap();
+    let (mut pose, mut solver) = (start.clone(), IkSolver::new());
+    let held = IkSettings { trunk_share: None, ..IkSettings::default() };
+    let status = solver.solve(&s, &chain, &Target::at(far), &mut pose, &[], &held).unwrap();
     assert!(status.iterations > 0, "{status:?}");
 }

@@ -1,0 +1,108 @@
+//! A limb inside a longer chain (the trunk down to a fingertip) solved in closed form: the
+//! trunk takes the model's share of the turn, then the limb is set for the tip exactly.
+//! Where that reaches inside the limits, the iterations are skipped.
+
+use super::state::IkSolver;
+use super::trunk::{spine_of, turn_trunk};
+use crate::kinematics::Skeleton;
+use crate::kinematics::ik::chain::Chain;
+use crate::kinematics::ik::limb::{LimbReach, SwivelAim};
+use crate::kinematics::ik::settings::IkSettings;
+use glam::DVec3;
+
+impl IkSolver {
+    /// Sets `chain`'s limb (`reach`) in closed form for `target`, the trunk first turned by
+    /// its share where the settings have a model, from `pose` clamped into the limits; writes
+    /// `pose` and returns the tip's error where that reaches within the tolerance, and
+    /// leaves `pose` alone otherwise.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn limb_in_chain(
+        &mut self,
+        skeleton: &Skeleton,
+        chain: &Chain,
+        reach: LimbReach,
+        target: DVec3,
+        pose: &mut [f64],
+        aim: Option<SwivelAim>,
+        settings: &IkSettings,
+    ) -> Option<f64> {
+        self.reach_pose.clear();
+        self.reach_pose.extend_from_slice(pose);
+        // (From the start clamped into the limits, as the iterations start.)
+        if settings.respect_limits {
+            into_limits(skeleton, chain, &mut self.reach_pose);
+        }
+        // The trunk takes its share of the turn first (people's, by the model), seen from the
+        // start placed in a world of its own: solves from one animation pose place it once.
+        let mut turned = false;
+        if let (Some(model), Some(arm)) = (&settings.trunk_share, &chain.arm) {
+            let key = (skeleton.uid(), chain.start, chain.end);
+            if self.trunk_spine.as_ref().is_none_or(|k| k.0 != key) {
+                self.trunk_spine = Some((key, spine_of(skeleton, chain)));
+            }
+            let start = &mut self.trunk_start;
+            reach.two.place_cached(skeleton, &self.reach_pose, &mut start.world, &mut start.trig, &mut start.held);
+            let tip = reach.tip(skeleton, &self.reach_pose, &mut start.world);
+            let spine = self.trunk_spine.as_ref().map_or(&[][..], |k| &k.1[..]);
+            turned = turn_trunk(skeleton, spine, arm, model, target, tip, &mut self.reach_pose, &start.world);
+        }
+        if turned {
+            reach.two.place_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig, &mut self.limb_start);
+            if let Some(error) = self.set_limb(skeleton, reach, target, aim, settings) {
+                pose.copy_from_slice(&self.reach_pose);
+                return Some(error);
+            }
+            // (Out of the limb's reach once the trunk leans, or against a limit: the trunk held.)
+            self.reach_pose.copy_from_slice(pose);
+            if settings.respect_limits {
+                into_limits(skeleton, chain, &mut self.reach_pose);
+            }
+        }
+        if settings.trunk_share.is_some() && chain.arm.is_some() {
+            // (Unturned: the start's placement is the one to solve from.)
+            self.limb_start.forget();
+            let n = self.trunk_start.world.len();
+            self.world.resize(n.max(self.world.len()), Default::default());
+            self.world[..n].copy_from_slice(&self.trunk_start.world);
+        } else {
+            reach.two.place_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig, &mut self.limb_start);
+        }
+        let error = self.set_limb(skeleton, reach, target, aim, settings)?;
+        pose.copy_from_slice(&self.reach_pose);
+        Some(error)
+    }
+
+    /// Sets the limb of the placed `reach_pose` for `target`; the tip's error where that
+    /// reaches within the tolerance.
+    fn set_limb(
+        &mut self,
+        skeleton: &Skeleton,
+        reach: LimbReach,
+        target: DVec3,
+        aim: Option<SwivelAim>,
+        settings: &IkSettings,
+    ) -> Option<f64> {
+        let limits = settings.respect_limits;
+        reach.reach_placed(skeleton, target, &mut self.reach_pose, aim, limits, &mut self.world)?;
+        // (The bones below placed again for what the limb wrote.)
+        let error = (reach.tip(skeleton, &self.reach_pose, &mut self.world) - target).length();
+        (error <= settings.tolerance).then_some(error)
+    }
+}
+
+/// Moves each of `chain`'s dofs in `pose` into its limit, and each of its ball joints into
+/// its cone (a limb's closed form then keeps its own inside them).
+fn into_limits(skeleton: &Skeleton, chain: &Chain, pose: &mut [f64]) {
+    let bones = skeleton.bones();
+    for d in &chain.dofs {
+        let b = &bones[d.bone];
+        pose[d.index] = b.limits[d.index - b.dof_offset].clamp(pose[d.index]);
+    }
+    for &b in &chain.bones {
+        let bone = &bones[b];
+        if let (Some(cone), Some(k)) = (bone.cone, crate::kinematics::skeleton::ball_rotations(&bone.dofs)) {
+            let rx = bone.dof_offset + k;
+            cone.clamp_angles(&mut pose[rx..rx + 3]);
+        }
+    }
+}

@@ -1,0 +1,86 @@
+//! The trunk's share of a reach, before a limb inside a longer chain is set in closed
+//! form: the spine turns by the [`TrunkModel`]'s share of the turn that would carry the
+//! chain's tip onto the target, spread evenly over its ball joints.
+
+use crate::kinematics::channel::AxisOrder;
+use crate::kinematics::ik::chain::Chain;
+use crate::kinematics::ik::reach_model::ArmPlace;
+use crate::kinematics::ik::stiffness::BodyRegion;
+use crate::kinematics::ik::swivel::{Limb, LimbKind};
+use crate::kinematics::ik::trunk_model::TrunkModel;
+use crate::kinematics::rotation::{euler_angles_near, nearest_twin};
+use crate::kinematics::{BoneWorld, Skeleton};
+use glam::{DMat3, DVec3};
+
+/// The spine ball joints of `chain` (named so, three rotation dofs), root first.
+pub(super) fn spine_of(skeleton: &Skeleton, chain: &Chain) -> Vec<usize> {
+    let bones = skeleton.bones();
+    chain
+        .bones
+        .iter()
+        .rev()
+        .copied()
+        .filter(|&b| BodyRegion::of(&bones[b].name) == BodyRegion::Spine && bones[b].rotation_dofs().count() == 3)
+        .collect()
+}
+
+/// Turns `spine` ([`spine_of`] a chain) in `pose` (placed in `world`, the chain's tip at
+/// `tip`) by the model's share of the turn about the lowest one's joint that would carry
+/// the tip onto `target`, each inside its limits; whether any moved.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn turn_trunk(
+    skeleton: &Skeleton,
+    spine: &[usize],
+    arm: &Limb,
+    model: &TrunkModel,
+    target: DVec3,
+    tip: DVec3,
+    pose: &mut [f64],
+    world: &[BoneWorld],
+) -> bool {
+    let (Some(side), LimbKind::Arm) = (arm.side, arm.kind) else { return false };
+    let bones = skeleton.bones();
+    let n = spine.len();
+    let Some(&lowest) = spine.first() else { return false };
+    let base = world[lowest].start;
+    let (from, to) = (tip - base, target - base);
+    let Some(axis) = from.cross(to).try_normalize() else { return false };
+    let place = ArmPlace {
+        clavicle: world[arm.parent].start,
+        shoulder: world[arm.upper].start,
+        elbow: world[arm.lower].start,
+        wrist: target,
+        side,
+    };
+    let Some(reach) = place.reach_seen_from(place.clavicle, place.shoulder, arm.length(world)) else { return false };
+    let turn = model.share(reach) * from.angle_between(to) / n as f64;
+    if !(turn.is_finite() && turn > 0.0) {
+        return false;
+    }
+    // Each bone turned about the world axis by its part, its parent's turn undone: with W =
+    // frame·M·post, M' = frameᵀ·R·frame·M, the frame from the placement before the turn.
+    let r = DMat3::from_axis_angle(axis, turn);
+    for &b in spine {
+        let bone = &bones[b];
+        let Some(parent) = bone.parent else { continue };
+        let frame = world[parent].rotation * bone.axis;
+        let w = world[b].rotation;
+        let m = frame.transpose() * w * bone.post().map_or(DMat3::IDENTITY, |p| p.transpose());
+        let turned = frame.transpose() * r * frame * m;
+        let mut dofs = [(0usize, 0usize); 3];
+        for (slot, d) in dofs.iter_mut().zip(bone.rotation_dofs()) {
+            *slot = d;
+        }
+        let order = AxisOrder(dofs.map(|(_, a)| a));
+        let now = dofs.map(|(i, _)| pose[i]);
+        let angles = nearest_twin(euler_angles_near(order, turned), now);
+        for ((i, _), v) in dofs.iter().zip(angles) {
+            pose[*i] = bone.limits[i - bone.dof_offset].clamp(v);
+        }
+        if let (Some(cone), Some(k)) = (bone.cone, crate::kinematics::skeleton::ball_rotations(&bone.dofs)) {
+            let rx = bone.dof_offset + k;
+            cone.clamp_angles(&mut pose[rx..rx + 3]);
+        }
+    }
+    true
+}
