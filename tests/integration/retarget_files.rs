@@ -118,3 +118,16 @@ fn every_bandai_walk_plays_without_a_pop_on_every_rig() {
         }
     }
 }
+
+#[test]
+#[ignore = "needs ../shared"]
+fn a_knee_the_capture_holds_straight_does_not_flip_when_planted() {
+    // CMU 07_05 holds the stance knee at exactly 0° while the pelvis passes over the foot:
+    // the knee's side must come from its own bend or the toes, not the pinned goal's line.
+    let asf = format!("{SHARED}/acclaim/cmu/07/07-walk.asf");
+    let amc = format!("{SHARED}/acclaim/cmu/07/07_05-walk.amc");
+    for rig in ["mannequin/mannequin.glb", "second_rig/second_rig.glb"] {
+        let m = measure((&asf, Some(&amc), 0.056444), &format!("{ASSETS}/{rig}"), None);
+        assert_eq!(m.pops, 0, "07_05 on {rig}: worst {} beyond", m.worst_pop);
+    }
+}

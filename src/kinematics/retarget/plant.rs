@@ -162,14 +162,19 @@ impl FootPlant {
             return;
         }
         let d = reach.length().clamp((upper - lower).abs() * (1.0 + 1e-9), (upper + lower) * (1.0 - 1e-9));
-        let bent = knee - hip;
-        // The knee's side: as the turns bend it; for a leg near straight, the side it bent to
-        // last (so a knee the capture shows a little past straight does not flip), or forward.
+        // The knee's side: as the turns bend it, off their own hip-to-ankle line (not the
+        // goal's, which a pinned foot moves: a straight thigh would cross it); for a leg near
+        // straight, the side it bent to last (so a knee the capture shows a little past
+        // straight does not flip), or over the toes, or forward.
         let across = |v: DVec3| v - u * v.dot(u);
+        let own = (at - hip).try_normalize().unwrap_or(u);
+        let bent = (knee - hip) - own * (knee - hip).dot(own);
         let kept = last_pole.map(across).and_then(DVec3::try_normalize);
-        let pole = match across(bent) {
-            a if a.length() > 0.05 * upper => a.try_normalize(),
-            _ => kept.or(across(forward).try_normalize()),
+        let toes = across(ball(w, self.foot, self.toes) - at).try_normalize();
+        let pole = if bent.length() > 0.05 * upper {
+            across(bent).try_normalize()
+        } else {
+            kept.or(toes).or(across(forward).try_normalize())
         };
         *last_pole = pole.or(*last_pole);
         let Some(v) = pole else { return };
