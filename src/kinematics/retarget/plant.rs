@@ -108,7 +108,7 @@ impl FootPlant {
         // The target's ball as the turns alone put it, with root motion.
         let here = ball(&out.world, self.foot, self.toes) + drift;
         let source_at = r.to_target(source_ball);
-        let mut goal = if planted {
+        let goal = if planted {
             // It lands where it is (its fade back from the last pin included), then moves
             // as the source's ball does, scaled: the source's own slide and roll, no more.
             let landed = here + state.lag[side] * (1.0 - smooth(state.blend[side]));
@@ -127,8 +127,15 @@ impl FootPlant {
         };
         // Its height above the floor: the source's over its standing height, scaled, over
         // the target's.
-        let height = source_height - self.rest_height[0] * r.scale + self.rest_height[1];
-        goal.y = r.target_origin.y + height;
+        let lift = source_height - self.rest_height[0] * r.scale;
+        let held = r.target_origin.y + lift + self.rest_height[1];
+        // A foot lifted above the planting band (a leg line's share of the leg, as the
+        // stances tell) keeps the turns' place: the planting lets go of it smoothly over one
+        // more band's height, so a leg in the air (a jump, a kick) plays as the source's.
+        let band = settings.stance.plant_height * self.leg;
+        let free = if planted || band <= 0.0 { 0.0 } else { smooth(((lift - band) / band).clamp(0.0, 1.0)) };
+        let goal = goal * (1.0 - free) + here * free;
+        let goal = DVec3::new(goal.x, held * (1.0 - free) + goal.y * free, goal.z);
         (goal - drift - (ball(&out.world, self.foot, self.toes) - out.world[self.foot].start), planted)
     }
 
