@@ -2,7 +2,7 @@
 //! bones below turn with the lower one, so their tip is solved for exactly.
 
 use super::{SwivelAim, TwoBone};
-use crate::kinematics::forward::place_bone;
+use crate::kinematics::forward::{TrigCache, bone_world_cached, place_bone};
 use crate::kinematics::ik::swivel::Limb;
 use crate::kinematics::{BoneWorld, Skeleton};
 use glam::DVec3;
@@ -69,10 +69,42 @@ impl LimbReach {
         limits: bool,
         world: &mut [BoneWorld],
     ) -> Option<f64> {
+        let tip = self.tip(skeleton, pose, world);
+        self.reach_from(skeleton, tip, goal, pose, aim, limits, world)
+    }
+
+    /// [`LimbReach::reach_placed`] with the bones below already placed, the goal bone's
+    /// tip at `tip`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn reach_from(
+        &self,
+        skeleton: &Skeleton,
+        tip: DVec3,
+        goal: DVec3,
+        pose: &mut [f64],
+        aim: Option<SwivelAim>,
+        limits: bool,
+        world: &mut [BoneWorld],
+    ) -> Option<f64> {
         // (The ancestors stay where they are; a solve places the limb again. The bones below
         // turn with the lower one: their tip is solved for exactly, in one round.)
-        let tip = self.tip(skeleton, pose, world);
         self.two.solve_from(skeleton, tip, goal, pose, aim, limits, world)
+    }
+
+    /// [`LimbReach::tip`], each sine and cosine from `trig` while its dof's value is unchanged.
+    pub(crate) fn tip_cached(
+        &self,
+        skeleton: &Skeleton,
+        pose: &[f64],
+        world: &mut [BoneWorld],
+        trig: &mut TrigCache,
+    ) -> DVec3 {
+        trig.fit(pose.len());
+        for &b in &self.below[..self.depth] {
+            world[b] = bone_world_cached(skeleton, pose, b, world, trig);
+        }
+        let last = self.below[..self.depth].last().copied().unwrap_or(self.two.limb.lower);
+        world[last].end
     }
 
     /// Places the bones below the limb in `world` (the limb placed) and returns the goal

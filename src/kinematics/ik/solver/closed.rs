@@ -42,7 +42,7 @@ impl IkSolver {
             }
             let start = &mut self.trunk_start;
             reach.two.place_cached(skeleton, &self.reach_pose, &mut start.world, &mut start.trig, &mut start.held);
-            let tip = reach.tip(skeleton, &self.reach_pose, &mut start.world);
+            let tip = reach.tip_cached(skeleton, &self.reach_pose, &mut start.world, &mut start.trig);
             let spine = self.trunk_spine.as_ref().map_or(&[][..], |k| &k.1[..]);
             turned = turn_trunk(skeleton, spine, arm, model, target, tip, &mut self.reach_pose, &start.world);
         }
@@ -83,9 +83,10 @@ impl IkSolver {
         settings: &IkSettings,
     ) -> Option<f64> {
         let limits = settings.respect_limits;
-        reach.reach_placed(skeleton, target, &mut self.reach_pose, aim, limits, &mut self.world)?;
+        let tip = reach.tip_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig);
+        reach.reach_from(skeleton, tip, target, &mut self.reach_pose, aim, limits, &mut self.world)?;
         // (The bones below placed again for what the limb wrote.)
-        let error = (reach.tip(skeleton, &self.reach_pose, &mut self.world) - target).length();
+        let error = (reach.tip_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig) - target).length();
         (error <= settings.tolerance).then_some(error)
     }
 }
