@@ -74,6 +74,21 @@ pub(crate) fn apply_bone_edits(
     }
 }
 
+/// Moves a player's `time` on by `dt` seconds at `speed` while `playing`, held inside
+/// `[0, duration]` unless `looping`; a time that is not finite starts again at 0.
+pub(crate) fn advance(time: &mut f64, playing: bool, speed: f64, looping: bool, duration: f64, dt: f64) {
+    if !time.is_finite() {
+        *time = 0.0;
+    }
+    if playing && speed.is_finite() {
+        *time += dt * speed;
+        if !looping {
+            // (`max`/`min`, not `clamp`: no panic on a motion without a valid duration.)
+            *time = time.max(0.0).min(duration);
+        }
+    }
+}
+
 /// Advances motion players and samples their frames into the animated pose.
 pub(crate) fn play_motions(
     time: Res<Time>,
@@ -87,17 +102,9 @@ pub(crate) fn play_motions(
         if motion.dofs_per_frame != spawned.skeleton.dof_count() || motion.frame_count() == 0 {
             return;
         }
-        if !player.time.is_finite() {
-            player.time = 0.0;
-        }
-        if player.playing && player.speed.is_finite() {
-            let speed = f64::from(player.speed);
-            player.time += dt * speed;
-            if !player.looping {
-                // (`max`/`min`, not `clamp`: no panic on a motion without a valid duration.)
-                player.time = player.time.max(0.0).min(motion.duration());
-            }
-        }
+        let speed = f64::from(player.speed);
+        let (playing, looping) = (player.playing, player.looping);
+        advance(&mut player.time, playing, speed, looping, motion.duration(), dt);
         let frame = motion.frame_at(player.time, player.looping);
         let pose = &mut *pose;
         // An edit (the inspector, say) may have resized the pose.

@@ -4,6 +4,7 @@
 
 use super::assets::{MotionAsset, SkeletonAsset};
 use super::components::SpawnedSkeleton;
+use super::playback::advance;
 use super::rig_joints::RigJoints;
 use crate::kinematics::retarget::{
     BoneMap, Retarget, RetargetError, RetargetPose, RetargetReport, RetargetSettings, RetargetState,
@@ -168,16 +169,8 @@ pub(crate) fn retarget_rigs(
             }
         }
         let Some(plan) = cache.plan.clone() else { continue };
-        if !retarget.time.is_finite() {
-            retarget.time = 0.0;
-        }
-        if retarget.playing && retarget.speed.is_finite() {
-            let speed = retarget.speed;
-            retarget.time += dt * speed;
-            if !retarget.looping {
-                retarget.time = retarget.time.max(0.0).min(motion.duration());
-            }
-        }
+        let (playing, speed, looping) = (retarget.playing, retarget.speed, retarget.looping);
+        advance(&mut retarget.time, playing, speed, looping, motion.duration(), dt);
         let now = retarget.time;
         // A jump in time (a seek, a paused player) forgets the stances.
         let step = cache.last_time.map_or(0.0, |t| now - t);

@@ -315,11 +315,6 @@ impl Retarget {
         self.target_origin + self.align * ((p - self.source_origin) * self.scale)
     }
 
-    /// A direction of the source's space in the target's.
-    pub fn direction_to_target(&self, d: DVec3) -> DVec3 {
-        self.align * d
-    }
-
     /// Retargets the source pose `source_pose` into `out`, `dt` seconds after the last frame
     /// retargeted with `state` (0 for the first, or after a jump: then nothing plants).
     pub fn retarget(
