@@ -16,10 +16,10 @@ mod tests;
 pub use map::{BoneMap, HumanLimbs, Humanoid};
 pub use rests::CharacterFrame;
 
-use super::ground::{GroundSettings, Stance};
+use super::ground::GroundSettings;
 use super::{BoneWorld, HumanJoint, Motion, Skeleton, forward_kinematics};
 use glam::{DMat3, DQuat, DVec3};
-use plant::FootPlant;
+use plant::{FootMemory, FootPlant};
 
 /// Why two skeletons cannot be retargeted.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -154,15 +154,10 @@ pub struct Retarget {
 /// scratch space.
 #[derive(Debug, Clone, Default)]
 pub struct RetargetState {
-    stances: [Stance; 2],
-    /// Each planted ball's pin, and the source's ball (in the target's space) when it landed.
-    pins: [Option<(DVec3, DVec3)>; 2],
-    lag: [DVec3; 2],
-    blend: [f64; 2],
+    /// Each foot's stance, pin, fade and knee side.
+    feet: [FootMemory; 2],
     /// How far the pelvis is brought down for the legs to reach.
     drop: f64,
-    /// The side each knee bent to last.
-    poles: [Option<DVec3>; 2],
     source_world: Vec<BoneWorld>,
     deltas: Vec<DQuat>,
     world: Vec<DQuat>,
@@ -171,12 +166,8 @@ pub struct RetargetState {
 impl RetargetState {
     /// Forgets the stances and pins (after a jump in time).
     pub fn reset(&mut self) {
-        self.stances = Default::default();
-        self.pins = [None; 2];
-        self.lag = [DVec3::ZERO; 2];
-        self.blend = [1.0; 2];
+        self.feet = Default::default();
         self.drop = 0.0;
-        self.poles = [None; 2];
     }
 }
 
@@ -390,8 +381,8 @@ impl Retarget {
                 hips.y -= state.drop;
                 self.place(hips, out, &mut state.world);
             }
-            for ((foot, goal), pole) in self.feet.iter().zip(goals).zip(&mut state.poles) {
-                foot.reach(goal, self.frames[1].forward, pole, out);
+            for ((foot, goal), memory) in self.feet.iter().zip(goals).zip(&mut state.feet) {
+                foot.reach(goal, self.frames[1].forward, &mut memory.pole, out);
             }
             self.place(hips, out, &mut state.world);
         }

@@ -4,6 +4,7 @@
 
 use super::rests::arc;
 use super::{CharacterFrame, Humanoid, Retarget, RetargetPose, RetargetSettings, RetargetState};
+use crate::kinematics::ground::Stance;
 use crate::kinematics::ground::smooth;
 use crate::kinematics::{BoneWorld, Skeleton};
 use glam::{DQuat, DVec3};
@@ -26,6 +27,51 @@ pub(super) struct FootPlant {
     parents: [Option<usize>; 3],
     /// 0 for the left foot, 1 for the right.
     side: usize,
+}
+
+/// What one foot's planting remembers from frame to frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct FootMemory {
+    /// Its stance, as the source shows it.
+    pub(super) stance: Stance,
+    /// Its ball's pin while planted, and the source's ball (in the target's space) when it landed.
+    pin: Option<(DVec3, DVec3)>,
+    /// The pin's offset from the turns' place at the lift, and how far it has faded (0 to 1).
+    lag: DVec3,
+    blend: f64,
+    /// The side its knee bent to last.
+    pub(super) pole: Option<DVec3>,
+}
+
+impl Default for FootMemory {
+    /// Nothing planted, nothing fading.
+    fn default() -> Self {
+        Self { stance: Stance::default(), pin: None, lag: DVec3::ZERO, blend: 1.0, pole: None }
+    }
+}
+
+impl FootMemory {
+    /// A planted ball's goal, the turns putting it at `here` and the source's at `source_at`:
+    /// it lands where it is (its fade back from the last pin included), then moves as the
+    /// source's ball does, scaled (the source's own slide and roll, no more).
+    fn planted(&mut self, here: DVec3, source_at: DVec3) -> DVec3 {
+        let landed = here + self.lag * (1.0 - smooth(self.blend));
+        self.blend = 0.0;
+        self.lag = DVec3::ZERO;
+        let (pin, from) = *self.pin.get_or_insert((landed, source_at));
+        pin + (source_at - from)
+    }
+
+    /// A lifted ball's goal: the turns' place, `dt` seconds further into the fade (over
+    /// `blend_time`, the grounder's smoothstep) from the pin it left.
+    fn lifted(&mut self, here: DVec3, source_at: DVec3, dt: f64, blend_time: f64) -> DVec3 {
+        if let Some((pin, from)) = self.pin.take() {
+            self.lag = pin + (source_at - from) - here;
+            self.blend = 0.0;
+        }
+        self.blend = if blend_time > 0.0 { (self.blend + dt / blend_time).min(1.0) } else { 1.0 };
+        here + self.lag * (1.0 - smooth(self.blend))
+    }
 }
 
 /// Where a foot's ball is: the toes' joint, or the foot's own end.
@@ -103,27 +149,15 @@ impl FootPlant {
         let source_ball = ball(&state.source_world, self.source.0, self.source.1);
         // Heights in the world, along +Y.
         let source_height = (source_ball.y - r.source_origin.y) * r.scale;
-        let planted =
-            state.stances[side].update(r.to_target(source_ball), source_height, dt, self.leg, &settings.stance);
+        let memory = &mut state.feet[side];
+        let planted = memory.stance.update(r.to_target(source_ball), source_height, dt, self.leg, &settings.stance);
         // The target's ball as the turns alone put it, with root motion.
         let here = ball(&out.world, self.foot, self.toes) + drift;
         let source_at = r.to_target(source_ball);
         let goal = if planted {
-            // It lands where it is (its fade back from the last pin included), then moves
-            // as the source's ball does, scaled: the source's own slide and roll, no more.
-            let landed = here + state.lag[side] * (1.0 - smooth(state.blend[side]));
-            state.blend[side] = 0.0;
-            state.lag[side] = DVec3::ZERO;
-            let (pin, from) = *state.pins[side].get_or_insert((landed, source_at));
-            pin + (source_at - from)
+            memory.planted(here, source_at)
         } else {
-            if let Some((pin, from)) = state.pins[side].take() {
-                state.lag[side] = pin + (source_at - from) - here;
-                state.blend[side] = 0.0;
-            }
-            let time = settings.stance.blend_time;
-            state.blend[side] = if time > 0.0 { (state.blend[side] + dt / time).min(1.0) } else { 1.0 };
-            here + state.lag[side] * (1.0 - smooth(state.blend[side]))
+            memory.lifted(here, source_at, dt, settings.stance.blend_time)
         };
         // Its height above the floor: the source's over its standing height, scaled, over
         // the target's.
