@@ -46,9 +46,7 @@ impl SwivelModel {
     /// The swivel's turn from the fixed pole for a wrist at `reach`, in radians, positive
     /// away from the body as seen from the shoulder along the line to the wrist.
     pub fn swivel(&self, reach: ArmReach) -> f64 {
-        let w = &self.weights;
-        let d = reach.place;
-        w[0] + w[1] * d.x + w[2] * d.y + w[3] * d.z + w[4] * d.length()
+        reach.weighed(&self.weights)
     }
 
     /// The model that fits `samples` best in least squares (each weighted), with a ridge
@@ -87,6 +85,11 @@ impl ArmReach {
     pub(crate) fn features(&self) -> [f64; 5] {
         let d = self.place;
         [1.0, d.x, d.y, d.z, d.length()]
+    }
+
+    /// `weights · features`: a linear model's value here.
+    pub(crate) fn weighed(&self, weights: &[f64; 5]) -> f64 {
+        weights.iter().zip(self.features()).map(|(w, f)| w * f).sum()
     }
 }
 

@@ -187,22 +187,28 @@ impl Limb {
         swivel: ArmSwivel,
         seen_from: Option<[DVec3; 2]>,
     ) -> DVec3 {
-        match (swivel, self.kind, self.side) {
-            (ArmSwivel::Human(model), LimbKind::Arm, Some(side)) => {
-                let arm = ArmPlace {
-                    clavicle: world[self.parent].start,
-                    shoulder: world[self.upper].start,
-                    elbow: world[self.lower].start,
-                    wrist,
-                    side,
-                };
+        match (swivel, self.arm_place(world, wrist)) {
+            (ArmSwivel::Human(model), Some(arm)) => {
                 let [clavicle, shoulder] = seen_from.unwrap_or([arm.clavicle, arm.shoulder]);
                 let reach = arm.reach_seen_from(clavicle, shoulder, self.length(world));
                 reach.and_then(|r| arm.pole_turned(model.swivel(r))).unwrap_or_else(|| self.pole(world, ARM_SWIVEL))
             }
-            (ArmSwivel::Human(_), ..) => self.pole(world, ARM_SWIVEL),
-            (ArmSwivel::Fixed(alpha), ..) => self.pole(world, alpha),
+            (ArmSwivel::Human(_), None) => self.pole(world, ARM_SWIVEL),
+            (ArmSwivel::Fixed(alpha), _) => self.pole(world, alpha),
         }
+    }
+
+    /// The arm's joints as `world` places them, its wrist at `wrist` (a chain's tip, or a
+    /// target); `None` for a leg, or an arm whose side its name does not tell.
+    pub(super) fn arm_place(&self, world: &[BoneWorld], wrist: DVec3) -> Option<ArmPlace> {
+        let side = self.side.filter(|_| self.kind == LimbKind::Arm)?;
+        Some(ArmPlace {
+            clavicle: world[self.parent].start,
+            shoulder: world[self.upper].start,
+            elbow: world[self.lower].start,
+            wrist,
+            side,
+        })
     }
 
     /// The upper and lower bones' lengths together, from the joints' places.

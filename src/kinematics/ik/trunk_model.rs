@@ -51,9 +51,7 @@ impl TrunkModel {
 
     /// The trunk's share of the turn for a target at `reach`.
     pub fn share(&self, reach: ArmReach) -> f64 {
-        let f = reach.features();
-        let v: f64 = self.weights.iter().zip(f).map(|(w, x)| w * x).sum();
-        v.clamp(0.0, MAX_TRUNK_SHARE)
+        reach.weighed(&self.weights).clamp(0.0, MAX_TRUNK_SHARE)
     }
 
     /// The model that fits `samples` best in least squares (each weighted), with a ridge of
@@ -76,8 +74,7 @@ mod tests {
             .map(|i| {
                 let t = f64::from(i);
                 let reach = ArmReach { place: DVec3::new((t * 0.37).sin(), (t * 0.91).cos(), (t * 0.13).sin()) * 0.6 };
-                let f = reach.features();
-                let share = truth.weights.iter().zip(f).map(|(w, x)| w * x).sum();
+                let share = reach.weighed(&truth.weights);
                 TrunkSample { reach, share, weight: 1.0 }
             })
             .collect();

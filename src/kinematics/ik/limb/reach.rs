@@ -53,42 +53,11 @@ impl LimbReach {
         limits: bool,
         world: &mut Vec<BoneWorld>,
     ) {
-        self.two.place(skeleton, pose, world, true);
-        self.reach_placed(skeleton, goal, pose, aim, limits, world);
-    }
-
-    /// [`LimbReach::reach`] with the limb and its ancestors already placed in `world`
-    /// ([`TwoBone::place`] or [`TwoBone::place_cached`]); the tip's distance from `goal`
-    /// where a pose was found.
-    pub(crate) fn reach_placed(
-        &self,
-        skeleton: &Skeleton,
-        goal: DVec3,
-        pose: &mut [f64],
-        aim: Option<SwivelAim>,
-        limits: bool,
-        world: &mut [BoneWorld],
-    ) -> Option<f64> {
-        let tip = self.tip(skeleton, pose, world);
-        self.reach_from(skeleton, tip, goal, pose, aim, limits, world)
-    }
-
-    /// [`LimbReach::reach_placed`] with the bones below already placed, the goal bone's
-    /// tip at `tip`.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn reach_from(
-        &self,
-        skeleton: &Skeleton,
-        tip: DVec3,
-        goal: DVec3,
-        pose: &mut [f64],
-        aim: Option<SwivelAim>,
-        limits: bool,
-        world: &mut [BoneWorld],
-    ) -> Option<f64> {
         // (The ancestors stay where they are; a solve places the limb again. The bones below
         // turn with the lower one: their tip is solved for exactly, in one round.)
-        self.two.solve_from(skeleton, tip, goal, pose, aim, limits, world)
+        self.two.place(skeleton, pose, world, true);
+        let tip = self.tip(skeleton, pose, world);
+        self.two.solve_from(skeleton, tip, goal, pose, aim, limits, world);
     }
 
     /// [`LimbReach::tip`], each sine and cosine from `trig` while its dof's value is unchanged.
@@ -100,20 +69,28 @@ impl LimbReach {
         trig: &mut TrigCache,
     ) -> DVec3 {
         trig.fit(pose.len());
-        for &b in &self.below[..self.depth] {
+        for &b in self.below() {
             world[b] = bone_world_cached(skeleton, pose, b, world, trig);
         }
-        let last = self.below[..self.depth].last().copied().unwrap_or(self.two.limb.lower);
-        world[last].end
+        world[self.goal_bone()].end
     }
 
     /// Places the bones below the limb in `world` (the limb placed) and returns the goal
     /// bone's tip.
     pub(crate) fn tip(&self, skeleton: &Skeleton, pose: &[f64], world: &mut [BoneWorld]) -> DVec3 {
-        for &b in &self.below[..self.depth] {
+        for &b in self.below() {
             place_bone(skeleton, pose, world, b);
         }
-        let last = self.below[..self.depth].last().copied().unwrap_or(self.two.limb.lower);
-        world[last].end
+        world[self.goal_bone()].end
+    }
+
+    /// The bones below the lower one down to the goal's, root first.
+    fn below(&self) -> &[usize] {
+        &self.below[..self.depth]
+    }
+
+    /// The bone whose tip the goal is on.
+    fn goal_bone(&self) -> usize {
+        self.below().last().copied().unwrap_or(self.two.limb.lower)
     }
 }

@@ -2,7 +2,7 @@
 //! trunk takes the model's share of the turn, then the limb is set for the tip exactly.
 //! Where that reaches inside the limits, the iterations are skipped.
 
-use super::state::IkSolver;
+use super::state::{IkSolver, kept_for};
 use super::trunk::{spine_of, turn_trunk};
 use crate::kinematics::Skeleton;
 use crate::kinematics::ik::chain::Chain;
@@ -37,13 +37,10 @@ impl IkSolver {
         let mut turned = false;
         if let (Some(model), Some(arm)) = (&settings.trunk_share, &chain.arm) {
             let key = (skeleton.uid(), chain.start, chain.end);
-            if self.trunk_spine.as_ref().is_none_or(|k| k.0 != key) {
-                self.trunk_spine = Some((key, spine_of(skeleton, chain)));
-            }
+            let spine = kept_for(&mut self.trunk_spine, key, || spine_of(skeleton, chain));
             let start = &mut self.trunk_start;
             reach.two.place_cached(skeleton, &self.reach_pose, &mut start.world, &mut start.trig, &mut start.held);
             let tip = reach.tip_cached(skeleton, &self.reach_pose, &mut start.world, &mut start.trig);
-            let spine = self.trunk_spine.as_ref().map_or(&[][..], |k| &k.1[..]);
             turned = turn_trunk(skeleton, spine, arm, model, target, tip, &mut self.reach_pose, &start.world);
         }
         if turned {
@@ -84,7 +81,7 @@ impl IkSolver {
     ) -> Option<f64> {
         let limits = settings.respect_limits;
         let tip = reach.tip_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig);
-        reach.reach_from(skeleton, tip, target, &mut self.reach_pose, aim, limits, &mut self.world)?;
+        reach.two.solve_from(skeleton, tip, target, &mut self.reach_pose, aim, limits, &mut self.world)?;
         // (The bones below placed again for what the limb wrote.)
         let error = (reach.tip_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig) - target).length();
         (error <= settings.tolerance).then_some(error)
@@ -101,7 +98,9 @@ fn into_limits(skeleton: &Skeleton, chain: &Chain, pose: &mut [f64]) {
     }
     for &b in &chain.bones {
         let bone = &bones[b];
-        if let (Some(cone), Some(k)) = (bone.cone, crate::kinematics::skeleton::ball_rotations(&bone.dofs)) {
+        if let Some(cone) = bone.cone
+            && let Some(k) = crate::kinematics::skeleton::ball_rotations(&bone.dofs)
+        {
             let rx = bone.dof_offset + k;
             cone.clamp_angles(&mut pose[rx..rx + 3]);
         }

@@ -1,7 +1,7 @@
 //! One chain's solve: a limb alone in closed form first, the iterations for what it cannot
 //! reach, then the arm's or leg's swivel.
 
-use super::state::{IkSolver, KeptLimbReach, KeptTwoBone, Preferred, all_finite};
+use super::state::{IkSolver, KeptLimbReach, KeptTwoBone, Preferred, all_finite, kept_for};
 use crate::kinematics::Skeleton;
 use crate::kinematics::forward::BoneWorld;
 use crate::kinematics::forward::place_line;
@@ -172,10 +172,7 @@ fn kept_limb_reach<'a>(
 ) -> Option<&'a LimbReach> {
     let limb = chain.arm.as_ref().or(chain.leg.as_ref())?;
     let key = (skeleton.uid(), limb.upper, limb.lower, limb.kind, chain.end);
-    if kept.as_ref().is_none_or(|k| k.0 != key) {
-        *kept = Some((key, LimbReach::new(skeleton, *limb, chain.end, false)));
-    }
-    kept.as_ref()?.1.as_ref()
+    kept_for(kept, key, || LimbReach::new(skeleton, *limb, chain.end, false)).as_ref()
 }
 
 /// The closed-form limb `chain` is, if it is one ([`TwoBone::limb_of`], [`TwoBone::new`]),
@@ -184,8 +181,5 @@ fn kept_limb_reach<'a>(
 fn kept_two_bone<'a>(kept: &'a mut Option<KeptTwoBone>, skeleton: &Skeleton, chain: &Chain) -> Option<&'a TwoBone> {
     let limb = TwoBone::limb_of(chain)?;
     let key = (skeleton.uid(), limb.upper, limb.lower, limb.kind);
-    if kept.as_ref().is_none_or(|k| k.0 != key) {
-        *kept = Some((key, TwoBone::new(skeleton, *limb)));
-    }
-    kept.as_ref()?.1.as_ref()
+    kept_for(kept, key, || TwoBone::new(skeleton, *limb)).as_ref()
 }

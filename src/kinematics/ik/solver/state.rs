@@ -130,6 +130,16 @@ pub struct IkSolver {
     pub(super) swivels_turned: usize,
 }
 
+/// What `kept` holds for `key`, made again by `make` where it was made for another key:
+/// the solver's per-chain set-ups, kept while the chain and skeleton are the same.
+pub(super) fn kept_for<K: PartialEq, V>(kept: &mut Option<(K, V)>, key: K, make: impl FnOnce() -> V) -> &V {
+    if kept.as_ref().is_none_or(|k| k.0 != key) {
+        *kept = Some((key, make()));
+    }
+    // (Just set where it was not already.)
+    &kept.as_ref().expect("kept").1
+}
+
 /// A pose's limb and its ancestors placed, with the caches that keep the placement while
 /// their dofs are unchanged.
 #[derive(Debug, Default, Clone)]

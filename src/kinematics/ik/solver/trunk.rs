@@ -4,11 +4,10 @@
 
 use crate::kinematics::channel::AxisOrder;
 use crate::kinematics::ik::chain::Chain;
-use crate::kinematics::ik::reach_model::ArmPlace;
 use crate::kinematics::ik::stiffness::BodyRegion;
-use crate::kinematics::ik::swivel::{Limb, LimbKind};
+use crate::kinematics::ik::swivel::Limb;
 use crate::kinematics::ik::trunk_model::TrunkModel;
-use crate::kinematics::rotation::{euler_angles_near, nearest_twin};
+use crate::kinematics::rotation::{angles_inside, euler_angles_near, nearest_twin};
 use crate::kinematics::{BoneWorld, Skeleton};
 use glam::{DMat3, DVec3};
 
@@ -38,21 +37,16 @@ pub(super) fn turn_trunk(
     pose: &mut [f64],
     world: &[BoneWorld],
 ) -> bool {
-    let (Some(side), LimbKind::Arm) = (arm.side, arm.kind) else { return false };
     let bones = skeleton.bones();
     let n = spine.len();
     let Some(&lowest) = spine.first() else { return false };
     let base = world[lowest].start;
     let (from, to) = (tip - base, target - base);
     let Some(axis) = from.cross(to).try_normalize() else { return false };
-    let place = ArmPlace {
-        clavicle: world[arm.parent].start,
-        shoulder: world[arm.upper].start,
-        elbow: world[arm.lower].start,
-        wrist: target,
-        side,
+    let place = arm.arm_place(world, target);
+    let Some(reach) = place.and_then(|p| p.reach_seen_from(p.clavicle, p.shoulder, arm.length(world))) else {
+        return false;
     };
-    let Some(reach) = place.reach_seen_from(place.clavicle, place.shoulder, arm.length(world)) else { return false };
     let turn = model.share(reach) * from.angle_between(to) / n as f64;
     if !(turn.is_finite() && turn > 0.0) {
         return false;
@@ -73,11 +67,18 @@ pub(super) fn turn_trunk(
         }
         let order = AxisOrder(dofs.map(|(_, a)| a));
         let now = dofs.map(|(i, _)| pose[i]);
-        let angles = nearest_twin(euler_angles_near(order, turned), now);
+        let limits = dofs.map(|(i, _)| bone.limits[i - bone.dof_offset]);
+        // The triple nearest the pose inside the limits; where none is, the nearest clamped.
+        let angles = angles_inside(order, turned, now, limits).unwrap_or_else(|| {
+            let t = nearest_twin(euler_angles_near(order, turned), now);
+            [0, 1, 2].map(|k| limits[k].clamp(t[k]))
+        });
         for ((i, _), v) in dofs.iter().zip(angles) {
-            pose[*i] = bone.limits[i - bone.dof_offset].clamp(v);
+            pose[*i] = v;
         }
-        if let (Some(cone), Some(k)) = (bone.cone, crate::kinematics::skeleton::ball_rotations(&bone.dofs)) {
+        if let Some(cone) = bone.cone
+            && let Some(k) = crate::kinematics::skeleton::ball_rotations(&bone.dofs)
+        {
             let rx = bone.dof_offset + k;
             cone.clamp_angles(&mut pose[rx..rx + 3]);
         }
