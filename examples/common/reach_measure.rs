@@ -6,7 +6,7 @@
 
 use crate::bench::{bvh_motion, median};
 use bevy_acclaim_ik::kinematics::ik::{ArmPlace, ArmReach, ArmSwivel, BodyRegion, Chain, IkSettings, IkSolver, Target};
-use bevy_acclaim_ik::kinematics::{BoneWorld, LoadOptions, Skeleton, forward_kinematics};
+use bevy_acclaim_ik::kinematics::{BoneWorld, HumanJoint, LoadOptions, Side, Skeleton, forward_kinematics};
 use glam::DVec3;
 
 /// Frames the start must lead the top of the reach by.
@@ -100,10 +100,10 @@ pub struct Reach {
     pub start_arm: [DVec3; 2],
     /// The target seen from the shoulder where the solve starts.
     pub reach: Option<ArmReach>,
-    /// The turn, about the chain's start joint, that would carry the hand onto the target
-    /// (radians), and the person's trunk's turn (its top spine bone's).
+    /// The turn, about the chain's start joint, that would carry the hand onto the target,
+    /// radians.
     pub aim: f64,
-    /// The person's trunk's turn, radians.
+    /// The person's trunk's turn (its top spine bone's), radians.
     pub person_trunk: f64,
 }
 
@@ -203,16 +203,17 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
         let aim = (placed[hand].start - base).angle_between(target - base);
         let arm_length =
             (placed[elbow].start - placed[upper].start).length() + (placed[hand].start - placed[elbow].start).length();
+        // (The hand's name tells the side, as `Chain::arm` tells it.)
+        let side = match HumanJoint::from_name(&a.hand) {
+            Some(HumanJoint::Hand(side)) => side,
+            _ => Side::Right,
+        };
         let seen = ArmPlace {
             clavicle: placed[clavicle].start,
             shoulder: placed[upper].start,
             elbow: placed[elbow].start,
             wrist: target,
-            side: if a.hand.ends_with('L') {
-                bevy_acclaim_ik::kinematics::Side::Left
-            } else {
-                bevy_acclaim_ik::kinematics::Side::Right
-            },
+            side,
         };
         let r = Reach {
             reach: seen.reach_seen_from(placed[clavicle].start, placed[upper].start, arm_length),

@@ -372,7 +372,7 @@ impl Retarget {
                 .feet
                 .iter()
                 .zip(goals)
-                .map(|(f, g)| f.drop_to_reach(g, out, f.source_straightness(&state.source_world, &self.humans[0])))
+                .map(|(f, g)| f.drop_to_reach(g, out, f.source_straightness(&state.source_world)))
                 .fold(0.0, f64::max);
             let time = settings.stance.blend_time;
             let rise = if time > 0.0 && dt > 0.0 { (-dt / time).exp() } else { 0.0 };

@@ -1,6 +1,7 @@
-//! Planted feet on the target: a foot the source plants is held where it landed, its height
-//! above the floor kept the source's, scaled, and the leg solved in closed form for it (a
-//! two-bone solve in the knee's plane, the foot keeping its retargeted turn).
+//! Planted feet on the target: a foot the source plants lands where the turns put it and
+//! then moves only as the source's does, scaled; its height above the floor is kept the
+//! source's, scaled; and the leg is solved in closed form for it (a two-bone solve in the
+//! knee's plane, the foot keeping its retargeted turn).
 
 use super::rests::arc;
 use super::{CharacterFrame, Humanoid, Retarget, RetargetPose, RetargetSettings, RetargetState};
@@ -12,8 +13,8 @@ use glam::{DQuat, DVec3};
 /// One foot's bones in the source and the target, and their rest heights.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct FootPlant {
-    /// The source's foot and toes.
-    source: (usize, Option<usize>),
+    /// The source's thigh, shin, foot and toes.
+    source: (usize, usize, usize, Option<usize>),
     /// The target's thigh, shin, foot and toes.
     thigh: usize,
     shin: usize,
@@ -93,7 +94,7 @@ impl FootPlant {
             (ball(rests[k], foot, toes) - frames[k].origin).dot(frames[k].up)
         };
         Self {
-            source: (s.foot, s.toes),
+            source: (s.thigh, s.shin, s.foot, s.toes),
             thigh: t.thigh,
             shin: t.shin,
             foot: t.foot,
@@ -121,21 +122,23 @@ impl FootPlant {
 
     /// How straight the source's leg is in a source placement: hip to ankle over thigh and
     /// shin.
-    pub(super) fn source_straightness(&self, world: &[BoneWorld], source: &Humanoid) -> f64 {
-        let l = &source.sides[self.side];
-        let (hip, knee, ankle) = (world[l.thigh].start, world[l.shin].start, world[l.foot].start);
+    pub(super) fn source_straightness(&self, world: &[BoneWorld]) -> f64 {
+        let (thigh, shin, foot, _) = self.source;
+        let (hip, knee, ankle) = (world[thigh].start, world[shin].start, world[foot].start);
         (ankle - hip).length() / ((knee - hip).length() + (ankle - knee).length()).max(1e-12)
     }
 
     /// The source's ankle and ball in a source placement.
     pub(super) fn source_sole(&self, world: &[BoneWorld]) -> [DVec3; 2] {
-        [world[self.source.0].start, ball(world, self.source.0, self.source.1)]
+        let (_, _, foot, toes) = self.source;
+        [world[foot].start, ball(world, foot, toes)]
     }
 
     /// Where the foot of `out` (placed, its root motion less `drift`) goes this frame: its
-    /// ankle's goal, and whether the source plants it. A planted ball stays where it
-    /// landed; a lifted one blends back to the turns' place; either is kept at the source's
-    /// height above the floor, scaled.
+    /// ankle's goal, and whether the source plants it. A planted ball lands where the turns
+    /// put it and then moves as the source's does, scaled ([`FootMemory`]); a lifted one
+    /// fades back to the turns' place; either is kept at the source's height above the
+    /// floor, scaled, until the source lifts it above the planting band.
     pub(super) fn goal(
         &self,
         r: &Retarget,
@@ -145,15 +148,15 @@ impl FootPlant {
         state: &mut RetargetState,
         out: &RetargetPose,
     ) -> (DVec3, bool) {
-        let side = self.side;
-        let source_ball = ball(&state.source_world, self.source.0, self.source.1);
+        let source_ball = self.source_sole(&state.source_world)[1];
+        let source_at = r.to_target(source_ball);
         // Heights in the world, along +Y.
         let source_height = (source_ball.y - r.source_origin.y) * r.scale;
-        let memory = &mut state.feet[side];
-        let planted = memory.stance.update(r.to_target(source_ball), source_height, dt, self.leg, &settings.stance);
-        // The target's ball as the turns alone put it, with root motion.
-        let here = ball(&out.world, self.foot, self.toes) + drift;
-        let source_at = r.to_target(source_ball);
+        let memory = &mut state.feet[self.side];
+        let planted = memory.stance.update(source_at, source_height, dt, self.leg, &settings.stance);
+        // The target's ball as the turns alone put it, and with root motion.
+        let turned = ball(&out.world, self.foot, self.toes);
+        let here = turned + drift;
         let goal = if planted {
             memory.planted(here, source_at)
         } else {
@@ -163,14 +166,13 @@ impl FootPlant {
         // the target's.
         let lift = source_height - self.rest_height[0] * r.scale;
         let held = r.target_origin.y + lift + self.rest_height[1];
-        // A foot lifted above the planting band (a leg line's share of the leg, as the
-        // stances tell) keeps the turns' place: the planting lets go of it smoothly over one
-        // more band's height, so a leg in the air (a jump, a kick) plays as the source's.
+        // Lifted above the planting band, a foot is let go to the turns' place over one more
+        // band's height, so a leg in the air (a jump, a kick) plays as the source's.
         let band = settings.stance.plant_height * self.leg;
         let free = if planted || band <= 0.0 { 0.0 } else { smooth(((lift - band) / band).clamp(0.0, 1.0)) };
-        let goal = goal * (1.0 - free) + here * free;
-        let goal = DVec3::new(goal.x, held * (1.0 - free) + goal.y * free, goal.z);
-        (goal - drift - (ball(&out.world, self.foot, self.toes) - out.world[self.foot].start), planted)
+        let across = goal.lerp(here, free);
+        let goal = DVec3::new(across.x, held + (here.y - held) * free, across.z);
+        (goal - drift - (turned - out.world[self.foot].start), planted)
     }
 
     /// How far the hips of `out` must come down (along -Y) for the leg to reach `ankle` at
