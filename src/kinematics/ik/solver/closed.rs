@@ -10,11 +10,16 @@ use crate::kinematics::ik::limb::{LimbReach, SwivelAim};
 use crate::kinematics::ik::settings::IkSettings;
 use glam::DVec3;
 
+/// The trunk's shares of the turn tried, in turn, where neither the model's nor a held trunk
+/// lets the limb reach inside its limits.
+const LEANS: [f64; 2] = [0.7, 1.0];
+
 impl IkSolver {
-    /// Sets `chain`'s limb (`reach`) in closed form for `target`, the trunk first turned by
-    /// its share where the settings have a model, from `pose` clamped into the limits; writes
-    /// `pose` and returns the tip's error where that reaches within the tolerance, and
-    /// leaves `pose` alone otherwise.
+    /// Sets `chain`'s limb (`reach`) in closed form for `target`, from `pose` clamped into
+    /// the limits, the trunk first turned where the settings have a model: by the model's
+    /// share, else held, else by the [`LEANS`] in turn (a shoulder against its limits, the
+    /// trunk leans further, as people do). Writes `pose` and returns the tip's error where
+    /// one of them reaches within the tolerance, and leaves `pose` alone otherwise.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn limb_in_chain(
         &mut self,
@@ -26,47 +31,66 @@ impl IkSolver {
         aim: Option<SwivelAim>,
         settings: &IkSettings,
     ) -> Option<f64> {
-        self.reach_pose.clear();
-        self.reach_pose.extend_from_slice(pose);
-        // (From the start clamped into the limits, as the iterations start.)
-        if settings.respect_limits {
-            into_limits(skeleton, chain, &mut self.reach_pose);
-        }
-        // The trunk takes its share of the turn first (people's, by the model), seen from the
-        // start placed in a world of its own: solves from one animation pose place it once.
-        let mut turned = false;
-        if let (Some(model), Some(arm)) = (&settings.trunk_share, &chain.arm) {
-            let key = (skeleton.uid(), chain.start, chain.end);
-            let spine = kept_for(&mut self.trunk_spine, key, || spine_of(skeleton, chain));
-            let start = &mut self.trunk_start;
-            reach.two.place_cached(skeleton, &self.reach_pose, &mut start.world, &mut start.trig, &mut start.held);
-            let tip = reach.tip_cached(skeleton, &self.reach_pose, &mut start.world, &mut start.trig);
-            turned = turn_trunk(skeleton, spine, arm, model, target, tip, &mut self.reach_pose, &start.world);
-        }
-        if turned {
+        let (Some(model), Some(arm)) = (&settings.trunk_share, &chain.arm) else {
+            self.start_reach(skeleton, chain, pose, settings);
             reach.two.place_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig, &mut self.limb_start);
+            let error = self.set_limb(skeleton, reach, target, aim, settings)?;
+            pose.copy_from_slice(&self.reach_pose);
+            return Some(error);
+        };
+        // The trunk's turn is seen from the start placed in a world of its own: solves from
+        // one animation pose place it once.
+        self.start_reach(skeleton, chain, pose, settings);
+        let key = (skeleton.uid(), chain.start, chain.end);
+        kept_for(&mut self.trunk_spine, key, || spine_of(skeleton, chain));
+        let start = &mut self.trunk_start;
+        reach.two.place_cached(skeleton, &self.reach_pose, &mut start.world, &mut start.trig, &mut start.held);
+        let tip = reach.tip_cached(skeleton, &self.reach_pose, &mut start.world, &mut start.trig);
+        for lean in [Some(0.0), None].into_iter().chain(LEANS.map(Some)) {
+            if lean != Some(0.0) {
+                self.start_reach(skeleton, chain, pose, settings);
+            }
+            let placed = match lean {
+                Some(at_least) => {
+                    let spine = self.trunk_spine.as_ref().map_or(&[][..], |k| &k.1[..]);
+                    let world = &self.trunk_start.world;
+                    turn_trunk(skeleton, spine, arm, model, at_least, target, tip, &mut self.reach_pose, world)
+                }
+                None => false,
+            };
+            if placed {
+                reach.two.place_cached(
+                    skeleton,
+                    &self.reach_pose,
+                    &mut self.world,
+                    &mut self.trig,
+                    &mut self.limb_start,
+                );
+            } else if lean.is_none() {
+                // (Held: the start's placement is the one to solve from.)
+                self.limb_start.forget();
+                let n = self.trunk_start.world.len();
+                self.world.resize(n.max(self.world.len()), Default::default());
+                self.world[..n].copy_from_slice(&self.trunk_start.world);
+            } else {
+                continue;
+            }
             if let Some(error) = self.set_limb(skeleton, reach, target, aim, settings) {
                 pose.copy_from_slice(&self.reach_pose);
                 return Some(error);
             }
-            // (Out of the limb's reach once the trunk leans, or against a limit: the trunk held.)
-            self.reach_pose.copy_from_slice(pose);
-            if settings.respect_limits {
-                into_limits(skeleton, chain, &mut self.reach_pose);
-            }
         }
-        if settings.trunk_share.is_some() && chain.arm.is_some() {
-            // (Unturned: the start's placement is the one to solve from.)
-            self.limb_start.forget();
-            let n = self.trunk_start.world.len();
-            self.world.resize(n.max(self.world.len()), Default::default());
-            self.world[..n].copy_from_slice(&self.trunk_start.world);
-        } else {
-            reach.two.place_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig, &mut self.limb_start);
+        None
+    }
+
+    /// `reach_pose` set to `pose`, clamped into the limits where the settings respect them
+    /// (as the iterations start).
+    fn start_reach(&mut self, skeleton: &Skeleton, chain: &Chain, pose: &[f64], settings: &IkSettings) {
+        self.reach_pose.clear();
+        self.reach_pose.extend_from_slice(pose);
+        if settings.respect_limits {
+            into_limits(skeleton, chain, &mut self.reach_pose);
         }
-        let error = self.set_limb(skeleton, reach, target, aim, settings)?;
-        pose.copy_from_slice(&self.reach_pose);
-        Some(error)
     }
 
     /// Sets the limb of the placed `reach_pose` for `target`; the tip's error where that

@@ -34,6 +34,8 @@ impl IkSolver {
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
+        // (Refused before any closed form, as the iterations refuse them.)
+        settings.validate()?;
         let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
         // With the swivel on, the pull leaves the arm's turn about its shoulder–tip line to it.
         let free = obstacles.is_empty() && target.orientation.is_none();
@@ -64,6 +66,7 @@ impl IkSolver {
                 two.solve(skeleton, target.position, pose, aim, settings.respect_limits, &mut self.world)
                 && error <= settings.tolerance
             {
+                self.unsettled = false;
                 return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });
             }
         }
@@ -81,6 +84,7 @@ impl IkSolver {
         {
             let reach = *reach;
             if let Some(error) = self.limb_in_chain(skeleton, chain, reach, target.position, pose, aim, settings) {
+                self.unsettled = false;
                 return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });
             }
         }

@@ -3,6 +3,7 @@
 use super::state::{Anchor, all_finite, ball_rotation};
 use super::*;
 use crate::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
+use crate::kinematics::ik::IkError;
 use crate::kinematics::test_support::Lcg;
 use crate::kinematics::{LoadOptions, Motion, euler_zyx_near, forward_kinematics};
 use glam::{DQuat, DVec3};
@@ -402,4 +403,24 @@ fn a_limb_inside_a_longer_chain_reaches_in_closed_form_and_skips_the_iterations(
     let held = IkSettings { trunk_share: None, ..IkSettings::default() };
     let status = solver.solve(&s, &chain, &Target::at(far), &mut pose, &[], &held).unwrap();
     assert!(status.iterations > 0, "{status:?}");
+}
+
+#[test]
+fn a_closed_form_solve_refuses_settings_out_of_range_as_the_iterations_do() {
+    let (s, start) = crate::kinematics::test_support::mannequin_idle();
+    let mut world = Vec::new();
+    forward_kinematics(&s, &start, &mut world);
+    for (from, to) in [("rhumerus", "rradius"), ("lowerback", "rfingers")] {
+        let chain = Chain::from_names(&s, from, to).unwrap();
+        // A target the closed form reaches with the defaults: a little off the tip.
+        let target = Target::at(world[chain.end].end + DVec3::new(0.0, 0.02, 0.01));
+        let mut pose = start.clone();
+        let status = IkSolver::new().solve(&s, &chain, &target, &mut pose, &[], &IkSettings::default()).unwrap();
+        assert_eq!(status.iterations, 0, "{from}: not in closed form");
+        let bad = IkSettings { max_angle_step: -0.5, ..IkSettings::default() };
+        let mut pose = start.clone();
+        let refused = IkSolver::new().solve(&s, &chain, &target, &mut pose, &[], &bad);
+        assert!(matches!(refused, Err(IkError::BadSettings(_))), "{from}: {refused:?}");
+        assert_eq!(pose, start, "{from}: a refused solve moved the pose");
+    }
 }

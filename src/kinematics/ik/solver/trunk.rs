@@ -25,13 +25,14 @@ pub(super) fn spine_of(skeleton: &Skeleton, chain: &Chain) -> Vec<usize> {
 
 /// Turns `spine` ([`spine_of`] a chain) in `pose` (placed in `world`, the chain's tip at
 /// `tip`) by the model's share of the turn about the lowest one's joint that would carry
-/// the tip onto `target`, each inside its limits; whether any moved.
+/// the tip onto `target`, or `at_least` that share, each inside its limits; whether any moved.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn turn_trunk(
     skeleton: &Skeleton,
     spine: &[usize],
     arm: &Limb,
     model: &TrunkModel,
+    at_least: f64,
     target: DVec3,
     tip: DVec3,
     pose: &mut [f64],
@@ -47,7 +48,7 @@ pub(super) fn turn_trunk(
     let Some(reach) = place.and_then(|p| p.reach_seen_from(p.clavicle, p.shoulder, arm.length(world))) else {
         return false;
     };
-    let turn = model.share(reach) * from.angle_between(to) / n as f64;
+    let turn = model.share(reach).max(at_least) * from.angle_between(to) / n as f64;
     if !(turn.is_finite() && turn > 0.0) {
         return false;
     }
