@@ -5,7 +5,7 @@ use super::{SwivelAim, TwoBone};
 use crate::kinematics::forward::{TrigCache, bone_world_cached, place_bone};
 use crate::kinematics::ik::swivel::Limb;
 use crate::kinematics::{BoneWorld, Skeleton};
-use glam::DVec3;
+use glam::{DMat3, DVec3};
 
 /// Bones below a seeded limb's lower one at most (deeper: no seed).
 const MAX_BELOW: usize = 8;
@@ -75,6 +75,30 @@ impl LimbReach {
         world[self.goal_bone()].end
     }
 
+    /// Moves the bones below the limb in `world` with the lower bone, which turned from
+    /// `was` (its rotation and end before), and returns the goal bone's tip (within a few
+    /// ulps of their FK: they are fixed to it, their dofs unchanged).
+    pub(crate) fn tip_carried(&self, world: &mut [BoneWorld], was: (DMat3, DVec3)) -> DVec3 {
+        let lower = world[self.two.limb.lower];
+        let turn = lower.rotation * was.0.transpose();
+        for &b in self.below() {
+            world[b] = carried(world[b], turn, was.1, lower.end);
+        }
+        world[self.goal_bone()].end
+    }
+
+    /// Places the bones below the limb in `world` (the limb placed) as they hang from the
+    /// lower bone in `start` (the same pose but for the limb and its ancestors), and returns
+    /// the goal bone's tip.
+    pub(crate) fn tip_as_in(&self, world: &mut [BoneWorld], start: &[BoneWorld]) -> DVec3 {
+        let (lower, was) = (world[self.two.limb.lower], start[self.two.limb.lower]);
+        let turn = lower.rotation * was.rotation.transpose();
+        for &b in self.below() {
+            world[b] = carried(start[b], turn, was.end, lower.end);
+        }
+        world[self.goal_bone()].end
+    }
+
     /// Places the bones below the limb in `world` (the limb placed) and returns the goal
     /// bone's tip.
     pub(crate) fn tip(&self, skeleton: &Skeleton, pose: &[f64], world: &mut [BoneWorld]) -> DVec3 {
@@ -93,4 +117,10 @@ impl LimbReach {
     fn goal_bone(&self) -> usize {
         self.below().last().copied().unwrap_or(self.two.limb.lower)
     }
+}
+
+/// `w` turned by `turn` about `from`, then moved from `from` to `to`.
+#[inline]
+fn carried(w: BoneWorld, turn: DMat3, from: DVec3, to: DVec3) -> BoneWorld {
+    BoneWorld { rotation: turn * w.rotation, start: to + turn * (w.start - from), end: to + turn * (w.end - from) }
 }

@@ -34,22 +34,26 @@ impl IkSolver {
         let (Some(model), Some(arm)) = (&settings.trunk_share, &chain.arm) else {
             self.start_reach(skeleton, chain, pose, settings);
             reach.two.place_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig, &mut self.limb_start);
-            let error = self.set_limb(skeleton, reach, target, aim, settings)?;
+            let error = self.set_limb(skeleton, reach, target, aim, settings, false)?;
             pose.copy_from_slice(&self.reach_pose);
             return Some(error);
         };
         // The trunk's turn is seen from the start placed in a world of its own: solves from
-        // one animation pose place it once.
-        self.start_reach(skeleton, chain, pose, settings);
+        // one animation pose clamp and place it once.
         let key = (skeleton.uid(), chain.start, chain.end);
         kept_for(&mut self.trunk_spine, key, || spine_of(skeleton, chain));
-        let start = &mut self.trunk_start;
-        reach.two.place_cached(skeleton, &self.reach_pose, &mut start.world, &mut start.trig, &mut start.held);
-        let tip = reach.tip_cached(skeleton, &self.reach_pose, &mut start.world, &mut start.trig);
+        let whole = (skeleton.uid(), chain.start, chain.end, settings.respect_limits);
+        if !self.trunk_start.holds_whole(whole, pose) {
+            self.start_reach(skeleton, chain, pose, settings);
+            let start = &mut self.trunk_start;
+            reach.two.place_cached(skeleton, &self.reach_pose, &mut start.world, &mut start.trig, &mut start.held);
+            let tip = reach.tip_cached(skeleton, &self.reach_pose, &mut start.world, &mut start.trig);
+            start.hold_whole(whole, pose, &self.reach_pose, tip);
+        }
+        let tip = self.trunk_start.tip;
         for lean in [Some(0.0), None].into_iter().chain(LEANS.map(Some)) {
-            if lean != Some(0.0) {
-                self.start_reach(skeleton, chain, pose, settings);
-            }
+            self.reach_pose.clear();
+            self.reach_pose.extend_from_slice(&self.trunk_start.clamped);
             let placed = match lean {
                 Some(at_least) => {
                     let spine = self.trunk_spine.as_ref().map_or(&[][..], |k| &k.1[..]);
@@ -75,7 +79,7 @@ impl IkSolver {
             } else {
                 continue;
             }
-            if let Some(error) = self.set_limb(skeleton, reach, target, aim, settings) {
+            if let Some(error) = self.set_limb(skeleton, reach, target, aim, settings, true) {
                 pose.copy_from_slice(&self.reach_pose);
                 return Some(error);
             }
@@ -94,7 +98,8 @@ impl IkSolver {
     }
 
     /// Sets the limb of the placed `reach_pose` for `target`; the tip's error where that
-    /// reaches within the tolerance.
+    /// reaches within the tolerance. The bones below the limb hang as in the start's
+    /// placement (`trunk_start`) where `from_start`, else are placed.
     fn set_limb(
         &mut self,
         skeleton: &Skeleton,
@@ -102,12 +107,17 @@ impl IkSolver {
         target: DVec3,
         aim: Option<SwivelAim>,
         settings: &IkSettings,
+        from_start: bool,
     ) -> Option<f64> {
         let limits = settings.respect_limits;
-        let tip = reach.tip_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig);
+        let tip = match from_start {
+            true => reach.tip_as_in(&mut self.world, &self.trunk_start.world),
+            false => reach.tip_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig),
+        };
+        let lower = self.world[reach.two.limb.lower];
         reach.two.solve_from(skeleton, tip, target, &mut self.reach_pose, aim, limits, &mut self.world)?;
-        // (The bones below placed again for what the limb wrote.)
-        let error = (reach.tip_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig) - target).length();
+        // (The bones below carried with the lower one, which the limb turned.)
+        let error = (reach.tip_carried(&mut self.world, (lower.rotation, lower.end)) - target).length();
         (error <= settings.tolerance).then_some(error)
     }
 }

@@ -147,6 +147,38 @@ pub(super) struct PlacedStart {
     pub(super) world: Vec<BoneWorld>,
     pub(super) trig: TrigCache,
     pub(super) held: HeldStart,
+    /// The start last placed whole (the limb, its ancestors and the bones down to the
+    /// tip): for which skeleton uid, chain start and end, and whether the limits were
+    /// respected; the pose given, clamped into the limits, and its tip.
+    pub(super) whole: Option<(u64, usize, usize, bool)>,
+    pub(super) given: Vec<f64>,
+    pub(super) clamped: Vec<f64>,
+    pub(super) tip: glam::DVec3,
+}
+
+impl PlacedStart {
+    /// Whether `world` holds the start from `given` for `key`, bit for bit.
+    pub(super) fn holds_whole(&self, key: (u64, usize, usize, bool), given: &[f64]) -> bool {
+        self.whole == Some(key)
+            && self.given.len() == given.len()
+            && self.given.iter().zip(given).all(|(a, b)| a.to_bits() == b.to_bits())
+    }
+
+    /// Records that `world` holds the start from `given` for `key`: `clamped`, its tip at `tip`.
+    pub(super) fn hold_whole(
+        &mut self,
+        key: (u64, usize, usize, bool),
+        given: &[f64],
+        clamped: &[f64],
+        tip: glam::DVec3,
+    ) {
+        self.whole = Some(key);
+        self.given.clear();
+        self.given.extend_from_slice(given);
+        self.clamped.clear();
+        self.clamped.extend_from_slice(clamped);
+        self.tip = tip;
+    }
 }
 
 /// A ball joint's `M = Rz·Ry·Rx` from its triple `[x, y, z]`.

@@ -53,15 +53,14 @@ pub(super) fn turn_trunk(
         return false;
     }
     // Each bone turned about the world axis by its part, its parent's turn undone: with W =
-    // frame·M·post, M' = frameᵀ·R·frame·M, the frame from the placement before the turn.
+    // frame·M·post, M' = frameᵀ·R·W·postᵀ, the frame from the placement before the turn.
     let r = DMat3::from_axis_angle(axis, turn);
     for &b in spine {
         let bone = &bones[b];
         let Some(parent) = bone.parent else { continue };
         let frame = world[parent].rotation * bone.axis;
-        let w = world[b].rotation;
-        let m = frame.transpose() * w * bone.post().map_or(DMat3::IDENTITY, |p| p.transpose());
-        let turned = frame.transpose() * r * frame * m;
+        let turned_world = r * world[b].rotation;
+        let turned = frame.transpose() * bone.post().map_or(turned_world, |p| turned_world * p.transpose());
         let mut dofs = [(0usize, 0usize); 3];
         for (slot, d) in dofs.iter_mut().zip(bone.rotation_dofs()) {
             *slot = d;
