@@ -111,7 +111,9 @@ fn a_still_scene_settles_into_the_preferred_pose() {
     let (s, m, chain) = mannequin("idle.amc");
     let idle = m.frame(0).to_vec();
     let target = Target::at(DVec3::new(-0.45, 1.35, 0.35));
-    let (mut tracker, mut solver, settings) = (ChainTracker::new(), IkSolver::new(), IkSettings::default());
+    // The iterations (a closed form lands where it lands: see the next test).
+    let settings = IkSettings { closed_form_limbs: false, ..IkSettings::default() };
+    let (mut tracker, mut solver) = (ChainTracker::new(), IkSolver::new());
     let mut cold = idle.clone();
     tracker.solve(&mut solver, &s, &chain, &target, &mut cold, &[], &settings, 1.0).unwrap();
     // The same frame again and again: each solve pulls the stiff spine back towards the
@@ -132,6 +134,45 @@ fn a_still_scene_settles_into_the_preferred_pose() {
         assert_eq!(p, settled);
     }
     assert_eq!(tracker.solve_count(), solves);
+}
+
+#[test]
+fn a_tracked_reach_in_closed_form_is_the_solve_from_the_animation_and_holds_still() {
+    // The same scene with the defaults: the arm and the trunk's share set in closed form from
+    // the animation, the pose a solve from it gives, with no iteration and nothing to settle.
+    let (s, m, chain) = mannequin("idle.amc");
+    let idle = m.frame(0).to_vec();
+    let target = Target::at(DVec3::new(-0.45, 1.35, 0.35));
+    let (mut tracker, mut solver, settings) = (ChainTracker::new(), IkSolver::new(), IkSettings::default());
+    let mut tracked = idle.clone();
+    let status = tracker.solve(&mut solver, &s, &chain, &target, &mut tracked, &[], &settings, 1.0).unwrap();
+    assert!(status.converged && status.iterations == 0, "{status:?}");
+    let mut once = idle.clone();
+    IkSolver::new().solve(&s, &chain, &target, &mut once, &[], &settings).unwrap();
+    assert_eq!(tracked, once);
+    let bent = spine_bend(&s, &chain, &idle, &tracked);
+    assert!(bent > 0.0, "the trunk took no share");
+    // Still frames: skipped, the pose as it was.
+    let solves = tracker.solve_count();
+    for _ in 0..5 {
+        let mut p = idle.clone();
+        tracker.solve(&mut solver, &s, &chain, &target, &mut p, &[], &settings, 1.0).unwrap();
+        assert_eq!(p, tracked);
+    }
+    assert_eq!(tracker.solve_count(), solves);
+    // A target moving a little each frame: the closed form from the animation each frame,
+    // no dof turning by more than a degree from one frame to the next.
+    let mut last = tracked.clone();
+    for f in 1..=60 {
+        let a = f as f64 * 0.02;
+        let moving = Target::at(target.position + DVec3::new(0.03 * a.sin(), 0.02 * a.cos() - 0.02, 0.0));
+        let mut p = idle.clone();
+        let status = tracker.solve(&mut solver, &s, &chain, &moving, &mut p, &[], &settings, 1.0).unwrap();
+        assert!(status.converged && status.iterations == 0, "frame {f}: {status:?}");
+        let step = chain.dofs.iter().map(|d| (p[d.index] - last[d.index]).abs()).fold(0.0, f64::max);
+        assert!(step <= 1f64.to_radians(), "frame {f}: a dof turned {}°", step.to_degrees());
+        last = p;
+    }
 }
 
 #[test]
@@ -201,7 +242,8 @@ fn a_refused_solve_after_warm_frames_leaves_the_pose_as_it_came() {
 #[test]
 fn each_frame_starts_from_the_last_answer() {
     let (s, m, chain) = walk();
-    let (mut solver, settings) = (IkSolver::new(), IkSettings::default());
+    // (The iterations' warm start: a closed form would reach cold and warm alike.)
+    let (mut solver, settings) = (IkSolver::new(), IkSettings { closed_form_limbs: false, ..IkSettings::default() });
     let target = reachable(&s, m.frame(0));
     let mut tracker = ChainTracker::new();
     let (mut warm_iterations, mut cold_iterations) = (0, 0);

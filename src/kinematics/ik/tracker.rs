@@ -8,9 +8,16 @@ use super::solver::{IkSolver, Preferred};
 use crate::kinematics::Skeleton;
 use crate::kinematics::rotation::sin_cos_near_cached;
 
+/// The largest change of a chain dof (radians) from the last answer, carried on by the
+/// animation, at which a tracked chain takes the closed form's answer (1°).
+const CLOSED_FORM_STEP: f64 = 0.0175;
+
 /// One chain followed across frames, as a game solves it.
 ///
 /// Each [`ChainTracker::solve`]:
+/// - sets a limb inside a longer chain (the trunk down to a hand) in closed form from the
+///   animation, as a solve from it would, where that reaches and lands within 1° of the
+///   last answer carried on by the animation (so it never pops); else iterates:
 /// - starts from the last solution, moved along by the animation's own change of each
 ///   chain dof since then (a chain through a common ancestor starts from the animation,
 ///   where its fixed start bone is);
@@ -26,6 +33,8 @@ pub struct ChainTracker {
     warm: Vec<(f64, (f64, f64))>,
     /// The incoming (animated) value of each chain dof at that solve.
     warm_from: Vec<f64>,
+    /// This frame's incoming value of each chain dof (scratch).
+    animated: Vec<f64>,
     /// What the last solve read: the goal, the settings, the pose values and the obstacles.
     goal: Option<Target>,
     settings: Option<IkSettings>,
@@ -128,10 +137,36 @@ impl ChainTracker {
         // root's, which a chain through the common ancestor moves), and start each chain dof
         // from its last solution moved on by the animation's change since.
         let carry = known && !chain.anchored;
+        self.animated.clear();
+        self.animated.extend(chain.dofs.iter().map(|d| pose[d.index]));
         self.warm_from.resize(chain.dofs.len(), 0.0);
+        // A limb inside a longer chain first in closed form from the animation itself (the
+        // answer a solve from it gives), taken where it lands within `CLOSED_FORM_STEP` of
+        // the last answer carried on: from one frame to the next it does not pop.
+        let mut closed = None;
+        match solver.reach_in_closed_form(skeleton, chain, target, pose, obstacles, settings) {
+            Ok(Some(status)) => {
+                let carried = |k: usize| self.warm[k].0 + (self.animated[k] - self.warm_from[k]);
+                let near = !carry
+                    || chain
+                        .dofs
+                        .iter()
+                        .enumerate()
+                        .all(|(k, d)| (pose[d.index] - carried(k)).abs() <= CLOSED_FORM_STEP);
+                if near {
+                    closed = Some(status);
+                } else {
+                    for (d, &a) in chain.dofs.iter().zip(&self.animated) {
+                        pose[d.index] = a;
+                    }
+                }
+            }
+            Ok(None) => {}
+            Err(e) => return failed(self, e),
+        }
         for (k, d) in chain.dofs.iter().enumerate() {
-            let animated = pose[d.index];
-            if carry {
+            let animated = self.animated[k];
+            if carry && closed.is_none() {
                 pose[d.index] = self.warm[k].0 + (animated - self.warm_from[k]);
             }
             self.warm_from[k] = animated;
@@ -143,11 +178,16 @@ impl ChainTracker {
             self.root_from.extend_from_slice(&pose[root.clone()]);
         }
         self.solves += 1;
-        // Pulled towards this frame's animation, not towards the warm start.
-        let preferred = Preferred::Chain(&self.warm_from);
-        // (A warm start's sines are the last solution's.)
-        solver.seed_chain_sin_cos(&self.warm);
-        let solved = solver.solve_chain(skeleton, chain, target, pose, preferred, obstacles, settings);
+        let solved = match closed {
+            Some(status) => Ok(status),
+            None => {
+                // Pulled towards this frame's animation, not towards the warm start.
+                let preferred = Preferred::Chain(&self.warm_from);
+                // (A warm start's sines are the last solution's.)
+                solver.seed_chain_sin_cos(&self.warm);
+                solver.solve_chain(skeleton, chain, target, pose, preferred, obstacles, settings)
+            }
+        };
         let status = match solved {
             Ok(status) => status,
             Err(e) => {

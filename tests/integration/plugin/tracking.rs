@@ -56,7 +56,9 @@ fn a_change_the_chain_reads_solves_again_and_one_it_does_not_keeps_the_answer() 
 
 #[test]
 fn a_solve_cut_short_by_the_iteration_cap_goes_on_next_frame() {
-    let (mut app, character, _, _) = reaching(|c| c.with_settings(IkSettings { max_iterations: 1, ..default() }));
+    // (The iterations: a closed form would reach at once.)
+    let iterate = IkSettings { max_iterations: 1, closed_form_limbs: false, ..default() };
+    let (mut app, character, _, _) = reaching(|c| c.with_settings(iterate));
     run_until(&mut app, |a| chain_status(a, character).iterations == 1);
     assert_eq!(chain_status(&app, character).reason, StopReason::IterationCap);
     // Nothing moves, yet each frame's single iteration carries on from the last.

@@ -39,25 +39,10 @@ impl IkSolver {
         let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
         // With the swivel on, the pull leaves the arm's turn about its shoulder–tip line to it.
         let free = obstacles.is_empty() && target.orientation.is_none();
-        // The chain's limb and its swivel's angle, where the swivel is on.
-        let limb = match (&chain.arm, &chain.leg) {
-            (Some(arm), _) => settings.arm_swivel.map(|swivel| (arm, swivel)),
-            (None, Some(leg)) => settings.knee_swivel.then_some((leg, ArmSwivel::Fixed(0.0))),
-            (None, None) => None,
-        };
-        let limb = limb.filter(|_| free);
+        let (limb, aim) = self.limb_aim(chain, settings, free);
         // A limb alone is solved in closed form (the iterations are for what it cannot reach).
-        let sound = settings.closed_form_limbs
-            && target.weight == 1.0
-            && target.position.is_finite()
-            && pose.len() == skeleton.dof_count()
-            && chain.stiffness.iter().all(|&s| s < 1.0);
-        let aim = limb.map(|(_, swivel)| match swivel {
-            ArmSwivel::Fixed(alpha) => SwivelAim::Default(self.swivel_tan(alpha)),
-            ArmSwivel::Human(model) => SwivelAim::Human(model),
-        });
         if free
-            && sound
+            && closed_form_sound(skeleton, chain, target, pose, settings)
             && let Some(two) = kept_two_bone(&mut self.two_bone, skeleton, chain)
             && all_finite(pose)
         {
@@ -66,27 +51,16 @@ impl IkSolver {
                 two.solve(skeleton, target.position, pose, aim, settings.respect_limits, &mut self.world)
                 && error <= settings.tolerance
             {
-                self.unsettled = false;
-                return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });
+                return Ok(self.reached(error));
             }
         }
-        // A limb inside a longer chain (the trunk down to a hand's tip) is first set in
-        // closed form with the rest held; where that reaches, within the limits, the
-        // iterations are skipped. (Only where the solve pulls towards its start: under a
-        // pull towards an animation the trunk must be free to return to it.)
-        if free
-            && sound
-            && !chain.anchored
-            && matches!(preferred, Preferred::Start)
-            && TwoBone::limb_of(chain).is_none()
-            && let Some(reach) = kept_limb_reach(&mut self.limb_reach, skeleton, chain)
-            && all_finite(pose)
+        // (A limb inside a longer chain only where the solve pulls towards its start: under a
+        // pull towards an animation the trunk must be free to return to it. A tracker tries
+        // it from the animation itself: `reach_in_closed_form`.)
+        if matches!(preferred, Preferred::Start)
+            && let Some(status) = self.reach_in_closed_form(skeleton, chain, target, pose, obstacles, settings)?
         {
-            let reach = *reach;
-            if let Some(error) = self.limb_in_chain(skeleton, chain, reach, target.position, pose, aim, settings) {
-                self.unsettled = false;
-                return Ok(IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() });
-            }
+            return Ok(status);
         }
         // A model sees the target from the animation's shoulder (the preferred pose's), so
         // that under a tracked target its pole moves with the animation, not the trunk's solve.
@@ -132,6 +106,74 @@ impl IkSolver {
         }
         Ok(status)
     }
+}
+
+impl IkSolver {
+    /// A limb inside a longer chain (the trunk down to a hand's tip) set in closed form from
+    /// `pose`, the rest held (the trunk by the model's share): where that reaches within
+    /// the limits, writes `pose` and gives the status, the iterations skipped; `None`, the
+    /// pose untouched, where it does not reach or the chain is not such a one.
+    pub(crate) fn reach_in_closed_form(
+        &mut self,
+        skeleton: &Skeleton,
+        chain: &Chain,
+        target: &Target,
+        pose: &mut [f64],
+        obstacles: &[Obstacle],
+        settings: &IkSettings,
+    ) -> Result<Option<IkStatus>, IkError> {
+        settings.validate()?;
+        let free = obstacles.is_empty() && target.orientation.is_none();
+        if !(free
+            && closed_form_sound(skeleton, chain, target, pose, settings)
+            && !chain.anchored
+            && TwoBone::limb_of(chain).is_none()
+            && all_finite(pose))
+        {
+            return Ok(None);
+        }
+        let (_, aim) = self.limb_aim(chain, settings, free);
+        let Some(&reach) = kept_limb_reach(&mut self.limb_reach, skeleton, chain) else { return Ok(None) };
+        let reached = self.limb_in_chain(skeleton, chain, reach, target.position, pose, aim, settings);
+        Ok(reached.map(|error| self.reached(error)))
+    }
+
+    /// The status of a closed-form reach, `error` from the target (the solver settled).
+    fn reached(&mut self, error: f64) -> IkStatus {
+        self.unsettled = false;
+        IkStatus { converged: true, reason: StopReason::Converged, error, ..IkStatus::default() }
+    }
+
+    /// The chain's limb and its swivel, where the swivel is on and the solve `free` (no
+    /// obstacle or orientation goal), and the aim it gives a closed form.
+    fn limb_aim<'c>(
+        &mut self,
+        chain: &'c Chain,
+        settings: &IkSettings,
+        free: bool,
+    ) -> (Option<(&'c Limb, ArmSwivel)>, Option<SwivelAim>) {
+        let limb = match (&chain.arm, &chain.leg) {
+            (Some(arm), _) => settings.arm_swivel.map(|swivel| (arm, swivel)),
+            (None, Some(leg)) => settings.knee_swivel.then_some((leg, ArmSwivel::Fixed(0.0))),
+            (None, None) => None,
+        };
+        let limb = limb.filter(|_| free);
+        let aim = limb.map(|(_, swivel)| match swivel {
+            ArmSwivel::Fixed(alpha) => SwivelAim::Default(self.swivel_tan(alpha)),
+            ArmSwivel::Human(model) => SwivelAim::Human(model),
+        });
+        (limb, aim)
+    }
+}
+
+/// Whether a closed form may serve the solve: on in the settings, a full-weight finite
+/// target, the pose the skeleton's, and no joint of the chain held stiff.
+fn closed_form_sound(skeleton: &Skeleton, chain: &Chain, target: &Target, pose: &[f64], settings: &IkSettings) -> bool {
+    settings.closed_form_limbs
+        && target.weight == 1.0
+        && target.position.is_finite()
+        && pose.len() == skeleton.dof_count()
+        && chain.stiffness.iter().all(|&s| s < 1.0)
 }
 
 impl IkSolver {
