@@ -35,6 +35,17 @@ fn measure(source: (&str, Option<&str>, f64), rig: &str, map: Option<&str>) -> R
     m
 }
 
+/// The `bandai_more` files whose names hold `part`, sorted.
+fn bandai_more(part: &str) -> Vec<std::path::PathBuf> {
+    let mut files: Vec<_> = std::fs::read_dir(format!("{SHARED}/bvh/bandai_more"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.file_name().unwrap().to_string_lossy().contains(part))
+        .collect();
+    files.sort();
+    files
+}
+
 /// The figures that hold on every pair: arms, spine and head within 2° (median) and
 /// 8° (95th percentile) of the source, planted feet within 5 mm of where they landed and
 /// 10 mm of the source's height, scaled.
@@ -101,12 +112,7 @@ fn every_bandai_walk_plays_without_a_pop_on_every_rig() {
         (format!("{ASSETS}/second_rig/second_rig.glb"), None),
         (format!("{SHARED}/gltf/RiggedFigure.glb"), Some(format!("{ASSETS}/maps/rigged_figure.map"))),
     ];
-    let mut walks: Vec<_> = std::fs::read_dir(format!("{SHARED}/bvh/bandai_more"))
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.file_name().unwrap().to_string_lossy().contains("_walk_"))
-        .collect();
-    walks.sort();
+    let walks = bandai_more("_walk_");
     assert_eq!(walks.len(), 21);
     for walk in &walks {
         for (rig, map) in &rigs {
@@ -129,5 +135,30 @@ fn a_knee_the_capture_holds_straight_does_not_flip_when_planted() {
     for rig in ["mannequin/mannequin.glb", "second_rig/second_rig.glb"] {
         let m = measure((&asf, Some(&amc), 0.056444), &format!("{ASSETS}/{rig}"), None);
         assert_eq!(m.pops, 0, "07_05 on {rig}: worst {} beyond", m.worst_pop);
+    }
+}
+
+#[test]
+#[ignore = "needs ../shared"]
+fn standing_raises_keep_the_sources_legs_on_rigs_of_other_proportions() {
+    // Both hands raised, seven styles, three takes, both feet planted throughout: the legs
+    // carry over within 5° (median) though the rigs' legs are not the source's, scaled, and
+    // the feet stay within 10 mm of the source's height.
+    let rigs = [
+        (format!("{ASSETS}/second_rig/second_rig.glb"), None),
+        (format!("{SHARED}/gltf/CesiumMan.glb"), Some(format!("{ASSETS}/maps/cesium_man.map"))),
+        (format!("{SHARED}/gltf/RiggedFigure.glb"), Some(format!("{ASSETS}/maps/rigged_figure.map"))),
+    ];
+    let raises = bandai_more("_raise-up-both-hands_");
+    assert!(raises.len() >= 20, "{} files", raises.len());
+    for raise in &raises {
+        for (rig, map) in &rigs {
+            let m = measure((raise.to_str().unwrap(), None, 0.01), rig, map.as_deref());
+            let what = format!("{} on {rig}", raise.display());
+            holds(&m, &what);
+            let legs = quantile(&m.angles[3], 0.5);
+            assert!(legs <= 5.0, "{what}: legs {legs}°");
+            assert_eq!(m.pops, 0, "{what}: worst {} beyond", m.worst_pop);
+        }
     }
 }

@@ -79,12 +79,18 @@ pub struct RetargetSettings {
     /// How stances are told from the source's feet (plant and lift speeds, heights, the
     /// blend back after a lift).
     pub stance: GroundSettings,
+    /// How far a foot's height may give from the source's, scaled, towards where the pose
+    /// carried over puts it while both feet are planted, as a share of the leg's length
+    /// (eased in and out): a standing leg then keeps the source's bend where the two legs'
+    /// proportions differ by a few millimetres. 0: the source's height exactly.
+    pub height_give: f64,
 }
 
 impl Default for RetargetSettings {
-    /// Root motion kept, feet planted, stances as [`GroundSettings::default`] tells them.
+    /// Root motion kept, feet planted, stances as [`GroundSettings::default`] tells them,
+    /// heights giving 1 % of the leg (under 10 mm for a human leg).
     fn default() -> Self {
-        Self { in_place: false, plant_feet: true, stance: GroundSettings::default() }
+        Self { in_place: false, plant_feet: true, stance: GroundSettings::default(), height_give: 0.01 }
     }
 }
 

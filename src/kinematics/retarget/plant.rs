@@ -30,6 +30,10 @@ pub(super) struct FootPlant {
     side: usize,
 }
 
+/// How fast a planted foot's height gives (see [`RetargetSettings::height_give`]): the
+/// whole give in an eighth of a second.
+const GIVE_RATE: f64 = 8.0;
+
 /// What one foot's planting remembers from frame to frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct FootMemory {
@@ -42,12 +46,14 @@ pub(super) struct FootMemory {
     blend: f64,
     /// The side its knee bent to last.
     pub(super) pole: Option<DVec3>,
+    /// How far its height gives from the source's, scaled, towards the turns' place.
+    give: f64,
 }
 
 impl Default for FootMemory {
     /// Nothing planted, nothing fading.
     fn default() -> Self {
-        Self { stance: Stance::default(), pin: None, lag: DVec3::ZERO, blend: 1.0, pole: None }
+        Self { stance: Stance::default(), pin: None, lag: DVec3::ZERO, blend: 1.0, pole: None, give: 0.0 }
     }
 }
 
@@ -138,7 +144,8 @@ impl FootPlant {
     /// ankle's goal, and whether the source plants it. A planted ball lands where the turns
     /// put it and then moves as the source's does, scaled ([`FootMemory`]); a lifted one
     /// fades back to the turns' place; either is kept at the source's height above the
-    /// floor, scaled, until the source lifts it above the planting band.
+    /// floor, scaled (a planted one giving up to `height_give` of the leg towards the turns'
+    /// place), until the source lifts it above the planting band.
     pub(super) fn goal(
         &self,
         r: &Retarget,
@@ -152,6 +159,8 @@ impl FootPlant {
         let source_at = r.to_target(source_ball);
         // Heights in the world, along +Y.
         let source_height = (source_ball.y - r.source_origin.y) * r.scale;
+        // (The other foot as it stood at its last update.)
+        let other_planted = state.feet[1 - self.side].stance.planted();
         let memory = &mut state.feet[self.side];
         let planted = memory.stance.update(source_at, source_height, dt, self.leg, &settings.stance);
         // The target's ball as the turns alone put it, and with root motion.
@@ -171,6 +180,18 @@ impl FootPlant {
         let band = settings.stance.plant_height * self.leg;
         let free = if planted || band <= 0.0 { 0.0 } else { smooth(((lift - band) / band).clamp(0.0, 1.0)) };
         let across = goal.lerp(here, free);
+        // Standing (both feet planted), a foot's height gives up to `height_give` of the leg
+        // towards the turns' place (softly, eased in and out): near straight, a millimetre
+        // of reach turns the knee by degrees, so a standing leg keeps the source's bend where
+        // the two legs' proportions differ by a few millimetres. (On one foot the pelvis
+        // comes down for the other leg's reach; a give there passed that on as a pop.)
+        // (A give that is not a positive number gives nothing.)
+        let most = (settings.height_give * self.leg).max(0.0);
+        let wanted = if planted && other_planted && most > 0.0 { most * ((here.y - held) / most).tanh() } else { 0.0 };
+        let rate = GIVE_RATE * most * dt;
+        // (A first frame has no last height to ease from.)
+        memory.give = if dt > 0.0 { memory.give + (wanted - memory.give).clamp(-rate, rate) } else { wanted };
+        let held = held + memory.give;
         let goal = DVec3::new(across.x, held + (here.y - held) * free, across.z);
         (goal - drift - (turned - out.world[self.foot].start), planted)
     }

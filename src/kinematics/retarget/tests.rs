@@ -304,7 +304,8 @@ fn planted_feet_move_only_as_the_sources_do_scaled() {
     forward_kinematics(s, &vec![0.0; s.dof_count()], &mut rest);
     let drop = rest[toes].start.y - world[toes].start.y;
     for plant in [true, false] {
-        let settings = RetargetSettings { plant_feet: plant, ..RetargetSettings::default() };
+        // (The source's height exactly: no give.)
+        let settings = RetargetSettings { plant_feet: plant, height_give: 0.0, ..RetargetSettings::default() };
         let (mut state, mut out) = (RetargetState::default(), RetargetPose::default());
         let (mut balls, mut source_balls) = (Vec::new(), Vec::new());
         for f in 0..60 {
