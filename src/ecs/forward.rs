@@ -2,14 +2,13 @@
 //! character's final pose into its [`BonePlacements`].
 
 use super::components::{BonePlacements, ChainCache, CharacterPose, SpawnedSkeleton};
-use crate::kinematics::{BoneWorld, TrigCache, forward_kinematics_cached};
-use bevy::math::DQuat;
+use crate::kinematics::{BoneWorldF32, TrigCache, forward_kinematics_f32};
 use bevy::prelude::*;
 use bevy::utils::Parallel;
 
 /// Per-thread buffers of the Forward pass.
 pub(crate) struct ForwardScratch {
-    world: Vec<BoneWorld>,
+    world: Vec<BoneWorldF32>,
     /// Sines and cosines within 2 ulps (the output is `f32`), as the solve leaves them.
     trig: TrigCache,
 }
@@ -20,7 +19,8 @@ impl Default for ForwardScratch {
     }
 }
 
-/// Forward kinematics of every character's final pose, in parallel.
+/// Forward kinematics of every character's final pose, in parallel, in `f32` lanes (it
+/// only shows the pose; the solves place in `f64`).
 pub(crate) fn forward_characters(
     mut characters: Query<(&CharacterPose, &mut BonePlacements, &SpawnedSkeleton, Option<&ChainCache>)>,
     scratch: Local<Parallel<ForwardScratch>>,
@@ -40,14 +40,14 @@ pub(crate) fn forward_characters(
                     trig.seed(d.index, v, sin_cos);
                 }
             }
-            forward_kinematics_cached(skeleton, &pose.values, trig, fk);
+            forward_kinematics_f32(skeleton, &pose.values, trig, fk);
             world.starts.resize(fk.len(), Vec3::ZERO);
             world.ends.resize(fk.len(), Vec3::ZERO);
             world.rotations.resize(fk.len(), Quat::IDENTITY);
             for (i, b) in fk.iter().enumerate() {
-                world.starts[i] = b.start.as_vec3();
-                world.ends[i] = b.end.as_vec3();
-                world.rotations[i] = DQuat::from_mat3(&b.rotation).as_quat();
+                world.starts[i] = b.start.into();
+                world.ends[i] = b.end.into();
+                world.rotations[i] = Quat::from_mat3a(&b.rotation);
             }
         });
     });

@@ -3,7 +3,7 @@
 
 use super::bone::{Bone, BoneWorld};
 use super::rotation::mul_axis_rotation;
-use glam::{DMat3, DVec3};
+use glam::{DMat3, DVec3, Mat3A, Vec3A};
 
 /// A bone's forward step laid out when its skeleton is built: [`bone_world`]'s steps with
 /// the bone's constants read once, bit for bit the same.
@@ -64,6 +64,8 @@ impl AsRef<Turn> for Turn {
 pub(crate) struct FkPlan {
     steps: Vec<FkStep>,
     turns: Vec<Turn>,
+    /// Every bone's constants in `f32`, for the `f32` pass.
+    f32_bones: Vec<BoneF32>,
 }
 
 impl FkPlan {
@@ -93,8 +95,15 @@ impl FkPlan {
                 _ => FkStep::General,
             };
             plan.steps.push(step);
+            plan.f32_bones.push(BoneF32::new(bone));
         }
         plan
+    }
+
+    /// Every bone's constants in `f32`, by bone index.
+    #[inline]
+    pub(crate) fn f32_bones(&self) -> &[BoneF32] {
+        &self.f32_bones
     }
 
     /// Bone `i`'s step.
@@ -154,5 +163,34 @@ impl Turns {
             None => start,
         };
         BoneWorld { start, end, rotation }
+    }
+}
+
+/// A bone's constants in `f32`, laid out when its skeleton is built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BoneF32 {
+    /// The frame `C`, if not the identity (the root's always).
+    pub(crate) axis: Option<Mat3A>,
+    pub(crate) offset: Vec3A,
+    /// `Cᵀ·R`, if not the identity.
+    pub(crate) post: Option<Mat3A>,
+    pub(crate) direction: Vec3A,
+    pub(crate) length: f32,
+    /// Whether it has translation or length dofs.
+    pub(crate) moves: bool,
+}
+
+impl BoneF32 {
+    /// The constants of `bone`.
+    pub(crate) fn new(bone: &Bone) -> Self {
+        let plain = bone.plain_axis() && bone.parent.is_some();
+        Self {
+            axis: (!plain).then(|| bone.axis.as_mat3().into()),
+            offset: bone.offset.as_vec3().into(),
+            post: bone.post().map(|p| p.as_mat3().into()),
+            direction: bone.direction.as_vec3().into(),
+            length: bone.length as f32,
+            moves: bone.dofs.iter().any(|c| c.rotation_axis().is_none()),
+        }
     }
 }
