@@ -3,8 +3,11 @@
 //!
 //! ```text
 //! cargo run --release --example retarget_bench -- (--asf A.asf --amc M.amc | --bvh B.bvh) [--scale S]
-//!     --gltf RIG.glb [--map MAP] [--in-place] [--no-plant] --out OUT.csv
+//!     --gltf RIG.glb [--map MAP] [--in-place] [--no-plant] [--height-give G] --out OUT.csv
 //! ```
+//!
+//! `--height-give` sets how far a standing foot's height may give, as a share of the leg
+//! (`RetargetSettings::height_give`, 0.01 by default; 0 holds the source's height exactly).
 //!
 //! `OUT.csv` has a row for each frame and each skin joint of the rig:
 //! `frame,joint,qx,qy,qz,qw,tx,ty,tz`, the node's local rotation and translation as the
@@ -82,6 +85,9 @@ fn run() -> Result<(), String> {
             "--scale" => scale = Some(value()?.parse::<f64>().map_err(|_| "bad --scale")?),
             "--in-place" => settings.in_place = true,
             "--no-plant" => settings.plant_feet = false,
+            "--height-give" => {
+                settings.height_give = value()?.parse::<f64>().map_err(|_| "bad --height-give")?;
+            }
             other => return Err(format!("unknown argument `{other}`")),
         }
     }
