@@ -80,9 +80,10 @@ pub struct RetargetSettings {
     /// blend back after a lift).
     pub stance: GroundSettings,
     /// How far a foot's height may give from the source's, scaled, towards where the pose
-    /// carried over puts it while both feet are planted, as a share of the leg's length
-    /// (eased in and out): a standing leg then keeps the source's bend where the two legs'
-    /// proportions differ by a few millimetres. 0: the source's height exactly.
+    /// carried over puts it, as a share of the leg's length (eased in and out), while both
+    /// feet are planted or it swings inside the planting band: a leg then keeps the
+    /// source's bend where the two legs' proportions differ by a few millimetres. 0: the
+    /// source's height exactly.
     pub height_give: f64,
 }
 

@@ -180,14 +180,16 @@ impl FootPlant {
         let band = settings.stance.plant_height * self.leg;
         let free = if planted || band <= 0.0 { 0.0 } else { smooth(((lift - band) / band).clamp(0.0, 1.0)) };
         let across = goal.lerp(here, free);
-        // Standing (both feet planted), a foot's height gives up to `height_give` of the leg
-        // towards the turns' place (softly, eased in and out): near straight, a millimetre
-        // of reach turns the knee by degrees, so a standing leg keeps the source's bend where
-        // the two legs' proportions differ by a few millimetres. (On one foot the pelvis
-        // comes down for the other leg's reach; a give there passed that on as a pop.)
+        // A foot's height gives up to `height_give` of the leg towards the turns' place
+        // (softly, eased in and out), standing on both feet or swinging inside the band:
+        // near straight, a millimetre of reach turns the knee by degrees, so a leg keeps the
+        // source's bend where the two legs' proportions differ by a few millimetres. (Not
+        // the one foot standing: the pelvis comes down for the other leg's reach, and a give
+        // there passed on to it as a pop.)
         // (A give that is not a positive number gives nothing.)
         let most = (settings.height_give * self.leg).max(0.0);
-        let wanted = if planted && other_planted && most > 0.0 { most * ((here.y - held) / most).tanh() } else { 0.0 };
+        let gives = !planted || other_planted;
+        let wanted = if gives && most > 0.0 { most * ((here.y - held) / most).tanh() } else { 0.0 };
         let rate = GIVE_RATE * most * dt;
         // (A first frame has no last height to ease from.)
         memory.give = if dt > 0.0 { memory.give + (wanted - memory.give).clamp(-rate, rate) } else { wanted };
