@@ -26,8 +26,9 @@ impl Default for BoneWorldF32 {
 
 /// [`forward_kinematics_cached`](super::forward_kinematics_cached) in `f32` lanes: each
 /// sine and cosine from `cache` while its dof's value is unchanged (computed in `f64`, then
-/// rounded), the products in `f32` (within about 1e-6 of the `f64` pass's, in metres, for
-/// a human skeleton).
+/// rounded), the products in `f32`: within about 1e-6 m of the `f64` pass for a human
+/// skeleton near the origin, the error growing with the distance from it (about 1e-7 of
+/// it per level of the tree).
 pub fn forward_kinematics_f32(skeleton: &Skeleton, pose: &[f64], cache: &mut TrigCache, out: &mut Vec<BoneWorldF32>) {
     cache.fit(pose.len());
     let bones = skeleton.bones();

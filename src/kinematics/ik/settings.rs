@@ -144,8 +144,10 @@ pub struct IkSettings {
     pub closed_form_limbs: bool,
     /// The trunk's share of a reach whose arm is set in closed form inside a longer chain
     /// ([`IkSettings::closed_form_limbs`]): the spine first turns by the model's share of
-    /// the turn that would carry the tip onto the target; `None` holds it. Default
-    /// [`TrunkModel::HUMAN`], fitted on people's reaches.
+    /// the turn that would carry the tip onto the target (where the arm then finds no pose
+    /// inside its limits: held, then 0.7 of the turn, then all of it); `None` holds it. A
+    /// tracked chain takes it from each frame's animation. Default [`TrunkModel::HUMAN`],
+    /// fitted on people's reaches.
     pub trunk_share: Option<TrunkModel>,
 }
 

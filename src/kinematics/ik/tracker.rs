@@ -15,9 +15,10 @@ const CLOSED_FORM_STEP: f64 = 0.0175;
 /// One chain followed across frames, as a game solves it.
 ///
 /// Each [`ChainTracker::solve`]:
+/// - skips, as below, where nothing changed; else
 /// - sets a limb inside a longer chain (the trunk down to a hand) in closed form from the
 ///   animation, as a solve from it would, where that reaches and lands within 1° of the
-///   last answer carried on by the animation (so it never pops); else iterates:
+///   last answer carried on by the animation (after a reset, anywhere); else iterates:
 /// - starts from the last solution, moved along by the animation's own change of each
 ///   chain dof since then (a chain through a common ancestor starts from the animation,
 ///   where its fixed start bone is);

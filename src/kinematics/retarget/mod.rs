@@ -80,8 +80,9 @@ pub struct RetargetSettings {
     /// blend back after a lift).
     pub stance: GroundSettings,
     /// How far a foot's height may give from the source's, scaled, towards where the pose
-    /// carried over puts it, as a share of the leg's length (eased in and out), while both
-    /// feet are planted or it swings inside the planting band: a leg then keeps the
+    /// carried over puts it, as a share of the leg's length (eased in and out), unless it is
+    /// the one foot planted (above the planting band a foot follows the pose carried over
+    /// anyway): a leg then keeps the
     /// source's bend where the two legs' proportions differ by a few millimetres. 0: the
     /// source's height exactly.
     pub height_give: f64,
@@ -368,8 +369,10 @@ impl Retarget {
         out.planted = [false; 2];
         if settings.plant_feet {
             let mut goals = [DVec3::ZERO; 2];
+            // (Each foot sees the other's stance as it was at the last frame.)
+            let was = [state.feet[0].stance.planted(), state.feet[1].stance.planted()];
             for (side, goal) in goals.iter_mut().enumerate() {
-                (*goal, out.planted[side]) = self.feet[side].goal(self, drift, dt, settings, state, out);
+                (*goal, out.planted[side]) = self.feet[side].goal(self, drift, dt, settings, state, out, was[1 - side]);
             }
             // The pelvis comes down as far as the farther leg needs to reach its goal no
             // straighter than the source's leg is (at once), and rises back over the stance

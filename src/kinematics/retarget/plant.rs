@@ -144,8 +144,10 @@ impl FootPlant {
     /// ankle's goal, and whether the source plants it. A planted ball lands where the turns
     /// put it and then moves as the source's does, scaled ([`FootMemory`]); a lifted one
     /// fades back to the turns' place; either is kept at the source's height above the
-    /// floor, scaled (a planted one giving up to `height_give` of the leg towards the turns'
-    /// place), until the source lifts it above the planting band.
+    /// floor, scaled (giving up to `height_give` of the leg towards the turns' place, unless
+    /// it is the one foot planted: `other_planted` is the other's stance at the last frame),
+    /// until the source lifts it above the planting band.
+    #[allow(clippy::too_many_arguments)]
     pub(super) fn goal(
         &self,
         r: &Retarget,
@@ -154,13 +156,12 @@ impl FootPlant {
         settings: &RetargetSettings,
         state: &mut RetargetState,
         out: &RetargetPose,
+        other_planted: bool,
     ) -> (DVec3, bool) {
         let source_ball = self.source_sole(&state.source_world)[1];
         let source_at = r.to_target(source_ball);
         // Heights in the world, along +Y.
         let source_height = (source_ball.y - r.source_origin.y) * r.scale;
-        // (The other foot as it stood at its last update.)
-        let other_planted = state.feet[1 - self.side].stance.planted();
         let memory = &mut state.feet[self.side];
         let planted = memory.stance.update(source_at, source_height, dt, self.leg, &settings.stance);
         // The target's ball as the turns alone put it, and with root motion.
@@ -181,18 +182,21 @@ impl FootPlant {
         let free = if planted || band <= 0.0 { 0.0 } else { smooth(((lift - band) / band).clamp(0.0, 1.0)) };
         let across = goal.lerp(here, free);
         // A foot's height gives up to `height_give` of the leg towards the turns' place
-        // (softly, eased in and out), standing on both feet or swinging inside the band:
+        // (softly, eased in and out), standing on both feet or not planted (above the band
+        // `free` lets it go to the turns' place anyway):
         // near straight, a millimetre of reach turns the knee by degrees, so a leg keeps the
         // source's bend where the two legs' proportions differ by a few millimetres. (Not
         // the one foot standing: the pelvis comes down for the other leg's reach, and a give
         // there passed on to it as a pop.)
-        // (A give that is not a positive number gives nothing.)
-        let most = (settings.height_give * self.leg).max(0.0);
+        // (A give that is not a positive finite number gives nothing.)
+        let most = settings.height_give * self.leg;
+        let most = if most.is_finite() && most > 0.0 { most } else { 0.0 };
         let gives = !planted || other_planted;
         let wanted = if gives && most > 0.0 { most * ((here.y - held) / most).tanh() } else { 0.0 };
         let rate = GIVE_RATE * most * dt;
         // (A first frame has no last height to ease from.)
-        memory.give = if dt > 0.0 { memory.give + (wanted - memory.give).clamp(-rate, rate) } else { wanted };
+        memory.give =
+            if dt > 0.0 && rate.is_finite() { memory.give + (wanted - memory.give).clamp(-rate, rate) } else { wanted };
         let held = held + memory.give;
         let goal = DVec3::new(across.x, held + (here.y - held) * free, across.z);
         (goal - drift - (turned - out.world[self.foot].start), planted)

@@ -1,5 +1,6 @@
 //! A limb inside a longer chain (the trunk down to a fingertip) solved in closed form: the
-//! trunk takes the model's share of the turn, then the limb is set for the tip exactly.
+//! trunk takes the model's share of the turn (else is held, else leans further), then the
+//! limb is set for the tip exactly.
 //! Where that reaches inside the limits, the iterations are skipped.
 
 use super::state::{IkSolver, kept_for};

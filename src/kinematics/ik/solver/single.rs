@@ -110,7 +110,8 @@ impl IkSolver {
 
 impl IkSolver {
     /// A limb inside a longer chain (the trunk down to a hand's tip) set in closed form from
-    /// `pose`, the rest held (the trunk by the model's share): where that reaches within
+    /// `pose`, the trunk leaning by the model's share, else held, else further (see
+    /// `limb_in_chain`), the rest held: where that reaches within
     /// the limits, writes `pose` and gives the status, the iterations skipped; `None`, the
     /// pose untouched, where it does not reach or the chain is not such a one.
     pub(crate) fn reach_in_closed_form(
@@ -169,7 +170,12 @@ impl IkSolver {
 /// Whether a closed form may serve the solve: on in the settings, a full-weight finite
 /// target, the pose the skeleton's, and no joint of the chain held stiff.
 fn closed_form_sound(skeleton: &Skeleton, chain: &Chain, target: &Target, pose: &[f64], settings: &IkSettings) -> bool {
+    // (A chain of another skeleton is the iterations' to refuse.)
+    let n = skeleton.bones().len();
     settings.closed_form_limbs
+        && chain.end < n
+        && chain.bones.iter().all(|&b| b < n)
+        && chain.dofs.iter().all(|d| d.bone < n && d.index < pose.len())
         && target.weight == 1.0
         && target.position.is_finite()
         && pose.len() == skeleton.dof_count()

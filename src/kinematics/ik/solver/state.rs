@@ -147,12 +147,15 @@ pub(super) struct PlacedStart {
     pub(super) world: Vec<BoneWorld>,
     pub(super) trig: TrigCache,
     pub(super) held: HeldStart,
-    /// The start last placed whole (the limb, its ancestors and the bones down to the
-    /// tip): for which skeleton uid, chain start and end, and whether the limits were
-    /// respected; the pose given, clamped into the limits, and its tip.
+    /// For which skeleton uid, chain start and end, and whether the limits were respected,
+    /// `world` holds the start placed whole (the limb, its ancestors and the bones down to
+    /// the tip). (A chain is taken as its start and end make it.)
     pub(super) whole: Option<(u64, usize, usize, bool)>,
+    /// The pose that start was given.
     pub(super) given: Vec<f64>,
+    /// That pose clamped into the limits.
     pub(super) clamped: Vec<f64>,
+    /// Its tip.
     pub(super) tip: glam::DVec3,
 }
 

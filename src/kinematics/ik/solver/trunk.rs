@@ -25,7 +25,7 @@ pub(super) fn spine_of(skeleton: &Skeleton, chain: &Chain) -> Vec<usize> {
 
 /// Turns `spine` ([`spine_of`] a chain) in `pose` (placed in `world`, the chain's tip at
 /// `tip`) by the model's share of the turn about the lowest one's joint that would carry
-/// the tip onto `target`, or `at_least` that share, each inside its limits; whether any moved.
+/// the tip onto `target` (or `at_least` of it, if more), each inside its limits; whether any moved.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn turn_trunk(
     skeleton: &Skeleton,
