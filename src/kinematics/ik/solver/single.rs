@@ -40,9 +40,9 @@ impl IkSolver {
         // With the swivel on, the pull leaves the arm's turn about its shoulder–tip line to it.
         let free = obstacles.is_empty() && target.orientation.is_none();
         let (limb, aim) = self.limb_aim(chain, settings, free);
+        let sound = free && closed_form_sound(skeleton, chain, target, pose, settings);
         // A limb alone is solved in closed form (the iterations are for what it cannot reach).
-        if free
-            && closed_form_sound(skeleton, chain, target, pose, settings)
+        if sound
             && let Some(two) = kept_two_bone(&mut self.two_bone, skeleton, chain)
             && all_finite(pose)
         {
@@ -58,7 +58,7 @@ impl IkSolver {
         // pull towards an animation the trunk must be free to return to it. A tracker tries
         // it from the animation itself: `reach_in_closed_form`.)
         if matches!(preferred, Preferred::Start)
-            && let Some(status) = self.reach_in_closed_form(skeleton, chain, target, pose, obstacles, settings)?
+            && let Some(status) = self.limb_in_chain_if(skeleton, chain, target, pose, settings, sound, aim)
         {
             return Ok(status);
         }
@@ -125,18 +125,31 @@ impl IkSolver {
     ) -> Result<Option<IkStatus>, IkError> {
         settings.validate()?;
         let free = obstacles.is_empty() && target.orientation.is_none();
-        if !(free
-            && closed_form_sound(skeleton, chain, target, pose, settings)
-            && !chain.anchored
-            && TwoBone::limb_of(chain).is_none()
-            && all_finite(pose))
-        {
-            return Ok(None);
-        }
+        let sound = free && closed_form_sound(skeleton, chain, target, pose, settings);
         let (_, aim) = self.limb_aim(chain, settings, free);
-        let Some(&reach) = kept_limb_reach(&mut self.limb_reach, skeleton, chain) else { return Ok(None) };
-        let reached = self.limb_in_chain(skeleton, chain, reach, target.position, pose, aim, settings);
-        Ok(reached.map(|error| self.reached(error)))
+        Ok(self.limb_in_chain_if(skeleton, chain, target, pose, settings, sound, aim))
+    }
+
+    /// [`IkSolver::reach_in_closed_form`] with the settings checked, `sound` whether a
+    /// closed form may serve (free of obstacles and orientation goals, [`closed_form_sound`])
+    /// and `aim` the limb's swivel.
+    #[allow(clippy::too_many_arguments)]
+    fn limb_in_chain_if(
+        &mut self,
+        skeleton: &Skeleton,
+        chain: &Chain,
+        target: &Target,
+        pose: &mut [f64],
+        settings: &IkSettings,
+        sound: bool,
+        aim: Option<SwivelAim>,
+    ) -> Option<IkStatus> {
+        if !(sound && !chain.anchored && TwoBone::limb_of(chain).is_none() && all_finite(pose)) {
+            return None;
+        }
+        let &reach = kept_limb_reach(&mut self.limb_reach, skeleton, chain)?;
+        let error = self.limb_in_chain(skeleton, chain, reach, target.position, pose, aim, settings)?;
+        Some(self.reached(error))
     }
 
     /// The status of a closed-form reach, `error` from the target (the solver settled).
