@@ -2,16 +2,19 @@
 //!
 //! ```text
 //! cargo run --release --example body_bench -- --asf A.asf --amc M.amc --frame F [--scale S] \
-//!   --targets T.csv --hand BONE [--pin BONE,BONE...] [--free-root] [--poses OUT.csv] \
-//!   [--look BONE,FROM] [--tolerance 1e-3] [--max-iterations N] [--repeats N] [--iterate]
+//!   --targets T.csv --hand BONE [--pin BONE,BONE...] [--pin-tips] [--free-root] [--poses OUT.csv] \
+//!   [--look BONE,FROM] [--tolerance 1e-3] [--max-iterations N] [--repeats N] [--iterate] \
+//!   [--stiffness BONE=S,...]
 //! ```
 //!
 //! `--hand` is a position goal for BONE's tip, turning the bones from the root down; each
-//! `--pin` holds a bone's tip where frame F has it; `--free-root` makes the root's
+//! `--pin` plants a bone where frame F has it (its tip and its joint: a foot stays flat;
+//! with `--pin-tips`, its tip alone, the foot free to roll on its ball); `--free-root` makes the root's
 //! translation and rotation dofs (without it, the root stays put); `--look` aims BONE's +Z
 //! at the target too, turning the bones from FROM down (`head,lowerneck`). Rows are
 //! `id,converged,iterations,hand_error,max_pin_slip,micros`; a summary goes to stderr.
-//! `--iterate` turns off the closed-form start of the hand's arm (`closed_form_limbs`). The
+//! `--stiffness` sets bones' stiffness (`root-translation` and `root-rotation` name the
+//! free root's two kinds of dof). `--iterate` turns off the closed-form start of the hand's arm (`closed_form_limbs`). The
 //! project's own targets are `assets/mannequin/reach_targets.csv` (see `make_mannequin`).
 
 #[path = "common/bench.rs"]
@@ -35,6 +38,8 @@ struct Args {
     poses: Option<String>,
     settings: IkSettings,
     repeats: usize,
+    stiffness: Vec<(String, f64)>,
+    pin_tips: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -52,13 +57,16 @@ fn parse_args() -> Result<Args, String> {
         poses: None,
         settings: IkSettings::default(),
         repeats: 5,
+        stiffness: Vec::new(),
+        pin_tips: false,
     };
     let mut i = 0;
     while i < raw.len() {
         let flag = raw[i].as_str();
-        if flag == "--free-root" || flag == "--iterate" {
+        if flag == "--free-root" || flag == "--iterate" || flag == "--pin-tips" {
             match flag {
                 "--free-root" => a.free_root = true,
+                "--pin-tips" => a.pin_tips = true,
                 _ => a.settings.closed_form_limbs = false,
             }
             i += 1;
@@ -82,6 +90,12 @@ fn parse_args() -> Result<Args, String> {
             "--tolerance" => a.settings.tolerance = num(&value)?,
             "--max-iterations" => a.settings.max_iterations = value.parse().map_err(|_| "bad --max-iterations")?,
             "--repeats" => a.repeats = value.parse().map_err(|_| "bad --repeats")?,
+            "--stiffness" => {
+                for item in value.split(',') {
+                    let (bone, s) = item.split_once('=').ok_or("--stiffness needs BONE=S,...")?;
+                    a.stiffness.push((bone.to_string(), num(s)?));
+                }
+            }
             other => return Err(format!("unknown argument `{other}`")),
         }
         i += 2;
@@ -106,25 +120,53 @@ fn run() -> Result<(), String> {
     let mut goals = vec![Goal::position(hand, 0, world[hand].end)];
     for p in &a.pins {
         let b = bone(p)?;
-        goals.push(Goal::pin(b, world[b].end));
+        goals.push(if a.pin_tips { Goal::pin(b, world[b].end) } else { Goal::plant(b, world[b].end) });
     }
     let look = goals.len();
     if let Some((bone_name, from)) = &a.look {
         goals.push(Goal::aim(bone(bone_name)?, bone(from)?, glam::DVec3::Z, world[hand].end));
     }
     let mut body = Body::new(&skeleton, goals, a.free_root).map_err(|e| e.to_string())?;
+    for (bone, s) in &a.stiffness {
+        // (`root-translation` and `root-rotation` name the free root's two kinds of dof.)
+        let translation = match bone.as_str() {
+            "root-translation" => Some(true),
+            "root-rotation" => Some(false),
+            _ => None,
+        };
+        match translation {
+            Some(t) => {
+                let root: Vec<usize> = body
+                    .dofs()
+                    .iter()
+                    .filter(|d| Some(d.bone) == body.free_bone() && d.translation.is_some() == t)
+                    .map(|d| d.index)
+                    .collect();
+                root.into_iter().for_each(|i| body.set_dof_stiffness(i, *s));
+            }
+            None => body = body.with_stiffness(&skeleton, bone, *s).map_err(|e| e.to_string())?,
+        }
+    }
     let targets = bench::read_targets(&a.targets)?;
     let mut poses = match &a.poses {
         Some(path) => Some(bench::PoseFile::create(path, &skeleton, angle, a.options.scale, bench::ChannelNames::Amc)?),
         None => None,
     };
     let root_height = world[0].start.y;
+    // (The knees: CMU's `ltibia` and `rtibia`, whose first dof is the flexion.)
+    let knees: Vec<usize> = skeleton
+        .bones()
+        .iter()
+        .filter(|b| b.name.ends_with("tibia") && !b.dofs.is_empty())
+        .map(|b| b.dof_offset)
+        .collect();
 
     let mut solver = BodySolver::new();
     let mut pose = start.clone();
     println!("id,converged,iterations,hand_error,max_pin_slip,micros");
     let (mut reached, mut worst_slip, mut outside) = (0, 0.0f64, 0);
     let (mut iterations, mut micros, mut drops, mut looks) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut flexions = Vec::new();
     for (id, target) in targets.iter().enumerate() {
         body.set_task(0, body.goals()[0].task.with_point(*target));
         if a.look.is_some() {
@@ -161,6 +203,9 @@ fn run() -> Result<(), String> {
             .count();
         if target.y < 0.3 {
             drops.push(root_height - solver.world()[0].start.y);
+            if !knees.is_empty() {
+                flexions.push(knees.iter().map(|&i| pose[i].to_degrees()).sum::<f64>() / knees.len() as f64);
+            }
         }
         if a.look.is_some() {
             looks.push(solver.goal_errors()[look].to_degrees());
@@ -182,12 +227,14 @@ fn run() -> Result<(), String> {
     }
     eprintln!(
         "{} targets: hand within 1 mm {reached} ({:.1} %); largest pin slip {:.3} mm; dofs outside limits {outside}; \
-         root drop median {:.3} m over {} targets below 0.3 m; iterations median {}; solve median {:.1} us",
+         root drop median {:.3} m over {} targets below 0.3 m (knees bent a median {:.1}°); iterations median {}; \
+         solve median {:.1} us",
         targets.len(),
         100.0 * reached as f64 / targets.len().max(1) as f64,
         worst_slip * 1e3,
         bench::median(&mut drops),
         drops.len(),
+        if flexions.is_empty() { f64::NAN } else { bench::median(&mut flexions) },
         bench::median(&mut iterations),
         bench::median(&mut micros),
     );

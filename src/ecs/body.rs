@@ -58,12 +58,14 @@ impl IkGoal {
         Self::new(GoalKind::Reach, bone, from, Some(target))
     }
 
-    /// `bone`'s tip held where the animation puts it (a planted foot).
+    /// `bone` planted where the animation puts it: its tip held, and its joint where the
+    /// animation has it from the tip (a foot stays flat).
     pub fn pin(bone: impl Into<String>) -> Self {
         Self::new(GoalKind::Pin, bone, "", None)
     }
 
-    /// `bone`'s tip held at `target`.
+    /// `bone` planted at `target`: its tip there, its joint where the animation has it from
+    /// the tip.
     pub fn pin_at(bone: impl Into<String>, target: Entity) -> Self {
         Self::new(GoalKind::Pin, bone, "", Some(target))
     }
@@ -349,7 +351,7 @@ fn solve_body(
         let point = |t: Option<(DVec3, _)>| t.map(|t| t.0).ok_or(IkError::BadProblem("a goal has no target"));
         let task = match goal.kind {
             GoalKind::Reach | GoalKind::ReachAndTurn => Task::Position(point(target)?),
-            GoalKind::Pin => Task::Pin(target.map_or(s.world.get(bone).map_or(DVec3::ZERO, |w| w.end), |t| t.0)),
+            GoalKind::Pin => Task::Plant(target.map_or(s.world.get(bone).map_or(DVec3::ZERO, |w| w.end), |t| t.0)),
             GoalKind::LookAt { axis } => Task::Aim { axis: axis.as_dvec3(), at: point(target)? },
             GoalKind::Pole => Task::Pole(point(target)?),
         };
@@ -400,7 +402,7 @@ fn lay_out(skeleton: &Skeleton, spec: &IkBody, enabled: &[usize]) -> Result<Body
         // (Targets are set each frame.)
         goals.push(match goal.kind {
             GoalKind::Reach | GoalKind::ReachAndTurn => Goal::position(bone, from, DVec3::ZERO),
-            GoalKind::Pin => Goal::pin(bone, DVec3::ZERO),
+            GoalKind::Pin => Goal::plant(bone, DVec3::ZERO),
             GoalKind::LookAt { axis } => Goal::aim(bone, from, axis.as_dvec3(), DVec3::ZERO),
             GoalKind::Pole => Goal::pole(bone, DVec3::ZERO),
         });

@@ -30,7 +30,8 @@ fn within_limits(s: &Skeleton, pose: &[f64]) -> bool {
 /// The right hand's goal and both feet pinned where they stand, with a free root.
 fn standing(s: &Skeleton, w: &[BoneWorld], hand_at: DVec3) -> Body {
     let (l, r) = (bone(s, "lfoot"), bone(s, "rfoot"));
-    let goals = vec![Goal::position(bone(s, "rfingers"), 0, hand_at), Goal::pin(l, w[l].end), Goal::pin(r, w[r].end)];
+    let goals =
+        vec![Goal::position(bone(s, "rfingers"), 0, hand_at), Goal::plant(l, w[l].end), Goal::plant(r, w[r].end)];
     Body::new(s, goals, true).unwrap()
 }
 
@@ -47,15 +48,21 @@ fn a_ball_on_the_floor_is_reached_by_crouching_on_planted_feet() {
     let mut after = Vec::new();
     forward_kinematics(&s, &pose, &mut after);
     assert!((after[bone(&s, "rfingers")].end - ball).length() <= 1e-3);
-    // The pelvis went down and both knees bent; the feet did not move.
+    // As people reach the floor: the trunk bent forward, the knees bent, the pelvis down
+    // by less than a squat's (people's median 0.14 m, knees 79°); the feet flat where they were.
     let drop = w[0].start.y - after[0].start.y;
-    assert!(drop > 0.2, "the pelvis dropped {drop} m");
-    for knee in ["ltibia", "rtibia"] {
-        let i = s.bones()[bone(&s, knee)].dof_offset;
-        assert!(pose[i] > 0.5, "{knee} bent {} rad", pose[i]);
-    }
+    assert!((0.08..0.3).contains(&drop), "the pelvis dropped {drop} m");
+    let up = |w: &[BoneWorld], b: &str| (w[bone(&s, b)].end - w[bone(&s, b)].start).normalize();
+    let bent = up(&after, "thorax").angle_between(up(&w, "thorax")).to_degrees();
+    assert!(bent > 30.0, "the trunk bent {bent}°");
+    let knee = |b: &str| pose[s.bones()[bone(&s, b)].dof_offset].to_degrees();
+    let flexion = knee("ltibia").max(knee("rtibia"));
+    assert!((40.0..110.0).contains(&flexion), "the knees bent {flexion}° at most");
     for foot in ["lfoot", "rfoot"] {
-        assert!((after[bone(&s, foot)].end - w[bone(&s, foot)].end).length() <= 1e-3);
+        let b = bone(&s, foot);
+        assert!((after[b].end - w[b].end).length() <= 1e-3, "{foot}'s ball moved");
+        let heel = (after[b].start - w[b].start).length();
+        assert!(heel <= 1e-3, "{foot}'s joint moved {heel} m");
     }
     // Without the free root, the same ball is out of reach of the back and arm.
     let fixed = Body::new(&s, vec![Goal::position(bone(&s, "rfingers"), 0, ball)], false).unwrap();
@@ -184,4 +191,45 @@ fn an_arm_in_a_body_starts_at_the_swivel_models_pole() {
         "the elbow a median {human:.3} rad off the model's pole (started at the fixed pole's least reach: {fixed:.3})"
     );
     assert!(human < 0.8 * fixed, "{human} rad off the model's pole, {fixed} without");
+}
+
+/// A CMU subject's skeleton in metres (`13.asf` at 0.0254 / 0.45), standing at `13_39`'s
+/// first frame: 60 floor reaches of the right hand (0.05–0.25 m up, 0.15–0.6 m in front,
+/// across 0.6 m) on planted feet with a free root. None of it set the body's stiffness (the
+/// mannequin's reaches did); the people the figures come from are the (floor
+/// deposits by people never seen: the pelvis down a median 0.14 m, the knees bent 79°).
+#[test]
+#[ignore = "needs ../shared (CMU subject 13)"]
+fn a_cmu_skeleton_reaches_the_floor_as_people_do_trunk_and_knees_together() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/acclaim/cmu/13");
+    let options = LoadOptions { scale: 0.0254 / 0.45, ..LoadOptions::default() };
+    let (s, motion) =
+        crate::bench::asf_motion(&format!("{root}/13.asf"), &format!("{root}/13_39.amc"), &options).unwrap();
+    let start = motion.frame(0).to_vec();
+    let mut w = Vec::new();
+    forward_kinematics(&s, &start, &mut w);
+    let mut body = standing(&s, &w, DVec3::ZERO);
+    let mut solver = BodySolver::new();
+    let (mut drops, mut knees) = (Vec::new(), Vec::new());
+    let knee = |p: &[f64], b: &str| p[s.bones()[bone(&s, b)].dof_offset].to_degrees();
+    for across in [-0.45, -0.3, -0.15, 0.0, 0.15] {
+        for ahead in [0.15, 0.3, 0.45, 0.6] {
+            for up in [0.05, 0.15, 0.25] {
+                let ball = DVec3::new(w[0].start.x + across, up, w[0].start.z + ahead);
+                body.set_task(0, bevy_acclaim_ik::kinematics::ik::Task::Position(ball));
+                let mut pose = start.clone();
+                let status = solver.solve(&s, &body, &mut pose, None, &[], &IkSettings::default()).unwrap();
+                assert!(status.status.converged && status.slip <= 2e-3, "{ball}: {status:?}");
+                drops.push(w[0].start.y - solver.world()[0].start.y);
+                knees.push(0.5 * (knee(&pose, "ltibia") + knee(&pose, "rtibia")));
+            }
+        }
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (drop, flexion) = (median(&mut drops), median(&mut knees));
+    assert!((drop - 0.14).abs() <= 0.10, "the pelvis dropped a median {drop} m");
+    assert!((flexion - 79.0).abs() <= 20.0, "the knees bent a median {flexion}°");
 }

@@ -21,6 +21,10 @@ mod tracker;
 pub use solver::{BodySolver, BodyStatus};
 pub use tracker::BodyTracker;
 
+/// The free root's stiffness: its translation's, then its rotation's. Low reaches then split
+/// between the knees and the trunk as people's do (see the README's whole body).
+pub const FREE_ROOT_STIFFNESS: (f64, f64) = (0.9, 0.7);
+
 /// What a goal asks of its bone.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "bevy", derive(bevy::reflect::Reflect))]
@@ -29,9 +33,13 @@ pub enum Task {
     Position(DVec3),
     /// The bone's world rotation.
     Orientation(DQuat),
-    /// The bone's tip held at a point (a planted foot). Pins outrank every other goal: the
-    /// rest are solved in what the pins leave free.
+    /// The bone's tip held at a point (a foot on its ball, free to roll). Pins outrank every
+    /// other goal: the rest are solved in what the pins leave free.
     Pin(DVec3),
+    /// The bone's tip held at a point and its joint held where the solve's start pose puts
+    /// it from the tip (a planted foot, flat: it turns only about the line from its joint to
+    /// its tip). It ranks with the pins.
+    Plant(DVec3),
     /// The bone's `axis` (in the bone's own frame) pointing at a point from the bone's
     /// joint: a head looking at what it reaches for.
     Aim {
@@ -51,7 +59,7 @@ impl Task {
     /// rank is solved first, and a higher one only in what the lower ones leave free.
     pub fn level(&self) -> usize {
         match self {
-            Self::Pin(_) => 0,
+            Self::Pin(_) | Self::Plant(_) => 0,
             Self::Position(_) | Self::Orientation(_) => 1,
             Self::Aim { .. } | Self::Pole(_) => 2,
         }
@@ -66,7 +74,7 @@ impl Task {
     /// Its point, if it has one (an orientation has none).
     pub fn point(&self) -> Option<DVec3> {
         match *self {
-            Self::Position(p) | Self::Pin(p) | Self::Pole(p) | Self::Aim { at: p, .. } => Some(p),
+            Self::Position(p) | Self::Pin(p) | Self::Plant(p) | Self::Pole(p) | Self::Aim { at: p, .. } => Some(p),
             Self::Orientation(_) => None,
         }
     }
@@ -76,6 +84,7 @@ impl Task {
         match self {
             Self::Position(_) => Self::Position(p),
             Self::Pin(_) => Self::Pin(p),
+            Self::Plant(_) => Self::Plant(p),
             Self::Pole(_) => Self::Pole(p),
             Self::Aim { axis, .. } => Self::Aim { axis, at: p },
             Self::Orientation(q) => Self::Orientation(q),
@@ -115,6 +124,12 @@ impl Goal {
         Self { bone, from: 0, task: Task::Pin(at), weight: 1.0 }
     }
 
+    /// `bone`'s tip held at `at` and the bone kept turned as it starts (a planted foot), by
+    /// the bones from the root down (the root's own dofs only if the body's root is free).
+    pub fn plant(bone: usize, at: DVec3) -> Self {
+        Self { bone, from: 0, task: Task::Plant(at), weight: 1.0 }
+    }
+
     /// `bone`'s `axis` (in its own frame) pointing at `at`, turning the bones from `from` down.
     pub fn aim(bone: usize, from: usize, axis: DVec3, at: DVec3) -> Self {
         Self { bone, from, task: Task::Aim { axis, at }, weight: 1.0 }
@@ -146,7 +161,12 @@ pub struct BodyDof {
 /// each dof's stiffness and limits. Move the targets with [`Body::set_task`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Body {
+    /// The goals given, then one for each plant's joint.
     goals: Vec<Goal>,
+    /// How many goals were given.
+    pub(super) given: usize,
+    /// For each goal, the plant whose joint it holds (at its bone's joint, not its tip).
+    pub(super) anchors: Vec<Option<usize>>,
     /// The free root's bone, if the root is free.
     free: Option<usize>,
     skeleton: u64,
@@ -208,6 +228,15 @@ impl Body {
             }
             if !(g.weight.is_finite() && g.weight >= 0.0) {
                 return Err(IkError::NonFiniteTarget);
+            }
+        }
+        // Each plant's joint, held as a pin of its own after the goals given.
+        let given = goals.len();
+        let mut anchors = vec![None; given];
+        for g in 0..given {
+            if let (Task::Plant(_), Some(_)) = (goals[g].task, bones[goals[g].bone].parent) {
+                goals.push(Goal { task: Task::Pin(DVec3::ZERO), ..goals[g] });
+                anchors.push(Some(g));
             }
         }
         // Each goal's bones: from its bone up to `from` (a pole: the parent alone).
@@ -303,7 +332,11 @@ impl Body {
         let limits = dofs.iter().map(|d| bones[d.bone].limits[d.index - bones[d.bone].dof_offset]).collect();
         let stiffness = dofs
             .iter()
-            .map(|d| if d.translation.is_some() { 0.0 } else { BodyRegion::of(&bones[d.bone].name).stiffness() })
+            .map(|d| match (Some(d.bone) == free, d.translation) {
+                (true, Some(_)) => FREE_ROOT_STIFFNESS.0,
+                (true, None) => FREE_ROOT_STIFFNESS.1,
+                (false, _) => BodyRegion::of(&bones[d.bone].name).stiffness(),
+            })
             .collect();
         let mut cones = Vec::new();
         for (b, bone) in bones.iter().enumerate() {
@@ -334,7 +367,7 @@ impl Body {
         let limbs = goals
             .iter()
             .enumerate()
-            .filter(|(_, g)| !matches!(g.task, Task::Pole(_)))
+            .filter(|(goal, g)| !matches!(g.task, Task::Pole(_)) && anchors[*goal].is_none())
             .filter_map(|(goal, g)| {
                 let mine = chain_bones(g);
                 let limb = Limb::find(skeleton, &mine).or_else(|| Limb::find_leg(skeleton, &mine))?;
@@ -354,6 +387,8 @@ impl Body {
         let skeleton = skeleton.uid();
         Ok(Self {
             goals,
+            given,
+            anchors,
             free,
             skeleton,
             layout,
@@ -371,18 +406,24 @@ impl Body {
 
     /// The goals, in the order given.
     pub fn goals(&self) -> &[Goal] {
-        &self.goals
+        &self.goals[..self.given]
     }
 
     /// Sets goal `goal`'s task (its target moved, say); its bone and dofs stay. A task of
-    /// another rank is allowed (a position goal become a pin).
+    /// another rank is allowed (a position goal become a pin; a plant's joint is held only
+    /// where the body was laid out with a plant).
     pub fn set_task(&mut self, goal: usize, task: Task) {
-        self.goals[goal].task = task;
+        self.goals[..self.given][goal].task = task;
     }
 
-    /// Sets goal `goal`'s weight.
+    /// Sets goal `goal`'s weight (a plant's joint's too).
     pub fn set_weight(&mut self, goal: usize, weight: f64) {
-        self.goals[goal].weight = weight;
+        self.goals[..self.given][goal].weight = weight;
+        for g in self.given..self.goals.len() {
+            if self.anchors[g] == Some(goal) {
+                self.goals[g].weight = weight;
+            }
+        }
     }
 
     /// Whether the root's translation and rotation are dofs.
@@ -401,8 +442,8 @@ impl Body {
         &self.dofs
     }
 
-    /// Each dof's stiffness, in `[0, 1]`: from [`BodyRegion`] by bone name, 0 for the
-    /// root's translation.
+    /// Each dof's stiffness, in `[0, 1]`: from [`BodyRegion`] by bone name, and
+    /// [`FREE_ROOT_STIFFNESS`] for a free root's.
     pub fn stiffness(&self) -> &[f64] {
         &self.stiffness
     }

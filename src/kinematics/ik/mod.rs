@@ -16,7 +16,7 @@ mod swivel;
 mod tracker;
 mod trunk_model;
 
-pub use body::{Body, BodyDof, BodySolver, BodyStatus, BodyTracker, Goal, Task};
+pub use body::{Body, BodyDof, BodySolver, BodyStatus, BodyTracker, FREE_ROOT_STIFFNESS, Goal, Task};
 pub use chain::{Chain, ChainDof};
 pub use obstacle::{Contact, Obstacle, Shape};
 pub use reach_model::{ArmPlace, ArmReach, SwivelModel, SwivelSample};

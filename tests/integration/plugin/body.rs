@@ -77,7 +77,16 @@ fn a_body_crouches_on_planted_feet_and_looks_at_the_ball() {
     for foot in ["lfoot", "rfoot"] {
         assert!((p.ends[bone(foot)] - start.ends[bone(foot)]).length() <= 1.5e-3, "{foot} moved");
     }
-    assert!(start.starts[0].y - p.starts[0].y > 0.2, "the pelvis stayed up");
+    // People's way to the floor: the trunk bends and the pelvis goes down, by less than a
+    // squat; each foot stays flat (its joint held too).
+    let drop = start.starts[0].y - p.starts[0].y;
+    assert!((0.05..0.3).contains(&drop), "the pelvis dropped {drop} m");
+    let up = |q: &BonePlacements| (q.ends[bone("thorax")] - q.starts[bone("thorax")]).normalize();
+    let bent = up(&p).angle_between(up(&start)).to_degrees();
+    assert!(bent > 30.0, "the trunk bent {bent}°");
+    for foot in ["lfoot", "rfoot"] {
+        assert!((p.starts[bone(foot)] - start.starts[bone(foot)]).length() <= 1.5e-3, "{foot} tipped");
+    }
     // The head looks at the ball (its error is what the status says).
     let head = bone("head");
     let forward = p.rotations[head] * Vec3::Z;

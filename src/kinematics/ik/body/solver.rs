@@ -59,7 +59,7 @@ impl BodySolver {
     /// positions and pins (a pin's slip), an angle for orientations, aims and poles (the
     /// pole's swing still to make).
     pub fn goal_errors(&self) -> &[f64] {
-        &self.errors
+        &self.errors[..self.given.min(self.errors.len())]
     }
 
     /// World placement of every bone after the last solve.
@@ -103,6 +103,8 @@ impl BodySolver {
         self.fixed.resize(n, false);
         self.lay_out_service(body);
         self.place_all = false;
+        self.given = body.given;
+        self.hold_plants(skeleton, body, pose);
         let damping = match settings.method {
             IkMethod::DampedLeastSquares { damping, .. } => damping,
             _ => 0.01,
@@ -220,9 +222,27 @@ impl BodySolver {
             .goals
             .iter()
             .zip(&self.errors)
-            .filter(|(g, _)| matches!(g.task, Task::Pin(_)))
+            .filter(|(g, _)| g.task.level() == 0)
             .fold(0.0f64, |m, (_, e)| m.max(*e));
         Ok(BodyStatus { status, slip })
+    }
+
+    /// Where each plant's joint is held: where the start pose puts it from the plant's tip,
+    /// carried to the plant's point.
+    fn hold_plants(&mut self, skeleton: &Skeleton, body: &Body, pose: &[f64]) {
+        self.anchor_points.clear();
+        self.anchor_points.resize(body.goals.len(), glam::DVec3::ZERO);
+        if body.goals.len() == body.given {
+            return;
+        }
+        self.fk(skeleton, pose);
+        for (g, plant) in body.anchors.iter().enumerate() {
+            if let Some(p) = *plant {
+                let w = self.world[body.goals[g].bone];
+                let at = body.goals[p].task.point().unwrap_or(w.end);
+                self.anchor_points[g] = at + (w.start - w.end);
+            }
+        }
     }
 
     /// Sets each limb that serves a position goal ([`Body::limbs`]) for it in closed form,

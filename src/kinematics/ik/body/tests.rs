@@ -122,6 +122,33 @@ fn pins_hold_while_the_hand_over_reaches() {
 }
 
 #[test]
+fn a_planted_foot_moved_keeps_its_turn_and_its_joint_is_not_a_goal_of_its_own() {
+    let (s, pose) = mannequin();
+    let mut w = Vec::new();
+    forward_kinematics(&s, &pose, &mut w);
+    let (l, r) = (bone(&s, "lfoot"), bone(&s, "rfoot"));
+    let step = DVec3::new(0.05, 0.0, 0.1);
+    let planted = |plant: bool| {
+        let hold = |b: usize, at: DVec3| if plant { Goal::plant(b, at) } else { Goal::pin(b, at) };
+        let body = Body::new(&s, vec![hold(l, w[l].end + step), hold(r, w[r].end)], true).unwrap();
+        let mut p = pose.clone();
+        let mut solver = BodySolver::new();
+        let status = solver.solve(&s, &body, &mut p, None, &[], &IkSettings::default()).unwrap();
+        assert!(status.status.converged, "{status:?}");
+        assert_eq!((body.goals().len(), solver.goal_errors().len()), (2, 2));
+        let mut after = Vec::new();
+        forward_kinematics(&s, &p, &mut after);
+        (after[l].start - w[l].start - step).length().max((after[r].start - w[r].start).length())
+    };
+    // A plant carries the foot's joint with its tip; a pin lets the foot turn on its tip.
+    assert!(planted(true) <= 1e-3, "a planted foot's joint is {} m off", planted(true));
+    assert!(planted(false) > 2e-3, "a pinned foot's joint stayed within {} m", planted(false));
+    let mut body = Body::new(&s, vec![Goal::plant(l, w[l].end)], true).unwrap();
+    body.set_weight(0, 0.5);
+    assert!(body.goals.iter().all(|g| g.weight == 0.5), "the joint's hold weighs as its plant");
+}
+
+#[test]
 fn bad_bodies_are_refused() {
     let (s, pose) = mannequin();
     let (hand, foot) = (bone(&s, "rfingers"), bone(&s, "lfoot"));

@@ -65,7 +65,12 @@ impl BodySolver {
         for (g, goal) in body.goals.iter().enumerate() {
             let w = self.world[goal.bone];
             let (vector, error) = match goal.task {
-                Task::Position(p) | Task::Pin(p) => {
+                // (A plant's joint: its bone's joint where the solve's start put it.)
+                Task::Pin(_) if body.anchors[g].is_some() => {
+                    let d = self.anchor_points[g] - w.start;
+                    (d, d.length())
+                }
+                Task::Position(p) | Task::Pin(p) | Task::Plant(p) => {
                     let d = p - w.end;
                     (d, d.length())
                 }
@@ -131,7 +136,8 @@ impl BodySolver {
                 // How dof k moves a point p rigid with the bone.
                 let velocity = |p: DVec3| unit.unwrap_or_else(|| a.cross(p - j));
                 *c = match goal.task {
-                    Task::Position(_) | Task::Pin(_) => velocity(w.end),
+                    Task::Pin(_) if body.anchors[g].is_some() => velocity(w.start),
+                    Task::Position(_) | Task::Pin(_) | Task::Plant(_) => velocity(w.end),
                     Task::Orientation(_) => unit.map_or(a, |_| DVec3::ZERO),
                     Task::Aim { axis, at } => {
                         let big_a = (w.rotation * axis).normalize();

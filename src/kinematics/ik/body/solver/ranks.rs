@@ -25,7 +25,9 @@ impl BodySolver {
             for (g, goal) in body.goals.iter().enumerate().filter(|(_, g)| g.task.level() == level) {
                 let cols = &jac[g * n..(g + 1) * n];
                 let mut e = err[g];
-                if matches!(goal.task, Task::Position(_) | Task::Pin(_)) && e.length() > clamp_len * goal.weight {
+                if matches!(goal.task, Task::Position(_) | Task::Pin(_) | Task::Plant(_))
+                    && e.length() > clamp_len * goal.weight
+                {
                     e *= clamp_len * goal.weight / e.length();
                 }
                 let start = scaled.len();

@@ -17,6 +17,10 @@ pub struct BodySolver {
     pub(super) joints: Vec<DVec3>,
     /// Each goal's error (distance or angle, unweighted), see [`BodySolver::goal_errors`].
     pub(super) errors: Vec<f64>,
+    /// How many of the goals were given (the rest hold plants' joints).
+    pub(super) given: usize,
+    /// For each goal holding a plant's joint, where it holds it.
+    pub(super) anchor_points: Vec<DVec3>,
     /// Each goal's weighted 3-vector error, and its Jacobian (3 rows per goal, unscaled).
     pub(in crate::kinematics::ik::body) err: Vec<DVec3>,
     pub(in crate::kinematics::ik::body) jac: Vec<DVec3>,
