@@ -4,7 +4,7 @@
 //! Where that reaches inside the limits, the iterations are skipped.
 
 use super::state::{IkSolver, kept_for};
-use super::trunk::{spine_of, turn_trunk};
+use super::trunk::{spine_of, trunk_share, turn_trunk};
 use crate::kinematics::Skeleton;
 use crate::kinematics::ik::chain::Chain;
 use crate::kinematics::ik::limb::{LimbReach, SwivelAim};
@@ -52,14 +52,17 @@ impl IkSolver {
             start.hold_whole(whole, pose, &self.reach_pose, tip);
         }
         let tip = self.trunk_start.tip;
-        for lean in [Some(0.0), None].into_iter().chain(LEANS.map(Some)) {
+        // (A lean no larger than the model's share would repeat its try.)
+        let share = trunk_share(arm, model, target, &self.trunk_start.world);
+        let larger = LEANS.map(|lean| Some(lean).filter(|&l| share.is_some_and(|s| l > s)));
+        for lean in share.map(Some).into_iter().chain([None]).chain(larger.into_iter().flatten().map(Some)) {
             self.reach_pose.clear();
             self.reach_pose.extend_from_slice(&self.trunk_start.clamped);
             let placed = match lean {
-                Some(at_least) => {
+                Some(share) => {
                     let spine = self.trunk_spine.as_ref().map_or(&[][..], |k| &k.1[..]);
                     let world = &self.trunk_start.world;
-                    turn_trunk(skeleton, spine, arm, model, at_least, target, tip, &mut self.reach_pose, world)
+                    turn_trunk(skeleton, spine, share, (target, tip), &mut self.reach_pose, world)
                 }
                 None => false,
             };

@@ -23,18 +23,21 @@ pub(super) fn spine_of(skeleton: &Skeleton, chain: &Chain) -> Vec<usize> {
         .collect()
 }
 
+/// The model's share of the trunk's turn for `arm` reaching `target`, seen from the
+/// shoulder placed in `world`; `None` where the arm's place gives no reach.
+pub(super) fn trunk_share(arm: &Limb, model: &TrunkModel, target: DVec3, world: &[BoneWorld]) -> Option<f64> {
+    let place = arm.arm_place(world, target)?;
+    place.reach_seen_from(place.clavicle, place.shoulder, arm.length(world)).map(|reach| model.share(reach))
+}
+
 /// Turns `spine` ([`spine_of`] a chain) in `pose` (placed in `world`, the chain's tip at
-/// `tip`) by the model's share of the turn about the lowest one's joint that would carry
-/// the tip onto `target` (or `at_least` of it, if more), each inside its limits; whether any moved.
-#[allow(clippy::too_many_arguments)]
+/// `tip`) by `share` of the turn about the lowest one's joint that would carry the tip onto
+/// `target`, each inside its limits; whether any moved.
 pub(super) fn turn_trunk(
     skeleton: &Skeleton,
     spine: &[usize],
-    arm: &Limb,
-    model: &TrunkModel,
-    at_least: f64,
-    target: DVec3,
-    tip: DVec3,
+    share: f64,
+    (target, tip): (DVec3, DVec3),
     pose: &mut [f64],
     world: &[BoneWorld],
 ) -> bool {
@@ -44,11 +47,7 @@ pub(super) fn turn_trunk(
     let base = world[lowest].start;
     let (from, to) = (tip - base, target - base);
     let Some(axis) = from.cross(to).try_normalize() else { return false };
-    let place = arm.arm_place(world, target);
-    let Some(reach) = place.and_then(|p| p.reach_seen_from(p.clavicle, p.shoulder, arm.length(world))) else {
-        return false;
-    };
-    let turn = model.share(reach).max(at_least) * from.angle_between(to) / n as f64;
+    let turn = share * from.angle_between(to) / n as f64;
     if !(turn.is_finite() && turn > 0.0) {
         return false;
     }
