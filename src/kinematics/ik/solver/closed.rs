@@ -3,6 +3,7 @@
 //! limb is set for the tip exactly.
 //! Where that reaches inside the limits, the iterations are skipped.
 
+use super::measure::clamp_into;
 use super::state::{IkSolver, kept_for};
 use super::trunk::{spine_of, trunk_share, turn_trunk};
 use crate::kinematics::Skeleton;
@@ -130,17 +131,11 @@ impl IkSolver {
 /// its cone (a limb's closed form then keeps its own inside them).
 fn into_limits(skeleton: &Skeleton, chain: &Chain, pose: &mut [f64]) {
     let bones = skeleton.bones();
-    for d in &chain.dofs {
-        let b = &bones[d.bone];
-        pose[d.index] = b.limits[d.index - b.dof_offset].clamp(pose[d.index]);
-    }
-    for &b in &chain.bones {
+    let limits = chain.dofs.iter().map(|d| (d.index, bones[d.bone].limits[d.index - bones[d.bone].dof_offset]));
+    let cones = chain.bones.iter().filter_map(|&b| {
         let bone = &bones[b];
-        if let Some(cone) = bone.cone
-            && let Some(k) = crate::kinematics::skeleton::ball_rotations(&bone.dofs)
-        {
-            let rx = bone.dof_offset + k;
-            cone.clamp_angles(&mut pose[rx..rx + 3]);
-        }
-    }
+        let k = crate::kinematics::skeleton::ball_rotations(&bone.dofs)?;
+        Some((bone.dof_offset + k, bone.cone?))
+    });
+    clamp_into(pose, limits, cones);
 }

@@ -1,6 +1,7 @@
 //! One solve from one seed: the method's step (the transpose's as fallback) under a line
 //! search, until the goal, a stall, a crawl or the iteration cap; then the polish.
 
+use super::measure::clamp_into;
 use super::state::{Anchor, DAMPING_BOOST, IkSolver, MAX_DAMPING_BOOST, SETTLED_STEP};
 use crate::kinematics::Skeleton;
 use crate::kinematics::forward::{BoneWorld, bone_world_cached};
@@ -59,14 +60,8 @@ impl IkSolver {
             position: self.world[c.start].start,
         });
         if settings.respect_limits {
-            let mut changed = false;
-            for (d, l) in self.plan.dofs.iter().zip(&self.plan.limits) {
-                let v = l.clamp(pose[d.index]);
-                changed |= v != pose[d.index];
-                pose[d.index] = v;
-            }
-            changed |= self.clamp_cones(pose);
-            if changed {
+            let limits = self.plan.dofs.iter().zip(&self.plan.limits).map(|(d, l)| (d.index, *l));
+            if clamp_into(pose, limits, self.plan.cones.iter().copied()) {
                 self.update_world(skeleton, pose);
             }
         }

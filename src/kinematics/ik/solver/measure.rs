@@ -2,9 +2,9 @@
 //! (and re-anchored), the goals' errors and merit, and the weighted Jacobian.
 
 use super::state::{IkSolver, ball_rotation};
-use crate::kinematics::Skeleton;
 use crate::kinematics::euler_zyx_near;
 use crate::kinematics::rotation::euler_angles;
+use crate::kinematics::{ConeLimit, Limit, Skeleton};
 use glam::{DQuat, DVec3};
 
 impl IkSolver {
@@ -23,11 +23,7 @@ impl IkSolver {
 
     /// Moves each cone-limited ball joint of the chain into its cone; whether any moved.
     pub(super) fn clamp_cones(&self, pose: &mut [f64]) -> bool {
-        let mut changed = false;
-        for &(rx, cone) in &self.plan.cones {
-            changed |= cone.clamp_angles(&mut pose[rx..rx + 3]);
-        }
-        changed
+        clamp_into(pose, [], self.plan.cones.iter().copied())
     }
 
     /// Recomputes the bones the chain moves; re-anchors the start bone if needed.
@@ -112,4 +108,23 @@ impl IkSolver {
             }
         }
     }
+}
+
+/// Moves each dof of `limits` (pose index, limit) in `pose` into its limit, then each ball
+/// joint of `cones` (the pose index of its `rx`, its cone) into its cone; whether any moved.
+pub(super) fn clamp_into(
+    pose: &mut [f64],
+    limits: impl IntoIterator<Item = (usize, Limit)>,
+    cones: impl IntoIterator<Item = (usize, ConeLimit)>,
+) -> bool {
+    let mut changed = false;
+    for (i, l) in limits {
+        let v = l.clamp(pose[i]);
+        changed |= v != pose[i];
+        pose[i] = v;
+    }
+    for (rx, cone) in cones {
+        changed |= cone.clamp_angles(&mut pose[rx..rx + 3]);
+    }
+    changed
 }
