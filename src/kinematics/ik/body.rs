@@ -38,7 +38,8 @@ pub enum Task {
     Pin(DVec3),
     /// The bone's tip held at a point and its joint held where the solve's start pose puts
     /// it from the tip (a planted foot, flat: it turns only about the line from its joint to
-    /// its tip). It ranks with the pins.
+    /// its tip). A bone of no length (a glTF rig's foot) holds its first child's joint
+    /// instead. It ranks with the pins.
     Plant(DVec3),
     /// The bone's `axis` (in the bone's own frame) pointing at a point from the bone's
     /// joint: a head looking at what it reaches for.

@@ -228,20 +228,31 @@ impl BodySolver {
     }
 
     /// Where each plant's joint is held: where the start pose puts it from the plant's tip,
-    /// carried to the plant's point.
+    /// carried to the plant's point. (A bone of no length, a glTF rig's foot, holds its
+    /// first child's joint instead, which turns with it.)
     fn hold_plants(&mut self, skeleton: &Skeleton, body: &Body, pose: &[f64]) {
-        self.anchor_points.clear();
-        self.anchor_points.resize(body.goals.len(), glam::DVec3::ZERO);
+        for v in [&mut self.anchor_points, &mut self.anchor_local] {
+            v.clear();
+            v.resize(body.goals.len(), glam::DVec3::ZERO);
+        }
         if body.goals.len() == body.given {
             return;
         }
         self.fk(skeleton, pose);
         for (g, plant) in body.anchors.iter().enumerate() {
-            if let Some(p) = *plant {
-                let w = self.world[body.goals[g].bone];
-                let at = body.goals[p].task.point().unwrap_or(w.end);
-                self.anchor_points[g] = at + (w.start - w.end);
+            let Some(p) = *plant else { continue };
+            let b = body.goals[g].bone;
+            let w = self.world[b];
+            let mut held = w.start;
+            if (w.end - w.start).length_squared() <= 1e-24
+                && let Some(&child) = skeleton.bones()[b].children.first()
+            {
+                crate::kinematics::forward::place_bone(skeleton, pose, &mut self.world, child);
+                held = self.world[child].start;
             }
+            let at = body.goals[p].task.point().unwrap_or(w.end);
+            self.anchor_points[g] = at + (held - w.end);
+            self.anchor_local[g] = w.rotation.transpose() * (held - w.end);
         }
     }
 

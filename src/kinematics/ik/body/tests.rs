@@ -149,6 +149,36 @@ fn a_planted_foot_moved_keeps_its_turn_and_its_joint_is_not_a_goal_of_its_own() 
 }
 
 #[test]
+fn a_planted_foot_of_no_length_holds_its_toes_joint() {
+    use crate::kinematics::{BoneSpec, SkeletonBuilder};
+    use glam::DMat3;
+    // A glTF rig's leg: ball joints, each bone ending where it starts.
+    let mut builder = SkeletonBuilder::new(BoneSpec::new("root"));
+    let thigh = builder.add(0, BoneSpec::ball("thigh", DVec3::new(0.1, 1.0, 0.0), DMat3::IDENTITY));
+    let shin = builder.add(thigh, BoneSpec::ball("shin", DVec3::new(0.0, -0.5, 0.02), DMat3::IDENTITY));
+    let foot = builder.add(shin, BoneSpec::ball("foot", DVec3::new(0.0, -0.5, -0.02), DMat3::IDENTITY));
+    let toes = builder.add(foot, BoneSpec::new("toes").with_offset(DVec3::new(0.0, -0.05, 0.15)));
+    let s = builder.build().unwrap();
+    let pose = vec![0.0; s.dof_count()];
+    let mut w = Vec::new();
+    forward_kinematics(&s, &pose, &mut w);
+    assert_eq!(w[foot].start, w[foot].end, "a bone of no length");
+    let step = DVec3::new(0.03, 0.05, 0.04);
+    let toes_off = |plant: bool| {
+        let goal = if plant { Goal::plant(foot, w[foot].end + step) } else { Goal::pin(foot, w[foot].end + step) };
+        let body = Body::new(&s, vec![goal], false).unwrap();
+        let mut p = pose.clone();
+        let status = BodySolver::new().solve(&s, &body, &mut p, None, &[], &IkSettings::default()).unwrap();
+        assert!(status.status.converged, "{status:?}");
+        let mut after = Vec::new();
+        forward_kinematics(&s, &p, &mut after);
+        (after[toes].start - w[toes].start - step).length()
+    };
+    assert!(toes_off(true) <= 1e-3, "a planted foot's toes are {} m off", toes_off(true));
+    assert!(toes_off(false) > 2e-3, "a pinned foot's toes stayed within {} m", toes_off(false));
+}
+
+#[test]
 fn bad_bodies_are_refused() {
     let (s, pose) = mannequin();
     let (hand, foot) = (bone(&s, "rfingers"), bone(&s, "lfoot"));

@@ -3,7 +3,7 @@
 
 use super::state::{BodySolver, LEVELS, Measure};
 use crate::kinematics::Skeleton;
-use crate::kinematics::forward::{FkStep, bone_world, bone_world_cached};
+use crate::kinematics::forward::{BoneWorld, FkStep, bone_world, bone_world_cached};
 use crate::kinematics::ik::body::{Body, Task};
 use crate::kinematics::ik::obstacle::Obstacle;
 use glam::{DQuat, DVec3};
@@ -67,7 +67,7 @@ impl BodySolver {
             let (vector, error) = match goal.task {
                 // (A plant's joint: its bone's joint where the solve's start put it.)
                 Task::Pin(_) if body.anchors[g].is_some() => {
-                    let d = self.anchor_points[g] - w.start;
+                    let d = self.anchor_points[g] - self.anchor_on(g, &w);
                     (d, d.length())
                 }
                 Task::Position(p) | Task::Pin(p) | Task::Plant(p) => {
@@ -103,6 +103,14 @@ impl BodySolver {
         Measure { merit: merit.map(f64::sqrt), worst }
     }
 
+    /// Where goal `g` holds a plant's bone, placed at `w`: the point rigid with it that the
+    /// solve's start put where it holds it (its joint, or its first child's for a bone of
+    /// no length); its tip for other goals.
+    #[inline]
+    fn anchor_on(&self, g: usize, w: &BoneWorld) -> DVec3 {
+        w.end + w.rotation * self.anchor_local.get(g).copied().unwrap_or(DVec3::ZERO)
+    }
+
     /// A pole's error: the swing still to make, as an angle along the elbow's circle's
     /// tangent, and the signed angle.
     fn pole_error(&self, (shoulder, elbow, wrist): (DVec3, DVec3, DVec3), pole: DVec3) -> (DVec3, f64) {
@@ -124,6 +132,7 @@ impl BodySolver {
         for (g, goal) in body.goals.iter().enumerate() {
             let w = self.world[goal.bone];
             let limb = self.limb(body, g);
+            let anchor = if body.anchors[g].is_some() { self.anchor_on(g, &w) } else { w.end };
             let cols = &mut self.jac[g * n..(g + 1) * n];
             for (k, (c, d)) in cols.iter_mut().zip(&body.dofs).enumerate() {
                 *c = DVec3::ZERO;
@@ -136,7 +145,7 @@ impl BodySolver {
                 // How dof k moves a point p rigid with the bone.
                 let velocity = |p: DVec3| unit.unwrap_or_else(|| a.cross(p - j));
                 *c = match goal.task {
-                    Task::Pin(_) if body.anchors[g].is_some() => velocity(w.start),
+                    Task::Pin(_) if body.anchors[g].is_some() => velocity(anchor),
                     Task::Position(_) | Task::Pin(_) | Task::Plant(_) => velocity(w.end),
                     Task::Orientation(_) => unit.map_or(a, |_| DVec3::ZERO),
                     Task::Aim { axis, at } => {

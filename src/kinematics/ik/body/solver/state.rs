@@ -19,8 +19,10 @@ pub struct BodySolver {
     pub(super) errors: Vec<f64>,
     /// How many of the goals were given (the rest hold plants' joints).
     pub(super) given: usize,
-    /// For each goal holding a plant's joint, where it holds it.
+    /// For each goal holding a plant's joint, where it holds it, and the point held: its
+    /// offset from the bone's tip in the bone's frame.
     pub(super) anchor_points: Vec<DVec3>,
+    pub(super) anchor_local: Vec<DVec3>,
     /// Each goal's weighted 3-vector error, and its Jacobian (3 rows per goal, unscaled).
     pub(in crate::kinematics::ik::body) err: Vec<DVec3>,
     pub(in crate::kinematics::ik::body) jac: Vec<DVec3>,
