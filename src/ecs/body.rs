@@ -17,9 +17,13 @@ pub enum GoalKind {
     Reach,
     /// The bone's tip at the target, turned as the target is.
     ReachAndTurn,
-    /// The bone's tip held at the target, or (without one) where the animation puts it this
-    /// frame: a planted foot. Pins outrank every other goal.
+    /// The bone planted: its tip held at the target, or (without one) where the animation
+    /// puts it this frame, and its joint held with it (a foot stays flat, see
+    /// [`Task::Plant`](crate::kinematics::ik::Task::Plant)). Pins outrank every other goal.
     Pin,
+    /// [`GoalKind::Pin`] of the bone's tip alone: the bone free to turn about it (a foot
+    /// rolling on its ball, a hand on a rail).
+    PinTip,
     /// The bone's `axis` (in its own frame) pointing at the target: a head that looks.
     LookAt {
         /// The axis, in the bone's frame.
@@ -68,6 +72,11 @@ impl IkGoal {
     /// the tip.
     pub fn pin_at(bone: impl Into<String>, target: Entity) -> Self {
         Self::new(GoalKind::Pin, bone, "", Some(target))
+    }
+
+    /// `bone`'s tip held where the animation puts it, the bone free to turn about it.
+    pub fn pin_tip(bone: impl Into<String>) -> Self {
+        Self::new(GoalKind::PinTip, bone, "", None)
     }
 
     /// `bone`'s `axis` pointing at `target`, turning the bones from `from` down.
@@ -330,7 +339,10 @@ fn solve_body(
     let to_local = gt.affine().inverse();
     let inv_rot = gt.to_scale_rotation_translation().1.inverse().as_dquat();
     let scale = 1.0 / (gt.to_scale_rotation_translation().0.abs().max_element() as f64).max(1e-12);
-    let needs_animation = spec.goals.iter().any(|g| g.enabled && g.kind == GoalKind::Pin && g.target.is_none());
+    let needs_animation = spec
+        .goals
+        .iter()
+        .any(|g| g.enabled && matches!(g.kind, GoalKind::Pin | GoalKind::PinTip) && g.target.is_none());
     if needs_animation {
         forward_kinematics(skeleton, &pose.values, &mut s.world);
     }
@@ -351,7 +363,10 @@ fn solve_body(
         let point = |t: Option<(DVec3, _)>| t.map(|t| t.0).ok_or(IkError::BadProblem("a goal has no target"));
         let task = match goal.kind {
             GoalKind::Reach | GoalKind::ReachAndTurn => Task::Position(point(target)?),
-            GoalKind::Pin => Task::Plant(target.map_or(s.world.get(bone).map_or(DVec3::ZERO, |w| w.end), |t| t.0)),
+            GoalKind::Pin | GoalKind::PinTip => {
+                let at = target.map_or(s.world.get(bone).map_or(DVec3::ZERO, |w| w.end), |t| t.0);
+                if goal.kind == GoalKind::Pin { Task::Plant(at) } else { Task::Pin(at) }
+            }
             GoalKind::LookAt { axis } => Task::Aim { axis: axis.as_dvec3(), at: point(target)? },
             GoalKind::Pole => Task::Pole(point(target)?),
         };
@@ -396,13 +411,14 @@ fn lay_out(skeleton: &Skeleton, spec: &IkBody, enabled: &[usize]) -> Result<Body
         let goal = &spec.goals[g];
         let bone = find(&goal.bone)?;
         let from = match goal.kind {
-            GoalKind::Pin | GoalKind::Pole => bone,
+            GoalKind::Pin | GoalKind::PinTip | GoalKind::Pole => bone,
             _ => find(&goal.from)?,
         };
         // (Targets are set each frame.)
         goals.push(match goal.kind {
             GoalKind::Reach | GoalKind::ReachAndTurn => Goal::position(bone, from, DVec3::ZERO),
             GoalKind::Pin => Goal::plant(bone, DVec3::ZERO),
+            GoalKind::PinTip => Goal::pin(bone, DVec3::ZERO),
             GoalKind::LookAt { axis } => Goal::aim(bone, from, axis.as_dvec3(), DVec3::ZERO),
             GoalKind::Pole => Goal::pole(bone, DVec3::ZERO),
         });

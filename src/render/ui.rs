@@ -301,6 +301,7 @@ fn body_section(ui: &mut egui::Ui, body: &mut Mut<IkBody>, status: &IkBodyStatus
             GoalKind::Reach => "reach",
             GoalKind::ReachAndTurn => "reach and turn",
             GoalKind::Pin => "pin",
+            GoalKind::PinTip => "pin tip",
             GoalKind::LookAt { .. } => "look at",
             GoalKind::Pole => "pole",
         };

@@ -36,10 +36,11 @@ pub enum Task {
     /// The bone's tip held at a point (a foot on its ball, free to roll). Pins outrank every
     /// other goal: the rest are solved in what the pins leave free.
     Pin(DVec3),
-    /// The bone's tip held at a point and its joint held where the solve's start pose puts
-    /// it from the tip (a planted foot, flat: it turns only about the line from its joint to
+    /// The bone's tip held at a point and its joint held where the solve's preferred pose
+    /// (the animation's; else the start) puts it from the tip (a planted foot, flat: it turns only about the line from its joint to
     /// its tip). A bone of no length (a glTF rig's foot) holds its first child's joint
-    /// instead. It ranks with the pins.
+    /// instead; the root, with no joint of its own, only its tip. It ranks with the pins,
+    /// and its error is its tip's or its joint's, the larger.
     Plant(DVec3),
     /// The bone's `axis` (in the bone's own frame) pointing at a point from the bone's
     /// joint: a head looking at what it reaches for.
@@ -125,8 +126,9 @@ impl Goal {
         Self { bone, from: 0, task: Task::Pin(at), weight: 1.0 }
     }
 
-    /// `bone`'s tip held at `at` and the bone kept turned as it starts (a planted foot), by
-    /// the bones from the root down (the root's own dofs only if the body's root is free).
+    /// `bone`'s tip held at `at` and the bone kept turned as the preferred pose has it (a
+    /// planted foot), by the bones from the root down (the root's own dofs only if the
+    /// body's root is free).
     pub fn plant(bone: usize, at: DVec3) -> Self {
         Self { bone, from: 0, task: Task::Plant(at), weight: 1.0 }
     }
@@ -492,6 +494,13 @@ impl Body {
         if let Some(k) = self.dofs.iter().position(|d| d.index == index) {
             self.stiffness[k] = stiffness.clamp(0.0, 1.0);
         }
+    }
+
+    /// Whether goal `g` holds a plant's joint whose plant is still a [`Task::Plant`] (a task
+    /// set to another leaves the joint free).
+    #[inline]
+    pub(crate) fn holds(&self, g: usize) -> bool {
+        self.anchors[g].is_some_and(|p| matches!(self.goals[p].task, Task::Plant(_)))
     }
 
     /// Whether dof `k` moves goal `g`'s bone (a superset of the dofs that serve it).

@@ -93,6 +93,18 @@ fn a_body_crouches_on_planted_feet_and_looks_at_the_ball() {
     let angle = forward.angle_between(target - p.starts[head]);
     assert!(angle.to_degrees() < 2.0, "looking {}° off", angle.to_degrees());
     assert!((status.goals[3].error - f64::from(angle)).abs() < 1e-3);
+    // Pinned by the tips alone, the feet may roll on their balls: the balls stay, the ankles not.
+    let mut tips = app.world().get::<IkBody>(character).unwrap().clone();
+    tips.goals[1] = IkGoal::pin_tip("lfoot");
+    tips.goals[2] = IkGoal::pin_tip("rfoot");
+    app.world_mut().entity_mut(character).insert(tips);
+    run_until(&mut app, reached);
+    let q = placements(&app, character);
+    let rolled = ["lfoot", "rfoot"].map(|f| (q.starts[bone(f)] - start.starts[bone(f)]).length());
+    for foot in ["lfoot", "rfoot"] {
+        assert!((q.ends[bone(foot)] - start.ends[bone(foot)]).length() <= 1.5e-3, "{foot}'s ball moved");
+    }
+    assert!(rolled.iter().any(|d| *d > 5e-3), "tip pins: the ankles moved {rolled:?} m");
     // A body with an unknown bone says so, and leaves the animation alone.
     let mut bad = app.world().get::<IkBody>(character).unwrap().clone();
     bad.goals[1].bone = "lfoot_typo".into();

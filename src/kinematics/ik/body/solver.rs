@@ -45,7 +45,8 @@ pub struct BodyStatus {
     /// The solve's outcome: `converged` once every pin, position and orientation goal is
     /// within tolerance; `error` is the largest of their errors.
     pub status: IkStatus,
-    /// The largest distance of a pinned tip from its pin.
+    /// The largest distance of a pinned tip from its pin, or of a planted joint from where
+    /// it is held.
     pub slip: f64,
 }
 
@@ -104,7 +105,7 @@ impl BodySolver {
         self.lay_out_service(body);
         self.place_all = false;
         self.given = body.given;
-        self.hold_plants(skeleton, body, pose);
+        self.hold_plants(skeleton, body, preferred.unwrap_or(pose));
         let damping = match settings.method {
             IkMethod::DampedLeastSquares { damping, .. } => damping,
             _ => 0.01,
@@ -227,9 +228,9 @@ impl BodySolver {
         Ok(BodyStatus { status, slip })
     }
 
-    /// Where each plant's joint is held: where the start pose puts it from the plant's tip,
-    /// carried to the plant's point. (A bone of no length, a glTF rig's foot, holds its
-    /// first child's joint instead, which turns with it.)
+    /// Where each plant's joint is held: where `pose` (the preferred pose, else the start)
+    /// puts it from the plant's tip, carried to the plant's point. (A bone of no length, a
+    /// glTF rig's foot, holds its first child's joint instead, which turns with it.)
     fn hold_plants(&mut self, skeleton: &Skeleton, body: &Body, pose: &[f64]) {
         for v in [&mut self.anchor_points, &mut self.anchor_local] {
             v.clear();
@@ -265,7 +266,10 @@ impl BodySolver {
         for seed in &body.limbs {
             let Task::Position(goal) = body.goals[seed.goal].task else { continue };
             let shared = |k: usize| {
-                (0..body.goals.len()).any(|g| g != seed.goal && body.goals[g].task.is_hard() && body.serves(g, k))
+                (0..body.goals.len()).any(|g| {
+                    let hard = body.goals[g].task.is_hard() && (body.anchors[g].is_none() || body.holds(g));
+                    g != seed.goal && hard && body.serves(g, k)
+                })
             };
             if body.goals[seed.goal].weight == 0.0
                 || seed.columns.iter().any(|&k| body.stiffness[k] >= 1.0 || shared(k))

@@ -146,6 +146,54 @@ fn a_planted_foot_moved_keeps_its_turn_and_its_joint_is_not_a_goal_of_its_own() 
     let mut body = Body::new(&s, vec![Goal::plant(l, w[l].end)], true).unwrap();
     body.set_weight(0, 0.5);
     assert!(body.goals.iter().all(|g| g.weight == 0.5), "the joint's hold weighs as its plant");
+    // A plant made a position goal holds its joint no longer: it solves as a position goal.
+    let goal = |task: Task| {
+        let mut body = Body::new(&s, vec![Goal::plant(l, w[l].end), Goal::pin(r, w[r].end)], true).unwrap();
+        body.set_task(0, task);
+        let mut p = pose.clone();
+        let status = BodySolver::new().solve(&s, &body, &mut p, None, &[], &IkSettings::default()).unwrap();
+        (status.status.converged, p)
+    };
+    let position = Task::Position(w[l].end + DVec3::new(0.0, 0.15, 0.1));
+    let (made, p) = goal(position);
+    let body = Body::new(&s, vec![Goal { from: 0, ..Goal::position(l, 0, DVec3::ZERO) }, Goal::pin(r, w[r].end)], true);
+    let mut body = body.unwrap();
+    body.set_task(0, position);
+    let mut q = pose.clone();
+    let status = BodySolver::new().solve(&s, &body, &mut q, None, &[], &IkSettings::default()).unwrap();
+    assert!(made && status.status.converged);
+    let gap = p.iter().zip(&q).fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(gap < 1e-9, "a plant made a position goal solves {gap} rad from a position goal");
+}
+
+#[test]
+fn a_plants_error_is_its_tips_or_its_joints_the_larger() {
+    let (s, pose) = mannequin();
+    let mut w = Vec::new();
+    forward_kinematics(&s, &pose, &mut w);
+    let (l, shin) = (bone(&s, "lfoot"), bone(&s, "ltibia"));
+    // The joint held where the preferred pose (the knee bent more) has it from the tip, by
+    // the foot's own dofs, which cannot move it: its error shows in the plant's.
+    let mut preferred = pose.clone();
+    preferred[s.bones()[shin].dof_offset] += 0.4;
+    let mut pw = Vec::new();
+    forward_kinematics(&s, &preferred, &mut pw);
+    let body = Body::new(&s, vec![Goal { from: l, ..Goal::plant(l, w[l].end) }], false).unwrap();
+    let mut p = pose.clone();
+    let mut solver = BodySolver::new();
+    let status = solver.solve(&s, &body, &mut p, Some(&preferred), &[], &IkSettings::default()).unwrap();
+    let mut after = Vec::new();
+    forward_kinematics(&s, &p, &mut after);
+    let joint = (w[l].end + (pw[l].start - pw[l].end) - after[l].start).length();
+    let tip = (w[l].end - after[l].end).length();
+    assert!(joint > 0.01, "the joint is {joint} m off");
+    assert_eq!(solver.goal_errors().len(), 1);
+    assert!(
+        (solver.goal_errors()[0] - joint.max(tip)).abs() < 1e-9,
+        "{:?}, joint {joint}, tip {tip}",
+        solver.goal_errors()
+    );
+    assert!((status.slip - joint.max(tip)).abs() < 1e-9, "{status:?}");
 }
 
 #[test]

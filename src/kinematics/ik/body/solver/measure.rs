@@ -65,11 +65,15 @@ impl BodySolver {
         for (g, goal) in body.goals.iter().enumerate() {
             let w = self.world[goal.bone];
             let (vector, error) = match goal.task {
-                // (A plant's joint: its bone's joint where the solve's start put it.)
-                Task::Pin(_) if body.anchors[g].is_some() => {
-                    let d = self.anchor_points[g] - self.anchor_on(g, &w);
-                    (d, d.length())
-                }
+                // (A plant's joint: its bone's joint where the solve's start put it; nothing
+                // once its plant's task is another.)
+                Task::Pin(_) if body.anchors[g].is_some() => match body.holds(g) {
+                    true => {
+                        let d = self.anchor_points[g] - self.anchor_on(g, &w);
+                        (d, d.length())
+                    }
+                    false => (DVec3::ZERO, 0.0),
+                },
                 Task::Position(p) | Task::Pin(p) | Task::Plant(p) => {
                     let d = p - w.end;
                     (d, d.length())
@@ -95,6 +99,10 @@ impl BodySolver {
             };
             self.err[g] = vector * goal.weight;
             self.errors[g] = error;
+            // (A plant's error is its tip's or its joint's, the larger.)
+            if let Some(p) = body.anchors[g] {
+                self.errors[p] = self.errors[p].max(error);
+            }
             merit[goal.task.level()] += self.err[g].length_squared();
             if goal.task.is_hard() {
                 worst = worst.max(error);
@@ -145,7 +153,10 @@ impl BodySolver {
                 // How dof k moves a point p rigid with the bone.
                 let velocity = |p: DVec3| unit.unwrap_or_else(|| a.cross(p - j));
                 *c = match goal.task {
-                    Task::Pin(_) if body.anchors[g].is_some() => velocity(anchor),
+                    Task::Pin(_) if body.anchors[g].is_some() => match body.holds(g) {
+                        true => velocity(anchor),
+                        false => DVec3::ZERO,
+                    },
                     Task::Position(_) | Task::Pin(_) | Task::Plant(_) => velocity(w.end),
                     Task::Orientation(_) => unit.map_or(a, |_| DVec3::ZERO),
                     Task::Aim { axis, at } => {
