@@ -67,6 +67,13 @@ fn all_goals(s: &Skeleton, pose: &[f64]) -> Body {
     Body::new(s, goals, true).unwrap()
 }
 
+/// The mannequin's idle pose and its placement.
+fn placed() -> (Skeleton, Vec<f64>, Vec<crate::kinematics::BoneWorld>) {
+    let (s, pose) = mannequin();
+    let mut w = Vec::new();
+    forward_kinematics(&s, &pose, &mut w);
+    (s, pose, w)
+}
 #[test]
 fn jacobian_columns_match_central_differences() {
     let (s, mut pose) = mannequin();
@@ -100,9 +107,7 @@ fn jacobian_columns_match_central_differences() {
 
 #[test]
 fn pins_hold_while_the_hand_over_reaches() {
-    let (s, pose) = mannequin();
-    let mut w = Vec::new();
-    forward_kinematics(&s, &pose, &mut w);
+    let (s, pose, w) = placed();
     let (hand, l, r) = (bone(&s, "rfingers"), bone(&s, "lfoot"), bone(&s, "rfoot"));
     let goals = vec![
         Goal::position(hand, 0, w[hand].end + DVec3::new(-3.0, 0.5, 2.0)),
@@ -123,9 +128,7 @@ fn pins_hold_while_the_hand_over_reaches() {
 
 #[test]
 fn a_planted_foot_moved_keeps_its_turn_and_its_joint_is_not_a_goal_of_its_own() {
-    let (s, pose) = mannequin();
-    let mut w = Vec::new();
-    forward_kinematics(&s, &pose, &mut w);
+    let (s, pose, w) = placed();
     let (l, r) = (bone(&s, "lfoot"), bone(&s, "rfoot"));
     let step = DVec3::new(0.05, 0.0, 0.1);
     let planted = |plant: bool| {
@@ -168,9 +171,7 @@ fn a_planted_foot_moved_keeps_its_turn_and_its_joint_is_not_a_goal_of_its_own() 
 
 #[test]
 fn a_plants_error_is_its_tips_or_its_joints_the_larger() {
-    let (s, pose) = mannequin();
-    let mut w = Vec::new();
-    forward_kinematics(&s, &pose, &mut w);
+    let (s, pose, w) = placed();
     let (l, shin) = (bone(&s, "lfoot"), bone(&s, "ltibia"));
     // The joint held where the preferred pose (the knee bent more) has it from the tip, by
     // the foot's own dofs, which cannot move it: its error shows in the plant's.
@@ -318,9 +319,7 @@ fn a_locked_spine_stays_put_for_a_far_reach() {
 /// iterations, for targets the arm reaches alone and for ones the body must lean to.
 #[test]
 fn a_cold_solve_starts_the_arm_in_closed_form() {
-    let (s, pose) = mannequin();
-    let mut w = Vec::new();
-    forward_kinematics(&s, &pose, &mut w);
+    let (s, pose, w) = placed();
     let (hand, l, r) = (bone(&s, "rfingers"), bone(&s, "lfoot"), bone(&s, "rfoot"));
     let (humerus, radius) = (bone(&s, "rhumerus"), bone(&s, "rradius"));
     let mut rng = Lcg(3);
@@ -363,9 +362,7 @@ fn a_cold_solve_starts_the_arm_in_closed_form() {
 /// would be without it.
 #[test]
 fn the_closed_form_start_keeps_locked_dofs_and_obstacles_out() {
-    let (s, pose) = mannequin();
-    let mut w = Vec::new();
-    forward_kinematics(&s, &pose, &mut w);
+    let (s, pose, w) = placed();
     let (hand, l, r) = (bone(&s, "rfingers"), bone(&s, "lfoot"), bone(&s, "rfoot"));
     let target = w[hand].end + DVec3::new(0.1, 0.2, 0.15);
     let goals = vec![Goal::position(hand, 0, target), Goal::pin(l, w[l].end), Goal::pin(r, w[r].end)];
