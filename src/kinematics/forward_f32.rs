@@ -4,6 +4,7 @@
 
 use super::TrigCache;
 use super::channel::Channel;
+use super::rotation::axis_turned;
 use super::skeleton::Skeleton;
 use glam::{Mat3A, Vec3A};
 
@@ -76,12 +77,7 @@ pub fn forward_kinematics_f32(skeleton: &Skeleton, pose: &[f64], cache: &mut Tri
 /// [`mul_axis_rotation`](super::rotation::mul_axis_rotation)).
 #[inline(always)]
 fn mul_axis_rotation(m: Mat3A, axis: usize, s: f32, c: f32) -> Mat3A {
-    let (x, y, z) = (m.x_axis, m.y_axis, m.z_axis);
-    match axis {
-        0 => Mat3A::from_cols(x, y * c + z * s, z * c - y * s),
-        1 => Mat3A::from_cols(x * c - z * s, y, x * s + z * c),
-        _ => Mat3A::from_cols(x * c + y * s, y * c - x * s, z),
-    }
+    axis_turned!(Mat3A, m, axis, s, c)
 }
 
 #[cfg(test)]

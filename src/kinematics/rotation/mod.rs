@@ -23,15 +23,25 @@ pub fn axis_rotation(axis: usize, angle: f64) -> DMat3 {
     }
 }
 
+/// `m · R_axis(θ)` for a glam matrix type `$mat` (`DMat3`, `Mat3A`) from `θ`'s sine and
+/// cosine: only two columns change. One body for the `f64` and the `f32` passes.
+macro_rules! axis_turned {
+    ($mat:ident, $m:expr, $axis:expr, $s:expr, $c:expr) => {{
+        let (m, s, c) = ($m, $s, $c);
+        let (x, y, z) = (m.x_axis, m.y_axis, m.z_axis);
+        match $axis {
+            0 => $mat::from_cols(x, y * c + z * s, z * c - y * s),
+            1 => $mat::from_cols(x * c - z * s, y, x * s + z * c),
+            _ => $mat::from_cols(x * c + y * s, y * c - x * s, z),
+        }
+    }};
+}
+pub(crate) use axis_turned;
+
 /// `m · R_axis(θ)` from (sin θ, cos θ): only two columns change.
 #[inline]
 pub(crate) fn mul_axis_rotation(m: DMat3, axis: usize, (s, c): (f64, f64)) -> DMat3 {
-    let (x, y, z) = (m.x_axis, m.y_axis, m.z_axis);
-    match axis {
-        0 => DMat3::from_cols(x, y * c + z * s, z * c - y * s),
-        1 => DMat3::from_cols(x * c - z * s, y, x * s + z * c),
-        _ => DMat3::from_cols(x * c + y * s, y * c - x * s, z),
-    }
+    axis_turned!(DMat3, m, axis, s, c)
 }
 
 /// `a·b`, column by column, always inlined (glam's product is `#[inline]`, and left a call
