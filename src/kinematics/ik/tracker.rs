@@ -144,26 +144,22 @@ impl ChainTracker {
         // A limb inside a longer chain first in closed form from the animation itself (the
         // answer a solve from it gives), taken where it lands within `CLOSED_FORM_STEP` of
         // the last answer carried on: from one frame to the next it does not pop.
+        let setup = match solver.set_up(skeleton, chain, target, pose, obstacles, settings) {
+            Ok(setup) => setup,
+            Err(e) => return failed(self, e),
+        };
         let mut closed = None;
-        match solver.reach_in_closed_form(skeleton, chain, target, pose, obstacles, settings) {
-            Ok(Some(status)) => {
-                let carried = |k: usize| self.warm[k].0 + (self.animated[k] - self.warm_from[k]);
-                let near = !carry
-                    || chain
-                        .dofs
-                        .iter()
-                        .enumerate()
-                        .all(|(k, d)| (pose[d.index] - carried(k)).abs() <= CLOSED_FORM_STEP);
-                if near {
-                    closed = Some(status);
-                } else {
-                    for (d, &a) in chain.dofs.iter().zip(&self.animated) {
-                        pose[d.index] = a;
-                    }
+        if let Some(status) = solver.reach_in_closed_form(setup, skeleton, chain, target, pose, settings) {
+            let carried = |k: usize| self.warm[k].0 + (self.animated[k] - self.warm_from[k]);
+            let near = !carry
+                || chain.dofs.iter().enumerate().all(|(k, d)| (pose[d.index] - carried(k)).abs() <= CLOSED_FORM_STEP);
+            if near {
+                closed = Some(status);
+            } else {
+                for (d, &a) in chain.dofs.iter().zip(&self.animated) {
+                    pose[d.index] = a;
                 }
             }
-            Ok(None) => {}
-            Err(e) => return failed(self, e),
         }
         for (k, d) in chain.dofs.iter().enumerate() {
             let animated = self.animated[k];
@@ -186,7 +182,7 @@ impl ChainTracker {
                 let preferred = Preferred::Chain(&self.warm_from);
                 // (A warm start's sines are the last solution's.)
                 solver.seed_chain_sin_cos(&self.warm);
-                solver.solve_chain(skeleton, chain, target, pose, preferred, obstacles, settings)
+                solver.solve_set_up(setup, skeleton, chain, target, pose, preferred, obstacles, settings)
             }
         };
         let status = match solved {

@@ -34,13 +34,43 @@ impl IkSolver {
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
-        // (Refused before any closed form, as the iterations refuse them.)
+        let setup = self.set_up(skeleton, chain, target, pose, obstacles, settings)?;
+        self.solve_set_up(setup, skeleton, chain, target, pose, preferred, obstacles, settings)
+    }
+
+    /// The settings checked (refused before any closed form, as the iterations refuse
+    /// them), then what the solve may take in closed form.
+    pub(crate) fn set_up<'c>(
+        &mut self,
+        skeleton: &Skeleton,
+        chain: &'c Chain,
+        target: &Target,
+        pose: &[f64],
+        obstacles: &[Obstacle],
+        settings: &IkSettings,
+    ) -> Result<SetUp<'c>, IkError> {
         settings.validate()?;
-        let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
         // With the swivel on, the pull leaves the arm's turn about its shoulder–tip line to it.
         let free = obstacles.is_empty() && target.orientation.is_none();
         let (limb, aim) = self.limb_aim(chain, settings, free);
         let sound = free && closed_form_sound(skeleton, chain, target, pose, settings);
+        Ok(SetUp { sound, limb, aim })
+    }
+
+    /// [`IkSolver::solve_chain`] from its [`IkSolver::set_up`].
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn solve_set_up(
+        &mut self,
+        SetUp { sound, limb, aim }: SetUp,
+        skeleton: &Skeleton,
+        chain: &Chain,
+        target: &Target,
+        pose: &mut [f64],
+        preferred: Preferred,
+        obstacles: &[Obstacle],
+        settings: &IkSettings,
+    ) -> Result<IkStatus, IkError> {
+        let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
         // A limb alone is solved in closed form (the iterations are for what it cannot reach).
         if sound
             && let Some(two) = kept_two_bone(&mut self.two_bone, skeleton, chain)
@@ -58,7 +88,8 @@ impl IkSolver {
         // pull towards an animation the trunk must be free to return to it. A tracker tries
         // it from the animation itself: `reach_in_closed_form`.)
         if matches!(preferred, Preferred::Start)
-            && let Some(status) = self.limb_in_chain_if(skeleton, chain, target, pose, settings, sound, aim)
+            && let Some(status) =
+                self.reach_in_closed_form(SetUp { sound, limb, aim }, skeleton, chain, target, pose, settings)
         {
             return Ok(status);
         }
@@ -111,44 +142,23 @@ impl IkSolver {
 impl IkSolver {
     /// A limb inside a longer chain (the trunk down to a hand's tip) set in closed form from
     /// `pose`, the trunk leaning by the model's share, else held, else further (see
-    /// `limb_in_chain`), the rest held: where that reaches within
-    /// the limits, writes `pose` and gives the status, the iterations skipped; `None`, the
-    /// pose untouched, where it does not reach or the chain is not such a one.
+    /// `limb_in_chain`), the rest held: where that reaches within the limits, writes `pose`
+    /// and gives the status, the iterations skipped; `None`, the pose untouched, where it
+    /// does not reach, the chain is not such a one or `setup` allows no closed form.
     pub(crate) fn reach_in_closed_form(
         &mut self,
-        skeleton: &Skeleton,
-        chain: &Chain,
-        target: &Target,
-        pose: &mut [f64],
-        obstacles: &[Obstacle],
-        settings: &IkSettings,
-    ) -> Result<Option<IkStatus>, IkError> {
-        settings.validate()?;
-        let free = obstacles.is_empty() && target.orientation.is_none();
-        let sound = free && closed_form_sound(skeleton, chain, target, pose, settings);
-        let (_, aim) = self.limb_aim(chain, settings, free);
-        Ok(self.limb_in_chain_if(skeleton, chain, target, pose, settings, sound, aim))
-    }
-
-    /// [`IkSolver::reach_in_closed_form`] with the settings checked, `sound` whether a
-    /// closed form may serve (free of obstacles and orientation goals, [`closed_form_sound`])
-    /// and `aim` the limb's swivel.
-    #[allow(clippy::too_many_arguments)]
-    fn limb_in_chain_if(
-        &mut self,
+        setup: SetUp,
         skeleton: &Skeleton,
         chain: &Chain,
         target: &Target,
         pose: &mut [f64],
         settings: &IkSettings,
-        sound: bool,
-        aim: Option<SwivelAim>,
     ) -> Option<IkStatus> {
-        if !(sound && !chain.anchored && TwoBone::limb_of(chain).is_none() && all_finite(pose)) {
+        if !(setup.sound && !chain.anchored && TwoBone::limb_of(chain).is_none() && all_finite(pose)) {
             return None;
         }
         let &reach = kept_limb_reach(&mut self.limb_reach, skeleton, chain)?;
-        let error = self.limb_in_chain(skeleton, chain, reach, target.position, pose, aim, settings)?;
+        let error = self.limb_in_chain(skeleton, chain, reach, target.position, pose, setup.aim, settings)?;
         Some(self.reached(error))
     }
 
@@ -178,6 +188,18 @@ impl IkSolver {
         });
         (limb, aim)
     }
+}
+
+/// What a chain's solve may take in closed form ([`IkSolver::set_up`]).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct SetUp<'c> {
+    /// Whether a closed form may serve ([`closed_form_sound`], free of obstacles and
+    /// orientation goals).
+    sound: bool,
+    /// The chain's limb and its swivel, where the swivel is on and the solve free.
+    limb: Option<(&'c Limb, ArmSwivel)>,
+    /// The aim it gives a closed form.
+    aim: Option<SwivelAim>,
 }
 
 /// Whether a closed form may serve the solve: on in the settings, a full-weight finite
