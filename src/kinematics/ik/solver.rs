@@ -81,7 +81,7 @@ impl IkSolver {
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
-        self.solve_chain(skeleton, chain, target, pose, Preferred::Start, obstacles, settings)
+        self.solve_chain(skeleton, chain, target, pose, Preferred::Start, obstacles, settings, None)
     }
 
     /// [`IkSolver::solve`] starting from `pose` (a warm start, say) while the redundant dofs
@@ -97,7 +97,7 @@ impl IkSolver {
         obstacles: &[Obstacle],
         settings: &IkSettings,
     ) -> Result<IkStatus, IkError> {
-        self.solve_chain(skeleton, chain, target, pose, Preferred::Pose(preferred), obstacles, settings)
+        self.solve_chain(skeleton, chain, target, pose, Preferred::Pose(preferred), obstacles, settings, None)
     }
 
     /// Solves several chains at once in one stacked Jacobian: `targets[i]` is for

@@ -182,7 +182,7 @@ impl ChainTracker {
                 let preferred = Preferred::Chain(&self.warm_from);
                 // (A warm start's sines are the last solution's.)
                 solver.seed_chain_sin_cos(&self.warm);
-                solver.solve_set_up(setup, skeleton, chain, target, pose, preferred, obstacles, settings)
+                solver.solve_chain(skeleton, chain, target, pose, preferred, obstacles, settings, Some(setup))
             }
         };
         let status = match solved {

@@ -22,22 +22,6 @@ impl IkSolver {
         self.swivel_tan.1
     }
 
-    /// One chain's solve, pulled towards `preferred`.
-    #[allow(clippy::too_many_arguments)]
-    pub(crate) fn solve_chain(
-        &mut self,
-        skeleton: &Skeleton,
-        chain: &Chain,
-        target: &Target,
-        pose: &mut [f64],
-        preferred: Preferred,
-        obstacles: &[Obstacle],
-        settings: &IkSettings,
-    ) -> Result<IkStatus, IkError> {
-        let setup = self.set_up(skeleton, chain, target, pose, obstacles, settings)?;
-        self.solve_set_up(setup, skeleton, chain, target, pose, preferred, obstacles, settings)
-    }
-
     /// The settings checked (refused before any closed form, as the iterations refuse
     /// them), then what the solve may take in closed form.
     pub(crate) fn set_up<'c>(
@@ -57,11 +41,11 @@ impl IkSolver {
         Ok(SetUp { sound, limb, aim })
     }
 
-    /// [`IkSolver::solve_chain`] from its [`IkSolver::set_up`].
+    /// One chain's solve, pulled towards `preferred`, from its [`IkSolver::set_up`] where
+    /// the caller made it (else made here).
     #[allow(clippy::too_many_arguments)]
-    pub(crate) fn solve_set_up(
+    pub(crate) fn solve_chain(
         &mut self,
-        SetUp { sound, limb, aim }: SetUp,
         skeleton: &Skeleton,
         chain: &Chain,
         target: &Target,
@@ -69,7 +53,12 @@ impl IkSolver {
         preferred: Preferred,
         obstacles: &[Obstacle],
         settings: &IkSettings,
+        setup: Option<SetUp>,
     ) -> Result<IkStatus, IkError> {
+        let SetUp { sound, limb, aim } = match setup {
+            Some(setup) => setup,
+            None => self.set_up(skeleton, chain, target, pose, obstacles, settings)?,
+        };
         let (chains, targets) = (std::slice::from_ref(chain), std::slice::from_ref(target));
         // A limb alone is solved in closed form (the iterations are for what it cannot reach).
         if sound
