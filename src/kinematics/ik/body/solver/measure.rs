@@ -65,17 +65,14 @@ impl BodySolver {
         for (g, goal) in body.goals.iter().enumerate() {
             let w = self.world[goal.bone];
             let (vector, error) = match goal.task {
-                // (A plant's joint: its bone's joint where the solve's start put it; nothing
-                // once its plant's task is another.)
-                Task::Pin(_) if body.anchors[g].is_some() => match body.holds(g) {
-                    true => {
-                        let d = self.anchor_points[g] - self.anchor_on(g, &w);
-                        (d, d.length())
-                    }
-                    false => (DVec3::ZERO, 0.0),
-                },
                 Task::Position(p) | Task::Pin(p) | Task::Plant(p) => {
-                    let d = p - w.end;
+                    // (A plant's joint is held where `hold_plants` put it, and not at all once
+                    // its plant's task is another.)
+                    let d = match body.anchors[g] {
+                        None => p - w.end,
+                        Some(_) if body.holds(g) => self.anchor_points[g] - self.anchor_on(g, &w),
+                        Some(_) => DVec3::ZERO,
+                    };
                     (d, d.length())
                 }
                 Task::Orientation(q) => {
@@ -140,7 +137,11 @@ impl BodySolver {
         for (g, goal) in body.goals.iter().enumerate() {
             let w = self.world[goal.bone];
             let limb = self.limb(body, g);
-            let anchor = if body.anchors[g].is_some() { self.anchor_on(g, &w) } else { w.end };
+            // (The point a position, pin or plant holds: the tip, or a plant's joint.)
+            let held = match body.anchors[g] {
+                None => Some(w.end),
+                Some(_) => body.holds(g).then(|| self.anchor_on(g, &w)),
+            };
             let cols = &mut self.jac[g * n..(g + 1) * n];
             for (k, (c, d)) in cols.iter_mut().zip(&body.dofs).enumerate() {
                 *c = DVec3::ZERO;
@@ -153,11 +154,7 @@ impl BodySolver {
                 // How dof k moves a point p rigid with the bone.
                 let velocity = |p: DVec3| unit.unwrap_or_else(|| a.cross(p - j));
                 *c = match goal.task {
-                    Task::Pin(_) if body.anchors[g].is_some() => match body.holds(g) {
-                        true => velocity(anchor),
-                        false => DVec3::ZERO,
-                    },
-                    Task::Position(_) | Task::Pin(_) | Task::Plant(_) => velocity(w.end),
+                    Task::Position(_) | Task::Pin(_) | Task::Plant(_) => held.map_or(DVec3::ZERO, velocity),
                     Task::Orientation(_) => unit.map_or(a, |_| DVec3::ZERO),
                     Task::Aim { axis, at } => {
                         let big_a = (w.rotation * axis).normalize();
