@@ -28,6 +28,25 @@ fn hand(s: &Skeleton, pose: &[f64]) -> DVec3 {
     world[s.bone_index("rfingers").unwrap()].end
 }
 
+/// Five more still frames of `pose` for `target`: each skipped (no solve counted), the pose
+/// left as `expected`.
+fn assert_skipped(
+    tracker: &mut ChainTracker,
+    solver: &mut IkSolver,
+    (s, chain): (&Skeleton, &Chain),
+    (target, pose): (&Target, &[f64]),
+    settings: &IkSettings,
+    expected: &[f64],
+) {
+    let solves = tracker.solve_count();
+    for _ in 0..5 {
+        let mut p = pose.to_vec();
+        tracker.solve(solver, s, chain, target, &mut p, &[], settings, 1.0).unwrap();
+        assert_eq!(p, expected);
+    }
+    assert_eq!(tracker.solve_count(), solves);
+}
+
 /// Solves `pose` (a still frame) for `target` frame after frame until the tracker skips
 /// (the pose has settled); the settled pose and the frames it took.
 fn settle(
@@ -127,13 +146,7 @@ fn a_still_scene_settles_into_the_preferred_pose() {
     let all: f64 = chain.dofs.iter().map(|d| (settled[d.index] - idle[d.index]).abs()).sum();
     assert!(after < 0.05 * all, "spine {after} of {all}");
     // Settled: skipped from now on, the pose as it was.
-    let solves = tracker.solve_count();
-    for _ in 0..5 {
-        let mut p = idle.clone();
-        tracker.solve(&mut solver, &s, &chain, &target, &mut p, &[], &settings, 1.0).unwrap();
-        assert_eq!(p, settled);
-    }
-    assert_eq!(tracker.solve_count(), solves);
+    assert_skipped(&mut tracker, &mut solver, (&s, &chain), (&target, &idle), &settings, &settled);
 }
 
 #[test]
@@ -153,13 +166,7 @@ fn a_tracked_reach_in_closed_form_is_the_solve_from_the_animation_and_holds_stil
     let bent = spine_bend(&s, &chain, &idle, &tracked);
     assert!(bent > 0.0, "the trunk took no share");
     // Still frames: skipped, the pose as it was.
-    let solves = tracker.solve_count();
-    for _ in 0..5 {
-        let mut p = idle.clone();
-        tracker.solve(&mut solver, &s, &chain, &target, &mut p, &[], &settings, 1.0).unwrap();
-        assert_eq!(p, tracked);
-    }
-    assert_eq!(tracker.solve_count(), solves);
+    assert_skipped(&mut tracker, &mut solver, (&s, &chain), (&target, &idle), &settings, &tracked);
     // A target moving a little each frame: the closed form from the animation each frame,
     // no dof turning by more than a degree from one frame to the next.
     let mut last = tracked.clone();
