@@ -20,7 +20,7 @@
 #[path = "common/bench.rs"]
 mod bench;
 
-use bevy_acclaim_ik::kinematics::ik::{Body, BodySolver, Goal, IkSettings};
+use bevy_acclaim_ik::kinematics::ik::{Body, BodySolver, FREE_ROOT_STIFFNESS, Goal, IkSettings};
 use bevy_acclaim_ik::kinematics::{LoadOptions, forward_kinematics};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -127,25 +127,17 @@ fn run() -> Result<(), String> {
         goals.push(Goal::aim(bone(bone_name)?, bone(from)?, glam::DVec3::Z, world[hand].end));
     }
     let mut body = Body::new(&skeleton, goals, a.free_root).map_err(|e| e.to_string())?;
+    // (`root-translation` and `root-rotation` name the free root's two kinds of dof.)
+    let (mut root, mut asked) = (FREE_ROOT_STIFFNESS, false);
     for (bone, s) in &a.stiffness {
-        // (`root-translation` and `root-rotation` name the free root's two kinds of dof.)
-        let translation = match bone.as_str() {
-            "root-translation" => Some(true),
-            "root-rotation" => Some(false),
-            _ => None,
-        };
-        match translation {
-            Some(t) => {
-                let root: Vec<usize> = body
-                    .dofs()
-                    .iter()
-                    .filter(|d| Some(d.bone) == body.free_bone() && d.translation.is_some() == t)
-                    .map(|d| d.index)
-                    .collect();
-                root.into_iter().for_each(|i| body.set_dof_stiffness(i, *s));
-            }
-            None => body = body.with_stiffness(&skeleton, bone, *s).map_err(|e| e.to_string())?,
+        match bone.as_str() {
+            "root-translation" => (root.0, asked) = (*s, true),
+            "root-rotation" => (root.1, asked) = (*s, true),
+            _ => body = body.with_stiffness(&skeleton, bone, *s).map_err(|e| e.to_string())?,
         }
+    }
+    if asked {
+        body = body.with_root_stiffness(root.0, root.1).map_err(|e| e.to_string())?;
     }
     let targets = bench::read_targets(&a.targets)?;
     let mut poses = match &a.poses {

@@ -225,11 +225,7 @@ fn a_cmu_skeleton_reaches_the_floor_as_people_do_trunk_and_knees_together() {
             }
         }
     }
-    let median = |v: &mut Vec<f64>| {
-        v.sort_by(f64::total_cmp);
-        v[v.len() / 2]
-    };
-    let (drop, flexion) = (median(&mut drops), median(&mut knees));
+    let (drop, flexion) = (crate::bench::median(&mut drops), crate::bench::median(&mut knees));
     assert!((drop - 0.14).abs() <= 0.10, "the pelvis dropped a median {drop} m");
     assert!((flexion - 79.0).abs() <= 20.0, "the knees bent a median {flexion}°");
 }
