@@ -290,7 +290,16 @@ fn main() {
         .filter_map(|c| c.outcomes.first())
         .map(|c| c.iterations as f64)
         .sum();
-    eprintln!("mean iterations per solve in the last frame: {:.2}", iterations / args.characters.max(1) as f64);
+    let iterated = world
+        .query::<&IkChainStatus>()
+        .iter(world)
+        .filter(|c| c.outcomes.first().is_some_and(|c| c.iterations > 0))
+        .count();
+    eprintln!(
+        "last frame: mean iterations per solve {:.2}, {iterated} of {} solves iterated (the rest in closed form or skipped)",
+        iterations / args.characters.max(1) as f64,
+        args.characters
+    );
     let mut times = std::mem::take(&mut *world.resource_mut::<FrameTimes>());
     let mut sets = String::new();
     for (name, v) in ["playback", "solve", "forward", "sync"].iter().zip(times.sets.iter_mut()) {

@@ -183,6 +183,43 @@ fn a_tracked_reach_in_closed_form_is_the_solve_from_the_animation_and_holds_stil
 }
 
 #[test]
+fn a_tracked_reach_off_the_closed_form_comes_back_to_it_without_a_pop() {
+    // Frames solved by iterating (the closed form off) leave the last answer away from the
+    // closed form's; with it on again, each frame's iterations are pulled towards it, until
+    // it is near enough to take. (Before, the tracker stayed off it for good.)
+    let (s, m, chain) = mannequin("idle.amc");
+    let idle = m.frame(0).to_vec();
+    let target = Target::at(DVec3::new(-0.45, 1.35, 0.35));
+    let (mut tracker, mut solver) = (ChainTracker::new(), IkSolver::new());
+    let iterating = IkSettings { closed_form_limbs: false, ..IkSettings::default() };
+    let (mut last, settled_in) = settle(&mut tracker, &mut solver, (&s, &chain), (&target, &idle, &[]), &iterating);
+    assert!(settled_in < 100, "the iterations did not settle");
+    let mut closed_form = idle.clone();
+    IkSolver::new().solve(&s, &chain, &target, &mut closed_form, &[], &IkSettings::default()).unwrap();
+    let gap = |p: &[f64]| chain.dofs.iter().map(|d| (p[d.index] - closed_form[d.index]).abs()).fold(0.0, f64::max);
+    assert!(gap(&last) > 5f64.to_radians(), "the iterations' answer is the closed form's: no test");
+    let settings = IkSettings::default();
+    let (mut frames, mut worst) = (0, 0.0f64);
+    while frames < 300 {
+        frames += 1;
+        let mut p = idle.clone();
+        let status = tracker.solve(&mut solver, &s, &chain, &target, &mut p, &[], &settings, 1.0).unwrap();
+        assert!(status.converged, "frame {frames}: {status:?}");
+        worst = worst.max(chain.dofs.iter().map(|d| (p[d.index] - last[d.index]).abs()).fold(0.0, f64::max));
+        last = p;
+        if status.iterations == 0 && gap(&last) == 0.0 {
+            break;
+        }
+    }
+    eprintln!("back in closed form after {frames} frames, largest step {:.2}°", worst.to_degrees());
+    assert_eq!(gap(&last), 0.0, "still {:.2}° from the closed form after {frames} frames", gap(&last).to_degrees());
+    // (A glide: 42 frames, at most 1.45° a frame when measured.)
+    assert!(frames <= 100 && worst <= 2f64.to_radians(), "a dof turned {:.2}° in a frame", worst.to_degrees());
+    // Back, it holds still.
+    assert_skipped(&mut tracker, &mut solver, (&s, &chain), (&target, &idle), &settings, &last);
+}
+
+#[test]
 fn the_weight_blends_from_the_animation() {
     let (s, m, chain) = walk();
     let (mut solver, settings) = (IkSolver::new(), IkSettings::default());

@@ -21,7 +21,9 @@ const CLOSED_FORM_STEP: f64 = 0.0175;
 ///   last answer carried on by the animation (after a reset, anywhere); else iterates:
 /// - starts from the last solution, moved along by the animation's own change of each
 ///   chain dof since then (a chain through a common ancestor starts from the animation,
-///   where its fixed start bone is);
+///   where its fixed start bone is), pulled towards the closed form's answer where there
+///   is one too far to take (so that over the frames it comes back to it), else towards
+///   the animation;
 /// - skips the solve and reuses the last answer when the target, the settings, the
 ///   obstacles and every pose value the chain reads are as they were, unless another solve
 ///   from the last answer gets further: it ran out of iterations, or it reached the goal
@@ -43,11 +45,14 @@ pub struct ChainTracker {
     obstacles: Vec<Obstacle>,
     status: IkStatus,
     /// Whether the last solve left the pose short of the preferred one where another
-    /// solve would move it closer (see `IkSolver::unsettled`): the next frame solves again.
+    /// solve would move it closer (see `IkSolver::unsettled`), or short of the closed
+    /// form's answer: the next frame solves again.
     unsettled: bool,
     solves: u64,
     /// The root's animated values at a solve of a chain through the common ancestor.
     root_from: Vec<f64>,
+    /// The closed form's answer where it lay too far from the last one to take (scratch).
+    heading: Vec<f64>,
 }
 
 impl ChainTracker {
@@ -149,6 +154,7 @@ impl ChainTracker {
             Err(e) => return failed(self, e),
         };
         let mut closed = None;
+        self.heading.clear();
         if let Some(status) = solver.reach_in_closed_form(setup, skeleton, chain, target, pose, settings) {
             let carried = |k: usize| self.warm[k].0 + (self.animated[k] - self.warm_from[k]);
             let near = !carry
@@ -156,6 +162,8 @@ impl ChainTracker {
             if near {
                 closed = Some(status);
             } else {
+                // Too far to take at once: the iterations are pulled towards it.
+                self.heading.extend(chain.dofs.iter().map(|d| pose[d.index]));
                 for (d, &a) in chain.dofs.iter().zip(&self.animated) {
                     pose[d.index] = a;
                 }
@@ -178,8 +186,14 @@ impl ChainTracker {
         let solved = match closed {
             Some(status) => Ok(status),
             None => {
-                // Pulled towards this frame's animation, not towards the warm start.
-                let preferred = Preferred::Chain(&self.warm_from);
+                // Pulled towards the closed form's answer where it heads for it, else
+                // towards this frame's animation (not towards the warm start).
+                // (The closed form's answer has its swivel: pulled towards it, the arm
+                // is not turned to a pole after.)
+                let (preferred, setup) = match self.heading.is_empty() {
+                    true => (Preferred::Chain(&self.warm_from), setup),
+                    false => (Preferred::Chain(&self.heading), setup.without_swivel()),
+                };
                 // (A warm start's sines are the last solution's.)
                 solver.seed_chain_sin_cos(&self.warm);
                 solver.solve_chain(skeleton, chain, target, pose, preferred, obstacles, settings, Some(setup))
@@ -212,7 +226,8 @@ impl ChainTracker {
                 *v = mix(a, *v, weight);
             }
         }
-        self.unsettled = solver.unsettled();
+        // (Still heading for the closed form: the next frame goes on.)
+        self.unsettled = solver.unsettled() || !self.heading.is_empty();
         self.status = status;
         Ok(status)
     }

@@ -191,6 +191,14 @@ pub(crate) struct SetUp<'c> {
     aim: Option<SwivelAim>,
 }
 
+impl SetUp<'_> {
+    /// The same set-up with no swivel after the iterations, whose pull then acts on the
+    /// arm's turn too (towards a pose that has its swivel already).
+    pub(crate) fn without_swivel(self) -> Self {
+        Self { limb: None, ..self }
+    }
+}
+
 /// Whether a closed form may serve the solve: on in the settings, a full-weight finite
 /// target, the pose the skeleton's, and no joint of the chain held stiff.
 fn closed_form_sound(skeleton: &Skeleton, chain: &Chain, target: &Target, pose: &[f64], settings: &IkSettings) -> bool {
