@@ -183,6 +183,40 @@ fn a_tracked_reach_in_closed_form_is_the_solve_from_the_animation_and_holds_stil
 }
 
 #[test]
+fn a_target_that_drags_the_arm_along_a_limit_stays_in_closed_form() {
+    // The crowd's loop in front of the rest pose: where the arm slides along its upper
+    // bone's limit, the closed form turns a dof up to 4.2° a frame while the ball moves
+    // 0.37 cm. Each frame is the closed form from the animation (no iteration), whatever
+    // came before, and no dof turns more than the target's move allows.
+    let (s, _, chain) = mannequin("idle.amc");
+    let rest = vec![0.0; s.dof_count()];
+    let (mut tracker, mut solver, settings) = (ChainTracker::new(), IkSolver::new(), IkSettings::default());
+    let ball = |f: usize| {
+        let a = f as f64 / 60.0 * 1.5;
+        DVec3::new(-0.56, 0.45, 0.22) + DVec3::new(0.14 * a.cos(), 0.11 * (0.7 * a).sin(), 0.14 * a.sin())
+    };
+    let (mut last, mut fastest) = (rest.clone(), 0.0f64);
+    for f in 0..400 {
+        let target = Target::at(ball(f));
+        let mut p = rest.clone();
+        let status = tracker.solve(&mut solver, &s, &chain, &target, &mut p, &[], &settings, 1.0).unwrap();
+        assert!(status.converged && status.iterations == 0, "frame {f}: {status:?}");
+        let mut once = rest.clone();
+        IkSolver::new().solve(&s, &chain, &target, &mut once, &[], &settings).unwrap();
+        assert_eq!(p, once, "frame {f}");
+        if f > 0 {
+            let step = chain.dofs.iter().map(|d| (p[d.index] - last[d.index]).abs()).fold(0.0, f64::max);
+            fastest = fastest.max(step);
+            let allowed = 1f64.to_radians() + 30.0 * (ball(f) - ball(f - 1)).length() / chain.reach;
+            assert!(step <= allowed, "frame {f}: {:.2}°", step.to_degrees());
+        }
+        last = p;
+    }
+    // (The slide is there: the old 1° would have sent it to the iterations.)
+    assert!(fastest > 3f64.to_radians(), "fastest {:.2}°", fastest.to_degrees());
+}
+
+#[test]
 fn a_tracked_reach_off_the_closed_form_comes_back_to_it_without_a_pop() {
     // Frames solved by iterating (the closed form off) leave the last answer away from the
     // closed form's; with it on again, each frame's iterations are pulled towards it, until

@@ -9,8 +9,13 @@ use crate::kinematics::Skeleton;
 use crate::kinematics::rotation::sin_cos_near_cached;
 
 /// The largest change of a chain dof (radians) from the last answer, carried on by the
-/// animation, at which a tracked chain takes the closed form's answer (1°).
+/// animation, at which a tracked chain takes the closed form's answer (1°) ...
 const CLOSED_FORM_STEP: f64 = 0.0175;
+
+/// ... and more by this many radians for each length of the chain's reach the target
+/// moved since: a moving target may drag the arm along a limit fast, which is no pop (the
+/// mannequin's crowd loop needs up to 26).
+const CLOSED_FORM_FOLLOW: f64 = 30.0;
 
 /// One chain followed across frames, as a game solves it.
 ///
@@ -18,7 +23,8 @@ const CLOSED_FORM_STEP: f64 = 0.0175;
 /// - skips, as below, where nothing changed; else
 /// - sets a limb inside a longer chain (the trunk down to a hand) in closed form from the
 ///   animation, as a solve from it would, where that reaches and lands within 1° of the
-///   last answer carried on by the animation (after a reset, anywhere); else iterates:
+///   last answer carried on by the animation, and more as the target moves (after a reset,
+///   anywhere); else iterates:
 /// - starts from the last solution, moved along by the animation's own change of each
 ///   chain dof since then (a chain through a common ancestor starts from the animation,
 ///   where its fixed start bone is), pulled towards the closed form's answer where there
@@ -118,6 +124,7 @@ impl ChainTracker {
             None => self.input == pose,
         };
         let known = self.warm.len() == chain.dofs.len();
+        let moved = self.goal.map_or(0.0, |g| (target.position - g.position).length());
         let unchanged = known
             && !chain.anchored
             && self.status.reason != StopReason::IterationCap
@@ -148,7 +155,8 @@ impl ChainTracker {
         self.warm_from.resize(chain.dofs.len(), 0.0);
         // A limb inside a longer chain first in closed form from the animation itself (the
         // answer a solve from it gives), taken where it lands within `CLOSED_FORM_STEP` of
-        // the last answer carried on: from one frame to the next it does not pop.
+        // the last answer carried on (and `CLOSED_FORM_FOLLOW` for the target's move): from
+        // one frame to the next it does not pop.
         let setup = match solver.set_up(skeleton, chain, target, pose, obstacles, settings) {
             Ok(setup) => setup,
             Err(e) => return failed(self, e),
@@ -157,8 +165,9 @@ impl ChainTracker {
         self.heading.clear();
         if let Some(status) = solver.reach_in_closed_form(setup, skeleton, chain, target, pose, settings) {
             let carried = |k: usize| self.warm[k].0 + (self.animated[k] - self.warm_from[k]);
-            let near = !carry
-                || chain.dofs.iter().enumerate().all(|(k, d)| (pose[d.index] - carried(k)).abs() <= CLOSED_FORM_STEP);
+            let follow = if chain.reach > 0.0 { moved / chain.reach } else { 0.0 };
+            let step = CLOSED_FORM_STEP + CLOSED_FORM_FOLLOW * follow;
+            let near = !carry || chain.dofs.iter().enumerate().all(|(k, d)| (pose[d.index] - carried(k)).abs() <= step);
             if near {
                 closed = Some(status);
             } else {
