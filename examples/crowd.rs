@@ -295,8 +295,9 @@ fn main() {
         .iter(world)
         .filter(|c| c.outcomes.first().is_some_and(|c| c.iterations > 0))
         .count();
+    // (A chain skipped on a still frame keeps its last solve's outcome.)
     eprintln!(
-        "last frame: mean iterations per solve {:.2}, {iterated} of {} solves iterated (the rest in closed form or skipped)",
+        "last outcomes: mean iterations {:.2}; {iterated} of {} characters' last outcome iterated (the rest closed form)",
         iterations / args.characters.max(1) as f64,
         args.characters
     );

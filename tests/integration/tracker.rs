@@ -205,15 +205,69 @@ fn a_target_that_drags_the_arm_along_a_limit_stays_in_closed_form() {
         IkSolver::new().solve(&s, &chain, &target, &mut once, &[], &settings).unwrap();
         assert_eq!(p, once, "frame {f}");
         if f > 0 {
-            let step = chain.dofs.iter().map(|d| (p[d.index] - last[d.index]).abs()).fold(0.0, f64::max);
-            fastest = fastest.max(step);
-            let allowed = 1f64.to_radians() + 30.0 * (ball(f) - ball(f - 1)).length() / chain.reach;
-            assert!(step <= allowed, "frame {f}: {:.2}°", step.to_degrees());
+            fastest = fastest.max(chain.dofs.iter().map(|d| (p[d.index] - last[d.index]).abs()).fold(0.0, f64::max));
         }
         last = p;
     }
-    // (The slide is there: the old 1° would have sent it to the iterations.)
-    assert!(fastest > 3f64.to_radians(), "fastest {:.2}°", fastest.to_degrees());
+    // (The slide is there: the old 1° would have sent it to the iterations. No pop: under
+    // the bake's 5°.)
+    assert!(fastest > 3f64.to_radians() && fastest < 5f64.to_radians(), "fastest {:.2}°", fastest.to_degrees());
+}
+
+/// `pose` solved by iterating (the closed form off) until it settles for `target`: a last
+/// answer away from the closed form's.
+fn off_the_closed_form(
+    s: &Skeleton,
+    chain: &Chain,
+    target: &Target,
+    pose: &[f64],
+) -> (ChainTracker, IkSolver, Vec<f64>) {
+    let (mut tracker, mut solver) = (ChainTracker::new(), IkSolver::new());
+    let iterating = IkSettings { closed_form_limbs: false, ..IkSettings::default() };
+    let (last, settled_in) = settle(&mut tracker, &mut solver, (s, chain), (target, pose, &[]), &iterating);
+    assert!(settled_in < 100, "the iterations did not settle");
+    (tracker, solver, last)
+}
+
+#[test]
+fn without_a_pull_a_still_scene_off_the_closed_form_holds_still() {
+    // Nothing pulls it towards the closed form: the still frames are skipped, not solved
+    // again for ever.
+    let (s, m, chain) = mannequin("idle.amc");
+    let (target, idle) = (Target::at(DVec3::new(-0.45, 1.35, 0.35)), m.frame(0).to_vec());
+    let (mut tracker, mut solver, _) = off_the_closed_form(&s, &chain, &target, &idle);
+    let settings = IkSettings { pull: 0.0, ..IkSettings::default() };
+    let (_, frames) = settle(&mut tracker, &mut solver, (&s, &chain), (&target, &idle, &[]), &settings);
+    assert!(frames <= 2, "{frames} frames");
+}
+
+#[test]
+fn a_moving_target_brings_the_arm_back_onto_the_closed_form_without_a_pop() {
+    // Off the closed form, the target then moving: the gap is closed by the pull, a little
+    // each frame, not jumped because the target moves.
+    let (s, m, chain) = mannequin("idle.amc");
+    let (start, rest) = (DVec3::new(-0.45, 1.35, 0.35), m.frame(0).to_vec());
+    let (mut tracker, mut solver, mut last) = off_the_closed_form(&s, &chain, &Target::at(start), &rest);
+    let settings = IkSettings::default();
+    let (mut back, mut worst) = (None, 0.0f64);
+    for f in 1..=300 {
+        let a = f as f64 * 0.05;
+        let target = Target::at(start + DVec3::new(0.04 * a.sin(), 0.03 * (1.0 - a.cos()), 0.0));
+        let mut p = rest.clone();
+        let status = tracker.solve(&mut solver, &s, &chain, &target, &mut p, &[], &settings, 1.0).unwrap();
+        assert!(status.converged, "frame {f}: {status:?}");
+        worst = worst.max(chain.dofs.iter().map(|d| (p[d.index] - last[d.index]).abs()).fold(0.0, f64::max));
+        let mut once = rest.clone();
+        IkSolver::new().solve(&s, &chain, &target, &mut once, &[], &settings).unwrap();
+        if back.is_none() && status.iterations == 0 && p == once {
+            back = Some(f);
+        }
+        last = p;
+    }
+    eprintln!("back in closed form at frame {back:?}, largest step {:.2}°", worst.to_degrees());
+    // (Measured: back at frame 147, at most 0.90° a frame.)
+    assert!(back.is_some_and(|f| f <= 250), "not back on the closed form: {back:?}");
+    assert!(worst <= 2f64.to_radians(), "a dof turned {:.2}° in a frame", worst.to_degrees());
 }
 
 #[test]

@@ -9,13 +9,19 @@ use crate::kinematics::Skeleton;
 use crate::kinematics::rotation::sin_cos_near_cached;
 
 /// The largest change of a chain dof (radians) from the last answer, carried on by the
-/// animation, at which a tracked chain takes the closed form's answer (1°) ...
+/// animation, at which a tracked chain takes the closed form's answer (0.0175, about 1°)...
 const CLOSED_FORM_STEP: f64 = 0.0175;
 
-/// ... and more by this many radians for each length of the chain's reach the target
-/// moved since: a moving target may drag the arm along a limit fast, which is no pop (the
-/// mannequin's crowd loop needs up to 26).
+/// ...and, where the last answer was the closed form's too, more by this many radians for
+/// each length of the chain's reach the target moved since, up to [`CLOSED_FORM_FOLLOWED`]:
+/// a moving target may drag the arm along a limit fast, which is no pop. (On the crowd's
+/// loop the mannequin's arm, sliding along its shoulder's limit, turns a dof up to 11.45°
+/// per cm the ball moves, 26 radians per reach of its 1.31 m chain.)
 const CLOSED_FORM_FOLLOW: f64 = 30.0;
+
+/// The most the target's move adds to [`CLOSED_FORM_STEP`] (0.07, about 4°: at most 5° a
+/// frame in all, the bake's bound for a pop).
+const CLOSED_FORM_FOLLOWED: f64 = 0.07;
 
 /// One chain followed across frames, as a game solves it.
 ///
@@ -23,8 +29,9 @@ const CLOSED_FORM_FOLLOW: f64 = 30.0;
 /// - skips, as below, where nothing changed; else
 /// - sets a limb inside a longer chain (the trunk down to a hand) in closed form from the
 ///   animation, as a solve from it would, where that reaches and lands within 1° of the
-///   last answer carried on by the animation, and more as the target moves (after a reset,
-///   anywhere); else iterates:
+///   last answer carried on by the animation (after a reset, anywhere), and where that
+///   answer was the closed form's, up to 4° more as the target moves (see
+///   [`CLOSED_FORM_FOLLOW`]); else iterates:
 /// - starts from the last solution, moved along by the animation's own change of each
 ///   chain dof since then (a chain through a common ancestor starts from the animation,
 ///   where its fixed start bone is), pulled towards the closed form's answer where there
@@ -33,8 +40,9 @@ const CLOSED_FORM_FOLLOW: f64 = 30.0;
 /// - skips the solve and reuses the last answer when the target, the settings, the
 ///   obstacles and every pose value the chain reads are as they were, unless another solve
 ///   from the last answer gets further: it ran out of iterations, or it reached the goal
-///   with the pull towards the animation still moving the pose (a still scene settles
-///   over a few frames into the pose the stiffness and the pull ask for);
+///   with the pull (towards the animation or the closed form's answer) still moving the
+///   pose (a still scene settles over a few frames into the pose the stiffness and the
+///   pull ask for, or back onto the closed form);
 /// - blends the answer into the pose by `weight` (0 = the pose as it came, 1 = the solve).
 #[derive(Debug, Clone, Default)]
 pub struct ChainTracker {
@@ -51,13 +59,15 @@ pub struct ChainTracker {
     obstacles: Vec<Obstacle>,
     status: IkStatus,
     /// Whether the last solve left the pose short of the preferred one where another
-    /// solve would move it closer (see `IkSolver::unsettled`), or short of the closed
-    /// form's answer: the next frame solves again.
+    /// solve would move it closer (see `IkSolver::unsettled`): the next frame solves again.
     unsettled: bool,
+    /// Whether the last answer was the closed form's.
+    closed_last: bool,
     solves: u64,
     /// The root's animated values at a solve of a chain through the common ancestor.
     root_from: Vec<f64>,
-    /// The closed form's answer where it lay too far from the last one to take (scratch).
+    /// The closed form's answer where it lay too far from the last one to take: what this
+    /// frame's iterations are pulled towards (empty on a frame that took it, or had none).
     heading: Vec<f64>,
 }
 
@@ -71,6 +81,7 @@ impl ChainTracker {
     pub fn reset(&mut self) {
         self.warm.clear();
         self.goal = None;
+        self.closed_last = false;
     }
 
     /// The outcome of the last solve (or skip).
@@ -124,7 +135,6 @@ impl ChainTracker {
             None => self.input == pose,
         };
         let known = self.warm.len() == chain.dofs.len();
-        let moved = self.goal.map_or(0.0, |g| (target.position - g.position).length());
         let unchanged = known
             && !chain.anchored
             && self.status.reason != StopReason::IterationCap
@@ -137,6 +147,7 @@ impl ChainTracker {
             blend(chain, pose, self.warm.iter().map(|w| w.0), weight);
             return Ok(self.status);
         }
+        let last_target = self.goal.map(|g| g.position);
         self.goal = Some(*target);
         self.settings = Some(*settings);
         self.input.clear();
@@ -165,8 +176,11 @@ impl ChainTracker {
         self.heading.clear();
         if let Some(status) = solver.reach_in_closed_form(setup, skeleton, chain, target, pose, settings) {
             let carried = |k: usize| self.warm[k].0 + (self.animated[k] - self.warm_from[k]);
-            let follow = if chain.reach > 0.0 { moved / chain.reach } else { 0.0 };
-            let step = CLOSED_FORM_STEP + CLOSED_FORM_FOLLOW * follow;
+            // (Back from the iterations, 1° alone: the follow is for the closed form's own
+            // motion, not a gap.)
+            let moved = last_target.filter(|_| self.closed_last).map_or(0.0, |p| (target.position - p).length());
+            let follow = if chain.reach > 0.0 { CLOSED_FORM_FOLLOW * moved / chain.reach } else { 0.0 };
+            let step = CLOSED_FORM_STEP + follow.min(CLOSED_FORM_FOLLOWED);
             let near = !carry || chain.dofs.iter().enumerate().all(|(k, d)| (pose[d.index] - carried(k)).abs() <= step);
             if near {
                 closed = Some(status);
@@ -235,8 +249,8 @@ impl ChainTracker {
                 *v = mix(a, *v, weight);
             }
         }
-        // (Still heading for the closed form: the next frame goes on.)
-        self.unsettled = solver.unsettled() || !self.heading.is_empty();
+        self.unsettled = solver.unsettled();
+        self.closed_last = closed.is_some();
         self.status = status;
         Ok(status)
     }

@@ -192,10 +192,10 @@ pub(crate) struct SetUp<'c> {
 }
 
 impl SetUp<'_> {
-    /// The same set-up with no swivel after the iterations, whose pull then acts on the
-    /// arm's turn too (towards a pose that has its swivel already).
+    /// The same set-up with no swivel (none after the iterations, whose pull then acts on
+    /// the arm's turn too, towards a pose that has its swivel already; none for a closed form).
     pub(crate) fn without_swivel(self) -> Self {
-        Self { limb: None, ..self }
+        Self { limb: None, aim: None, ..self }
     }
 }
 
