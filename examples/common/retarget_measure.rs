@@ -73,10 +73,6 @@ fn segments(h: &Humanoid) -> Vec<(usize, usize, usize)> {
     out
 }
 
-fn ball(world: &[BoneWorld], l: &bevy_acclaim_ik::kinematics::retarget::HumanLimbs) -> DVec3 {
-    l.toes.map_or(world[l.foot].end, |t| world[t].start)
-}
-
 fn locals(world: &[BoneWorld], parents: impl Iterator<Item = Option<usize>>) -> Vec<DQuat> {
     parents
         .enumerate()
@@ -117,7 +113,7 @@ impl RetargetMeasure {
         }
         // Planted feet: the slide over each stance, and the ball's height over its rest.
         for side in 0..2 {
-            let (tb, sb) = (ball(&out.world, &th.sides[side]), ball(source, &sh.sides[side]));
+            let (tb, sb) = (th.sides[side].leg().ball(&out.world), sh.sides[side].leg().ball(source));
             let [s_rest, t_rest] = r.standing_ball_heights()[side];
             if !out.planted[side] {
                 if let Some(s) = self.stance[side].take() {

@@ -2,6 +2,7 @@
 //! overrides by name for rigs no naming scheme knows.
 
 use super::RetargetError;
+use crate::kinematics::ground::Leg;
 use crate::kinematics::{HumanJoint, Side, Skeleton};
 
 /// Overrides of the humanoid joint a bone is, by bone name: the way in for rigs whose names
@@ -77,6 +78,13 @@ pub struct HumanLimbs {
     pub foot: usize,
     /// The toes.
     pub toes: Option<usize>,
+}
+
+impl HumanLimbs {
+    /// The leg's bones, hip to toes.
+    pub fn leg(&self) -> Leg {
+        Leg { thigh: self.thigh, shin: self.shin, foot: self.foot, toes: self.toes }
+    }
 }
 
 /// The humanoid joints of one skeleton, by bone index.

@@ -5,21 +5,17 @@
 
 use super::rests::arc;
 use super::{CharacterFrame, Humanoid, Retarget, RetargetPose, RetargetSettings, RetargetState};
-use crate::kinematics::ground::Stance;
-use crate::kinematics::ground::smooth;
+use crate::kinematics::ground::{Leg, Stance, smooth};
 use crate::kinematics::{BoneWorld, Skeleton};
 use glam::{DQuat, DVec3};
 
-/// One foot's bones in the source and the target, and their rest heights.
+/// One foot's leg in the source and the target, and their rest heights.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(super) struct FootPlant {
-    /// The source's thigh, shin, foot and toes.
-    source: (usize, usize, usize, Option<usize>),
-    /// The target's thigh, shin, foot and toes.
-    thigh: usize,
-    shin: usize,
-    foot: usize,
-    toes: Option<usize>,
+    /// The source's leg.
+    source: Leg,
+    /// The target's leg.
+    target: Leg,
     /// The ball's height above the floor at rest: the source's, the target's.
     rest_height: [f64; 2],
     /// The target's leg, hip to ankle at rest.
@@ -82,10 +78,6 @@ impl FootMemory {
 }
 
 /// Where a foot's ball is: the toes' joint, or the foot's own end.
-fn ball(world: &[BoneWorld], foot: usize, toes: Option<usize>) -> DVec3 {
-    toes.map_or(world[foot].end, |t| world[t].start)
-}
-
 impl FootPlant {
     /// Side `side`'s foot (0 left, 1 right) of the two humanoids in their rests.
     pub(super) fn new(
@@ -95,21 +87,13 @@ impl FootPlant {
         frames: &[CharacterFrame; 2],
         target: &Skeleton,
     ) -> Self {
-        let (s, t) = (&humans[0].sides[side], &humans[1].sides[side]);
-        let height = |k: usize, foot: usize, toes: Option<usize>| {
-            (ball(rests[k], foot, toes) - frames[k].origin).dot(frames[k].up)
-        };
+        let (s, t) = (humans[0].sides[side].leg(), humans[1].sides[side].leg());
+        let height = (t.ball(rests[1]) - frames[1].origin).dot(frames[1].up);
         Self {
-            source: (s.thigh, s.shin, s.foot, s.toes),
-            thigh: t.thigh,
-            shin: t.shin,
-            foot: t.foot,
-            toes: t.toes,
+            source: s,
+            target: t,
             // (The source's until a motion tells it: the target's, scaled.)
-            rest_height: [
-                height(1, t.foot, t.toes) * frames[0].hip_height / frames[1].hip_height,
-                height(1, t.foot, t.toes),
-            ],
+            rest_height: [height * frames[0].hip_height / frames[1].hip_height, height],
             leg: (rests[1][t.foot].start - rests[1][t.thigh].start).length().max(1e-9),
             parents: [t.thigh, t.shin, t.foot].map(|b| target.bones()[b].parent),
             side,
@@ -129,15 +113,14 @@ impl FootPlant {
     /// How straight the source's leg is in a source placement: hip to ankle over thigh and
     /// shin.
     pub(super) fn source_straightness(&self, world: &[BoneWorld]) -> f64 {
-        let (thigh, shin, foot, _) = self.source;
+        let Leg { thigh, shin, foot, .. } = self.source;
         let (hip, knee, ankle) = (world[thigh].start, world[shin].start, world[foot].start);
         (ankle - hip).length() / ((knee - hip).length() + (ankle - knee).length()).max(1e-12)
     }
 
     /// The source's ankle and ball in a source placement.
     pub(super) fn source_sole(&self, world: &[BoneWorld]) -> [DVec3; 2] {
-        let (_, _, foot, toes) = self.source;
-        [world[foot].start, ball(world, foot, toes)]
+        [world[self.source.foot].start, self.source.ball(world)]
     }
 
     /// Where the foot of `out` (placed, its root motion less `drift`) goes this frame: its
@@ -165,7 +148,7 @@ impl FootPlant {
         let memory = &mut state.feet[self.side];
         let planted = memory.stance.update(source_at, source_height, dt, self.leg, &settings.stance);
         // The target's ball as the turns alone put it, and with root motion.
-        let turned = ball(&out.world, self.foot, self.toes);
+        let turned = self.target.ball(&out.world);
         let here = turned + drift;
         let goal = if planted {
             memory.planted(here, source_at)
@@ -199,15 +182,15 @@ impl FootPlant {
             if dt > 0.0 && rate.is_finite() { memory.give + (wanted - memory.give).clamp(-rate, rate) } else { wanted };
         let held = held + memory.give;
         let goal = DVec3::new(across.x, held + (here.y - held) * free, across.z);
-        (goal - drift - (turned - out.world[self.foot].start), planted)
+        (goal - drift - (turned - out.world[self.target.foot].start), planted)
     }
 
     /// How far the hips of `out` must come down (along -Y) for the leg to reach `ankle` at
     /// `straightness` of its length, at most 99.7 % (away from the straight knee, where the
     /// knee's angle turns fast for a small change of reach): 0 where it reaches already.
     pub(super) fn drop_to_reach(&self, ankle: DVec3, out: &RetargetPose, straightness: f64) -> f64 {
-        let w = &out.world;
-        let (hip, knee, at) = (w[self.thigh].start, w[self.shin].start, w[self.foot].start);
+        let (w, t) = (&out.world, &self.target);
+        let (hip, knee, at) = (w[t.thigh].start, w[t.shin].start, w[t.foot].start);
         let length = ((knee - hip).length() + (at - knee).length()) * straightness.min(1.0 - 0.003);
         let v = ankle - hip;
         if v.length() <= length {
@@ -223,8 +206,8 @@ impl FootPlant {
     /// the leg's length allows), the knee staying in its plane and the foot keeping its turn;
     /// `last_pole` is the side the knee bent to last, kept for the next frame.
     pub(super) fn reach(&self, ankle: DVec3, forward: DVec3, last_pole: &mut Option<DVec3>, out: &mut RetargetPose) {
-        let w = &out.world;
-        let (hip, knee, at) = (w[self.thigh].start, w[self.shin].start, w[self.foot].start);
+        let (w, t) = (&out.world, self.target);
+        let (hip, knee, at) = (w[t.thigh].start, w[t.shin].start, w[t.foot].start);
         let (upper, lower) = ((knee - hip).length(), (at - knee).length());
         let reach = ankle - hip;
         let Some(u) = reach.try_normalize() else { return };
@@ -240,7 +223,7 @@ impl FootPlant {
         let own = (at - hip).try_normalize().unwrap_or(u);
         let bent = (knee - hip) - own * (knee - hip).dot(own);
         let kept = last_pole.map(across).and_then(DVec3::try_normalize);
-        let toes = across(ball(w, self.foot, self.toes) - at).try_normalize();
+        let toes = across(t.ball(w) - at).try_normalize();
         let pole = if bent.length() > 0.05 * upper {
             across(bent).try_normalize()
         } else {
@@ -256,10 +239,10 @@ impl FootPlant {
         let parent = |b: usize| self.parents[b].map_or(DQuat::IDENTITY, &rot);
         // World turns: the thigh by r1, the shin by r2·r1, the foot kept. The shin's parent
         // (the thigh, or a twist bone below it) turns by r1, the foot's by r2·r1.
-        let (thigh, shin, foot) = (rot(self.thigh), rot(self.shin), rot(self.foot));
+        let (thigh, shin, foot) = (rot(t.thigh), rot(t.shin), rot(t.foot));
         let (pt, ps, pf) = (parent(0), r1 * parent(1), r2 * r1 * parent(2));
-        out.local[self.thigh] = (pt.inverse() * r1 * thigh).normalize();
-        out.local[self.shin] = (ps.inverse() * r2 * r1 * shin).normalize();
-        out.local[self.foot] = (pf.inverse() * foot).normalize();
+        out.local[t.thigh] = (pt.inverse() * r1 * thigh).normalize();
+        out.local[t.shin] = (ps.inverse() * r2 * r1 * shin).normalize();
+        out.local[t.foot] = (pf.inverse() * foot).normalize();
     }
 }

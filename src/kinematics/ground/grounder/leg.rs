@@ -47,8 +47,13 @@ impl Leg {
     /// The sole's three points in a posed skeleton: the heel (the ankle joint), the ball
     /// (the toes' joint, or the foot's tip) and the tip of the toes.
     pub fn sole(&self, world: &[BoneWorld]) -> [DVec3; 3] {
-        let ball = self.toes.map_or(world[self.foot].end, |t| world[t].start);
+        let ball = self.ball(world);
         let tip = self.toes.map_or(ball, |t| world[t].end);
         [world[self.foot].start, ball, tip]
+    }
+
+    /// The ball of the foot in a posed skeleton: the toes' joint, or the foot's tip.
+    pub fn ball(&self, world: &[BoneWorld]) -> DVec3 {
+        self.toes.map_or(world[self.foot].end, |t| world[t].start)
     }
 }
