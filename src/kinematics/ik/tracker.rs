@@ -30,8 +30,8 @@ const CLOSED_FORM_FOLLOWED: f64 = 0.07;
 /// - sets a limb inside a longer chain (the trunk down to a hand) in closed form from the
 ///   animation, as a solve from it would, where that reaches and lands within 1° of the
 ///   last answer carried on by the animation (after a reset, anywhere), and where that
-///   answer was the closed form's, up to 4° more as the target moves (see
-///   [`CLOSED_FORM_FOLLOW`]); else iterates:
+///   answer was the closed form's, up to 4° more as the target moves (30 radians for each
+///   length of the chain's reach it moved); else iterates:
 /// - starts from the last solution, moved along by the animation's own change of each
 ///   chain dof since then (a chain through a common ancestor starts from the animation,
 ///   where its fixed start bone is), pulled towards the closed form's answer where there
