@@ -322,9 +322,12 @@ fn solve_body(
                 .zip(enabled())
                 .all(|((kind, bone, from), g)| *kind == g.kind && *bone == g.bone && *from == g.from)
     });
+    // (Each frame: a disabled goal removed or added leaves the enabled ones as they were,
+    // at other places in the list.)
+    cache.goals.clear();
+    cache.goals.extend(spec.goals.iter().enumerate().filter(|(_, g)| g.enabled).map(|(i, _)| i));
     if !same {
         let goals = enabled().map(|g| (g.kind, g.bone.clone(), g.from.clone())).collect();
-        cache.goals = spec.goals.iter().enumerate().filter(|(_, g)| g.enabled).map(|(i, _)| i).collect();
         cache.body = Some(lay_out(skeleton, spec, &cache.goals));
         cache.key = Some((skeleton.uid(), goals, spec.free_root));
         cache.tracker.reset();

@@ -31,7 +31,7 @@ impl AcclaimCharacter {
 pub struct CharacterPose {
     /// The base pose: playback output, or edits.
     pub animated: Vec<f64>,
-    /// The final pose: `animated` with the IK chains blended on top.
+    /// The final pose: `animated` with the IK chains, bodies and grounding on top.
     pub values: Vec<f64>,
 }
 
@@ -290,6 +290,11 @@ impl ChainCache {
     /// unchanged problem was skipped are not counted.
     pub fn solve_count(&self, chain: usize) -> u64 {
         self.entries.get(chain).map_or(0, |e| e.tracker.solve_count())
+    }
+
+    /// How many groups of chains that share bones (each solved as one body) are kept.
+    pub fn group_count(&self) -> usize {
+        self.groups.len()
     }
 }
 

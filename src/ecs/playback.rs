@@ -64,7 +64,7 @@ pub(crate) fn apply_bone_edits(
         let Some(Ok((mut pose, spawned))) = bone.character.map(|c| characters.get_mut(c)) else { continue };
         let Some(b) = spawned.skeleton.bones().get(bone.index) else { continue };
         let range = b.dof_offset..b.dof_offset + b.dofs.len();
-        if dofs.values.len() != range.len() || pose.values.len() < range.end {
+        if dofs.values.len() != range.len() || pose.values.len() < range.end || pose.animated.len() < range.end {
             continue;
         }
         if pose.values[range.clone()] != dofs.values[..] && dofs.values.iter().all(|v| v.is_finite()) {
@@ -104,7 +104,12 @@ pub(crate) fn play_motions(
         }
         let speed = f64::from(player.speed);
         let (playing, looping) = (player.playing, player.looping);
-        advance(&mut player.time, playing, speed, looping, motion.duration(), dt);
+        // (Written only where it moved: a paused player is not marked changed.)
+        let mut time = player.time;
+        advance(&mut time, playing, speed, looping, motion.duration(), dt);
+        if time.to_bits() != player.time.to_bits() {
+            player.time = time;
+        }
         let frame = motion.frame_at(player.time, player.looping);
         let pose = &mut *pose;
         // An edit (the inspector, say) may have resized the pose.

@@ -163,7 +163,9 @@ pub(crate) fn solve_chains(
             // Chains that share a dof are solved together, as one body.
             share_groups(&chains.0, s);
             let grouped = |s: &SolveScratch, i: usize| s.group_of.iter().filter(|r| **r == s.group_of[i]).count() > 1;
-            cache.groups.retain(|g| g.members.iter().all(|&i| s.group_of.get(i) == Some(&s.group_of[g.members[0]])));
+            // (A group is dropped where its members no longer share, or any of them was
+            // rebuilt or changed its goals: the one made for them now takes its place.)
+            cache.groups.retain(|g| group_holds(g, s));
             let mut members = std::mem::take(&mut s.members);
             for first in 0..chains.0.len() {
                 if s.group_of[first] != first || !grouped(s, first) {
@@ -256,6 +258,19 @@ fn share_groups(specs: &[IkChain], s: &mut SolveScratch) {
     for i in 0..n {
         group_of[i] = root(group_of, i);
     }
+}
+
+/// Whether `g` is still the group of this frame's resolved chains: its members still share
+/// one group, and no other chain, each resolved to the chain it was made with, with the
+/// same kinds of goal.
+fn group_holds(g: &ChainGroup, s: &SolveScratch) -> bool {
+    let Some(&root) = g.members.first().and_then(|&m| s.group_of.get(m)) else { return false };
+    g.members.len() == g.chains.len()
+        && s.group_of.iter().filter(|&&r| r == root).count() == g.members.len()
+        && g.members.iter().zip(&g.chains).zip(&g.turns).all(|((&i, chain), turns)| {
+            s.group_of.get(i) == Some(&root)
+                && matches!(s.resolved.get(i), Some((Some(Ok(c)), Some(goal))) if Arc::ptr_eq(c, chain) && *turns == goal.1.is_some())
+        })
 }
 
 /// Solves chains `members` (a group of [`share_groups`]) together as one body, with the
@@ -472,6 +487,8 @@ fn resolve<'a>(
     if entry.skeleton != skeleton.uid() || entry.names.0 != start || entry.names.1 != end {
         entry.skeleton = skeleton.uid();
         entry.names = (start.to_string(), end.to_string());
+        // (Overrides made on the old chain are made again on the new one.)
+        entry.stiffened = None;
         (entry.chain, entry.unresolved) = match library.get(skeleton, start, end) {
             Ok(chain) => (Some(chain), None),
             Err(why) => (None, Some(why)),

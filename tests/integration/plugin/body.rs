@@ -3,10 +3,6 @@
 
 use super::*;
 
-fn placements(app: &App, character: Entity) -> BonePlacements {
-    app.world().get::<BonePlacements>(character).unwrap().clone()
-}
-
 #[test]
 fn two_hands_from_one_spine_both_arrive_in_the_same_frame() {
     let mut app = app();
@@ -47,11 +43,7 @@ fn two_hands_from_one_spine_both_arrive_in_the_same_frame() {
 
 #[test]
 fn a_body_crouches_on_planted_feet_and_looks_at_the_ball() {
-    let mut app = app();
-    let character = load_character(&mut app, MANNEQUIN);
-    app.update();
-    let start = placements(&app, character);
-    let skeleton = skeleton_of(&app, character);
+    let (mut app, character, start, skeleton) = standing_mannequin();
     let bone = |n: &str| skeleton.bone_index(n).unwrap();
     let floor = start.ends[bone("ltoes")].y;
     let ball_at = start.starts[bone("rhumerus")] + Vec3::new(-0.1, 0.0, 0.35);

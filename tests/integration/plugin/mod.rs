@@ -12,6 +12,7 @@ use std::time::Duration;
 
 mod bad_input;
 mod body;
+mod edits;
 mod ground;
 mod playback;
 mod reach;
@@ -83,6 +84,22 @@ fn all_bone_transforms_finite(app: &mut App) -> bool {
     let world = app.world_mut();
     let mut q = world.query_filtered::<(&Transform, &GlobalTransform), With<CharacterBone>>();
     q.iter(world).all(|(t, g)| t.translation.is_finite() && t.rotation.is_finite() && g.translation().is_finite())
+}
+
+/// The character's bone placements.
+fn placements(app: &App, character: Entity) -> BonePlacements {
+    app.world().get::<BonePlacements>(character).unwrap().clone()
+}
+
+/// The mannequin loaded and placed in its rest pose: the app, the character, its placements
+/// and its skeleton.
+fn standing_mannequin() -> (App, Entity, BonePlacements, std::sync::Arc<Skeleton>) {
+    let mut app = app();
+    let character = load_character(&mut app, MANNEQUIN);
+    app.update();
+    let start = placements(&app, character);
+    let skeleton = skeleton_of(&app, character);
+    (app, character, start, skeleton)
 }
 
 /// A mannequin whose right arm (`lowerback` → `rfingers`, set up by `chain`)
