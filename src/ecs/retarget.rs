@@ -22,7 +22,8 @@ use std::sync::Arc;
 /// rig reads its joints) the mapped joints' `Transform`s are set as the motion poses them, as
 /// an `AnimationPlayer` would; the rig's chains, body and ground then layer over it. Joints
 /// the map leaves out (twist bones, fingers, a tail) are not written: they keep their rest,
-/// or the rig's own clip.
+/// or the rig's own clip (the mapped bones below such a joint are posed as if it were at
+/// its rest, so a clip that turns a hip joint or a twist bone skews them).
 #[derive(Component, Debug, Clone)]
 pub struct IkRetarget {
     /// The source's skeleton (an `.asf`, or a `.bvh` file's skeleton).
@@ -80,7 +81,9 @@ impl IkRetarget {
 #[derive(Component, Default)]
 pub struct RetargetCache {
     plan: Option<Arc<Retarget>>,
-    key: Option<(AssetId<SkeletonAsset>, AssetId<MotionAsset>, u64, BoneMap)>,
+    /// What the plan was made from: the source skeleton's uid, the motion (its allocation:
+    /// a reload makes a new one), the rig skeleton's uid and the map.
+    key: Option<(u64, usize, u64, BoneMap)>,
     state: RetargetState,
     pose: RetargetPose,
     source_pose: Vec<f64>,
@@ -142,7 +145,8 @@ pub(crate) fn retarget_rigs(
             continue;
         };
         let (source, motion) = (&source.skeleton, &motion.motion);
-        let ids = (retarget.skeleton.id(), retarget.motion.id(), spawned.skeleton.uid());
+        // (Asset ids outlive a reload: the skeleton's uid and the motion's allocation do not.)
+        let ids = (source.uid(), Arc::as_ptr(motion) as usize, spawned.skeleton.uid());
         // (The map is cloned only when the plan is made again, not each frame.)
         let same = cache.key.as_ref().is_some_and(|(s, m, u, map)| (*s, *m, *u) == ids && *map == retarget.map);
         if !same {
@@ -172,10 +176,15 @@ pub(crate) fn retarget_rigs(
         let (playing, speed, looping) = (retarget.playing, retarget.speed, retarget.looping);
         advance(&mut retarget.time, playing, speed, looping, motion.duration(), dt);
         let now = retarget.time;
-        // A jump in time (a seek, a paused player) forgets the stances.
-        let step = cache.last_time.map_or(0.0, |t| now - t);
-        let step = if (0.0..=0.25).contains(&step) { step } else { 0.0 };
-        if step == 0.0 && cache.last_time.is_some_and(|t| t != now) {
+        // A jump in time (a seek: the time moved more than a quarter second off what the
+        // player ran) forgets the stances; a paused player holds them (a step of 0). Played
+        // at any speed, either way, the step is the motion time that went by.
+        let ran = if playing && speed.is_finite() { dt * speed } else { 0.0 };
+        let gap = cache.last_time.map_or(0.0, |t| now - t);
+        // (A NaN gap is a jump too.)
+        let jumped = (gap - ran).abs().partial_cmp(&0.25).is_none_or(|o| o.is_gt());
+        let step = if jumped { 0.0 } else { gap.abs() };
+        if jumped {
             cache.state.reset();
         }
         cache.last_time = Some(now);
@@ -214,8 +223,8 @@ fn write_joints(plan: &Retarget, rig: &RigJoints, pose: &RetargetPose, joints: &
 /// rig's `AnimationPlayer`: a rotation curve for each mapped joint and a translation curve
 /// for the hips, one key a source frame (feet planted as `settings` say). `targets` gives
 /// each joint's animation target (the `AnimationTargetId` the glTF loader put on it, or one
-/// made from its names); joints without one are left out. `None` where the plan cannot be
-/// built (the error says why).
+/// made from its names); joints without one are left out. An error where the plan cannot
+/// be built (it says why).
 pub fn bake_retarget_clip(
     source: &Skeleton,
     motion: &Motion,

@@ -315,7 +315,9 @@ impl Retarget {
     }
 
     /// Retargets the source pose `source_pose` into `out`, `dt` seconds after the last frame
-    /// retargeted with `state` (0 for the first, or after a jump: then nothing plants).
+    /// retargeted with `state`. A `dt` of 0 (or less) holds the feet's stances, pins and
+    /// the pelvis's drop as they were (a paused clip); after a jump (a seek, a new clip)
+    /// call [`RetargetState::reset`] first, so that nothing stays planted where it was.
     pub fn retarget(
         &self,
         source_pose: &[f64],
@@ -328,6 +330,8 @@ impl Retarget {
             return Err(RetargetError::PoseSize { got: source_pose.len(), want: self.source.dof_count() });
         }
         let n = self.target.bones().len();
+        // (Time runs one way: a negative or NaN step is none.)
+        let dt = dt.max(0.0);
         forward_kinematics(&self.source, source_pose, &mut state.source_world);
         // Each source bone's turn from its rest, in the target's space.
         state.deltas.clear();
@@ -385,7 +389,14 @@ impl Retarget {
                 .map(|(f, g)| f.drop_to_reach(g, out, f.source_straightness(&state.source_world)))
                 .fold(0.0, f64::max);
             let time = settings.stance.blend_time;
-            let rise = if time > 0.0 && dt > 0.0 { (-dt / time).exp() } else { 0.0 };
+            // (A paused frame holds the drop; no blend time lets it go at once.)
+            let rise = if dt == 0.0 {
+                1.0
+            } else if time > 0.0 {
+                (-dt / time).exp()
+            } else {
+                0.0
+            };
             state.drop = need.max(state.drop * rise);
             if state.drop > 0.0 {
                 hips.y -= state.drop;
@@ -395,6 +406,9 @@ impl Retarget {
                 foot.reach(goal, self.frames[1].forward, &mut memory.pole, out);
             }
             self.place(hips, out, &mut state.world);
+        } else if state.drop != 0.0 || state.feet.iter().any(|f| f.seen) {
+            // (Planting off forgets it: turned on again, it starts afresh.)
+            state.reset();
         }
         Ok(())
     }

@@ -44,12 +44,14 @@ pub(super) struct FootMemory {
     pub(super) pole: Option<DVec3>,
     /// How far its height gives from the source's, scaled, towards the turns' place.
     give: f64,
+    /// Whether a frame has set it (a frame of `dt` 0 then holds it as it was).
+    pub(super) seen: bool,
 }
 
 impl Default for FootMemory {
     /// Nothing planted, nothing fading.
     fn default() -> Self {
-        Self { stance: Stance::default(), pin: None, lag: DVec3::ZERO, blend: 1.0, pole: None, give: 0.0 }
+        Self { stance: Stance::default(), pin: None, lag: DVec3::ZERO, blend: 1.0, pole: None, give: 0.0, seen: false }
     }
 }
 
@@ -77,7 +79,6 @@ impl FootMemory {
     }
 }
 
-/// Where a foot's ball is: the toes' joint, or the foot's own end.
 impl FootPlant {
     /// Side `side`'s foot (0 left, 1 right) of the two humanoids in their rests.
     pub(super) fn new(
@@ -177,9 +178,14 @@ impl FootPlant {
         let gives = !planted || other_planted;
         let wanted = if gives && most > 0.0 { most * ((here.y - held) / most).tanh() } else { 0.0 };
         let rate = GIVE_RATE * most * dt;
-        // (A first frame has no last height to ease from.)
-        memory.give =
-            if dt > 0.0 && rate.is_finite() { memory.give + (wanted - memory.give).clamp(-rate, rate) } else { wanted };
+        // (A first frame has no last height to ease from; a frame of `dt` 0, a paused one,
+        // holds it.)
+        memory.give = match (dt > 0.0 && rate.is_finite(), memory.seen) {
+            (true, _) => memory.give + (wanted - memory.give).clamp(-rate, rate),
+            (false, true) => memory.give,
+            (false, false) => wanted,
+        };
+        memory.seen = true;
         let held = held + memory.give;
         let goal = DVec3::new(across.x, held + (here.y - held) * free, across.z);
         (goal - drift - (turned - out.world[self.target.foot].start), planted)
@@ -214,7 +220,8 @@ impl FootPlant {
         if upper < 1e-9 || lower < 1e-9 {
             return;
         }
-        let d = reach.length().clamp((upper - lower).abs() * (1.0 + 1e-9), (upper + lower) * (1.0 - 1e-9));
+        // (`max` then `min`, not `clamp`: for a shin a billionth of the thigh the bounds cross.)
+        let d = reach.length().max((upper - lower).abs() * (1.0 + 1e-9)).min((upper + lower) * (1.0 - 1e-9));
         // The knee's side: as the turns bend it, off their own hip-to-ankle line (not the
         // goal's, which a pinned foot moves: a straight thigh would cross it); for a leg near
         // straight, the side it bent to last (so a knee the capture shows a little past

@@ -291,7 +291,8 @@ impl Chord {
 }
 
 /// The floor under a humanoid's hips in its rest placement: the hips less their height
-/// along the world's up (+Y) where the rest stands upright, else along the body's own up.
+/// along the world's up (+Y), scaled by how upright the rest stands where it stands
+/// upright (its up within about 25° of +Y), else the whole height.
 pub(super) fn floor_under(human: &Humanoid, skeleton: &Skeleton, rest: &[BoneWorld], hip_height: f64) -> DVec3 {
     let hips = rest[human.hips].start;
     let frame = CharacterFrame::new(human, skeleton, rest);

@@ -343,6 +343,54 @@ fn planted_feet_move_only_as_the_sources_do_scaled() {
 }
 
 #[test]
+fn a_paused_frame_holds_the_pose_and_planting_off_forgets_it() {
+    // The source steps down and sways on bent legs, the target's legs other than its own:
+    // the pelvis comes down and the feet's heights give, easing frame by frame. A frame of
+    // `dt` 0 (or less) repeats the last one bit for bit, in the middle of the easing.
+    let r = plan(&mixamo(3));
+    let s = r.source();
+    let dt = 1.0 / 30.0;
+    let bent = vec![0.0; s.dof_count()];
+    let settings = RetargetSettings::default();
+    let (mut state, mut out) = (RetargetState::default(), RetargetPose::default());
+    let pose_at = |f: usize| {
+        let mut pose = bent.clone();
+        let t = f as f64 * dt;
+        for side in ["l", "r"] {
+            for (bone, angle) in [("femur", -0.3), ("tibia", 0.6), ("foot", -0.3)] {
+                pose[s.bones()[s.bone_index(&format!("{side}{bone}")).unwrap()].dof_offset] =
+                    angle * (1.0 - (-4.0 * t).exp());
+            }
+        }
+        pose[1] = -0.03 * (1.0 - (-4.0 * t).exp());
+        pose[2] = 0.05 * (t * 2.0).sin();
+        pose
+    };
+    // (At frame 5 the pelvis's drop is easing back up: 0.24 to 0.20 of a unit.)
+    for f in 0..6 {
+        r.retarget(&pose_at(f), if f == 0 { 0.0 } else { dt }, &settings, &mut state, &mut out).unwrap();
+    }
+    let (last, kept) = (out.clone(), state.clone());
+    assert!(state.drop > 0.1, "no drop to hold: {}", state.drop);
+    for paused in [0.0, -dt, f64::NAN] {
+        r.retarget(&pose_at(5), paused, &settings, &mut state, &mut out).unwrap();
+        assert_eq!(out.world, last.world, "a step of {paused}");
+    }
+    // Playing on from the pause is playing on from the frame before it.
+    let mut unpaused = (kept, RetargetPose::default());
+    r.retarget(&pose_at(6), dt, &settings, &mut unpaused.0, &mut unpaused.1).unwrap();
+    r.retarget(&pose_at(6), dt, &settings, &mut state, &mut out).unwrap();
+    assert_eq!(out.world, unpaused.1.world);
+    // Planting off, then on: it starts afresh (as after a reset), not from the old pins.
+    let off = RetargetSettings { plant_feet: false, ..settings };
+    r.retarget(&pose_at(7), dt, &off, &mut state, &mut out).unwrap();
+    let mut fresh = (RetargetState::default(), RetargetPose::default());
+    r.retarget(&pose_at(8), dt, &settings, &mut state, &mut out).unwrap();
+    r.retarget(&pose_at(8), dt, &settings, &mut fresh.0, &mut fresh.1).unwrap();
+    assert_eq!(out.world, fresh.1.world);
+}
+
+#[test]
 fn a_short_pose_is_refused() {
     let r = plan(&mixamo(3));
     let err = r.retarget(&[0.0; 3], 0.0, &no_plant(), &mut RetargetState::default(), &mut RetargetPose::default());
