@@ -189,6 +189,8 @@ struct AsfParser {
     documentation: String,
     root: AsfRoot,
     bones: Vec<AsfBone>,
+    /// The bones' names, for the duplicate check (a scan of `bones` was quadratic).
+    names: std::collections::HashSet<String>,
     warnings: Vec<Warning>,
     seen: Vec<&'static str>,
     section: Section,
@@ -498,7 +500,7 @@ impl AsfParser {
                 K::LimitsCount { bone: bone.name.clone(), dofs: bone.dofs.len(), limits: bone.limits.len() },
             ));
         }
-        if bone.name.eq_ignore_ascii_case("root") || self.bones.iter().any(|b| b.name == bone.name) {
+        if bone.name.eq_ignore_ascii_case("root") || !self.names.insert(bone.name.clone()) {
             return Err(ParseError::at(n, &bone.name, K::DuplicateBone(bone.name.clone())));
         }
         self.bones.push(bone);
@@ -582,20 +584,33 @@ impl AsfParser {
                 parent_line[c] = *n;
             }
         }
-        // Every bone must reach the root; a walk longer than the bone count is a cycle.
+        // Every bone must reach the root: each walk up stops at a bone an earlier walk found
+        // to reach it (so each bone is walked once), and one that meets its own path again
+        // is a cycle.
+        let (mut reaches, mut walked) = (vec![false; count], vec![0usize; count]);
+        reaches[0] = true;
         #[allow(clippy::needless_range_loop)] // `start` indexes three parallel tables
         for start in 1..count {
             let mut b = start;
-            let mut steps = 0;
-            while let Some(p) = parents[b] {
-                b = p;
-                steps += 1;
-                if steps > count {
+            while !reaches[b] {
+                if walked[b] == start {
                     let name = self.bones[start - 1].name.clone();
                     return Err(ParseError::at(parent_line[start], &name, K::HierarchyCycle(name.clone())));
                 }
+                walked[b] = start;
+                match parents[b] {
+                    Some(p) => b = p,
+                    None => break,
+                }
             }
-            if b != 0 {
+            if reaches[b] {
+                let mut m = start;
+                while !reaches[m] {
+                    reaches[m] = true;
+                    m = parents[m].unwrap_or(0);
+                }
+            }
+            if !reaches[start] {
                 let name = self.bones[start - 1].name.clone();
                 let line = if parent_line[start] > 0 { parent_line[start] } else { self.bones[start - 1].line };
                 return Err(ParseError::at(line, &name, K::Unreachable(name.clone())));

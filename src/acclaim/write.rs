@@ -46,8 +46,9 @@ pub fn write_amc(amc: &Amc, asf: &Asf) -> String {
     if per == 0 {
         return out;
     }
-    for (f, number) in amc.frame_numbers.iter().enumerate() {
-        let values = &amc.values[f * per..(f + 1) * per];
+    // (Only the frames the values hold, and that fit the skeleton: an `Amc` whose fields
+    // disagree writes what they agree on.)
+    for (number, values) in amc.frame_numbers.iter().zip(amc.values.chunks_exact(per)) {
         let _ = writeln!(out, "{number}");
         for (i, &offset) in offsets.iter().enumerate() {
             let n = asf.channels(i).len();

@@ -9,7 +9,9 @@ struct Token<'a> {
 }
 
 /// Splits `text` into whitespace-separated tokens with their line numbers (LF, CRLF or CR).
-fn tokens(text: &str) -> Vec<Token<'_>> {
+/// The file's tokens, each with its line (a line ends at LF, CR LF or a lone CR), and the
+/// last line's number.
+fn tokens(text: &str) -> (Vec<Token<'_>>, usize) {
     let mut out = Vec::new();
     let mut line = 1;
     let bytes = text.as_bytes();
@@ -32,13 +34,24 @@ fn tokens(text: &str) -> Vec<Token<'_>> {
             out.push(Token { text: &text[start..i], line });
         }
     }
-    out
+    (out, line)
+}
+
+/// The line of byte `at` of `bytes`, counted as [`tokens`] counts them.
+fn line_at(bytes: &[u8], at: usize) -> usize {
+    let ends = bytes[..at]
+        .iter()
+        .enumerate()
+        .filter(|&(i, &b)| b == b'\n' || (b == b'\r' && bytes.get(i + 1) != Some(&b'\n')));
+    1 + ends.count()
 }
 
 struct Reader<'a> {
     tokens: Vec<Token<'a>>,
     pos: usize,
     last_line: usize,
+    /// The joints' names so far (a scan of the joints for each was quadratic).
+    names: std::collections::HashSet<String>,
 }
 
 impl<'a> Reader<'a> {
@@ -106,13 +119,10 @@ fn shorten(s: &str) -> String {
 /// Parses a BVH file. Errors name the line; no input panics.
 pub fn parse_bvh(bytes: &[u8]) -> Result<Bvh, BvhError> {
     let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
-    let text = std::str::from_utf8(bytes).map_err(|e| {
-        let line = 1 + bytes[..e.valid_up_to()].iter().filter(|&&b| b == b'\n').count();
-        BvhError::new(line, "text is not valid UTF-8")
-    })?;
-    let tokens = tokens(text);
-    let last_line = 1 + text.bytes().filter(|&b| b == b'\n').count();
-    let mut r = Reader { tokens, pos: 0, last_line };
+    let text = std::str::from_utf8(bytes)
+        .map_err(|e| BvhError::new(line_at(bytes, e.valid_up_to()), "text is not valid UTF-8"))?;
+    let (tokens, last_line) = tokens(text);
+    let mut r = Reader { tokens, pos: 0, last_line, names: Default::default() };
     r.expect("HIERARCHY")?;
     let root = r.expect("ROOT")?;
     let mut joints = Vec::new();
@@ -135,12 +145,21 @@ pub fn parse_bvh(bytes: &[u8]) -> Result<Bvh, BvhError> {
     r.expect("Frame")?;
     r.expect("Time:")?;
     let (frame_time, line) = r.number("the frame time")?;
-    if frame_time <= 0.0 {
+    // (A time so small that its rate is infinite is none.)
+    if frame_time <= 0.0 || !(1.0 / frame_time).is_finite() {
         return Err(BvhError::new(line, format!("the frame time must be above 0, not {frame_time}")));
     }
     let per: usize = joints.iter().map(|j: &BvhJoint| j.channels.len()).sum();
-    // One frame per line, each with every channel.
-    let mut values = Vec::with_capacity(frames.saturating_mul(per).min(1 << 24));
+    // (With no channels a frame is a blank line: no more frames than the lines left.)
+    let lines_left = r.last_line.saturating_sub(line);
+    if per == 0 && frames > lines_left + 1 {
+        return Err(BvhError::new(
+            line,
+            format!("{frames} frames of no channels, but the file ends {lines_left} lines after this"),
+        ));
+    }
+    // One frame per line, each with every channel (room for no more values than are left).
+    let mut values = Vec::with_capacity(frames.saturating_mul(per).min(r.tokens.len() - r.pos));
     // (With no channels at all a frame holds nothing, and its lines are blank.)
     for f in 0..if per == 0 { 0 } else { frames } {
         let Some(first) = r.peek() else {
@@ -179,7 +198,7 @@ fn read_joint(
         return Err(BvhError::new(line, "the hierarchy nests more than 512 deep"));
     }
     let name = r.name(line, keyword)?;
-    if joints.iter().any(|j| j.name == name) {
+    if !r.names.insert(name.clone()) {
         return Err(BvhError::new(line, format!("a second joint called `{}`", shorten(&name))));
     }
     r.expect("{")?;
@@ -221,7 +240,7 @@ fn read_joint(
                     [r.number("the offset's x")?.0, r.number("the offset's y")?.0, r.number("the offset's z")?.0];
                 r.expect("}")?;
                 let name = format!("{}_end", joints[index].name);
-                if joints.iter().any(|j| j.name == name) {
+                if !r.names.insert(name.clone()) {
                     return Err(BvhError::new(t.line, format!("the End Site's name `{}` is taken", shorten(&name))));
                 }
                 joints.push(BvhJoint {

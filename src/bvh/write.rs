@@ -52,12 +52,14 @@ pub fn write_bvh(bvh: &Bvh) -> String {
     while open.pop().is_some() {
         let _ = writeln!(out, "{}}}", "\t".repeat(open.len()));
     }
-    let _ = writeln!(out, "MOTION\nFrames: {}", bvh.frames);
+    // (Only the frames the values hold: a `frames` beyond them is not written.)
+    let per = bvh.channels_per_frame;
+    let frames = bvh.values.len().checked_div(per).map_or(bvh.frames, |held| bvh.frames.min(held));
+    let _ = writeln!(out, "MOTION\nFrames: {frames}");
     out.push_str("Frame Time: ");
     push_number(&mut out, bvh.frame_time);
     out.push('\n');
-    let per = bvh.channels_per_frame;
-    for f in 0..bvh.frames {
+    for f in 0..frames {
         for (k, v) in bvh.values[f * per..(f + 1) * per].iter().enumerate() {
             if k > 0 {
                 out.push(' ');

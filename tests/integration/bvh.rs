@@ -132,6 +132,39 @@ fn malformed_files_name_the_line() {
     }
     let crlf = good.replace('\n', "\r\n").replace("1 2 3", "1 2 x");
     assert_eq!(parse_bvh(crlf.as_bytes()).unwrap_err().line, 10, "CRLF lines count once");
+    // A lone CR ends a line too, for the file's last line as well.
+    let cr = good.replace("Frames: 1", "Frames: 2").replace('\n', "\r");
+    let e = parse_bvh(cr.as_bytes()).unwrap_err();
+    assert!(e.line == 11 && e.to_string().contains("ends after 1 of 2"), "{e}");
+    // A rate that is not a number is no frame time.
+    let e = parse_bvh(good.replace("Frame Time: 0.01", "Frame Time: 1e-310").as_bytes()).unwrap_err();
+    assert!(e.line == 9 && e.to_string().contains("above 0"), "{e}");
+}
+
+#[test]
+fn a_frame_count_the_file_cannot_hold_is_refused_before_anything_is_made() {
+    // No channels: each frame a blank line, so a trillion frames in a few lines is a lie
+    // (before, the motion's frame numbers alone asked for 8 TB). With channels, a count far
+    // beyond the values reserves no room for it.
+    let none = "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\n}\nMOTION\nFrames: 999999999999\nFrame Time: 1\n";
+    let e = parse_bvh(none.as_bytes()).unwrap_err();
+    assert!(e.line == 8 && e.to_string().contains("frames of no channels"), "{e}");
+    let blank = none.replace("999999999999", "3") + "\n\n";
+    let bvh = parse_bvh(blank.as_bytes()).unwrap();
+    assert_eq!((bvh.frames, motion_from_bvh(&bvh, &Default::default()).frame_count()), (3, 3));
+    let lying =
+        "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 1 Xrotation\n}\nMOTION\nFrames: 99999999\nFrame Time: 1\n0\n";
+    let e = parse_bvh(lying.as_bytes()).unwrap_err();
+    assert!(e.to_string().contains("ends after 1 of 99999999"), "{e}");
+}
+
+#[test]
+fn a_bvh_whose_frames_outrun_its_values_writes_only_the_frames_it_holds() {
+    let text = "HIERARCHY\nROOT a\n{\nOFFSET 0 0 0\nCHANNELS 3 Xrotation Yrotation Zrotation\n}\nMOTION\nFrames: 2\nFrame Time: 0.1\n1 2 3\n4 5 6\n";
+    let mut bvh = parse_bvh(text.as_bytes()).unwrap();
+    bvh.frames = 5;
+    let back = parse_bvh(write_bvh(&bvh).as_bytes()).unwrap();
+    assert_eq!((back.frames, back.values), (2, vec![1.0, 2.0, 3.0, 4.0, 5.0, 6.0]));
 }
 
 /// ASF/AMC → BVH → read back: every joint where the ASF bone starts, every End Site where
