@@ -414,7 +414,10 @@ impl Body {
 
     /// Sets goal `goal`'s task (its target moved, say); its bone and dofs stay. A task of
     /// another rank is allowed (a position goal become a pin; a plant's joint is held only
-    /// where the body was laid out with a plant).
+    /// where the body was laid out with a plant). What [`Body::new`] laid out for the first
+    /// task stays too: a pole's limb, and whether the free root serves the goal (a goal
+    /// laid out as an aim moves no pelvis); to switch a goal to or from a pole, lay out a
+    /// new body.
     pub fn set_task(&mut self, goal: usize, task: Task) {
         self.goals[..self.given][goal].task = task;
     }
@@ -489,8 +492,11 @@ impl Body {
     }
 
     /// Sets the stiffness of the dof at pose index `index` (clamped to `[0, 1]`), if it is
-    /// one of the body's.
+    /// one of the body's (a NaN leaves it as it was).
     pub fn set_dof_stiffness(&mut self, index: usize, stiffness: f64) {
+        if stiffness.is_nan() {
+            return;
+        }
         if let Some(k) = self.dofs.iter().position(|d| d.index == index) {
             self.stiffness[k] = stiffness.clamp(0.0, 1.0);
         }

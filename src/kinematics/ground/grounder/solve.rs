@@ -26,6 +26,9 @@ impl Grounder {
             self.pins.clear();
             self.pins.extend(self.feet.iter().map(|f| f.target));
             if let Some(status) = self.solve_closed(skeleton, pose, ground, settings) {
+                // (The body's warm start would be from the last frame it solved, however
+                // long ago: the next fallback starts afresh.)
+                self.tracker.reset();
                 return Ok(status);
             }
             // The body starts afresh: the pins as they were set, not as a raise left them.

@@ -18,9 +18,23 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// `out = (A·Aᵀ + λ²I)⁻¹·r` for the `m` rows of `a` (each of length `n`), by Cholesky;
-/// `false` if the matrix is not positive definite (the rows are all but zero). `gram` is
-/// scratch of `m²`.
+/// `false` if the matrix is not positive definite, even with a ridge of 1e-12 of the mean
+/// squared row where `lambda2` is below it (the rows are all but zero). `gram` is scratch
+/// of `m²`.
 pub(super) fn damped_solve(a: &[f64], n: usize, r: &[f64], lambda2: f64, gram: &mut Vec<f64>, out: &mut [f64]) -> bool {
+    if damped_solve_once(a, n, r, lambda2, gram, out) {
+        return true;
+    }
+    // Rows that are not independent (a pole's, an aim's near its target) under no damping:
+    // again with a ridge of 1e-12 of the mean squared row, not no step at all.
+    let m = r.len();
+    let ridge =
+        1e-12 * (0..m).map(|i| dot(&a[i * n..(i + 1) * n], &a[i * n..(i + 1) * n])).sum::<f64>() / m.max(1) as f64;
+    lambda2 < ridge && ridge.is_finite() && damped_solve_once(a, n, r, ridge, gram, out)
+}
+
+/// [`damped_solve`] at `lambda2` alone.
+fn damped_solve_once(a: &[f64], n: usize, r: &[f64], lambda2: f64, gram: &mut Vec<f64>, out: &mut [f64]) -> bool {
     let m = r.len();
     gram.clear();
     gram.resize(m * m, 0.0);

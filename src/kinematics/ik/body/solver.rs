@@ -223,7 +223,7 @@ impl BodySolver {
             .goals
             .iter()
             .zip(&self.errors)
-            .filter(|(g, _)| g.task.level() == 0)
+            .filter(|(g, _)| g.task.level() == 0 && g.weight != 0.0)
             .fold(0.0f64, |m, (_, e)| m.max(*e));
         Ok(BodyStatus { status, slip })
     }
@@ -304,7 +304,12 @@ impl BodySolver {
         self.pull.fill(0.0);
         let clearance = self.clearance(skeleton, obstacles, margin).min(0.0);
         for _ in 0..REPAIR_ITERATIONS {
-            let slip = body.goals.iter().zip(&self.errors).filter(|(g, _)| g.task.level() == 0).map(|(_, e)| *e);
+            let slip = body
+                .goals
+                .iter()
+                .zip(&self.errors)
+                .filter(|(g, _)| g.task.level() == 0 && g.weight != 0.0)
+                .map(|(_, e)| *e);
             if slip.fold(0.0, f64::max) <= 0.5 * settings.tolerance {
                 break;
             }

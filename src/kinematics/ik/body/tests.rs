@@ -383,3 +383,57 @@ fn the_closed_form_start_keeps_locked_dofs_and_obstacles_out() {
     let far = [Obstacle::sphere(w[hand].end + DVec3::new(0.0, -5.0, 0.0), 0.1)];
     assert_eq!(solve(&free, &far, true), solve(&free, &far, false));
 }
+
+#[test]
+fn a_goal_of_weight_zero_holds_no_solve_back() {
+    // A left hand faded out (weight 0) 3 m away: the right hand and the feet are reached
+    // and the solve says so (before, the faded goal's error kept it from converging).
+    let (s, pose, w) = placed();
+    let (right, left, l, r) = (bone(&s, "rfingers"), bone(&s, "lfingers"), bone(&s, "lfoot"), bone(&s, "rfoot"));
+    let goals = vec![
+        Goal::position(right, 0, w[right].end + DVec3::new(0.0, 0.1, 0.2)),
+        Goal::position(left, 0, w[left].end + DVec3::new(3.0, 0.0, 0.0)),
+        Goal::pin(l, w[l].end),
+        Goal::pin(r, w[r].end),
+    ];
+    let mut body = Body::new(&s, goals, true).unwrap();
+    body.set_weight(1, 0.0);
+    let mut p = pose.clone();
+    let status = BodySolver::new().solve(&s, &body, &mut p, None, &[], &IkSettings::default()).unwrap();
+    assert!(status.status.converged && status.slip <= 1e-3, "{status:?}");
+    let mut after = Vec::new();
+    forward_kinematics(&s, &p, &mut after);
+    assert!((after[right].end - body.goals()[0].task.point().unwrap()).length() <= 1e-3);
+}
+
+#[test]
+fn a_tracker_carries_its_warm_start_only_to_the_same_dofs() {
+    // Solved for the right arm, then given the left arm's body (as many dofs): it starts
+    // afresh, as a new tracker does, not from the right arm's values put on the left's dofs.
+    let (s, pose, w) = placed();
+    let arm = |hand: &str, from: &str| {
+        let h = bone(&s, hand);
+        Body::new(&s, vec![Goal::position(h, bone(&s, from), w[h].end + DVec3::new(0.0, 0.15, 0.2))], false).unwrap()
+    };
+    let (right, left) = (arm("rfingers", "rclavicle"), arm("lfingers", "lclavicle"));
+    assert_eq!(right.dofs().len(), left.dofs().len());
+    let settings = IkSettings::default();
+    let mut used = super::BodyTracker::new();
+    let mut p = pose.clone();
+    used.solve(&mut BodySolver::new(), &s, &right, &mut p, &[], &settings, 1.0).unwrap();
+    let (mut a, mut b) = (pose.clone(), pose.clone());
+    used.solve(&mut BodySolver::new(), &s, &left, &mut a, &[], &settings, 1.0).unwrap();
+    super::BodyTracker::new().solve(&mut BodySolver::new(), &s, &left, &mut b, &[], &settings, 1.0).unwrap();
+    assert_eq!(a, b);
+}
+
+#[test]
+fn a_nan_stiffness_is_ignored() {
+    let (s, _, w) = placed();
+    let hand = bone(&s, "rfingers");
+    let mut body = Body::new(&s, vec![Goal::position(hand, 0, w[hand].end)], false).unwrap();
+    let i = body.dofs()[0].index;
+    body.set_dof_stiffness(i, 0.25);
+    body.set_dof_stiffness(i, f64::NAN);
+    assert_eq!(body.stiffness[0], 0.25);
+}

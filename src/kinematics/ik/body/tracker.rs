@@ -16,6 +16,9 @@ pub struct BodyTracker {
     /// The last solution of each body dof, and the animated value it was solved from.
     warm: Vec<f64>,
     warm_from: Vec<f64>,
+    /// The skeleton's uid and the pose index of each of those dofs: a warm start carries
+    /// only to the same dofs of the same skeleton.
+    warm_for: (u64, Vec<usize>),
     /// This frame's animated pose, the solve's preferred one.
     animated: Vec<f64>,
     errors: Vec<f64>,
@@ -50,8 +53,9 @@ impl BodyTracker {
     }
 
     /// Solves `body` in `pose`, which holds this frame's animated pose and gets the blended
-    /// answer. Use one tracker with one skeleton and body layout (call
-    /// [`BodyTracker::reset`] when they change).
+    /// answer. The warm start carries over only to the same dofs of the same skeleton (else
+    /// the solve starts afresh). The status and goal errors are the solve's, before the
+    /// blend.
     #[allow(clippy::too_many_arguments)]
     pub fn solve(
         &mut self,
@@ -70,7 +74,9 @@ impl BodyTracker {
         }
         self.animated.clear();
         self.animated.extend_from_slice(pose);
-        let carry = self.warm.len() == body.dofs.len();
+        let carry = self.warm.len() == body.dofs.len()
+            && self.warm_for.0 == skeleton.uid()
+            && self.warm_for.1.iter().copied().eq(body.dofs.iter().map(|d| d.index));
         self.warm_from.resize(body.dofs.len(), 0.0);
         for (k, d) in body.dofs.iter().enumerate() {
             if carry && d.index < pose.len() {
@@ -86,12 +92,16 @@ impl BodyTracker {
             Err(e) => {
                 pose.copy_from_slice(&self.animated);
                 self.reset();
+                self.errors.clear();
                 self.status = Some(BodyStatus { status: IkStatus::INVALID, slip: f64::NAN });
                 return Err(e);
             }
         };
         self.warm.clear();
         self.warm.extend(body.dofs.iter().map(|d| pose[d.index]));
+        self.warm_for.0 = skeleton.uid();
+        self.warm_for.1.clear();
+        self.warm_for.1.extend(body.dofs.iter().map(|d| d.index));
         self.warm_from.clear();
         self.warm_from.extend(body.dofs.iter().map(|d| self.animated[d.index]));
         if weight != 1.0 {

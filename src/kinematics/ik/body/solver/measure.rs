@@ -101,7 +101,8 @@ impl BodySolver {
                 self.errors[p] = self.errors[p].max(error);
             }
             merit[goal.task.level()] += self.err[g].length_squared();
-            if goal.task.is_hard() {
+            // (A goal of weight 0 is off: it neither moves the pose nor holds the solve.)
+            if goal.task.is_hard() && goal.weight != 0.0 {
                 worst = worst.max(error);
             }
         }
