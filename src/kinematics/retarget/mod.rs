@@ -233,7 +233,8 @@ impl Retarget {
             .map(|b| DQuat::from_mat3(&(b.axis * b.axis.transpose() * b.rest)).normalize())
             .collect();
         let report = report(source, target, &humans[1], &drives);
-        let feet = [0, 1].map(|s| FootPlant::new(&humans, s, [&source_rest, &target_rest], &frames, target));
+        let rests = [&source_rest[..], &target_rest[..]];
+        let feet = [0, 1].map(|s| FootPlant::new(&humans, s, rests, &frames, target, align));
         Ok(Self {
             source: source.clone(),
             target: target.clone(),

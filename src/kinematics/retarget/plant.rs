@@ -3,7 +3,7 @@
 //! source's, scaled; and the leg is solved in closed form for it (a two-bone solve in the
 //! knee's plane, the foot keeping its retargeted turn).
 
-use super::rests::arc;
+use super::rests::{arc, tip};
 use super::{CharacterFrame, Humanoid, Retarget, RetargetPose, RetargetSettings, RetargetState};
 use crate::kinematics::ground::{Leg, Stance, smooth};
 use crate::kinematics::{BoneWorld, Skeleton};
@@ -16,6 +16,11 @@ pub(super) struct FootPlant {
     source: Leg,
     /// The target's leg.
     target: Leg,
+    /// The target's ball in its foot's frame, where its leg has no toes and its foot's
+    /// joint is its only point (a glTF foot with no child): the child's place if the foot
+    /// has one off its joint, else the source's ankle-to-ball at rest, faced and scaled
+    /// the target's way. `None` where the target's own ball serves ([`Leg::ball`]).
+    target_ball: Option<DVec3>,
     /// The ball's height above the floor at rest: the source's, the target's.
     rest_height: [f64; 2],
     /// The target's leg, hip to ankle at rest.
@@ -80,24 +85,51 @@ impl FootMemory {
 }
 
 impl FootPlant {
-    /// Side `side`'s foot (0 left, 1 right) of the two humanoids in their rests.
+    /// Side `side`'s foot (0 left, 1 right) of the two humanoids in their rests (the second
+    /// of `target`), `align` facing the source's space the target's way.
     pub(super) fn new(
         humans: &[Humanoid; 2],
         side: usize,
         rests: [&[BoneWorld]; 2],
         frames: &[CharacterFrame; 2],
         target: &Skeleton,
+        align: DQuat,
     ) -> Self {
         let (s, t) = (humans[0].sides[side].leg(), humans[1].sides[side].leg());
-        let height = (t.ball(rests[1]) - frames[1].origin).dot(frames[1].up);
-        Self {
+        let ankle = rests[1][t.foot];
+        let near = |p: DVec3| (p - ankle.start).length() <= 1e-9 * frames[1].leg_length.max(1e-9);
+        let target_ball = near(t.ball(rests[1])).then(|| {
+            let child = tip(target, rests[1], t.foot, None);
+            let way = if near(child) {
+                let scale = frames[1].leg_length / frames[0].leg_length.max(1e-12);
+                align * (s.ball(rests[0]) - rests[0][s.foot].start) * scale
+            } else {
+                child - ankle.start
+            };
+            ankle.rotation.transpose() * way
+        });
+        let plant = Self {
             source: s,
             target: t,
-            // (The source's until a motion tells it: the target's, scaled.)
-            rest_height: [height * frames[0].hip_height / frames[1].hip_height, height],
+            target_ball,
+            rest_height: [0.0; 2],
             leg: (rests[1][t.foot].start - rests[1][t.thigh].start).length().max(1e-9),
             parents: [t.thigh, t.shin, t.foot].map(|b| target.bones()[b].parent),
             side,
+        };
+        let height = (plant.target_ball(rests[1]) - frames[1].origin).dot(frames[1].up);
+        Self {
+            // (The source's until a motion tells it: the target's, scaled.)
+            rest_height: [height * frames[0].hip_height / frames[1].hip_height, height],
+            ..plant
+        }
+    }
+
+    /// The target's ball in a target placement (see `target_ball`).
+    pub(super) fn target_ball(&self, world: &[BoneWorld]) -> DVec3 {
+        match self.target_ball {
+            Some(v) => world[self.target.foot].start + world[self.target.foot].rotation * v,
+            None => self.target.ball(world),
         }
     }
 
@@ -149,7 +181,7 @@ impl FootPlant {
         let memory = &mut state.feet[self.side];
         let planted = memory.stance.update(source_at, source_height, dt, self.leg, &settings.stance);
         // The target's ball as the turns alone put it, and with root motion.
-        let turned = self.target.ball(&out.world);
+        let turned = self.target_ball(&out.world);
         let here = turned + drift;
         let goal = if planted {
             memory.planted(here, source_at)
@@ -230,7 +262,7 @@ impl FootPlant {
         let own = (at - hip).try_normalize().unwrap_or(u);
         let bent = (knee - hip) - own * (knee - hip).dot(own);
         let kept = last_pole.map(across).and_then(DVec3::try_normalize);
-        let toes = across(t.ball(w) - at).try_normalize();
+        let toes = across(self.target_ball(w) - at).try_normalize();
         let pole = if bent.length() > 0.05 * upper {
             across(bent).try_normalize()
         } else {

@@ -69,7 +69,7 @@ impl CharacterFrame {
 
 /// The point a bone points at: the start of `next` if given, else of its first child placed
 /// away from it, else its own end.
-fn tip(skeleton: &Skeleton, rest: &[BoneWorld], bone: usize, next: Option<usize>) -> DVec3 {
+pub(super) fn tip(skeleton: &Skeleton, rest: &[BoneWorld], bone: usize, next: Option<usize>) -> DVec3 {
     let start = rest[bone].start;
     if let Some(n) = next {
         return rest[n].start;

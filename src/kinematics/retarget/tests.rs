@@ -16,6 +16,8 @@ struct Body {
     leg: f64,
     /// Bone axes turned at random (else every rest frame is the world's).
     twisted: bool,
+    /// Toes (else the foot is a leaf: its joint its only point, as a glTF foot's).
+    toes: bool,
 }
 
 const CMU: &[(&str, &str)] = &[
@@ -118,19 +120,21 @@ fn humanoid(body: &Body, seed: u64) -> Skeleton {
         let thigh = add(&mut b, hips, name(body, "thigh", side, 0), h);
         let shin = add(&mut b, thigh, name(body, "shin", side, 0), h - DVec3::Y * body.leg * 0.5);
         let foot = add(&mut b, shin, name(body, "foot", side, 0), DVec3::new(h.x, 0.08, 0.0));
-        let toes = add(&mut b, foot, name(body, "toes", side, 0), DVec3::new(h.x, 0.02, 0.12));
-        add(&mut b, toes, format!("{}_end", name(body, "toes", side, 0)), DVec3::new(h.x, 0.0, 0.18));
+        if body.toes {
+            let toes = add(&mut b, foot, name(body, "toes", side, 0), DVec3::new(h.x, 0.02, 0.12));
+            add(&mut b, toes, format!("{}_end", name(body, "toes", side, 0)), DVec3::new(h.x, 0.0, 0.18));
+        }
     }
     b.build().unwrap()
 }
 
 fn cmu() -> Body {
-    Body { names: CMU, arm_drop: 0.0, units: 1.0, spine: 3, neck: 2, torso: 0.5, leg: 0.85, twisted: false }
+    Body { names: CMU, arm_drop: 0.0, units: 1.0, spine: 3, neck: 2, torso: 0.5, leg: 0.85, twisted: false, toes: true }
 }
 
 /// A Mixamo-named rig in an A-pose, centimetres, other bone axes, a long torso on short legs.
 fn mixamo(spine: usize) -> Body {
-    Body { names: MIXAMO, arm_drop: 0.8, units: 100.0, spine, neck: 1, torso: 0.7, leg: 0.6, twisted: true }
+    Body { names: MIXAMO, arm_drop: 0.8, units: 100.0, spine, neck: 1, torso: 0.7, leg: 0.6, twisted: true, toes: true }
 }
 
 /// A pose of `s` with every ball joint turned at random by up to `angle` radians a dof.
@@ -388,6 +392,50 @@ fn a_paused_frame_holds_the_pose_and_planting_off_forgets_it() {
     r.retarget(&pose_at(8), dt, &settings, &mut state, &mut out).unwrap();
     r.retarget(&pose_at(8), dt, &settings, &mut fresh.0, &mut fresh.1).unwrap();
     assert_eq!(out.world, fresh.1.world);
+}
+
+#[test]
+fn a_foot_without_toes_plants_its_ball_not_its_ankle() {
+    // The target's foot is a leaf (its joint its only point, as a glTF foot's): its ball is
+    // the source's, faced and scaled. As the source rolls its planted feet, the target's ball
+    // moves as the source's does, scaled, and its ankle rises and falls about it (before, the
+    // ankle was held where the ball should be, and the foot turned about it).
+    let source = humanoid(&cmu(), 1);
+    let target = humanoid(&Body { toes: false, ..cmu() }, 2);
+    let r = Retarget::new(&source, &BoneMap::new(), &target, &BoneMap::new()).unwrap();
+    let settings = RetargetSettings { height_give: 0.0, ..RetargetSettings::default() };
+    let (mut state, mut out) = (RetargetState::default(), RetargetPose::default());
+    let (ltoes, lfoot) = (source.bone_index("ltoes").unwrap(), target.bone_index("lfoot").unwrap());
+    let dt = 1.0 / 30.0;
+    let (mut landed, mut ankles, mut beyond) = (None, Vec::new(), 0.0f64);
+    let mut world = Vec::new();
+    forward_kinematics(&source, &vec![0.0; source.dof_count()], &mut world);
+    let rest = world[ltoes].start.y;
+    for f in 0..90 {
+        let t = f as f64 * dt;
+        let mut pose = vec![0.0; source.dof_count()];
+        for side in ["l", "r"] {
+            for (bone, angle) in [("femur", -0.3), ("tibia", 0.6), ("foot", -0.3 + 0.25 * (t * 1.5).sin())] {
+                pose[source.bones()[source.bone_index(&format!("{side}{bone}")).unwrap()].dof_offset] = angle;
+            }
+        }
+        // The root lowered to keep the source's balls on the floor.
+        forward_kinematics(&source, &pose, &mut world);
+        pose[1] = rest - world[ltoes].start.y;
+        forward_kinematics(&source, &pose, &mut world);
+        r.retarget(&pose, if f == 0 { 0.0 } else { dt }, &settings, &mut state, &mut out).unwrap();
+        if !out.planted[0] {
+            continue;
+        }
+        let (ball, source_ball) = (r.feet[0].target_ball(&out.world), r.to_target(world[ltoes].start));
+        let (b0, s0) = *landed.get_or_insert((ball, source_ball));
+        beyond = beyond.max(((ball - b0) - (source_ball - s0)).length());
+        ankles.push(out.world[lfoot].start.y);
+    }
+    assert!(ankles.len() > 60, "planted in {} frames", ankles.len());
+    assert!(beyond < 1e-6, "the ball moved {beyond} beyond the source's");
+    let (low, high) = ankles.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &y| (l.min(y), h.max(y)));
+    assert!(high - low > 0.01, "the ankle held at {low}..{high}");
 }
 
 #[test]
