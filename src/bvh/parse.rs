@@ -8,9 +8,8 @@ struct Token<'a> {
     line: usize,
 }
 
-/// Splits `text` into whitespace-separated tokens with their line numbers (LF, CRLF or CR).
-/// The file's tokens, each with its line (a line ends at LF, CR LF or a lone CR), and the
-/// last line's number.
+/// The file's whitespace-separated tokens, each with its line (a line ends at LF, CR LF or
+/// a lone CR), and the last line's number.
 fn tokens(text: &str) -> (Vec<Token<'_>>, usize) {
     let mut out = Vec::new();
     let mut line = 1;

@@ -174,16 +174,12 @@ pub(crate) fn retarget_rigs(
         }
         let Some(plan) = cache.plan.clone() else { continue };
         let (playing, speed, looping) = (retarget.playing, retarget.speed, retarget.looping);
+        let before = retarget.time;
         advance(&mut retarget.time, playing, speed, looping, motion.duration(), dt);
         let now = retarget.time;
-        // A jump in time (a seek: the time moved more than a quarter second off what the
-        // player ran) forgets the stances; a paused player holds them (a step of 0). Played
-        // at any speed, either way, the step is the motion time that went by.
-        let ran = if playing && speed.is_finite() { dt * speed } else { 0.0 };
-        let gap = cache.last_time.map_or(0.0, |t| now - t);
-        // (A NaN gap is a jump too.)
-        let jumped = (gap - ran).abs().partial_cmp(&0.25).is_none_or(|o| o.is_gt());
-        let step = if jumped { 0.0 } else { gap.abs() };
+        let step = step_of(cache.last_time, before, now);
+        let jumped = step.is_none();
+        let step = step.unwrap_or(0.0);
         if jumped {
             cache.state.reset();
         }
@@ -195,6 +191,17 @@ pub(crate) fn retarget_rigs(
         }
         write_joints(&plan, rig, &cache.pose, &mut joints);
     }
+}
+
+/// The motion time a frame steps over, from the last frame's time `last` (if any) to `now`,
+/// `before` the time before this frame's advance; `None` for a seek (the time moved between
+/// frames, more than a quarter second off where the last frame left it, or is not a
+/// number). Played at any speed, either way, or held (paused, or at a clip's end), it is
+/// the time that went by.
+fn step_of(last: Option<f64>, before: f64, now: f64) -> Option<f64> {
+    let Some(t) = last else { return Some(0.0) };
+    let sought = (before - t).abs().partial_cmp(&0.25).is_none_or(|o| o.is_gt());
+    (!sought).then(|| (now - t).abs())
 }
 
 /// Writes the mapped joints' rotations (and the hips' translation) of `pose` into their
@@ -272,4 +279,25 @@ pub fn bake_retarget_clip(
     }
     clip.set_duration(times.last().copied().unwrap_or(0.0));
     Ok(clip)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::step_of;
+
+    /// A seek is the time moved between frames; playing fast, backwards, held at a clip's
+    /// end or paused is a step.
+    #[test]
+    fn a_seek_is_the_time_moved_between_frames_not_a_fast_player() {
+        // Speed 4 at 15 fps: 0.27 s a frame.
+        let fast = 1.0 + 4.0 / 15.0;
+        assert_eq!(step_of(Some(1.0), 1.0, fast), Some(fast - 1.0));
+        assert_eq!(step_of(Some(2.0), 2.0, 1.5), Some(0.5));
+        // Held at the end (or paused): nothing went by, nothing forgotten.
+        assert_eq!(step_of(Some(3.0), 3.0, 3.0), Some(0.0));
+        // Set between frames: a seek, whatever the player then ran.
+        assert_eq!(step_of(Some(3.0), 0.0, 0.02), None);
+        assert_eq!(step_of(Some(3.0), f64::NAN, 0.0), None);
+        assert_eq!(step_of(None, 5.0, 5.1), Some(0.0));
+    }
 }
