@@ -407,7 +407,7 @@ impl Retarget {
                 foot.reach(goal, self.frames[1].forward, &mut memory.pole, out);
             }
             self.place(hips, out, &mut state.world);
-        } else if state.drop != 0.0 || state.feet.iter().any(|f| f.seen) {
+        } else if state.drop != 0.0 || state.feet.iter().any(|f| f.stance.tracking()) {
             // (Planting off forgets it: turned on again, it starts afresh.)
             state.reset();
         }

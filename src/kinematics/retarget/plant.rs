@@ -49,14 +49,12 @@ pub(super) struct FootMemory {
     pub(super) pole: Option<DVec3>,
     /// How far its height gives from the source's, scaled, towards the turns' place.
     give: f64,
-    /// Whether a frame has set it (a frame of `dt` 0 then holds it as it was).
-    pub(super) seen: bool,
 }
 
 impl Default for FootMemory {
     /// Nothing planted, nothing fading.
     fn default() -> Self {
-        Self { stance: Stance::default(), pin: None, lag: DVec3::ZERO, blend: 1.0, pole: None, give: 0.0, seen: false }
+        Self { stance: Stance::default(), pin: None, lag: DVec3::ZERO, blend: 1.0, pole: None, give: 0.0 }
     }
 }
 
@@ -179,6 +177,8 @@ impl FootPlant {
         // Heights in the world, along +Y.
         let source_height = (source_ball.y - r.source_origin.y) * r.scale;
         let memory = &mut state.feet[self.side];
+        // (Whether an earlier frame set it: a frame of `dt` 0 then holds it as it was.)
+        let seen = memory.stance.tracking();
         let planted = memory.stance.update(source_at, source_height, dt, self.leg, &settings.stance);
         // The target's ball as the turns alone put it, and with root motion.
         let turned = self.target_ball(&out.world);
@@ -212,12 +212,11 @@ impl FootPlant {
         let rate = GIVE_RATE * most * dt;
         // (A first frame has no last height to ease from; a frame of `dt` 0, a paused one,
         // holds it.)
-        memory.give = match (dt > 0.0 && rate.is_finite(), memory.seen) {
+        memory.give = match (dt > 0.0 && rate.is_finite(), seen) {
             (true, _) => memory.give + (wanted - memory.give).clamp(-rate, rate),
             (false, true) => memory.give,
             (false, false) => wanted,
         };
-        memory.seen = true;
         let held = held + memory.give;
         let goal = DVec3::new(across.x, held + (here.y - held) * free, across.z);
         (goal - drift - (turned - out.world[self.target.foot].start), planted)

@@ -25,6 +25,12 @@ impl Stance {
         self.velocity
     }
 
+    /// Whether it has seen a position since it was made or reset (an update of `dt` 0 then
+    /// keeps the stance as it was).
+    pub fn tracking(&self) -> bool {
+        self.last.is_some()
+    }
+
     /// Forgets the last position: the next update cannot plant.
     pub fn reset(&mut self) {
         *self = Self::default();
