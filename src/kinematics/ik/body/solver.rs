@@ -219,13 +219,13 @@ impl BodySolver {
         if status.converged {
             status.reason = StopReason::Converged;
         }
-        let slip = body
-            .goals
-            .iter()
-            .zip(&self.errors)
-            .filter(|(g, _)| g.task.level() == 0 && g.weight != 0.0)
-            .fold(0.0f64, |m, (_, e)| m.max(*e));
-        Ok(BodyStatus { status, slip })
+        Ok(BodyStatus { status, slip: self.slip(body) })
+    }
+
+    /// The largest error of a pin or plant that is on (of weight above 0), as last measured.
+    fn slip(&self, body: &Body) -> f64 {
+        let pins = body.goals.iter().zip(&self.errors).filter(|(g, _)| g.task.level() == 0 && g.weight != 0.0);
+        pins.fold(0.0f64, |m, (_, e)| m.max(*e))
     }
 
     /// Where each plant's joint is held: where `pose` (the preferred pose, else the start)
@@ -304,13 +304,7 @@ impl BodySolver {
         self.pull.fill(0.0);
         let clearance = self.clearance(skeleton, obstacles, margin).min(0.0);
         for _ in 0..REPAIR_ITERATIONS {
-            let slip = body
-                .goals
-                .iter()
-                .zip(&self.errors)
-                .filter(|(g, _)| g.task.level() == 0 && g.weight != 0.0)
-                .map(|(_, e)| *e);
-            if slip.fold(0.0, f64::max) <= 0.5 * settings.tolerance {
+            if self.slip(body) <= 0.5 * settings.tolerance {
                 break;
             }
             self.saved.iter_mut().zip(&body.dofs).for_each(|(s, d)| *s = pose[d.index]);
