@@ -265,8 +265,7 @@ fn share_groups(specs: &[IkChain], s: &mut SolveScratch) {
 /// same kinds of goal.
 fn group_holds(g: &ChainGroup, s: &SolveScratch) -> bool {
     let Some(&root) = g.members.first().and_then(|&m| s.group_of.get(m)) else { return false };
-    g.members.len() == g.chains.len()
-        && s.group_of.iter().filter(|&&r| r == root).count() == g.members.len()
+    s.group_of.iter().filter(|&&r| r == root).count() == g.members.len()
         && g.members.iter().zip(&g.chains).zip(&g.turns).all(|((&i, chain), turns)| {
             s.group_of.get(i) == Some(&root)
                 && matches!(s.resolved.get(i), Some((Some(Ok(c)), Some(goal))) if Arc::ptr_eq(c, chain) && *turns == goal.1.is_some())
