@@ -278,10 +278,7 @@ fn a_tracked_reach_off_the_closed_form_comes_back_to_it_without_a_pop() {
     let (s, m, chain) = mannequin("idle.amc");
     let idle = m.frame(0).to_vec();
     let target = Target::at(DVec3::new(-0.45, 1.35, 0.35));
-    let (mut tracker, mut solver) = (ChainTracker::new(), IkSolver::new());
-    let iterating = IkSettings { closed_form_limbs: false, ..IkSettings::default() };
-    let (mut last, settled_in) = settle(&mut tracker, &mut solver, (&s, &chain), (&target, &idle, &[]), &iterating);
-    assert!(settled_in < 100, "the iterations did not settle");
+    let (mut tracker, mut solver, mut last) = off_the_closed_form(&s, &chain, &target, &idle);
     let mut closed_form = idle.clone();
     IkSolver::new().solve(&s, &chain, &target, &mut closed_form, &[], &IkSettings::default()).unwrap();
     let gap = |p: &[f64]| chain.dofs.iter().map(|d| (p[d.index] - closed_form[d.index]).abs()).fold(0.0, f64::max);
