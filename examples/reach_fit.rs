@@ -7,11 +7,14 @@
 //!
 //! Every arm of every `.bvh` in `--dir` that reaches in place (its wrist at least 15 cm
 //! from where it starts, in the hips' frame; the hips within 30 cm of theirs) is solved with
-//! `human_reach`'s measure, the swivel off. Each start frame gives a sample: the IK's wrist
-//! seen from the shoulder where the solve started, and the turn about the IK's own shoulder
-//! and wrist that brings its elbow nearest the person's. The model is fitted on all of them
-//! (least squares with a ridge, each weighted by the elbow's lever squared, each arm's
-//! starts as one) and printed with [`SwivelModel::HUMAN`] beside it.
+//! `human_reach`'s measure, the swivel off, twice: on the file's skeleton (ball-jointed
+//! forearms: the solver iterates) and on it with hinged forearms (each forearm keeps only
+//! its bend, as CMU-style files have it: the solver sets the arm in closed form). Each start
+//! frame gives a sample: the IK's wrist seen from the shoulder where the solve started, and
+//! the turn about the IK's own shoulder and wrist that brings its elbow nearest the
+//! person's. The model is fitted on all of them (least squares with a ridge, each weighted
+//! by the elbow's lever squared, each arm's starts as one) and printed with
+//! [`SwivelModel::HUMAN`] beside it.
 //!
 //! Then each style, and each motion, is left out in turn: fitted on the rest, the model is
 //! measured on the arms of the files left out that reach in place (not the walks):
@@ -21,10 +24,12 @@
 //! - `ik`: `human_reach`'s measure of each such arm, solved with the model (`ik fixed`: with
 //!   the fixed pole); `share` the spine's share of the turn, the IK's and the person's.
 //!
-//! Last, [`SwivelModel::HUMAN`] is measured so on `--test`, which the fit never sees. The
-//! last line: `reach_fit samples=N held_out_style_elbow_cm=E held_out_motion_elbow_cm=M
-//! test_elbow_cm=T test_fixed_elbow_cm=F` (each a median over start frames; the held-out
-//! figures over every start of every fold, each measured by the model fitted without it).
+//! Last, [`SwivelModel::HUMAN`] is measured so on `--test`, which the fit never sees. Each
+//! measure is made on both skeletons. The last line: `reach_fit samples=N
+//! held_out_style_elbow_cm=E held_out_motion_elbow_cm=M test_elbow_cm=T
+//! test_fixed_elbow_cm=F`, then the same with a `hinged_` prefix (each a median over start
+//! frames; the held-out figures over every start of every fold, each measured by the model
+//! fitted without it).
 
 #[path = "common/bench.rs"]
 mod bench;
@@ -51,25 +56,37 @@ fn run() -> Result<(), String> {
     let (model, n) = fit(&files)?;
     println!("fitted on {} files, {n} samples: weights {:?}", files.len(), model.weights);
     println!("SwivelModel::HUMAN:                  weights {:?}", SwivelModel::HUMAN.weights);
-    let mut pooled = [[0.0f64; 2]; 2];
-    for (k, by_style) in [(0, true), (1, false)] {
-        let by = if by_style { "style" } else { "motion" };
-        println!("left out by {by}:");
-        let (mut with, mut without) = (Vec::new(), Vec::new());
-        for (name, fold) in held_out(&files, by_style)? {
-            println!("  {}", line(&name, &fold));
-            with.extend(&fold.elbows[0]);
-            without.extend(&fold.elbows[1]);
+    let test_files = load_dir(&test)?;
+    let mut last = String::from("reach_fit");
+    last += &format!(" samples={n}");
+    for (hinged, form) in [(false, ""), (true, "hinged_")] {
+        let skeleton = if hinged { "with hinged forearms (CMU-style)" } else { "as filmed (ball-jointed forearms)" };
+        println!("the skeleton {skeleton}:");
+        let mut pooled = [0.0f64; 2];
+        for (k, by_style) in [(0, true), (1, false)] {
+            let by = if by_style { "style" } else { "motion" };
+            println!("  left out by {by}:");
+            let (mut with, mut without) = (Vec::new(), Vec::new());
+            for (name, fold) in held_out(&files, by_style, hinged)? {
+                println!("    {}", line(&name, &fold));
+                with.extend(&fold.elbows[0]);
+                without.extend(&fold.elbows[1]);
+            }
+            pooled[k] = median(&mut with);
+            println!(
+                "    every start left out by {by}: ik elbow {:.2} cm (fixed {:.2})",
+                pooled[k],
+                median(&mut without)
+            );
         }
-        pooled[k] = [median(&mut with), median(&mut without)];
-        println!("  every start left out by {by}: ik elbow {:.2} cm (fixed {:.2})", pooled[k][0], pooled[k][1]);
+        let t = measure(&test_files, SwivelModel::HUMAN, hinged)?;
+        println!("  {}", line("test (never fitted)", &t));
+        last += &format!(
+            " {form}held_out_style_elbow_cm={:.2} {form}held_out_motion_elbow_cm={:.2} {form}test_elbow_cm={:.2} {form}test_fixed_elbow_cm={:.2}",
+            pooled[0], pooled[1], t.elbow_cm, t.elbow_fixed_cm
+        );
     }
-    let t = measure(&load_dir(&test)?, SwivelModel::HUMAN)?;
-    println!("{}", line("test (never fitted)", &t));
-    println!(
-        "reach_fit samples={n} held_out_style_elbow_cm={:.2} held_out_motion_elbow_cm={:.2} test_elbow_cm={:.2} test_fixed_elbow_cm={:.2}",
-        pooled[0][0], pooled[1][0], t.elbow_cm, t.elbow_fixed_cm
-    );
+    println!("{last}");
     Ok(())
 }
 

@@ -110,6 +110,48 @@ pub fn bvh_motion(path: &str, options: &LoadOptions) -> Result<(Skeleton, Motion
     Ok((skeleton, motion_from_bvh(&bvh, options)))
 }
 
+/// [`bvh_motion`] with the position channels that always read their joint's offset
+/// dropped and each forearm a hinge: of its rotations, only the one that moves
+/// most over the file (the elbow's bend), as an ASF's `radius` has. The skeleton a reach
+/// on CMU-style files solves, from a BVH.
+pub fn bvh_motion_hinged(path: &str, options: &LoadOptions) -> Result<(Skeleton, Motion), String> {
+    use bevy_acclaim_ik::kinematics::HumanJoint;
+    let bytes = std::fs::read(path).map_err(|e| format!("{path}: {e}"))?;
+    let mut bvh = parse_bvh(&bytes).map_err(|e| format!("{path}: {e}"))?;
+    let per = bvh.channels_per_frame;
+    let frames = bvh.values.len().checked_div(per).unwrap_or(0);
+    let mut keep = vec![true; per];
+    let mut column = 0;
+    for joint in bvh.joints.iter_mut() {
+        let n = joint.channels.len();
+        let range = |k: usize| {
+            let v = (0..frames).map(|f| bvh.values[f * per + column + k]);
+            v.clone().fold(f64::NEG_INFINITY, f64::max) - v.fold(f64::INFINITY, f64::min)
+        };
+        let rotation = |k: usize| joint.channels[k].channel().translation_axis().is_none();
+        // (A position channel that always reads its offset moves nothing.)
+        let moves = |k: usize| match joint.channels[k].channel().translation_axis() {
+            Some(axis) => (0..frames).any(|f| (bvh.values[f * per + column + k] - joint.offset[axis]).abs() > 1e-6),
+            None => true,
+        };
+        let hinge = matches!(HumanJoint::from_name(&joint.name), Some(HumanJoint::Forearm(_)))
+            .then(|| (0..n).filter(|&k| rotation(k)).max_by(|&a, &b| range(a).total_cmp(&range(b))))
+            .flatten();
+        let kept: Vec<bool> = (0..n).map(|k| hinge.map_or(moves(k), |h| k == h)).collect();
+        keep[column..column + n].copy_from_slice(&kept);
+        let mut k = 0;
+        joint.channels.retain(|_| {
+            k += 1;
+            kept[k - 1]
+        });
+        column += n;
+    }
+    bvh.values = bvh.values.iter().enumerate().filter(|(i, _)| keep[i % per.max(1)]).map(|(_, &v)| v).collect();
+    bvh.channels_per_frame = keep.iter().filter(|&&k| k).count();
+    let skeleton = skeleton_from_bvh(&bvh, options).map_err(|e| format!("{path}: {e}"))?;
+    Ok((skeleton, motion_from_bvh(&bvh, options)))
+}
+
 /// A BVH skeleton and frame `frame` of its motion, with the factor from its angle unit
 /// (degrees) to radians.
 pub fn bvh_frame(path: &str, frame: usize, options: &LoadOptions) -> Result<(Skeleton, Vec<f64>, f64), String> {

@@ -131,15 +131,21 @@ pub fn motion_and_style(path: &str) -> (String, String) {
 }
 
 /// The samples of the IK's own reaches for the in-place arms of `files` (`human_reach`'s
-/// measure, with the swivel off): for each start frame, the swivel about the IK's shoulder
-/// and wrist that brings its elbow nearest the person's, at the IK's wrist's place seen
-/// from the shoulder where the solve starts.
-pub fn solved_samples(files: &[(String, Vec<Reaching>)]) -> Result<Vec<SwivelSample>, String> {
+/// measure, with the swivel off; on the skeleton with hinged forearms where `hinged`): for
+/// each start frame, the swivel about the IK's shoulder and wrist that brings its elbow
+/// nearest the person's, at the IK's wrist's place seen from the shoulder where the solve
+/// starts.
+pub fn solved_samples(files: &[(String, Vec<Reaching>)], hinged: bool) -> Result<Vec<SwivelSample>, String> {
     let mut out = Vec::new();
     for (path, reaching) in files {
         for arm in reaching.iter().filter(|a| a.in_place) {
-            let setup =
-                Setup { hand: arm.hand.clone(), elbow: arm.forearm.clone(), swivel: Some(None), ..Setup::default() };
+            let setup = Setup {
+                hand: arm.hand.clone(),
+                elbow: arm.forearm.clone(),
+                swivel: Some(None),
+                hinge_elbows: hinged,
+                ..Setup::default()
+            };
             let reaches = measure_file(path, &setup, &setup.settings()?)?;
             let n = reaches.len() as f64;
             for r in reaches.iter().filter(|r| r.converged) {
@@ -159,12 +165,15 @@ pub fn solved_samples(files: &[(String, Vec<Reaching>)]) -> Result<Vec<SwivelSam
     Ok(out)
 }
 
-/// The model fitted on the IK's own reaches for `files`' in-place arms ([`solved_samples`]):
-/// what the solver is asked to choose, from where it stands (its shoulder lands a few
-/// centimetres from the person's, and the person's own swivel is not the best one there).
-/// With it, how many samples it was fitted on.
+/// The model fitted on the IK's own reaches for `files`' in-place arms ([`solved_samples`]),
+/// on the files' own skeleton (ball-jointed forearms, which the solver iterates) and on it
+/// with hinged forearms (CMU-style, which it sets in closed form) together: what the solver
+/// is asked to choose, from where it stands (its shoulder lands a few centimetres from the
+/// person's, and the person's own swivel is not the best one there). With it, how many
+/// samples it was fitted on.
 pub fn fit(files: &[(String, Vec<Reaching>)]) -> Result<(SwivelModel, usize), String> {
-    let samples = solved_samples(files)?;
+    let mut samples = solved_samples(files, false)?;
+    samples.extend(solved_samples(files, true)?);
     let model = SwivelModel::fit(&samples, RIDGE).ok_or_else(|| format!("no model from {} samples", samples.len()))?;
     Ok((model, samples.len()))
 }
@@ -195,8 +204,8 @@ pub struct Fold {
     pub elbows: [Vec<f64>; 2],
 }
 
-/// `model` measured on `files`.
-pub fn measure(files: &[(String, Vec<Reaching>)], model: SwivelModel) -> Result<Fold, String> {
+/// `model` measured on `files`, on their skeleton with hinged forearms where `hinged`.
+pub fn measure(files: &[(String, Vec<Reaching>)], model: SwivelModel, hinged: bool) -> Result<Fold, String> {
     let (mut swivel, mut fixed) = (Vec::new(), Vec::new());
     let (mut with, mut without) = (Vec::new(), Vec::new());
     for (path, reaching) in files {
@@ -208,6 +217,7 @@ pub fn measure(files: &[(String, Vec<Reaching>)], model: SwivelModel) -> Result<
                 hand: arm.hand.clone(),
                 elbow: arm.forearm.clone(),
                 swivel: Some(Some(s)),
+                hinge_elbows: hinged,
                 ..Setup::default()
             };
             let run = |s: ArmSwivel| -> Result<_, String> {
@@ -241,8 +251,12 @@ pub fn load_dir(dir: &str) -> Result<Vec<(String, Vec<Reaching>)>, String> {
 }
 
 /// Each style left out in turn (`by_style`) or each motion: the fold's name, and the model
-/// fitted on the rest measured on it.
-pub fn held_out(files: &[(String, Vec<Reaching>)], by_style: bool) -> Result<Vec<(String, Fold)>, String> {
+/// fitted on the rest measured on it (with hinged forearms where `hinged`).
+pub fn held_out(
+    files: &[(String, Vec<Reaching>)],
+    by_style: bool,
+    hinged: bool,
+) -> Result<Vec<(String, Fold)>, String> {
     let mut out = Vec::new();
     for (k, test, train) in folds(files, by_style) {
         // (Walks have no reach for the IK's measure; a fold of walks alone is skipped.)
@@ -250,7 +264,7 @@ pub fn held_out(files: &[(String, Vec<Reaching>)], by_style: bool) -> Result<Vec
             continue;
         }
         let (model, _) = fit(&train)?;
-        out.push((k, measure(&test, model)?));
+        out.push((k, measure(&test, model, hinged)?));
     }
     Ok(out)
 }

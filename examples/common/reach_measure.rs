@@ -4,7 +4,7 @@
 
 #![allow(dead_code)]
 
-use crate::bench::{bvh_motion, median};
+use crate::bench::{bvh_motion, bvh_motion_hinged, median};
 use bevy_acclaim_ik::kinematics::ik::{ArmPlace, ArmReach, ArmSwivel, BodyRegion, Chain, IkSettings, IkSolver, Target};
 use bevy_acclaim_ik::kinematics::{BoneWorld, HumanJoint, LoadOptions, Side, Skeleton, forward_kinematics};
 use glam::DVec3;
@@ -28,6 +28,9 @@ pub struct Setup {
     pub plain: bool,
     /// The spine's stiffness in place of the default.
     pub spine_stiffness: Option<f64>,
+    /// The IK solves the skeleton with hinged forearms ([`bvh_motion_hinged`], as CMU-style
+    /// files have them), from the start frames' other angles; the person stays as filmed.
+    pub hinge_elbows: bool,
     /// The arm's swivel in place of the default (`Some(None)`: off).
     pub swivel: Option<Option<ArmSwivel>>,
     /// Print a row per start frame.
@@ -44,6 +47,7 @@ impl Default for Setup {
             elbow: "LowerArm_R".into(),
             plain: false,
             spine_stiffness: None,
+            hinge_elbows: false,
             swivel: None,
             rows: false,
         }
@@ -84,6 +88,8 @@ pub fn bvh_files(dir: &str) -> Result<Vec<String>, String> {
 pub struct Reach {
     /// Whether the IK reached the target.
     pub converged: bool,
+    /// The solve's iterations (0 where it was set in closed form).
+    pub iterations: u32,
     /// The IK's elbow's distance from the person's, in metres.
     pub elbow: f64,
     /// The IK's shoulder's distance from the person's (the upper arm's joint), in metres.
@@ -124,10 +130,13 @@ fn spine_share(skeleton: &Skeleton, dofs: &[(usize, usize)], from: &[f64], to: &
 /// The measure on every start frame of the file at `path`.
 pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<Reach>, String> {
     let (skeleton, motion) = bvh_motion(path, &a.options)?;
+    let hinged = if a.hinge_elbows { Some(bvh_motion_hinged(path, &a.options)?) } else { None };
+    let (ik_skeleton, ik_motion) = hinged.as_ref().map_or((&skeleton, &motion), |(s, m)| (s, m));
     let find = |n: &str| skeleton.bone_index(n).ok_or(format!("{path}: no joint `{n}`"));
     let (hand, elbow, start) = (find(&a.hand)?, find(&a.elbow)?, find(&a.start)?);
     let hips = skeleton.bones()[start].parent.ok_or(format!("{path}: `{}` has no parent", a.start))?;
-    let mut chain = Chain::from_names(&skeleton, &a.start, &a.hand).map_err(|e| e.to_string())?;
+    let person_chain = Chain::from_names(&skeleton, &a.start, &a.hand).map_err(|e| e.to_string())?;
+    let mut chain = Chain::from_names(ik_skeleton, &a.start, &a.hand).map_err(|e| e.to_string())?;
     if a.plain {
         chain.stiffness.iter_mut().for_each(|s| *s = 0.0);
     }
@@ -139,7 +148,10 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
         }
     }
     // The dofs that move the hand: the hand's own turn moves only what is beyond it.
-    let dofs: Vec<(usize, usize)> = chain.dofs.iter().filter(|d| d.bone != hand).map(|d| (d.index, d.bone)).collect();
+    let moving = |c: &Chain| -> Vec<(usize, usize)> {
+        c.dofs.iter().filter(|d| d.bone != hand).map(|d| (d.index, d.bone)).collect()
+    };
+    let (dofs, person_dofs) = (moving(&chain), moving(&person_chain));
     let frames = motion.frame_count();
     let mut world: Vec<Vec<BoneWorld>> = Vec::with_capacity(frames);
     for f in 0..frames {
@@ -175,7 +187,7 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
         }
         // The person: frame `from` with the chain's bones as at the top.
         let mut person = start_pose.to_vec();
-        for &b in &chain.bones {
+        for &b in &person_chain.bones {
             let bone = &skeleton.bones()[b];
             let r = bone.dof_offset..bone.dof_offset + bone.dofs.len();
             person[r.clone()].copy_from_slice(&motion.frame(top)[r]);
@@ -189,10 +201,10 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
         if miss > 1e-9 {
             return Err(format!("{path}: the person's own pose misses its target by {miss:e} (frame {from})"));
         }
-        let mut pose = start_pose.to_vec();
-        let status = solver.solve(&skeleton, &chain, &Target::at(target), &mut pose, &[], settings);
+        let mut pose = ik_motion.frame(from).to_vec();
+        let status = solver.solve(ik_skeleton, &chain, &Target::at(target), &mut pose, &[], settings);
         let status = status.map_err(|e| format!("{path}: frame {from}: {e}"))?;
-        forward_kinematics(&skeleton, &pose, &mut scratch);
+        forward_kinematics(ik_skeleton, &pose, &mut scratch);
         let clavicle = skeleton.bones()[upper].parent.unwrap_or(upper);
         // The trunk: the chain's top spine bone's turn, against the turn about the chain's
         // start joint that would carry the hand onto the target.
@@ -223,10 +235,11 @@ pub fn measure_file(path: &str, a: &Setup, settings: &IkSettings) -> Result<Vec<
             person_elbow,
             start_arm: [placed[clavicle].start, placed[upper].start],
             converged: status.converged,
+            iterations: status.iterations,
             elbow: (scratch[elbow].start - person_elbow).length(),
             shoulder: (scratch[upper].start - person_shoulder).length(),
-            share_ik: spine_share(&skeleton, &dofs, start_pose, &pose),
-            share_person: spine_share(&skeleton, &dofs, start_pose, &person),
+            share_ik: spine_share(ik_skeleton, &dofs, ik_motion.frame(from), &pose),
+            share_person: spine_share(&skeleton, &person_dofs, start_pose, &person),
         };
         if a.rows {
             let arm = chain.arm.map_or(f64::NAN, |arm| {

@@ -176,10 +176,12 @@ fn an_arm_in_a_body_starts_at_the_swivel_models_pole() {
             assert!(status.status.converged, "{ball}: {status:?}");
             let mut after = Vec::new();
             forward_kinematics(&s, &pose, &mut after);
-            let (shoulder, wrist) = (after[humerus].start, after[radius].end);
-            let line = (wrist - shoulder).normalize();
+            // (The model sees the goal, the fingers' tip, as the wrist, and turns the arm
+            // about the line to it.)
+            let (shoulder, tip) = (after[humerus].start, after[hand].end);
+            let line = (tip - shoulder).normalize();
             let off = |v: DVec3| (v - line * v.dot(line)).normalize();
-            let pole = arm.pole_for(&after, wrist, ArmSwivel::HUMAN);
+            let pole = arm.pole_for(&after, tip, ArmSwivel::HUMAN);
             angles.push(off(after[radius].start - shoulder).angle_between(off(pole)));
         }
         crate::bench::median(&mut angles)

@@ -23,7 +23,7 @@ fn reaches_end_near_the_persons_elbow() {
     );
     assert!(defaults.len() >= 100, "{} start frames", defaults.len());
     assert!(defaults.iter().all(|r| r.converged), "every start frame is reached");
-    assert!(elbow <= 4.0, "the elbow lands a median {elbow} cm from the person's");
+    assert!(elbow <= 3.0, "the elbow lands a median {elbow} cm from the person's");
     assert!(plain_elbow > elbow, "plain IK's elbow {plain_elbow} cm, the defaults' {elbow} cm");
     // Plain IK bends the back far more than a person; the defaults take about a person's
     // share (within 0.05 of the median).
@@ -34,10 +34,31 @@ fn reaches_end_near_the_persons_elbow() {
     assert!((share - person).abs() <= 0.05, "spine share {share} against the person's {person}");
 }
 
+/// On the same skeletons with hinged forearms (as CMU-style files have them), the solver
+/// sets most reaches in closed form (the trunk by the model's share, the arm at the model's
+/// swivel), and the elbow lands within 3 cm of the person's (median), the spine's share
+/// within 0.05 of the person's, every start reached.
+#[test]
+#[ignore = "needs ../shared (Bandai Namco's raises of the right hand)"]
+fn hinged_forearms_reach_in_closed_form_near_the_persons_elbow() {
+    let hinged = measure(&Setup { hinge_elbows: true, ..Setup::default() });
+    let (elbow, share, person) = medians(&hinged.iter().collect::<Vec<_>>());
+    let closed = hinged.iter().filter(|r| r.iterations == 0).count();
+    println!(
+        "{} starts ({closed} in closed form): elbow {elbow:.2} cm, spine share {share:.3} (person {person:.3})",
+        hinged.len()
+    );
+    assert!(hinged.len() >= 100 && hinged.iter().all(|r| r.converged), "every start frame is reached");
+    assert!(closed * 5 >= hinged.len() * 4, "{closed} of {} in closed form", hinged.len());
+    assert!(elbow <= 3.0, "the elbow lands a median {elbow} cm from the person's");
+    assert!((share - person).abs() <= 0.05, "spine share {share} against the person's {person}");
+}
+
 /// The arm's swivel model (`reach_fit`'s measure): `SwivelModel::HUMAN` is the fit on
-/// `../shared/bvh/bandai_more` as the solver stands, and on the files it was not fitted on
-/// (each style left out in turn, each motion, and `../shared/bvh/bandai`) the IK's elbow
-/// lands nearer the person's than with the fixed pole, every start reached.
+/// `../shared/bvh/bandai_more` as the solver stands (on the files' skeleton and on it with
+/// hinged forearms), and on the files it was not fitted on (each style left out in turn,
+/// each motion, and `../shared/bvh/bandai`), on either skeleton, the IK's elbow lands nearer
+/// the person's than with the fixed pole, every start reached; on `bandai` within 3 cm.
 #[test]
 #[ignore = "needs ../shared (Bandai Namco's bandai_more and bandai)"]
 fn the_swivel_model_holds_on_files_it_was_not_fitted_on() {
@@ -48,22 +69,29 @@ fn the_swivel_model_holds_on_files_it_was_not_fitted_on() {
     for (a, b) in model.weights.iter().zip(SwivelModel::HUMAN.weights) {
         assert!((a - b).abs() < 1e-6, "refit SwivelModel::HUMAN (reach_fit): {model:?}");
     }
-    for by_style in [true, false] {
-        let (mut with, mut without) = (Vec::new(), Vec::new());
-        for (name, fold) in held_out(&files, by_style).unwrap() {
-            assert_eq!(fold.reached, fold.starts, "{name}: every start reached");
-            with.extend(fold.elbows[0].iter().copied());
-            without.extend(fold.elbows[1].iter().copied());
+    let test_files = load_dir("../shared/bvh/bandai").unwrap();
+    for hinged in [false, true] {
+        for by_style in [true, false] {
+            let (mut with, mut without) = (Vec::new(), Vec::new());
+            for (name, fold) in held_out(&files, by_style, hinged).unwrap() {
+                assert_eq!(fold.reached, fold.starts, "{name}: every start reached");
+                with.extend(fold.elbows[0].iter().copied());
+                without.extend(fold.elbows[1].iter().copied());
+            }
+            let (m, f) = (crate::bench::median(&mut with), crate::bench::median(&mut without));
+            let by = if by_style { "style" } else { "motion" };
+            println!("hinged {hinged}, left out by {by}: elbow {m:.2} cm, fixed pole {f:.2} cm");
+            assert!(m < f, "held out, the model's elbow {m} cm against the fixed pole's {f} cm");
+            assert!(m <= 5.0, "held out, the elbow lands a median {m} cm from the person's");
         }
-        let (m, f) = (crate::bench::median(&mut with), crate::bench::median(&mut without));
-        println!("left out by {}: elbow {m:.2} cm, fixed pole {f:.2} cm", if by_style { "style" } else { "motion" });
-        assert!(m < f, "held out, the model's elbow {m} cm against the fixed pole's {f} cm");
-        assert!(m <= 5.0, "held out, the elbow lands a median {m} cm from the person's");
+        let test = measure(&test_files, SwivelModel::HUMAN, hinged).unwrap();
+        println!(
+            "hinged {hinged}, bandai (never fitted): elbow {:.2} cm, fixed pole {:.2} cm",
+            test.elbow_cm, test.elbow_fixed_cm
+        );
+        assert_eq!(test.reached, test.starts);
+        assert!(test.elbow_cm <= 3.0 && test.elbow_cm < test.elbow_fixed_cm, "{test:?}");
     }
-    let test = measure(&load_dir("../shared/bvh/bandai").unwrap(), SwivelModel::HUMAN).unwrap();
-    println!("bandai (never fitted): elbow {:.2} cm, fixed pole {:.2} cm", test.elbow_cm, test.elbow_fixed_cm);
-    assert_eq!(test.reached, test.starts);
-    assert!(test.elbow_cm <= 4.0 && test.elbow_cm < test.elbow_fixed_cm, "{test:?}");
 }
 
 /// The trunk's share model ([`TrunkModel::HUMAN`]) is `trunk_fit`'s on `bandai_more`, and on

@@ -32,14 +32,15 @@ pub struct SwivelModel {
 impl SwivelModel {
     /// Fitted by `reach_fit` (ridge 1e-2) on the IK's reaches for the 98 files of Bandai
     /// Namco's Research Motion Dataset 2 in `../shared/bvh/bandai_more` (raises of either
-    /// hand and both, waves, walks).
+    /// hand and both, waves, walks), on their skeleton and on it with hinged forearms (as
+    /// CMU-style files have them) together.
     pub const HUMAN: Self = Self {
         weights: [
-            0.565_783_854_852_310_5,
-            0.299_919_580_568_735_6,
-            0.162_620_066_981_219_9,
-            -0.244_749_621_474_601_78,
-            -0.700_119_488_233_016_4,
+            0.571_071_970_366_521_9,
+            0.334_537_155_329_800_6,
+            0.106_528_830_948_178_11,
+            -0.232_972_588_476_815_04,
+            -0.758_853_824_000_347,
         ],
     };
 
