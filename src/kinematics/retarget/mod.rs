@@ -147,6 +147,9 @@ pub struct Retarget {
     scale: f64,
     /// The source's floor under the hips, where the motion stands.
     source_origin: DVec3,
+    /// The source space's up: the world axis nearest its rest's (+Y, or +Z for a Z-up
+    /// source), which `align` turns onto the target's +Y.
+    source_up: DVec3,
     /// The target's floor under its hips at rest.
     target_origin: DVec3,
     target_rest: Vec<BoneWorld>,
@@ -181,7 +184,8 @@ impl RetargetState {
 
 impl Retarget {
     /// The plan from `source` to `target`, each found as a humanoid with its own overrides.
-    /// The source's floor is taken from its rest until [`Retarget::with_motion_floor`].
+    /// The source's floor is taken from its rest, and its space stands on +Y, until
+    /// [`Retarget::with_motion_floor`] takes both from a motion.
     pub fn new(
         source: &Skeleton,
         source_map: &BoneMap,
@@ -189,6 +193,11 @@ impl Retarget {
         target_map: &BoneMap,
     ) -> Result<Self, RetargetError> {
         let humans = [Humanoid::find(source, source_map)?, Humanoid::find(target, target_map)?];
+        Ok(Self::planned(source, target, humans, DVec3::Y))
+    }
+
+    /// The plan between two humanoids found, the source's space standing on `source_up`.
+    fn planned(source: &Skeleton, target: &Skeleton, humans: [Humanoid; 2], source_up: DVec3) -> Self {
         let rest = |s: &Skeleton| {
             let mut w = Vec::new();
             forward_kinematics(s, &vec![0.0; s.dof_count()], &mut w);
@@ -199,13 +208,15 @@ impl Retarget {
             CharacterFrame::new(&humans[0], source, &source_rest),
             CharacterFrame::new(&humans[1], target, &target_rest),
         ];
-        // Source space to target space: a turn about the world's up (+Y) that faces the
+        // Source space to target space: the source's up axis (its space's: +Y, or +Z from a
+        // Z-up exporter) stood on the target's +Y, then a turn about +Y that faces the
         // source's rest forward the target's way. The rests' other differences (an A-pose,
         // a rest lying on its back) go into each bone's aligned rest.
+        let stand = DQuat::from_rotation_arc(source_up, DVec3::Y);
         let flat = |v: DVec3| DVec3::new(v.x, 0.0, v.z).try_normalize();
-        let align = match (flat(frames[0].forward), flat(frames[1].forward)) {
-            (Some(a), Some(b)) => DQuat::from_rotation_arc(a, b),
-            _ => DQuat::IDENTITY,
+        let align = match (flat(stand * frames[0].forward), flat(frames[1].forward)) {
+            (Some(a), Some(b)) => DQuat::from_rotation_arc(a, b) * stand,
+            _ => stand,
         };
         // The turn of the target's rest body onto the source's, faced the target's way.
         let body = (align * frames[0].rotation * frames[1].rotation.inverse()).normalize();
@@ -235,11 +246,12 @@ impl Retarget {
         let report = report(source, target, &humans[1], &drives);
         let rests = [&source_rest[..], &target_rest[..]];
         let feet = [0, 1].map(|s| FootPlant::new(&humans, s, rests, &frames, target, align));
-        Ok(Self {
+        Self {
             source: source.clone(),
             target: target.clone(),
-            source_origin: rests::floor_under(&humans[0], source, &source_rest, frames[0].hip_height),
-            target_origin: rests::floor_under(&humans[1], target, &target_rest, frames[1].hip_height),
+            source_origin: rests::floor_under(&humans[0], source, &source_rest, frames[0].hip_height, source_up),
+            source_up,
+            target_origin: rests::floor_under(&humans[1], target, &target_rest, frames[1].hip_height, DVec3::Y),
             chords: rests::Chord::of(&humans, [&source_rest, &target_rest]),
             humans,
             drives,
@@ -251,26 +263,46 @@ impl Retarget {
             target_rest,
             report,
             feet,
-        })
+        }
     }
 
-    /// The plan with the source's floor and starting place taken from `motion`: the floor is
-    /// the lowest the source's soles reach in it, each ball's standing height the lowest it
-    /// reaches above that, and the root motion is counted from where its pelvis starts.
+    /// The plan with the source's space, floor and starting place taken from `motion`: its
+    /// up is the world axis nearest the way its hips-to-neck points over the motion (+Y for
+    /// most files, +Z from a Z-up exporter's, whatever its rest), the floor is the lowest
+    /// the source's soles reach in it, each ball's standing height the lowest it reaches
+    /// above that, and the root motion is counted from where its pelvis starts.
     pub fn with_motion_floor(mut self, motion: &Motion) -> Self {
-        let (mut low, mut world) = (f64::INFINITY, Vec::new());
+        let mut world = Vec::new();
+        let mut way = DVec3::ZERO;
+        let h = &self.humans[0];
+        let top = h.neck.first().or(h.head.as_ref()).or(h.spine.last()).copied();
+        if let Some(top) = top {
+            for f in 0..motion.frame_count() {
+                forward_kinematics(&self.source, motion.frame(f), &mut world);
+                way += (world[top].start - world[self.humans[0].hips].start).normalize_or_zero();
+            }
+        }
+        if let Some(way) = way.try_normalize() {
+            let up = rests::world_up(way);
+            if up != self.source_up {
+                self = Self::planned(&self.source.clone(), &self.target.clone(), self.humans.clone(), up);
+            }
+        }
+        let mut low = f64::INFINITY;
         let (mut start, mut balls) = (None, [f64::INFINITY; 2]);
         for f in 0..motion.frame_count() {
             forward_kinematics(&self.source, motion.frame(f), &mut world);
             for (foot, ball) in self.feet.iter().zip(&mut balls) {
                 let [ankle, b] = foot.source_sole(&world);
-                low = low.min(ankle.y).min(b.y);
-                *ball = ball.min(b.y);
+                let (ankle, b) = (ankle.dot(self.source_up), b.dot(self.source_up));
+                low = low.min(ankle).min(b);
+                *ball = ball.min(b);
             }
             start.get_or_insert(world[self.humans[0].hips].start);
         }
         if let Some(start) = start.filter(|_| low.is_finite()) {
-            self.source_origin = DVec3::new(start.x, low, start.z);
+            let up = self.source_up;
+            self.source_origin = start - up * (start.dot(up) - low);
             for (foot, ball) in self.feet.iter_mut().zip(balls) {
                 foot.set_source_rest_height(ball - low);
             }

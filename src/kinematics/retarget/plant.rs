@@ -174,8 +174,8 @@ impl FootPlant {
     ) -> (DVec3, bool) {
         let source_ball = self.source_sole(&state.source_world)[1];
         let source_at = r.to_target(source_ball);
-        // Heights in the world, along +Y.
-        let source_height = (source_ball.y - r.source_origin.y) * r.scale;
+        // Heights along the source space's up, and the target's +Y.
+        let source_height = (source_ball - r.source_origin).dot(r.source_up) * r.scale;
         let memory = &mut state.feet[self.side];
         // (Whether an earlier frame set it: a frame of `dt` 0 then holds it as it was.)
         let seen = memory.stance.tracking();

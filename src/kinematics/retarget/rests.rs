@@ -291,16 +291,33 @@ impl Chord {
 }
 
 /// The floor under a humanoid's hips in its rest placement: the hips less their height
-/// along the world's up (+Y), scaled by how upright the rest stands where it stands
-/// upright (its up within about 25° of +Y), else the whole height.
-pub(super) fn floor_under(human: &Humanoid, skeleton: &Skeleton, rest: &[BoneWorld], hip_height: f64) -> DVec3 {
+/// along its space's up `up` (+Y, or a Z-up source's +Z), scaled by how upright the rest
+/// stands where it stands upright (its up within about 25° of `up`), else the whole height.
+pub(super) fn floor_under(
+    human: &Humanoid,
+    skeleton: &Skeleton,
+    rest: &[BoneWorld],
+    hip_height: f64,
+    up: DVec3,
+) -> DVec3 {
     let hips = rest[human.hips].start;
     let frame = CharacterFrame::new(human, skeleton, rest);
-    if frame.up.y > 0.9 {
-        DVec3::new(hips.x, hips.y - frame.up.y * hip_height, hips.z)
+    let along = frame.up.dot(up);
+    hips - up * if along > 0.9 { along * hip_height } else { hip_height }
+}
+
+/// The world axis (±x, ±y or ±z) nearest `up`: the way a source's space stands (y for most
+/// files, z for a Z-up exporter's).
+pub(super) fn world_up(up: DVec3) -> DVec3 {
+    let a = up.abs();
+    let axis = if a.y >= a.x && a.y >= a.z {
+        DVec3::Y
+    } else if a.z >= a.x {
+        DVec3::Z
     } else {
-        DVec3::new(hips.x, hips.y - hip_height, hips.z)
-    }
+        DVec3::X
+    };
+    if up.dot(axis) < 0.0 { -axis } else { axis }
 }
 
 /// How high a humanoid's hips stand above its soles' lowest point in the reference pose,

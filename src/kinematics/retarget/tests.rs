@@ -68,6 +68,11 @@ fn name(body: &Body, part: &str, side: Option<bool>, k: usize) -> String {
 /// The humanoid's skeleton: a root that translates, then ball joints placed at world rest
 /// points, each with its own rest frame.
 fn humanoid(body: &Body, seed: u64) -> Skeleton {
+    humanoid_standing(body, seed, DQuat::IDENTITY)
+}
+
+/// [`humanoid`] with its whole space turned by `space` (a Z-up exporter's: +Y onto +Z).
+fn humanoid_standing(body: &Body, seed: u64, space: DQuat) -> Skeleton {
     let mut rng = Lcg(seed);
     let u = body.units;
     let mut b = SkeletonBuilder::new(BoneSpec::new("root").with_dofs(&[Channel::Tx, Channel::Ty, Channel::Tz]));
@@ -75,16 +80,18 @@ fn humanoid(body: &Body, seed: u64) -> Skeleton {
     let mut at = vec![DVec3::ZERO];
     let mut frame = vec![DQuat::IDENTITY];
     let mut add = |b: &mut SkeletonBuilder, parent: usize, name: String, p: DVec3| {
-        let q = if body.twisted {
-            DQuat::from_euler(
-                glam::EulerRot::XYZ,
-                rng.inside(crate::kinematics::Limit::between(-3.0, 3.0)),
-                rng.inside(crate::kinematics::Limit::between(-3.0, 3.0)),
-                rng.inside(crate::kinematics::Limit::between(-3.0, 3.0)),
-            )
-        } else {
-            DQuat::IDENTITY
-        };
+        let q = space
+            * if body.twisted {
+                DQuat::from_euler(
+                    glam::EulerRot::XYZ,
+                    rng.inside(crate::kinematics::Limit::between(-3.0, 3.0)),
+                    rng.inside(crate::kinematics::Limit::between(-3.0, 3.0)),
+                    rng.inside(crate::kinematics::Limit::between(-3.0, 3.0)),
+                )
+            } else {
+                DQuat::IDENTITY
+            };
+        let p = space * p;
         let offset = frame[parent].inverse() * (p - at[parent]);
         let rest = DMat3::from_quat(frame[parent].inverse() * q);
         let i = b.add(parent, BoneSpec::ball(name, offset * u, rest));
@@ -495,4 +502,57 @@ fn a_target_listed_children_first_retargets_as_one_listed_parents_first() {
             assert!(d < 1e-9, "{}: {} against {}", bone.name, oa.world[i].start, ob.world[j].start);
         }
     }
+}
+
+#[test]
+fn a_z_up_source_plays_as_the_same_source_y_up() {
+    // The same humanoid and motion, once from a Z-up exporter (its whole space turned +Y
+    // onto +Z, its root's translations along its own axes): the target plays them alike,
+    // feet planted, standing on the target's +Y.
+    let space = DQuat::from_rotation_x(std::f64::consts::FRAC_PI_2);
+    let (y_up, z_up) = (humanoid(&cmu(), 1), humanoid_standing(&cmu(), 1, space));
+    let target = humanoid(&mixamo(3), 2);
+    let mut rng = Lcg(7);
+    let (mut poses, mut turned) = (Vec::new(), Vec::new());
+    for f in 0..40 {
+        let mut pose = random_pose(&y_up, &mut rng, 0.3);
+        let walked = DVec3::new(0.02 * f as f64, 0.03 * (f as f64 * 0.4).sin(), 0.01 * f as f64);
+        pose[..3].copy_from_slice(&walked.to_array());
+        poses.extend_from_slice(&pose);
+        pose[..3].copy_from_slice(&(space * walked).to_array());
+        turned.extend_from_slice(&pose);
+    }
+    let motion = |values: &[f64], s: &Skeleton| Motion {
+        values: values.to_vec(),
+        dofs_per_frame: s.dof_count(),
+        frame_numbers: (1..=40).collect(),
+        frame_rate: 30.0,
+    };
+    let plan = |s: &Skeleton, m: Motion| {
+        Retarget::new(s, &BoneMap::new(), &target, &BoneMap::new()).unwrap().with_motion_floor(&m)
+    };
+    let (a, b) = (plan(&y_up, motion(&poses, &y_up)), plan(&z_up, motion(&turned, &z_up)));
+    assert!((a.scale() - b.scale()).abs() < 1e-12 * a.scale(), "{} against {}", a.scale(), b.scale());
+    let settings = RetargetSettings::default();
+    let (mut sa, mut sb) = (RetargetState::default(), RetargetState::default());
+    let (mut oa, mut ob) = (RetargetPose::default(), RetargetPose::default());
+    let mut worst = 0.0f64;
+    let n = y_up.dof_count();
+    for f in 0..40 {
+        let dt = if f == 0 { 0.0 } else { 1.0 / 30.0 };
+        a.retarget(&poses[f * n..(f + 1) * n], dt, &settings, &mut sa, &mut oa).unwrap();
+        b.retarget(&turned[f * n..(f + 1) * n], dt, &settings, &mut sb, &mut ob).unwrap();
+        assert_eq!(oa.planted, ob.planted, "frame {f}");
+        for (p, q) in oa.world.iter().zip(&ob.world) {
+            worst = worst.max(p.start.distance(q.start)).max(p.end.distance(q.end));
+        }
+    }
+    // (To rounding: the planted legs are solved, 3e-9 of a metre measured.)
+    assert!(worst < 1e-8 * a.scale(), "the Z-up source's target strays {worst} from the Y-up's");
+    // The Z-up source's +Z is the target's up; without its motion, a plan takes the
+    // source's space to stand on +Y.
+    let way = |r: &Retarget, v: DVec3| (r.to_target(v) - r.to_target(DVec3::ZERO)).normalize();
+    assert!(way(&b, DVec3::Z).distance(DVec3::Y) < 1e-12, "{}", way(&b, DVec3::Z));
+    let rest_only = Retarget::new(&z_up, &BoneMap::new(), &target, &BoneMap::new()).unwrap();
+    assert!(way(&rest_only, DVec3::Y).distance(DVec3::Y) < 1e-12, "{}", way(&rest_only, DVec3::Y));
 }
