@@ -94,8 +94,11 @@ pub fn parse_amc(bytes: &[u8], asf: &Asf) -> Result<Amc, ParseError> {
             continue;
         }
         let lead = first.as_bytes()[0];
+        // (A bone may be named with digits: its line carries values, a frame number's none.)
+        let bone_named_so = || index.contains_key(first) && tokens.clone().next().is_some();
         if (lead.is_ascii_digit() || (lead == b'-' && first.len() > 1))
             && let Ok(number) = first.parse::<i64>()
+            && !bone_named_so()
         {
             if let Some(extra) = tokens.next() {
                 return Err(ParseError::at(n, extra, K::Unexpected { expected: "only a frame number on this line" }));

@@ -260,3 +260,18 @@ fn a_length_past_the_coordinate_limit_is_refused_by_the_model() {
     let e = load(10, "  position 0 -1e200 0").unwrap_err();
     assert!(matches!(e, SkeletonError::BadValue { what: "offset", .. }), "{e}");
 }
+
+/// A bone named with digits (the ASF allows any name) is read as a bone where its line
+/// carries values; a lone number is still a frame number, and one with values that no bone
+/// is named is still refused with its line.
+#[test]
+fn bones_named_with_digits_are_not_frame_numbers() {
+    let text = ASF.replace("name hip", "name 7").replace("root hip", "root 7").replace("hip knee", "7 knee");
+    let asf = parse_asf(text.as_bytes()).unwrap();
+    let amc = parse_amc(b"1\nroot 0 0 0 0 0 0\n7 10 20\n2\nroot 0 0 0 0 0 0\n7 30 40\n", &asf).unwrap();
+    assert_eq!(amc.frame_numbers, vec![1, 2]);
+    let (a, b) = (&amc.values[..amc.channels_per_frame], &amc.values[amc.channels_per_frame..]);
+    assert_eq!((a[6..8].to_vec(), b[6..8].to_vec()), (vec![10.0, 20.0], vec![30.0, 40.0]));
+    let e = parse_amc(b"1\nroot 0 0 0 0 0 0\n8 10 20\n", &asf).unwrap_err();
+    assert_eq!(e.line, 3);
+}
