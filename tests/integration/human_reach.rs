@@ -58,7 +58,7 @@ fn hinged_forearms_reach_in_closed_form_near_the_persons_elbow() {
 /// `../shared/bvh/bandai_more` as the solver stands (on the files' skeleton and on it with
 /// hinged forearms), and on the files it was not fitted on (each style left out in turn,
 /// each motion, and `../shared/bvh/bandai`), on either skeleton, the IK's elbow lands nearer
-/// the person's than with the fixed pole, every start reached; on `bandai` within 3 cm.
+/// the person's than with the fixed pole, every start reached, within 3 cm (median).
 #[test]
 #[ignore = "needs ../shared (Bandai Namco's bandai_more and bandai)"]
 fn the_swivel_model_holds_on_files_it_was_not_fitted_on() {
@@ -82,7 +82,7 @@ fn the_swivel_model_holds_on_files_it_was_not_fitted_on() {
             let by = if by_style { "style" } else { "motion" };
             println!("hinged {hinged}, left out by {by}: elbow {m:.2} cm, fixed pole {f:.2} cm");
             assert!(m < f, "held out, the model's elbow {m} cm against the fixed pole's {f} cm");
-            assert!(m <= 5.0, "held out, the elbow lands a median {m} cm from the person's");
+            assert!(m <= 3.0, "held out, the elbow lands a median {m} cm from the person's");
         }
         let test = measure(&test_files, SwivelModel::HUMAN, hinged).unwrap();
         println!(

@@ -11,6 +11,7 @@ use crate::kinematics::rotation::sin_cos_near;
 mod avoid;
 mod chain_fk;
 mod closed;
+mod held;
 mod iterate;
 mod line_search;
 mod measure;

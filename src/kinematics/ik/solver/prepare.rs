@@ -184,13 +184,18 @@ impl IkSolver {
     }
 
     /// Each of the solver's dofs' stiffness, from its chain's list, clamped to [0, 1]; a dof
-    /// past the end of its chain's list has none.
+    /// past the end of its chain's list has none. A trunk held (`hold_trunk`) is locked.
     pub(super) fn set_stiffness(&mut self, chains: &[Chain]) {
         let of = |c: &Chain, k: usize| c.stiffness.get(k).copied().unwrap_or(0.0).clamp(0.0, 1.0);
         self.stiffness.clear();
         if let [chain] = chains {
             // (One chain: the solver's dofs are the chain's, in its order.)
-            self.stiffness.extend((0..chain.dofs.len()).map(|k| of(chain, k)));
+            let held = match (&self.trunk_held, self.holding_trunk) {
+                (Some((_, held)), true) => &held[..],
+                _ => &[],
+            };
+            self.stiffness
+                .extend((0..chain.dofs.len()).map(|k| if held.get(k) == Some(&true) { 1.0 } else { of(chain, k) }));
             return;
         }
         self.stiffness.extend(self.plan.dofs.iter().map(|d| {

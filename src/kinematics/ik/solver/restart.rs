@@ -56,8 +56,10 @@ impl IkSolver {
         // end. Not with obstacles (a seed may not be clear) or an anchored chain.
         let within_reach =
             targets.iter().zip(chains).all(|(t, c)| (t.position - self.world[c.start].start).length() <= c.reach);
+        // (Not with a trunk held: a seed would move it. The whole chain is tried after.)
+        let held = self.holding_trunk;
         let restart = |s: &IkStatus| {
-            s.reason == StopReason::Stalled && obstacles.is_empty() && !chains[0].anchored && within_reach
+            s.reason == StopReason::Stalled && obstacles.is_empty() && !chains[0].anchored && within_reach && !held
         };
         if !restart(&first) || first.iterations >= settings.max_iterations {
             return Ok(first);

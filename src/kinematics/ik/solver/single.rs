@@ -82,6 +82,16 @@ impl IkSolver {
         {
             return Ok(status);
         }
+        // An arm with no closed form, pulled towards the start: the trunk first takes the
+        // model's share and is held while the arm iterates (`hold_trunk`).
+        let held = matches!(preferred, Preferred::Start)
+            && sound
+            && !chain.anchored
+            && TwoBone::limb_of(chain).is_none()
+            && chain.arm.is_some()
+            && kept_limb_reach(&mut self.limb_reach, skeleton, chain).is_none()
+            && all_finite(pose)
+            && self.hold_trunk(skeleton, chain, target.position, pose, settings);
         // A model sees the target from the animation's shoulder (the preferred pose's), so
         // that under a tracked target its pole moves with the animation, not the trunk's solve.
         self.swivel_seen_from = match limb {
@@ -92,7 +102,15 @@ impl IkSolver {
         };
         // (The pull leaves an arm's turn alone; a leg's it may take back until the swivel.)
         self.swivel_arm = limb.map(|(l, _)| *l).filter(|l| l.kind == LimbKind::Arm);
-        let status = self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, settings);
+        let mut status = self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, settings);
+        if held {
+            // (Short of the target, the whole chain from where it came.)
+            let short = !matches!(status, Ok(s) if s.converged);
+            self.release_trunk(pose, short);
+            if short {
+                status = self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, settings);
+            }
+        }
         self.swivel_arm = None;
         // (From the pose the solve started from where it pulls towards that: its first
         // placement holds it.)

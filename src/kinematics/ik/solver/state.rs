@@ -117,6 +117,12 @@ pub struct IkSolver {
     /// The spine of the last chain whose trunk took a share, with its skeleton's uid and the
     /// chain's start and end.
     pub(super) trunk_spine: Option<((u64, usize, usize), Vec<usize>)>,
+    /// Which dofs of the last chain whose trunk was held are the trunk's (spine and
+    /// clavicle), with its skeleton's uid and the chain's start and end.
+    pub(super) trunk_held: Option<((u64, usize, usize), Vec<bool>)>,
+    /// Whether the iterations hold those dofs still, and the pose they started from.
+    pub(super) holding_trunk: bool,
+    pub(super) trunk_saved: Vec<f64>,
     /// The start of a chain whose trunk takes a share, placed where the trunk turn sees it.
     pub(super) trunk_start: PlacedStart,
     /// The preferred pose and its FK, for a swivel model's view from the animation.

@@ -4,6 +4,8 @@ use super::state::{Anchor, all_finite, ball_rotation};
 use super::*;
 use crate::acclaim::{motion_from_amc, parse_amc, parse_asf, skeleton_from_asf};
 use crate::kinematics::ik::IkError;
+use crate::kinematics::ik::limb::TwoBone;
+use crate::kinematics::ik::stiffness::BodyRegion;
 use crate::kinematics::test_support::Lcg;
 use crate::kinematics::{LoadOptions, Motion, euler_zyx_near, forward_kinematics};
 use glam::{DQuat, DVec3};
@@ -360,9 +362,7 @@ fn a_limb_inside_a_longer_chain_reaches_in_closed_form_and_skips_the_iterations(
         let settings = IkSettings { trunk_share, ..IkSettings::default() };
         let (mut skipped, mut leaned) = (0, 0);
         for _ in 0..50 {
-            let aim = rng.chain_pose(&s, &arm, &start);
-            forward_kinematics(&s, &aim, &mut world);
-            let target = Target::at(world[chain.end].end);
+            let target = tip_of_an_arm_pose(&mut rng, &s, (&chain, &arm), &start, &mut world);
             let mut pose = start.clone();
             let status = solver.solve(&s, &chain, &target, &mut pose, &[], &settings).unwrap();
             assert!(status.converged, "{status:?}");
@@ -391,14 +391,7 @@ fn a_limb_inside_a_longer_chain_reaches_in_closed_form_and_skips_the_iterations(
         }
     }
     // Out of the arm's reach from its shoulder: the trunk must lean, so it iterates.
-    let mut world = Vec::new();
-    forward_kinematics(&s, &start, &mut world);
-    let shoulder = world[arm.bones[arm.bones.len() - 1]].start;
-    let reach: f64 = ["rhumerus", "rradius", "rwrist", "rhand", "rfingers"]
-        .iter()
-        .map(|n| s.bones()[s.bone_index(n).unwrap()].length)
-        .sum();
-    let far = shoulder + (world[chain.end].end - shoulder).normalize() * 1.15 * reach;
+    let far = beyond_the_arm(&s, &chain, &arm, &start);
     let (mut pose, mut solver) = (start.clone(), IkSolver::new());
     let held = IkSettings { trunk_share: None, ..IkSettings::default() };
     let status = solver.solve(&s, &chain, &Target::at(far), &mut pose, &[], &held).unwrap();
@@ -423,4 +416,116 @@ fn a_closed_form_solve_refuses_settings_out_of_range_as_the_iterations_do() {
         assert!(matches!(refused, Err(IkError::BadSettings(_))), "{from}: {refused:?}");
         assert_eq!(pose, start, "{from}: a refused solve moved the pose");
     }
+}
+
+/// The mannequin with a ball-jointed elbow (`rradius` turning about x, y and z, as a BVH's
+/// or a glTF rig's forearm does), standing in its idle pose: no closed form for its arm.
+fn ball_elbow_mannequin() -> (Skeleton, Vec<f64>) {
+    let (hinged, idle) = crate::kinematics::test_support::mannequin_idle();
+    let text = std::str::from_utf8(include_bytes!("../../../../assets/mannequin/mannequin.asf")).unwrap();
+    let (head, tail) = text.split_at(text.find("name rradius").unwrap());
+    let tail = tail.replacen(
+        "dof ry\n    limits (0.0 150.0)",
+        "dof rx ry rz\n    limits (-20 20)\n (0.0 150.0)\n (-20 20)",
+        1,
+    );
+    let s =
+        skeleton_from_asf(&parse_asf(format!("{head}{tail}").as_bytes()).unwrap(), &LoadOptions::default()).unwrap();
+    let mut pose = vec![0.0; s.dof_count()];
+    for (b, bone) in s.bones().iter().enumerate() {
+        let was = &hinged.bones()[b];
+        for (k, d) in bone.dofs.iter().enumerate() {
+            let same = was.dofs.iter().position(|w| w == d);
+            pose[bone.dof_offset + k] = same.map_or(0.0, |j| idle[was.dof_offset + j]);
+        }
+    }
+    (s, pose)
+}
+
+/// An arm with no closed form (a ball-jointed elbow), pulled towards its start: the trunk
+/// takes the model's share of the turn as it does before a closed form, then the arm
+/// iterates alone, the spine and clavicle held where the arm reaches. A target the arm
+/// cannot reach so is reached by the whole chain.
+#[test]
+fn a_ball_elbow_arm_iterates_alone_after_the_trunks_share() {
+    let (s, start) = ball_elbow_mannequin();
+    let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
+    let arm = Chain::from_names(&s, "rhumerus", "rradius").unwrap();
+    assert!(TwoBone::new(&s, arm.arm.unwrap()).is_none(), "a ball elbow has no closed form");
+    let region = |d: &crate::kinematics::ik::ChainDof| BodyRegion::of(&s.bones()[d.bone].name);
+    let (mut rng, mut world) = (Lcg(5), Vec::new());
+    for trunk_share in [Some(crate::kinematics::ik::TrunkModel::HUMAN), None] {
+        let settings = IkSettings { trunk_share, ..IkSettings::default() };
+        let mut solver = IkSolver::new();
+        let (mut held, mut leaned, mut clavicle_moved) = (0, 0, 0);
+        for _ in 0..40 {
+            let target = tip_of_an_arm_pose(&mut rng, &s, (&chain, &arm), &start, &mut world);
+            let mut pose = start.clone();
+            let status = solver.solve(&s, &chain, &target, &mut pose, &[], &settings).unwrap();
+            assert!(status.converged, "{status:?}");
+            let moved = |r: BodyRegion| chain.dofs.iter().any(|d| region(d) == r && pose[d.index] != start[d.index]);
+            clavicle_moved += usize::from(moved(BodyRegion::Clavicle));
+            leaned += usize::from(moved(BodyRegion::Spine));
+            // (Held: the spine exactly as the share turned it.)
+            let mut turned = start.clone();
+            forward_kinematics(&s, &start, &mut world);
+            if let (Some(model), Some(a)) = (&settings.trunk_share, &chain.arm) {
+                let share = super::trunk::trunk_share(a, model, target.position, &world).unwrap();
+                let spine = super::trunk::spine_of(&s, &chain);
+                super::trunk::turn_trunk(
+                    &s,
+                    &spine,
+                    share,
+                    (target.position, world[chain.end].end),
+                    &mut turned,
+                    &world,
+                );
+                let spine_as_turned = chain
+                    .dofs
+                    .iter()
+                    .filter(|d| region(d) == BodyRegion::Spine)
+                    .all(|d| pose[d.index] == turned[d.index]);
+                held += usize::from(spine_as_turned && !moved(BodyRegion::Clavicle));
+            }
+        }
+        if trunk_share.is_some() {
+            // (Measured: 30 of 40; the rest stalled against the limits and the whole chain took them.)
+            assert!(held >= 25, "the trunk held in only {held} of 40 reaches");
+            assert!(leaned >= 30, "the trunk leaned in only {leaned} of 40");
+        } else {
+            assert!(clavicle_moved >= 20, "without a model the clavicle iterates: {clavicle_moved} of 40");
+        }
+    }
+    // Beyond the arm from its shoulder: the whole chain reaches it.
+    let far = beyond_the_arm(&s, &chain, &arm, &start);
+    let mut pose = start.clone();
+    let status = IkSolver::new().solve(&s, &chain, &Target::at(far), &mut pose, &[], &IkSettings::default()).unwrap();
+    assert!(status.converged, "{status:?}");
+}
+
+/// A target at `chain`'s tip with `arm` in a random pose inside its limits, the rest at
+/// `start`.
+fn tip_of_an_arm_pose(
+    rng: &mut Lcg,
+    s: &Skeleton,
+    (chain, arm): (&Chain, &Chain),
+    start: &[f64],
+    world: &mut Vec<crate::kinematics::BoneWorld>,
+) -> Target {
+    let aim = rng.chain_pose(s, arm, start);
+    forward_kinematics(s, &aim, world);
+    Target::at(world[chain.end].end)
+}
+
+/// A point 1.15 times the arm's length (to the fingers' tip) from its shoulder, the way
+/// `chain`'s tip lies at `start`: out of the arm's reach alone.
+fn beyond_the_arm(s: &Skeleton, chain: &Chain, arm: &Chain, start: &[f64]) -> DVec3 {
+    let mut world = Vec::new();
+    forward_kinematics(s, start, &mut world);
+    let shoulder = world[arm.bones[arm.bones.len() - 1]].start;
+    let reach: f64 = ["rhumerus", "rradius", "rwrist", "rhand", "rfingers"]
+        .iter()
+        .map(|n| s.bones()[s.bone_index(n).unwrap()].length)
+        .sum();
+    shoulder + (world[chain.end].end - shoulder).normalize() * 1.15 * reach
 }
