@@ -18,7 +18,7 @@
 //!   `Chest`) of the total |dof change| from frame `a`, over the chain's dofs that move the
 //!   hand, for the IK and for the person.
 //!
-//! `--plain` also turns off the arm's default swivel. `--spine-stiffness` sets the spine's
+//! `--plain` also turns off the arm's default swivel and the trunk's model. `--spine-stiffness` sets the spine's
 //! stiffness, `--swivel` a fixed swivel and `--model` a swivel model's weights
 //! ([`SwivelModel`]) in place of the defaults, to compare; `--rows`
 //! prints a row per start frame (`file,from,top,converged,elbow_cm,shoulder_cm,share_ik,share_person,reach`, `reach` the target's

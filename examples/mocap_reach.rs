@@ -3,7 +3,8 @@
 //!
 //! `cargo run --release --features inspector --example mocap_reach [-- --plain-ik]`
 //!
-//! `--plain-ik` turns off the stiffness and the pull towards the animation, to compare.
+//! `--plain-ik` turns off the stiffness, the pull towards the animation, the swivel model
+//! and the trunk's share, to compare.
 
 mod common;
 
@@ -28,6 +29,8 @@ fn setup(mut scene: SceneSetup) {
             chain = chain.with_stiffness(bone, 0.0);
         }
         chain.settings.pull = 0.0;
+        chain.settings.arm_swivel = None;
+        chain.settings.trunk_share = None;
     }
     let (character, motion) = scene.character("walk.amc", IkChains(vec![chain]));
     match &motion {

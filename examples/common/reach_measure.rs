@@ -24,7 +24,7 @@ pub struct Setup {
     pub hand: String,
     /// The forearm, whose joint is the elbow.
     pub elbow: String,
-    /// No stiffness, pull or swivel.
+    /// No stiffness, pull, swivel or trunk model.
     pub plain: bool,
     /// The spine's stiffness in place of the default.
     pub spine_stiffness: Option<f64>,
@@ -61,6 +61,7 @@ impl Setup {
         if self.plain {
             settings.pull = 0.0;
             settings.arm_swivel = None;
+            settings.trunk_share = None;
         }
         if let Some(swivel) = self.swivel {
             settings.arm_swivel = swivel;
