@@ -121,9 +121,10 @@ impl RetargetMeasure {
                 }
                 continue;
             }
-            // Heights above the floors, along +Y, over the balls' standing heights.
+            // Heights above the floors (the target's along +Y, the source's along its up),
+            // over the balls' standing heights.
             let t_height = (tb - r.target_origin()).y - t_rest;
-            let s_height = ((sb - r.source_origin()).y - s_rest) * r.scale();
+            let s_height = ((sb - r.source_origin()).dot(r.source_up()) - s_rest) * r.scale();
             self.heights.push((t_height - s_height).abs());
             if in_place {
                 continue;

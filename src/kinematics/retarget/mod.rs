@@ -147,8 +147,8 @@ pub struct Retarget {
     scale: f64,
     /// The source's floor under the hips, where the motion stands.
     source_origin: DVec3,
-    /// The source space's up: the world axis nearest its rest's (+Y, or +Z for a Z-up
-    /// source), which `align` turns onto the target's +Y.
+    /// The source space's up (+Y, or +Z for a Z-up source), which `align` turns onto the
+    /// target's +Y.
     source_up: DVec3,
     /// The target's floor under its hips at rest.
     target_origin: DVec3,
@@ -267,10 +267,10 @@ impl Retarget {
     }
 
     /// The plan with the source's space, floor and starting place taken from `motion`: its
-    /// up is the world axis nearest the way its hips-to-neck points over the motion (+Y for
-    /// most files, +Z from a Z-up exporter's, whatever its rest), the floor is the lowest
-    /// the source's soles reach in it, each ball's standing height the lowest it reaches
-    /// above that, and the root motion is counted from where its pelvis starts.
+    /// up is +Z where its rest and the motion's hips-to-neck both point near +Z (a Z-up
+    /// exporter's; [`Retarget::with_source_up`] sets any other), else +Y; the floor is the
+    /// lowest the source's soles reach in it, each ball's standing height the lowest it
+    /// reaches above that, and the root motion is counted from where its pelvis starts.
     pub fn with_motion_floor(mut self, motion: &Motion) -> Self {
         let mut world = Vec::new();
         let mut way = DVec3::ZERO;
@@ -282,11 +282,9 @@ impl Retarget {
                 way += (world[top].start - world[self.humans[0].hips].start).normalize_or_zero();
             }
         }
-        if let Some(way) = way.try_normalize() {
-            let up = rests::world_up(way);
-            if up != self.source_up {
-                self = Self::planned(&self.source.clone(), &self.target.clone(), self.humans.clone(), up);
-            }
+        let z_up = way.try_normalize().is_some_and(|way| rests::stands_on_z(self.frames[0].up, way));
+        if z_up && self.source_up != DVec3::Z {
+            self = self.with_source_up(DVec3::Z);
         }
         let mut low = f64::INFINITY;
         let (mut start, mut balls) = (None, [f64::INFINITY; 2]);
@@ -308,6 +306,19 @@ impl Retarget {
             }
         }
         self
+    }
+
+    /// The plan made again with the source's space standing on `up` (a unit vector: +Y,
+    /// the default, or +Z for a Z-up exporter's files), stood on the target's +Y. The
+    /// source's floor is its rest's again until [`Retarget::with_motion_floor`].
+    pub fn with_source_up(self, up: DVec3) -> Self {
+        let up = up.try_normalize().unwrap_or(DVec3::Y);
+        Self::planned(&self.source, &self.target, self.humans.clone(), up)
+    }
+
+    /// The source space's up (see [`Retarget::with_source_up`]).
+    pub fn source_up(&self) -> DVec3 {
+        self.source_up
     }
 
     /// The source skeleton.

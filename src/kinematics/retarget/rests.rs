@@ -306,18 +306,12 @@ pub(super) fn floor_under(
     hips - up * if along > 0.9 { along * hip_height } else { hip_height }
 }
 
-/// The world axis (±x, ±y or ±z) nearest `up`: the way a source's space stands (y for most
-/// files, z for a Z-up exporter's).
-pub(super) fn world_up(up: DVec3) -> DVec3 {
-    let a = up.abs();
-    let axis = if a.y >= a.x && a.y >= a.z {
-        DVec3::Y
-    } else if a.z >= a.x {
-        DVec3::Z
-    } else {
-        DVec3::X
-    };
-    if up.dot(axis) < 0.0 { -axis } else { axis }
+/// Whether a source's space stands on +Z (a Z-up exporter's) rather than +Y: its rest's
+/// up (hips to neck) and the way its hips-to-neck points over a motion (`way`, a mean of
+/// unit vectors) both near +Z. A Y-up figure lying, crawling along +Z or upside down in its
+/// motion stands on +Y all the same: its rest does not point +Z.
+pub(super) fn stands_on_z(rest_up: DVec3, way: DVec3) -> bool {
+    rest_up.z > 0.9 && way.z > 0.7
 }
 
 /// How high a humanoid's hips stand above its soles' lowest point in the reference pose,

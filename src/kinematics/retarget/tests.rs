@@ -555,4 +555,14 @@ fn a_z_up_source_plays_as_the_same_source_y_up() {
     assert!(way(&b, DVec3::Z).distance(DVec3::Y) < 1e-12, "{}", way(&b, DVec3::Z));
     let rest_only = Retarget::new(&z_up, &BoneMap::new(), &target, &BoneMap::new()).unwrap();
     assert!(way(&rest_only, DVec3::Y).distance(DVec3::Y) < 1e-12, "{}", way(&rest_only, DVec3::Y));
+    assert_eq!((a.source_up(), b.source_up(), rest_only.source_up()), (DVec3::Y, DVec3::Z, DVec3::Y));
+    let told = rest_only.with_source_up(DVec3::Z);
+    assert!(way(&told, DVec3::Z).distance(DVec3::Y) < 1e-12, "{}", way(&told, DVec3::Z));
+    // A Y-up figure lying along +Z all through its motion (its rest upright) stays on +Y.
+    let hips = y_up.bones()[y_up.bone_index("hips").unwrap()].dof_offset;
+    let mut lying = poses.clone();
+    for f in 0..40 {
+        lying[f * n + hips] = std::f64::consts::FRAC_PI_2;
+    }
+    assert_eq!(plan(&y_up, motion(&lying, &y_up)).source_up(), DVec3::Y);
 }

@@ -3,10 +3,12 @@
 //! form, then the arm alone iterates, the spine and clavicle held. Where that falls short,
 //! the whole chain iterates from where it started.
 
-use super::state::{IkSolver, kept_for};
+use super::state::{IkSolver, Preferred, kept_for};
 use super::trunk::{spine_of, trunk_share, turn_trunk};
+use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::chain::Chain;
-use crate::kinematics::ik::settings::IkSettings;
+use crate::kinematics::ik::obstacle::Obstacle;
+use crate::kinematics::ik::settings::{IkSettings, IkStatus, Target};
 use crate::kinematics::ik::stiffness::BodyRegion;
 use crate::kinematics::{Skeleton, forward_kinematics};
 use glam::DVec3;
@@ -14,7 +16,8 @@ use glam::DVec3;
 impl IkSolver {
     /// Turns `chain`'s trunk in `pose` by the trunk model's share of the turn towards
     /// `target`, and holds its spine and clavicle for the iterations that follow (until
-    /// [`IkSolver::release_trunk`]); whether it did, the pose as it came kept to go back to.
+    /// [`IkSolver::release_trunk`]), whatever stiffness the chain gives them; whether it did,
+    /// the pose as it came kept to go back to.
     pub(super) fn hold_trunk(
         &mut self,
         skeleton: &Skeleton,
@@ -26,7 +29,7 @@ impl IkSolver {
         let (Some(model), Some(arm)) = (&settings.trunk_share, &chain.arm) else { return false };
         let key = (skeleton.uid(), chain.start, chain.end);
         let bones = skeleton.bones();
-        let held = kept_for(&mut self.trunk_held, key, || {
+        let held = kept_for(&mut self.trunk_held, (key, chain.dofs.len()), || {
             let trunk = |b: usize| matches!(BodyRegion::of(&bones[b].name), BodyRegion::Spine | BodyRegion::Clavicle);
             chain.dofs.iter().map(|d| trunk(d.bone)).collect()
         });
@@ -43,12 +46,49 @@ impl IkSolver {
         true
     }
 
-    /// Lets the trunk [`IkSolver::hold_trunk`] held move again; with `back`, puts `pose` back
-    /// as it came.
-    pub(super) fn release_trunk(&mut self, pose: &mut [f64], back: bool) {
+    /// After iterations with the trunk held ([`IkSolver::hold_trunk`]) that gave `held`: lets
+    /// the trunk move again and, where they fell short, iterates the whole chain from the
+    /// pose as it came, in the iterations left. Of two answers short of the target, the
+    /// nearer is kept; the status counts the iterations of both.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn release_trunk(
+        &mut self,
+        skeleton: &Skeleton,
+        (chains, targets): (&[Chain], &[Target]),
+        pose: &mut [f64],
+        preferred: Preferred,
+        obstacles: &[Obstacle],
+        settings: &IkSettings,
+        held: Result<IkStatus, IkError>,
+    ) -> Result<IkStatus, IkError> {
         self.holding_trunk = false;
-        if back {
-            pose.copy_from_slice(&self.trunk_saved);
+        let held = match held {
+            Ok(s) if s.converged => return Ok(s),
+            Ok(s) => Some(s),
+            Err(_) => None,
+        };
+        let used = held.map_or(0, |s| s.iterations);
+        self.trunk_best.clear();
+        self.trunk_best.extend_from_slice(pose);
+        pose.copy_from_slice(&self.trunk_saved);
+        let left = IkSettings { max_iterations: settings.max_iterations.saturating_sub(used), ..*settings };
+        let whole = match held {
+            Some(h) if left.max_iterations == 0 => Ok(IkStatus { iterations: 0, ..h }),
+            _ => self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, &left),
+        };
+        match (whole, held) {
+            (Ok(w), Some(h)) if (!w.converged && w.error > h.error) || left.max_iterations == 0 => {
+                pose.copy_from_slice(&self.trunk_best);
+                self.update_world(skeleton, pose);
+                Ok(IkStatus { iterations: used + w.iterations, ..h })
+            }
+            (Ok(w), _) => Ok(IkStatus { iterations: used + w.iterations, ..w }),
+            (Err(_), Some(h)) => {
+                pose.copy_from_slice(&self.trunk_best);
+                self.update_world(skeleton, pose);
+                Ok(h)
+            }
+            (Err(e), None) => Err(e),
         }
     }
 }

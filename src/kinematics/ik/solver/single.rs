@@ -105,11 +105,7 @@ impl IkSolver {
         let mut status = self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, settings);
         if held {
             // (Short of the target, the whole chain from where it came.)
-            let short = !matches!(status, Ok(s) if s.converged);
-            self.release_trunk(pose, short);
-            if short {
-                status = self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, settings);
-            }
+            status = self.release_trunk(skeleton, (chains, targets), pose, preferred, obstacles, settings, status);
         }
         self.swivel_arm = None;
         // (From the pose the solve started from where it pulls towards that: its first

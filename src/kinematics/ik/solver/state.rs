@@ -118,11 +118,13 @@ pub struct IkSolver {
     /// chain's start and end.
     pub(super) trunk_spine: Option<((u64, usize, usize), Vec<usize>)>,
     /// Which dofs of the last chain whose trunk was held are the trunk's (spine and
-    /// clavicle), with its skeleton's uid and the chain's start and end.
-    pub(super) trunk_held: Option<((u64, usize, usize), Vec<bool>)>,
-    /// Whether the iterations hold those dofs still, and the pose they started from.
+    /// clavicle), with its skeleton's uid, the chain's start and end, and its dof count.
+    pub(super) trunk_held: Option<(TrunkKey, Vec<bool>)>,
+    /// Whether the iterations hold those dofs still, the pose they started from, and the
+    /// answer they gave while the whole chain tries.
     pub(super) holding_trunk: bool,
     pub(super) trunk_saved: Vec<f64>,
+    pub(super) trunk_best: Vec<f64>,
     /// The start of a chain whose trunk takes a share, placed where the trunk turn sees it.
     pub(super) trunk_start: PlacedStart,
     /// The preferred pose and its FK, for a swivel model's view from the animation.
@@ -135,6 +137,10 @@ pub struct IkSolver {
     #[cfg(test)]
     pub(super) swivels_turned: usize,
 }
+
+/// A chain's trunk held, by what made it: the skeleton's uid, the chain's start and end,
+/// and its dof count.
+pub(super) type TrunkKey = ((u64, usize, usize), usize);
 
 /// What `kept` holds for `key`, made again by `make` where it was made for another key:
 /// the solver's per-chain set-ups, kept while the chain and skeleton are the same.

@@ -501,6 +501,22 @@ fn a_ball_elbow_arm_iterates_alone_after_the_trunks_share() {
     let mut pose = start.clone();
     let status = IkSolver::new().solve(&s, &chain, &Target::at(far), &mut pose, &[], &IkSettings::default()).unwrap();
     assert!(status.converged, "{status:?}");
+    // Out of the whole chain's reach: both tries within the one iteration cap, the pose the
+    // nearer answer's.
+    let away = start_tip(&s, &chain, &start) + (far - start_tip(&s, &chain, &start)) * 5.0;
+    let capped = IkSettings { max_iterations: 20, ..IkSettings::default() };
+    let mut pose = start.clone();
+    let status = IkSolver::new().solve(&s, &chain, &Target::at(away), &mut pose, &[], &capped).unwrap();
+    assert!(!status.converged && status.iterations <= 20, "{status:?}");
+    let error = (start_tip(&s, &chain, &pose) - away).length();
+    assert!((error - status.error).abs() < 1e-9, "the pose's error {error}, the status's {}", status.error);
+}
+
+/// Where `chain`'s tip is in `pose`.
+fn start_tip(s: &Skeleton, chain: &Chain, pose: &[f64]) -> DVec3 {
+    let mut world = Vec::new();
+    forward_kinematics(s, pose, &mut world);
+    world[chain.end].end
 }
 
 /// A target at `chain`'s tip with `arm` in a random pose inside its limits, the rest at
