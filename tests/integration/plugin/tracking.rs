@@ -99,8 +99,11 @@ fn the_status_changes_only_when_an_outcome_does() {
     }
     assert_eq!(app.world().resource::<StatusChanges>().0, 0, "nothing changed, yet the status was written");
     let target = app.world().get::<IkChains>(character).unwrap().0[0].target.unwrap();
-    app.world_mut().get_mut::<Transform>(target).unwrap().translation = goal + Vec3::new(0.02, 0.0, 0.0);
+    // (A target moved within reach may be met in closed form to the same last bit of
+    // error, an outcome unchanged: out of reach, it changes.)
+    app.world_mut().get_mut::<Transform>(target).unwrap().translation = goal + Vec3::new(-5.0, 0.0, 0.0);
     app.update();
+    assert!(!chain_status(&app, character).converged);
     assert!(app.world().resource::<StatusChanges>().0 > 0);
 }
 

@@ -13,6 +13,10 @@ use crate::kinematics::ik::stiffness::BodyRegion;
 use crate::kinematics::{Skeleton, forward_kinematics};
 use glam::DVec3;
 
+/// The arm's stretch (the target's distance from the shoulder over the arm's span) past
+/// which the trunk is not held.
+const HELD_STRETCH: f64 = 0.97;
+
 impl IkSolver {
     /// Turns `chain`'s trunk in `pose` by the trunk model's share of the turn towards
     /// `target`, and holds its spine and clavicle for the iterations that follow (until
@@ -37,6 +41,21 @@ impl IkSolver {
             return false;
         }
         forward_kinematics(skeleton, pose, &mut self.world);
+        // (A target at or past the arm's full stretch from its shoulder would stall the arm
+        // alone: the whole chain takes it at once.)
+        let w = &self.world;
+        let span: f64 = chain
+            .bones
+            .iter()
+            .filter(|&&b| skeleton.is_ancestor_or_self(arm.upper, b))
+            .map(|&b| {
+                let from = bones[b].parent.filter(|_| b != arm.upper).map_or(w[b].start, |p| w[p].end);
+                (w[b].end - w[b].start).length() + (w[b].start - from).length()
+            })
+            .sum();
+        if (target - w[arm.upper].start).length() > HELD_STRETCH * span {
+            return false;
+        }
         let Some(share) = trunk_share(arm, model, target, &self.world) else { return false };
         self.trunk_saved.clear();
         self.trunk_saved.extend_from_slice(pose);
