@@ -31,6 +31,9 @@ impl IkSolver {
         settings: &IkSettings,
     ) -> bool {
         let (Some(model), Some(arm)) = (&settings.trunk_share, &chain.arm) else { return false };
+        if settings.max_iterations == 0 {
+            return false;
+        }
         let key = (skeleton.uid(), chain.start, chain.end);
         let bones = skeleton.bones();
         let held = kept_for(&mut self.trunk_held, (key, chain.dofs.len()), || {
@@ -43,17 +46,9 @@ impl IkSolver {
         forward_kinematics(skeleton, pose, &mut self.world);
         // (A target at or past the arm's full stretch from its shoulder would stall the arm
         // alone: the whole chain takes it at once.)
-        let w = &self.world;
-        let span: f64 = chain
-            .bones
-            .iter()
-            .filter(|&&b| skeleton.is_ancestor_or_self(arm.upper, b))
-            .map(|&b| {
-                let from = bones[b].parent.filter(|_| b != arm.upper).map_or(w[b].start, |p| w[p].end);
-                (w[b].end - w[b].start).length() + (w[b].start - from).length()
-            })
-            .sum();
-        if (target - w[arm.upper].start).length() > HELD_STRETCH * span {
+        let arm_bones = chain.bones.iter().copied().filter(|&b| skeleton.is_ancestor_or_self(arm.upper, b));
+        let span = self.span(skeleton, arm_bones, arm.upper);
+        if (target - self.world[arm.upper].start).length() > HELD_STRETCH * span {
             return false;
         }
         let Some(share) = trunk_share(arm, model, target, &self.world) else { return false };
@@ -90,6 +85,8 @@ impl IkSolver {
         self.trunk_best.clear();
         self.trunk_best.extend_from_slice(pose);
         pose.copy_from_slice(&self.trunk_saved);
+        // (The arm's model sees the target from the start's shoulder again, not the turned one.)
+        self.swivel_seen_from = None;
         let left = IkSettings { max_iterations: settings.max_iterations.saturating_sub(used), ..*settings };
         let whole = match held {
             Some(h) if left.max_iterations == 0 => Ok(IkStatus { iterations: 0, ..h }),

@@ -22,7 +22,7 @@ impl IkSolver {
 
     /// The length of `bones` (a chain's, from `first`) held straight: each bone's length, and
     /// after the first the offset to its joint from its parent's end (rigid under the turns).
-    fn span(&self, skeleton: &Skeleton, bones: impl Iterator<Item = usize>, first: usize) -> f64 {
+    pub(super) fn span(&self, skeleton: &Skeleton, bones: impl Iterator<Item = usize>, first: usize) -> f64 {
         let mut span = 0.0;
         for b in bones {
             let w = &self.world[b];
