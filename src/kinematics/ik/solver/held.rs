@@ -82,18 +82,19 @@ impl IkSolver {
             Err(_) => None,
         };
         let used = held.map_or(0, |s| s.iterations);
+        let left = IkSettings { max_iterations: settings.max_iterations.saturating_sub(used), ..*settings };
+        if let Some(h) = held.filter(|_| left.max_iterations == 0) {
+            // (No iterations left: the held answer stands, as placed.)
+            return Ok(h);
+        }
         self.trunk_best.clear();
         self.trunk_best.extend_from_slice(pose);
         pose.copy_from_slice(&self.trunk_saved);
         // (The arm's model sees the target from the start's shoulder again, not the turned one.)
         self.swivel_seen_from = None;
-        let left = IkSettings { max_iterations: settings.max_iterations.saturating_sub(used), ..*settings };
-        let whole = match held {
-            Some(h) if left.max_iterations == 0 => Ok(IkStatus { iterations: 0, ..h }),
-            _ => self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, &left),
-        };
+        let whole = self.solve_inner(skeleton, chains, targets, pose, preferred, obstacles, &left);
         match (whole, held) {
-            (Ok(w), Some(h)) if (!w.converged && w.error > h.error) || left.max_iterations == 0 => {
+            (Ok(w), Some(h)) if !w.converged && w.error > h.error => {
                 pose.copy_from_slice(&self.trunk_best);
                 self.update_world(skeleton, pose);
                 Ok(IkStatus { iterations: used + w.iterations, ..h })
