@@ -7,7 +7,7 @@ mod turn;
 
 pub(crate) use euler::{angles_inside, euler_angles_near, nearest_twin};
 pub use euler::{euler, euler_angles, euler_zyx_near};
-pub(crate) use trig::{sin_cos_near, sin_cos_near_cached};
+pub(crate) use trig::{atan2_near, sin_cos_near, sin_cos_near_cached};
 pub(crate) use turn::{EulerBounds, TurnAbout, UnitTurn};
 
 use glam::{DMat3, DVec3};

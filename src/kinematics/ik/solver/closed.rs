@@ -63,7 +63,7 @@ impl IkSolver {
                 Some(share) => {
                     let spine = self.trunk_spine.as_ref().map_or(&[][..], |k| &k.1[..]);
                     let world = &self.trunk_start.world;
-                    turn_trunk(skeleton, spine, share, (target, tip), &mut self.reach_pose, world)
+                    turn_trunk(spine, share, (target, tip), &mut self.reach_pose, world)
                 }
                 None => false,
             };

@@ -55,7 +55,7 @@ impl IkSolver {
         self.trunk_saved.clear();
         self.trunk_saved.extend_from_slice(pose);
         let spine = kept_for(&mut self.trunk_spine, key, || spine_of(skeleton, chain));
-        turn_trunk(skeleton, spine, share, (target, self.world[chain.end].end), pose, &self.world);
+        turn_trunk(spine, share, (target, self.world[chain.end].end), pose, &self.world);
         self.holding_trunk = true;
         true
     }

@@ -2,6 +2,7 @@
 //! its set-up, iterations and closed forms share.
 
 use super::plan::Plan;
+use super::trunk::SpineJoint;
 use crate::kinematics::forward::{BoneWorld, TrigCache};
 use crate::kinematics::ik::limb::{HeldStart, LimbReach, TwoBone};
 use crate::kinematics::ik::obstacle::Contact;
@@ -116,7 +117,7 @@ pub struct IkSolver {
     pub(super) reach_pose: Vec<f64>,
     /// The spine of the last chain whose trunk took a share, with its skeleton's uid and the
     /// chain's start and end.
-    pub(super) trunk_spine: Option<((u64, usize, usize), Vec<usize>)>,
+    pub(super) trunk_spine: Option<((u64, usize, usize), Vec<SpineJoint>)>,
     /// Which dofs of the last chain whose trunk was held are the trunk's (spine and
     /// clavicle), with its skeleton's uid, the chain's start and end, and its dof count.
     pub(super) trunk_held: Option<(TrunkKey, Vec<bool>)>,

@@ -473,7 +473,6 @@ fn a_ball_elbow_arm_iterates_alone_after_the_trunks_share() {
                 let share = super::trunk::trunk_share(a, model, target.position, &world).unwrap();
                 let spine = super::trunk::spine_of(&s, &chain);
                 super::trunk::turn_trunk(
-                    &s,
                     &spine,
                     share,
                     (target.position, world[chain.end].end),

@@ -7,19 +7,54 @@ use crate::kinematics::ik::chain::Chain;
 use crate::kinematics::ik::stiffness::BodyRegion;
 use crate::kinematics::ik::swivel::Limb;
 use crate::kinematics::ik::trunk_model::TrunkModel;
-use crate::kinematics::rotation::{angles_inside, euler_angles_near, nearest_twin};
-use crate::kinematics::{BoneWorld, Skeleton};
+use crate::kinematics::rotation::{UnitTurn, atan2_near, angles_inside, euler_angles_near, mat_mul, nearest_twin, sin_cos_near};
+use crate::kinematics::{BoneWorld, ConeLimit, Limit, Skeleton};
 use glam::{DMat3, DVec3};
 
-/// The spine ball joints of `chain` (named so, three rotation dofs), root first.
-pub(super) fn spine_of(skeleton: &Skeleton, chain: &Chain) -> Vec<usize> {
+/// A spine ball joint of a chain, with what its turn reads of its bone, found once.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct SpineJoint {
+    bone: usize,
+    parent: usize,
+    /// Its three rotation dofs' pose indices, in channel order, their axes and limits.
+    dofs: [usize; 3],
+    order: AxisOrder,
+    limits: [Limit; 3],
+    /// The bone's axis frame `C` and its `postᵀ` (`None` for the identity).
+    axis: DMat3,
+    post_t: Option<DMat3>,
+    /// Its cone, with the pose index of its `rx`.
+    cone: Option<(ConeLimit, usize)>,
+}
+
+/// The spine ball joints of `chain` (named so, three rotation dofs, a parent), root first.
+pub(super) fn spine_of(skeleton: &Skeleton, chain: &Chain) -> Vec<SpineJoint> {
     let bones = skeleton.bones();
     chain
         .bones
         .iter()
         .rev()
-        .copied()
-        .filter(|&b| BodyRegion::of(&bones[b].name) == BodyRegion::Spine && bones[b].rotation_dofs().count() == 3)
+        .filter_map(|&b| {
+            let bone = &bones[b];
+            let rotations: Vec<(usize, usize)> = bone.rotation_dofs().collect();
+            let (BodyRegion::Spine, &[r0, r1, r2], Some(parent)) =
+                (BodyRegion::of(&bone.name), &rotations[..], bone.parent)
+            else {
+                return None;
+            };
+            let dofs = [r0, r1, r2];
+            let cone = bone.cone.zip(crate::kinematics::skeleton::ball_rotations(&bone.dofs));
+            Some(SpineJoint {
+                bone: b,
+                parent,
+                dofs: dofs.map(|(i, _)| i),
+                order: AxisOrder(dofs.map(|(_, a)| a)),
+                limits: dofs.map(|(i, _)| bone.limits[i - bone.dof_offset]),
+                axis: bone.axis,
+                post_t: bone.post().map(|p| p.transpose()),
+                cone: cone.map(|(c, k)| (c, bone.dof_offset + k)),
+            })
+        })
         .collect()
 }
 
@@ -34,51 +69,40 @@ pub(super) fn trunk_share(arm: &Limb, model: &TrunkModel, target: DVec3, world: 
 /// `tip`) by `share` of the turn about the lowest one's joint that would carry the tip onto
 /// `target`, each inside its limits; whether any moved.
 pub(super) fn turn_trunk(
-    skeleton: &Skeleton,
-    spine: &[usize],
+    spine: &[SpineJoint],
     share: f64,
     (target, tip): (DVec3, DVec3),
     pose: &mut [f64],
     world: &[BoneWorld],
 ) -> bool {
-    let bones = skeleton.bones();
-    let n = spine.len();
-    let Some(&lowest) = spine.first() else { return false };
-    let base = world[lowest].start;
+    let Some(lowest) = spine.first() else { return false };
+    let base = world[lowest.bone].start;
     let (from, to) = (tip - base, target - base);
-    let Some(axis) = from.cross(to).try_normalize() else { return false };
-    let turn = share * from.angle_between(to) / n as f64;
+    let cross = from.cross(to);
+    let Some(axis) = cross.try_normalize() else { return false };
+    let turn = share * atan2_near(cross.length(), from.dot(to)) / spine.len() as f64;
     if !(turn.is_finite() && turn > 0.0) {
         return false;
     }
     // Each bone turned about the world axis by its part, its parent's turn undone: with W =
     // frame·M·post, M' = frameᵀ·R·W·postᵀ, the frame from the placement before the turn.
-    let r = DMat3::from_axis_angle(axis, turn);
-    for &b in spine {
-        let bone = &bones[b];
-        let Some(parent) = bone.parent else { continue };
-        let frame = world[parent].rotation * bone.axis;
-        let turned_world = r * world[b].rotation;
-        let turned = frame.transpose() * bone.post().map_or(turned_world, |p| turned_world * p.transpose());
-        let mut dofs = [(0usize, 0usize); 3];
-        for (slot, d) in dofs.iter_mut().zip(bone.rotation_dofs()) {
-            *slot = d;
-        }
-        let order = AxisOrder(dofs.map(|(_, a)| a));
-        let now = dofs.map(|(i, _)| pose[i]);
-        let limits = dofs.map(|(i, _)| bone.limits[i - bone.dof_offset]);
+    let (sin, cos) = sin_cos_near(turn);
+    let r = UnitTurn { cos, sin }.about(axis);
+    for joint in spine {
+        let frame = mat_mul(&world[joint.parent].rotation, &joint.axis);
+        let turned_world = mat_mul(&r, &world[joint.bone].rotation);
+        let turned = frame.transpose() * joint.post_t.map_or(turned_world, |p| mat_mul(&turned_world, &p));
+        let (order, limits) = (joint.order, joint.limits);
+        let now = joint.dofs.map(|i| pose[i]);
         // The triple nearest the pose inside the limits; where none is, the nearest clamped.
         let angles = angles_inside(order, turned, now, limits).unwrap_or_else(|| {
             let t = nearest_twin(euler_angles_near(order, turned), now);
             [0, 1, 2].map(|k| limits[k].clamp(t[k]))
         });
-        for ((i, _), v) in dofs.iter().zip(angles) {
-            pose[*i] = v;
+        for (&i, v) in joint.dofs.iter().zip(angles) {
+            pose[i] = v;
         }
-        if let Some(cone) = bone.cone
-            && let Some(k) = crate::kinematics::skeleton::ball_rotations(&bone.dofs)
-        {
-            let rx = bone.dof_offset + k;
+        if let Some((cone, rx)) = joint.cone {
             cone.clamp_angles(&mut pose[rx..rx + 3]);
         }
     }
