@@ -472,13 +472,7 @@ fn a_ball_elbow_arm_iterates_alone_after_the_trunks_share() {
             if let (Some(model), Some(a)) = (&settings.trunk_share, &chain.arm) {
                 let share = super::trunk::trunk_share(a, model, target.position, &world).unwrap();
                 let spine = super::trunk::spine_of(&s, &chain);
-                super::trunk::turn_trunk(
-                    &spine,
-                    share,
-                    (target.position, world[chain.end].end),
-                    &mut turned,
-                    &world,
-                );
+                super::trunk::turn_trunk(&spine, share, (target.position, world[chain.end].end), &mut turned, &world);
                 let spine_as_turned = chain
                     .dofs
                     .iter()

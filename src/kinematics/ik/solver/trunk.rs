@@ -7,7 +7,9 @@ use crate::kinematics::ik::chain::Chain;
 use crate::kinematics::ik::stiffness::BodyRegion;
 use crate::kinematics::ik::swivel::Limb;
 use crate::kinematics::ik::trunk_model::TrunkModel;
-use crate::kinematics::rotation::{UnitTurn, atan2_near, angles_inside, euler_angles_near, mat_mul, nearest_twin, sin_cos_near};
+use crate::kinematics::rotation::{
+    UnitTurn, angles_inside, atan2_near, euler_angles_near, mat_mul, nearest_twin, sin_cos_near,
+};
 use crate::kinematics::{BoneWorld, ConeLimit, Limit, Skeleton};
 use glam::{DMat3, DVec3};
 
