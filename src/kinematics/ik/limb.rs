@@ -376,8 +376,16 @@ impl TwoBone {
     /// that leads inside, or, for an upper bone with a cone, sampled each way and bisected
     /// towards `wanted`. `None` where none is inside.
     pub(crate) fn settle(&self, skeleton: &Skeleton, bend: &Bend, wanted: UnitTurn, limits: bool) -> Option<Swivel> {
-        // The upper bone's angles at a swivel, where they are inside the limits.
+        // The upper bone's angles at a swivel, where they are inside the limits (decomposed
+        // only where the five elements that give them may be).
+        let about = TurnAbout::new(bend.n, bend.m0);
+        let bounds = if limits { Some(self.limb.upper_bounds(skeleton)) } else { None };
         let inside_at = |turn: UnitTurn| {
+            if let Some(b) = &bounds
+                && !about.may_hold(self.limb.order, b, turn)
+            {
+                return None;
+            }
             let m = bend.upper_at(turn);
             let angles =
                 if limits { self.limb.upper_angles_inside(skeleton, &m, bend.now)? } else { self.angles(bend, m) };
@@ -389,8 +397,8 @@ impl TwoBone {
         if !self.limb.upper_has_cone(skeleton) {
             // Inside turns to outside only where an angle crosses a bound: the nearest swivel
             // inside is just past the crossing nearest `wanted` that leads inside.
-            let about = TurnAbout::new(bend.n, bend.m0);
-            let mut crossings = about.euler_crossings(self.limb.order, &self.limb.upper_bounds(skeleton));
+            let bounds = bounds.unwrap_or_else(|| self.limb.upper_bounds(skeleton));
+            let mut crossings = about.euler_crossings(self.limb.order, &bounds);
             let near = crossings.as_mut_slice();
             near.sort_unstable_by(|a, b| b.less(wanted).cos.total_cmp(&a.less(wanted).cos));
             // (A crossing on `wanted` itself, both ways.)

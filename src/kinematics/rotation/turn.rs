@@ -72,6 +72,34 @@ impl TurnAbout {
     }
 }
 
+impl TurnAbout {
+    /// Whether `R(axis, θ)·m` at `turn` may have an Euler triple in `order` inside `bounds`
+    /// (either twin, any whole turns): `false` only where no triple is, by a margin, so a
+    /// rotation it passes is still to be decomposed, and one it refuses need not be. Read
+    /// from five elements and the bounds' sines and cosines, without a trigonometric call.
+    pub(crate) fn may_hold(&self, order: AxisOrder, bounds: &EulerBounds, turn: UnitTurn) -> bool {
+        let [i, j, k] = order.0;
+        let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
+        let at = |row: usize, col: usize| {
+            let e = self.element(row, col);
+            e.x + e.y * turn.cos + e.z * turn.sin
+        };
+        // (Near gimbal lock the first and last angles split any way: not judged here.)
+        let mid_sin = -s * at(k, i);
+        if !(mid_sin.abs() < 1.0 - 1e-9) {
+            return true;
+        }
+        let mid_cos = ((1.0 - mid_sin) * (1.0 + mid_sin)).sqrt();
+        let (first, last) = ((s * at(k, j), at(k, k)), (s * at(j, i), at(i, i)));
+        // The twin's first and last are half a turn on, its middle π less the middle.
+        [1.0, -1.0].into_iter().any(|t| {
+            bounds.may_contain(0, (t * first.0, t * first.1))
+                && bounds.may_contain(1, (mid_sin, t * mid_cos))
+                && bounds.may_contain(2, (t * last.0, t * last.1))
+        })
+    }
+}
+
 /// The finite bounds on the three angles of an Euler triple, each as its sine and cosine:
 /// what [`TurnAbout::euler_crossings`] looks for.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -94,6 +122,27 @@ impl EulerBounds {
             }
         }
         out
+    }
+
+    /// Whether angle `n` may be inside its limit at the way `(y, x)` (any length; by
+    /// whole turns): `false` only where it is off by more than about 1e-9 rad.
+    fn may_contain(&self, n: usize, (y, x): (f64, f64)) -> bool {
+        const MARGIN: f64 = 1e-9;
+        let [(lo_sin, lo_cos), (hi_sin, hi_cos)] = match self.of(n) {
+            &[lo, hi] => [lo, hi],
+            // (An open side, or a whole turn: any angle.)
+            _ => return true,
+        };
+        let slack = MARGIN * (x * x + y * y).sqrt();
+        // From the lower bound's way to the point, and from the point to the upper's.
+        let (past_lo, before_hi) = (lo_cos * y - lo_sin * x, x * hi_sin - y * hi_cos);
+        let l = &self.limits[n];
+        if l.max - l.min <= std::f64::consts::PI {
+            past_lo >= -slack && before_hi >= -slack
+        } else {
+            // (Wider than half a turn: outside only strictly inside the gap, under half.)
+            !(past_lo < -slack && before_hi < -slack)
+        }
     }
 
     fn of(&self, n: usize) -> &[(f64, f64)] {
@@ -194,6 +243,42 @@ mod tests {
     /// Whether any triple of `m` (either twin, by whole turns) is inside `limits`.
     fn held(order: AxisOrder, m: DMat3, limits: [Limit; 3]) -> bool {
         nearest_twin_inside(euler_angles(order, m), [0.0; 3], limits).is_some()
+    }
+
+    /// The pre-check never refuses a rotation with a triple inside the limits (in every
+    /// order, narrow and wide ranges, near their bounds), and refuses most of those without.
+    #[test]
+    fn may_hold_refuses_only_rotations_with_no_triple_inside() {
+        use crate::kinematics::rotation::euler::angles_inside;
+        use crate::kinematics::test_support::Lcg;
+        let mut rng = Lcg(17);
+        let (mut inside, mut refused, mut outside) = (0, 0, 0);
+        for n in 0..20_000 {
+            let order = AxisOrder(ALL_ORDERS[n % ALL_ORDERS.len()]);
+            let mut range = || {
+                let lo = 6.0 * rng.next() - 3.0;
+                // (Narrow, wide, or a whole turn and more.)
+                let width = [0.3, 2.0, 4.5, 7.0][(rng.next() * 4.0) as usize % 4] * (0.5 + rng.next());
+                Limit::between(lo, lo + width)
+            };
+            let limits = [range(), range(), range()];
+            let axis = DVec3::new(rng.next() - 0.5, rng.next() - 0.5, rng.next() - 0.5).normalize();
+            let m = euler(order, [rng.next() * 6.0 - 3.0, rng.next() * 3.0 - 1.5, rng.next() * 6.0 - 3.0]);
+            let about = TurnAbout::new(axis, m);
+            let bounds = EulerBounds::new(limits);
+            let turn = UnitTurn::new(rng.next() * 6.0 - 3.0);
+            let near = [rng.next() * 4.0 - 2.0, rng.next() * 2.0 - 1.0, rng.next() * 4.0 - 2.0];
+            let may = about.may_hold(order, &bounds, turn);
+            if angles_inside(order, about.at(turn), near, limits).is_some() {
+                inside += 1;
+                assert!(may, "{order:?} {limits:?} {turn:?}: refused a rotation inside");
+            } else {
+                outside += 1;
+                refused += usize::from(!may);
+            }
+        }
+        assert!(inside > 2000 && outside > 2000, "{inside} inside, {outside} outside: too few to tell");
+        assert!(refused * 10 > outside * 8, "only {refused} of {outside} refused");
     }
 
     #[test]
