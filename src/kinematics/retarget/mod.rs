@@ -234,8 +234,15 @@ impl Retarget {
         let target_ref: Vec<Option<DQuat>> =
             drives.iter().map(|d| if let Drive::Turn { rest, .. } = *d { Some(rest) } else { None }).collect();
         let heights = [
-            rests::reference_hip_height(&humans[0], source, &source_rest, &used, frames[0].up),
-            rests::reference_hip_height(&humans[1], target, &target_rest, &target_ref, align * frames[0].up),
+            rests::reference_hip_height(&humans[0], source, &source_rest, &used, frames[0].up, frames[0].sole),
+            rests::reference_hip_height(
+                &humans[1],
+                target,
+                &target_rest,
+                &target_ref,
+                align * frames[0].up,
+                frames[1].sole,
+            ),
         ];
         let scale = heights[1] / heights[0];
         let rest_local = target

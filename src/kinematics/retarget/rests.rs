@@ -25,6 +25,10 @@ pub struct CharacterFrame {
     pub leg_length: f64,
     /// The floor under the hips at rest.
     pub origin: DVec3,
+    /// How far each side's sole (left, right) lies below its foot's lowest point: 0, but
+    /// for a leaf foot (its joint its only point, as a glTF foot's), whose ankle stands
+    /// above the floor by [`sole_depth`].
+    pub sole: [f64; 2],
 }
 
 impl CharacterFrame {
@@ -40,21 +44,17 @@ impl CharacterFrame {
         let left = (across - up * across.dot(up)).try_normalize().unwrap_or_else(|| up.any_orthonormal_vector());
         let forward = left.cross(up);
         let rotation = DQuat::from_mat3(&DMat3::from_cols(left, up, forward)).normalize();
-        let low = human
-            .sides
-            .iter()
-            .flat_map(|l| [Some(l.foot), l.toes].into_iter().flatten())
-            .flat_map(|b| {
-                [rest[b].start, rest[b].end]
-                    .into_iter()
-                    .chain(skeleton.bones()[b].children.iter().map(|&c| rest[c].start))
-            })
-            .map(|p| p.dot(up))
-            .fold(f64::INFINITY, f64::min);
         let leg = |l: &super::HumanLimbs| {
             (rest[l.shin].start - rest[l.thigh].start).length() + (rest[l.foot].start - rest[l.shin].start).length()
         };
         let leg_length = ((leg(&human.sides[0]) + leg(&human.sides[1])) / 2.0).max(1e-9);
+        let sole = [0, 1].map(|s| sole_depth(human, skeleton, rest, s, up, leg_length));
+        let low = (0..2)
+            .map(|s| {
+                let points = sole_points(human, skeleton, s, |b| (rest[b].start, rest[b].end));
+                points.map(|p| p.dot(up)).fold(f64::INFINITY, f64::min) - sole[s]
+            })
+            .fold(f64::INFINITY, f64::min);
         // Standing: the hips over the soles' lowest point where the rest's shins hang down;
         // else (a BVH whose zero pose is not a standing one) the hips over the hip joints,
         // the legs' length and an ankle of 9 % of it.
@@ -63,8 +63,39 @@ impl CharacterFrame {
         let hip_joints = (rest[human.sides[0].thigh].start + rest[human.sides[1].thigh].start) / 2.0;
         let hip_height =
             if hangs { (hips.dot(up) - low).max(1e-9) } else { (hips - hip_joints).dot(up) + leg_length * 1.09 };
-        Self { up, left, forward, rotation, hip_height, leg_length, origin: hips - up * hip_height }
+        Self { up, left, forward, rotation, hip_height, leg_length, origin: hips - up * hip_height, sole }
     }
+}
+
+/// The points a side's sole is found among: its foot's and toes' joints and ends, and their
+/// children's joints (an exporter's `_end`), from each bone's `(start, end)`.
+fn sole_points<'a>(
+    human: &'a Humanoid,
+    skeleton: &'a Skeleton,
+    side: usize,
+    at: impl Fn(usize) -> (DVec3, DVec3) + 'a,
+) -> impl Iterator<Item = DVec3> + 'a {
+    let l = &human.sides[side];
+    [Some(l.foot), l.toes].into_iter().flatten().flat_map(move |b| {
+        let (start, end) = at(b);
+        [start, end].into_iter().chain(skeleton.bones()[b].children.iter().map(|&c| at(c).0).collect::<Vec<_>>())
+    })
+}
+
+/// How far below its joint a leaf foot's sole lies (0 for a foot with toes, a length or a
+/// child): the ankle's height above its space's origin at rest, where a rig stands on it
+/// (between 0 and a fifth of the leg), else 9 % of the leg's length (a person's ankle
+/// stands about 4 % of the stature above the sole, the hip joint about 50 %).
+fn sole_depth(human: &Humanoid, skeleton: &Skeleton, rest: &[BoneWorld], side: usize, up: DVec3, leg: f64) -> f64 {
+    let foot = human.sides[side].foot;
+    let leaf = human.sides[side].toes.is_none()
+        && skeleton.bones()[foot].children.is_empty()
+        && (rest[foot].end - rest[foot].start).length() <= 1e-9 * leg;
+    if !leaf {
+        return 0.0;
+    }
+    let ankle = rest[foot].start.dot(up);
+    if ankle > 0.0 && ankle < 0.2 * leg { ankle } else { 0.09 * leg }
 }
 
 /// The point a bone points at: the start of `next` if given, else of its first child placed
@@ -316,13 +347,15 @@ pub(super) fn stands_on_z(rest_up: DVec3, way: DVec3) -> bool {
 
 /// How high a humanoid's hips stand above its soles' lowest point in the reference pose,
 /// along `up`, its bones' world rotations there given by `reference` (where `Some`) and
-/// otherwise their rest under their parent.
+/// otherwise their rest under their parent; each side's sole `sole` below its foot's lowest
+/// point ([`CharacterFrame::sole`]).
 pub(super) fn reference_hip_height(
     human: &Humanoid,
     skeleton: &Skeleton,
     rest: &[BoneWorld],
     reference: &[Option<DQuat>],
     up: DVec3,
+    sole: [f64; 2],
 ) -> f64 {
     let bones = skeleton.bones();
     let (mut turn, mut start, mut end) =
@@ -351,12 +384,11 @@ pub(super) fn reference_hip_height(
         };
         end[j] = start[j] + turn[j] * own.inverse() * (rest[j].end - rest[j].start);
     }
-    let low = human
-        .sides
-        .iter()
-        .flat_map(|l| [Some(l.foot), l.toes].into_iter().flatten())
-        .flat_map(|b| [start[b], end[b]].into_iter().chain(bones[b].children.iter().map(|&c| start[c])))
-        .map(|p| p.dot(up))
+    let low = (0..2)
+        .map(|s| {
+            let points = sole_points(human, skeleton, s, |b| (start[b], end[b]));
+            points.map(|p| p.dot(up)).fold(f64::INFINITY, f64::min) - sole[s]
+        })
         .fold(f64::INFINITY, f64::min);
     (start[human.hips].dot(up) - low).max(1e-9)
 }

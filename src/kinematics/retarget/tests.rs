@@ -566,3 +566,25 @@ fn a_z_up_source_plays_as_the_same_source_y_up() {
     }
     assert_eq!(plan(&y_up, motion(&lying, &y_up)).source_up(), DVec3::Y);
 }
+
+#[test]
+fn a_foot_without_toes_stands_its_ankle_above_the_floor() {
+    // A leaf foot's sole lies below its joint: the rig's rest stands it on its space's floor,
+    // its ankle 8 cm up. Retargeted from a source at rest, each ankle stands there, as the
+    // same rig's with toes does (before, the floor was counted from the ankle: 15 cm up).
+    let source = humanoid(&cmu(), 1);
+    let mut ankles = Vec::new();
+    for toes in [true, false] {
+        let target = humanoid(&Body { toes, ..cmu() }, 2);
+        let r = Retarget::new(&source, &BoneMap::new(), &target, &BoneMap::new()).unwrap();
+        let (mut state, mut out) = (RetargetState::default(), RetargetPose::default());
+        r.retarget(&vec![0.0; source.dof_count()], 0.0, &RetargetSettings::default(), &mut state, &mut out).unwrap();
+        assert!(r.target_origin.y.abs() < 1e-9, "toes {toes}: the floor at {}", r.target_origin.y);
+        for foot in ["lfoot", "rfoot"] {
+            ankles.push(out.world[target.bone_index(foot).unwrap()].start.y);
+        }
+    }
+    for (k, &y) in ankles.iter().enumerate() {
+        assert!((y - 0.08).abs() < 1e-6, "ankle {k} at {y}, not 0.08 above the floor");
+    }
+}
