@@ -86,7 +86,7 @@ impl TurnAbout {
         };
         // (Near gimbal lock the first and last angles split any way: not judged here.)
         let mid_sin = -s * at(k, i);
-        if !(mid_sin.abs() < 1.0 - 1e-9) {
+        if mid_sin.abs() >= 1.0 - 1e-9 || mid_sin.is_nan() {
             return true;
         }
         let mid_cos = ((1.0 - mid_sin) * (1.0 + mid_sin)).sqrt();
