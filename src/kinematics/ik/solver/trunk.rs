@@ -11,6 +11,8 @@ use crate::kinematics::rotation::{
     UnitTurn, angles_inside, atan2_near, euler_angles_near, mat_mul, nearest_twin, sin_cos_near,
 };
 use crate::kinematics::{BoneWorld, ConeLimit, Limit, Skeleton};
+#[cfg(test)]
+use glam::DQuat;
 use glam::{DMat3, DVec3};
 
 /// A spine ball joint of a chain, with what its turn reads of its bone, found once.
@@ -25,6 +27,13 @@ pub(super) struct SpineJoint {
     /// The bone's axis frame `C` and its `postᵀ` (`None` for the identity).
     axis: DMat3,
     post_t: Option<DMat3>,
+    /// What the dofs' world axes are made of (with `M = R₂·R₁·R₀` in channel order and `W =
+    /// W_parent·C·M·post`): the first's is `W·postᵀ·e₀`, the second's `W_parent·C·R₂·e₁`
+    /// (`C·e₁` and `C·(e₂ × e₁)`, by the last angle's cosine and sine), the last's
+    /// `W_parent·C·e₂`.
+    first_axis: DVec3,
+    second_axis: [DVec3; 2],
+    last_axis: DVec3,
     /// Its cone, with the pose index of its `rx`.
     cone: Option<(ConeLimit, usize)>,
 }
@@ -46,14 +55,19 @@ pub(super) fn spine_of(skeleton: &Skeleton, chain: &Chain) -> Vec<SpineJoint> {
             };
             let dofs = [r0, r1, r2];
             let cone = bone.cone.zip(crate::kinematics::skeleton::ball_rotations(&bone.dofs));
+            let e = dofs.map(|(_, a)| DVec3::AXES[a]);
+            let post_t = bone.post().map(|p| p.transpose());
             Some(SpineJoint {
+                first_axis: post_t.map_or(e[0], |p| p * e[0]),
+                second_axis: [bone.axis * e[1], bone.axis * e[2].cross(e[1])],
+                last_axis: bone.axis * e[2],
                 bone: b,
                 parent,
                 dofs: dofs.map(|(i, _)| i),
                 order: AxisOrder(dofs.map(|(_, a)| a)),
                 limits: dofs.map(|(i, _)| bone.limits[i - bone.dof_offset]),
                 axis: bone.axis,
-                post_t: bone.post().map(|p| p.transpose()),
+                post_t,
                 cone: cone.map(|(c, k)| (c, bone.dof_offset + k)),
             })
         })
@@ -69,7 +83,12 @@ pub(super) fn trunk_share(arm: &Limb, model: &TrunkModel, target: DVec3, world: 
 
 /// Turns `spine` ([`spine_of`] a chain) in `pose` (placed in `world`, the chain's tip at
 /// `tip`) by `share` of the turn about the lowest one's joint that would carry the tip onto
-/// `target`, each inside its limits; whether any moved.
+/// `target`, spread evenly over the joints, each inside its limits; whether any moved.
+///
+/// Each joint's angles move by its part of the turn to first order (the turn's vector in its
+/// three dofs' world axes at the pose), then clamped: the limb set after it is exact for
+/// whatever the trunk did, so the trunk needs only the model's share, not a decomposition.
+/// At gimbal lock, where the axes span no turn, the joint's turned rotation is decomposed.
 pub(super) fn turn_trunk(
     spine: &[SpineJoint],
     share: f64,
@@ -86,21 +105,26 @@ pub(super) fn turn_trunk(
     if !(turn.is_finite() && turn > 0.0) {
         return false;
     }
-    // Each bone turned about the world axis by its part, its parent's turn undone: with W =
-    // frame·M·post, M' = frameᵀ·R·W·postᵀ, the frame from the placement before the turn.
-    let (sin, cos) = sin_cos_near(turn);
-    let r = UnitTurn { cos, sin }.about(axis);
+    let omega = axis * turn;
     for joint in spine {
-        let frame = mat_mul(&world[joint.parent].rotation, &joint.axis);
-        let turned_world = mat_mul(&r, &world[joint.bone].rotation);
-        let turned = frame.transpose() * joint.post_t.map_or(turned_world, |p| mat_mul(&turned_world, &p));
-        let (order, limits) = (joint.order, joint.limits);
+        let limits = joint.limits;
         let now = joint.dofs.map(|i| pose[i]);
-        // The triple nearest the pose inside the limits; where none is, the nearest clamped.
-        let angles = angles_inside(order, turned, now, limits).unwrap_or_else(|| {
-            let t = nearest_twin(euler_angles_near(order, turned), now);
-            [0, 1, 2].map(|k| limits[k].clamp(t[k]))
-        });
+        let parent = &world[joint.parent].rotation;
+        let (sin, cos) = sin_cos_near(now[2]);
+        let a = [
+            world[joint.bone].rotation * joint.first_axis,
+            *parent * (joint.second_axis[0] * cos + joint.second_axis[1] * sin),
+            *parent * joint.last_axis,
+        ];
+        let across = [a[1].cross(a[2]), a[2].cross(a[0]), a[0].cross(a[1])];
+        let det = a[0].dot(across[0]);
+        // (|det| is the cosine of the middle angle: within 60° of gimbal lock, decomposed.)
+        let angles = if det.abs() > 0.5 {
+            let per_det = 1.0 / det;
+            [0, 1, 2].map(|k| limits[k].clamp(now[k] + omega.dot(across[k]) * per_det))
+        } else {
+            turned_exactly(joint, turn, axis, now, world)
+        };
         for (&i, v) in joint.dofs.iter().zip(angles) {
             pose[i] = v;
         }
@@ -109,4 +133,73 @@ pub(super) fn turn_trunk(
         }
     }
     true
+}
+
+/// A joint's angles turned by `turn` about the world `axis`, its parent's turn undone (with W
+/// = frame·M·post, M' = frameᵀ·R·W·postᵀ), the triple nearest `now` inside the limits, else
+/// the nearest clamped.
+fn turned_exactly(joint: &SpineJoint, turn: f64, axis: DVec3, now: [f64; 3], world: &[BoneWorld]) -> [f64; 3] {
+    let (sin, cos) = sin_cos_near(turn);
+    let r = UnitTurn { cos, sin }.about(axis);
+    let frame = mat_mul(&world[joint.parent].rotation, &joint.axis);
+    let turned_world = mat_mul(&r, &world[joint.bone].rotation);
+    let turned = frame.transpose() * joint.post_t.map_or(turned_world, |p| mat_mul(&turned_world, &p));
+    let (order, limits) = (joint.order, joint.limits);
+    angles_inside(order, turned, now, limits).unwrap_or_else(|| {
+        let t = nearest_twin(euler_angles_near(order, turned), now);
+        [0, 1, 2].map(|k| limits[k].clamp(t[k]))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::forward_kinematics;
+    use crate::kinematics::test_support::{Lcg, mannequin_idle};
+
+    /// Each spine joint turns by its part of the turn about the world axis, its parent's turn
+    /// undone: to first order (within a few percent of the turn for a tenth of a radian), and
+    /// as the exact decomposition does.
+    #[test]
+    fn each_spine_joint_takes_its_part_of_the_turn() {
+        let (mut skeleton, start) = mannequin_idle();
+        // (Wide limits: nothing clamps.)
+        for b in 0..skeleton.bones().len() {
+            for k in 0..skeleton.bones()[b].dofs.len() {
+                skeleton.set_limit(b, k, Limit::between(-10.0, 10.0));
+            }
+        }
+        let chain = Chain::from_names(&skeleton, "lowerback", "rfingers").unwrap();
+        let spine = spine_of(&skeleton, &chain);
+        assert!(spine.len() >= 2, "{} spine joints", spine.len());
+        let (mut rng, mut world, mut after) = (Lcg(5), Vec::new(), Vec::new());
+        let mut worst: f64 = 0.0;
+        for _ in 0..50 {
+            let mut pose = start.clone();
+            for d in &chain.dofs {
+                pose[d.index] += 0.8 * (rng.next() - 0.5);
+            }
+            forward_kinematics(&skeleton, &pose, &mut world);
+            let tip = world[chain.end].end;
+            let base = world[spine[0].bone].start;
+            let target = base + DQuat::from_axis_angle(DVec3::new(0.3, 0.8, -0.5).normalize(), 0.6) * (tip - base);
+            let share = 0.5;
+            let mut turned = pose.clone();
+            assert!(turn_trunk(&spine, share, (target, tip), &mut turned, &world));
+            forward_kinematics(&skeleton, &turned, &mut after);
+            let (from, to) = (tip - base, target - base);
+            let part = share * from.angle_between(to) / spine.len() as f64;
+            let r = DMat3::from_axis_angle(from.cross(to).normalize(), part);
+            for joint in &spine {
+                // Its rotation under its parent, turned by its part in the world.
+                let parent_before = world[joint.parent].rotation;
+                let parent_after = after[joint.parent].rotation;
+                let local_after = parent_after.transpose() * after[joint.bone].rotation;
+                let want = parent_before.transpose() * r * world[joint.bone].rotation;
+                let gap = (local_after - want).abs().to_cols_array().into_iter().fold(0.0, f64::max);
+                worst = worst.max(gap / part);
+            }
+        }
+        assert!(worst < 0.05, "off by {worst} of the turn");
+    }
 }
