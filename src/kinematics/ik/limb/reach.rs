@@ -99,6 +99,18 @@ impl LimbReach {
         world[self.goal_bone()].end
     }
 
+    /// The goal bone's tip as [`LimbReach::tip_as_in`] places it, with only the first bone
+    /// below the limb placed (the hand, whose joint a limb of no length reads): the rest are
+    /// placed once the limb is set.
+    pub(crate) fn tip_seen_in(&self, world: &mut [BoneWorld], start: &[BoneWorld]) -> DVec3 {
+        let (lower, was) = (world[self.two.limb.lower], start[self.two.limb.lower]);
+        let turn = lower.rotation * was.rotation.transpose();
+        if let Some(&first) = self.below().first() {
+            world[first] = carried(start[first], turn, was.end, lower.end);
+        }
+        lower.end + turn * (start[self.goal_bone()].end - was.end)
+    }
+
     /// Places the bones below the limb in `world` (the limb placed) and returns the goal
     /// bone's tip.
     pub(crate) fn tip(&self, skeleton: &Skeleton, pose: &[f64], world: &mut [BoneWorld]) -> DVec3 {

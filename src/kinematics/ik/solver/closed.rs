@@ -116,13 +116,18 @@ impl IkSolver {
     ) -> Option<f64> {
         let limits = settings.respect_limits;
         let tip = match from_start {
-            true => reach.tip_as_in(&mut self.world, &self.trunk_start.world),
+            true => reach.tip_seen_in(&mut self.world, &self.trunk_start.world),
             false => reach.tip_cached(skeleton, &self.reach_pose, &mut self.world, &mut self.trig),
         };
         let lower = self.world[reach.two.limb.lower];
         reach.two.solve_from(skeleton, tip, target, &mut self.reach_pose, aim, limits, &mut self.world)?;
-        // (The bones below carried with the lower one, which the limb turned.)
-        let error = (reach.tip_carried(&mut self.world, (lower.rotation, lower.end)) - target).length();
+        // (The bones below carried with the lower one, which the limb turned: from the
+        // start's placement, or from their own.)
+        let tip = match from_start {
+            true => reach.tip_as_in(&mut self.world, &self.trunk_start.world),
+            false => reach.tip_carried(&mut self.world, (lower.rotation, lower.end)),
+        };
+        let error = (tip - target).length();
         (error <= settings.tolerance).then_some(error)
     }
 }
