@@ -378,11 +378,11 @@ impl TwoBone {
     pub(crate) fn settle(&self, skeleton: &Skeleton, bend: &Bend, wanted: UnitTurn, limits: bool) -> Option<Swivel> {
         // The upper bone's angles at a swivel, where they are inside the limits (decomposed
         // only where the five elements that give them may be).
-        let about = TurnAbout::new(bend.n, bend.m0);
+        let about = TurnAbout::new(bend.n, bend.m0).euler_elements(self.limb.order);
         let bounds = if limits { Some(self.limb.upper_bounds(skeleton)) } else { None };
         let inside_at = |turn: UnitTurn| {
             if let Some(b) = &bounds
-                && !about.may_hold(self.limb.order, b, turn)
+                && !about.may_hold(b, turn)
             {
                 return None;
             }
@@ -398,7 +398,7 @@ impl TwoBone {
             // Inside turns to outside only where an angle crosses a bound: the nearest swivel
             // inside is just past the crossing nearest `wanted` that leads inside.
             let bounds = bounds.unwrap_or_else(|| self.limb.upper_bounds(skeleton));
-            let mut crossings = about.euler_crossings(self.limb.order, &bounds);
+            let mut crossings = about.crossings(&bounds);
             let near = crossings.as_mut_slice();
             near.sort_unstable_by(|a, b| b.less(wanted).cos.total_cmp(&a.less(wanted).cos));
             // (A crossing on `wanted` itself, both ways.)

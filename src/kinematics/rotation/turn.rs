@@ -37,14 +37,42 @@ impl TurnAbout {
         self.fixed + self.along * turn.cos + self.across * turn.sin
     }
 
-    /// The turns `θ` where an Euler angle of `R(axis, θ)·m` in `order` (of either triple,
-    /// by any whole turns) meets one of its `bounds`: where a limit starts or stops holding
-    /// as the rotation turns. Each is a root of `f + a·cos θ + b·sin θ = 0`, found as its
-    /// cosine and sine without a trigonometric call. (Where the middle angle is at ±90° the
-    /// first and last are not tracked.)
-    pub(crate) fn euler_crossings(&self, order: AxisOrder, bounds: &EulerBounds) -> Crossings {
+    /// The elements of `R(axis, θ)·m` that give its Euler angles in `order`, each as
+    /// `f + a·cos θ + b·sin θ`.
+    pub(crate) fn euler_elements(&self, order: AxisOrder) -> EulerElements {
         let [i, j, k] = order.0;
         let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
+        EulerElements {
+            first: [s * self.element(k, j), self.element(k, k)],
+            mid: -s * self.element(k, i),
+            last: [s * self.element(j, i), self.element(i, i)],
+        }
+    }
+
+    /// The turns `θ` where an Euler angle of `R(axis, θ)·m` in `order` (of either triple,
+    /// by any whole turns) meets one of its `bounds` ([`EulerElements::crossings`]).
+    pub(crate) fn euler_crossings(&self, order: AxisOrder, bounds: &EulerBounds) -> Crossings {
+        self.euler_elements(order).crossings(bounds)
+    }
+}
+
+/// The elements of a rotation turned about a fixed axis that give its Euler angles, each as
+/// `[f, a, b]` for `f + a·cos θ + b·sin θ`: at the turn `θ` the first angle is
+/// `atan2(first[0], first[1])`, the middle `asin(mid)`, the last `atan2(last[0], last[1])`.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct EulerElements {
+    first: [DVec3; 2],
+    mid: DVec3,
+    last: [DVec3; 2],
+}
+
+impl EulerElements {
+    /// The turns `θ` where an Euler angle (of either triple, by any whole turns) meets one of
+    /// its `bounds`: where a limit starts or stops holding as the rotation turns. Each is a
+    /// root of `f + a·cos θ + b·sin θ = 0`, found as its cosine and sine without a
+    /// trigonometric call. (Where the middle angle is at ±90° the first and last are not
+    /// tracked.)
+    pub(crate) fn crossings(&self, bounds: &EulerBounds) -> Crossings {
         let mut out = Crossings::default();
         let mut push = |e: DVec3| {
             let (f, a, b) = (e.x, e.y, e.z);
@@ -57,40 +85,31 @@ impl TurnAbout {
         };
         // The first and the last angle: atan2(y, x) meets `l` (or `l + π`) where
         // `y·cos l − x·sin l = 0`.
-        let sides = [(s * self.element(k, j), self.element(k, k)), (s * self.element(j, i), self.element(i, i))];
-        for ((y, x), n) in sides.into_iter().zip([0, 2]) {
+        for ([y, x], n) in [self.first, self.last].into_iter().zip([0, 2]) {
             for &(sin, cos) in bounds.of(n) {
                 push(y * cos - x * sin);
             }
         }
-        // The middle angle, asin(−s·e(k, i)) or its twin, meets `l` where its sine is `sin l`.
-        let mid = -s * self.element(k, i);
+        // The middle angle, asin(mid) or its twin, meets `l` where its sine is `sin l`.
         for &(sin, _) in bounds.of(1) {
-            push(mid - DVec3::X * sin);
+            push(self.mid - DVec3::X * sin);
         }
         out
     }
-}
 
-impl TurnAbout {
-    /// Whether `R(axis, θ)·m` at `turn` may have an Euler triple in `order` inside `bounds`
-    /// (either twin, any whole turns): `false` only where no triple is, by a margin, so a
-    /// rotation it passes is still to be decomposed, and one it refuses need not be. Read
-    /// from five elements and the bounds' sines and cosines, without a trigonometric call.
-    pub(crate) fn may_hold(&self, order: AxisOrder, bounds: &EulerBounds, turn: UnitTurn) -> bool {
-        let [i, j, k] = order.0;
-        let s = if (j + 3 - i) % 3 == 1 { 1.0 } else { -1.0 };
-        let at = |row: usize, col: usize| {
-            let e = self.element(row, col);
-            e.x + e.y * turn.cos + e.z * turn.sin
-        };
+    /// Whether the rotation at `turn` may have an Euler triple inside `bounds` (either twin,
+    /// any whole turns): `false` only where no triple is, by a margin, so a rotation it
+    /// passes is still to be decomposed, and one it refuses need not be. Read from the five
+    /// elements and the bounds' sines and cosines, without a trigonometric call.
+    pub(crate) fn may_hold(&self, bounds: &EulerBounds, turn: UnitTurn) -> bool {
+        let at = |e: DVec3| e.x + e.y * turn.cos + e.z * turn.sin;
         // (Near gimbal lock the first and last angles split any way: not judged here.)
-        let mid_sin = -s * at(k, i);
+        let mid_sin = at(self.mid);
         if mid_sin.abs() >= 1.0 - 1e-9 || mid_sin.is_nan() {
             return true;
         }
         let mid_cos = ((1.0 - mid_sin) * (1.0 + mid_sin)).sqrt();
-        let (first, last) = ((s * at(k, j), at(k, k)), (s * at(j, i), at(i, i)));
+        let (first, last) = ((at(self.first[0]), at(self.first[1])), (at(self.last[0]), at(self.last[1])));
         // The twin's first and last are half a turn on, its middle π less the middle.
         [1.0, -1.0].into_iter().any(|t| {
             bounds.may_contain(0, (t * first.0, t * first.1))
@@ -268,7 +287,7 @@ mod tests {
             let bounds = EulerBounds::new(limits);
             let turn = UnitTurn::new(rng.next() * 6.0 - 3.0);
             let near = [rng.next() * 4.0 - 2.0, rng.next() * 2.0 - 1.0, rng.next() * 4.0 - 2.0];
-            let may = about.may_hold(order, &bounds, turn);
+            let may = about.euler_elements(order).may_hold(&bounds, turn);
             if angles_inside(order, about.at(turn), near, limits).is_some() {
                 inside += 1;
                 assert!(may, "{order:?} {limits:?} {turn:?}: refused a rotation inside");
