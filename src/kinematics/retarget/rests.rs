@@ -27,7 +27,8 @@ pub struct CharacterFrame {
     pub origin: DVec3,
     /// How far each side's sole (left, right) lies below its foot's lowest point: 0, but
     /// for a leaf foot (its joint its only point, as a glTF foot's), whose ankle stands
-    /// above the floor by [`sole_depth`].
+    /// above the floor by its height above the rig's floor at rest (its space's origin,
+    /// where that is between 0 and a fifth of the leg), else by 9 % of the leg.
     pub sole: [f64; 2],
 }
 
