@@ -13,6 +13,30 @@ pub(crate) fn mannequin_idle() -> (Skeleton, Vec<f64>) {
     (skeleton, pose)
 }
 
+/// The mannequin with a ball-jointed elbow (`rradius` turning about x, y and z, as a BVH's
+/// or a glTF rig's forearm does), standing in its idle pose: no closed form for its arm.
+pub(crate) fn ball_elbow_mannequin() -> (Skeleton, Vec<f64>) {
+    let (hinged, idle) = mannequin_idle();
+    let text = std::str::from_utf8(include_bytes!("../../assets/mannequin/mannequin.asf")).unwrap();
+    let (head, tail) = text.split_at(text.find("name rradius").unwrap());
+    let tail = tail.replacen(
+        "dof ry\n    limits (0.0 150.0)",
+        "dof rx ry rz\n    limits (-20 20)\n (0.0 150.0)\n (-20 20)",
+        1,
+    );
+    let s =
+        skeleton_from_asf(&parse_asf(format!("{head}{tail}").as_bytes()).unwrap(), &LoadOptions::default()).unwrap();
+    let mut pose = vec![0.0; s.dof_count()];
+    for (b, bone) in s.bones().iter().enumerate() {
+        let was = &hinged.bones()[b];
+        for (k, d) in bone.dofs.iter().enumerate() {
+            let same = was.dofs.iter().position(|w| w == d);
+            pose[bone.dof_offset + k] = same.map_or(0.0, |j| idle[was.dof_offset + j]);
+        }
+    }
+    (s, pose)
+}
+
 /// A tiny deterministic generator (no dev-dependency needed in unit tests).
 pub(crate) struct Lcg(pub(crate) u64);
 

@@ -69,6 +69,8 @@ pub struct ChainTracker {
     /// The closed form's answer where it lay too far from the last one to take: what this
     /// frame's iterations are pulled towards (empty on a frame that took it, or had none).
     heading: Vec<f64>,
+    /// Scratch for a held-trunk solve from the animation (a whole pose).
+    held: Vec<f64>,
 }
 
 impl ChainTracker {
@@ -174,7 +176,24 @@ impl ChainTracker {
         };
         let mut closed = None;
         self.heading.clear();
-        if let Some(status) = solver.reach_in_closed_form(setup, skeleton, chain, target, pose, settings) {
+        // (An arm with no closed form: the held-trunk solve from the animation, the same way;
+        // not under obstacles, which the iterations from the warm start keep clear of.)
+        let answer = match solver.reach_in_closed_form(setup, skeleton, chain, target, pose, settings) {
+            Some(status) => Some(status),
+            None if obstacles.is_empty() => {
+                self.held.clear();
+                self.held.extend_from_slice(pose);
+                let status = solver.reach_held(setup, skeleton, chain, target, &mut self.held, settings);
+                if status.is_some() {
+                    for d in &chain.dofs {
+                        pose[d.index] = self.held[d.index];
+                    }
+                }
+                status
+            }
+            None => None,
+        };
+        if let Some(status) = answer {
             let carried = |k: usize| self.warm[k].0 + (self.animated[k] - self.warm_from[k]);
             // (Back from the iterations, 1° alone: the follow is for the closed form's own
             // motion, not a gap.)
@@ -265,5 +284,46 @@ fn mix(a: f64, b: f64, w: f64) -> f64 {
 fn blend(chain: &Chain, pose: &mut [f64], solved: impl Iterator<Item = f64>, w: f64) {
     for (d, v) in chain.dofs.iter().zip(solved) {
         pose[d.index] = mix(pose[d.index], v, w);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kinematics::forward_kinematics;
+    use crate::kinematics::test_support::ball_elbow_mannequin;
+    use glam::DVec3;
+
+    /// A tracked arm with a ball-jointed elbow (a glTF rig's) takes, frame by frame, the
+    /// held-trunk solve from the animation that `IkSolver::solve` gives (the trunk at the
+    /// model's share, the arm swung to the model's pole), and no dof jumps as the animation
+    /// sways (before: the whole chain iterated from the last answer).
+    #[test]
+    fn a_tracked_ball_elbow_arm_takes_the_held_trunk_from_the_animation() {
+        let (s, start) = ball_elbow_mannequin();
+        let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
+        let settings = IkSettings::default();
+        let mut world = Vec::new();
+        forward_kinematics(&s, &start, &mut world);
+        let target = Target::at(world[chain.end].end + DVec3::new(0.15, 0.25, 0.2));
+        let (mut tracker, mut solver, mut fresh) = (ChainTracker::new(), IkSolver::new(), IkSolver::new());
+        let sway = chain.dofs[0].index;
+        let (mut same, mut worst, mut last) = (0, 0.0f64, None::<Vec<f64>>);
+        for f in 0..60 {
+            let mut animated = start.clone();
+            animated[sway] += 0.05 * (f64::from(f) / 8.0).sin();
+            let mut pose = animated.clone();
+            let status = tracker.solve(&mut solver, &s, &chain, &target, &mut pose, &[], &settings, 1.0).unwrap();
+            assert!(status.converged, "frame {f}: {status:?}");
+            let mut alone = animated.clone();
+            assert!(fresh.solve(&s, &chain, &target, &mut alone, &[], &settings).unwrap().converged);
+            same += usize::from(chain.dofs.iter().all(|d| pose[d.index] == alone[d.index]));
+            if let Some(was) = &last {
+                worst = chain.dofs.iter().map(|d| (pose[d.index] - was[d.index]).abs()).fold(worst, f64::max);
+            }
+            last = Some(pose);
+        }
+        assert!(same >= 55, "only {same} of 60 frames took the held solve from the animation");
+        assert!(worst < 2f64.to_radians(), "a dof moved {}° in a frame", worst.to_degrees());
     }
 }

@@ -297,10 +297,11 @@ impl Retarget {
         let (mut start, mut balls) = (None, [f64::INFINITY; 2]);
         for f in 0..motion.frame_count() {
             forward_kinematics(&self.source, motion.frame(f), &mut world);
-            for (foot, ball) in self.feet.iter().zip(&mut balls) {
+            // (A leaf foot's sole lies below its joint: `CharacterFrame::sole`.)
+            for ((foot, ball), sole) in self.feet.iter().zip(&mut balls).zip(self.frames[0].sole) {
                 let [ankle, b] = foot.source_sole(&world);
                 let (ankle, b) = (ankle.dot(self.source_up), b.dot(self.source_up));
-                low = low.min(ankle).min(b);
+                low = low.min(ankle - sole).min(b - sole);
                 *ball = ball.min(b);
             }
             start.get_or_insert(world[self.humans[0].hips].start);

@@ -571,20 +571,34 @@ fn a_z_up_source_plays_as_the_same_source_y_up() {
 fn a_foot_without_toes_stands_its_ankle_above_the_floor() {
     // A leaf foot's sole lies below its joint: the rig's rest stands it on its space's floor,
     // its ankle 8 cm up. Retargeted from a source at rest, each ankle stands there, as the
-    // same rig's with toes does (before, the floor was counted from the ankle: 15 cm up).
-    let source = humanoid(&cmu(), 1);
+    // same rig's with toes does (before, the floor was counted from the ankle: 15 cm up), and
+    // so from a leaf-footed source whose floor is taken from its motion (before: 7 cm low).
     let mut ankles = Vec::new();
-    for toes in [true, false] {
-        let target = humanoid(&Body { toes, ..cmu() }, 2);
-        let r = Retarget::new(&source, &BoneMap::new(), &target, &BoneMap::new()).unwrap();
+    for (source_toes, target_toes, from_motion) in
+        [(true, true, false), (true, false, false), (false, true, true), (false, false, true)]
+    {
+        let source = humanoid(&Body { toes: source_toes, ..cmu() }, 1);
+        let target = humanoid(&Body { toes: target_toes, ..cmu() }, 2);
+        let still = vec![0.0; source.dof_count()];
+        let mut r = Retarget::new(&source, &BoneMap::new(), &target, &BoneMap::new()).unwrap();
+        if from_motion {
+            let frames = 10;
+            let walk = Motion {
+                values: still.repeat(frames),
+                dofs_per_frame: source.dof_count(),
+                frame_numbers: (1..=frames as i64).collect(),
+                frame_rate: 30.0,
+            };
+            r = r.with_motion_floor(&walk);
+        }
         let (mut state, mut out) = (RetargetState::default(), RetargetPose::default());
-        r.retarget(&vec![0.0; source.dof_count()], 0.0, &RetargetSettings::default(), &mut state, &mut out).unwrap();
-        assert!(r.target_origin.y.abs() < 1e-9, "toes {toes}: the floor at {}", r.target_origin.y);
+        r.retarget(&still, 0.0, &RetargetSettings::default(), &mut state, &mut out).unwrap();
+        assert!(r.target_origin.y.abs() < 1e-9, "toes {target_toes}: the floor at {}", r.target_origin.y);
         for foot in ["lfoot", "rfoot"] {
-            ankles.push(out.world[target.bone_index(foot).unwrap()].start.y);
+            ankles.push((source_toes, target_toes, out.world[target.bone_index(foot).unwrap()].start.y));
         }
     }
-    for (k, &y) in ankles.iter().enumerate() {
-        assert!((y - 0.08).abs() < 1e-6, "ankle {k} at {y}, not 0.08 above the floor");
+    for (source_toes, target_toes, y) in ankles {
+        assert!((y - 0.08).abs() < 1e-6, "toes {source_toes} onto {target_toes}: an ankle at {y}, not 0.08 up");
     }
 }

@@ -85,12 +85,7 @@ impl IkSolver {
         // An arm with no closed form, pulled towards the start: the trunk first takes the
         // model's share and is held while the arm iterates (`hold_trunk`).
         let held = matches!(preferred, Preferred::Start)
-            && sound
-            && !chain.anchored
-            && TwoBone::limb_of(chain).is_none()
-            && chain.arm.is_some()
-            && kept_limb_reach(&mut self.limb_reach, skeleton, chain).is_none()
-            && all_finite(pose)
+            && self.arm_without_closed_form(sound, skeleton, chain, pose)
             && self.hold_trunk(skeleton, chain, target.position, pose, settings);
         // A model sees the target from the animation's shoulder (the preferred pose's), so
         // that under a tracked target its pole moves with the animation, not the trunk's solve.
@@ -163,6 +158,39 @@ impl IkSolver {
         let &reach = kept_limb_reach(&mut self.limb_reach, skeleton, chain)?;
         let error = self.limb_in_chain(skeleton, chain, reach, target.position, pose, setup.aim, settings)?;
         Some(self.reached(error))
+    }
+
+    /// A chain whose arm has no closed form (a ball-jointed forearm) solved from `pose`
+    /// itself as [`IkSolver::solve`] does, the trunk turned by the model's share and held
+    /// while the arm iterates: what a tracker takes from each frame's animation as a closed
+    /// form's answer. The status where it converged; `None` for another chain, or where the
+    /// settings have no trunk model or iterations (`pose` then as the solve left it).
+    pub(crate) fn reach_held(
+        &mut self,
+        setup: SetUp,
+        skeleton: &Skeleton,
+        chain: &Chain,
+        target: &Target,
+        pose: &mut [f64],
+        settings: &IkSettings,
+    ) -> Option<IkStatus> {
+        let holds = settings.trunk_share.is_some() && settings.max_iterations > 0;
+        if !(holds && self.arm_without_closed_form(setup.sound, skeleton, chain, pose)) {
+            return None;
+        }
+        let status = self.solve_chain(skeleton, chain, target, pose, Preferred::Start, &[], settings, Some(setup));
+        status.ok().filter(|s| s.converged)
+    }
+
+    /// Whether `chain` (free to take a closed form where `sound`, from a finite `pose`) ends
+    /// in an arm with no closed form, whose trunk a solve towards its start may hold.
+    fn arm_without_closed_form(&mut self, sound: bool, skeleton: &Skeleton, chain: &Chain, pose: &[f64]) -> bool {
+        sound
+            && !chain.anchored
+            && TwoBone::limb_of(chain).is_none()
+            && chain.arm.is_some()
+            && kept_limb_reach(&mut self.limb_reach, skeleton, chain).is_none()
+            && all_finite(pose)
     }
 
     /// The status of a closed-form reach, `error` from the target (the solver settled).

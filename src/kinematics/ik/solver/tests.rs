@@ -418,37 +418,13 @@ fn a_closed_form_solve_refuses_settings_out_of_range_as_the_iterations_do() {
     }
 }
 
-/// The mannequin with a ball-jointed elbow (`rradius` turning about x, y and z, as a BVH's
-/// or a glTF rig's forearm does), standing in its idle pose: no closed form for its arm.
-fn ball_elbow_mannequin() -> (Skeleton, Vec<f64>) {
-    let (hinged, idle) = crate::kinematics::test_support::mannequin_idle();
-    let text = std::str::from_utf8(include_bytes!("../../../../assets/mannequin/mannequin.asf")).unwrap();
-    let (head, tail) = text.split_at(text.find("name rradius").unwrap());
-    let tail = tail.replacen(
-        "dof ry\n    limits (0.0 150.0)",
-        "dof rx ry rz\n    limits (-20 20)\n (0.0 150.0)\n (-20 20)",
-        1,
-    );
-    let s =
-        skeleton_from_asf(&parse_asf(format!("{head}{tail}").as_bytes()).unwrap(), &LoadOptions::default()).unwrap();
-    let mut pose = vec![0.0; s.dof_count()];
-    for (b, bone) in s.bones().iter().enumerate() {
-        let was = &hinged.bones()[b];
-        for (k, d) in bone.dofs.iter().enumerate() {
-            let same = was.dofs.iter().position(|w| w == d);
-            pose[bone.dof_offset + k] = same.map_or(0.0, |j| idle[was.dof_offset + j]);
-        }
-    }
-    (s, pose)
-}
-
 /// An arm with no closed form (a ball-jointed elbow), pulled towards its start: the trunk
 /// takes the model's share of the turn as it does before a closed form, then the arm
 /// iterates alone, the spine and clavicle held where the arm reaches. A target the arm
 /// cannot reach so is reached by the whole chain.
 #[test]
 fn a_ball_elbow_arm_iterates_alone_after_the_trunks_share() {
-    let (s, start) = ball_elbow_mannequin();
+    let (s, start) = crate::kinematics::test_support::ball_elbow_mannequin();
     let chain = Chain::from_names(&s, "lowerback", "rfingers").unwrap();
     let arm = Chain::from_names(&s, "rhumerus", "rradius").unwrap();
     assert!(TwoBone::new(&s, arm.arm.unwrap()).is_none(), "a ball elbow has no closed form");

@@ -88,7 +88,8 @@ pub(super) fn trunk_share(arm: &Limb, model: &TrunkModel, target: DVec3, world: 
 /// Each joint's angles move by its part of the turn to first order (the turn's vector in its
 /// three dofs' world axes at the pose), then clamped: the limb set after it is exact for
 /// whatever the trunk did, so the trunk needs only the model's share, not a decomposition.
-/// At gimbal lock, where the axes span no turn, the joint's turned rotation is decomposed.
+/// Within 30° of gimbal lock, where the axes span little of a turn, or where the joint's
+/// angles are outside their limits, its turned rotation is decomposed instead.
 pub(super) fn turn_trunk(
     spine: &[SpineJoint],
     share: f64,
@@ -118,8 +119,10 @@ pub(super) fn turn_trunk(
         ];
         let across = [a[1].cross(a[2]), a[2].cross(a[0]), a[0].cross(a[1])];
         let det = a[0].dot(across[0]);
-        // (|det| is the cosine of the middle angle: within 60° of gimbal lock, decomposed.)
-        let angles = if det.abs() > 0.5 {
+        // (|det| is the cosine of the middle angle: within 30° of gimbal lock, or from angles
+        // outside their limits (by whole turns, say), decomposed.)
+        let inside = (0..3).all(|k| limits[k].contains(now[k]));
+        let angles = if det.abs() > 0.5 && inside {
             let per_det = 1.0 / det;
             [0, 1, 2].map(|k| limits[k].clamp(now[k] + omega.dot(across[k]) * per_det))
         } else {
@@ -201,5 +204,26 @@ mod tests {
             }
         }
         assert!(worst < 0.05, "off by {worst} of the turn");
+    }
+
+    /// A joint whose angle stands a whole turn outside its limits is turned as from inside
+    /// them (decomposed), not clamped half a turn away.
+    #[test]
+    fn a_joint_a_turn_outside_its_limits_turns_from_inside() {
+        let (skeleton, start) = mannequin_idle();
+        let chain = Chain::from_names(&skeleton, "lowerback", "rfingers").unwrap();
+        let spine = spine_of(&skeleton, &chain);
+        let first = spine[0].dofs[0];
+        let mut world = Vec::new();
+        forward_kinematics(&skeleton, &start, &mut world);
+        let tip = world[chain.end].end;
+        let target = tip + DVec3::new(0.2, 0.3, 0.1);
+        let (mut inside, mut turned) = (start.clone(), start.clone());
+        turned[first] += std::f64::consts::TAU;
+        assert!(!spine[0].limits[0].contains(turned[first]), "the test needs an angle outside");
+        assert!(turn_trunk(&spine, 0.5, (target, tip), &mut inside, &world));
+        assert!(turn_trunk(&spine, 0.5, (target, tip), &mut turned, &world));
+        assert!(spine[0].limits[0].contains(turned[first]), "{} outside", turned[first]);
+        assert!((turned[first] - inside[first]).abs() < 0.05, "{} against {}", turned[first], inside[first]);
     }
 }
