@@ -31,7 +31,10 @@ const CLOSED_FORM_FOLLOWED: f64 = 0.07;
 ///   animation, as a solve from it would, where that reaches and lands within 1° of the
 ///   last answer carried on by the animation (after a reset, anywhere), and where that
 ///   answer was the closed form's, up to 4° more as the target moves (30 radians for each
-///   length of the chain's reach it moved); else iterates:
+///   length of the chain's reach it moved); an arm with no closed form (a ball-jointed
+///   elbow, a glTF rig's) takes the held-trunk solve from the animation the same way (the
+///   trunk turned by the model's share, the arm iterating alone, as a solve from it would);
+///   else iterates:
 /// - starts from the last solution, moved along by the animation's own change of each
 ///   chain dof since then (a chain through a common ancestor starts from the animation,
 ///   where its fixed start bone is), pulled towards the closed form's answer where there
@@ -181,9 +184,7 @@ impl ChainTracker {
         let answer = match solver.reach_in_closed_form(setup, skeleton, chain, target, pose, settings) {
             Some(status) => Some(status),
             None if obstacles.is_empty() => {
-                self.held.clear();
-                self.held.extend_from_slice(pose);
-                let status = solver.reach_held(setup, skeleton, chain, target, &mut self.held, settings);
+                let status = solver.reach_held(setup, skeleton, chain, target, pose, &mut self.held, settings);
                 if status.is_some() {
                     for d in &chain.dofs {
                         pose[d.index] = self.held[d.index];
@@ -325,5 +326,27 @@ mod tests {
         }
         assert!(same >= 55, "only {same} of 60 frames took the held solve from the animation");
         assert!(worst < 2f64.to_radians(), "a dof moved {}° in a frame", worst.to_degrees());
+        // Held still, the answer is kept: no solve after the first frame or two.
+        let solves = tracker.solve_count();
+        for _ in 0..10 {
+            let mut pose = start.clone();
+            assert!(tracker.solve(&mut solver, &s, &chain, &target, &mut pose, &[], &settings, 1.0).unwrap().converged);
+        }
+        assert!(tracker.solve_count() <= solves + 2, "{} solves in 10 still frames", tracker.solve_count() - solves);
+        // Both arms on one solver take turns, each its own held solve.
+        let left = Chain::from_names(&s, "lowerback", "lfingers").unwrap();
+        let mut other = ChainTracker::new();
+        let left_target = Target::at(world[left.end].end + DVec3::new(-0.15, 0.25, 0.2));
+        for f in 0..6 {
+            let mut animated = start.clone();
+            animated[sway] += 0.02 * f64::from(f);
+            for (t, c, g) in [(&mut tracker, &chain, &target), (&mut other, &left, &left_target)] {
+                let mut pose = animated.clone();
+                assert!(t.solve(&mut solver, &s, c, g, &mut pose, &[], &settings, 1.0).unwrap().converged);
+                let mut alone = animated.clone();
+                fresh.solve(&s, c, g, &mut alone, &[], &settings).unwrap();
+                assert!(c.dofs.iter().all(|d| pose[d.index] == alone[d.index]), "frame {f}: {} off", c.end);
+            }
+        }
     }
 }

@@ -4,7 +4,7 @@
 //! Where that reaches inside the limits, the iterations are skipped.
 
 use super::measure::clamp_into;
-use super::state::{IkSolver, kept_for};
+use super::state::{IkSolver, kept_among};
 use super::trunk::{spine_of, trunk_share, turn_trunk};
 use crate::kinematics::Skeleton;
 use crate::kinematics::ik::chain::Chain;
@@ -43,7 +43,7 @@ impl IkSolver {
         // The trunk's turn is seen from the start placed in a world of its own: solves from
         // one animation pose clamp and place it once.
         let key = (skeleton.uid(), chain.start, chain.end);
-        kept_for(&mut self.trunk_spine, key, || spine_of(skeleton, chain));
+        kept_among(&mut self.trunk_spine, key, || spine_of(skeleton, chain));
         let whole = (skeleton.uid(), chain.start, chain.end, settings.respect_limits);
         if !self.trunk_start.holds_whole(whole, pose) {
             self.start_reach(skeleton, chain, pose, settings);
@@ -61,7 +61,7 @@ impl IkSolver {
             self.reach_pose.extend_from_slice(&self.trunk_start.clamped);
             let placed = match lean {
                 Some(share) => {
-                    let spine = self.trunk_spine.as_ref().map_or(&[][..], |k| &k.1[..]);
+                    let spine = self.trunk_spine.iter().find(|k| k.0 == key).map_or(&[][..], |k| &k.1[..]);
                     let world = &self.trunk_start.world;
                     turn_trunk(spine, share, (target, tip), &mut self.reach_pose, world)
                 }

@@ -3,7 +3,7 @@
 //! form, then the arm alone iterates, the spine and clavicle held. Where that falls short,
 //! the whole chain iterates from where it started.
 
-use super::state::{IkSolver, Preferred, kept_for};
+use super::state::{IkSolver, Preferred, kept_among};
 use super::trunk::{spine_of, trunk_share, turn_trunk};
 use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::chain::Chain;
@@ -18,6 +18,44 @@ use glam::DVec3;
 const HELD_STRETCH: f64 = 0.97;
 
 impl IkSolver {
+    /// The trunk model's share of the turn towards `target` where [`IkSolver::hold_trunk`]
+    /// would hold `chain`'s trunk from `pose` (`world` placed from it): a model and
+    /// iterations in the settings, an arm, trunk dofs in the chain, and the target short of
+    /// [`HELD_STRETCH`] of the arm's span. Where `Some`, `held_mask` holds the trunk's dofs.
+    pub(super) fn trunk_holds(
+        &mut self,
+        skeleton: &Skeleton,
+        chain: &Chain,
+        target: DVec3,
+        pose: &[f64],
+        settings: &IkSettings,
+    ) -> Option<f64> {
+        let (Some(model), Some(arm)) = (&settings.trunk_share, &chain.arm) else { return None };
+        if settings.max_iterations == 0 {
+            return None;
+        }
+        let key = (skeleton.uid(), chain.start, chain.end);
+        let bones = skeleton.bones();
+        let held = kept_among(&mut self.trunk_held, (key, chain.dofs.len()), || {
+            let trunk = |b: usize| matches!(BodyRegion::of(&bones[b].name), BodyRegion::Spine | BodyRegion::Clavicle);
+            chain.dofs.iter().map(|d| trunk(d.bone)).collect()
+        });
+        if !held.iter().any(|&h| h) {
+            return None;
+        }
+        self.held_mask.clear();
+        self.held_mask.extend_from_slice(held);
+        forward_kinematics(skeleton, pose, &mut self.world);
+        // (A target at or past the arm's full stretch from its shoulder would stall the arm
+        // alone: the whole chain takes it at once.)
+        let arm_bones = chain.bones.iter().copied().filter(|&b| skeleton.is_ancestor_or_self(arm.upper, b));
+        let span = self.span(skeleton, arm_bones, arm.upper);
+        if (target - self.world[arm.upper].start).length() > HELD_STRETCH * span {
+            return None;
+        }
+        trunk_share(arm, model, target, &self.world)
+    }
+
     /// Turns `chain`'s trunk in `pose` by the trunk model's share of the turn towards
     /// `target`, and holds its spine and clavicle for the iterations that follow (until
     /// [`IkSolver::release_trunk`]), whatever stiffness the chain gives them; whether it did,
@@ -30,31 +68,11 @@ impl IkSolver {
         pose: &mut [f64],
         settings: &IkSettings,
     ) -> bool {
-        let (Some(model), Some(arm)) = (&settings.trunk_share, &chain.arm) else { return false };
-        if settings.max_iterations == 0 {
-            return false;
-        }
-        let key = (skeleton.uid(), chain.start, chain.end);
-        let bones = skeleton.bones();
-        let held = kept_for(&mut self.trunk_held, (key, chain.dofs.len()), || {
-            let trunk = |b: usize| matches!(BodyRegion::of(&bones[b].name), BodyRegion::Spine | BodyRegion::Clavicle);
-            chain.dofs.iter().map(|d| trunk(d.bone)).collect()
-        });
-        if !held.iter().any(|&h| h) {
-            return false;
-        }
-        forward_kinematics(skeleton, pose, &mut self.world);
-        // (A target at or past the arm's full stretch from its shoulder would stall the arm
-        // alone: the whole chain takes it at once.)
-        let arm_bones = chain.bones.iter().copied().filter(|&b| skeleton.is_ancestor_or_self(arm.upper, b));
-        let span = self.span(skeleton, arm_bones, arm.upper);
-        if (target - self.world[arm.upper].start).length() > HELD_STRETCH * span {
-            return false;
-        }
-        let Some(share) = trunk_share(arm, model, target, &self.world) else { return false };
+        let Some(share) = self.trunk_holds(skeleton, chain, target, pose, settings) else { return false };
         self.trunk_saved.clear();
         self.trunk_saved.extend_from_slice(pose);
-        let spine = kept_for(&mut self.trunk_spine, key, || spine_of(skeleton, chain));
+        let key = (skeleton.uid(), chain.start, chain.end);
+        let spine = kept_among(&mut self.trunk_spine, key, || spine_of(skeleton, chain));
         turn_trunk(spine, share, (target, self.world[chain.end].end), pose, &self.world);
         self.holding_trunk = true;
         true

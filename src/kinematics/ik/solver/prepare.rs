@@ -190,10 +190,7 @@ impl IkSolver {
         self.stiffness.clear();
         if let [chain] = chains {
             // (One chain: the solver's dofs are the chain's, in its order.)
-            let held = match (&self.trunk_held, self.holding_trunk) {
-                (Some((_, held)), true) => &held[..],
-                _ => &[],
-            };
+            let held = if self.holding_trunk { &self.held_mask[..] } else { &[] };
             self.stiffness
                 .extend((0..chain.dofs.len()).map(|k| if held.get(k) == Some(&true) { 1.0 } else { of(chain, k) }));
             return;

@@ -160,26 +160,34 @@ impl IkSolver {
         Some(self.reached(error))
     }
 
-    /// A chain whose arm has no closed form (a ball-jointed forearm) solved from `pose`
-    /// itself as [`IkSolver::solve`] does, the trunk turned by the model's share and held
-    /// while the arm iterates: what a tracker takes from each frame's animation as a closed
-    /// form's answer. The status where it converged; `None` for another chain, or where the
-    /// settings have no trunk model or iterations (`pose` then as the solve left it).
+    /// A chain whose arm has no closed form (a ball-jointed forearm) solved from `pose` as
+    /// [`IkSolver::solve`] does, in `scratch` (a copy of it), the trunk turned by the model's
+    /// share and held while the arm iterates: what a tracker takes from each frame's
+    /// animation as a closed form's answer (settled: the same animation gives the same). The
+    /// status where it converged; `None`, no solve run, where the chain is not such a one or
+    /// its trunk would not be held (no model or iterations, a target near the arm's stretch).
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn reach_held(
         &mut self,
         setup: SetUp,
         skeleton: &Skeleton,
         chain: &Chain,
         target: &Target,
-        pose: &mut [f64],
+        pose: &[f64],
+        scratch: &mut Vec<f64>,
         settings: &IkSettings,
     ) -> Option<IkStatus> {
-        let holds = settings.trunk_share.is_some() && settings.max_iterations > 0;
-        if !(holds && self.arm_without_closed_form(setup.sound, skeleton, chain, pose)) {
+        if !(self.arm_without_closed_form(setup.sound, skeleton, chain, pose)
+            && self.trunk_holds(skeleton, chain, target.position, pose, settings).is_some())
+        {
             return None;
         }
-        let status = self.solve_chain(skeleton, chain, target, pose, Preferred::Start, &[], settings, Some(setup));
-        status.ok().filter(|s| s.converged)
+        scratch.clear();
+        scratch.extend_from_slice(pose);
+        let status = self.solve_chain(skeleton, chain, target, scratch, Preferred::Start, &[], settings, Some(setup));
+        let status = status.ok().filter(|s| s.converged)?;
+        self.unsettled = false;
+        Some(status)
     }
 
     /// Whether `chain` (free to take a closed form where `sound`, from a finite `pose`) ends

@@ -115,12 +115,14 @@ pub struct IkSolver {
     /// The last limb set in closed form inside a longer chain, and its scratch pose.
     pub(super) limb_reach: Option<KeptLimbReach>,
     pub(super) reach_pose: Vec<f64>,
-    /// The spine of the last chain whose trunk took a share, with its skeleton's uid and the
-    /// chain's start and end.
-    pub(super) trunk_spine: Option<((u64, usize, usize), Vec<SpineJoint>)>,
-    /// Which dofs of the last chain whose trunk was held are the trunk's (spine and
-    /// clavicle), with its skeleton's uid, the chain's start and end, and its dof count.
-    pub(super) trunk_held: Option<(TrunkKey, Vec<bool>)>,
+    /// The spines of the last chains whose trunk took a share (up to [`KEPT_CHAINS`]), each
+    /// with its skeleton's uid and the chain's start and end.
+    pub(super) trunk_spine: Vec<((u64, usize, usize), Vec<SpineJoint>)>,
+    /// Which dofs of the last chains whose trunk was held are the trunk's (spine and
+    /// clavicle), each with its skeleton's uid, the chain's start and end, and its dof count;
+    /// and the one of the chain held now.
+    pub(super) trunk_held: Vec<(TrunkKey, Vec<bool>)>,
+    pub(super) held_mask: Vec<bool>,
     /// Whether the iterations hold those dofs still, the pose they started from, and the
     /// answer they gave while the whole chain tries.
     pub(super) holding_trunk: bool,
@@ -142,6 +144,26 @@ pub struct IkSolver {
 /// A chain's trunk held, by what made it: the skeleton's uid, the chain's start and end,
 /// and its dof count.
 pub(super) type TrunkKey = ((u64, usize, usize), usize);
+
+/// Chains whose set-ups a solver keeps at once (several chains on one solver, both arms of
+/// a rig, take their turns without making theirs again).
+pub(super) const KEPT_CHAINS: usize = 8;
+
+/// What `kept` holds for `key`, made by `make` where it holds none (the oldest of
+/// [`KEPT_CHAINS`] then dropped): allocation-free while no more chains take turns.
+pub(super) fn kept_among<K: PartialEq, V>(kept: &mut Vec<(K, V)>, key: K, make: impl FnOnce() -> V) -> &V {
+    let at = match kept.iter().position(|k| k.0 == key) {
+        Some(at) => at,
+        None => {
+            if kept.len() >= KEPT_CHAINS {
+                kept.remove(0);
+            }
+            kept.push((key, make()));
+            kept.len() - 1
+        }
+    };
+    &kept[at].1
+}
 
 /// What `kept` holds for `key`, made again by `make` where it was made for another key:
 /// the solver's per-chain set-ups, kept while the chain and skeleton are the same.
