@@ -180,20 +180,16 @@ impl ChainTracker {
         let mut closed = None;
         self.heading.clear();
         // (An arm with no closed form: the held-trunk solve from the animation, the same way;
-        // not under obstacles, which the iterations from the warm start keep clear of.)
-        let answer = match solver.reach_in_closed_form(setup, skeleton, chain, target, pose, settings) {
-            Some(status) => Some(status),
-            None if obstacles.is_empty() => {
-                let status = solver.reach_held(setup, skeleton, chain, target, pose, &mut self.held, settings);
-                if status.is_some() {
-                    for d in &chain.dofs {
-                        pose[d.index] = self.held[d.index];
-                    }
+        // neither under obstacles, which `setup` knows of.)
+        let answer = solver.reach_in_closed_form(setup, skeleton, chain, target, pose, settings).or_else(|| {
+            let status = solver.reach_held(setup, skeleton, chain, target, pose, &mut self.held, settings);
+            if status.is_some() {
+                for d in &chain.dofs {
+                    pose[d.index] = self.held[d.index];
                 }
-                status
             }
-            None => None,
-        };
+            status
+        });
         if let Some(status) = answer {
             let carried = |k: usize| self.warm[k].0 + (self.animated[k] - self.warm_from[k]);
             // (Back from the iterations, 1° alone: the follow is for the closed form's own

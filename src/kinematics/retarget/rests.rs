@@ -50,12 +50,7 @@ impl CharacterFrame {
         };
         let leg_length = ((leg(&human.sides[0]) + leg(&human.sides[1])) / 2.0).max(1e-9);
         let sole = [0, 1].map(|s| sole_depth(human, skeleton, rest, s, up, leg_length));
-        let low = (0..2)
-            .map(|s| {
-                let points = sole_points(human, skeleton, s, |b| (rest[b].start, rest[b].end));
-                points.map(|p| p.dot(up)).fold(f64::INFINITY, f64::min) - sole[s]
-            })
-            .fold(f64::INFINITY, f64::min);
+        let low = soles_low(human, skeleton, up, sole, |b| (rest[b].start, rest[b].end));
         // Standing: the hips over the soles' lowest point where the rest's shins hang down;
         // else (a BVH whose zero pose is not a standing one) the hips over the hip joints,
         // the legs' length and an ankle of 9 % of it.
@@ -68,19 +63,25 @@ impl CharacterFrame {
     }
 }
 
-/// The points a side's sole is found among: its foot's and toes' joints and ends, and their
-/// children's joints (an exporter's `_end`), from each bone's `(start, end)`.
-fn sole_points<'a>(
-    human: &'a Humanoid,
-    skeleton: &'a Skeleton,
-    side: usize,
-    at: impl Fn(usize) -> (DVec3, DVec3) + 'a,
-) -> impl Iterator<Item = DVec3> + 'a {
-    let l = &human.sides[side];
-    [Some(l.foot), l.toes].into_iter().flatten().flat_map(move |b| {
-        let (start, end) = at(b);
-        [start, end].into_iter().chain(skeleton.bones()[b].children.iter().map(|&c| at(c).0).collect::<Vec<_>>())
-    })
+/// The soles' lowest point along `up`, each side's `sole` below its foot's lowest: of the
+/// feet's and toes' joints and ends and their children's joints (an exporter's `_end`),
+/// from each bone's `(start, end)`.
+fn soles_low(
+    human: &Humanoid,
+    skeleton: &Skeleton,
+    up: DVec3,
+    sole: [f64; 2],
+    at: impl Fn(usize) -> (DVec3, DVec3),
+) -> f64 {
+    let at = &at;
+    let side_low = |l: &super::HumanLimbs| {
+        let points = [Some(l.foot), l.toes].into_iter().flatten().flat_map(|b| {
+            let (start, end) = at(b);
+            [start, end].into_iter().chain(skeleton.bones()[b].children.iter().map(move |&c| at(c).0))
+        });
+        points.map(|p| p.dot(up)).fold(f64::INFINITY, f64::min)
+    };
+    (0..2).map(|s| side_low(&human.sides[s]) - sole[s]).fold(f64::INFINITY, f64::min)
 }
 
 /// How far below its joint a leaf foot's sole lies (0 for a foot with toes, a length or a
@@ -385,11 +386,6 @@ pub(super) fn reference_hip_height(
         };
         end[j] = start[j] + turn[j] * own.inverse() * (rest[j].end - rest[j].start);
     }
-    let low = (0..2)
-        .map(|s| {
-            let points = sole_points(human, skeleton, s, |b| (start[b], end[b]));
-            points.map(|p| p.dot(up)).fold(f64::INFINITY, f64::min) - sole[s]
-        })
-        .fold(f64::INFINITY, f64::min);
+    let low = soles_low(human, skeleton, up, sole, |b| (start[b], end[b]));
     (start[human.hips].dot(up) - low).max(1e-9)
 }

@@ -5,7 +5,7 @@
 
 use super::measure::clamp_into;
 use super::state::{IkSolver, kept_among};
-use super::trunk::{spine_of, trunk_share, turn_trunk};
+use super::trunk::{trunk_of, trunk_share, turn_trunk};
 use crate::kinematics::Skeleton;
 use crate::kinematics::ik::chain::Chain;
 use crate::kinematics::ik::limb::{LimbReach, SwivelAim};
@@ -42,8 +42,8 @@ impl IkSolver {
         };
         // The trunk's turn is seen from the start placed in a world of its own: solves from
         // one animation pose clamp and place it once.
-        let key = (skeleton.uid(), chain.start, chain.end);
-        kept_among(&mut self.trunk_spine, key, || spine_of(skeleton, chain));
+        let key = (skeleton.uid(), chain.start, chain.end, chain.dofs.len());
+        let trunk = kept_among(&mut self.trunks, key, || trunk_of(skeleton, chain));
         let whole = (skeleton.uid(), chain.start, chain.end, settings.respect_limits);
         if !self.trunk_start.holds_whole(whole, pose) {
             self.start_reach(skeleton, chain, pose, settings);
@@ -61,7 +61,7 @@ impl IkSolver {
             self.reach_pose.extend_from_slice(&self.trunk_start.clamped);
             let placed = match lean {
                 Some(share) => {
-                    let spine = self.trunk_spine.iter().find(|k| k.0 == key).map_or(&[][..], |k| &k.1[..]);
+                    let spine = &self.trunks[trunk].1.spine;
                     let world = &self.trunk_start.world;
                     turn_trunk(spine, share, (target, tip), &mut self.reach_pose, world)
                 }

@@ -4,12 +4,11 @@
 //! the whole chain iterates from where it started.
 
 use super::state::{IkSolver, Preferred, kept_among};
-use super::trunk::{spine_of, trunk_share, turn_trunk};
+use super::trunk::{trunk_of, trunk_share, turn_trunk};
 use crate::kinematics::ik::IkError;
 use crate::kinematics::ik::chain::Chain;
 use crate::kinematics::ik::obstacle::Obstacle;
 use crate::kinematics::ik::settings::{IkSettings, IkStatus, Target};
-use crate::kinematics::ik::stiffness::BodyRegion;
 use crate::kinematics::{Skeleton, forward_kinematics};
 use glam::DVec3;
 
@@ -34,12 +33,9 @@ impl IkSolver {
         if settings.max_iterations == 0 {
             return None;
         }
-        let key = (skeleton.uid(), chain.start, chain.end);
-        let bones = skeleton.bones();
-        let held = kept_among(&mut self.trunk_held, (key, chain.dofs.len()), || {
-            let trunk = |b: usize| matches!(BodyRegion::of(&bones[b].name), BodyRegion::Spine | BodyRegion::Clavicle);
-            chain.dofs.iter().map(|d| trunk(d.bone)).collect()
-        });
+        let key = (skeleton.uid(), chain.start, chain.end, chain.dofs.len());
+        let at = kept_among(&mut self.trunks, key, || trunk_of(skeleton, chain));
+        let held = &self.trunks[at].1.dofs;
         if !held.iter().any(|&h| h) {
             return None;
         }
@@ -71,8 +67,9 @@ impl IkSolver {
         let Some(share) = self.trunk_holds(skeleton, chain, target, pose, settings) else { return false };
         self.trunk_saved.clear();
         self.trunk_saved.extend_from_slice(pose);
-        let key = (skeleton.uid(), chain.start, chain.end);
-        let spine = kept_among(&mut self.trunk_spine, key, || spine_of(skeleton, chain));
+        let key = (skeleton.uid(), chain.start, chain.end, chain.dofs.len());
+        let at = kept_among(&mut self.trunks, key, || trunk_of(skeleton, chain));
+        let spine = &self.trunks[at].1.spine;
         turn_trunk(spine, share, (target, self.world[chain.end].end), pose, &self.world);
         self.holding_trunk = true;
         true

@@ -2,7 +2,7 @@
 //! its set-up, iterations and closed forms share.
 
 use super::plan::Plan;
-use super::trunk::SpineJoint;
+use super::trunk::Trunk;
 use crate::kinematics::forward::{BoneWorld, TrigCache};
 use crate::kinematics::ik::limb::{HeldStart, LimbReach, TwoBone};
 use crate::kinematics::ik::obstacle::Contact;
@@ -115,13 +115,9 @@ pub struct IkSolver {
     /// The last limb set in closed form inside a longer chain, and its scratch pose.
     pub(super) limb_reach: Option<KeptLimbReach>,
     pub(super) reach_pose: Vec<f64>,
-    /// The spines of the last chains whose trunk took a share (up to [`KEPT_CHAINS`]), each
-    /// with its skeleton's uid and the chain's start and end.
-    pub(super) trunk_spine: Vec<((u64, usize, usize), Vec<SpineJoint>)>,
-    /// Which dofs of the last chains whose trunk was held are the trunk's (spine and
-    /// clavicle), each with its skeleton's uid, the chain's start and end, and its dof count;
-    /// and the one of the chain held now.
-    pub(super) trunk_held: Vec<(TrunkKey, Vec<bool>)>,
+    /// The trunks of the last chains whose trunk took a share (up to [`KEPT_CHAINS`]), and
+    /// which dofs of the chain held now are its trunk's.
+    pub(super) trunks: Vec<(TrunkKey, Trunk)>,
     pub(super) held_mask: Vec<bool>,
     /// Whether the iterations hold those dofs still, the pose they started from, and the
     /// answer they gave while the whole chain tries.
@@ -141,28 +137,25 @@ pub struct IkSolver {
     pub(super) swivels_turned: usize,
 }
 
-/// A chain's trunk held, by what made it: the skeleton's uid, the chain's start and end,
-/// and its dof count.
-pub(super) type TrunkKey = ((u64, usize, usize), usize);
+/// A chain's trunk, by what made it: the skeleton's uid, the chain's start and end, and its
+/// dof count.
+pub(super) type TrunkKey = (u64, usize, usize, usize);
 
 /// Chains whose set-ups a solver keeps at once (several chains on one solver, both arms of
 /// a rig, take their turns without making theirs again).
 pub(super) const KEPT_CHAINS: usize = 8;
 
-/// What `kept` holds for `key`, made by `make` where it holds none (the oldest of
+/// Where `kept` holds `key`'s entry, made by `make` where it holds none (the oldest of
 /// [`KEPT_CHAINS`] then dropped): allocation-free while no more chains take turns.
-pub(super) fn kept_among<K: PartialEq, V>(kept: &mut Vec<(K, V)>, key: K, make: impl FnOnce() -> V) -> &V {
-    let at = match kept.iter().position(|k| k.0 == key) {
-        Some(at) => at,
-        None => {
-            if kept.len() >= KEPT_CHAINS {
-                kept.remove(0);
-            }
-            kept.push((key, make()));
-            kept.len() - 1
-        }
-    };
-    &kept[at].1
+pub(super) fn kept_among<K: PartialEq, V>(kept: &mut Vec<(K, V)>, key: K, make: impl FnOnce() -> V) -> usize {
+    if let Some(at) = kept.iter().position(|k| k.0 == key) {
+        return at;
+    }
+    if kept.len() >= KEPT_CHAINS {
+        kept.remove(0);
+    }
+    kept.push((key, make()));
+    kept.len() - 1
 }
 
 /// What `kept` holds for `key`, made again by `make` where it was made for another key:

@@ -74,6 +74,21 @@ pub(super) fn spine_of(skeleton: &Skeleton, chain: &Chain) -> Vec<SpineJoint> {
         .collect()
 }
 
+/// A chain's trunk, found once: its spine ball joints (root first), and which of the chain's
+/// dofs are the trunk's (spine and clavicle).
+#[derive(Debug, Clone)]
+pub(super) struct Trunk {
+    pub(super) spine: Vec<SpineJoint>,
+    pub(super) dofs: Vec<bool>,
+}
+
+/// `chain`'s trunk: its spine joints ([`spine_of`]), and which of its dofs are the trunk's.
+pub(super) fn trunk_of(skeleton: &Skeleton, chain: &Chain) -> Trunk {
+    let bones = skeleton.bones();
+    let trunk = |b: usize| matches!(BodyRegion::of(&bones[b].name), BodyRegion::Spine | BodyRegion::Clavicle);
+    Trunk { spine: spine_of(skeleton, chain), dofs: chain.dofs.iter().map(|d| trunk(d.bone)).collect() }
+}
+
 /// The model's share of the trunk's turn for `arm` reaching `target`, seen from the
 /// shoulder placed in `world`; `None` where the arm's place gives no reach.
 pub(super) fn trunk_share(arm: &Limb, model: &TrunkModel, target: DVec3, world: &[BoneWorld]) -> Option<f64> {
